@@ -1,0 +1,165 @@
+"""Batched forward kinematics, contact Jacobians and gravity torques of every leg.
+
+In: a :class:`~pipeline.robot.model.Robot`, base poses (N, 7) = x y z qx qy qz qw of {R} in {W}
+(m, unit quaternion) and joint angles (N, J) rad in the robot's leg-major order.
+Out: a :class:`LegKinematics` of (N, L, ...) arrays in {W}. Samples are processed in chunks
+of ``chunk`` so intermediate memory stays bounded for N = 1,000,000.
+
+The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs
+(the Pinocchio model is the reference; ``tests/robot/test_kinematics_vs_pinocchio.py`` checks
+every output against Pinocchio's per-configuration frame placements, frame Jacobians and
+generalized gravity). Conventions (DESIGN.md):
+
+* contact point = foot (wheel-centre) frame origin minus the wheel radius along world z;
+* Jacobian column k of leg l = a_k x (p_contact - p_k): the world-frame velocity, per unit
+  rate of joint k, of the material point of the (locked) wheel that touches the ground
+  (thesis eqs. 2.16-2.18 in {W}). This is the Jacobian for which tau = J^T F holds for a force
+  F applied at the contact point; it equals Pinocchio's frame Jacobian of the wheel centre
+  shifted to the contact point, J_v - [c - f]x J_w. For vertical forces it is
+  interchangeable with the wheel-centre Jacobian, for tangential ones it is not;
+* gravity torque tau_grav,k = -a_k . ((c_k - p_k) x M_k g), with M_k, c_k the mass and centre
+  of mass of everything distal to joint k (thesis eq. 2.19's tau_grav): the torque the motor
+  must apply to hold the leg against gravity (base held), equal to Pinocchio's g(q).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
+from pipeline.robot.rotations import (
+    base_rotation,
+    check_base_pose,
+    check_joint_angles,
+    rotation_matrices_about,
+)
+
+DEFAULT_CHUNK = 50_000
+
+
+@dataclass(frozen=True)
+class LegKinematics:
+    """Kinematics of N samples; L legs, n joints per leg; all vectors in {W}.
+
+    contact_world_m : (N, L, 3) tire contact points, m.
+    foot_world_m : (N, L, 3) foot-frame (wheel-centre) origins, m.
+    jacobian : (N, L, 3, n) d contact_world / d q_leg, m/rad (None if not asked for).
+    gravity_torque_nm : (N, L, n) tau_grav, N m (None if not asked for).
+    com_world_m : (N, 3) whole-robot centre of mass including payload, m.
+    joint_origin_world_m : (N, L, n, 3) joint origins, m (only with ``frames=True``).
+    joint_axis_world : (N, L, n, 3) unit joint axes (only with ``frames=True``).
+    """
+
+    contact_world_m: np.ndarray
+    foot_world_m: np.ndarray
+    com_world_m: np.ndarray
+    jacobian: np.ndarray | None = None
+    gravity_torque_nm: np.ndarray | None = None
+    joint_origin_world_m: np.ndarray | None = None
+    joint_axis_world: np.ndarray | None = None
+
+
+def _chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
+                  want_grav: bool, want_frames: bool) -> dict[str, np.ndarray]:
+    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, J) checked."""
+    m = len(pose)
+    n_legs, n = robot.n_legs, robot.joints_per_leg
+    q_leg = q.reshape(m, n_legs, n)
+    r_base = base_rotation(pose)  # (M, 3, 3)
+    p_base = pose[:, :3]
+    rot = np.broadcast_to(r_base[:, None], (m, n_legs, 3, 3))
+    pos = np.broadcast_to(p_base[:, None], (m, n_legs, 3))
+    origins = np.empty((m, n_legs, n, 3))
+    axes = np.empty((m, n_legs, n, 3))
+    coms = np.empty((m, n_legs, n, 3))
+    for k in range(n):
+        pos = pos + np.einsum("mlij,lj->mli", rot, robot.placement_pos_m[:, k])
+        rot = np.einsum("mlij,ljk->mlik", rot, robot.placement_rot[:, k])
+        axes[:, :, k] = np.einsum("mlij,lj->mli", rot, robot.axis[:, k])
+        origins[:, :, k] = pos
+        rot = rot @ rotation_matrices_about(
+            np.broadcast_to(robot.axis[:, k], (m, n_legs, 3)), q_leg[:, :, k]
+        )
+        coms[:, :, k] = pos + np.einsum("mlij,lj->mli", rot, robot.link_com_m[:, k])
+    foot = pos + np.einsum("mlij,lj->mli", rot, robot.foot_pos_m)
+    contact = foot.copy()
+    contact[..., 2] -= robot.wheel_radius_m
+
+    masses = robot.link_mass_kg  # (L, n)
+    leg_moment = np.einsum("ln,mlnk->mk", masses, coms)
+    base_com = p_base + np.einsum("mij,j->mi", r_base, robot.base_com_m)
+    payload_com = p_base + np.einsum("mij,j->mi", r_base, robot.payload_com_base_m)
+    com = (robot.base_mass_kg * base_com + robot.payload_kg * payload_com + leg_moment)
+    com /= robot.total_mass_kg
+    out = {"contact": contact, "foot": foot, "com": com}
+    if want_jac:
+        out["jac"] = np.cross(axes, contact[:, :, None, :] - origins).transpose(0, 1, 3, 2)
+    if want_grav:
+        # first moments of the distal subtrees, accumulated from the foot inwards
+        moments = masses[None, :, :, None] * coms  # (M, L, n, 3)
+        sub_moment = np.cumsum(moments[:, :, ::-1], axis=2)[:, :, ::-1]
+        sub_mass = np.cumsum(masses[:, ::-1], axis=1)[:, ::-1]  # (L, n)
+        lever = sub_moment - sub_mass[None, :, :, None] * origins
+        out["grav"] = -np.einsum("mlnk,mlnk->mln", axes, np.cross(lever, GRAVITY_WORLD_M_S2))
+    if want_frames:
+        out["origins"] = origins
+        out["axes"] = axes
+    return out
+
+
+def iter_leg_kinematics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, *,
+                        chunk: int = DEFAULT_CHUNK, jacobians: bool = True,
+                        gravity: bool = True, frames: bool = False
+                        ) -> Iterator[tuple[slice, LegKinematics]]:
+    """Yield ``(rows, LegKinematics)`` chunk by chunk, for streaming over very long logs."""
+    pose = check_base_pose(base_pose)
+    q = check_joint_angles(q_rad, robot.n_joints, robot.joint_names)
+    if len(pose) != len(q):
+        pose = np.broadcast_to(pose, (len(q), 7)) if len(pose) == 1 else pose
+        if len(pose) != len(q):
+            from pipeline.errors import InputValueError
+
+            raise InputValueError(
+                f"base_pose has {len(pose)} samples but q has {len(q)}; give one pose per sample"
+            )
+    for start in range(0, len(q), chunk):
+        rows = slice(start, min(start + chunk, len(q)))
+        o = _chunk_kernel(robot, pose[rows], q[rows], jacobians, gravity, frames)
+        yield rows, LegKinematics(
+            contact_world_m=o["contact"], foot_world_m=o["foot"], com_world_m=o["com"],
+            jacobian=o.get("jac"), gravity_torque_nm=o.get("grav"),
+            joint_origin_world_m=o.get("origins"), joint_axis_world=o.get("axes"),
+        )
+
+
+def leg_kinematics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, *,
+                   chunk: int = DEFAULT_CHUNK, jacobians: bool = True, gravity: bool = True,
+                   frames: bool = False) -> LegKinematics:
+    """Kinematics of all N samples (see :class:`LegKinematics` for the arrays).
+
+    ``base_pose`` may be one (7,) pose shared by every sample. Raises
+    :class:`~pipeline.errors.InputValueError` for NaN/inf angles or a zero-norm quaternion.
+    """
+    parts = list(iter_leg_kinematics(robot, base_pose, q_rad, chunk=chunk, jacobians=jacobians,
+                                     gravity=gravity, frames=frames))
+    if len(parts) == 1:
+        return parts[0][1]
+
+    def cat(attr: str) -> np.ndarray | None:
+        first = getattr(parts[0][1], attr)
+        if first is None:
+            return None
+        return np.concatenate([getattr(p, attr) for _, p in parts], axis=0)
+
+    return LegKinematics(
+        contact_world_m=cat("contact_world_m"),  # type: ignore[arg-type]
+        foot_world_m=cat("foot_world_m"),  # type: ignore[arg-type]
+        com_world_m=cat("com_world_m"),  # type: ignore[arg-type]
+        jacobian=cat("jacobian"),
+        gravity_torque_nm=cat("gravity_torque_nm"),
+        joint_origin_world_m=cat("joint_origin_world_m"),
+        joint_axis_world=cat("joint_axis_world"),
+    )

@@ -1,0 +1,16 @@
+"""Helpers shared by the tests (importable as ``tests._support``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pipeline.robot.model import Robot
+
+
+def random_configurations(robot: Robot, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """n random base poses (unnormalised quaternions, positions within 3 m) and joint angles
+    uniform within the limits."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(robot.q_min_rad, robot.q_max_rad, size=(n, robot.n_joints))
+    pose = np.concatenate([rng.uniform(-3, 3, size=(n, 3)), rng.normal(size=(n, 4))], axis=1)
+    return pose, q
