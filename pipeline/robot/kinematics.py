@@ -3,7 +3,8 @@
 In: a :class:`~pipeline.robot.model.Robot`, base poses (N, 7) = x y z qx qy qz qw of {R} in {W}
 (m, unit quaternion) and joint angles (N, J) rad in the robot's leg-major order.
 Out: a :class:`LegKinematics` of (N, L, ...) arrays in {W}. Samples are processed in chunks
-of ``chunk`` so intermediate memory stays bounded for N = 1,000,000.
+of ``chunk`` (2048: cache-sized, measured fastest) so intermediate memory stays bounded
+for N = 1,000,000 (:func:`iter_leg_kinematics` streams the chunks).
 
 The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs
 (the Pinocchio model is the reference; ``tests/robot/test_kinematics_vs_pinocchio.py`` checks
@@ -37,7 +38,7 @@ from pipeline.robot.rotations import (
     rotation_matrices_about,
 )
 
-DEFAULT_CHUNK = 50_000
+DEFAULT_CHUNK = 2048
 
 
 @dataclass(frozen=True)
@@ -62,51 +63,102 @@ class LegKinematics:
     joint_axis_world: np.ndarray | None = None
 
 
+_PRINCIPAL = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
+"""For a rotation about principal axis k: the two columns (i, j) of R it mixes, as
+R_k(q) = [.. c e_i + s e_j .., .. -s e_i + c e_j ..] in the rotated pair."""
+
+
+def _principal_axis(axes: np.ndarray) -> int | None:
+    """The principal axis index shared by every leg's joint, or None."""
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1.0
+        if np.allclose(axes, e, atol=0.0, rtol=0.0):
+            return k
+    return None
+
+
 def _chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
                   want_grav: bool, want_frames: bool) -> dict[str, np.ndarray]:
-    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, J) checked."""
+    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, J) checked.
+
+    The frame of each link is carried as its three world-frame column vectors
+    ``cols[k]`` (M, L, 3) (R e_x, R e_y, R e_z), so a joint rotation about a principal axis
+    mixes two columns with elementwise operations instead of a 3x3 matrix product.
+    """
     m = len(pose)
     n_legs, n = robot.n_legs, robot.joints_per_leg
     q_leg = q.reshape(m, n_legs, n)
     r_base = base_rotation(pose)  # (M, 3, 3)
     p_base = pose[:, :3]
-    rot = np.broadcast_to(r_base[:, None], (m, n_legs, 3, 3))
-    pos = np.broadcast_to(p_base[:, None], (m, n_legs, 3))
+    cols = [np.broadcast_to(r_base[:, None, :, k], (m, n_legs, 3)) for k in range(3)]
+    pos: np.ndarray = np.broadcast_to(p_base[:, None], (m, n_legs, 3))
     origins = np.empty((m, n_legs, n, 3))
     axes = np.empty((m, n_legs, n, 3))
     coms = np.empty((m, n_legs, n, 3))
+
+    def apply(vec_leg: np.ndarray) -> np.ndarray:
+        """R v for per-leg constant vectors v (L, 3) -> (M, L, 3)."""
+        return (cols[0] * vec_leg[None, :, 0, None] + cols[1] * vec_leg[None, :, 1, None]
+                + cols[2] * vec_leg[None, :, 2, None])
+
     for k in range(n):
-        pos = pos + np.einsum("mlij,lj->mli", rot, robot.placement_pos_m[:, k])
-        rot = np.einsum("mlij,ljk->mlik", rot, robot.placement_rot[:, k])
-        axes[:, :, k] = np.einsum("mlij,lj->mli", rot, robot.axis[:, k])
+        pos = pos + apply(robot.placement_pos_m[:, k])
+        rpl = robot.placement_rot[:, k]  # (L, 3, 3)
+        if not np.array_equal(rpl, np.broadcast_to(np.eye(3), rpl.shape)):
+            cols = [apply(rpl[:, :, j]) for j in range(3)]
         origins[:, :, k] = pos
-        rot = rot @ rotation_matrices_about(
-            np.broadcast_to(robot.axis[:, k], (m, n_legs, 3)), q_leg[:, :, k]
-        )
-        coms[:, :, k] = pos + np.einsum("mlij,lj->mli", rot, robot.link_com_m[:, k])
-    foot = pos + np.einsum("mlij,lj->mli", rot, robot.foot_pos_m)
+        principal = _principal_axis(robot.axis[:, k])
+        angle = q_leg[:, :, k, None]
+        if principal is not None:
+            axes[:, :, k] = cols[principal]
+            i, j = _PRINCIPAL[principal]
+            c, s_ = np.cos(angle), np.sin(angle)
+            cols[i], cols[j] = c * cols[i] + s_ * cols[j], c * cols[j] - s_ * cols[i]
+        else:
+            axes[:, :, k] = apply(robot.axis[:, k])
+            rq = rotation_matrices_about(np.broadcast_to(robot.axis[:, k], (m, n_legs, 3)),
+                                         q_leg[:, :, k])
+            cols = [cols[0] * rq[..., 0, j, None] + cols[1] * rq[..., 1, j, None]
+                    + cols[2] * rq[..., 2, j, None] for j in range(3)]
+        coms[:, :, k] = pos + apply(robot.link_com_m[:, k])
+    foot = pos + apply(robot.foot_pos_m)
     contact = foot.copy()
     contact[..., 2] -= robot.wheel_radius_m
 
     masses = robot.link_mass_kg  # (L, n)
-    leg_moment = np.einsum("ln,mlnk->mk", masses, coms)
-    base_com = p_base + np.einsum("mij,j->mi", r_base, robot.base_com_m)
-    payload_com = p_base + np.einsum("mij,j->mi", r_base, robot.payload_com_base_m)
+    leg_moment = (masses[None, :, :, None] * coms).sum(axis=(1, 2))
+    base_com = p_base + r_base @ robot.base_com_m
+    payload_com = p_base + r_base @ robot.payload_com_base_m
     com = (robot.base_mass_kg * base_com + robot.payload_kg * payload_com + leg_moment)
     com /= robot.total_mass_kg
     out = {"contact": contact, "foot": foot, "com": com}
     if want_jac:
-        out["jac"] = np.cross(axes, contact[:, :, None, :] - origins).transpose(0, 1, 3, 2)
+        out["jac"] = _cross(axes, contact[:, :, None, :] - origins).transpose(0, 1, 3, 2)
     if want_grav:
         # first moments of the distal subtrees, accumulated from the foot inwards
         moments = masses[None, :, :, None] * coms  # (M, L, n, 3)
         sub_moment = np.cumsum(moments[:, :, ::-1], axis=2)[:, :, ::-1]
         sub_mass = np.cumsum(masses[:, ::-1], axis=1)[:, ::-1]  # (L, n)
         lever = sub_moment - sub_mass[None, :, :, None] * origins
-        out["grav"] = -np.einsum("mlnk,mlnk->mln", axes, np.cross(lever, GRAVITY_WORLD_M_S2))
+        g = GRAVITY_WORLD_M_S2
+        # tau = -a . (lever x g)
+        lxg = np.stack([lever[..., 1] * g[2] - lever[..., 2] * g[1],
+                        lever[..., 2] * g[0] - lever[..., 0] * g[2],
+                        lever[..., 0] * g[1] - lever[..., 1] * g[0]], axis=-1)
+        out["grav"] = -(axes * lxg).sum(axis=-1)
     if want_frames:
         out["origins"] = origins
         out["axes"] = axes
+    return out
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis, elementwise (faster than np.cross for large stacks)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
     return out
 
 
