@@ -8,7 +8,7 @@ import pytest
 
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
-from tests._support import random_configurations
+from tests._support import pinocchio_q, random_configurations
 
 TOL = 1e-9
 
@@ -25,11 +25,7 @@ def pinocchio_reference(robot: Robot, pose: np.ndarray, q: np.ndarray) -> dict[s
     offset = np.array([0.0, 0.0, -robot.wheel_radius_m])
     mass_model = pin.computeTotalMass(model)
     for i in range(len(q)):
-        qq = pin.neutral(model)
-        qq[:3] = pose[i, :3]
-        qq[3:7] = pose[i, 3:] / np.linalg.norm(pose[i, 3:])
-        for j, jid in enumerate(jids):
-            qq[model.idx_qs[jid]] = q[i, j]
+        qq = pinocchio_q(robot, pose[i], q[i])
         pin.computeJointJacobians(model, data, qq)
         pin.framesForwardKinematics(model, data, qq)
         grav = pin.computeGeneralizedGravity(model, data, qq)

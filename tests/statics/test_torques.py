@@ -9,6 +9,7 @@ import pytest
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.statics.torques import critical_joint, joint_torques, torque_ratios
+from tests._support import pinocchio_q
 
 G = 9.81
 
@@ -51,11 +52,7 @@ def test_torques_match_pinocchio_rnea_with_external_forces(athlete: Robot) -> No
     tau = joint_torques(kin.gravity_torque_nm, kin.jacobian, forces)
     jids = [model.getJointId(nm) for nm in athlete.joint_names]
     for i in range(n):
-        qq = pin.neutral(model)
-        qq[:3] = pose[i, :3]
-        qq[3:7] = pose[i, 3:] / np.linalg.norm(pose[i, 3:])
-        for j, jid in enumerate(jids):
-            qq[model.idx_qs[jid]] = q[i, j]
+        qq = pinocchio_q(athlete, pose[i], q[i])
         pin.framesForwardKinematics(model, data, qq)
         fext = pin.StdVec_Force()
         for _ in range(model.njoints):
