@@ -1,0 +1,18 @@
+"""Ingest (issue 5): whatever log a field engineer hands over -> one time-aligned Telemetry.
+
+In: an MCAP file (ros1 or ros2 profile), a ROS 1 bag, or a ROS 2 bag directory (sqlite3 or
+mcap storage), and a topic mapping (DESIGN.md defaults, TOML file, flags). Out:
+:class:`Telemetry` on the joint-state clock in the robot's joint order, with
+:class:`IngestMetadata` listing everything that was wrong with the file.
+
+Modules: ``formats`` (detection), ``mapping``, ``readers`` (MCAP, rosbags), ``decode``
+(general deserialiser), ``fastpath`` (vectorised JointState/Imu), ``collect`` (batch loop),
+``align`` (stamps, repair, resampling), ``telemetry`` (containers), ``export`` (files),
+``errors``.
+"""
+
+from pipeline.ingest.api import ingest
+from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.telemetry import IngestMetadata, RangeSeries, Telemetry
+
+__all__ = ["IngestMetadata", "RangeSeries", "Telemetry", "TopicMapping", "ingest"]

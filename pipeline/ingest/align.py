@@ -1,0 +1,235 @@
+"""Time alignment and repair: stamps sorted and de-duplicated per topic, joints repaired,
+IMU resampled onto the joint-state clock.
+
+In: decoded per-topic arrays (header stamps and log times in int64 ns, values). Out: clean,
+strictly increasing stamps with the indices that select the kept samples, counts of what was
+repaired (:class:`StampReport`), joint arrays without NaN, IMU arrays on the joint clock.
+
+Rules:
+- Clock jumps: the recorder's log time is one trusted clock for all topics. A message whose
+  lag (log time − header stamp) differs from the topic's median lag by more than 1 s has a
+  jumped header stamp; it is replaced by log time − median lag, and counted.
+- Out of order: a stamp below the running maximum of earlier (log-time ordered) stamps.
+  Stamps are then sorted (stable). Duplicates: equal stamps; the first-logged one is kept,
+  and for joint states its NaN / absent joints are filled from the others with that stamp
+  (:func:`merge_duplicates`: partial messages from one publisher per leg become one sample).
+- Gaps: stamp steps longer than 3 median periods.
+- NaN joint values (and joints missing from a message) are linearly interpolated in time from
+  the same joint's valid samples (edges hold the nearest valid value).
+- IMU: quaternions normalised (non-finite or zero-norm samples dropped), attitude resampled
+  by slerp (``scipy.spatial.transform.Slerp``), gyro and accelerometer by linear
+  interpolation; joint samples more than half an IMU period outside the IMU's span get NaN
+  (closer ones hold the end value).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
+
+JUMP_THRESHOLD_NS = 1_000_000_000
+GAP_FACTOR = 3.0
+OFFSET_APPLY_NS = 5_000_000
+"""IMU clock corrections below this (over the whole log) are reported, not applied."""
+
+
+@dataclass
+class StampReport:
+    """Counts for one topic: out_of_order, duplicates, clock_jumps; gaps as (start, end) s;
+    rate_hz = 1 / median period (NaN with fewer than two samples). dup_src: (d,) input indices
+    of the dropped equal-stamp samples; dup_dst: (d,) output rows of the kept sample each
+    duplicates (used to merge partial JointState messages)."""
+
+    out_of_order: int = 0
+    duplicates: int = 0
+    clock_jumps: int = 0
+    gaps: list[tuple[float, float]] = field(default_factory=list)
+    rate_hz: float = float("nan")
+    dup_src: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
+    dup_dst: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
+
+
+def clean_stamps(stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64]
+                 ) -> tuple[NDArray[np.intp], NDArray[np.int64], StampReport]:
+    """Repair, sort and de-duplicate one topic's stamps.
+
+    Args:
+        stamp_ns: (n,) header stamps, ns. log_ns: (n,) log times, ns (same order).
+
+    Returns:
+        (idx, stamps, report): idx (m,) indices into the inputs of the kept samples in time
+        order; stamps (m,) strictly increasing repaired stamps, ns.
+    """
+    rep = StampReport()
+    n = stamp_ns.size
+    if n == 0:
+        return np.zeros(0, np.intp), np.zeros(0, np.int64), rep
+    arrival = np.argsort(log_ns, kind="stable")
+    stamps = stamp_ns[arrival].copy()
+    lag = log_ns[arrival] - stamps
+    med = int(np.partition(lag, n // 2)[n // 2])  # integer median: exact, no float overflow
+    jumped = np.abs(lag - med) > JUMP_THRESHOLD_NS
+    rep.clock_jumps = int(jumped.sum())
+    stamps[jumped] = log_ns[arrival][jumped] - med
+    if n > 1:
+        running = np.maximum.accumulate(stamps)
+        rep.out_of_order = int((stamps[1:] < running[:-1]).sum())
+    order = np.argsort(stamps, kind="stable")
+    stamps = stamps[order]
+    keep = np.ones(n, dtype=bool)
+    keep[1:] = stamps[1:] != stamps[:-1]
+    rep.duplicates = int((~keep).sum())
+    sorted_all = arrival[order]
+    idx = sorted_all[keep]
+    rep.dup_src = sorted_all[~keep].astype(np.intp)
+    rep.dup_dst = (np.cumsum(keep) - 1)[~keep].astype(np.intp)
+    stamps = stamps[keep]
+    if stamps.size > 1:
+        dt = np.diff(stamps)
+        period = float(np.median(dt))
+        rep.rate_hz = 1e9 / period if period > 0 else float("nan")
+        big = np.flatnonzero(dt > GAP_FACTOR * period)
+        rep.gaps = [(stamps[i] * 1e-9, stamps[i + 1] * 1e-9) for i in big.tolist()]
+    return idx.astype(np.intp), stamps, rep
+
+
+def merge_duplicates(out: NDArray[np.float64], src: NDArray[np.float64],
+                     rep: StampReport) -> tuple[int, int]:
+    """Fill NaN entries of kept rows ``out`` (m, J) from their dropped equal-stamp rows.
+
+    ``src`` (n, J) is the unsorted input; the first-logged duplicate wins. Returns
+    (overlapping, disjoint): dropped rows that shared a finite joint with the kept row (true
+    duplicates) and rows that did not (partial messages, e.g. one publisher per leg).
+    """
+    if rep.dup_src.size == 0:
+        return 0, 0
+    cand = src[rep.dup_src]
+    kept = out[rep.dup_dst]
+    overlap = (np.isfinite(kept) & np.isfinite(cand)).any(axis=1)
+    fill = ~np.isfinite(kept) & np.isfinite(cand)
+    rev = np.arange(cand.shape[0])[::-1]          # assignment: last wins -> first-logged wins
+    rows, cols = np.nonzero(fill[rev])
+    out[rep.dup_dst[rev][rows], cols] = cand[rev][rows, cols]
+    return int(overlap.sum()), int((~overlap).sum())
+
+
+def fill_nan(t: NDArray[np.float64], values: NDArray[np.float64]) -> NDArray[np.int64]:
+    """Interpolate NaN entries of each column of ``values`` (N, J) in place over ``t`` (N,).
+
+    Columns without any finite value are left NaN. Returns (J,) counts of filled entries.
+    """
+    bad = ~np.isfinite(values)
+    filled = np.zeros(values.shape[1], dtype=np.int64)
+    for j in np.flatnonzero(bad.any(axis=0)).tolist():
+        ok = ~bad[:, j]
+        if not ok.any():
+            continue
+        values[bad[:, j], j] = np.interp(t[bad[:, j]], t[ok], values[ok, j])
+        filled[j] = int(bad[:, j].sum())
+    return filled
+
+
+@dataclass
+class ImuOnJointClock:
+    """quat (N, 4) xyzw, gyro (N, 3) rad/s, accel (N, 3) m/s², all NaN outside the IMU span;
+    outside: number of joint samples outside; dropped: invalid quaternions removed."""
+
+    quat: NDArray[np.float64]
+    gyro: NDArray[np.float64]
+    accel: NDArray[np.float64]
+    outside: int
+    dropped: int
+
+
+def resample_imu(t_joint_ns: NDArray[np.int64], imu_ns: NDArray[np.int64],
+                 values: NDArray[np.float64]) -> ImuOnJointClock:
+    """Resample IMU samples (strictly increasing ``imu_ns`` (M,), ``values`` (M, 10) with
+    columns qx qy qz qw wx wy wz ax ay az) onto joint stamps ``t_joint_ns`` (N,)."""
+    n = t_joint_ns.size
+    nan3, nan4 = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
+    with np.errstate(over="ignore", invalid="ignore"):  # garbage values: dropped below
+        norm = np.linalg.norm(values[:, :4], axis=1)
+    valid = np.isfinite(norm) & (norm > 1e-6) & np.isfinite(values[:, 4:]).all(axis=1)
+    dropped = int((~valid).sum())
+    imu_ns, values, norm = imu_ns[valid], values[valid], norm[valid]
+    if imu_ns.size < 2 or n == 0:
+        return ImuOnJointClock(nan4, nan3, nan3.copy(), n, dropped)
+    t0 = int(t_joint_ns[0])
+    ti = (imu_ns - t0) * 1e-9
+    tj = (t_joint_ns - t0) * 1e-9
+    tol = 0.5 * float(np.median(np.diff(ti)))  # within half a period of the ends: hold
+    inside = (tj >= ti[0] - tol) & (tj <= ti[-1] + tol)
+    tq = np.clip(tj[inside], ti[0], ti[-1])
+    quat = nan4.copy()
+    rot = Rotation.from_quat(values[:, :4] / norm[:, None])
+    if inside.any():
+        quat[inside] = Slerp(ti, rot)(tq).as_quat()
+    gyro, accel = nan3.copy(), nan3.copy()
+    for k in range(3):
+        gyro[inside, k] = np.interp(tq, ti, values[:, 4 + k])
+        accel[inside, k] = np.interp(tq, ti, values[:, 7 + k])
+    return ImuOnJointClock(quat, gyro, accel, int((~inside).sum()), dropped)
+
+
+@dataclass(frozen=True)
+class ClockModel:
+    """IMU clock -> joint clock: joint time = IMU stamp + offset_ns + drift · (IMU stamp − ref_ns).
+
+    offset_ns: offset at ``ref_ns`` (the first IMU stamp), ns. drift: dimensionless rate
+    difference (−40e-6 for an IMU clock running 40 ppm fast).
+    """
+
+    offset_ns: float
+    drift: float
+    ref_ns: int
+
+    def apply(self, imu_ns: NDArray[np.int64]) -> NDArray[np.int64]:
+        """IMU stamps (ns) mapped onto the joint clock (ns)."""
+        shift = self.offset_ns + self.drift * (imu_ns - self.ref_ns).astype(np.float64)
+        return imu_ns + np.round(shift).astype(np.int64)
+
+    def max_abs_ns(self, imu_ns: NDArray[np.int64]) -> float:
+        """Largest |shift| over the given stamps, ns."""
+        span = float(imu_ns[-1] - self.ref_ns) if imu_ns.size else 0.0
+        return max(abs(self.offset_ns), abs(self.offset_ns + self.drift * span))
+
+
+def _binned_median(log: NDArray[np.int64], lag: NDArray[np.int64], edges: NDArray[np.float64]
+                   ) -> NDArray[np.float64]:
+    which = np.clip(np.searchsorted(edges, log, side="right") - 1, 0, edges.size - 2)
+    out = np.full(edges.size - 1, np.nan)
+    for b in range(edges.size - 1):
+        sel = lag[which == b]
+        if sel.size:
+            out[b] = float(np.median(sel))
+    return out
+
+
+def clock_model(joint_stamp: NDArray[np.int64], joint_log: NDArray[np.int64],
+                imu_stamp: NDArray[np.int64], imu_log: NDArray[np.int64]) -> ClockModel:
+    """Estimate the IMU-to-joint clock relation through the one recorder clock.
+
+    Lag = log time − header stamp. In each of up to 20 log-time bins, the median IMU lag minus
+    the median joint lag is the offset to add to IMU stamps there; a straight line through the
+    bin values (least squares) gives offset and drift. Assumes both topics reach the recorder
+    with similar latency (their difference ends up in the offset).
+    """
+    lo = float(min(joint_log.min(), imu_log.min()))
+    hi = float(max(joint_log.max(), imu_log.max()))
+    nbins = int(np.clip(min(joint_log.size, imu_log.size) // 200, 1, 20))
+    edges = np.linspace(lo, hi + 1.0, nbins + 1)
+    d = (_binned_median(imu_log, imu_log - imu_stamp, edges)
+         - _binned_median(joint_log, joint_log - joint_stamp, edges))
+    ref = int(imu_stamp.min())
+    ok = np.isfinite(d)
+    if ok.sum() >= 3:
+        # bin centre (recorder time) -> typical IMU stamp there, relative to ref
+        centre = 0.5 * (edges[:-1] + edges[1:]) - lo
+        x = centre + (lo - ref - float(np.median(imu_log - imu_stamp)))
+        drift, offset = np.polyfit(x[ok], d[ok], 1)
+        return ClockModel(float(offset), float(drift), ref)
+    offset = float(np.median(imu_log - imu_stamp) - np.median(joint_log - joint_stamp))
+    return ClockModel(offset, 0.0, ref)

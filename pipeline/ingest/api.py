@@ -1,0 +1,246 @@
+"""The ingest entry point: any supported log -> one time-aligned :class:`Telemetry`.
+
+In: a log path (MCAP file, ROS 1 bag, ROS 2 bag directory), a :class:`TopicMapping`, the
+robot's joint order. Out: :class:`Telemetry` with :class:`IngestMetadata` saying what was
+repaired, dropped, lost or salvaged. Raises a typed :class:`IngestError` for anything that
+cannot be repaired (no joint topic, a joint never logged, positions in degrees, ...).
+"""
+
+from __future__ import annotations
+
+import re
+import sqlite3
+import struct
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+from mcap.exceptions import McapError
+from rosbags.rosbag1 import ReaderError as Ros1ReaderError
+from rosbags.rosbag2 import ReaderError as Ros2ReaderError
+from rosbags.serde import SerdeError
+from rosbags.typesys import TypesysError
+from zstandard import ZstdError
+
+from pipeline.ingest import align
+from pipeline.ingest.collect import Collected, RangeRaw, collect
+from pipeline.ingest.errors import (
+    EmptyLogError,
+    IngestError,
+    MissingJointError,
+    PositionUnitsError,
+    UnreadableLogError,
+    brief,
+)
+from pipeline.ingest.formats import detect
+from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.readers import open_source
+from pipeline.ingest.readers.base import ProgressFn
+from pipeline.ingest.telemetry import Gap, IngestMetadata, RangeSeries, Telemetry
+from pipeline.robot.names import default_joint_names
+
+READ_ERRORS = (OSError, EOFError, ValueError, KeyError, IndexError, struct.error,
+               UnicodeDecodeError, McapError, ZstdError, RuntimeError, TypeError, sqlite3.Error,
+               Ros1ReaderError, Ros2ReaderError, SerdeError, TypesysError)
+"""Lower-level failures of the readers that are turned into :class:`UnreadableLogError`."""
+
+DEGREES_LIMIT_RAD = 2 * np.pi + 0.01
+"""|q| above one turn cannot be a revolute ATHLETE joint in radians: it looks like degrees."""
+
+
+def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
+           joint_names: Sequence[str] | None = None, progress: ProgressFn | None = None,
+           fast: bool = True) -> Telemetry:
+    """Read the log at ``path`` into a :class:`Telemetry` on the joint-state clock.
+
+    Args:
+        path: MCAP file, ROS 1 bag, or ROS 2 bag directory (format detected from content).
+        mapping: topic roles and extra .msg files; default: DESIGN.md topics.
+        joint_names: robot joint order; default ``pipeline.robot.names.default_joint_names()``.
+        progress: called as ``progress(done, total)`` in messages while reading.
+        fast: use the vectorised JointState/Imu decoder (False: rosbags for every message).
+
+    Raises:
+        IngestError subclasses, each naming the file, the topic and what to do.
+    """
+    p = Path(path)
+    mapping = mapping or TopicMapping()
+    names = tuple(joint_names) if joint_names is not None else default_joint_names()
+    log = detect(p)
+    warnings: list[str] = []
+    try:
+        source = open_source(log)
+        infos = {t.topic: t for t in source.topics()}
+        data = collect(source, infos, mapping, names, p, warnings, progress, fast=fast)
+    except IngestError:
+        raise
+    except READ_ERRORS as err:  # damage the readers did not anticipate: still one clear line
+        raise UnreadableLogError(
+            f"{p}: the {log.fmt} log could not be read ({brief(err)}); it is "
+            "damaged in a way that cannot be salvaged: see `swaylab inspect`", path=p) from err
+    meta = IngestMetadata(source=str(p), format=source.fmt, topics=mapping.topics(),
+                          joint_names=names, fast_decoded=data.fast, dropped=dict(data.dropped))
+    meta.lost = list(source.report.lost)
+    meta.salvaged = list(source.report.salvaged)
+    warnings[:0] = source.report.warnings
+    tel = _assemble(p, mapping, names, data, meta, warnings)
+    meta.warnings = warnings
+    return tel
+
+
+def _stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, count: int,
+                  warnings: list[str], path: Path) -> None:
+    meta.message_counts[topic] = count
+    meta.rates_hz[topic] = rep.rate_hz
+    meta.gaps += [Gap(topic, a, b) for a, b in rep.gaps]
+    for name, value in (("out_of_order", rep.out_of_order), ("duplicates", rep.duplicates),
+                        ("clock_jumps", rep.clock_jumps)):
+        getattr(meta, name)[topic] = value
+    if rep.out_of_order:
+        warnings.append(f"{path}: {topic}: {rep.out_of_order} header stamps out of order; sorted")
+    if rep.duplicates:
+        warnings.append(f"{path}: {topic}: {rep.duplicates} duplicate header stamps; the "
+                        "first-logged message kept")
+    if rep.clock_jumps:
+        warnings.append(f"{path}: {topic}: {rep.clock_jumps} header stamps jumped > 1 s from the "
+                        "recorder clock; replaced by log time minus the median lag")
+    if rep.gaps:
+        longest = max(b - a for a, b in rep.gaps)
+        warnings.append(f"{path}: {topic}: {len(rep.gaps)} gap(s) in the stamps, longest "
+                        f"{longest:.3f} s")
+
+
+def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Collected,
+              meta: IngestMetadata, warnings: list[str]) -> Telemetry:
+    roles = mapping.topics()
+    js_topic = roles["joint_states"]
+    jb = data.joints
+    if jb.stamp_ns.size == 0:
+        why = "; ".join(warnings[:2]) or "the topic holds no message"
+        raise EmptyLogError(f"{p}: topic {js_topic} has no decodable JointState message ({why}); "
+                            "check the log with `swaylab inspect`", path=p, topic=js_topic)
+    idx, stamp, rep = align.clean_stamps(jb.stamp_ns, jb.log_ns)
+    t = (stamp * 1e-9).astype(np.float64)
+    partial = 0
+    if idx.size == jb.stamp_ns.size and bool((idx[1:] > idx[:-1]).all()):
+        q, qd, eff = jb.position, jb.velocity, jb.effort  # already in order: no copy
+    else:
+        q, qd, eff = jb.position[idx], jb.velocity[idx], jb.effort[idx]
+        rep.duplicates, partial = align.merge_duplicates(q, jb.position, rep)
+        align.merge_duplicates(qd, jb.velocity, rep)
+        align.merge_duplicates(eff, jb.effort, rep)
+        jb.position = jb.velocity = jb.effort = q[:0]  # release the unordered copy
+    _stamp_report(meta, js_topic, rep, int(jb.stamp_ns.size), warnings, p)
+    if partial:
+        meta.merged_partial[js_topic] = partial
+        warnings.append(f"{p}: {js_topic}: {partial} messages with disjoint joint sets shared "
+                        "a stamp with another (one publisher per leg?); merged into one sample")
+    never = [n for j, n in enumerate(names) if not np.isfinite(q[:, j]).any()]
+    if never:
+        absent = [n for n in never if jb.missing[names.index(n)] == jb.stamp_ns.size]
+        what = "is never in" if absent else "has no finite position in"
+        raise MissingJointError(
+            f"{p}: joint {never[0]} {what} topic {js_topic} ({len(never)} joint(s): "
+            f"{', '.join(never[:6])}{'...' if len(never) > 6 else ''}); pass the log's joint "
+            "names with --joint-names or fix the mapping", path=p, topic=js_topic)
+    if jb.extra_names:
+        warnings.append(f"{p}: {js_topic}: ignored {len(jb.extra_names)} names that are not "
+                        f"robot joints: {', '.join(sorted(jb.extra_names)[:6])}")
+    nan_before = (~np.isfinite(q)).sum(axis=0)
+    filled = align.fill_nan(t, q)
+    for j, n in enumerate(names):
+        missing = int(min(jb.missing[j], nan_before[j]))
+        if missing:
+            meta.missing_joint_samples[n] = missing
+        if filled[j] - missing > 0:
+            meta.nan_samples[n] = int(filled[j] - missing)
+    if meta.missing_joint_samples:
+        warnings.append(f"{p}: {js_topic}: joints missing from some messages, interpolated: "
+                        + ", ".join(f"{k} ({v})" for k, v in meta.missing_joint_samples.items()))
+    if meta.nan_samples:
+        warnings.append(f"{p}: {js_topic}: NaN positions interpolated: "
+                        + ", ".join(f"{k} ({v})" for k, v in meta.nan_samples.items()))
+    peak = np.maximum(q.max(axis=0), -q.min(axis=0))  # |q| max without an (N, J) temporary
+    deg = [(n, float(peak[j])) for j, n in enumerate(names) if peak[j] > DEGREES_LIMIT_RAD]
+    if deg:
+        listed = ", ".join(f"{n} (|q| up to {v:.1f})" for n, v in deg[:4])
+        raise PositionUnitsError(
+            f"{p}: topic {js_topic}: joint positions look like degrees, not radians: {listed}"
+            f"{'...' if len(deg) > 4 else ''}; convert the log to radians (JointState "
+            "positions are rad)", path=p, topic=js_topic)
+    for arr, what in ((qd, "velocity"), (eff, "effort")):
+        if not np.isfinite(arr).any():
+            warnings.append(f"{p}: {js_topic}: no {what} values in the log; {what} is NaN")
+        elif align.fill_nan(t, arr).any():
+            warnings.append(f"{p}: {js_topic}: missing/NaN {what} values interpolated")
+    quat, gyro, accel = _imu(p, roles, data, jb, stamp, meta, warnings)
+    meta.time_span_s = (float(t[0]), float(t[-1]))
+    meta.duration_s = float(t[-1] - t[0])
+    corners = _ranges(p, roles.get("corner_heights"), data.ranges.get("corner_heights"),
+                      "corner", meta, warnings)
+    tires = _ranges(p, roles.get("tire_compression"), data.ranges.get("tire_compression"),
+                    "tire", meta, warnings)
+    return Telemetry(t, stamp, names, q, qd, eff, quat, gyro, accel, corners, tires, meta)
+
+
+def _imu(p: Path, roles: dict[str, str], data: Collected, jb: object, stamp: np.ndarray,
+         meta: IngestMetadata, warnings: list[str]
+         ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    n = stamp.size
+    imu = data.imu
+    if imu is None or imu.stamp_ns.size == 0:
+        return np.full((n, 4), np.nan), np.full((n, 3), np.nan), np.full((n, 3), np.nan)
+    topic = roles["imu"]
+    idx, istamp, rep = align.clean_stamps(imu.stamp_ns, imu.log_ns)
+    _stamp_report(meta, topic, rep, int(imu.stamp_ns.size), warnings, p)
+    js = data.joints
+    model = align.clock_model(js.stamp_ns, js.log_ns, imu.stamp_ns, imu.log_ns)
+    meta.imu_clock_offset_s = model.offset_ns * 1e-9
+    meta.imu_clock_drift_ppm = model.drift * 1e6
+    if model.max_abs_ns(istamp) > align.OFFSET_APPLY_NS:
+        istamp = model.apply(istamp)
+        meta.imu_clock_offset_applied = True
+        ahead, ppm = -model.offset_ns * 1e-9, -model.drift * 1e6
+        warnings.append(f"{p}: {topic}: IMU clock runs {ahead:+.4f} s ahead of the joint clock, "
+                        f"drifting {ppm:+.1f} ppm (estimated from recorder times); IMU stamps "
+                        "mapped onto the joint clock")
+    res = align.resample_imu(stamp, istamp, imu.values[idx])
+    if res.dropped:
+        meta.dropped[topic] = meta.dropped.get(topic, 0) + res.dropped
+        warnings.append(f"{p}: {topic}: {res.dropped} samples with invalid quaternion dropped")
+    meta.imu_samples_outside = res.outside
+    if res.outside:
+        warnings.append(f"{p}: {topic}: {res.outside} joint samples outside the IMU's time span "
+                        "have NaN attitude/gyro/accel")
+    return res.quat, res.gyro, res.accel
+
+
+_NUMBER = re.compile(r"(\d+)$")
+
+
+def _ranges(p: Path, topic: str | None, raw: RangeRaw | None, prefix: str,
+            meta: IngestMetadata, warnings: list[str]) -> dict[int, RangeSeries]:
+    if topic is None or raw is None or raw.stamp_ns.size == 0:
+        return {}
+    idx, stamp, rep = align.clean_stamps(raw.stamp_ns, raw.log_ns)
+    rep.gaps = []  # Range topics are sparse by design: gaps mean nothing
+    _stamp_report(meta, topic, rep, int(raw.stamp_ns.size), warnings, p)
+    out: dict[int, RangeSeries] = {}
+    frames = np.asarray(raw.frame_ids, dtype=object)[idx]
+    values = raw.range_m[idx]
+    bad = ~np.isfinite(values)
+    if bad.any():
+        meta.dropped[topic] = meta.dropped.get(topic, 0) + int(bad.sum())
+        warnings.append(f"{p}: {topic}: {int(bad.sum())} non-finite ranges dropped")
+    unknown: set[str] = set()
+    for frame in sorted(set(frames.tolist())):
+        m = _NUMBER.search(frame)
+        if m is None:
+            unknown.add(frame)
+            continue
+        sel = (frames == frame) & ~bad
+        out[int(m.group(1))] = RangeSeries(frame, stamp[sel] * 1e-9, values[sel])
+    if unknown:
+        warnings.append(f"{p}: {topic}: frame_id(s) {sorted(unknown)} have no {prefix} number "
+                        f"(expected '{prefix}_k'); ignored")
+    return dict(sorted(out.items()))
