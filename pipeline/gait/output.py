@@ -1,0 +1,209 @@
+"""Serialise a :class:`~pipeline.gait.predict.Prediction`: ``prediction.json`` and one CSV per
+approach (the maths never writes files; this module never computes costs).
+
+In: a Prediction and an output directory. Out: the files below, each written to a temporary
+name in the same directory and renamed into place.
+
+``prediction.json`` fields (non-finite numbers, e.g. an infinite tolerance where no joint can
+saturate, are ``null``; angles in rad unless the key says ``_deg``):
+
+* ``swaylab_version``, ``robot``, ``payload_kg``; ``scenario`` (distance_m, face, heading_deg,
+  step_length_m, mu_s, dofs, granularity, force_model, approaches, springs: ``"default"`` or the
+  per-leg k_xx/k_yy/k_zz N/m); ``reference_plan`` (n_steps, n_moves, sequence, step_length_m,
+  lift_height_m, distance_m, heading_deg); ``thesis_peaks`` (Fig. 6.18); ``timings_s``.
+* ``approaches.<name>``: ``peak_ratio`` (max over moves of the max torque ratio of the loaded
+  legs' joints, 1.0 = saturation), ``peak_move`` / ``peak_label`` / ``peak_step`` /
+  ``peak_critical_joint``, ``mu_needed_max`` (largest |f_t|/f_z of a loaded foot, eq. 6.7),
+  ``n_infeasible`` (moves without a valid force solution), ``wall_s`` (CPU time of its
+  optimisation and evaluation), ``steps`` (sway approaches: per optimisation ``step``, ``leg``,
+  ``waypoint``, ``offset`` {dx, dy, dz m; droll, dpitch, dyaw rad}, ``cost_ref``,
+  ``cost_opt``, ``status`` optimal|improved|reference, ``reason``, ``nit``, ``nfev``,
+  ``wall_s``) and ``moves``: per move ``index``, ``step``, ``kind`` (lift|swing|plant|shift),
+  ``leg`` (1-based, null for a shift), ``label`` (thesis shorthand), ``max_ratio``,
+  ``critical_joint``, ``body_pose`` {x, y, z m, qx, qy, qz, qw, yaw_deg}, ``loaded`` (L bools),
+  ``forces_n`` (L x [f_x, f_y, f_z], ground on robot, {W}), ``ssm_m``,
+  ``ssm_conservative_m``, ``nesm_m``, ``mu_needed``, ``tolerances`` (null if not computed, else
+  per loaded leg ``legs``, ``fz_critical_n``, ``delta_fz_n``, ``bump_mm``, ``delta_fx_n``,
+  ``delta_fy_n``, ``delta_ft_n``, ``offset_mm``, ``slope_deg``, and their minima ``min_*`` with
+  the leg that sets them, ch. 5), ``infeasible`` (bool) and ``reason``.
+
+CSV ``<approach>.csv``: one row per move with the scalar columns of ``moves`` plus the body
+x y z yaw, the per-leg normal forces ``f1z_n..fLz_n`` and the minimum tolerances.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from pipeline import __version__
+from pipeline.errors import OutputError
+from pipeline.gait.evaluate import MoveCost
+from pipeline.gait.predict import THESIS_PEAKS, ApproachResult, Prediction
+from pipeline.gait.sway import StepOptimum
+
+
+def _clean(x: Any) -> Any:
+    """JSON-safe copy: numpy -> lists/floats, non-finite -> None."""
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, np.bool_ | bool):
+        return bool(x)
+    if isinstance(x, np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        return float(x) if math.isfinite(float(x)) else None
+    return x
+
+
+def _pose(p: np.ndarray) -> dict[str, float]:
+    yaw = float(Rotation.from_quat(p[3:]).as_euler("ZYX")[0])
+    keys = ("x", "y", "z", "qx", "qy", "qz", "qw")
+    return {**{k: float(v) for k, v in zip(keys, p, strict=True)}, "yaw_deg": math.degrees(yaw)}
+
+
+def _tolerances(m: MoveCost) -> dict[str, Any] | None:
+    t = m.tolerances
+    if t is None:
+        return None
+    legs = (np.flatnonzero(m.loaded) + 1).tolist()
+    out: dict[str, Any] = {"legs": legs, "fz_critical_n": t.fz_critical_n,
+                           "delta_fz_n": t.delta_fz_n, "bump_mm": 1e3 * t.bump_m,
+                           "delta_fx_n": t.delta_fx_n, "delta_fy_n": t.delta_fy_n,
+                           "delta_ft_n": t.delta_ft_n, "offset_mm": 1e3 * t.offset_m,
+                           "slope_deg": np.degrees(t.slope_rad)}
+    for key in ("delta_fz_n", "bump_mm", "delta_ft_n", "offset_mm", "slope_deg"):
+        vals = np.asarray(out[key], float)
+        i = int(np.argmin(vals))
+        out[f"min_{key}"] = float(vals[i])
+        out[f"min_{key}_leg"] = legs[i]
+    return out
+
+
+def move_dict(m: MoveCost) -> dict[str, Any]:
+    """The JSON record of one move (module docstring)."""
+    return {"index": m.index, "step": m.step, "kind": m.kind, "leg": m.leg, "label": m.label,
+            "max_ratio": m.max_ratio, "critical_joint": m.critical_joint,
+            "body_pose": _pose(m.base_pose), "loaded": m.loaded, "forces_n": m.forces_world_n,
+            "ssm_m": m.ssm_m, "ssm_conservative_m": m.ssm_conservative_m, "nesm_m": m.nesm_m,
+            "mu_needed": m.mu_needed, "tolerances": _tolerances(m), "infeasible": m.infeasible,
+            "reason": m.reason}
+
+
+def _step_dict(o: StepOptimum) -> dict[str, Any]:
+    keys = ("dx", "dy", "dz", "droll", "dpitch", "dyaw")
+    return {"step": o.step, "leg": o.leg, "waypoint": o.waypoint,
+            "offset": dict(zip(keys, o.offset.tolist(), strict=True)), "cost_ref": o.cost_ref,
+            "cost_opt": o.cost_opt, "status": o.status, "reason": o.reason, "nit": o.nit,
+            "nfev": o.nfev, "wall_s": o.wall_s}
+
+
+def approach_dict(a: ApproachResult) -> dict[str, Any]:
+    """The JSON record of one approach (module docstring)."""
+    pm = a.cost.peak_move
+    return {"peak_ratio": a.peak, "peak_move": None if pm is None else pm.index,
+            "peak_label": None if pm is None else pm.label,
+            "peak_step": None if pm is None else pm.step,
+            "peak_critical_joint": None if pm is None else pm.critical_joint,
+            "mu_needed_max": a.mu_needed,
+            "n_infeasible": sum(1 for m in a.cost.moves if m.infeasible), "wall_s": a.wall_s,
+            "steps": [_step_dict(o) for o in a.optima],
+            "moves": [move_dict(m) for m in a.cost.moves]}
+
+
+def prediction_dict(pred: Prediction) -> dict[str, Any]:
+    """The whole ``prediction.json`` document (module docstring)."""
+    sc = pred.scenario
+    ref = pred.reference
+    springs: Any = "default"
+    if sc.springs is not None:
+        springs = {"k_xx": sc.springs.k_xx_n_per_m, "k_yy": sc.springs.k_yy_n_per_m,
+                   "k_zz": sc.springs.k_zz_n_per_m, "model": sc.springs.model}
+    doc = {
+        "swaylab_version": __version__, "robot": pred.robot_name, "payload_kg": sc.payload_kg,
+        "scenario": {"distance_m": sc.distance_m, "face": sc.face,
+                     "heading_deg": math.degrees(ref.heading_rad),
+                     "step_length_m": ref.step_length_m, "mu_s": sc.mu_s, "dofs": list(sc.dofs),
+                     "granularity": sc.granularity, "force_model": sc.force_model,
+                     "approaches": list(sc.approaches), "springs": springs},
+        "reference_plan": {"n_steps": ref.n_steps, "n_moves": len(ref.moves),
+                           "sequence": list(ref.sequence), "step_length_m": ref.step_length_m,
+                           "lift_height_m": ref.lift_height_m, "distance_m": ref.distance_m,
+                           "heading_deg": math.degrees(ref.heading_rad)},
+        "thesis_peaks": THESIS_PEAKS, "timings_s": pred.timings,
+        "approaches": {n: approach_dict(a) for n, a in pred.approaches.items()},
+    }
+    return _clean(doc)
+
+
+def _atomic_write(path: Path, write: Any, mode: str = "w") -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def csv_rows(a: ApproachResult) -> list[dict[str, Any]]:
+    """Rows of ``<approach>.csv``."""
+    rows = []
+    for m in a.cost.moves:
+        p = _pose(m.base_pose)
+        t = _tolerances(m) or {}
+        row: dict[str, Any] = {
+            "index": m.index, "step": m.step, "kind": m.kind, "leg": m.leg or "",
+            "label": m.label, "max_ratio": m.max_ratio, "critical_joint": m.critical_joint,
+            "x_m": p["x"], "y_m": p["y"], "z_m": p["z"], "yaw_deg": p["yaw_deg"],
+            "ssm_m": m.ssm_m, "ssm_conservative_m": m.ssm_conservative_m, "nesm_m": m.nesm_m,
+            "mu_needed": m.mu_needed}
+        for k in ("delta_fz_n", "bump_mm", "delta_ft_n", "offset_mm", "slope_deg"):
+            row[f"min_{k}"] = t.get(f"min_{k}", "")
+        for i, f in enumerate(m.forces_world_n):
+            row[f"f{i + 1}z_n"] = f[2]
+        row["infeasible"] = m.infeasible
+        row["reason"] = m.reason
+        rows.append(row)
+    return rows
+
+
+def write_prediction(pred: Prediction, out_dir: str | Path) -> list[Path]:
+    """Write ``prediction.json`` and the CSVs into ``out_dir``; return the paths."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise OutputError(f"cannot create output directory {out}: {err.strerror}") from err
+    doc = prediction_dict(pred)
+    paths = [out / "prediction.json"]
+    _atomic_write(paths[0], lambda fh: json.dump(doc, fh, indent=1, allow_nan=False))
+    for name, a in pred.approaches.items():
+        rows = csv_rows(a)
+        path = out / f"{name}.csv"
+
+        def write(fh: Any, rows: list[dict[str, Any]] = rows) -> None:
+            w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+            w.writeheader()
+            for r in rows:
+                w.writerow({k: ("" if isinstance(v, float) and not math.isfinite(v) else v)
+                            for k, v in r.items()})
+
+        _atomic_write(path, write)
+        paths.append(path)
+    return paths

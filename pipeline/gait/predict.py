@@ -1,0 +1,258 @@
+"""Predicted torque cost of the reference and the five optimised gaits (thesis Fig. 6.18).
+
+In: a robot and a :class:`Scenario` (distance, heading, step length, payload, mu_s, springs,
+DOF subset, approaches, granularity, worker processes). Out: a :class:`Prediction` with, per
+approach, its plan, per-step optima and per-move costs (:mod:`pipeline.gait.evaluate`).
+
+Approaches (names used in files and on the command line):
+
+=====================  ===============================  ==================================
+name                   body poses                        contact forces
+=====================  ===============================  ==================================
+reference              reference gait (ch. 3)            zero-interaction (or springs)
+sway                   SQP per step on ZI cost (ch. 4)   zero-interaction (or springs)
+tangential_lp          reference                         LP, f_z pinned (§6.4.1)
+full_lp                reference                         LP, all components (§6.4.2)
+sway_tangential_lp     SQP per step on the LP optimum    LP, f_z pinned (§6.4.3)
+sway_full_lp           SQP per step on the LP optimum    LP, all components (§6.4.4)
+=====================  ===============================  ==================================
+
+Steps are independent optimisations, so they run in ``workers`` forked processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.gait.errors import OptimisationError
+from pipeline.gait.evaluate import PlanCost, evaluate_plan
+from pipeline.gait.reference import plan_reference_gait
+from pipeline.gait.skeleton import GaitPlan
+from pipeline.gait.stepproblem import StepProblem, check_dofs
+from pipeline.gait.sway import (
+    DEFAULT_DOFS,
+    Granularity,
+    StepOptimum,
+    optimise_step,
+    repair_sway_plan,
+    step_problems,
+)
+from pipeline.gait.swaylp import lp_at, optimise_step_lp
+from pipeline.robot.model import Robot
+from pipeline.statics.springs import Springs
+
+APPROACHES = ("reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
+              "sway_full_lp")
+SWAY_APPROACHES = {"sway": None, "sway_tangential_lp": "tangential", "sway_full_lp": "full"}
+FORCE_MODEL = {"reference": "zero_interaction", "sway": "zero_interaction",
+               "tangential_lp": "lp_tangential", "full_lp": "lp_full",
+               "sway_tangential_lp": "lp_tangential", "sway_full_lp": "lp_full"}
+DEMO_PAYLOAD_KG = 192.0
+"""Default payload at the chassis: the reference gait then peaks at 103.0 % (the thesis' 103 %),
+at step 4's drop waypoint (leg 1 swinging, knee pitch of leg 2), on our assumed geometry
+(81.5 % without payload, about +0.112 % per kg)."""
+THESIS_PEAKS = {"reference": 1.03, "sway": 0.80, "tangential_lp": 0.63, "full_lp": 0.49,
+                "sway_tangential_lp": 0.48, "sway_full_lp": 0.44}
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What to predict. ``force_model`` is the model of the reference and sway costs
+    (``"zero_interaction"``, the thesis' §4.3 choice, or ``"springs"``)."""
+
+    distance_m: float = 5.0
+    face: int = 1
+    heading_rad: float | None = None
+    step_length_m: float | None = None
+    payload_kg: float = DEMO_PAYLOAD_KG
+    mu_s: float = 1.0
+    springs: Springs | None = None
+    dofs: tuple[str, ...] = DEFAULT_DOFS
+    approaches: tuple[str, ...] = APPROACHES
+    granularity: Granularity = "lift"
+    force_model: str = "zero_interaction"
+    min_ssm_m: float = 0.05
+    workers: int = 2
+    with_tolerances: bool = True
+
+    def check(self) -> None:
+        """Raise OptimisationError for an unknown approach, DOF or force model."""
+        bad = [a for a in self.approaches if a not in APPROACHES]
+        if bad or not self.approaches:
+            raise OptimisationError(f"unknown or no approaches {bad}; choose from "
+                                    f"{', '.join(APPROACHES)}")
+        check_dofs(self.dofs)
+        if self.force_model not in ("zero_interaction", "springs"):
+            raise OptimisationError("force_model must be 'zero_interaction' or 'springs'")
+        if not np.isfinite(self.mu_s) or self.mu_s < 0:
+            raise OptimisationError(f"mu_s must be >= 0, got {self.mu_s}")
+
+
+@dataclass(frozen=True)
+class ApproachResult:
+    """One approach: its plan, per-step optima (sway approaches) and per-move costs."""
+
+    name: str
+    plan: GaitPlan
+    cost: PlanCost
+    optima: tuple[StepOptimum, ...]
+    wall_s: float
+    step_times_s: tuple[float, ...] = ()
+
+    @property
+    def peak(self) -> float:
+        """Peak max torque ratio over the moves."""
+        return self.cost.peak
+
+    @property
+    def mu_needed(self) -> float:
+        """Largest friction coefficient any loaded foot needs over the gait (eq. 6.7)."""
+        vals = [m.mu_needed for m in self.cost.moves if np.isfinite(m.mu_needed)]
+        return float(max(vals)) if vals else float("nan")
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """All approaches of one scenario plus timings (s)."""
+
+    scenario: Scenario
+    robot_name: str
+    reference: GaitPlan
+    approaches: dict[str, ApproachResult]
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+_WORK: dict[str, object] = {}
+
+
+def _solve_job(job: tuple[str, int]) -> list[StepOptimum]:
+    """Worker: optimise one step of one sway approach (data inherited through fork)."""
+    name, step = job
+    robot = _WORK["robot"]
+    ref = _WORK["ref"]
+    sc = _WORK["scenario"]
+    assert isinstance(robot, Robot) and isinstance(ref, GaitPlan) and isinstance(sc, Scenario)
+    probs = step_problems(robot, ref, step, sc.dofs, sc.granularity, sc.min_ssm_m)
+    names = ["lift"] if sc.granularity == "lift" else ["lift", "drop"]
+    variant = SWAY_APPROACHES[name]
+    out = []
+    for prob, wp in zip(probs, names, strict=True):
+        if variant is None:
+            out.append(optimise_step(prob, step, wp))
+        else:
+            # the zero-interaction optimum (cheap, smooth) seeds the piecewise-smooth LP cost
+            zi = optimise_step(prob, step, wp)
+            out.append(optimise_step_lp(prob, step, wp, variant=variant, mu_s=sc.mu_s,
+                                        x0=zi.offset[list(prob.dof_idx)]))
+    return out
+
+
+def _lp_recost(variant: str, mu_s: float) -> Callable[[StepProblem, np.ndarray], float]:
+    def recost(prob: StepProblem, theta: np.ndarray) -> float:
+        sol = lp_at(prob, prob.evaluate(theta), variant, mu_s)
+        return sol.t if sol.status == "optimal" else float("nan")
+
+    return recost
+
+
+def _finish_job(name: str) -> ApproachResult:
+    """Worker: assemble (sway approaches: repair) and evaluate one approach."""
+    robot, ref, sc = _WORK["robot"], _WORK["ref"], _WORK["scenario"]
+    optima = _WORK.get("optima", {})
+    assert isinstance(robot, Robot) and isinstance(ref, GaitPlan) and isinstance(sc, Scenario)
+    assert isinstance(optima, dict)
+    t0 = time.perf_counter()
+    opt: tuple[StepOptimum, ...] = tuple(optima.get(name, ()))
+    plan = ref
+    if name in SWAY_APPROACHES:
+        variant = SWAY_APPROACHES[name]
+        recost = None if variant is None else _lp_recost(variant, sc.mu_s)
+        plan, opt_list = repair_sway_plan(robot, ref, list(opt), sc.granularity, sc.dofs,
+                                          sc.min_ssm_m, kind=name, recost=recost)
+        opt = tuple(opt_list)
+    model = FORCE_MODEL[name]
+    if model == "zero_interaction":
+        model = sc.force_model
+    cost = evaluate_plan(robot, plan, model, mu_s=sc.mu_s, springs=sc.springs,
+                         with_tolerances=sc.with_tolerances)
+    return ApproachResult(name=name, plan=plan, cost=cost, optima=opt,
+                          wall_s=time.perf_counter() - t0 + sum(o.wall_s for o in opt),
+                          step_times_s=tuple(o.wall_s for o in opt))
+
+
+def _job(job: tuple[str, str, int]) -> list[StepOptimum] | ApproachResult:
+    """Worker dispatch: ("opt", approach, step) or ("finish", approach, 0)."""
+    kind, name, step = job
+    return _solve_job((name, step)) if kind == "opt" else _finish_job(name)
+
+
+def _run(jobs: list[tuple[str, str, int]], workers: int, stage: str,
+         progress: Callable[[str, int, int], None] | None) -> list[object]:
+    """Run ``jobs`` in ``workers`` forked processes (inline if 1), in order."""
+    out: list[object] = []
+    if workers > 1 and len(jobs) > 1:
+        ctx = multiprocessing.get_context("fork")
+        with ctx.Pool(min(workers, len(jobs))) as pool:
+            for res in pool.imap(_job, jobs, chunksize=1):
+                out.append(res)
+                if progress:
+                    progress(stage, len(out), len(jobs))
+    else:
+        for job in jobs:
+            out.append(_job(job))
+            if progress:
+                progress(stage, len(out), len(jobs))
+    return out
+
+
+def predict(robot: Robot, scenario: Scenario,
+            progress: Callable[[str, int, int], None] | None = None) -> Prediction:
+    """Run every approach of ``scenario`` (module docstring).
+
+    Stage "optimise": every step of every sway approach, plus the evaluation of the approaches
+    without optimisation, spread over the workers; stage "evaluate": the sway plans are
+    assembled (and repaired, :func:`~pipeline.gait.sway.repair_sway_plan`) and evaluated.
+    """
+    scenario.check()
+    t_all = time.perf_counter()
+    robot = robot.with_payload(scenario.payload_kg)
+    t0 = time.perf_counter()
+    ref = plan_reference_gait(robot, distance_m=scenario.distance_m, face=scenario.face,
+                              heading_rad=scenario.heading_rad,
+                              step_length_m=scenario.step_length_m)
+    timings = {"reference_plan_s": time.perf_counter() - t0}
+    sway_names = [a for a in scenario.approaches if a in SWAY_APPROACHES]
+    plain = [a for a in scenario.approaches if a not in SWAY_APPROACHES]
+    jobs = [("opt", a, s) for a in sway_names for s in range(1, ref.n_steps + 1)]
+    jobs += [("finish", a, 0) for a in plain]
+    optima: dict[str, list[StepOptimum]] = {a: [] for a in sway_names}
+    done: dict[str, ApproachResult] = {}
+    t0 = time.perf_counter()
+    _WORK.update(robot=robot, ref=ref, scenario=scenario)
+    try:
+        for job, res in zip(jobs, _run(jobs, scenario.workers, "optimise", progress),
+                            strict=True):
+            if isinstance(res, ApproachResult):
+                done[job[1]] = res
+            else:
+                assert isinstance(res, list)
+                optima[job[1]].extend(res)
+        timings["optimise_s"] = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        _WORK["optima"] = optima
+        finish = [("finish", a, 0) for a in sway_names]
+        for job, res in zip(finish, _run(finish, scenario.workers, "evaluate", progress),
+                            strict=True):
+            assert isinstance(res, ApproachResult)
+            done[job[1]] = res
+        timings["evaluate_s"] = time.perf_counter() - t0
+    finally:
+        _WORK.clear()
+    timings["total_s"] = time.perf_counter() - t_all
+    return Prediction(scenario=scenario, robot_name=robot.name, reference=ref,
+                      approaches={a: done[a] for a in scenario.approaches}, timings=timings)

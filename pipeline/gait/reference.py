@@ -1,0 +1,263 @@
+"""The reference gait: a statically-stable, discontinuous crab gait (thesis §3.5, §4.5.3).
+
+In: a :class:`~pipeline.robot.model.Robot`, a start pose (default: the standard driving pose),
+a heading (face k or any angle in the start body frame {R}), a distance (m), a step length (m),
+a lift height (m) and a sequence (default: the reverse wave of :mod:`pipeline.gait.formula`).
+Out: a :class:`~pipeline.gait.skeleton.GaitPlan` of kind ``"reference"``: per step ``lift``,
+``swing``, ``plant`` then a body ``shift``, each move from its start to its goal
+:class:`~pipeline.gait.skeleton.Waypoint` (body pose, footfalls, lift heights, IK joint angles).
+
+Body schedule. The body keeps its start height and attitude (a crab gait) and translates along
+the heading only during shifts, one after every step. In steady state every shift has length
+sigma = lambda / n (eq. 3.11; lambda = ``step_length_m`` is the stride: how far each foot moves
+in a step and the body in a cycle). In the first cycle the shifts ramp up linearly,
+sigma_k = sigma (k + 1) / n for k = 0..n-1: with equal shifts from the start the last leg of
+the first cycle would lift from 5 sigma behind its nominal footfall, beyond ATHLETE's reach
+(about 0.62 m at the driving height), which is why the thesis' first cycles differ (§4.5.3).
+The last shift is shortened so the body advances exactly ``distance_m``.
+
+Footfalls. A foot placed at step k lands at its nominal footfall plus the mean body displacement
+over its coming support phase (the body positions b_k .. b_{k+n}, from its plant to its next lift,
+capped at the final one): every foot is centred under the body while it supports it, so the gait
+becomes periodic with steps of exactly lambda and feet between -lambda/2 and +lambda/2 of nominal.
+The nominal footfall is the start contact point relative to the start body position; the feet
+of the front and rear legs are moved ``stance_outset_m`` (default 0.20 m) away from the line of
+motion through the body centre (legs in between by the cosine of their angle to the heading, so
+the lateral legs keep their footfall). Why: on the driving pose's 1.60 m circle the corner feet
+are 0.80 m off the centre line, only 0.19 m outside their hip-yaw axes, and the hip-yaw limits
+(-100..220 deg) then leave legs 3 and 6 just 0.45 m of reach forward (leg 3) or back (leg 6),
+less than lambda/2 = 0.48 m; a stance under the hips (0.61 m) is worse: a foot passing under
+its hip-yaw axis flips the hip yaw by 180 deg (a singular, unreachable band). With the corner
+feet 1.00 m off the centre line every corner leg reaches at least -0.55..+0.55 m along the
+heading at ground and lift height. The first step of every leg moves its foot onto that
+stance.
+
+Default step length, 0.9524 m: the thesis walks 5 m out face 1 in 34 steps (5 cycles + 4 steps,
+§4.5.3) with a shift after each step; with the first-cycle ramp the body advances
+sigma (3.5 + 28) = 31.5 sigma = 5 m, so sigma = 0.1587 m and lambda = 6 sigma = 0.9524 m.
+
+Waypoints of a step (Fig. 4.11): q_I initial, q_L lift (the stepping foot ``lift_height_m``
+above its old footfall), q_D drop (the same height above the new footfall), q_G goal. Every
+move is sampled at ``CHECK_FRACTIONS`` along the simulator's interpolation
+(:func:`~pipeline.gait.skeleton.sample_move`) and checked for IK reachability, joint limits and
+static stability (SSM > ``min_ssm_m`` of the loaded feet, eq. §3.3.1); a failure raises
+:class:`~pipeline.gait.errors.GaitPlanningError` naming the move.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from pipeline.errors import UnreachableError
+from pipeline.gait.errors import GaitPlanningError
+from pipeline.gait.formula import GaitKind, face_heading_rad, step_sequence
+from pipeline.gait.skeleton import GaitPlan, Move, MoveKind, Waypoint, sample_move
+from pipeline.gait.stability import static_stability_margin
+from pipeline.robot.ik import solve_ik
+from pipeline.robot.kinematics import leg_kinematics
+from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose, hip_azimuths_rad
+
+DEFAULT_DISTANCE_M = 5.0
+DEFAULT_N_STEPS_THESIS = 34
+DEFAULT_STEP_LENGTH_M = 6.0 * DEFAULT_DISTANCE_M / 31.5
+"""0.9524 m: 5 m in 34 steps with the first-cycle ramp (module docstring)."""
+DEFAULT_LIFT_HEIGHT_M = 0.15
+"""Tire clearance at the lift and drop waypoints (assumed; the thesis gives none)."""
+DEFAULT_STANCE_OUTSET_M = 0.20
+CHECK_FRACTIONS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
+MIN_SSM_M = 0.0
+MAX_STEPS = 10_000
+
+
+@dataclass(frozen=True)
+class MoveCheck:
+    """Checks of one move over its samples: min SSM (m) of the loaded feet, max joint-limit
+    violation (rad, 0 = within limits)."""
+
+    index: int
+    min_ssm_m: float
+    limit_violation_rad: float
+
+
+def shift_schedule(distance_m: float, step_length_m: float, n_legs: int,
+                   n_steps: int | None = None) -> np.ndarray:
+    """Body shift lengths (n_steps,) m after each step (see the module docstring)."""
+    if not np.isfinite(distance_m) or distance_m <= 0:
+        raise GaitPlanningError(f"distance must be > 0 m, got {distance_m!r}; a gait needs "
+                                "somewhere to go")
+    if not np.isfinite(step_length_m) or step_length_m <= 0:
+        raise GaitPlanningError(f"step length must be > 0 m, got {step_length_m!r}")
+    sigma = step_length_m / n_legs
+    shifts: list[float] = []
+    total = 0.0
+    k = 0
+    while total < distance_m - 1e-12:
+        s = sigma * min(1.0, (k + 1) / n_legs)
+        s = min(s, distance_m - total)
+        shifts.append(s)
+        total += s
+        k += 1
+        if k > MAX_STEPS:
+            raise GaitPlanningError(
+                f"{distance_m} m with step length {step_length_m} m needs over {MAX_STEPS} steps"
+            )
+    if n_steps is not None and n_steps != len(shifts):
+        raise GaitPlanningError(
+            f"{distance_m} m with step length {step_length_m:.4f} m takes {len(shifts)} steps, "
+            f"not {n_steps}; give only one of n_steps and step_length_m"
+        )
+    return np.array(shifts)
+
+
+def step_length_for(distance_m: float, n_steps: int, n_legs: int) -> float:
+    """The stride lambda (m) for which ``shift_schedule`` covers ``distance_m`` in ``n_steps``."""
+    if n_steps < 1:
+        raise GaitPlanningError(f"n_steps must be >= 1, got {n_steps}")
+    ramp = np.minimum(1.0, (np.arange(n_steps) + 1) / n_legs).sum()
+    return float(distance_m / ramp * n_legs)
+
+
+def _yaw_rotation(base_pose: np.ndarray) -> np.ndarray:
+    return Rotation.from_quat(base_pose[3:]).as_matrix()
+
+
+def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M, face: int = 1,
+                        heading_rad: float | None = None, step_length_m: float | None = None,
+                        lift_height_m: float = DEFAULT_LIFT_HEIGHT_M,
+                        sequence: tuple[int, ...] | None = None, n_steps: int | None = None,
+                        kind: GaitKind = "reverse_wave",
+                        start: tuple[np.ndarray, np.ndarray] | None = None,
+                        stance_outset_m: float = DEFAULT_STANCE_OUTSET_M,
+                        min_ssm_m: float = MIN_SSM_M) -> GaitPlan:
+    """Plan the reference gait (module docstring); raises GaitPlanningError on bad input.
+
+    ``heading_rad`` (in the start body frame, overrides ``face``); ``step_length_m`` defaults to
+    0.9524 m, or to the stride that covers ``distance_m`` in ``n_steps`` if only that is given;
+    ``start`` = (base_pose (7,), q (J,)) with every foot on the ground (default driving pose).
+    """
+    n_legs = robot.n_legs
+    heading = face_heading_rad(face, n_legs) if heading_rad is None else float(heading_rad)
+    if step_length_m is None:
+        step_length_m = (DEFAULT_STEP_LENGTH_M if n_steps is None
+                         else step_length_for(distance_m, n_steps, n_legs))
+    if not np.isfinite(lift_height_m) or lift_height_m <= 0:
+        raise GaitPlanningError(f"lift height must be > 0 m, got {lift_height_m!r}")
+    shifts = shift_schedule(distance_m, step_length_m, n_legs, n_steps)
+    seq = step_sequence(hip_azimuths_rad(robot), heading, kind) if sequence is None else tuple(
+        int(s) for s in sequence)
+    if sorted(seq) != list(range(1, n_legs + 1)):
+        raise GaitPlanningError(f"sequence {list(seq)} must name every leg 1..{n_legs} once")
+    base0, q0 = driving_pose(robot) if start is None else (np.asarray(start[0], float),
+                                                           np.asarray(start[1], float))
+    kin0 = leg_kinematics(robot, base0, q0[None], jacobians=False, gravity=False)
+    contacts0 = kin0.contact_world_m[0]
+    rot0 = _yaw_rotation(base0)
+    direction = rot0 @ np.array([np.cos(heading), np.sin(heading), 0.0])
+    direction[2] = 0.0
+    direction /= np.linalg.norm(direction)
+
+    if not -0.5 <= stance_outset_m <= 0.5:
+        raise GaitPlanningError(f"stance_outset_m must lie in [-0.5, 0.5] m, got "
+                                f"{stance_outset_m}")
+    lateral = np.array([-direction[1], direction[0], 0.0])
+    rel0 = contacts0 - base0[:3]
+    side = np.sign(np.round(rel0 @ lateral, 9))
+    along = np.abs(rel0 @ direction) / np.maximum(np.linalg.norm(rel0[:, :2], axis=1), 1e-9)
+    weight = along / max(float(along.max()), 1e-9)  # 1 for the front/rear legs, 0 sideways
+    nominal = contacts0 + stance_outset_m * (weight * side)[:, None] * lateral
+    n = len(shifts)
+    body_disp = np.concatenate([[0.0], np.cumsum(shifts)])  # (n+1,) along the heading
+    bases = np.tile(base0, (n + 1, 1))
+    bases[:, :3] += body_disp[:, None] * direction
+    # footfalls: current footfall of every leg before each step
+    foot = contacts0.copy()
+    wp_base, wp_contacts, wp_lift, meta = [], [], [], []
+    for k in range(n):
+        leg = seq[k % n_legs]
+        li = leg - 1
+        future = body_disp[np.minimum(np.arange(k, k + n_legs + 1), n)]
+        target = nominal[li] + future.mean() * direction
+        lifted = np.zeros(n_legs)
+        lifted[li] = lift_height_m
+        up = np.array([0.0, 0.0, lift_height_m])
+        c_i = foot.copy()
+        c_l = foot.copy()
+        c_l[li] = foot[li] + up
+        c_d = foot.copy()
+        c_d[li] = target + up
+        foot = foot.copy()
+        foot[li] = target
+        c_g = foot.copy()
+        zero = np.zeros(n_legs)
+        wp_base += [bases[k], bases[k], bases[k], bases[k], bases[k + 1]]
+        wp_contacts += [c_i, c_l, c_d, c_g, c_g]
+        wp_lift += [zero, lifted, lifted, zero, zero]
+        meta.append(leg)
+    q_all = _ik(robot, np.array(wp_base), np.array(wp_contacts), q0)
+    moves: list[Move] = []
+    kinds: tuple[MoveKind, ...] = ("lift", "swing", "plant", "shift")
+    for k in range(n):
+        w = [Waypoint(base_pose=wp_base[5 * k + j], q_rad=q_all[5 * k + j],
+                      contacts_world_m=wp_contacts[5 * k + j], lift_m=wp_lift[5 * k + j])
+             for j in range(5)]
+        if k > 0:
+            w[0] = moves[-1].goal  # the previous shift's goal is this step's start
+        for j, kind_j in enumerate(kinds):
+            moves.append(Move(index=len(moves), step=k + 1, kind=kind_j,
+                              leg=None if kind_j == "shift" else meta[k], start=w[j],
+                              goal=w[j + 1]))
+    plan = GaitPlan(kind="reference", robot_name=robot.name, payload_kg=robot.payload_kg,
+                    sequence=seq, step_length_m=float(step_length_m),
+                    lift_height_m=float(lift_height_m), moves=tuple(moves),
+                    distance_m=float(distance_m), heading_rad=heading)
+    for chk in check_plan(robot, plan, q_ref=q0):
+        if not chk.min_ssm_m > min_ssm_m:
+            mv = plan.moves[chk.index]
+            raise GaitPlanningError(
+                f"move {mv.index} ({mv.label}, step {mv.step}) is not statically stable: "
+                f"SSM {chk.min_ssm_m:.3f} m <= {min_ssm_m} m; shorten the step length"
+            )
+    return plan
+
+
+def _ik(robot: Robot, bases: np.ndarray, contacts: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
+    try:
+        return solve_ik(robot, bases, contacts, q_ref)
+    except UnreachableError as err:
+        raise GaitPlanningError(f"reference gait: {err}; shorten the step length or distance"
+                                ) from err
+
+
+def check_plan(robot: Robot, plan: GaitPlan, q_ref: np.ndarray | None = None,
+               fractions: np.ndarray = CHECK_FRACTIONS) -> list[MoveCheck]:
+    """Sample every move of ``plan`` (the simulator's interpolation), solve the IK, and return
+    its min SSM and joint-limit violation. Unreachable samples raise GaitPlanningError."""
+    q0 = plan.moves[0].start.q_rad if q_ref is None else q_ref
+    bases, contacts, lifts = [], [], []
+    for mv in plan.moves:
+        b, c, h = sample_move(mv, fractions)
+        bases.append(b)
+        contacts.append(c)
+        lifts.append(h)
+    base_a = np.concatenate(bases)
+    cont_a = np.concatenate(contacts)
+    lift_a = np.concatenate(lifts)
+    try:
+        q = solve_ik(robot, base_a, cont_a, q0)
+    except UnreachableError as err:
+        raise GaitPlanningError(f"plan {plan.kind}: a move is not executable: {err}") from err
+    kin = leg_kinematics(robot, base_a, q, jacobians=False, gravity=False)
+    viol = np.maximum(robot.q_min_rad - q, q - robot.q_max_rad).max(axis=1).clip(min=0.0)
+    k = len(fractions)
+    out = []
+    for i in range(len(plan.moves)):
+        rows = range(i * k, (i + 1) * k)
+        ssm = min(static_stability_margin(kin.contact_world_m[r], lift_a[r] <= 0,
+                                          kin.com_world_m[r]) for r in rows)
+        out.append(MoveCheck(index=i, min_ssm_m=ssm,
+                             limit_violation_rad=float(viol[list(rows)].max())))
+    return out

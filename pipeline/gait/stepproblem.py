@@ -1,0 +1,212 @@
+"""One step's body-offset problem: torque ratios, reachability and stability as functions of the
+body offset, with exact first derivatives (thesis §4.3-4.4, eqs. 4.5-4.11).
+
+In: the robot, the reference body pose of a step (7,), the footfalls before it (L, 3) m {W}, the
+stepping leg (1-based), its target footfall (3,), the lift height (m), the optimised DOF subset
+(names from ``DOF_NAMES``), the waypoint at which the stepping leg is held (``"lift"`` or
+``"drop"``), the reachability waypoints of the stepping leg, and reference joint angles whose IK
+branches are followed. Out: :meth:`StepProblem.evaluate` -> :class:`StepEval` at an offset
+theta (D,) in the DOF subset's units (m, rad).
+
+Body offset (eq. 4.9 with the world-fixed footfalls): p = p_ref + (dx, dy, dz),
+R = Rz(dpsi) Ry(dtheta) Rx(dphi) R_ref. Footfalls never change; the stepping leg's tire is
+``lift_height_m`` above its old (lift) or new (drop) footfall. Loaded legs: all but the stepping
+leg. Everything is differentiated along the body twists of the DOFs: d q from the implicit IK
+(:mod:`pipeline.gait.legik`), the frame rates (:mod:`pipeline.gait.chain`), the zero-interaction
+force rates (:mod:`pipeline.gait.zistatics`) and
+    d tau = d tau_grav - dJ^T f - J^T df     (tau = tau_grav - J^T f, eq. 2.19).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from pipeline.gait.chain import (
+    ChainFrames,
+    chain_frames,
+    chain_rates,
+    contact_jacobian,
+    contact_jacobian_rates,
+    gravity_torque_rates,
+    gravity_torques,
+    robot_com,
+    robot_com_rate,
+)
+from pipeline.gait.errors import OptimisationError
+from pipeline.gait.legik import Branch, ankle_targets, branch_ik, find_branch, ik_rates, reach_rates
+from pipeline.gait.stability import convex_hull_ccw
+from pipeline.gait.zistatics import zero_interaction
+from pipeline.robot.model import Robot
+
+DOF_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
+LIMIT_MARGIN_RAD = 1e-4
+"""Joint limits are imposed this far inside Table 2.1's range, so an optimum on a limit still
+passes :func:`pipeline.robot.ik.leg_ik`'s 1e-9 rad check."""
+REACH_MARGIN = 0.02
+"""Reachability: c2 <= 1 - REACH_MARGIN (keeps the knee off full stretch, where dq/dpose
+blows up)."""
+
+
+def check_dofs(dofs: tuple[str, ...] | list[str]) -> tuple[int, ...]:
+    """Indices into ``DOF_NAMES``; raises OptimisationError for an empty or unknown subset."""
+    names = tuple(dofs)
+    if not names:
+        raise OptimisationError("the DOF subset is empty; choose some of x y z roll pitch yaw")
+    bad = [d for d in names if d not in DOF_NAMES]
+    if bad:
+        raise OptimisationError(f"unknown DOF {bad}; choose from {' '.join(DOF_NAMES)}")
+    if len(set(names)) != len(names):
+        raise OptimisationError(f"DOF subset {list(names)} repeats a name")
+    return tuple(DOF_NAMES.index(d) for d in names)
+
+
+def offset_pose(ref_pose: np.ndarray, theta_full: np.ndarray) -> np.ndarray:
+    """Body pose (7,) at the full offset (6,) = dx dy dz droll dpitch dyaw about ``ref_pose``."""
+    rot = Rotation.from_euler("ZYX", [theta_full[5], theta_full[4], theta_full[3]])
+    quat = (rot * Rotation.from_quat(ref_pose[3:])).as_quat()
+    return np.concatenate([ref_pose[:3] + theta_full[:3], quat])
+
+
+def twist_basis(theta_full: np.ndarray, dof_idx: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """(v (D, 3), omega (D, 3)) of the body per unit rate of each chosen offset component."""
+    rz = Rotation.from_euler("Z", theta_full[5]).as_matrix()
+    ry = Rotation.from_euler("Y", theta_full[4]).as_matrix()
+    axes = {3: rz @ ry @ np.array([1.0, 0, 0]), 4: rz @ np.array([0, 1.0, 0]),
+            5: np.array([0, 0, 1.0])}
+    v = np.zeros((len(dof_idx), 3))
+    w = np.zeros((len(dof_idx), 3))
+    for d, i in enumerate(dof_idx):
+        if i < 3:
+            v[d, i] = 1.0
+        else:
+            w[d] = axes[i]
+    return v, w
+
+
+@dataclass(frozen=True)
+class StepEval:
+    """Values at one offset and their derivatives d/dtheta (trailing axis D).
+
+    ratio (R,), d_ratio (R, D): signed tau/tau_max of the loaded legs' joints;
+    limits (Q,), d_limits (Q, D): q - q_min and q_max - q of every instance (>= 0 feasible);
+    reach (K,), d_reach (K, D): 1 - margin - c2 (>= 0 feasible);
+    ssm (E,), d_ssm (E, D): CoM distance to each support edge minus the required margin;
+    forces (C, 3) N; tau (C, 6) N m of the loaded legs; q (K, 6); pose (7,);
+    frames: the chain frames (for the LP); com (3,), d_com (D, 3).
+    """
+
+    ratio: np.ndarray
+    d_ratio: np.ndarray
+    limits: np.ndarray
+    d_limits: np.ndarray
+    reach: np.ndarray
+    d_reach: np.ndarray
+    ssm: np.ndarray
+    d_ssm: np.ndarray
+    forces: np.ndarray
+    tau: np.ndarray
+    q: np.ndarray
+    pose: np.ndarray
+    frames: ChainFrames
+    com: np.ndarray
+    d_com: np.ndarray
+    d_tau_grav: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    d_jac: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    tau_grav: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    jac: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    d_contact: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    d_forces: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+
+
+class StepProblem:
+    """The offset problem of one step (module docstring). ``extra`` lists the other waypoints of
+    the stepping leg that must stay reachable, as contact targets (E, 3) with reference joint
+    angles ``q_extra`` (E, 6)."""
+
+    def __init__(self, robot: Robot, ref_pose: np.ndarray, config_targets: np.ndarray,
+                 q_config: np.ndarray, leg: int, dofs: tuple[str, ...],
+                 extra_targets: np.ndarray, q_extra: np.ndarray, min_ssm_m: float = 0.05,
+                 forces_model: str = "zero_interaction") -> None:
+        self.robot = robot
+        self.ref_pose = np.asarray(ref_pose, float)
+        self.dof_idx = check_dofs(dofs)
+        self.dofs = tuple(dofs)
+        self.leg = int(leg)
+        n_legs = robot.n_legs
+        self.targets = np.concatenate([np.asarray(config_targets, float).reshape(n_legs, 3),
+                                       np.asarray(extra_targets, float).reshape(-1, 3)])
+        self.leg_index = np.concatenate([np.arange(n_legs),
+                                         np.full(len(self.targets) - n_legs, self.leg - 1)])
+        self.q_ref = np.concatenate([np.asarray(q_config, float).reshape(n_legs, 6),
+                                     np.asarray(q_extra, float).reshape(-1, 6)])
+        self.branch: Branch = find_branch(robot, self.ref_pose, self.targets, self.leg_index,
+                                          self.q_ref)
+        self.ankles = ankle_targets(robot, self.targets, self.leg_index)
+        self.loaded = np.array([i != self.leg - 1 for i in range(n_legs)])
+        pts = self.targets[:n_legs][self.loaded]
+        hull = convex_hull_ccw(pts[:, :2])
+        a = pts[hull, :2]
+        e = np.roll(a, -1, axis=0) - a
+        self.edge_a = a
+        self.edge_n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+        self.min_ssm_m = float(min_ssm_m)
+        self.forces_model = forces_model
+        joints = np.arange(robot.n_joints).reshape(n_legs, -1)
+        self.loaded_joints = joints[self.loaded].ravel()
+        self.tau_max = robot.tau_max_nm[self.loaded_joints].reshape(-1, 6)
+        self.q_lo = robot.q_min_rad.reshape(n_legs, -1)[self.leg_index]
+        self.q_hi = robot.q_max_rad.reshape(n_legs, -1)[self.leg_index]
+
+    @property
+    def n_dof(self) -> int:
+        """D, the number of optimised offset components."""
+        return len(self.dof_idx)
+
+    def full_offset(self, theta: np.ndarray) -> np.ndarray:
+        """(6,) offset with zeros outside the DOF subset."""
+        full = np.zeros(6)
+        full[list(self.dof_idx)] = theta
+        return full
+
+    def evaluate(self, theta: np.ndarray) -> StepEval:
+        """Values and derivatives at offset ``theta`` (D,)."""
+        robot = self.robot
+        full = self.full_offset(np.asarray(theta, float))
+        pose = offset_pose(self.ref_pose, full)
+        q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref, self.branch)
+        fr = chain_frames(robot, pose, q, self.leg_index)
+        v, w = twist_basis(full, self.dof_idx)
+        qdot = ik_rates(fr, v, w, c2)
+        rt = chain_rates(fr, v, w, qdot)
+        legs = np.arange(robot.n_legs)
+        com = robot_com(robot, fr, legs)
+        d_com = robot_com_rate(robot, fr, rt, v, w, legs)
+        ld = legs[self.loaded]
+        f, df = zero_interaction(fr.contact[ld], com, robot.weight_n,
+                                 rt.d_contact[:, ld], d_com)
+        assert df is not None
+        tg = gravity_torques(robot, fr)[ld]
+        d_tg = gravity_torque_rates(robot, fr, rt)[:, ld]
+        jac = contact_jacobian(fr)[ld]
+        d_jac = contact_jacobian_rates(fr, rt)[:, ld]
+        tau = tg - np.einsum("cij,ci->cj", jac, f)
+        d_tau = (d_tg - np.einsum("dcij,ci->dcj", d_jac, f)
+                 - np.einsum("cij,dci->dcj", jac, df))
+        ratio = (tau / self.tau_max).ravel()
+        d_ratio = (d_tau / self.tau_max[None]).reshape(len(v), -1).T
+        dq = qdot.reshape(len(v), -1).T
+        limits = np.concatenate([(q - self.q_lo).ravel(),
+                                 (self.q_hi - q).ravel()]) - LIMIT_MARGIN_RAD
+        d_limits = np.concatenate([dq, -dq])
+        reach = 1.0 - REACH_MARGIN - c2
+        d_reach = -reach_rates(robot, fr, rt.d_origins, self.ankles).T
+        ssm = np.einsum("ei,ei->e", com[None, :2] - self.edge_a, self.edge_n) - self.min_ssm_m
+        d_ssm = self.edge_n @ d_com[:, :2].T
+        return StepEval(ratio=ratio, d_ratio=d_ratio, limits=limits, d_limits=d_limits,
+                        reach=reach, d_reach=d_reach, ssm=ssm, d_ssm=d_ssm, forces=f,
+                        tau=tau, q=q, pose=pose, frames=fr, com=com, d_com=d_com,
+                        d_tau_grav=d_tg, d_jac=d_jac, tau_grav=tg, jac=jac,
+                        d_contact=rt.d_contact[:, ld], d_forces=df)

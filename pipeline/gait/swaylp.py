@@ -1,0 +1,144 @@
+"""Sway + LP: the body offset of each step chosen to minimise the LP optimum (thesis §6.3.3,
+§6.4.3-6.4.4).
+
+In: a :class:`~pipeline.gait.stepproblem.StepProblem` (its reachability, joint-limit and SSM
+constraints), the LP variant (``"tangential"``: normal forces pinned to the zero-interaction
+solution at the offset pose; ``"full"``) and mu_s. Out: a
+:class:`~pipeline.gait.sway.StepOptimum` whose cost is the LP optimum t*(offset).
+
+Gradient (envelope theorem): with the LP's primal x* and duals y (d objective / d b for
+A_ub x <= b_ub, A_eq x = b_eq and the bounds), for every offset component
+    dt*/dtheta = sum_j (y2_j - y1_j) dtau_j/dtheta|_f / tau_max,j         (torque rows)
+               - y_eq,moment . sum_i (dr_i/dtheta x f_i)                  (moment balance)
+               + (y_lo + y_hi)_{f_z,i} df_z,i/dtheta                      (pinned f_z)
+where y1, y2 are the duals of the "+" and "-" torque rows and dtau|_f = dtau_g - dJ^T f at fixed
+forces, all from :meth:`StepProblem.evaluate`. The LP optimum is piecewise smooth in the offset,
+so SLSQP is run on it directly (not in epigraph form) from the better of the reference pose and
+the zero-interaction sway optimum, with the best-feasible-point rule of
+:func:`pipeline.gait.sway.optimise_step` (restarts optional, default none: each LP-cost
+evaluation costs an LP solve).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pipeline.gait.chain import cross3
+from pipeline.gait.lp import LPSolution, LPWorkspace, force_lp
+from pipeline.gait.stepproblem import StepEval, StepProblem
+from pipeline.gait.sway import (
+    StepOptimum,
+    _bounds,
+    _Cache,
+    _finish,
+    _stalled,
+    feasibility,
+)
+
+FEAS_TOL = 1e-6
+
+
+def lp_at(prob: StepProblem, e: StepEval, variant: str, mu_s: float,
+          workspace: LPWorkspace | None = None) -> LPSolution:
+    """The LP of the step configuration ``e`` (loaded legs only)."""
+    fz = e.forces[:, 2] if variant == "tangential" else None
+    contacts = e.frames.contact[:prob.robot.n_legs][prob.loaded]
+    return force_lp(e.tau_grav, e.jac, prob.tau_max, contacts, e.com, prob.robot.weight_n,
+                    mu_s, variant, fz, workspace=workspace)
+
+
+def lp_gradient(prob: StepProblem, e: StepEval, sol: LPSolution, variant: str) -> np.ndarray:
+    """(D,) d objective / d offset by the envelope theorem (module docstring)."""
+    c_count, n = e.tau_grav.shape
+    rows = c_count * n
+    y1, y2 = sol.y_ub[:rows], sol.y_ub[rows:2 * rows]
+    f = sol.forces
+    d_tau_f = e.d_tau_grav - np.einsum("dcij,ci->dcj", e.d_jac, f)  # (D, C, n)
+    grad = np.einsum("j,dj->d", (y2 - y1), (d_tau_f / prob.tau_max[None]).reshape(len(d_tau_f), -1))
+    d_r = e.d_contact - e.d_com[:, None, :]
+    moment = cross3(d_r, f[None]).sum(axis=1)  # (D, 3)
+    grad -= moment @ sol.y_eq[3:]
+    if variant == "tangential":
+        zc = 1 + 3 * np.arange(c_count) + 2
+        grad += e.d_forces[:, :, 2] @ (sol.y_lo[zc] + sol.y_hi[zc])
+    return grad
+
+
+class _LPCost:
+    """Memoised LP cost t* (the LP's max torque ratio) at a StepEval."""
+
+    def __init__(self, prob: StepProblem, variant: str, mu_s: float) -> None:
+        self.prob, self.variant, self.mu_s = prob, variant, mu_s
+        self.workspace = LPWorkspace()
+        self.key: int | None = None
+        self.sol: LPSolution | None = None
+
+    def solution(self, e: StepEval) -> LPSolution:
+        if self.key != id(e):
+            self.key, self.sol = id(e), lp_at(self.prob, e, self.variant, self.mu_s,
+                                            self.workspace)
+        assert self.sol is not None
+        return self.sol
+
+    def __call__(self, e: StepEval) -> float:
+        sol = self.solution(e)
+        return sol.t if sol.status == "optimal" else float("inf")
+
+
+def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: str = "full",
+                     mu_s: float = 1.0, gradient: str = "analytic", maxiter: int = 20,
+                     ftol: float = 1e-6, restarts: int = 0,
+                     x0: np.ndarray | None = None) -> StepOptimum:
+    """Minimise the LP optimum over the body offset of one step (module docstring).
+
+    ``x0`` (D,) is an extra starting point (e.g. the zero-interaction sway optimum): SLSQP
+    starts from it if its LP optimum beats the reference pose's, else from the reference."""
+    t0 = time.perf_counter()
+    lp_cost = _LPCost(prob, variant, mu_s)
+    cache = _Cache(prob, lp_cost)
+    d = prob.n_dof
+    ref = cache.get(np.zeros(d))
+    cost_ref = lp_cost(ref)
+
+    def fun(x: np.ndarray) -> float:
+        sol = lp_cost.solution(cache.get(x))
+        return sol.objective if sol.status == "optimal" else 1e3
+
+    def jac(x: np.ndarray) -> np.ndarray:
+        e = cache.get(x)
+        sol = lp_cost.solution(e)
+        return lp_gradient(prob, e, sol, variant) if sol.status == "optimal" else np.zeros(d)
+
+    def cons(x: np.ndarray) -> np.ndarray:
+        e = cache.get(x)
+        return np.concatenate([e.limits, e.reach, e.ssm])
+
+    def cons_jac(x: np.ndarray) -> np.ndarray:
+        e = cache.get(x)
+        return np.vstack([e.d_limits, e.d_reach, e.d_ssm])
+
+    constraint: dict[str, object] = {"type": "ineq", "fun": cons}
+    if gradient == "analytic":
+        constraint["jac"] = cons_jac
+    start = np.zeros(d)
+    if x0 is not None and np.any(x0 != 0):
+        e0 = cache.get(np.asarray(x0, float))
+        if feasibility(e0) >= -FEAS_TOL and lp_cost(e0) < cost_ref:
+            start = np.asarray(x0, float)
+    nit, success, message, scale = 0, False, "", 1.0
+    for _ in range(restarts + 1):
+        res = minimize(fun, start, jac=jac if gradient == "analytic" else None,
+                       method="SLSQP", bounds=_bounds(prob, scale), constraints=[constraint],
+                       options={"maxiter": maxiter, "ftol": ftol})
+        nit += int(res.nit)
+        message = str(res.message)
+        feasible = feasibility(cache.get(res.x)) >= -FEAS_TOL
+        success = bool(res.success) and feasible
+        if success or not _stalled(cache, cost_ref):
+            break  # converged, or improved (the LP optimum is only piecewise smooth)
+        scale *= 0.5
+    return _finish(prob, step, waypoint, cache, cost_ref, success, message, nit, t0)
+

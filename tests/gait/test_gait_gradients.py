@@ -1,0 +1,118 @@
+"""Analytic derivatives of the sway problem against finite differences and the foundation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.gait import GaitPlan, plan_reference_gait
+from pipeline.gait.chain import (
+    chain_frames,
+    contact_jacobian,
+    gravity_torques,
+    robot_com,
+)
+from pipeline.gait.lp import LPWorkspace
+from pipeline.gait.stepproblem import DOF_NAMES, StepProblem
+from pipeline.gait.sway import step_problems
+from pipeline.gait.swaylp import lp_at, lp_gradient
+from pipeline.gait.zistatics import zero_interaction
+from pipeline.robot.kinematics import leg_kinematics
+from pipeline.robot.model import Robot
+from pipeline.statics.pose import pose_statics
+from pipeline.statics.pseudoinverse import zero_interaction_forces
+
+THETA = np.array([0.05, -0.03, 0.02, 0.01, -0.02, 0.03])
+
+
+@pytest.fixture(scope="module")
+def short_plan(athlete: Robot) -> GaitPlan:
+    return plan_reference_gait(athlete, distance_m=1.5)
+
+
+@pytest.fixture(scope="module")
+def problem(athlete: Robot, short_plan: GaitPlan) -> StepProblem:
+    return step_problems(athlete, short_plan, 3, DOF_NAMES, "lift", 0.05)[0]
+
+
+def _fd(fun, theta: np.ndarray, h: float = 1e-6) -> np.ndarray:
+    cols = []
+    for d in range(len(theta)):
+        tp, tm = theta.copy(), theta.copy()
+        tp[d] += h
+        tm[d] -= h
+        cols.append((fun(tp) - fun(tm)) / (2 * h))
+    return np.stack(cols, axis=-1)
+
+
+def test_chain_frames_match_foundation_kinematics(athlete: Robot) -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(3):
+        q = rng.uniform(athlete.q_min_rad, athlete.q_max_rad)
+        pose = np.concatenate([rng.normal(size=3), rng.normal(size=4)])
+        pose[3:] /= np.linalg.norm(pose[3:])
+        kin = leg_kinematics(athlete, pose, q[None])
+        fr = chain_frames(athlete, pose, q.reshape(6, 6), np.arange(6))
+        assert np.allclose(fr.contact, kin.contact_world_m[0], atol=1e-12)
+        assert np.allclose(contact_jacobian(fr), kin.jacobian[0], atol=1e-12)
+        assert np.allclose(gravity_torques(athlete, fr), kin.gravity_torque_nm[0], atol=1e-9)
+        assert np.allclose(robot_com(athlete, fr, np.arange(6)), kin.com_world_m[0], atol=1e-12)
+
+
+def test_reference_evaluation_matches_pose_statics(athlete: Robot, short_plan: GaitPlan,
+                                                   problem: StepProblem) -> None:
+    e = problem.evaluate(np.zeros(6))
+    lift = next(m for m in short_plan.moves if m.step == 3 and m.kind == "lift")
+    st = pose_statics(athlete, lift.goal.base_pose, lift.goal.q_rad, loaded=lift.goal.lift_m <= 0)
+    assert np.allclose(e.q[:6].ravel(), lift.goal.q_rad, atol=1e-12)
+    assert np.allclose(e.tau.ravel(), st.tau_nm[0][problem.loaded_joints], atol=1e-9)
+    assert float(np.abs(e.ratio).max()) == pytest.approx(float(st.max_ratio[0]), abs=1e-12)
+
+
+@pytest.mark.parametrize("name", ["ratio", "limits", "reach", "ssm"])
+def test_step_problem_gradients_match_finite_differences(problem: StepProblem, name: str
+                                                         ) -> None:
+    e = problem.evaluate(THETA)
+    analytic = getattr(e, f"d_{name}")
+    numeric = _fd(lambda t: getattr(problem.evaluate(t), name), THETA)
+    scale = np.abs(numeric).max()
+    assert np.abs(analytic - numeric).max() / scale < 1e-5
+
+
+def test_zero_interaction_and_its_rate(athlete: Robot) -> None:
+    rng = np.random.default_rng(1)
+    pts = np.array([[1.6 * np.cos(a), 1.6 * np.sin(a), 0.0]
+                    for a in np.radians([30, 90, 150, 210, 330])])
+    com = np.array([0.1, -0.05, 1.8])
+    f, _ = zero_interaction(pts, com, 8000.0)
+    ref = zero_interaction_forces(pts[None], com[None], 8000.0, np.ones((1, 5), bool))[0]
+    assert np.allclose(f, ref, atol=1e-9)
+    dc = rng.normal(size=(3, 3))
+    _, df = zero_interaction(pts, com, 8000.0, None, dc)
+    h = 1e-6
+    for d in range(3):
+        fp, _ = zero_interaction(pts, com + h * dc[d], 8000.0)
+        fm, _ = zero_interaction(pts, com - h * dc[d], 8000.0)
+        assert np.allclose(df[d], (fp - fm) / (2 * h), atol=1e-4)
+
+
+@pytest.mark.parametrize("variant", ["tangential", "full"])
+def test_lp_envelope_gradient_matches_finite_differences(problem: StepProblem, variant: str
+                                                         ) -> None:
+    ws = LPWorkspace()
+    e = problem.evaluate(THETA)
+    sol = lp_at(problem, e, variant, 1.0, ws)
+    grad = lp_gradient(problem, e, sol, variant)
+    numeric = _fd(lambda t: np.array(lp_at(problem, problem.evaluate(t), variant, 1.0).objective),
+                  THETA)
+    assert np.abs(grad - numeric).max() / np.abs(numeric).max() < 1e-5
+
+
+def test_unreachable_trial_points_give_bounded_gradients(problem: StepProblem) -> None:
+    """A trial offset that stretches a knee past full reach (clipped IK) must not hand SLSQP
+    a singular, astronomically large gradient (it used to: 5e15 for a stretched knee)."""
+    far = np.array([0.45, -0.45, 0.0, 0.0, 0.0, 0.3])
+    e = problem.evaluate(far)
+    assert e.reach.min() < 0  # some waypoint is out of reach here
+    for g in (e.d_ratio, e.d_limits, e.d_reach, e.d_ssm):
+        assert np.all(np.isfinite(g)) and np.abs(g).max() < 1e3
