@@ -202,6 +202,17 @@ def _increment(rotvec: np.ndarray) -> np.ndarray:
     return rotation_matrices_about(axis, ang)
 
 
+def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a @ b for stacks of 3x3 matrices (N, 3, 3), written out (batched matmul of tiny
+    matrices is an order of magnitude slower)."""
+    out = np.empty_like(a)
+    for i in range(3):
+        for k in range(3):
+            out[:, i, k] = (a[:, i, 0] * b[:, 0, k] + a[:, i, 1] * b[:, 1, k]
+                            + a[:, i, 2] * b[:, 2, k])
+    return out
+
+
 def _rotation_angle(rot: np.ndarray) -> np.ndarray:
     """Rotation angles (N,) rad of rotation matrices (N, 3, 3)."""
     return np.arccos(np.clip((np.einsum("nii->n", rot) - 1.0) / 2.0, -1.0, 1.0))
@@ -240,7 +251,7 @@ def _solve_chunk(p: np.ndarray, c: np.ndarray, lift: np.ndarray, w: np.ndarray,
         # the residual's 2-norm grows; then halve that row's step up to 12 times
         base = np.linalg.norm(res[act], axis=1)
         d_new = d[act] + du[:, :3]
-        rot_new = _increment(du[:, 3:]) @ rot[act]
+        rot_new = _compose(_increment(du[:, 3:]), rot[act])
         _, res_new, jac_new, _, touch_new, _ = _state(d_new, rot_new, rho0[:, act], lift[act],
                                                       springs, w[act])
         assert jac_new is not None
@@ -252,7 +263,7 @@ def _solve_chunk(p: np.ndarray, c: np.ndarray, lift: np.ndarray, w: np.ndarray,
                 alpha *= 0.5
                 sub = act[rows]
                 d_try = d[sub] + alpha[:, None] * du[rows, :3]
-                rot_try = _increment(alpha[:, None] * du[rows, 3:]) @ rot[sub]
+                rot_try = _compose(_increment(alpha[:, None] * du[rows, 3:]), rot[sub])
                 _, res_try, _, _, _, _ = _state(d_try, rot_try, rho0[:, sub], lift[sub], springs,
                                                 w[sub], want_jac=False)
                 d_new[rows], rot_new[rows] = d_try, rot_try
