@@ -1,8 +1,9 @@
 """``swaylab ingest LOG -o OUT``: a field log -> aligned telemetry (Parquet, CSV or NPZ).
 
 In: command-line arguments. Out: the telemetry file(s), a short summary on stdout, a progress
-bar counted in messages on stderr. All work is done by :func:`pipeline.ingest.ingest` and
-:func:`pipeline.ingest.export.write_telemetry`.
+bar counted in messages on stderr. Parquet and CSV are streamed window by window in bounded
+memory (:func:`pipeline.ingest.stream.ingest_to_file`); NPZ cannot be appended, so it is built
+in memory (:func:`pipeline.ingest.ingest` + :func:`pipeline.ingest.export.write_telemetry`).
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ from pipeline.cli.progress import Progress
 from pipeline.errors import UsageError
 from pipeline.ingest import TopicMapping, ingest
 from pipeline.ingest.export import EXTENSIONS, write_telemetry
+from pipeline.ingest.stream import stream_to_file
 
 EXAMPLES = """examples:
   swaylab ingest walk.mcap -o walk.parquet
@@ -68,6 +70,9 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--overwrite", action="store_true", help="replace an existing output")
     parser.add_argument("--joint-names", metavar="A,B,...",
                         help="robot joint order (default: the 36 ATHLETE joints)")
+    parser.add_argument("--window-s", metavar="S", type=float, default=30.0,
+                        help="recorder seconds per streamed window for Parquet/CSV (default "
+                             "30; memory grows with it; NPZ is built in memory)")
     parser.add_argument("--no-fast", action="store_true",
                         help="decode every message with rosbags (slow; for cross-checks)")
     add_mapping_arguments(parser)
@@ -84,13 +89,26 @@ def run(args: argparse.Namespace) -> int:
     names = None
     if args.joint_names:
         names = [n.strip() for n in args.joint_names.split(",") if n.strip()]
+    if not args.window_s > 0:
+        raise UsageError(f"--window-s {args.window_s:g}: must be > 0 s")
     bar = Progress(0, f"ingest {args.log.name}")
     with bar:
-        tel = ingest(args.log, mapping, joint_names=names,
-                     progress=lambda done, total: bar.set(done, total), fast=not args.no_fast)
-    written = write_telemetry(tel, args.output, overwrite=args.overwrite)
-    meta = tel.metadata
-    print(f"{meta.source}: {meta.format}, {len(tel)} samples x {len(tel.joint_names)} joints, "
+        def progress(done: int, total: int) -> None:
+            bar.set(done, total)
+
+        if args.output.suffix.lower() == ".npz":  # NPZ cannot be appended: built in memory
+            tel = ingest(args.log, mapping, joint_names=names, progress=progress,
+                         fast=not args.no_fast)
+        else:
+            res = stream_to_file(args.log, args.output, mapping, joint_names=names,
+                                 window_s=args.window_s, progress=progress,
+                                 overwrite=args.overwrite, fast=not args.no_fast)
+    if args.output.suffix.lower() == ".npz":
+        written = write_telemetry(tel, args.output, overwrite=args.overwrite)
+        meta, samples = tel.metadata, len(tel)
+    else:
+        meta, samples, written = res.metadata, res.rows, res.files
+    print(f"{meta.source}: {meta.format}, {samples} samples x {len(meta.joint_names)} joints, "
           f"{meta.duration_s:.2f} s")
     for line in meta.warnings:
         print(f"  warning: {line}")

@@ -8,11 +8,13 @@ mcap storage), and a topic mapping (DESIGN.md defaults, TOML file, flags). Out:
 Modules: ``formats`` (detection), ``mapping``, ``readers`` (MCAP, rosbags), ``decode``
 (general deserialiser), ``fastpath`` (vectorised JointState/Imu), ``collect`` (batch loop),
 ``align`` (stamps, repair, resampling), ``telemetry`` (containers), ``export`` (files),
-``errors``.
+``stream`` + ``windows`` (bounded-memory export to Parquet/CSV, window by window), ``errors``.
 """
 
 from pipeline.ingest.api import ingest
 from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.stream import ingest_to_file
 from pipeline.ingest.telemetry import IngestMetadata, RangeSeries, Telemetry
 
-__all__ = ["IngestMetadata", "RangeSeries", "Telemetry", "TopicMapping", "ingest"]
+__all__ = ["IngestMetadata", "RangeSeries", "Telemetry", "TopicMapping", "ingest",
+           "ingest_to_file"]

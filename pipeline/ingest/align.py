@@ -52,6 +52,68 @@ class StampReport:
     dup_dst: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
 
 
+def repair_jumps(stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64], median_lag_ns: int
+                 ) -> tuple[NDArray[np.int64], int]:
+    """Header stamps (n,) ns with jumped ones replaced by log time − ``median_lag_ns``.
+
+    A stamp jumped when its lag (log − stamp) differs from the median lag by > 1 s.
+    Returns (a repaired copy, number of jumps).
+    """
+    stamps = stamp_ns.copy()
+    jumped = np.abs(log_ns - stamps - median_lag_ns) > JUMP_THRESHOLD_NS
+    stamps[jumped] = log_ns[jumped] - median_lag_ns
+    return stamps, int(jumped.sum())
+
+
+def median_lag(stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64]) -> int:
+    """Integer median of log − stamp, ns (the upper median: exact, no float overflow)."""
+    lag = log_ns - stamp_ns
+    n = lag.size
+    return int(np.partition(lag, n // 2)[n // 2])
+
+
+def count_out_of_order(stamps: NDArray[np.int64], running_max: int | None = None) -> int:
+    """Stamps (arrival order) below the maximum of all earlier ones (and of ``running_max``,
+    the maximum of stamps that arrived before this array)."""
+    if stamps.size == 0:
+        return 0
+    if running_max is not None:
+        running = np.maximum.accumulate(np.concatenate([[running_max], stamps]))
+        return int((stamps < running[:-1]).sum())
+    running = np.maximum.accumulate(stamps)
+    return int((stamps[1:] < running[:-1]).sum())
+
+
+def sort_unique(stamps: NDArray[np.int64]
+                ) -> tuple[NDArray[np.intp], NDArray[np.int64], NDArray[np.intp],
+                           NDArray[np.intp]]:
+    """Stable sort and de-duplication of (n,) stamps given in arrival order.
+
+    Returns (idx, unique, dup_src, dup_dst): idx (m,) positions of the kept (first-arrived)
+    samples in time order, unique (m,) their strictly increasing stamps, dup_src (d,)
+    positions of the dropped equal-stamp samples, dup_dst (d,) output rows they duplicate.
+    """
+    order = np.argsort(stamps, kind="stable")
+    ordered = stamps[order]
+    keep = np.ones(stamps.size, dtype=bool)
+    keep[1:] = ordered[1:] != ordered[:-1]
+    dup_src = order[~keep].astype(np.intp)
+    dup_dst = (np.cumsum(keep) - 1)[~keep].astype(np.intp)
+    return order[keep].astype(np.intp), ordered[keep], dup_src, dup_dst
+
+
+def stamp_stats(stamps: NDArray[np.int64]) -> tuple[float, list[tuple[float, float]]]:
+    """(rate_hz, gaps) of strictly increasing stamps (m,) ns: 1 / median period (NaN with
+    fewer than two samples) and the steps longer than 3 median periods as (start, end) s."""
+    if stamps.size < 2:
+        return float("nan"), []
+    dt = np.diff(stamps)
+    period = float(np.median(dt))
+    rate = 1e9 / period if period > 0 else float("nan")
+    big = np.flatnonzero(dt > GAP_FACTOR * period)
+    return rate, [(stamps[i] * 1e-9, stamps[i + 1] * 1e-9) for i in big.tolist()]
+
+
 def clean_stamps(stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64]
                  ) -> tuple[NDArray[np.intp], NDArray[np.int64], StampReport]:
     """Repair, sort and de-duplicate one topic's stamps.
@@ -64,36 +126,17 @@ def clean_stamps(stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64]
         order; stamps (m,) strictly increasing repaired stamps, ns.
     """
     rep = StampReport()
-    n = stamp_ns.size
-    if n == 0:
+    if stamp_ns.size == 0:
         return np.zeros(0, np.intp), np.zeros(0, np.int64), rep
     arrival = np.argsort(log_ns, kind="stable")
-    stamps = stamp_ns[arrival].copy()
-    lag = log_ns[arrival] - stamps
-    med = int(np.partition(lag, n // 2)[n // 2])  # integer median: exact, no float overflow
-    jumped = np.abs(lag - med) > JUMP_THRESHOLD_NS
-    rep.clock_jumps = int(jumped.sum())
-    stamps[jumped] = log_ns[arrival][jumped] - med
-    if n > 1:
-        running = np.maximum.accumulate(stamps)
-        rep.out_of_order = int((stamps[1:] < running[:-1]).sum())
-    order = np.argsort(stamps, kind="stable")
-    stamps = stamps[order]
-    keep = np.ones(n, dtype=bool)
-    keep[1:] = stamps[1:] != stamps[:-1]
-    rep.duplicates = int((~keep).sum())
-    sorted_all = arrival[order]
-    idx = sorted_all[keep]
-    rep.dup_src = sorted_all[~keep].astype(np.intp)
-    rep.dup_dst = (np.cumsum(keep) - 1)[~keep].astype(np.intp)
-    stamps = stamps[keep]
-    if stamps.size > 1:
-        dt = np.diff(stamps)
-        period = float(np.median(dt))
-        rep.rate_hz = 1e9 / period if period > 0 else float("nan")
-        big = np.flatnonzero(dt > GAP_FACTOR * period)
-        rep.gaps = [(stamps[i] * 1e-9, stamps[i + 1] * 1e-9) for i in big.tolist()]
-    return idx.astype(np.intp), stamps, rep
+    stamps, rep.clock_jumps = repair_jumps(stamp_ns[arrival], log_ns[arrival],
+                                           median_lag(stamp_ns, log_ns))
+    rep.out_of_order = count_out_of_order(stamps)
+    idx, stamps, dup_src, dup_dst = sort_unique(stamps)
+    rep.duplicates = int(dup_src.size)
+    rep.dup_src, rep.dup_dst = arrival[dup_src].astype(np.intp), dup_dst
+    rep.rate_hz, rep.gaps = stamp_stats(stamps)
+    return arrival[idx].astype(np.intp), stamps, rep
 
 
 def merge_duplicates(out: NDArray[np.float64], src: NDArray[np.float64],
@@ -145,9 +188,14 @@ class ImuOnJointClock:
 
 
 def resample_imu(t_joint_ns: NDArray[np.int64], imu_ns: NDArray[np.int64],
-                 values: NDArray[np.float64]) -> ImuOnJointClock:
+                 values: NDArray[np.float64], *, t0_ns: int | None = None,
+                 tol_s: float | None = None) -> ImuOnJointClock:
     """Resample IMU samples (strictly increasing ``imu_ns`` (M,), ``values`` (M, 10) with
-    columns qx qy qz qw wx wy wz ax ay az) onto joint stamps ``t_joint_ns`` (N,)."""
+    columns qx qy qz qw wx wy wz ax ay az) onto joint stamps ``t_joint_ns`` (N,).
+
+    ``t0_ns``: time origin of the float computation (default the first joint stamp; pass the
+    log's first one to resample a slice identically). ``tol_s``: hold distance beyond the IMU
+    span, s (default half the median IMU period of ``imu_ns``)."""
     n = t_joint_ns.size
     nan3, nan4 = np.full((n, 3), np.nan), np.full((n, 4), np.nan)
     with np.errstate(over="ignore", invalid="ignore"):  # garbage values: dropped below
@@ -157,10 +205,11 @@ def resample_imu(t_joint_ns: NDArray[np.int64], imu_ns: NDArray[np.int64],
     imu_ns, values, norm = imu_ns[valid], values[valid], norm[valid]
     if imu_ns.size < 2 or n == 0:
         return ImuOnJointClock(nan4, nan3, nan3.copy(), n, dropped)
-    t0 = int(t_joint_ns[0])
+    t0 = int(t_joint_ns[0]) if t0_ns is None else int(t0_ns)
     ti = (imu_ns - t0) * 1e-9
     tj = (t_joint_ns - t0) * 1e-9
-    tol = 0.5 * float(np.median(np.diff(ti)))  # within half a period of the ends: hold
+    # within half a period of the ends: hold
+    tol = 0.5 * float(np.median(np.diff(ti))) if tol_s is None else float(tol_s)
     inside = (tj >= ti[0] - tol) & (tj <= ti[-1] + tol)
     tq = np.clip(tj[inside], ti[0], ti[-1])
     quat = nan4.copy()

@@ -75,9 +75,7 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
     except IngestError:
         raise
     except READ_ERRORS as err:  # damage the readers did not anticipate: still one clear line
-        raise UnreadableLogError(
-            f"{p}: the {log.fmt} log could not be read ({brief(err)}); it is "
-            "damaged in a way that cannot be salvaged: see `swaylab inspect`", path=p) from err
+        raise unreadable(p, log.fmt, err) from err
     meta = IngestMetadata(source=str(p), format=source.fmt, topics=mapping.topics(),
                           joint_names=names, fast_decoded=data.fast, dropped=dict(data.dropped))
     meta.lost = list(source.report.lost)
@@ -86,6 +84,32 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
     tel = _assemble(p, mapping, names, data, meta, warnings)
     meta.warnings = warnings
     return tel
+
+
+def unreadable(p: Path, fmt: str, err: BaseException) -> UnreadableLogError:
+    """The one-line error for damage the readers did not anticipate (one of READ_ERRORS)."""
+    return UnreadableLogError(
+        f"{p}: the {fmt} log could not be read ({brief(err)}); it is "
+        "damaged in a way that cannot be salvaged: see `swaylab inspect`", path=p)
+
+
+def degrees_error(p: Path, js_topic: str, deg: list[tuple[str, float]]) -> PositionUnitsError:
+    """The error for joints whose |q| (``deg``: (name, max |q|) pairs) exceeds one turn."""
+    listed = ", ".join(f"{n} (|q| up to {v:.1f})" for n, v in deg[:4])
+    return PositionUnitsError(
+        f"{p}: topic {js_topic}: joint positions look like degrees, not radians: {listed}"
+        f"{'...' if len(deg) > 4 else ''}; convert the log to radians (JointState "
+        "positions are rad)", path=p, topic=js_topic)
+
+
+def missing_joint_error(p: Path, js_topic: str, never: list[str], absent: bool
+                        ) -> MissingJointError:
+    """The error for joints without any finite position (``absent``: never named at all)."""
+    what = "is never in" if absent else "has no finite position in"
+    return MissingJointError(
+        f"{p}: joint {never[0]} {what} topic {js_topic} ({len(never)} joint(s): "
+        f"{', '.join(never[:6])}{'...' if len(never) > 6 else ''}); pass the log's joint "
+        "names with --joint-names or fix the mapping", path=p, topic=js_topic)
 
 
 def _stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, count: int,
@@ -138,11 +162,7 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
     never = [n for j, n in enumerate(names) if not np.isfinite(q[:, j]).any()]
     if never:
         absent = [n for n in never if jb.missing[names.index(n)] == jb.stamp_ns.size]
-        what = "is never in" if absent else "has no finite position in"
-        raise MissingJointError(
-            f"{p}: joint {never[0]} {what} topic {js_topic} ({len(never)} joint(s): "
-            f"{', '.join(never[:6])}{'...' if len(never) > 6 else ''}); pass the log's joint "
-            "names with --joint-names or fix the mapping", path=p, topic=js_topic)
+        raise missing_joint_error(p, js_topic, never, bool(absent))
     if jb.extra_names:
         warnings.append(f"{p}: {js_topic}: ignored {len(jb.extra_names)} names that are not "
                         f"robot joints: {', '.join(sorted(jb.extra_names)[:6])}")
@@ -163,11 +183,7 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
     peak = np.maximum(q.max(axis=0), -q.min(axis=0))  # |q| max without an (N, J) temporary
     deg = [(n, float(peak[j])) for j, n in enumerate(names) if peak[j] > DEGREES_LIMIT_RAD]
     if deg:
-        listed = ", ".join(f"{n} (|q| up to {v:.1f})" for n, v in deg[:4])
-        raise PositionUnitsError(
-            f"{p}: topic {js_topic}: joint positions look like degrees, not radians: {listed}"
-            f"{'...' if len(deg) > 4 else ''}; convert the log to radians (JointState "
-            "positions are rad)", path=p, topic=js_topic)
+        raise degrees_error(p, js_topic, deg)
     for arr, what in ((qd, "velocity"), (eff, "effort")):
         if not np.isfinite(arr).any():
             warnings.append(f"{p}: {js_topic}: no {what} values in the log; {what} is NaN")

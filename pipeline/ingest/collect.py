@@ -19,7 +19,7 @@ from pipeline.ingest.decode import GeneralDecoder, build_typestore, stamp_ns
 from pipeline.ingest.errors import MissingTopicError, TopicTypeError
 from pipeline.ingest.fastpath import ImuBatch, JointBatch, JointStateDecoder, decode_imu
 from pipeline.ingest.mapping import TopicMapping
-from pipeline.ingest.readers.base import LogSource, ProgressFn, TopicInfo
+from pipeline.ingest.readers.base import LogSource, ProgressFn, RawBatch, TopicInfo
 
 
 @dataclass
@@ -155,54 +155,94 @@ def _decode_ranges(logs: NDArray[np.int64], payloads: list[bytes], dec: GeneralD
     return bad
 
 
+class BatchDecoder:
+    """Decoders for the mapped topics of an opened log, one :class:`RawBatch` at a time.
+
+    Set up from the log's topics (the joint-state topic must exist; a missing IMU topic is
+    a warning). :meth:`decode` returns a joint or IMU part; Range messages are accumulated in
+    ``ranges`` (role -> :class:`RangeRaw`) and undecodable ones counted in ``dropped``.
+    """
+
+    def __init__(self, source: LogSource, infos: dict[str, TopicInfo], mapping: TopicMapping,
+                 joint_names: tuple[str, ...], path: Path, warnings: list[str],
+                 *, fast: bool = True) -> None:
+        self.roles = mapping.topics()
+        self.path = path
+        self.infos = infos
+        self.fast = fast
+        self.js_info = require_joint_topic(path, infos, self.roles["joint_states"],
+                                           source.report.warnings)
+        self.decoders: dict[str, tuple[str, GeneralDecoder]] = {}
+        for role, topic in self.roles.items():
+            if topic not in infos:
+                if role == "imu":
+                    warnings.append(f"{path}: no IMU topic {topic}; attitude, gyro and accel "
+                                    "are NaN")
+                continue
+            info = infos[topic]
+            store = build_typestore(info, mapping.msg_files, path, warnings)
+            self.decoders[topic] = (role, GeneralDecoder(store, info.msgtype, info.encoding))
+        js = self.js_info
+        self.jdec = JointStateDecoder(js.encoding, joint_names, self.decoders[js.topic][1],
+                                      fast=fast and js.msgtype == "sensor_msgs/msg/JointState")
+        self.ranges: dict[str, RangeRaw] = {}
+        self.dropped: dict[str, int] = {}
+        self.joint_rows = 0
+
+    def topics(self) -> set[str]:
+        """The topics to read."""
+        return set(self.decoders)
+
+    def decode(self, batch: RawBatch) -> tuple[str, JointBatch | ImuBatch | None]:
+        """(role, part) for a joint-state or IMU batch; (role, None) for Range batches."""
+        role, dec = self.decoders[batch.topic]
+        if role == "joint_states":
+            part = self.jdec.decode(batch.log_time_ns, batch.payloads)
+            if self.joint_rows == 0 and part.stamp_ns.size == 0 and part.malformed:
+                js = self.js_info
+                raise TopicTypeError(
+                    f"{self.path}: topic {js.topic} ({js.msgtype}) does not decode as "
+                    "sensor_msgs/JointState (needs header, name, position, velocity, effort); "
+                    "map the right topic with --joint-states", path=self.path, topic=js.topic)
+            self.joint_rows += part.stamp_ns.size
+            return role, part
+        if role == "imu":
+            fast_imu = self.fast and self.infos[batch.topic].msgtype == "sensor_msgs/msg/Imu"
+            return role, decode_imu(batch.log_time_ns, batch.payloads, dec.encoding, dec,
+                                    fast=fast_imu)
+        raw = self.ranges.setdefault(role, RangeRaw(np.zeros(0, np.int64),
+                                                    np.zeros(0, np.int64), [], np.zeros(0)))
+        bad = _decode_ranges(batch.log_time_ns, batch.payloads, dec, raw)
+        if bad:
+            self.dropped[batch.topic] = self.dropped.get(batch.topic, 0) + bad
+        return role, None
+
+
+def joint_capacity(path: Path, info: TopicInfo) -> int:
+    """Rows to preallocate: the log's own count, capped (a damaged count must not allocate
+    EiB) by the storage size / 8 and :data:`MAX_PREALLOC`."""
+    size_cap = sum(f.stat().st_size for f in _storage_files(path)) // 8 + 1024
+    return min(info.count or 0, size_cap, MAX_PREALLOC)
+
+
 def collect(source: LogSource, infos: dict[str, TopicInfo], mapping: TopicMapping,
             joint_names: tuple[str, ...], path: Path, warnings: list[str],
             progress: ProgressFn | None = None, *, fast: bool = True) -> Collected:
     """Decode every mapped topic present in the log (the joint-state topic must be)."""
-    roles = mapping.topics()
-    js_info = require_joint_topic(path, infos, roles["joint_states"], source.report.warnings)
-    decoders: dict[str, tuple[str, GeneralDecoder]] = {}
-    for role, topic in roles.items():
-        if topic not in infos:
-            if role == "imu":
-                warnings.append(f"{path}: no IMU topic {topic}; attitude, gyro and accel are NaN")
-            continue
-        info = infos[topic]
-        store = build_typestore(info, mapping.msg_files, path, warnings)
-        decoders[topic] = (role, GeneralDecoder(store, info.msgtype, info.encoding))
-    js_topic = js_info.topic
-    jdec = JointStateDecoder(js_info.encoding, joint_names, decoders[js_topic][1],
-                             fast=fast and js_info.msgtype == "sensor_msgs/msg/JointState")
-    # the log's own count sizes the arrays, capped (a damaged count must not allocate EiB)
-    size_cap = sum(f.stat().st_size for f in _storage_files(path)) // 8 + 1024
-    joints = _JointRows(min(js_info.count or 0, size_cap, MAX_PREALLOC), len(joint_names))
+    dec = BatchDecoder(source, infos, mapping, joint_names, path, warnings, fast=fast)
+    joints = _JointRows(joint_capacity(path, dec.js_info), len(joint_names))
     imus: list[ImuBatch] = []
-    ranges: dict[str, RangeRaw] = {}
-    dropped: dict[str, int] = {}
-    for batch in source.batches(set(decoders), progress):
-        role, dec = decoders[batch.topic]
-        if role == "joint_states":
-            part = jdec.decode(batch.log_time_ns, batch.payloads)
-            if joints.n == 0 and part.stamp_ns.size == 0 and part.malformed:
-                raise TopicTypeError(
-                    f"{path}: topic {js_topic} ({js_info.msgtype}) does not decode as "
-                    "sensor_msgs/JointState (needs header, name, position, velocity, effort); "
-                    "map the right topic with --joint-states", path=path, topic=js_topic)
+    for batch in source.batches(dec.topics(), progress):
+        _role, part = dec.decode(batch)
+        if isinstance(part, JointBatch):
             joints.append(part)
-        elif role == "imu":
-            fast_imu = fast and infos[batch.topic].msgtype == "sensor_msgs/msg/Imu"
-            imus.append(decode_imu(batch.log_time_ns, batch.payloads, dec.encoding, dec,
-                                   fast=fast_imu))
-        else:
-            raw = ranges.setdefault(role, RangeRaw(np.zeros(0, np.int64), np.zeros(0, np.int64),
-                                                   [], np.zeros(0)))
-            bad = _decode_ranges(batch.log_time_ns, batch.payloads, dec, raw)
-            if bad:
-                dropped[batch.topic] = dropped.get(batch.topic, 0) + bad
+        elif part is not None:
+            imus.append(part)
     jb = joints.result()
     del joints
+    dropped = dict(dec.dropped)
     if jb.malformed:
-        dropped[js_topic] = jb.malformed
+        dropped[dec.js_info.topic] = jb.malformed
     imu = None
     if imus:
         imu = ImuBatch(np.concatenate([b.stamp_ns for b in imus]),
@@ -210,5 +250,5 @@ def collect(source: LogSource, infos: dict[str, TopicInfo], mapping: TopicMappin
                        np.concatenate([b.values for b in imus]),
                        sum(b.fast for b in imus), sum(b.malformed for b in imus))
         if imu.malformed:
-            dropped[roles["imu"]] = imu.malformed
-    return Collected(jb, imu, ranges, dropped, jb.fast + (imu.fast if imu else 0))
+            dropped[dec.roles["imu"]] = imu.malformed
+    return Collected(jb, imu, dec.ranges, dropped, jb.fast + (imu.fast if imu else 0))

@@ -28,13 +28,18 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from pipeline.ingest.errors import ExportError, brief
-from pipeline.ingest.telemetry import Telemetry
+from pipeline.ingest.telemetry import RangeSeries, Telemetry
 
 EXTENSIONS = (".parquet", ".csv", ".npz")
 
 
 def telemetry_frame(tel: Telemetry) -> pd.DataFrame:
     """The per-sample table described in the module docstring."""
+    return pd.DataFrame(telemetry_columns(tel))
+
+
+def telemetry_columns(tel: Telemetry) -> dict[str, Any]:
+    """Column name -> (N,) array of the per-sample table (views into ``tel``)."""
     cols: dict[str, Any] = {"t": tel.t, "stamp_ns": tel.stamp_ns}
     for prefix, arr in (("q", tel.q), ("qd", tel.qd), ("effort", tel.effort)):
         for j, name in enumerate(tel.joint_names):
@@ -44,20 +49,27 @@ def telemetry_frame(tel: Telemetry) -> pd.DataFrame:
     for k, axis in enumerate("xyz"):
         cols[f"gyro.{axis}"] = tel.gyro[:, k]
         cols[f"accel.{axis}"] = tel.accel[:, k]
-    return pd.DataFrame(cols)
+    return cols
 
 
 def ranges_dict(tel: Telemetry) -> dict[str, Any]:
     """Range series as JSON-ready lists: {"corner_heights": {k: {frame_id, t, range_m}}, ...}."""
+    return series_dict(tel.corner_heights, tel.tire_compressions)
+
+
+def series_dict(corners: dict[int, RangeSeries], tires: dict[int, RangeSeries]
+                ) -> dict[str, Any]:
+    """:func:`ranges_dict` from the two Range-series dicts."""
     return {
         kind: {str(k): {"frame_id": s.frame_id, "t": s.t.tolist(), "range_m": s.range_m.tolist()}
                for k, s in series.items()}
-        for kind, series in (("corner_heights", tel.corner_heights),
-                             ("tire_compressions", tel.tire_compressions))
+        for kind, series in (("corner_heights", corners), ("tire_compressions", tires))
     }
 
 
-def _atomic(path: Path, overwrite: bool, write: Callable[[Path], None]) -> None:
+def atomic_write(path: Path, overwrite: bool, write: Callable[[Path], None]) -> None:
+    """Run ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``;
+    on any failure the temporary file is removed and ``path`` is untouched."""
     if path.exists() and not overwrite:
         raise ExportError(f"{path} exists; pass --overwrite or choose another output",
                           path=path)
@@ -102,19 +114,13 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False)
         table = table.replace_schema_metadata({
             **(table.schema.metadata or {}),
             b"swaylab.metadata": meta_json.encode(), b"swaylab.ranges": ranges_json.encode()})
-        _atomic(path, overwrite, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+        atomic_write(path, overwrite, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
         return [path]
     if ext == ".csv":
-        side = path.with_name(path.name + ".meta.json")
         frame = telemetry_frame(tel)
-        _atomic(path, overwrite, lambda tmp: frame.to_csv(tmp, index=False, float_format="%.17g"))
-        body = json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json)},
-                          indent=1, sort_keys=True)
-        def write_side(tmp: Path) -> None:
-            tmp.write_text(body, encoding="utf-8")
-
-        _atomic(side, True, write_side)
-        return [path, side]
+        atomic_write(path, overwrite,
+                     lambda tmp: frame.to_csv(tmp, index=False, float_format="%.17g"))
+        return [path, write_csv_sidecar(path, meta_json, ranges_json)]
     arrays: dict[str, np.ndarray] = {
         "t": tel.t, "stamp_ns": tel.stamp_ns, "joint_names": np.array(tel.joint_names),
         "q": tel.q, "qd": tel.qd, "effort": tel.effort, "imu_quat_xyzw": tel.imu_quat_xyzw,
@@ -128,5 +134,83 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False)
         with tmp.open("wb") as f:
             np.savez_compressed(f, allow_pickle=False, **arrays)
 
-    _atomic(path, overwrite, write_npz)
+    atomic_write(path, overwrite, write_npz)
     return [path]
+
+
+class ChunkWriter:
+    """Appends :class:`Telemetry` chunks to one Parquet or CSV file.
+
+    Parquet: one row group per chunk, or per run of consecutive chunks of at least
+    ``min_rows`` rows (the writer keeps ~2 KB of footer metadata per column and row group in
+    memory until it closes, so the caller bounds the number of row groups).
+    ``close(meta_json, ranges_json)`` finishes the file: Parquet gets the two footer keys of
+    :func:`write_telemetry`; for CSV they go to the sidecar (see :func:`write_csv_sidecar`).
+    ``abort()`` closes the handles without finishing (the caller removes the file).
+    """
+
+    def __init__(self, path: Path, ext: str, min_rows: int = 0) -> None:
+        self.path, self.ext, self.min_rows = path, ext, min_rows
+        self.parquet: pq.ParquetWriter | None = None
+        self.schema: pa.Schema | None = None
+        self.csv = path.open("w", encoding="utf-8", newline="") if ext == ".csv" else None
+        self.rows = 0
+        self.pending: list[pa.Table] = []
+
+    def __call__(self, tel: Telemetry) -> None:
+        if self.csv is not None:
+            telemetry_frame(tel).to_csv(self.csv, index=False, header=self.rows == 0,
+                                        float_format="%.17g")
+        else:
+            if self.schema is None:  # the first chunk fixes the schema (pandas metadata too)
+                table = pa.Table.from_pandas(telemetry_frame(tel), preserve_index=False)
+            else:
+                table = pa.Table.from_pydict(telemetry_columns(tel), schema=self.schema)
+            if self.parquet is None:
+                self.schema = table.schema
+                # without the Arrow schema blob the footer keys (added at close) are the
+                # schema metadata readers see, as in write_telemetry
+                self.parquet = pq.ParquetWriter(self.path, self.schema, compression="zstd",
+                                                store_schema=False)
+            self.pending.append(table)
+            if sum(t.num_rows for t in self.pending) >= self.min_rows:
+                self._flush()
+        self.rows += len(tel)
+
+    def _flush(self) -> None:
+        if self.pending and self.parquet is not None:
+            table = pa.concat_tables(self.pending)
+            self.pending = []
+            self.parquet.write_table(table, row_group_size=max(table.num_rows, 1))
+
+    def close(self, meta_json: str, ranges_json: str) -> None:
+        """Finish the file."""
+        if self.csv is not None:
+            self.csv.close()
+        elif self.parquet is not None:
+            self._flush()
+            schema_meta = self.schema.metadata if self.schema is not None else None
+            keys = {k.decode(): v.decode() for k, v in (schema_meta or {}).items()}
+            self.parquet.add_key_value_metadata({**keys, "swaylab.metadata": meta_json,
+                                                 "swaylab.ranges": ranges_json})
+            self.parquet.close()
+
+    def abort(self) -> None:
+        """Close without finishing."""
+        if self.csv is not None:
+            self.csv.close()
+        elif self.parquet is not None:
+            self.parquet.close()
+
+
+def write_csv_sidecar(path: Path, meta_json: str, ranges_json: str) -> Path:
+    """``OUT.csv.meta.json`` beside the CSV ``path`` (metadata and Range series); returned."""
+    side = path.with_name(path.name + ".meta.json")
+    body = json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json)},
+                      indent=1, sort_keys=True)
+
+    def write_side(tmp: Path) -> None:
+        tmp.write_text(body, encoding="utf-8")
+
+    atomic_write(side, True, write_side)
+    return side
