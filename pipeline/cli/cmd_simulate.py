@@ -1,0 +1,200 @@
+"""``swaylab simulate``: a simulated field log of a walk or a calibration run, with its truth.
+
+In: command-line options (gait, steps, springs, payload, noise levels, seed, format, output).
+Out: the log at ``-o PATH`` (MCAP, ROS 1 bag or ROS 2 bag directory) and its ground-truth
+sidecar ``NAME.truth.npz`` / ``NAME.truth.json`` beside it; progress lines on stderr.
+The work is done by :mod:`pipeline.simulate`; this module only parses and reports.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.cli.progress import Progress
+from pipeline.errors import UsageError
+from pipeline.logio.errors import LogExistsError
+from pipeline.logio.write import FORMATS
+from pipeline.simulate.config import SimulationConfig
+from pipeline.simulate.plans import DEFAULT_STEPS, GAITS, build_plan
+from pipeline.simulate.springs_truth import (
+    DEFAULT_SPREAD,
+    TIRE_MODELS,
+    load_springs_file,
+    true_springs,
+)
+from pipeline.simulate.truth import sidecar_paths
+
+EPILOG = """examples:
+  swaylab simulate -o walk.mcap                       reference gait, first 8 steps, seed 0
+  swaylab simulate --gait sway --steps 8 -o sway.mcap the sway gait over the same footfalls
+  swaylab simulate --gait calibration -o cal.mcap     calibration poses with laser readings
+  swaylab simulate --format ros1 -o walk.bag          the same walk as a ROS 1 bag
+  swaylab simulate --format ros2 -o walk_ros2         ... as a ROS 2 bag directory (sqlite3)
+  swaylab simulate --springs-model tweel --payload 200 --seed 3 -o heavy.mcap
+  swaylab simulate --springs springs.json --torque-bias-frac 0 -o clean.mcap
+
+The true springs are drawn per foot from the seed (pneumatic: 3-5 kgf/mm with the default
+spread 0.25) unless --springs gives them (JSON: k_xx, k_yy, k_zz per leg in N/m; a
+NAME.truth.json is accepted too). Rerunning a command with the same seed writes
+byte-identical files.
+"""
+
+_NOISE_FLAGS: tuple[tuple[str, str, str, float], ...] = (
+    ("--encoder-noise-deg", "encoder_noise_deg", "joint encoder noise std, deg", 1.0),
+    ("--imu-noise-deg", "imu_noise_deg", "IMU attitude noise std per axis, deg", 1.0),
+    ("--yaw-drift-deg-s", "yaw_drift_deg_s", "IMU yaw drift rate, deg/s", 1.0),
+    ("--gyro-noise-deg-s", "gyro_noise_deg_s", "gyro noise std, deg/s", 1.0),
+    ("--accel-noise", "accel_noise_m_s2", "accelerometer noise std, m/s^2", 1.0),
+    ("--torque-bias-frac", "torque_bias_frac",
+     "per-joint torque bias bound, fraction of tau_max (bias ~ U(-f, f) tau_max)", 1.0),
+    ("--torque-noise-frac", "torque_noise_frac", "torque noise std, fraction of tau_max", 1.0),
+    ("--laser-noise-mm", "laser_noise_m", "corner-height laser noise std, mm", 1e-3),
+    ("--compression-noise-mm", "compression_noise_m", "tire-compression noise std, mm", 1e-3),
+    ("--imu-offset-s", "imu_offset_s", "IMU clock minus joint-state clock, s", 1.0),
+)
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``simulate`` subcommand."""
+    p = subparsers.add_parser(
+        "simulate",
+        help="simulate a walking test or calibration run: a field log plus its ground truth",
+        description=(
+            "Simulate ATHLETE executing the reference or sway gait (first N steps of the "
+            "5 m walk out face 1) or the spring-calibration routine on true tire springs, "
+            "and write the sensor log (joint states 50 Hz, IMU 100 Hz on its own clock, "
+            "calibration lasers) with a ground-truth sidecar NAME.truth.npz/.json."
+        ),
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("-o", "--output", required=True, metavar="PATH",
+                   help="log file (.mcap, .bag) or ROS 2 bag directory to create")
+    p.add_argument("--format", default=None, metavar="FMT",
+                   help=f"log format: {', '.join(FORMATS)} (default: ros1 for a .bag path, "
+                        "else mcap)")
+    p.add_argument("--force", action="store_true",
+                   help="replace an existing log and sidecar at PATH")
+    p.add_argument("--gait", default="reference", metavar="GAIT",
+                   help=f"what the robot does: {', '.join(GAITS)} (default reference)")
+    p.add_argument("--steps", type=int, default=None, metavar="N",
+                   help=f"number of gait steps of the 5 m walk (default {DEFAULT_STEPS})")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                   help="payload on the chassis, kg (default 0)")
+    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--springs", type=Path, default=None, metavar="FILE",
+                   help="true springs JSON (k_xx, k_yy, k_zz per leg, N/m); default: drawn")
+    p.add_argument("--springs-model", default="pneumatic", metavar="MODEL",
+                   help=f"tire model of drawn springs: {', '.join(TIRE_MODELS)}")
+    p.add_argument("--spring-spread", type=float, default=DEFAULT_SPREAD, metavar="FRAC",
+                   help=f"per-foot relative spread of drawn springs (default {DEFAULT_SPREAD})")
+    p.add_argument("--strict-continuity", action="store_true",
+                   help="refuse a plan whose joint path jumps (an IK branch switch) instead of "
+                        "recording the jumps in the truth sidecar")
+    p.add_argument("--no-ranges", action="store_true",
+                   help="omit the calibration laser topics (calibration gait)")
+    for flag, field, text, _scale in _NOISE_FLAGS:
+        p.add_argument(flag, type=float, default=None, metavar="X", dest=field,
+                       help=f"{text} (default {_default_text(field)})")
+    p.set_defaults(func=run)
+
+
+def _default_text(field: str) -> str:
+    value = getattr(SimulationConfig(), field)
+    for _flag, name, _text, scale in _NOISE_FLAGS:
+        if name == field:
+            return f"{value / scale:g}"
+    return str(value)
+
+
+def _config(args: argparse.Namespace) -> SimulationConfig:
+    kwargs: dict[str, Any] = {"seed": args.seed}
+    for _flag, field, _text, scale in _NOISE_FLAGS:
+        value = getattr(args, field)
+        if value is not None:
+            kwargs[field] = value * scale
+    if args.no_ranges:
+        kwargs["ranges"] = False
+    if args.strict_continuity:
+        kwargs["strict_continuity"] = True
+    return SimulationConfig(**kwargs)
+
+
+_SUFFIX_FORMATS = {".mcap": ("mcap",), ".bag": ("ros1",)}
+
+
+def _format(fmt: str | None, out: Path) -> str:
+    """The log format: given, or from the suffix; a suffix that contradicts it is refused."""
+    if fmt is None:
+        return "ros1" if out.suffix == ".bag" else "mcap"
+    if fmt not in FORMATS:
+        raise UsageError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
+    allowed = _SUFFIX_FORMATS.get(out.suffix)
+    if allowed is not None and fmt not in allowed:
+        raise UsageError(f"--format {fmt} does not fit the output name {out.name} "
+                         f"({out.suffix} is {allowed[0]}); rename the output or drop --format")
+    return fmt
+
+
+def _say(msg: str) -> None:
+    sys.stderr.write(f"swaylab simulate: {msg}\n")
+    sys.stderr.flush()
+
+
+_STAGES = 5
+"""Progress stages: plan, joint states, IMU, ranges, write."""
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``swaylab simulate``; returns the exit code."""
+    from pipeline.robot.model import default_robot
+    from pipeline.simulate.output import check_writable, write_simulation
+    from pipeline.simulate.run import simulate
+
+    fmt = _format(args.format, Path(args.output))
+    if args.gait not in GAITS:
+        raise UsageError(f"unknown gait {args.gait!r}; use one of {', '.join(GAITS)}")
+    if args.springs_model not in TIRE_MODELS:
+        raise UsageError(f"unknown springs model {args.springs_model!r}; use one of "
+                         f"{', '.join(TIRE_MODELS)}")
+    if args.steps is not None and args.gait == "calibration":
+        raise UsageError("--steps applies to walks; the calibration routine has fixed poses")
+    if args.steps is not None and args.steps < 1:
+        raise UsageError(f"--steps must lie in 1..34 (the 5 m walk), got {args.steps}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    out = Path(args.output)
+    check_writable(out)  # fail before the simulation, not after it
+    if not args.force:
+        for p in (out, *sidecar_paths(out)):
+            if p.exists() or p.is_symlink():
+                raise LogExistsError(f"{p} exists; pass --force to replace it")
+    cfg = _config(args)
+    robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
+    if args.springs is not None:
+        springs = load_springs_file(args.springs, robot.n_legs)
+    else:
+        springs = true_springs(robot.n_legs, np.random.default_rng([args.seed, 0x5EED]),
+                               model=args.springs_model, spread=args.spring_spread)
+    bar = Progress(_STAGES, "swaylab simulate", unit="stages")
+
+    def stage(msg: str) -> None:
+        _say(msg)
+        bar.update(1)
+
+    _say(f"planning the {args.gait} gait")
+    plan = build_plan(robot, args.gait,
+                      n_steps=DEFAULT_STEPS if args.steps is None else args.steps)
+    stage(f"simulating {len(plan.moves)} moves on {springs.model} springs "
+          f"(k_zz {springs.k_zz_n_per_m.min():.0f}-{springs.k_zz_n_per_m.max():.0f} N/m)")
+    sim = simulate(robot, plan, springs, cfg, progress=stage)
+    log, npz, js = write_simulation(sim, out, fmt, overwrite=args.force)
+    bar.set(_STAGES)
+    bar.close()  # on success only: an error stays the one line main() prints
+    _say(f"wrote {log} ({fmt}), {npz.name}, {js.name}")
+    return 0
