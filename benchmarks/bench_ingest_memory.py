@@ -2,8 +2,8 @@
 
 In: nothing (an uncompressed MCAP of ``--minutes`` of 36-joint JointState + IMU at 100 Hz is
 synthesised once with :func:`pipeline.logio.write_log` and cached under
-``/tmp/swaylab-bench/``; 85 min is about 1.06 GB). Out: a table on stdout — log size, seconds
-and peak RSS (MB) of
+``swaylab-bench/`` in the temporary directory; 85 min is about 1.06 GB).
+Out: a table on stdout — log size, seconds and peak RSS (MB) of
 
 1. ``swaylab ingest big.mcap -o out.parquet`` (the bounded-memory streaming export,
    :func:`pipeline.ingest.stream.ingest_to_file`), run as a subprocess of this script;
@@ -28,7 +28,7 @@ import tempfile
 import time
 from pathlib import Path
 
-CACHE = Path("/tmp/swaylab-bench")
+CACHE = Path(tempfile.gettempdir()) / "swaylab-bench"
 
 
 def make_log(minutes: float) -> Path:
