@@ -99,3 +99,22 @@ class LogSource(Protocol):
 def ns_to_s(ns: int) -> float:
     """int ns -> float s."""
     return ns * 1e-9
+
+
+def scanned_topics(batches: Iterator[RawBatch],
+                   topic_infos: Callable[[], dict[str, TopicInfo]]) -> list[TopicInfo]:
+    """Run a full pass over ``batches``, then fill the topics ``topic_infos()`` returns (asked
+    after the pass, which may discover channels) with their counts and log times (int64 ns);
+    return them sorted by topic. A topic with no message gets count 0 and no first/last time."""
+    times: dict[str, list[NDArray[np.int64]]] = {}
+    for batch in batches:
+        times.setdefault(batch.topic, []).append(batch.log_time_ns)
+    infos = topic_infos()
+    for topic, info in infos.items():
+        arr = (np.concatenate(times[topic]).astype(np.int64) if topic in times
+               else np.zeros(0, dtype=np.int64))
+        info.count = int(arr.size)
+        info.log_times_ns = arr
+        info.first_ns = int(arr.min()) if arr.size else None
+        info.last_ns = int(arr.max()) if arr.size else None
+    return sorted(infos.values(), key=lambda t: t.topic)

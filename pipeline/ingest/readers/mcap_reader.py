@@ -26,7 +26,6 @@ from mcap.data_stream import ReadDataStream
 from mcap.reader import SeekingReader
 from mcap.records import Channel, Chunk, ChunkIndex, Schema
 from mcap.stream_reader import get_chunk_data_stream
-from numpy.typing import NDArray
 
 from pipeline.ingest.errors import UnreadableLogError, brief
 from pipeline.ingest.formats import MCAP_MAGIC, DetectedLog
@@ -37,6 +36,7 @@ from pipeline.ingest.readers.base import (
     TimeRange,
     TopicInfo,
     ns_to_s,
+    scanned_topics,
 )
 
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
@@ -145,18 +145,7 @@ class McapSource:
 
     def scan(self, progress: ProgressFn | None = None) -> list[TopicInfo]:
         """Full pass: counts and log times of every topic."""
-        times: dict[str, list[NDArray[np.int64]]] = {}
-        for batch in self._iter(None, progress, payloads=False):
-            times.setdefault(batch.topic, []).append(batch.log_time_ns)
-        infos = self._topic_infos()
-        for topic, info in infos.items():
-            arr = (np.concatenate(times[topic]) if topic in times
-                   else np.zeros(0, dtype=np.int64))
-            info.count = int(arr.size)
-            info.log_times_ns = arr
-            info.first_ns = int(arr.min()) if arr.size else None
-            info.last_ns = int(arr.max()) if arr.size else None
-        return sorted(infos.values(), key=lambda t: t.topic)
+        return scanned_topics(self._iter(None, progress, payloads=False), self._topic_infos)
 
     def batches(self, topics: set[str], progress: ProgressFn | None = None
                 ) -> Iterator[RawBatch]:

@@ -32,6 +32,7 @@ from pipeline.ingest.readers.base import (
     TimeRange,
     TopicInfo,
     ns_to_s,
+    scanned_topics,
 )
 
 _BATCH = 8192
@@ -89,17 +90,7 @@ class RosbagsSource:
     def scan(self, progress: ProgressFn | None = None) -> list[TopicInfo]:
         """Topics with counts and log times from a full pass."""
         infos = {t.topic: t for t in self.topics()}
-        times: dict[str, list[np.ndarray]] = {}
-        for batch in self.batches(set(infos), progress):
-            times.setdefault(batch.topic, []).append(batch.log_time_ns)
-        for topic, info in infos.items():
-            arr = (np.concatenate(times[topic]).astype(np.int64) if topic in times
-                   else np.zeros(0, dtype=np.int64))
-            info.count = int(arr.size)
-            info.log_times_ns = arr
-            info.first_ns = int(arr.min()) if arr.size else None
-            info.last_ns = int(arr.max()) if arr.size else None
-        return sorted(infos.values(), key=lambda t: t.topic)
+        return scanned_topics(self.batches(set(infos), progress), lambda: infos)
 
     def batches(self, topics: set[str], progress: ProgressFn | None = None
                 ) -> Iterator[RawBatch]:
