@@ -134,6 +134,26 @@ def _stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, coun
                         f"{longest:.3f} s")
 
 
+def report_filled_joints(meta: IngestMetadata, warnings: list[str], p: Path, topic: str,
+                         names: Sequence[str], missing: np.ndarray, nan_before: np.ndarray,
+                         filled: np.ndarray) -> None:
+    """Record interpolated positions per joint (J,) in ``meta`` and ``warnings``: samples where
+    the joint was absent from the message (``missing``, capped by the NaNs seen before filling)
+    go to ``missing_joint_samples``, the other ``filled`` ones to ``nan_samples``."""
+    for j, n in enumerate(names):
+        absent = int(min(missing[j], nan_before[j]))
+        if absent:
+            meta.missing_joint_samples[n] = absent
+        if filled[j] - absent > 0:
+            meta.nan_samples[n] = int(filled[j] - absent)
+    if meta.missing_joint_samples:
+        warnings.append(f"{p}: {topic}: joints missing from some messages, interpolated: "
+                        + ", ".join(f"{k} ({v})" for k, v in meta.missing_joint_samples.items()))
+    if meta.nan_samples:
+        warnings.append(f"{p}: {topic}: NaN positions interpolated: "
+                        + ", ".join(f"{k} ({v})" for k, v in meta.nan_samples.items()))
+
+
 def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Collected,
               meta: IngestMetadata, warnings: list[str]) -> Telemetry:
     roles = mapping.topics()
@@ -168,18 +188,7 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
                         f"robot joints: {', '.join(sorted(jb.extra_names)[:6])}")
     nan_before = (~np.isfinite(q)).sum(axis=0)
     filled = align.fill_nan(t, q)
-    for j, n in enumerate(names):
-        missing = int(min(jb.missing[j], nan_before[j]))
-        if missing:
-            meta.missing_joint_samples[n] = missing
-        if filled[j] - missing > 0:
-            meta.nan_samples[n] = int(filled[j] - missing)
-    if meta.missing_joint_samples:
-        warnings.append(f"{p}: {js_topic}: joints missing from some messages, interpolated: "
-                        + ", ".join(f"{k} ({v})" for k, v in meta.missing_joint_samples.items()))
-    if meta.nan_samples:
-        warnings.append(f"{p}: {js_topic}: NaN positions interpolated: "
-                        + ", ".join(f"{k} ({v})" for k, v in meta.nan_samples.items()))
+    report_filled_joints(meta, warnings, p, js_topic, names, jb.missing, nan_before, filled)
     peak = np.maximum(q.max(axis=0), -q.min(axis=0))  # |q| max without an (N, J) temporary
     deg = [(n, float(peak[j])) for j, n in enumerate(names) if peak[j] > DEGREES_LIMIT_RAD]
     if deg:

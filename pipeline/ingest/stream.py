@@ -43,7 +43,14 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.ingest.api import READ_ERRORS, _ranges, _stamp_report, ingest, unreadable
+from pipeline.ingest.api import (
+    READ_ERRORS,
+    _ranges,
+    _stamp_report,
+    ingest,
+    report_filled_joints,
+    unreadable,
+)
 from pipeline.ingest.collect import BatchDecoder
 from pipeline.ingest.errors import EmptyLogError, ExportError, IngestError
 from pipeline.ingest.export import (
@@ -168,18 +175,8 @@ def _joint_meta(st: RowStreamer, meta: IngestMetadata, warnings: list[str]) -> N
     if st.extra:
         warnings.append(f"{p}: {topic}: ignored {len(st.extra)} names that are not "
                         f"robot joints: {', '.join(sorted(st.extra)[:6])}")
-    for j, n in enumerate(st.names):
-        missing = int(min(st.missing[j], st.nan_before[j]))
-        if missing:
-            meta.missing_joint_samples[n] = missing
-        if st.nan_before[j] - missing > 0:
-            meta.nan_samples[n] = int(st.nan_before[j] - missing)
-    if meta.missing_joint_samples:
-        warnings.append(f"{p}: {topic}: joints missing from some messages, interpolated: "
-                        + ", ".join(f"{k} ({v})" for k, v in meta.missing_joint_samples.items()))
-    if meta.nan_samples:
-        warnings.append(f"{p}: {topic}: NaN positions interpolated: "
-                        + ", ".join(f"{k} ({v})" for k, v in meta.nan_samples.items()))
+    report_filled_joints(meta, warnings, p, topic, st.names, st.missing, st.nan_before,
+                         st.nan_before)
     for k, what in ((1, "velocity"), (2, "effort")):
         if not st.seen[k * nj: (k + 1) * nj].any():
             warnings.append(f"{p}: {topic}: no {what} values in the log; {what} is NaN")
