@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
+from pipeline.logio import SensorStreams
 from pipeline.robot.model import Robot
 
 
@@ -28,3 +31,8 @@ def pinocchio_q(robot: Robot, pose: np.ndarray, q: np.ndarray) -> np.ndarray:
     for j, name in enumerate(robot.joint_names):
         qq[model.idx_qs[model.getJointId(name)]] = q[j]
     return qq
+
+
+def with_joint_states(streams: SensorStreams, **changes: object) -> SensorStreams:
+    """``streams`` with fields of its JointStateStream replaced (validated again)."""
+    return replace(streams, joint_states=replace(streams.joint_states, **changes))  # type: ignore[arg-type]

@@ -10,18 +10,10 @@ import pytest
 
 from pipeline.ingest import ingest
 from pipeline.ingest.errors import MissingJointError, PositionUnitsError
-from pipeline.logio import JointStateStream, SensorStreams, write_log
+from pipeline.logio import SensorStreams, write_log
 from pipeline.logio.synthetic import synthetic_streams
 from pipeline.robot.names import default_joint_names
-
-
-def _with_joints(s: SensorStreams, **changes: object) -> SensorStreams:
-    js = s.joint_states
-    fields = {"header_stamp_ns": js.header_stamp_ns, "log_time_ns": js.log_time_ns,
-              "names": js.names, "position": js.position, "velocity": js.velocity,
-              "effort": js.effort}
-    fields.update(changes)
-    return SensorStreams(JointStateStream(**fields), s.imu, s.ranges)  # type: ignore[arg-type]
+from tests._support import with_joint_states
 
 
 def test_out_of_order_and_duplicates(tmp_path: Path, streams: SensorStreams) -> None:
@@ -33,7 +25,7 @@ def test_out_of_order_and_duplicates(tmp_path: Path, streams: SensorStreams) -> 
     pos = js.position[order].copy()
     stamp[60] = stamp[59]             # an exact duplicate stamp (resent message)
     pos[60] = pos[59]
-    s = _with_joints(streams, header_stamp_ns=stamp, position=pos,
+    s = with_joint_states(streams, header_stamp_ns=stamp, position=pos,
                      velocity=js.velocity[order], effort=js.effort[order])
     tel = ingest(write_log(s, tmp_path / "x.mcap", "mcap"))
     meta = tel.metadata
@@ -52,7 +44,7 @@ def test_nan_positions_interpolated_and_counted(tmp_path: Path, streams: SensorS
     pos = streams.joint_states.position.copy()
     pos[20, 3] = np.nan
     pos[21, 3] = np.nan
-    s = _with_joints(streams, position=pos)
+    s = with_joint_states(streams, position=pos)
     tel = ingest(write_log(s, tmp_path / "x.mcap", "mcap"))
     name = default_joint_names()[3]
     assert tel.metadata.nan_samples == {name: 2}
@@ -91,7 +83,7 @@ def test_clock_jump_repaired(tmp_path: Path, streams: SensorStreams) -> None:
     js = streams.joint_states
     stamp = js.header_stamp_ns.copy()
     stamp[50:60] += 100_000_000_000   # the sensor clock jumps 100 s for ten messages
-    tel = ingest(write_log(_with_joints(streams, header_stamp_ns=stamp), tmp_path / "x.mcap",
+    tel = ingest(write_log(with_joint_states(streams, header_stamp_ns=stamp), tmp_path / "x.mcap",
                            "mcap"))
     assert tel.metadata.clock_jumps["/joint_states"] == 10
     np.testing.assert_array_equal(tel.stamp_ns, js.header_stamp_ns)
@@ -102,7 +94,7 @@ def test_clock_jump_repaired(tmp_path: Path, streams: SensorStreams) -> None:
 def test_degrees_are_refused_naming_the_joint(tmp_path: Path, streams: SensorStreams) -> None:
     pos = streams.joint_states.position.copy()
     pos[:, 7] = np.rad2deg(pos[:, 7])
-    path = write_log(_with_joints(streams, position=pos), tmp_path / "x.mcap", "mcap")
+    path = write_log(with_joint_states(streams, position=pos), tmp_path / "x.mcap", "mcap")
     with pytest.raises(PositionUnitsError, match=r"x\.mcap.*/joint_states.*leg2_hip_pitch.*rad"):
         ingest(path)
 
@@ -110,7 +102,7 @@ def test_degrees_are_refused_naming_the_joint(tmp_path: Path, streams: SensorStr
 def test_gap_flagged(tmp_path: Path, streams: SensorStreams) -> None:
     js = streams.joint_states
     keep = np.r_[0:30, 45:len(js)]
-    s = _with_joints(streams, header_stamp_ns=js.header_stamp_ns[keep],
+    s = with_joint_states(streams, header_stamp_ns=js.header_stamp_ns[keep],
                      log_time_ns=js.log_time_ns[keep], position=js.position[keep],
                      velocity=js.velocity[keep], effort=js.effort[keep])
     tel = ingest(write_log(s, tmp_path / "x.mcap", "mcap"))

@@ -27,9 +27,10 @@ from pipeline.ingest.errors import (
 )
 from pipeline.ingest.export import telemetry_frame
 from pipeline.ingest.stream import ingest_to_file, stream_to_file
-from pipeline.logio import ImuStream, JointStateStream, SensorStreams, write_log
+from pipeline.logio import ImuStream, SensorStreams, write_log
 from pipeline.logio.synthetic import synthetic_streams
 from pipeline.robot.names import default_joint_names
+from tests._support import with_joint_states
 
 WINDOW = 0.5
 NAMES = default_joint_names()
@@ -49,15 +50,6 @@ def _same(log: Path, out: Path, atol: float = 1e-12, **kw: object) -> None:
     np.testing.assert_allclose(got.to_numpy(float), ref.to_numpy(float), rtol=0, atol=atol)
     assert meta.to_dict() == tel.metadata.to_dict()
     assert not [p for p in out.parent.iterdir() if p.name.endswith(".tmp")]
-
-
-def _joints(s: SensorStreams, **changes: object) -> SensorStreams:
-    js = s.joint_states
-    fields = {"header_stamp_ns": js.header_stamp_ns, "log_time_ns": js.log_time_ns,
-              "names": js.names, "position": js.position, "velocity": js.velocity,
-              "effort": js.effort}
-    fields.update(changes)
-    return SensorStreams(JointStateStream(**fields), s.imu, s.ranges)  # type: ignore[arg-type]
 
 
 @pytest.fixture(params=[False, True], ids=["batch8192", "batch64"])
@@ -124,7 +116,7 @@ def _defective(base: SensorStreams) -> SensorStreams:
     istamp = imu.header_stamp_ns.copy()
     istamp[[150, 151]] = istamp[[151, 150]]
     istamp[400] = istamp[399]
-    s = _joints(base, header_stamp_ns=stamp, position=pos, velocity=vel,
+    s = with_joint_states(base, header_stamp_ns=stamp, position=pos, velocity=vel,
                 effort=js.effort[order])
     return SensorStreams(s.joint_states, ImuStream(istamp, imu.log_time_ns, quat,
                                                    imu.angular_velocity,
@@ -185,7 +177,7 @@ def test_imu_clock_drift_documented_tolerance(tmp_path: Path, batches: bool) -> 
 
 @pytest.mark.parametrize("ext", [".parquet", ".csv"])
 def test_failures_leave_no_output(tmp_path: Path, base: SensorStreams, ext: str) -> None:
-    deg = write_log(_joints(base, position=np.rad2deg(base.joint_states.position) * 3),
+    deg = write_log(with_joint_states(base, position=np.rad2deg(base.joint_states.position) * 3),
                     tmp_path / "deg.mcap", "mcap")
     out = tmp_path / "out" / f"o{ext}"
     out.parent.mkdir()
@@ -213,7 +205,7 @@ def test_hold_cap_bounds_a_long_nan_run(tmp_path: Path, base: SensorStreams,
     """Beyond the hold cap the run is written holding the last value (documented)."""
     pos = base.joint_states.position.copy()
     pos[50:250, 4] = np.nan
-    log = write_log(_joints(base, position=pos), tmp_path / "x.mcap", "mcap")
+    log = write_log(with_joint_states(base, position=pos), tmp_path / "x.mcap", "mcap")
     monkeypatch.setattr(windows_mod, "HOLD_BYTES", 100 * (8 * 3 * 36 + 8))  # 100 rows
     ingest_to_file(log, tmp_path / "o.parquet", window_s=WINDOW)
     got, ref = _read(tmp_path / "o.parquet"), telemetry_frame(ingest(log))
@@ -224,7 +216,7 @@ def test_hold_cap_bounds_a_long_nan_run(tmp_path: Path, base: SensorStreams,
     assert got[col][50] == pos[49, 4]  # held, not interpolated
     pos[:, 6] = np.nan
     pos[200:, 6] = 0.1  # first finite after the cap: refused in the streamed export
-    log = write_log(_joints(base, position=pos), tmp_path / "y.mcap", "mcap")
+    log = write_log(with_joint_states(base, position=pos), tmp_path / "y.mcap", "mcap")
     with pytest.raises(MissingJointError):
         ingest_to_file(log, tmp_path / "y.parquet", window_s=WINDOW)
 
