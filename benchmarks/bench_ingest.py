@@ -30,19 +30,22 @@ import numpy as np
 TOPICS = ("/joint_states", "/imu/data")
 
 
-def make_log(minutes: float) -> Path:
-    """The cached benchmark log (36-joint JointState + IMU at 100 Hz, zstd MCAP)."""
+CACHE = Path(tempfile.gettempdir()) / "swaylab-bench"
+
+
+def make_log(minutes: float, compression: str = "zstd") -> Path:
+    """The cached benchmark log (36-joint JointState + IMU at 100 Hz, MCAP, ``compression``)."""
     from pipeline.logio import write_log
     from pipeline.logio.synthetic import synthetic_streams
 
-    cache = Path(tempfile.gettempdir()) / "swaylab-bench"
-    cache.mkdir(exist_ok=True)
-    path = cache / f"bench_{minutes:g}min_100hz.mcap"
+    CACHE.mkdir(exist_ok=True)
+    suffix = "" if compression == "zstd" else f"_{compression}"
+    path = CACHE / f"bench_{minutes:g}min_100hz{suffix}.mcap"
     if not path.exists():
         t0 = time.perf_counter()
         streams = synthetic_streams(duration_s=60.0 * minutes, rate_hz=100.0,
                                     imu_rate_hz=100.0, ranges=False)
-        write_log(streams, path, "mcap")
+        write_log(streams, path, "mcap", compression=compression)
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB) in "
               f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
     return path

@@ -25,27 +25,17 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-CACHE = Path(tempfile.gettempdir()) / "swaylab-bench"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+import bench_ingest
+
+CACHE = bench_ingest.CACHE
 
 
 def make_log(minutes: float) -> Path:
-    """The cached uncompressed benchmark log."""
-    from pipeline.logio import write_log
-    from pipeline.logio.synthetic import synthetic_streams
-
-    CACHE.mkdir(exist_ok=True)
-    path = CACHE / f"big_{minutes:g}min_100hz_none.mcap"
-    if not path.exists():
-        t0 = time.perf_counter()
-        streams = synthetic_streams(duration_s=60.0 * minutes, rate_hz=100.0,
-                                    imu_rate_hz=100.0, ranges=False)
-        write_log(streams, path, "mcap", compression="none")
-        print(f"wrote {path} ({path.stat().st_size / 1e6:.0f} MB) in "
-              f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    return path
+    """The cached uncompressed benchmark log (``bench_ingest.make_log`` without zstd)."""
+    return bench_ingest.make_log(minutes, compression="none")
 
 
 def _run_child(cmd: list[str]) -> tuple[float, float, str]:
