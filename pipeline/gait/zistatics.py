@@ -16,15 +16,13 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import StaticsError
-from pipeline.statics.pseudoinverse import skew
+from pipeline.statics.pseudoinverse import grasp_matrix, skew
 
 
 def grasp(points: np.ndarray, com: np.ndarray) -> np.ndarray:
-    """G (6, 3C) of eq. 2.29 with moments about ``com``."""
-    c_count = len(points)
-    top = np.tile(np.eye(3), (1, c_count))
-    bottom = np.concatenate(list(skew(points - com)), axis=1)
-    return np.concatenate([top, bottom], axis=0)
+    """G (6, 3C) of eq. 2.29 with moments about ``com``, for one pose: points (C, 3), com (3,)
+    (:func:`pipeline.statics.pseudoinverse.grasp_matrix` on a batch of one)."""
+    return grasp_matrix(points[None], com[None])[0]
 
 
 def zero_interaction(points: np.ndarray, com: np.ndarray, weight_n: float,
