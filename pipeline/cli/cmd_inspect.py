@@ -13,8 +13,6 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.progress import Progress
-from pipeline.ingest.inspect import inspect_log
 
 EXAMPLES = """examples:
   swaylab inspect walk.mcap
@@ -53,6 +51,8 @@ def render(info: dict[str, Any]) -> str:
     lines.append("mapping:")
     for role, m in info["mapping"].items():
         state = f"found ({m['type']}, {m['count']} msgs)" if m["found"] else "MISSING"
+        if m.get("type_problem"):
+            state = f"WRONG TYPE ({m['type_problem']})"
         lines.append(f"  {role:<17} {m['topic'] or '(disabled)':<40} {state}")
     for problem in info["problems"]:
         lines.append(f"problem: {problem}")
@@ -61,6 +61,9 @@ def render(info: dict[str, Any]) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """Print the report; 0 on success."""
+    from pipeline.cli.progress import Progress
+    from pipeline.ingest.inspect import inspect_log
+
     mapping = mapping_from_args(args)
     bar = Progress(0, f"inspect {args.log.name}")
     with bar:

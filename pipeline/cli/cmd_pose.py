@@ -2,25 +2,20 @@
 
 In: command-line options (payload, springs model, lifted feet, body offset).
 Out: on stdout the joint angles, foot forces, sag, torque ratios and the critical joint of
-the standard driving pose (or of a body offset from it); exit code 0.
+the standard driving pose (or of a body offset from it); exit code 0. Every option is checked
+(finite, in range) before the robot model is loaded.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
-
-import numpy as np
+from typing import Any
 
 from pipeline.errors import UsageError
-from pipeline.robot.ik import solve_ik
-from pipeline.robot.kinematics import leg_kinematics
-from pipeline.robot.model import default_robot
-from pipeline.robot.poses import driving_pose
-from pipeline.robot.rotations import pose_from_rpy
-from pipeline.statics.pose import pose_statics
-from pipeline.statics.springs import Springs
+from pipeline.robot.names import N_LEGS_DEFAULT
 
 EXAMPLES = """examples:
   swaylab pose                         the standard driving pose, 4 kgf/mm tires
@@ -30,7 +25,15 @@ EXAMPLES = """examples:
 """
 
 
-def register(subparsers: argparse._SubParsersAction) -> None:
+MAX_LIFT_M = 1.0
+"""A planted foot's lift at most (ATHLETE's legs lift a wheel well under a metre); 'inf' = in
+the air."""
+MAX_PAYLOAD_KG = 1000.0
+MAX_OFFSET_M = 1.0
+MAX_K_KGF_PER_MM = 1000.0
+
+
+def register(subparsers: Any) -> None:
     """Add the ``pose`` subcommand."""
     p = subparsers.add_parser(
         "pose", help="statics of the standard driving pose (forces, sag, torque ratios)",
@@ -50,25 +53,56 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _parse_lifts(items: list[str], n_legs: int) -> np.ndarray:
-    lift = np.zeros(n_legs)
+def parse_lifts(items: list[str], n_legs: int) -> list[float]:
+    """``--lift LEG:METRES`` items -> lift per leg, m (0 = planted, inf = in the air)."""
+    lift = [0.0] * n_legs
     for item in items:
         leg_s, _, h_s = item.partition(":")
         try:
             leg, h = int(leg_s), float(h_s)
         except ValueError as err:
             raise UsageError(f"--lift {item!r}: expected LEG:METRES, e.g. 6:0.1") from err
-        if not 1 <= leg <= n_legs or not h >= 0:
-            raise UsageError(f"--lift {item!r}: leg must be 1..{n_legs} and METRES >= 0")
+        if not 1 <= leg <= n_legs:
+            raise UsageError(f"--lift {item!r}: LEG must be 1..{n_legs}")
+        if not (0.0 <= h <= MAX_LIFT_M or h == math.inf):
+            raise UsageError(f"--lift {item!r}: METRES must lie in 0..{MAX_LIFT_M:g} m, or be "
+                             "'inf' for a foot in the air")
         lift[leg - 1] = h
     return lift
 
 
+def check_options(args: argparse.Namespace) -> None:
+    """Every numeric option finite and in range (a usage error otherwise)."""
+    if not 0.0 <= args.payload <= MAX_PAYLOAD_KG:
+        raise UsageError(f"--payload {args.payload:g}: give the payload in kg, "
+                         f"0..{MAX_PAYLOAD_KG:g}")
+    if not 0.0 < args.k <= MAX_K_KGF_PER_MM:
+        raise UsageError(f"--k {args.k:g}: give the tire stiffness in kgf/mm, > 0 and at "
+                         f"most {MAX_K_KGF_PER_MM:g} (ATHLETE's tires: 3-5)")
+    dx, dy, dyaw = args.offset
+    if not (abs(dx) <= MAX_OFFSET_M and abs(dy) <= MAX_OFFSET_M and abs(dyaw) <= 180.0):
+        raise UsageError(f"--offset {dx:g} {dy:g} {dyaw:g}: DX and DY in m within "
+                         f"+-{MAX_OFFSET_M:g}, DYAW_DEG in degrees within +-180")
+
+
 def run(args: argparse.Namespace) -> int:
     """Solve and print."""
+    check_options(args)
+    lifts = parse_lifts(args.lift, N_LEGS_DEFAULT)
+
+    import numpy as np
+
+    from pipeline.robot.ik import solve_ik
+    from pipeline.robot.kinematics import leg_kinematics
+    from pipeline.robot.model import default_robot
+    from pipeline.robot.poses import driving_pose
+    from pipeline.robot.rotations import pose_from_rpy
+    from pipeline.statics.pose import pose_statics
+    from pipeline.statics.springs import Springs
+
     robot = default_robot(payload_kg=args.payload)
     base, q0 = driving_pose(robot)
-    lift = _parse_lifts(args.lift, robot.n_legs)
+    lift = np.array(lifts)
     dx, dy, dyaw = args.offset
     pose = pose_from_rpy(base[None, :3] + np.array([[dx, dy, 0.0]]),
                          np.array([[0.0, 0.0, np.radians(dyaw)]]))

@@ -9,25 +9,25 @@ The work is done by :mod:`pipeline.simulate`; this module only parses and report
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from pipeline.cli.progress import Progress
 from pipeline.errors import UsageError
-from pipeline.logio.errors import LogExistsError
-from pipeline.logio.write import FORMATS
+from pipeline.logio.formats import FORMATS
 from pipeline.simulate.config import SimulationConfig
-from pipeline.simulate.plans import DEFAULT_STEPS, GAITS, build_plan
-from pipeline.simulate.springs_truth import (
-    DEFAULT_SPREAD,
-    TIRE_MODELS,
-    load_springs_file,
-    true_springs,
-)
-from pipeline.simulate.truth import sidecar_paths
+
+GAITS: tuple[str, ...] = ("reference", "sway", "calibration")
+"""``--gait`` choices: :data:`pipeline.simulate.plans.GAITS` (a test keeps them equal; this
+copy spares ``--help`` the gait planner's imports). Likewise the three constants below."""
+DEFAULT_STEPS = 8
+"""= :data:`pipeline.simulate.plans.DEFAULT_STEPS`."""
+TIRE_MODELS: tuple[str, ...] = ("pneumatic", "tweel")
+"""= :data:`pipeline.simulate.springs_truth.TIRE_MODELS`."""
+DEFAULT_SPREAD = 0.25
+"""= :data:`pipeline.simulate.springs_truth.DEFAULT_SPREAD`."""
+MAX_PAYLOAD_KG = 1000.0
 
 EPILOG = """examples:
   swaylab simulate -o walk.mcap                       reference gait, first 8 steps, seed 0
@@ -152,10 +152,6 @@ _STAGES = 5
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``swaylab simulate``; returns the exit code."""
-    from pipeline.robot.model import default_robot
-    from pipeline.simulate.output import check_writable, write_simulation
-    from pipeline.simulate.run import simulate
-
     fmt = _format(args.format, Path(args.output))
     if args.gait not in GAITS:
         raise UsageError(f"unknown gait {args.gait!r}; use one of {', '.join(GAITS)}")
@@ -168,6 +164,27 @@ def run(args: argparse.Namespace) -> int:
         raise UsageError(f"--steps must lie in 1..34 (the 5 m walk), got {args.steps}")
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
+    if not 0.0 <= args.payload <= MAX_PAYLOAD_KG:
+        raise UsageError(f"--payload {args.payload:g}: give the payload in kg, "
+                         f"0..{MAX_PAYLOAD_KG:g}")
+    if not (math.isfinite(args.spring_spread) and 0.0 <= args.spring_spread < 1.0):
+        raise UsageError(f"--spring-spread {args.spring_spread:g}: a relative spread in [0, 1)")
+    for flag, field, _text, _scale in _NOISE_FLAGS:
+        value = getattr(args, field)
+        if value is not None and not math.isfinite(value):
+            raise UsageError(f"{flag} {value:g}: must be a finite number")
+
+    import numpy as np
+
+    from pipeline.cli.progress import Progress
+    from pipeline.logio.errors import LogExistsError
+    from pipeline.robot.model import default_robot
+    from pipeline.simulate.output import check_writable, write_simulation
+    from pipeline.simulate.plans import build_plan
+    from pipeline.simulate.run import simulate
+    from pipeline.simulate.springs_truth import load_springs_file, true_springs
+    from pipeline.simulate.truth import sidecar_paths
+
     out = Path(args.output)
     check_writable(out)  # fail before the simulation, not after it
     if not args.force:

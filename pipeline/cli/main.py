@@ -3,36 +3,46 @@
 In: ``sys.argv``. Out: an exit code. Known errors (:class:`pipeline.errors.SwaylabError`)
 become one line on stderr and exit 1 (2 for usage errors); anything else too, unless
 ``--debug`` is given, in which case the traceback is shown.
+
+Start-up: the command table below names every subcommand with its one-line summary (as pip's
+command registry does), so ``swaylab --help`` imports no subcommand module, and ``swaylab
+COMMAND ...`` imports only ``pipeline.cli.cmd_<COMMAND>``. Command modules import only light
+modules at top level (argparse, pathlib, :mod:`pipeline.errors`); numpy, scipy, pandas,
+Pinocchio, matplotlib, mcap and rosbags are imported inside their ``run`` functions.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import sys
 from collections.abc import Sequence
 
-from pipeline import __version__
 from pipeline.errors import SwaylabError
 
-COMMANDS: tuple[str, ...] = (
-    "pose",
-    "predict",
-    "simulate",
-    "inspect",
-    "ingest",
-    "estimate",
-    "calibrate",
-    "report",
-    "run",
-)
-"""Subcommand modules ``pipeline.cli.cmd_<name>``, in the order ``--help`` lists them.
-A name whose module does not exist yet is skipped."""
+COMMANDS: dict[str, str] = {
+    "pose": "statics of the standard driving pose (forces, sag, torque ratios)",
+    "predict": "predicted torque cost of the reference and optimised gaits",
+    "simulate": "simulate a walking test or calibration run: a field log plus its ground truth",
+    "inspect": "list a log's topics and what the topic mapping finds",
+    "ingest": "read a field log into aligned telemetry (Parquet/CSV/NPZ)",
+    "estimate": "body pose, contact forces and joint torques from a field log",
+    "calibrate": "fit the tire spring constants from a calibration run",
+    "report": "rebuild the HTML and PDF report of a results directory",
+    "run": "the main job: field logs -> calibration, estimates, predictions, report",
+    "batch": "many logs through ingest and estimate, on a local or remote Dask cluster",
+    "export": "a log plus its estimate as MCAP topics for Foxglove or PlotJuggler",
+}
+"""Subcommand -> one-line summary, in the order ``--help`` lists them. Each lives in module
+``pipeline.cli.cmd_<name>`` (``register(subparsers)``, ``run(args) -> int``); a name whose
+module does not exist in this installation is not offered."""
 
 EPILOG = """examples:
   swaylab pose                      statics of ATHLETE's standard driving pose
   swaylab predict -o out/predict    predicted torque cost of the reference and optimised gaits
   swaylab inspect LOG.mcap          what a log holds and what the default mapping finds
+  swaylab ingest LOG.mcap -o t.npz  the log as aligned telemetry
   swaylab COMMAND --help            the options of one command
 """
 
@@ -40,12 +50,44 @@ EPILOG = """examples:
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
         """Usage errors: one line on stderr, exit code 2."""
-        sys.stderr.write(f"swaylab: error: {message} (see --help)\n")
+        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
         raise SystemExit(2)
 
 
-def build_parser() -> argparse.ArgumentParser:
-    """The top-level parser with every available subcommand registered."""
+class _VersionAction(argparse.Action):
+    """``--version``: the installed version, looked up only when asked for."""
+
+    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS,
+                 default: str = argparse.SUPPRESS, help: str | None = None) -> None:
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser: argparse.ArgumentParser, namespace: argparse.Namespace,
+                 values: object, option_string: str | None = None) -> None:
+        from pipeline import __version__
+
+        sys.stdout.write(f"swaylab {__version__}\n")
+        parser.exit()
+
+
+def available_commands() -> list[str]:
+    """The names of :data:`COMMANDS` whose module exists (found without importing it)."""
+    return [name for name in COMMANDS
+            if importlib.util.find_spec(f"pipeline.cli.cmd_{name}") is not None]
+
+
+def requested_command(argv: Sequence[str]) -> str | None:
+    """The subcommand named in ``argv`` (the first argument not starting with '-'), if any."""
+    for arg in argv:
+        if arg == "--":
+            return None
+        if not arg.startswith("-"):
+            return arg
+    return None
+
+
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The top-level parser; ``command``'s module registers its full parser, every other
+    command is listed by name and summary only (its module is not imported)."""
     parser = _Parser(
         prog="swaylab",
         description=(
@@ -55,19 +97,16 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"swaylab {__version__}")
+    parser.add_argument("--version", action=_VersionAction, help="print the version and exit")
     parser.add_argument(
         "--debug", action="store_true", help="show the full traceback of any error"
     )
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"pipeline.cli.cmd_{name}")
-        except ModuleNotFoundError as err:
-            if err.name == f"pipeline.cli.cmd_{name}":
-                continue
-            raise
-        module.register(subparsers)
+    for name in available_commands():
+        if name == command:
+            importlib.import_module(f"pipeline.cli.cmd_{name}").register(subparsers)
+        else:
+            subparsers.add_parser(name, help=COMMANDS[name], add_help=False)
     return parser
 
 
@@ -76,7 +115,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
     try:
-        parser = build_parser()
+        parser = build_parser(requested_command(args_list))
         args = parser.parse_args(args_list)
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)

@@ -52,18 +52,12 @@ from rosbags.rosbag2.errors import WriterError as Ros2WriterError
 
 from pipeline import __version__
 from pipeline.logio.errors import LogExistsError, LogFormatError, LogWriteError
+from pipeline.logio.formats import COMPRESSIONS, FORMATS
 from pipeline.logio.serialize import OutTopic, serialize_streams, typestore_for, write_order
 from pipeline.logio.streams import SensorStreams
 from pipeline.logio.topics import DEFAULT_TOPICS
 
 LogFormat = Literal["mcap", "ros1", "ros2", "ros2-mcap"]
-FORMATS: tuple[str, ...] = ("mcap", "ros1", "ros2", "ros2-mcap")
-_COMPRESSIONS: dict[str, tuple[str, ...]] = {
-    "mcap": ("zstd", "lz4", "none"),
-    "ros1": ("zstd", "lz4", "bz2", "none"),
-    "ros2": ("zstd", "none"),
-    "ros2-mcap": ("zstd", "none"),
-}
 LIBRARY = f"swaylab {__version__}"
 """The MCAP header's library field (no time, no host)."""
 
@@ -193,10 +187,10 @@ def write_log(
     """
     if fmt not in FORMATS:
         raise LogFormatError(f"write_log: unknown format {fmt!r}; use one of {FORMATS}")
-    if compression not in _COMPRESSIONS[fmt]:
+    if compression not in COMPRESSIONS[fmt]:
         raise LogFormatError(
             f"write_log: compression {compression!r} is not available for {fmt!r}; "
-            f"use one of {_COMPRESSIONS[fmt]}"
+            f"use one of {COMPRESSIONS[fmt]}"
         )
     if not isinstance(streams, SensorStreams):
         raise LogFormatError("write_log: streams must be a pipeline.logio.SensorStreams")
