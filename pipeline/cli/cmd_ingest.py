@@ -2,27 +2,31 @@
 
 In: command-line arguments. Out: the telemetry file(s), a short summary on stdout, a progress
 bar counted in messages on stderr. Parquet and CSV are streamed window by window in bounded
-memory (:func:`pipeline.ingest.stream.ingest_to_file`); NPZ cannot be appended, so it is built
+memory (:func:`pipeline.ingest.stream.stream_to_file`); NPZ cannot be appended, so it is built
 in memory (:func:`pipeline.ingest.ingest` + :func:`pipeline.ingest.export.write_telemetry`).
+Every argument and every output file (the CSV sidecar too) is checked before the log is read.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.progress import Progress
 from pipeline.errors import UsageError
-from pipeline.ingest import TopicMapping, ingest
-from pipeline.ingest.export import EXTENSIONS, write_telemetry
-from pipeline.ingest.stream import stream_to_file
+from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.outputs import EXTENSIONS
 
 EXAMPLES = """examples:
   swaylab ingest walk.mcap -o walk.parquet
   swaylab ingest walk_bag/ -o walk.npz --imu /xsens/imu
   swaylab ingest walk.bag -o walk.csv --mapping site.toml --overwrite
 """
+
+WINDOW_RANGE_S = (0.1, 86_400.0)
+"""Accepted ``--window-s``: from a tenth of a second (each window costs a pass over the
+buffered stamps) to a day (the log is then held in memory as a whole)."""
 
 
 def add_mapping_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,7 +44,7 @@ def add_mapping_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def mapping_from_args(args: argparse.Namespace) -> TopicMapping:
-    """Defaults, then ``--mapping``, then the flags."""
+    """Defaults, then ``--mapping``, then the flags (each .msg file must exist)."""
     mapping = TopicMapping()
     if args.mapping is not None:
         mapping = TopicMapping.from_toml(args.mapping, mapping)
@@ -56,23 +60,51 @@ def mapping_from_args(args: argparse.Namespace) -> TopicMapping:
     return mapping.with_overrides(topics=topics, msg_files=files)
 
 
+def parse_joint_names(text: str | None) -> list[str] | None:
+    """``--joint-names A,B,...`` -> the names (None when not given); empty or repeated names
+    are a usage error."""
+    if text is None:
+        return None
+    names = [n.strip() for n in text.split(",")]
+    if not any(names) or "" in names:
+        raise UsageError(f"--joint-names {text!r}: give the robot's joint names separated by "
+                         "commas, none empty, e.g. leg1_hip_yaw,leg1_hip_pitch,...")
+    repeated = sorted({n for n in names if names.count(n) > 1})
+    if repeated:
+        raise UsageError(f"--joint-names: {', '.join(repeated)} given more than once")
+    return names
+
+
+def check_window(window_s: float) -> float:
+    """``--window-s`` within :data:`WINDOW_RANGE_S` (finite), else a usage error."""
+    lo, hi = WINDOW_RANGE_S
+    if not (math.isfinite(window_s) and lo <= window_s <= hi):
+        raise UsageError(f"--window-s {window_s:g}: give the streamed window length in "
+                         f"seconds, between {lo:g} and {hi:g}")
+    return window_s
+
+
 def register(subparsers: Any) -> None:
     """Add the ``ingest`` subcommand."""
     parser = subparsers.add_parser(
         "ingest", help="read a field log into aligned telemetry (Parquet/CSV/NPZ)",
         description="Read an MCAP file, ROS 1 bag or ROS 2 bag directory, align every topic "
                     "on the joint-state clock in the robot's joint order, and write it as "
-                    "Parquet, CSV or NPZ (chosen by the extension of -o).",
+                    "Parquet, CSV or NPZ (chosen by the extension of -o; CSV also writes "
+                    "OUT.csv.meta.json).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help=f"output file ({', '.join(EXTENSIONS)})")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing output")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an existing output of the same kind (never the log)")
     parser.add_argument("--joint-names", metavar="A,B,...",
                         help="robot joint order (default: the 36 ATHLETE joints)")
     parser.add_argument("--window-s", metavar="S", type=float, default=30.0,
-                        help="recorder seconds per streamed window for Parquet/CSV (default "
-                             "30; memory grows with it; NPZ is built in memory)")
+                        help="recorder seconds per streamed window for Parquet/CSV of logs "
+                             "over 128 MB (default 30, "
+                             f"{WINDOW_RANGE_S[0]:g} to {WINDOW_RANGE_S[1]:g}; memory grows "
+                             "with it; smaller logs and NPZ are aligned in memory)")
     parser.add_argument("--no-fast", action="store_true",
                         help="decode every message with rosbags (slow; for cross-checks)")
     add_mapping_arguments(parser)
@@ -81,37 +113,29 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Ingest ``args.log`` and write ``args.output``; 0 on success."""
-    if args.output.suffix.lower() not in EXTENSIONS:
-        raise UsageError(f"-o {args.output}: the extension must be one of {', '.join(EXTENSIONS)}")
-    if args.output.exists() and not args.overwrite:
-        raise UsageError(f"-o {args.output} exists; pass --overwrite or choose another name")
-    mapping = mapping_from_args(args)
-    names = None
-    if args.joint_names:
-        names = [n.strip() for n in args.joint_names.split(",") if n.strip()]
-    if not args.window_s > 0:
-        raise UsageError(f"--window-s {args.window_s:g}: must be > 0 s")
-    bar = Progress(0, f"ingest {args.log.name}")
-    with bar:
-        def progress(done: int, total: int) -> None:
-            bar.set(done, total)
+    from pipeline.cli.progress import Progress
+    from pipeline.ingest.formats import detect
+    from pipeline.ingest.outputs import check_outputs, table_format
+    from pipeline.ingest.stream import IN_MEMORY_LOG_BYTES, stream_to_file
 
-        if args.output.suffix.lower() == ".npz":  # NPZ cannot be appended: built in memory
-            tel = ingest(args.log, mapping, joint_names=names, progress=progress,
-                         fast=not args.no_fast)
-        else:
-            res = stream_to_file(args.log, args.output, mapping, joint_names=names,
-                                 window_s=args.window_s, progress=progress,
-                                 overwrite=args.overwrite, fast=not args.no_fast)
-    if args.output.suffix.lower() == ".npz":
-        written = write_telemetry(tel, args.output, overwrite=args.overwrite)
-        meta, samples = tel.metadata, len(tel)
-    else:
-        meta, samples, written = res.metadata, res.rows, res.files
-    print(f"{meta.source}: {meta.format}, {samples} samples x {len(meta.joint_names)} joints, "
+    if table_format(args.output) is None:
+        raise UsageError(f"-o {args.output}: the extension must be one of {', '.join(EXTENSIONS)}")
+    names = parse_joint_names(args.joint_names)
+    check_window(args.window_s)
+    mapping = mapping_from_args(args)
+    detect(args.log)  # the log's own problems first (missing, a FIFO, not a log)
+    check_outputs(args.output, log=args.log, overwrite=args.overwrite)
+    bar = Progress(0, f"ingest {args.log.name}")
+    with bar:  # NPZ and logs up to IN_MEMORY_LOG_BYTES in memory, larger ones streamed
+        res = stream_to_file(args.log, args.output, mapping, joint_names=names,
+                             window_s=args.window_s, progress=lambda d, t: bar.set(d, t),
+                             overwrite=args.overwrite, fast=not args.no_fast,
+                             in_memory_max_bytes=IN_MEMORY_LOG_BYTES)
+    meta = res.metadata
+    print(f"{meta.source}: {meta.format}, {res.rows} samples x {len(meta.joint_names)} joints, "
           f"{meta.duration_s:.2f} s")
     for line in meta.warnings:
         print(f"  warning: {line}")
-    for path in written:
+    for path in res.files:
         print(f"wrote {path}")
     return 0

@@ -17,7 +17,7 @@ Rules:
 - NaN joint values (and joints missing from a message) are linearly interpolated in time from
   the same joint's valid samples (edges hold the nearest valid value).
 - IMU: quaternions normalised (non-finite or zero-norm samples dropped), attitude resampled
-  by slerp (``scipy.spatial.transform.Slerp``), gyro and accelerometer by linear
+  by slerp (:func:`pipeline.ingest.quaternions.slerp`), gyro and accelerometer by linear
   interpolation; joint samples more than half an IMU period outside the IMU's span get NaN
   (closer ones hold the end value).
 """
@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial.transform import Rotation, Slerp
+
+from pipeline.ingest.quaternions import slerp
 
 JUMP_THRESHOLD_NS = 1_000_000_000
 GAP_FACTOR = 3.0
@@ -213,9 +214,8 @@ def resample_imu(t_joint_ns: NDArray[np.int64], imu_ns: NDArray[np.int64],
     inside = (tj >= ti[0] - tol) & (tj <= ti[-1] + tol)
     tq = np.clip(tj[inside], ti[0], ti[-1])
     quat = nan4.copy()
-    rot = Rotation.from_quat(values[:, :4] / norm[:, None])
     if inside.any():
-        quat[inside] = Slerp(ti, rot)(tq).as_quat()
+        quat[inside] = slerp(ti.astype(np.float64), values[:, :4] / norm[:, None], tq)
     gyro, accel = nan3.copy(), nan3.copy()
     for k in range(3):
         gyro[inside, k] = np.interp(tq, ti, values[:, 4 + k])

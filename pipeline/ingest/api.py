@@ -9,18 +9,10 @@ cannot be repaired (no joint topic, a joint never logged, positions in degrees, 
 from __future__ import annotations
 
 import re
-import sqlite3
-import struct
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
-from mcap.exceptions import McapError
-from rosbags.rosbag1 import ReaderError as Ros1ReaderError
-from rosbags.rosbag2 import ReaderError as Ros2ReaderError
-from rosbags.serde import SerdeError
-from rosbags.typesys import TypesysError
-from zstandard import ZstdError
 
 from pipeline.ingest import align
 from pipeline.ingest.collect import Collected, RangeRaw, collect
@@ -31,6 +23,7 @@ from pipeline.ingest.errors import (
     PositionUnitsError,
     UnreadableLogError,
     brief,
+    read_errors,
 )
 from pipeline.ingest.formats import detect
 from pipeline.ingest.mapping import TopicMapping
@@ -38,11 +31,6 @@ from pipeline.ingest.readers import open_source
 from pipeline.ingest.readers.base import ProgressFn
 from pipeline.ingest.telemetry import Gap, IngestMetadata, RangeSeries, Telemetry
 from pipeline.robot.names import default_joint_names
-
-READ_ERRORS = (OSError, EOFError, ValueError, KeyError, IndexError, struct.error,
-               UnicodeDecodeError, McapError, ZstdError, RuntimeError, TypeError, sqlite3.Error,
-               Ros1ReaderError, Ros2ReaderError, SerdeError, TypesysError)
-"""Lower-level failures of the readers that are turned into :class:`UnreadableLogError`."""
 
 DEGREES_LIMIT_RAD = 2 * np.pi + 0.01
 """|q| above one turn cannot be a revolute ATHLETE joint in radians: it looks like degrees."""
@@ -74,7 +62,7 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
         data = collect(source, infos, mapping, names, p, warnings, progress, fast=fast)
     except IngestError:
         raise
-    except READ_ERRORS as err:  # damage the readers did not anticipate: still one clear line
+    except read_errors() as err:  # damage the readers did not anticipate: still one clear line
         raise unreadable(p, log.fmt, err) from err
     meta = IngestMetadata(source=str(p), format=source.fmt, topics=mapping.topics(),
                           joint_names=names, fast_decoded=data.fast, dropped=dict(data.dropped))
@@ -87,7 +75,7 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
 
 
 def unreadable(p: Path, fmt: str, err: BaseException) -> UnreadableLogError:
-    """The one-line error for damage the readers did not anticipate (one of READ_ERRORS)."""
+    """The one-line error for damage the readers did not anticipate (one of :func:`read_errors`)."""
     return UnreadableLogError(
         f"{p}: the {fmt} log could not be read ({brief(err)}); it is "
         "damaged in a way that cannot be salvaged: see `swaylab inspect`", path=p)
@@ -112,7 +100,7 @@ def missing_joint_error(p: Path, js_topic: str, never: list[str], absent: bool
         "names with --joint-names or fix the mapping", path=p, topic=js_topic)
 
 
-def _stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, count: int,
+def stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, count: int,
                   warnings: list[str], path: Path) -> None:
     meta.message_counts[topic] = count
     meta.rates_hz[topic] = rep.rate_hz
@@ -174,7 +162,7 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
         align.merge_duplicates(qd, jb.velocity, rep)
         align.merge_duplicates(eff, jb.effort, rep)
         jb.position = jb.velocity = jb.effort = q[:0]  # release the unordered copy
-    _stamp_report(meta, js_topic, rep, int(jb.stamp_ns.size), warnings, p)
+    stamp_report(meta, js_topic, rep, int(jb.stamp_ns.size), warnings, p)
     if partial:
         meta.merged_partial[js_topic] = partial
         warnings.append(f"{p}: {js_topic}: {partial} messages with disjoint joint sets shared "
@@ -201,9 +189,9 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
     quat, gyro, accel = _imu(p, roles, data, jb, stamp, meta, warnings)
     meta.time_span_s = (float(t[0]), float(t[-1]))
     meta.duration_s = float(t[-1] - t[0])
-    corners = _ranges(p, roles.get("corner_heights"), data.ranges.get("corner_heights"),
+    corners = range_series(p, roles.get("corner_heights"), data.ranges.get("corner_heights"),
                       "corner", meta, warnings)
-    tires = _ranges(p, roles.get("tire_compression"), data.ranges.get("tire_compression"),
+    tires = range_series(p, roles.get("tire_compression"), data.ranges.get("tire_compression"),
                     "tire", meta, warnings)
     return Telemetry(t, stamp, names, q, qd, eff, quat, gyro, accel, corners, tires, meta)
 
@@ -217,7 +205,7 @@ def _imu(p: Path, roles: dict[str, str], data: Collected, jb: object, stamp: np.
         return np.full((n, 4), np.nan), np.full((n, 3), np.nan), np.full((n, 3), np.nan)
     topic = roles["imu"]
     idx, istamp, rep = align.clean_stamps(imu.stamp_ns, imu.log_ns)
-    _stamp_report(meta, topic, rep, int(imu.stamp_ns.size), warnings, p)
+    stamp_report(meta, topic, rep, int(imu.stamp_ns.size), warnings, p)
     js = data.joints
     model = align.clock_model(js.stamp_ns, js.log_ns, imu.stamp_ns, imu.log_ns)
     meta.imu_clock_offset_s = model.offset_ns * 1e-9
@@ -243,28 +231,46 @@ def _imu(p: Path, roles: dict[str, str], data: Collected, jb: object, stamp: np.
 _NUMBER = re.compile(r"(\d+)$")
 
 
-def _ranges(p: Path, topic: str | None, raw: RangeRaw | None, prefix: str,
-            meta: IngestMetadata, warnings: list[str]) -> dict[int, RangeSeries]:
+def range_series(p: Path, topic: str | None, raw: RangeRaw | None, prefix: str,
+                 meta: IngestMetadata, warnings: list[str]) -> dict[int, RangeSeries]:
+    """One :class:`RangeSeries` per sensor (``header.frame_id`` ``<prefix>_k``) of a Range topic.
+
+    Several sensors may share a topic and a header stamp (the six corner lasers of a round):
+    each (stamp, frame_id) is its own reading. Stamps are therefore repaired, sorted and
+    de-duplicated per frame_id (a duplicate is the same stamp from the same sensor); the
+    topic's counts in ``meta`` are the sums over its sensors, its rate that of its distinct
+    stamps (rounds). Non-finite ranges are dropped; frame ids without a number are ignored.
+    """
     if topic is None or raw is None or raw.stamp_ns.size == 0:
         return {}
-    idx, stamp, rep = align.clean_stamps(raw.stamp_ns, raw.log_ns)
-    rep.gaps = []  # Range topics are sparse by design: gaps mean nothing
-    _stamp_report(meta, topic, rep, int(raw.stamp_ns.size), warnings, p)
+    frames = np.asarray(raw.frame_ids, dtype=object)
+    rep = align.StampReport()
     out: dict[int, RangeSeries] = {}
-    frames = np.asarray(raw.frame_ids, dtype=object)[idx]
-    values = raw.range_m[idx]
-    bad = ~np.isfinite(values)
-    if bad.any():
-        meta.dropped[topic] = meta.dropped.get(topic, 0) + int(bad.sum())
-        warnings.append(f"{p}: {topic}: {int(bad.sum())} non-finite ranges dropped")
     unknown: set[str] = set()
+    bad_total = 0
+    rounds: list[np.ndarray] = []
     for frame in sorted(set(frames.tolist())):
+        sel = np.flatnonzero(frames == frame)
+        idx, stamp, one = align.clean_stamps(raw.stamp_ns[sel], raw.log_ns[sel])
+        rep.out_of_order += one.out_of_order
+        rep.duplicates += one.duplicates
+        rep.clock_jumps += one.clock_jumps
+        values = raw.range_m[sel][idx]
+        good = np.isfinite(values)
+        bad_total += int((~good).sum())
         m = _NUMBER.search(frame)
         if m is None:
             unknown.add(frame)
             continue
-        sel = (frames == frame) & ~bad
-        out[int(m.group(1))] = RangeSeries(frame, stamp[sel] * 1e-9, values[sel])
+        rounds.append(stamp)
+        out[int(m.group(1))] = RangeSeries(frame, (stamp[good] * 1e-9).astype(np.float64),
+                                           values[good])
+    if rounds:
+        rep.rate_hz, _gaps = align.stamp_stats(np.unique(np.concatenate(rounds)))
+    stamp_report(meta, topic, rep, int(raw.stamp_ns.size), warnings, p)  # no gaps: sparse
+    if bad_total:
+        meta.dropped[topic] = meta.dropped.get(topic, 0) + bad_total
+        warnings.append(f"{p}: {topic}: {bad_total} non-finite ranges dropped")
     if unknown:
         warnings.append(f"{p}: {topic}: frame_id(s) {sorted(unknown)} have no {prefix} number "
                         f"(expected '{prefix}_k'); ignored")

@@ -7,7 +7,7 @@ wrapped with ``raise ... from err`` so ``--debug`` still shows their traceback.
 
 from __future__ import annotations
 
-from pipeline.errors import OutputError, SwaylabError
+from pipeline.errors import OutputError, SwaylabError, UsageError
 
 
 class IngestError(SwaylabError):
@@ -22,6 +22,27 @@ class IngestError(SwaylabError):
         super().__init__(" ".join(message.split()))  # always one line
         self.path = path
         self.topic = topic
+
+
+def read_errors() -> tuple[type[BaseException], ...]:
+    """Lower-level failures of the readers that are turned into :class:`UnreadableLogError`.
+
+    A function, evaluated only when an exception reaches an ``except read_errors():`` clause,
+    so the rosbags and mcap error classes are imported then and not at start-up.
+    """
+    import sqlite3
+    import struct
+
+    from mcap.exceptions import McapError
+    from rosbags.rosbag1 import ReaderError as Ros1ReaderError
+    from rosbags.rosbag2 import ReaderError as Ros2ReaderError
+    from rosbags.serde import SerdeError
+    from rosbags.typesys import TypesysError
+    from zstandard import ZstdError
+
+    return (OSError, EOFError, ValueError, KeyError, IndexError, struct.error,
+            UnicodeDecodeError, McapError, ZstdError, RuntimeError, TypeError, sqlite3.Error,
+            Ros1ReaderError, Ros2ReaderError, SerdeError, TypesysError)
 
 
 def brief(err: BaseException, limit: int = 200) -> str:
@@ -68,6 +89,14 @@ class PositionUnitsError(IngestError):
 
 class MappingError(IngestError):
     """A topic-mapping TOML file or flag that cannot be used."""
+
+
+class MappingFlagError(MappingError, UsageError):
+    """A topic-mapping command-line flag that cannot be used (a usage error, exit code 2)."""
+
+
+class WindowError(IngestError, UsageError):
+    """A streaming window length that is not a finite number of seconds in range (exit 2)."""
 
 
 class EmptyLogError(IngestError):

@@ -1,13 +1,16 @@
 """Write a :class:`Telemetry` to Parquet, CSV or NPZ, chosen by the output's extension.
 
 In: a Telemetry and an output path. Out: that one file (plus, for CSV only, a JSON sidecar
-``OUT.meta.json`` beside it holding the metadata and Range series, which CSV cannot).
+``OUT.csv.meta.json`` beside it holding the metadata and Range series, which CSV cannot).
 
 Table layout (one row per joint-state sample): ``t`` (s), ``stamp_ns``, ``q.<joint>`` (rad),
 ``qd.<joint>`` (rad/s), ``effort.<joint>`` (N·m), ``imu.qx qy qz qw``, ``gyro.x y z`` (rad/s),
 ``accel.x y z`` (m/s²). Parquet stores the metadata and Range series as JSON in the schema
 metadata (keys ``swaylab.metadata``, ``swaylab.ranges``); NPZ stores arrays by name
-(``q``, ``qd``, ... ``corner_<k>_t``, ``corner_<k>_range_m``, ``metadata_json``), no pickles.
+(``q``, ``qd``, ... ``corner_<k>_t``, ``corner_<k>_range_m``, ``metadata_json``), no pickles, stored
+uncompressed (``np.savez``: deflating 100+ float64 columns costs seconds and saves little on
+noisy sensor data; use Parquet for compact files). Parquet tables are built with pyarrow
+directly; pandas is imported only for CSV.
 
 Writes are atomic (temporary file in the same directory, then rename) and confined: nothing is
 written outside the output's directory, an existing file is refused unless ``overwrite``.
@@ -20,22 +23,46 @@ import os
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from pipeline.ingest.errors import ExportError, brief
+from pipeline.ingest.outputs import EXTENSIONS, csv_sidecar
 from pipeline.ingest.telemetry import RangeSeries, Telemetry
 
-EXTENSIONS = (".parquet", ".csv", ".npz")
+if TYPE_CHECKING:
+    import pandas as pd
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+__all__ = ["EXTENSIONS", "ChunkWriter", "atomic_write", "ranges_dict", "series_dict",
+           "telemetry_columns", "telemetry_frame", "telemetry_table", "write_csv_sidecar",
+           "write_telemetry"]
+
+
+PARQUET_OPTIONS: dict[str, Any] = {"compression": "zstd", "use_dictionary": False,
+                                   "use_byte_stream_split": True}
+"""Parquet writer options: zstd over byte-stream-split columns (the float64 bytes regrouped by
+significance, which zstd compresses ~20 % smaller), no dictionary pages (sensor readings
+rarely repeat: dictionaries made the files larger and the writes 4x slower)."""
 
 
 def telemetry_frame(tel: Telemetry) -> pd.DataFrame:
-    """The per-sample table described in the module docstring."""
+    """The per-sample table described in the module docstring, as a pandas DataFrame."""
+    import pandas as pd
+
     return pd.DataFrame(telemetry_columns(tel))
+
+
+def telemetry_table(tel: Telemetry, schema: pa.Schema | None = None) -> pa.Table:
+    """The per-sample table as a pyarrow Table (columns as in the module docstring)."""
+    import pyarrow as pa
+
+    cols = telemetry_columns(tel)
+    if schema is not None:
+        return pa.Table.from_pydict(cols, schema=schema)
+    return pa.table(cols)
 
 
 def telemetry_columns(tel: Telemetry) -> dict[str, Any]:
@@ -110,11 +137,13 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False)
     meta_json = json.dumps(tel.metadata.to_dict(), sort_keys=True)
     ranges_json = json.dumps(ranges_dict(tel), sort_keys=True)
     if ext == ".parquet":
-        table = pa.Table.from_pandas(telemetry_frame(tel), preserve_index=False)
+        import pyarrow.parquet as pq
+
+        table = telemetry_table(tel)
         table = table.replace_schema_metadata({
             **(table.schema.metadata or {}),
             b"swaylab.metadata": meta_json.encode(), b"swaylab.ranges": ranges_json.encode()})
-        atomic_write(path, overwrite, lambda tmp: pq.write_table(table, tmp, compression="zstd"))
+        atomic_write(path, overwrite, lambda tmp: pq.write_table(table, tmp, **PARQUET_OPTIONS))
         return [path]
     if ext == ".csv":
         frame = telemetry_frame(tel)
@@ -132,7 +161,7 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False)
 
     def write_npz(tmp: Path) -> None:
         with tmp.open("wb") as f:
-            np.savez_compressed(f, allow_pickle=False, **arrays)
+            np.savez(f, allow_pickle=False, **arrays)
 
     atomic_write(path, overwrite, write_npz)
     return [path]
@@ -151,7 +180,7 @@ class ChunkWriter:
 
     def __init__(self, path: Path, ext: str, min_rows: int = 0) -> None:
         self.path, self.ext, self.min_rows = path, ext, min_rows
-        self.parquet: pq.ParquetWriter | None = None
+        self.parquet: pq.ParquetWriter | None = None  # created with the first chunk
         self.schema: pa.Schema | None = None
         self.csv = path.open("w", encoding="utf-8", newline="") if ext == ".csv" else None
         self.rows = 0
@@ -162,15 +191,14 @@ class ChunkWriter:
             telemetry_frame(tel).to_csv(self.csv, index=False, header=self.rows == 0,
                                         float_format="%.17g")
         else:
-            if self.schema is None:  # the first chunk fixes the schema (pandas metadata too)
-                table = pa.Table.from_pandas(telemetry_frame(tel), preserve_index=False)
-            else:
-                table = pa.Table.from_pydict(telemetry_columns(tel), schema=self.schema)
+            import pyarrow.parquet as pq
+
+            table = telemetry_table(tel, self.schema)  # the first chunk fixes the schema
             if self.parquet is None:
                 self.schema = table.schema
                 # without the Arrow schema blob the footer keys (added at close) are the
                 # schema metadata readers see, as in write_telemetry
-                self.parquet = pq.ParquetWriter(self.path, self.schema, compression="zstd",
+                self.parquet = pq.ParquetWriter(self.path, self.schema, **PARQUET_OPTIONS,
                                                 store_schema=False)
             self.pending.append(table)
             if sum(t.num_rows for t in self.pending) >= self.min_rows:
@@ -179,6 +207,8 @@ class ChunkWriter:
 
     def _flush(self) -> None:
         if self.pending and self.parquet is not None:
+            import pyarrow as pa
+
             table = pa.concat_tables(self.pending)
             self.pending = []
             self.parquet.write_table(table, row_group_size=max(table.num_rows, 1))
@@ -205,7 +235,7 @@ class ChunkWriter:
 
 def write_csv_sidecar(path: Path, meta_json: str, ranges_json: str) -> Path:
     """``OUT.csv.meta.json`` beside the CSV ``path`` (metadata and Range series); returned."""
-    side = path.with_name(path.name + ".meta.json")
+    side = csv_sidecar(path)
     body = json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json)},
                       indent=1, sort_keys=True)
 

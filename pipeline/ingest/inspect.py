@@ -11,10 +11,9 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.ingest.api import READ_ERRORS
-from pipeline.ingest.errors import IngestError, UnreadableLogError, brief
+from pipeline.ingest.errors import IngestError, UnreadableLogError, brief, read_errors
 from pipeline.ingest.formats import detect
-from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.mapping import TopicMapping, role_type_problem
 from pipeline.ingest.readers import open_source
 from pipeline.ingest.readers.base import ProgressFn, TopicInfo
 
@@ -54,7 +53,7 @@ def inspect_log(path: str | Path, mapping: TopicMapping | None = None,
         infos = source.scan(progress)
     except IngestError:
         raise
-    except READ_ERRORS as err:
+    except read_errors() as err:
         raise UnreadableLogError(
             f"{path}: the {log.fmt} log could not be read ({brief(err)}); it is "
             "damaged in a way that cannot be salvaged", path=path) from err
@@ -66,9 +65,11 @@ def inspect_log(path: str | Path, mapping: TopicMapping | None = None,
     for role in ("joint_states", "imu", "corner_heights", "tire_compression"):
         topic = getattr(mapping, role)
         found = by_name.get(topic)
+        problem = role_type_problem(role, found["type"]) if found else None
         roles[role] = {"topic": topic, "found": found is not None,
                        "type": found["type"] if found else None,
-                       "count": found["count"] if found else 0}
+                       "count": found["count"] if found else 0,
+                       "type_problem": problem}
     return {
         "source": str(path),
         "format": source.fmt,
@@ -76,5 +77,7 @@ def inspect_log(path: str | Path, mapping: TopicMapping | None = None,
         "time_span_s": [min(starts), max(ends)] if starts else None,
         "mapping": roles,
         "missing": [r for r, v in roles.items() if not v["found"]],
-        "problems": list(source.report.warnings),
+        "problems": list(source.report.warnings) + [
+            f"topic {v['topic']} cannot be the {r} topic: {v['type_problem']}"
+            for r, v in roles.items() if v["type_problem"]],
     }

@@ -44,15 +44,20 @@ from typing import Any
 import numpy as np
 
 from pipeline.ingest.api import (
-    READ_ERRORS,
-    _ranges,
-    _stamp_report,
     ingest,
+    range_series,
     report_filled_joints,
+    stamp_report,
     unreadable,
 )
 from pipeline.ingest.collect import BatchDecoder
-from pipeline.ingest.errors import EmptyLogError, ExportError, IngestError
+from pipeline.ingest.errors import (
+    EmptyLogError,
+    ExportError,
+    IngestError,
+    WindowError,
+    read_errors,
+)
 from pipeline.ingest.export import (
     EXTENSIONS,
     ChunkWriter,
@@ -96,7 +101,7 @@ def _decoded(source: LogSource, dec: BatchDecoder, p: Path, fmt: str,
             return
         except IngestError:
             raise
-        except READ_ERRORS as err:
+        except read_errors() as err:
             raise unreadable(p, fmt, err) from err
 
 
@@ -112,7 +117,7 @@ def _stream(p: Path, mapping: TopicMapping, names: tuple[str, ...], window_s: fl
                            warnings, fast=fast)
     except IngestError:
         raise
-    except READ_ERRORS as err:
+    except read_errors() as err:
         raise unreadable(p, log.fmt, err) from err
     sink.min_rows = -(-(dec.js_info.count or 0) // MAX_ROW_GROUPS)
     roles = mapping.topics()
@@ -155,9 +160,9 @@ def _stream(p: Path, mapping: TopicMapping, names: tuple[str, ...], window_s: fl
         meta.dropped[imu_topic] = imu_bad
     _joint_meta(st, meta, warnings)
     _imu_meta(st, imu_topic, meta, warnings)
-    corners = _ranges(p, roles.get("corner_heights"), dec.ranges.get("corner_heights"),
+    corners = range_series(p, roles.get("corner_heights"), dec.ranges.get("corner_heights"),
                       "corner", meta, warnings)
-    tires = _ranges(p, roles.get("tire_compression"), dec.ranges.get("tire_compression"),
+    tires = range_series(p, roles.get("tire_compression"), dec.ranges.get("tire_compression"),
                     "tire", meta, warnings)
     meta.warnings = warnings
     return meta, json.dumps(series_dict(corners, tires), sort_keys=True), st.rows
@@ -166,7 +171,7 @@ def _stream(p: Path, mapping: TopicMapping, names: tuple[str, ...], window_s: fl
 def _joint_meta(st: RowStreamer, meta: IngestMetadata, warnings: list[str]) -> None:
     """The joint-state part of the metadata, in the order of ``api._assemble``."""
     p, topic, nj = st.p, st.js_topic, st.nj
-    _stamp_report(meta, topic, st.js.report(), st.js.raw_stamp.n, warnings, p)
+    stamp_report(meta, topic, st.js.report(), st.js.raw_stamp.n, warnings, p)
     if st.js.partial:
         meta.merged_partial[topic] = st.js.partial
         warnings.append(f"{p}: {topic}: {st.js.partial} messages with disjoint joint sets "
@@ -201,7 +206,7 @@ def _imu_meta(st: RowStreamer, topic: str | None, meta: IngestMetadata,
     imu, p = st.imu, st.p
     if imu is None or topic is None or imu.raw_stamp.n == 0 or st.model is None:
         return
-    _stamp_report(meta, topic, imu.report(), imu.raw_stamp.n, warnings, p)
+    stamp_report(meta, topic, imu.report(), imu.raw_stamp.n, warnings, p)
     model = st.model
     meta.imu_clock_offset_s = model.offset_ns * 1e-9
     meta.imu_clock_drift_ppm = model.drift * 1e6
@@ -244,19 +249,39 @@ def ingest_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping
                           progress=progress, overwrite=overwrite, fast=fast).metadata
 
 
+IN_MEMORY_LOG_BYTES = 128 * 1024 * 1024
+"""Logs whose storage files total at most this are aligned in memory by the command line
+(exact, and faster than windows): about 20 minutes of 36-joint 100 Hz joint states plus IMU,
+some 0.6 GB peak memory. Larger logs are streamed window by window."""
+
+MIN_WINDOW_S = 0.1
+"""Shortest streaming window, s (each window costs a pass over the buffered stamps)."""
+
+
+def storage_bytes(path: str | Path) -> int:
+    """Total size of the log's storage files, bytes (the log's format is detected)."""
+    return sum(f.stat().st_size for f in detect(Path(path)).files)
+
+
 def stream_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping | None = None,
                    *, joint_names: Sequence[str] | None = None, window_s: float = 30.0,
                    progress: ProgressFn | None = None, overwrite: bool = False,
-                   fast: bool = True) -> StreamResult:
-    """:func:`ingest_to_file`, returning also the row count and the files written."""
+                   fast: bool = True, in_memory_max_bytes: int = 0) -> StreamResult:
+    """:func:`ingest_to_file`, returning also the row count and the files written.
+
+    ``in_memory_max_bytes``: a log whose storage is at most this many bytes is aligned in
+    memory (:func:`pipeline.ingest.ingest`) and written whole, as NPZ always is (0: always
+    stream Parquet and CSV; the command line passes :data:`IN_MEMORY_LOG_BYTES`).
+    """
     out = Path(out_path)
     ext = out.suffix.lower()
     if ext not in EXTENSIONS:
         raise ExportError(f"{out}: unknown output extension {ext or '(none)'}; use one of "
                           f"{', '.join(EXTENSIONS)}", path=out)
-    if not window_s > 0:
-        raise ValueError(f"window_s must be > 0 s, got {window_s}")
-    if ext == ".npz":  # a zip of whole arrays: cannot be appended, so built in memory
+    if not (MIN_WINDOW_S <= window_s < float("inf")):
+        raise WindowError(f"window_s {window_s:g}: give the window in seconds, at least "
+                          f"{MIN_WINDOW_S:g} and finite")
+    if ext == ".npz" or (in_memory_max_bytes and storage_bytes(path) <= in_memory_max_bytes):
         tel = ingest(path, mapping, joint_names=joint_names, progress=progress, fast=fast)
         files = write_telemetry(tel, out, overwrite=overwrite)
         return StreamResult(tel.metadata, len(tel), files)
