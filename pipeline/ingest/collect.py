@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from pipeline.ingest.decode import GeneralDecoder, build_typestore, stamp_ns
 from pipeline.ingest.errors import MissingTopicError, TopicTypeError
 from pipeline.ingest.fastpath import ImuBatch, JointBatch, JointStateDecoder, decode_imu
-from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.mapping import TopicMapping, role_type_problem
 from pipeline.ingest.readers.base import LogSource, ProgressFn, RawBatch, TopicInfo
 
 
@@ -180,6 +180,12 @@ class BatchDecoder:
                                     "are NaN")
                 continue
             info = infos[topic]
+            problem = role_type_problem(role, info.msgtype)
+            if problem is not None:
+                raise TopicTypeError(
+                    f"{path}: topic {topic} cannot be the {role} topic: {problem}; map the "
+                    f"right topic with --{role.replace('_', '-')} or in the mapping TOML",
+                    path=path, topic=topic)
             store = build_typestore(info, mapping.msg_files, path, warnings)
             self.decoders[topic] = (role, GeneralDecoder(store, info.msgtype, info.encoding))
         js = self.js_info

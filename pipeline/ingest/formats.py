@@ -4,11 +4,17 @@ In: a path. Out: a :class:`DetectedLog` (format name and the storage files to op
 
 Formats: ``mcap`` (a file starting with the MCAP magic, any profile), ``ros1`` (a file starting
 with ``#ROSBAG V2.0``), ``ros2-sqlite3`` / ``ros2-mcap`` (a directory with ``metadata.yaml``,
-or without one but holding ``.db3`` / ``.mcap`` files, recognised by their magic).
+or without one but holding ``.db3`` / ``.mcap`` files, recognised by their magic; a bag whose
+metadata says ``compression_mode: FILE`` holds zstd-compressed storage files, named by its
+``storage_identifier``). Anything else at the path (a FIFO, a device, a symbolic-link loop, a
+storage file that is neither SQLite nor MCAP) is refused with what it is.
 """
 
 from __future__ import annotations
 
+import errno
+import os
+import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -30,6 +36,13 @@ class DetectedLog:
     fmt: str
     files: tuple[Path, ...]
     metadata: dict[str, Any] | None = None
+
+    @property
+    def file_compressed(self) -> bool:
+        """A ROS 2 bag whose storage files are compressed whole (``compression_mode: FILE``);
+        only rosbags' reader opens those (it decompresses them to a temporary directory)."""
+        mode = (self.metadata or {}).get("compression_mode", "")
+        return str(mode).upper() == "FILE"
 
 
 def _magic(path: Path) -> bytes:
@@ -66,6 +79,32 @@ def _read_metadata(path: Path) -> dict[str, Any]:
     return info
 
 
+def _check_node(p: Path) -> None:
+    """Refuse a path that is not a regular file or directory, saying what it is."""
+    try:
+        mode = p.stat().st_mode
+    except OSError as err:
+        if err.errno == errno.ELOOP:
+            raise UnreadableLogError(f"{p}: a loop of symbolic links; point it at the log",
+                                     path=p) from err
+        if p.is_symlink():
+            target = os.readlink(p)
+            raise LogNotFoundError(f"{p}: a symbolic link to {target}, which does not exist; "
+                                   "check the log path", path=p) from err
+        if err.errno in (errno.ENOENT, errno.ENOTDIR):
+            raise LogNotFoundError(f"{p}: no such file or directory; check the log path",
+                                   path=p) from err
+        raise UnreadableLogError(f"{p}: cannot open ({err.strerror})", path=p) from err
+    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+        return
+    what = ("a named pipe (FIFO)" if stat.S_ISFIFO(mode) else
+            "a character device" if stat.S_ISCHR(mode) else
+            "a block device" if stat.S_ISBLK(mode) else
+            "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+    raise UnknownFormatError(f"{p}: {what}, not a log file; give an MCAP file, ROS 1 bag or "
+                             "ROS 2 bag directory", path=p)
+
+
 def detect(path: str | Path) -> DetectedLog:
     """Detect the format of the log at ``path``.
 
@@ -75,8 +114,7 @@ def detect(path: str | Path) -> DetectedLog:
         UnreadableLogError: a ROS 2 directory whose metadata cannot be read.
     """
     p = Path(path)
-    if not p.exists():
-        raise LogNotFoundError(f"{p}: no such file or directory; check the log path", path=p)
+    _check_node(p)
     if p.is_file():
         fmt = _file_format(p)
         if fmt in ("mcap", "ros1"):
@@ -97,6 +135,19 @@ def detect(path: str | Path) -> DetectedLog:
         if missing:
             raise UnreadableLogError(
                 f"{p}: metadata.yaml lists storage files that are missing: {missing}", path=p)
+        if str(info.get("compression_mode", "")).upper() == "FILE":
+            kind = str(info.get("storage_identifier", ""))
+            if kind not in ("sqlite3", "mcap"):
+                raise UnknownFormatError(
+                    f"{p}: metadata.yaml names storage {kind!r}; swaylab reads sqlite3 and "
+                    "mcap bags", path=p)
+            return DetectedLog(p, f"ros2-{kind}", files, info)
+        unknown = [f.name for f in files if _file_format(f) not in ("mcap", "sqlite3")]
+        if unknown:
+            raise UnreadableLogError(
+                f"{p}: storage file(s) {unknown} listed in metadata.yaml are neither SQLite "
+                "databases nor MCAP files (damaged or overwritten); restore them from the "
+                "recording", path=p)
     else:
         files = tuple(sorted(f for f in p.iterdir() if f.is_file()))
     kinds = {f: _file_format(f) for f in files}

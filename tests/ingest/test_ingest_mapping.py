@@ -30,6 +30,10 @@ def test_toml_and_flags(tmp_path: Path) -> None:
     toml = tmp_path / "m.toml"
     toml.write_text('[topics]\nimu = "/xsens/imu"\ncorner_heights = ""\n'
                     f'[types]\n"{CUSTOM}" = "msg/JointTelemetry.msg"\n')
+    with pytest.raises(MappingError, match=r"JointTelemetry\.msg does not exist"):
+        TopicMapping.from_toml(toml)
+    (tmp_path / "msg").mkdir()
+    (tmp_path / "msg" / "JointTelemetry.msg").write_text(CUSTOM_MSG)
     m = TopicMapping.from_toml(toml)
     assert m.imu == "/xsens/imu" and m.corner_heights == "" and m.joint_states == "/joint_states"
     assert m.msg_files == ((CUSTOM, tmp_path / "msg" / "JointTelemetry.msg"),)
@@ -41,7 +45,9 @@ def test_toml_and_flags(tmp_path: Path) -> None:
                        ("[topics\n", "cannot read"),
                        ('[other]\na = 1\n', "unknown table"),
                        ('[types]\n"Foo" = "x.msg"\n', "pkg/msg/Type"),
-                       ('[topics]\njoint_states = ""\n', "cannot be disabled")):
+                       ('[topics]\njoint_states = ""\n', "cannot be disabled"),
+                       ('[topics]\nimu = "/joint_states"\n',
+                        "/joint_states is given to both joint_states and imu")):
         toml.write_text(bad)
         with pytest.raises(MappingError, match=match):
             TopicMapping.from_toml(toml)

@@ -13,7 +13,7 @@ from pipeline.ingest.readers.base import LogSource, RawBatch, ReadReport, TimeRa
 
 def open_source(log: DetectedLog) -> LogSource:
     """The reader for ``log``'s format."""
-    if log.fmt in ("mcap", "ros2-mcap"):
+    if log.fmt in ("mcap", "ros2-mcap") and not log.file_compressed:
         from pipeline.ingest.readers.mcap_reader import McapSource
 
         return McapSource(log)

@@ -68,6 +68,7 @@ class _FileState:
         self.counts: dict[int, int] = {}
         self.profile = ""
         self.summary_ok = False
+        self.channels_complete = False
         try:
             summary = SeekingReader(f, validate_crcs=True).get_summary()
         except Exception:  # any damage in the footer/summary: fall back to the pass alone
@@ -77,9 +78,31 @@ class _FileState:
             self.schemas.update(summary.schemas)
             self.channels.update(summary.channels)
             self.chunk_indexes = sorted(summary.chunk_indexes, key=lambda c: c.chunk_start_offset)
+            declared = 0
             if summary.statistics is not None:
                 self.counts = dict(summary.statistics.channel_message_counts)
+                declared = summary.statistics.channel_count
+            self.channels_complete = self._summary_declares_all(declared)
         f.seek(0)
+
+    def _summary_declares_all(self, channel_count: int) -> bool:
+        """Whether the summary holds every Channel (and its Schema) the file uses.
+
+        The MCAP specification makes the summary's copies of Channel and Schema records
+        optional (``repeat_channels=False`` / ``repeat_schemas=False`` in mcap's Writer): a
+        summary may index chunks and count messages of channels it does not declare. Then the
+        records are read from the data section in a full pass (:meth:`McapSource.topics`).
+        A summary without any Channel is taken as such (a log without channels holds no
+        message, and its pass is short).
+        """
+        used = set(self.counts)
+        for index in self.chunk_indexes:
+            used.update(index.message_index_offsets)
+        if (not self.channels or not used <= set(self.channels)
+                or channel_count > len(self.channels)):
+            return False
+        return all(ch.schema_id == 0 or ch.schema_id in self.schemas
+                   for ch in self.channels.values())
 
 
 class McapSource:
@@ -138,8 +161,9 @@ class McapSource:
         return infos
 
     def topics(self) -> list[TopicInfo]:
-        """Topics known before reading: from the summary, else from a header-only pass."""
-        if not all(s.summary_ok for s in self._files):
+        """Topics known before reading: from the summary when it declares every channel and
+        schema, else from a full pass over the data section (which holds those records)."""
+        if not all(s.summary_ok and s.channels_complete for s in self._files):
             return self.scan()
         return sorted(self._topic_infos().values(), key=lambda t: t.topic)
 
