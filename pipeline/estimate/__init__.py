@@ -1,0 +1,1 @@
+"""Estimation: body pose, loaded feet, forces, torques and moves from telemetry (thesis ch. 7)."""

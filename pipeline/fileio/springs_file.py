@@ -1,0 +1,194 @@
+"""The springs file of DESIGN.md (TOML): what ``swaylab calibrate`` writes and every stage reads.
+
+In: a path (read) or a :class:`~pipeline.statics.springs.Springs` with optional 1-sigma values
+and a fit summary (write). Out: a :class:`SpringsFile` (read) or the file's text (write).
+
+Format (N/m, N; unknown keys ignored, missing required ones an error)::
+
+    model = "linear"            # or "two_stage" (then k_zz2 and f_break_n per leg)
+    [leg1]                      # one table per leg, leg1 .. legL
+    k_xx = 27450.0              # missing = k_zz (isotropic)
+    k_yy = 27450.0              # missing = k_zz
+    k_zz = 39200.0              # required
+    k_zz_sigma = 310.0          # optional 1-sigma (likewise k_xx_sigma, k_yy_sigma, ...)
+    [fit]                       # optional: mode, holds, correlation, residuals, ...
+
+A JSON springs file (the simulator's form, ``{"k_zz": [...], ...}``, or a whole
+``NAME.truth.json``) is accepted as an alias by :func:`read_springs_file`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from pipeline.errors import SpringsError
+from pipeline.fileio.errors import SpringsFileError
+from pipeline.statics.springs import Springs
+
+MODELS = ("linear", "two_stage")
+KEYS = ("k_xx", "k_yy", "k_zz", "k_zz2", "f_break_n")
+
+
+@dataclass(frozen=True)
+class SpringsFile:
+    """A springs file read back.
+
+    springs: the validated per-foot stiffness. sigma: key (``k_zz``, ...) -> (L,) 1-sigma N/m
+    (only the keys the file gives for every leg). fit: the ``[fit]`` table as read (may be
+    empty). source: the file path as given.
+    """
+
+    springs: Springs
+    sigma: dict[str, np.ndarray] = field(default_factory=dict)
+    fit: dict[str, Any] = field(default_factory=dict)
+    source: str = ""
+
+
+def _number(value: Any, where: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise SpringsFileError(f"{where} must be a number (N/m), got {value!r}")
+    x = float(value)
+    if not math.isfinite(x) or x <= 0:
+        raise SpringsFileError(f"{where} is {x!r}; stiffness must be finite and > 0")
+    return x
+
+
+def _model(raw: Any, source: str) -> str:
+    model = "linear" if raw is None else str(raw).replace("-", "_")
+    if model not in MODELS:
+        raise SpringsFileError(f"{source}: model = {raw!r}; use one of {', '.join(MODELS)}")
+    return model
+
+
+def springs_from_toml(doc: dict[str, Any], n_legs: int, source: str) -> SpringsFile:
+    """Validate a parsed springs TOML document (see module docstring)."""
+    model = _model(doc.get("model"), source)
+    per: dict[str, list[float]] = {k: [] for k in KEYS}
+    sig: dict[str, list[float]] = {}
+    for leg in range(1, n_legs + 1):
+        table = doc.get(f"leg{leg}")
+        if not isinstance(table, dict):
+            raise SpringsFileError(f"{source}: table [leg{leg}] is missing; the robot has "
+                                   f"{n_legs} legs, give [leg1] .. [leg{n_legs}]")
+        if "k_zz" not in table:
+            raise SpringsFileError(f"{source}: [leg{leg}] has no k_zz (N/m)")
+        k_zz = _number(table["k_zz"], f"{source}: [leg{leg}] k_zz")
+        per["k_zz"].append(k_zz)
+        for key in ("k_xx", "k_yy"):
+            per[key].append(_number(table[key], f"{source}: [leg{leg}] {key}")
+                            if key in table else k_zz)
+        if model == "two_stage":
+            for key in ("k_zz2", "f_break_n"):
+                if key not in table:
+                    raise SpringsFileError(f"{source}: model two_stage needs {key} in "
+                                           f"[leg{leg}]")
+                per[key].append(_number(table[key], f"{source}: [leg{leg}] {key}"))
+        for key, value in table.items():
+            if key.endswith("_sigma") and key[:-6] in KEYS:
+                if isinstance(value, bool) or not isinstance(value, int | float) \
+                        or not math.isfinite(float(value)) or value < 0:
+                    raise SpringsFileError(f"{source}: [leg{leg}] {key} must be a number >= 0, "
+                                           f"got {value!r}")
+                sig.setdefault(key[:-6], []).append(float(value))
+    try:
+        springs = Springs.create(
+            n_legs, np.array(per["k_xx"]), np.array(per["k_yy"]), np.array(per["k_zz"]),
+            k_zz2=np.array(per["k_zz2"]) if model == "two_stage" else None,
+            f_break_n=np.array(per["f_break_n"]) if model == "two_stage" else None)
+    except SpringsError as err:
+        raise SpringsFileError(f"{source}: {err}") from err
+    sigma = {k: np.array(v) for k, v in sig.items() if len(v) == n_legs}
+    fit = doc.get("fit") if isinstance(doc.get("fit"), dict) else {}
+    return SpringsFile(springs=springs, sigma=sigma, fit=dict(fit or {}), source=source)
+
+
+def _springs_from_json(doc: Any, n_legs: int, source: str) -> SpringsFile:
+    if isinstance(doc, dict) and isinstance(doc.get("springs"), dict):
+        doc = doc["springs"]  # a whole NAME.truth.json
+    if not isinstance(doc, dict) or "k_zz" not in doc:
+        raise SpringsFileError(f"{source}: a JSON springs file needs k_zz (per leg, N/m)")
+    model = _model(doc.get("model"), source)
+    try:
+        k_zz = doc["k_zz"]
+        springs = Springs.create(
+            n_legs, doc.get("k_xx") or k_zz, doc.get("k_yy") or k_zz, k_zz,
+            k_zz2=doc.get("k_zz2") if model == "two_stage" else None,
+            f_break_n=doc.get("f_break_n") if model == "two_stage" else None)
+    except SpringsError as err:
+        raise SpringsFileError(f"{source}: {err}") from err
+    except (TypeError, ValueError) as err:
+        raise SpringsFileError(f"{source}: spring constants must be numbers ({err})") from err
+    return SpringsFile(springs=springs, source=source)
+
+
+def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
+    """Read a springs file (TOML; JSON accepted as an alias) for a robot of ``n_legs`` legs."""
+    p = Path(path)
+    try:
+        raw = p.read_bytes()
+    except IsADirectoryError as err:
+        raise SpringsFileError(f"springs file {p} is a directory; give a .toml file") from err
+    except OSError as err:
+        raise SpringsFileError(f"cannot read springs file {p}: {err.strerror}") from err
+    text = raw.decode("utf-8", errors="replace")
+    if p.suffix.lower() == ".json" or text.lstrip().startswith("{"):
+        try:
+            return _springs_from_json(json.loads(text), n_legs, str(p))
+        except json.JSONDecodeError as err:
+            raise SpringsFileError(f"springs file {p} is not valid JSON: {err}") from err
+    try:
+        doc = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise SpringsFileError(f"springs file {p} is not valid TOML: {err}") from err
+    return springs_from_toml(doc, n_legs, str(p))
+
+
+def _toml_safe(value: Any) -> Any:
+    """Convert numpy values and None for tomli_w (None values are dropped)."""
+    if isinstance(value, dict):
+        return {str(k): _toml_safe(v) for k, v in value.items() if v is not None}
+    if isinstance(value, list | tuple):
+        return [_toml_safe(v) for v in value if v is not None]
+    if isinstance(value, np.ndarray):
+        return _toml_safe(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return str(value)
+    return value
+
+
+def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None = None,
+                      fit: dict[str, Any] | None = None, comment: str = "") -> str:
+    """The springs file for ``springs`` (see module docstring) as TOML text.
+
+    ``sigma``: key -> (L,) 1-sigma in N/m (written as ``KEY_sigma`` per leg). ``fit``: any
+    JSON-like dict, written as the ``[fit]`` table (None values dropped). ``comment``: lines
+    written as TOML comments at the top.
+    """
+    model = "linear" if springs.model == "linear" else "two_stage"
+    doc: dict[str, Any] = {"model": model}
+    for i in range(springs.n_legs):
+        table: dict[str, Any] = {
+            "k_xx": float(springs.k_xx_n_per_m[i]),
+            "k_yy": float(springs.k_yy_n_per_m[i]),
+            "k_zz": float(springs.k_zz_n_per_m[i]),
+        }
+        if springs.k_zz2_n_per_m is not None and springs.f_break_n is not None:
+            table["k_zz2"] = float(springs.k_zz2_n_per_m[i])
+            table["f_break_n"] = float(springs.f_break_n[i])
+        for key, values in (sigma or {}).items():
+            table[f"{key}_sigma"] = float(np.asarray(values, dtype=float)[i])
+        doc[f"leg{i + 1}"] = table
+    if fit:
+        doc["fit"] = _toml_safe(fit)
+    head = "".join(f"# {line}\n" for line in comment.splitlines())
+    return head + tomli_w.dumps(doc)
