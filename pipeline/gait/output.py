@@ -36,8 +36,6 @@ from __future__ import annotations
 import csv
 import json
 import math
-import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +44,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline import __version__
 from pipeline.errors import OutputError
+from pipeline.fileio.outputs import atomic_file
 from pipeline.gait.evaluate import MoveCost
 from pipeline.gait.predict import THESIS_PEAKS, ApproachResult, Prediction
 from pipeline.gait.sway import StepOptimum
@@ -149,16 +148,12 @@ def prediction_dict(pred: Prediction) -> dict[str, Any]:
 
 
 def _atomic_write(path: Path, write: Any, mode: str = "w") -> None:
+    """``write(fh)`` into a temporary beside ``path``, renamed with the umask's mode
+    (:func:`pipeline.fileio.outputs.atomic_file`; removed on failure and on SIGTERM)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, mode, newline="" if "b" not in mode else None) as fh:
-            write(fh)
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    with atomic_file(path) as tmp, tmp.open(mode, newline="" if "b" not in mode else None
+                                            ) as fh:
+        write(fh)
 
 
 def csv_rows(a: ApproachResult) -> list[dict[str, Any]]:

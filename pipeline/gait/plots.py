@@ -12,8 +12,6 @@ In: a :class:`~pipeline.gait.predict.Prediction` and, for the contour, a
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import matplotlib
@@ -23,6 +21,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.figure import Figure
 
+from pipeline.fileio.outputs import atomic_file
 from pipeline.gait.contour import ContourGrid
 from pipeline.gait.predict import Prediction
 
@@ -113,14 +112,8 @@ def save_figure(fig: Figure, stem: str | Path, formats: tuple[str, ...] = ("svg"
     stem.parent.mkdir(parents=True, exist_ok=True)
     for fmt in formats:
         path = stem.with_suffix(f".{fmt}")
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=f".{fmt}")
-        os.close(fd)
-        try:
+        with atomic_file(path) as tmp:  # umask mode, removed on failure and on SIGTERM
             fig.savefig(tmp, format=fmt, dpi=130)
-            os.replace(tmp, path)
-        finally:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
         out.append(path)
     plt.close(fig)
     return out
