@@ -124,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
     check_window(args.window_s)
     mapping = mapping_from_args(args)
     detect(args.log)  # the log's own problems first (missing, a FIFO, not a log)
-    check_outputs(args.output, log=args.log, overwrite=args.overwrite)
+    inputs = [args.log, *([args.mapping] if args.mapping else []), *mapping.msg_paths()]
+    check_outputs(args.output, inputs=inputs, overwrite=args.overwrite)
     bar = Progress(0, f"ingest {args.log.name}")
     with bar:  # NPZ and logs up to IN_MEMORY_LOG_BYTES in memory, larger ones streamed
         res = stream_to_file(args.log, args.output, mapping, joint_names=names,

@@ -2,7 +2,8 @@
 
 In: ``sys.argv``. Out: an exit code. Known errors (:class:`pipeline.errors.SwaylabError`)
 become one line on stderr and exit 1 (2 for usage errors); anything else too, unless
-``--debug`` is given, in which case the traceback is shown.
+``--debug`` is given, in which case the traceback is shown. Ctrl-C exits 130; SIGTERM
+unwinds like it (temporaries removed, :mod:`pipeline.fileio.outputs`) and exits 143.
 
 Start-up: the command table below names every subcommand with its one-line summary (as pip's
 command registry does), so ``swaylab --help`` imports no subcommand module, and ``swaylab
@@ -112,8 +113,11 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; return the process exit code."""
+    from pipeline.fileio.outputs import Terminated, install_signal_handlers
+
     args_list = list(sys.argv[1:] if argv is None else argv)
     debug = "--debug" in args_list
+    install_signal_handlers()  # SIGTERM unwinds: every temporary output is removed
     try:
         parser = build_parser(requested_command(args_list))
         args = parser.parse_args(args_list)
@@ -129,6 +133,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("swaylab: interrupted\n")
         return 130
+    except Terminated:
+        sys.stderr.write("swaylab: terminated (SIGTERM); partial outputs removed\n")
+        return Terminated.exit_code
     except Exception as err:  # unknown failure: one line unless --debug
         if debug:
             raise

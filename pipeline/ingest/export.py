@@ -12,23 +12,23 @@ uncompressed (``np.savez``: deflating 100+ float64 columns costs seconds and sav
 noisy sensor data; use Parquet for compact files). Parquet tables are built with pyarrow
 directly; pandas is imported only for CSV.
 
-Writes are atomic (temporary file in the same directory, then rename) and confined: nothing is
-written outside the output's directory, an existing file is refused unless ``overwrite``.
+Writes are atomic (temporary file in the same directory, then rename, with the mode the umask
+gives; removed on failure and on SIGTERM) and checked first: nothing is written outside the
+output's directory, an input is never replaced, an existing file only with ``overwrite`` and
+only when it is a previous output of the same kind (:mod:`pipeline.ingest.outputs`).
 """
 
 from __future__ import annotations
 
 import json
-import os
-import tempfile
-from collections.abc import Callable
+from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from pipeline.ingest.errors import ExportError, brief
-from pipeline.ingest.outputs import EXTENSIONS, csv_sidecar
+from pipeline.fileio.outputs import atomic_file
+from pipeline.ingest.outputs import EXTENSIONS, check_outputs
 from pipeline.ingest.telemetry import RangeSeries, Telemetry
 
 if TYPE_CHECKING:
@@ -36,9 +36,8 @@ if TYPE_CHECKING:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-__all__ = ["EXTENSIONS", "ChunkWriter", "atomic_write", "ranges_dict", "series_dict",
-           "telemetry_columns", "telemetry_frame", "telemetry_table", "write_csv_sidecar",
-           "write_telemetry"]
+__all__ = ["EXTENSIONS", "ChunkWriter", "ranges_dict", "series_dict", "sidecar_text",
+           "telemetry_columns", "telemetry_frame", "telemetry_table", "write_telemetry"]
 
 
 PARQUET_OPTIONS: dict[str, Any] = {"compression": "zstd", "use_dictionary": False,
@@ -94,46 +93,28 @@ def series_dict(corners: dict[int, RangeSeries], tires: dict[int, RangeSeries]
     }
 
 
-def atomic_write(path: Path, overwrite: bool, write: Callable[[Path], None]) -> None:
-    """Run ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``;
-    on any failure the temporary file is removed and ``path`` is untouched."""
-    if path.exists() and not overwrite:
-        raise ExportError(f"{path} exists; pass --overwrite or choose another output",
-                          path=path)
-    if path.is_dir():
-        raise ExportError(f"{path} is a directory; give a file name ending in {EXTENSIONS}",
-                          path=path)
-    parent = path.parent
-    if not parent.is_dir():
-        raise ExportError(f"{path}: directory {parent} does not exist; create it first",
-                          path=path)
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=parent)
-    except OSError as err:
-        raise ExportError(f"{path}: cannot write in {parent} ({err.strerror})",
-                          path=path) from err
-    os.close(fd)
-    tmp = Path(tmp_name)
-    try:
-        write(tmp)
-        os.replace(tmp, path)
-    except OSError as err:
-        raise ExportError(f"{path}: writing failed ({brief(err)})", path=path) from err
-    finally:
-        tmp.unlink(missing_ok=True)
+def sidecar_text(meta_json: str, ranges_json: str) -> str:
+    """The CSV sidecar's JSON: ``{"metadata": ..., "ranges": ...}`` (sorted keys)."""
+    return json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json)},
+                      indent=1, sort_keys=True)
 
 
-def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False) -> list[Path]:
+def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False,
+                    inputs: Sequence[Path] = ()) -> list[Path]:
     """Write ``tel`` to ``out`` by extension; return the files written.
 
+    Every file (the CSV sidecar too) is checked first (:func:`~pipeline.ingest.outputs.
+    check_outputs`; the log ``tel.metadata.source`` and ``inputs`` are never replaced), then
+    written under a temporary name and renamed (:func:`pipeline.fileio.outputs.atomic_file`).
+
     Raises:
-        ExportError: unknown extension, existing output, missing directory, write failure.
+        ExportError: unknown extension, existing output, missing directory, an input.
+        OutputError: the write itself failed (nothing is left behind).
     """
     path = Path(out)
+    files = check_outputs(path, inputs=[Path(tel.metadata.source), *inputs],
+                          overwrite=overwrite)
     ext = path.suffix.lower()
-    if ext not in EXTENSIONS:
-        raise ExportError(f"{path}: unknown output extension {ext or '(none)'}; use one of "
-                          f"{', '.join(EXTENSIONS)}", path=path)
     meta_json = json.dumps(tel.metadata.to_dict(), sort_keys=True)
     ranges_json = json.dumps(ranges_dict(tel), sort_keys=True)
     if ext == ".parquet":
@@ -143,13 +124,15 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False)
         table = table.replace_schema_metadata({
             **(table.schema.metadata or {}),
             b"swaylab.metadata": meta_json.encode(), b"swaylab.ranges": ranges_json.encode()})
-        atomic_write(path, overwrite, lambda tmp: pq.write_table(table, tmp, **PARQUET_OPTIONS))
-        return [path]
+        with atomic_file(path) as tmp:
+            pq.write_table(table, tmp, **PARQUET_OPTIONS)
+        return files
     if ext == ".csv":
         frame = telemetry_frame(tel)
-        atomic_write(path, overwrite,
-                     lambda tmp: frame.to_csv(tmp, index=False, float_format="%.17g"))
-        return [path, write_csv_sidecar(path, meta_json, ranges_json)]
+        with atomic_file(files[1]) as side, atomic_file(path) as tmp:  # CSV renamed first
+            frame.to_csv(tmp, index=False, float_format="%.17g")
+            side.write_text(sidecar_text(meta_json, ranges_json), encoding="utf-8")
+        return files
     arrays: dict[str, np.ndarray] = {
         "t": tel.t, "stamp_ns": tel.stamp_ns, "joint_names": np.array(tel.joint_names),
         "q": tel.q, "qd": tel.qd, "effort": tel.effort, "imu_quat_xyzw": tel.imu_quat_xyzw,
@@ -158,13 +141,9 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False)
         for k, s in series.items():
             arrays[f"{kind}_{k}_t"] = s.t
             arrays[f"{kind}_{k}_range_m"] = s.range_m
-
-    def write_npz(tmp: Path) -> None:
-        with tmp.open("wb") as f:
-            np.savez(f, allow_pickle=False, **arrays)
-
-    atomic_write(path, overwrite, write_npz)
-    return [path]
+    with atomic_file(path) as tmp, tmp.open("wb") as f:
+        np.savez(f, allow_pickle=False, **arrays)
+    return files
 
 
 class ChunkWriter:
@@ -231,16 +210,3 @@ class ChunkWriter:
             self.csv.close()
         elif self.parquet is not None:
             self.parquet.close()
-
-
-def write_csv_sidecar(path: Path, meta_json: str, ranges_json: str) -> Path:
-    """``OUT.csv.meta.json`` beside the CSV ``path`` (metadata and Range series); returned."""
-    side = csv_sidecar(path)
-    body = json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json)},
-                      indent=1, sort_keys=True)
-
-    def write_side(tmp: Path) -> None:
-        tmp.write_text(body, encoding="utf-8")
-
-    atomic_write(side, True, write_side)
-    return side

@@ -71,6 +71,10 @@ class TopicMapping:
         if clash is not None:
             raise MappingError(f"topic mapping: {clash}")
 
+    def msg_paths(self) -> list[Path]:
+        """The .msg files this mapping reads (inputs that no output may replace)."""
+        return [file for _name, file in self.msg_files]
+
     def topics(self) -> dict[str, str]:
         """Role -> topic for the enabled roles."""
         return {r: getattr(self, r) for r in ROLES if getattr(self, r)}

@@ -8,8 +8,11 @@ checks all of them before any work starts.
 
 from __future__ import annotations
 
-import os
+from collections.abc import Iterable
 from pathlib import Path
+
+from pipeline.errors import OutputError
+from pipeline.fileio.outputs import check_output_file, register_kind
 
 EXTENSIONS: tuple[str, ...] = (".parquet", ".csv", ".npz")
 """Table formats, chosen by the output's extension (case-insensitive)."""
@@ -34,36 +37,59 @@ def output_files(path: Path) -> list[Path]:
     return [path, csv_sidecar(path)] if table_format(path) == "csv" else [path]
 
 
-def real_path(path: Path) -> Path:
-    """``path`` with symbolic links resolved as far as they go (a loop stays unresolved)."""
+TABLE_KINDS: dict[str, str] = {"parquet": "parquet", "csv": "telemetry-csv", "npz": "npz"}
+"""Table format -> output kind of :mod:`pipeline.fileio.outputs` (what ``--overwrite`` may
+replace: a Parquet file, a CSV that starts with ingest's header, a zip/NPZ file)."""
+
+SIDECAR_KIND = "telemetry-meta"
+"""Output kind of the CSV sidecar: a JSON object whose first key is ``metadata``."""
+
+CSV_HEADER = b"t,stamp_ns,"
+"""How every CSV ingest writes begins."""
+
+
+def _sniff_csv(path: Path) -> bool:
     try:
-        return path.resolve()
-    except (OSError, RuntimeError):
-        return Path(os.path.abspath(path))
+        with path.open("rb") as f:
+            return f.read(len(CSV_HEADER)) == CSV_HEADER
+    except OSError:
+        return False
 
 
-def check_outputs(path: Path, *, log: Path, overwrite: bool) -> list[Path]:
+def _sniff_sidecar(path: Path) -> bool:
+    try:
+        with path.open("rb") as f:
+            head = f.read(64)
+    except OSError:
+        return False
+    return head.startswith(b"{") and head[1:].lstrip().startswith(b'"metadata"')
+
+
+register_kind("telemetry-csv", _sniff_csv)
+register_kind(SIDECAR_KIND, _sniff_sidecar)
+
+
+def check_outputs(path: Path, *, inputs: Iterable[Path], overwrite: bool) -> list[Path]:
     """Check every file an export to ``path`` writes, before any work; return them.
 
-    Refused (:class:`~pipeline.ingest.errors.ExportError`): an output that is the log or lies
-    inside a log directory, an existing file without ``overwrite``, a directory, a missing
-    parent directory.
+    :func:`pipeline.fileio.outputs.check_output_file` for the table and the CSV sidecar:
+    refused (:class:`~pipeline.ingest.errors.ExportError`) are an unknown extension, an
+    output that is one of ``inputs`` (the log, the mapping files) or lies inside a log
+    directory, a missing or non-directory parent, a name too long, an existing file without
+    ``overwrite``, and, even with ``overwrite``, anything that is not a previous output of
+    the same kind (a directory, a file of another content).
     """
     from pipeline.ingest.errors import ExportError
 
-    log_real = real_path(log)
-    for out in output_files(path):
-        real = real_path(out)
-        if real == log_real or log_real in real.parents:
-            raise ExportError(f"-o {out}: that is the input log {log}; choose another output",
-                              path=out)
-        if out.is_dir():
-            raise ExportError(f"-o {out} is a directory; give a file name ending in "
-                              f"{', '.join(EXTENSIONS)}", path=out)
-        if out.exists() and not overwrite:
-            raise ExportError(f"{out} exists; pass --overwrite or choose another output",
-                              path=out)
-        if not out.parent.is_dir():
-            raise ExportError(f"{out}: directory {out.parent} does not exist; create it first",
-                              path=out)
+    fmt = table_format(path)
+    if fmt is None:
+        raise ExportError(f"{path}: unknown output extension {path.suffix or '(none)'}; use "
+                          f"one of {', '.join(EXTENSIONS)}", path=path)
+    kinds = [TABLE_KINDS[fmt]] + ([SIDECAR_KIND] if fmt == "csv" else [])
+    srcs = list(inputs)
+    for out, kind in zip(output_files(path), kinds, strict=True):
+        try:
+            check_output_file(out, kind=kind, overwrite=overwrite, inputs=srcs)
+        except OutputError as err:
+            raise ExportError(str(err), path=out) from err
     return output_files(path)

@@ -35,6 +35,7 @@ stamps, NaN runs and invalid IMU samples across window edges; metadata equal). D
 
 from __future__ import annotations
 
+import contextlib
 import json
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -43,6 +44,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.fileio.outputs import atomic_file
 from pipeline.ingest.api import (
     ingest,
     range_series,
@@ -53,22 +55,15 @@ from pipeline.ingest.api import (
 from pipeline.ingest.collect import BatchDecoder
 from pipeline.ingest.errors import (
     EmptyLogError,
-    ExportError,
     IngestError,
     WindowError,
     read_errors,
 )
-from pipeline.ingest.export import (
-    EXTENSIONS,
-    ChunkWriter,
-    atomic_write,
-    series_dict,
-    write_csv_sidecar,
-    write_telemetry,
-)
+from pipeline.ingest.export import ChunkWriter, series_dict, sidecar_text, write_telemetry
 from pipeline.ingest.fastpath import JointBatch
 from pipeline.ingest.formats import detect
 from pipeline.ingest.mapping import TopicMapping
+from pipeline.ingest.outputs import check_outputs
 from pipeline.ingest.readers import open_source
 from pipeline.ingest.readers.base import LogSource, ProgressFn
 from pipeline.ingest.telemetry import IngestMetadata
@@ -275,20 +270,19 @@ def stream_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping
     """
     out = Path(out_path)
     ext = out.suffix.lower()
-    if ext not in EXTENSIONS:
-        raise ExportError(f"{out}: unknown output extension {ext or '(none)'}; use one of "
-                          f"{', '.join(EXTENSIONS)}", path=out)
+    inputs = [Path(path), *(mapping.msg_paths() if mapping is not None else [])]
+    files = check_outputs(out, inputs=inputs, overwrite=overwrite)  # before any work
     if not (MIN_WINDOW_S <= window_s < float("inf")):
         raise WindowError(f"window_s {window_s:g}: give the window in seconds, at least "
                           f"{MIN_WINDOW_S:g} and finite")
     if ext == ".npz" or (in_memory_max_bytes and storage_bytes(path) <= in_memory_max_bytes):
         tel = ingest(path, mapping, joint_names=joint_names, progress=progress, fast=fast)
-        files = write_telemetry(tel, out, overwrite=overwrite)
+        files = write_telemetry(tel, out, overwrite=overwrite, inputs=inputs)
         return StreamResult(tel.metadata, len(tel), files)
     names = tuple(joint_names) if joint_names is not None else default_joint_names()
-    done: list[tuple[IngestMetadata, str, str, int]] = []
-
-    def write(tmp: Path) -> None:
+    with contextlib.ExitStack() as stack:  # the CSV sidecar is renamed after the table
+        side = stack.enter_context(atomic_file(files[1])) if ext == ".csv" else None
+        tmp = stack.enter_context(atomic_file(out))
         sink = ChunkWriter(tmp, ext)
         try:
             meta, ranges_json, rows = _stream(Path(path), mapping or TopicMapping(), names,
@@ -298,11 +292,7 @@ def stream_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping
             raise
         meta_json = json.dumps(meta.to_dict(), sort_keys=True)
         sink.close(meta_json, ranges_json)
-        done.append((meta, meta_json, ranges_json, rows))
-
-    atomic_write(out, overwrite, write)
-    meta, meta_json, ranges_json, rows = done[0]
-    files = [out]
-    if ext == ".csv":
-        files.append(write_csv_sidecar(out, meta_json, ranges_json))
+        if side is not None:
+            side.write_text(sidecar_text(meta_json, ranges_json), encoding="utf-8")
     return StreamResult(meta, rows, files)
+

@@ -80,11 +80,14 @@ def test_ingest_writes_by_extension(log: Path, tmp_path: Path, streams: SensorSt
 def test_ingest_refuses_existing_output(log: Path, tmp_path: Path,
                                         capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "tel.npz"
-    out.write_bytes(b"keep me")
-    assert main(["ingest", str(log), "-o", str(out)]) == 2
-    assert out.read_bytes() == b"keep me"
+    assert main(["ingest", str(log), "-o", str(out)]) == 0
+    first = out.read_bytes()
+    out.write_bytes(first[:-1] + b"x")  # a previous output (a zip), changed
+    assert main(["ingest", str(log), "-o", str(out)]) == 1
+    assert "exists; pass --overwrite" in capsys.readouterr().err
+    assert out.read_bytes() == first[:-1] + b"x"
     assert main(["ingest", str(log), "-o", str(out), "--overwrite"]) == 0
-    assert out.read_bytes() != b"keep me"
+    assert out.read_bytes() == first
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 
