@@ -28,6 +28,8 @@ TIRE_MODELS: tuple[str, ...] = ("pneumatic", "tweel")
 DEFAULT_SPREAD = 0.25
 """= :data:`pipeline.simulate.springs_truth.DEFAULT_SPREAD`."""
 MAX_PAYLOAD_KG = 1000.0
+MAX_STEPS = 34
+"""Steps of the 5 m walk out face 1 (thesis §4.5.3)."""
 
 EPILOG = """examples:
   swaylab simulate -o walk.mcap                       reference gait, first 8 steps, seed 0
@@ -78,8 +80,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--format", default=None, metavar="FMT",
                    help=f"log format: {', '.join(FORMATS)} (default: ros1 for a .bag path, "
                         "else mcap)")
-    p.add_argument("--force", action="store_true",
-                   help="replace an existing log and sidecar at PATH")
+    p.add_argument("--overwrite", "--force", action="store_true", dest="overwrite",
+                   help="replace the log and sidecar of an earlier swaylab simulate run at PATH "
+                        "(never another file or directory)")
     p.add_argument("--gait", default="reference", metavar="GAIT",
                    help=f"what the robot does: {', '.join(GAITS)} (default reference)")
     p.add_argument("--steps", type=int, default=None, metavar="N",
@@ -160,8 +163,8 @@ def run(args: argparse.Namespace) -> int:
                          f"{', '.join(TIRE_MODELS)}")
     if args.steps is not None and args.gait == "calibration":
         raise UsageError("--steps applies to walks; the calibration routine has fixed poses")
-    if args.steps is not None and args.steps < 1:
-        raise UsageError(f"--steps must lie in 1..34 (the 5 m walk), got {args.steps}")
+    if args.steps is not None and not 1 <= args.steps <= MAX_STEPS:
+        raise UsageError(f"--steps must lie in 1..{MAX_STEPS} (the 5 m walk), got {args.steps}")
     if args.seed < 0:
         raise UsageError(f"--seed must be >= 0, got {args.seed}")
     if not 0.0 <= args.payload <= MAX_PAYLOAD_KG:
@@ -177,20 +180,15 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pipeline.cli.progress import Progress
-    from pipeline.logio.errors import LogExistsError
     from pipeline.robot.model import default_robot
-    from pipeline.simulate.output import check_writable, write_simulation
+    from pipeline.simulate.output import check_outputs, write_simulation
     from pipeline.simulate.plans import build_plan
     from pipeline.simulate.run import simulate
     from pipeline.simulate.springs_truth import load_springs_file, true_springs
-    from pipeline.simulate.truth import sidecar_paths
 
     out = Path(args.output)
-    check_writable(out)  # fail before the simulation, not after it
-    if not args.force:
-        for p in (out, *sidecar_paths(out)):
-            if p.exists() or p.is_symlink():
-                raise LogExistsError(f"{p} exists; pass --force to replace it")
+    inputs = [args.springs] if args.springs is not None else []
+    check_outputs(out, fmt, overwrite=args.overwrite, inputs=inputs)  # before the simulation
     cfg = _config(args)
     robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
     if args.springs is not None:
@@ -210,7 +208,7 @@ def run(args: argparse.Namespace) -> int:
     stage(f"simulating {len(plan.moves)} moves on {springs.model} springs "
           f"(k_zz {springs.k_zz_n_per_m.min():.0f}-{springs.k_zz_n_per_m.max():.0f} N/m)")
     sim = simulate(robot, plan, springs, cfg, progress=stage)
-    log, npz, js = write_simulation(sim, out, fmt, overwrite=args.force)
+    log, npz, js = write_simulation(sim, out, fmt, overwrite=args.overwrite)
     bar.set(_STAGES)
     bar.close()  # on success only: an error stays the one line main() prints
     _say(f"wrote {log} ({fmt}), {npz.name}, {js.name}")

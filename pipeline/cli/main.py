@@ -50,8 +50,8 @@ EPILOG = """examples:
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # type: ignore[override]
-        """Usage errors: one line on stderr, exit code 2."""
-        sys.stderr.write(f"{self.prog}: error: {message} (see --help)\n")
+        """Usage errors: one line on stderr (``swaylab: error: ...`` like every error), exit 2."""
+        sys.stderr.write(f"swaylab: error: {message} (see {self.prog} --help)\n")
         raise SystemExit(2)
 
 
@@ -120,7 +120,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     install_signal_handlers()  # SIGTERM unwinds: every temporary output is removed
     try:
         parser = build_parser(requested_command(args_list))
-        args = parser.parse_args(args_list)
+        try:
+            args = parser.parse_args(args_list)
+        except SystemExit as done:  # --help, --version (0) or a usage error (2)
+            return done.code if isinstance(done.code, int) else 0
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
             return 2

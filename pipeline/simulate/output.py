@@ -4,36 +4,75 @@ In: a :class:`~pipeline.simulate.run.Simulation`, an output path and a log forma
 (``mcap``, ``ros1``, ``ros2``; also ``ros2-mcap``). Out: the log (via
 :func:`pipeline.logio.write.write_log`) and ``NAME.truth.npz`` / ``NAME.truth.json``.
 
-Order: refuse existing outputs unless ``overwrite``; stage both sidecar files under temporary
-names in the target directory (this fails early on an unwritable directory); write the log
-(atomic in logio); rename the sidecar into place. Any failure removes the staged files (and a
-newly written log whose sidecar cannot be installed), so nothing half-written is left behind.
+Order: check all three outputs before any work (:func:`check_outputs`, the shared policy of
+:mod:`pipeline.fileio.outputs`: an existing path is replaced only with ``overwrite`` and only
+when it is a previous output of the same kind; a ROS 2 bag directory only when its truth
+sidecar says this simulator wrote it, never another directory); stage both sidecar files under
+temporary names in the target directory; write the log (atomic in logio); rename the sidecar
+into place. Any failure (SIGTERM too) removes the staged files (and a newly written log whose
+sidecar cannot be installed), so nothing half-written is left behind.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 
-from pipeline.logio.errors import LogExistsError, LogWriteError
+from pipeline.errors import OutputError
+from pipeline.fileio.outputs import check_output_file
+from pipeline.logio.errors import LogWriteError
 from pipeline.logio.write import FORMATS, write_log
 from pipeline.simulate.errors import SidecarError, SimulationConfigError
 from pipeline.simulate.run import Simulation
 from pipeline.simulate.truth import StagedSidecar, sidecar_paths
 
+LOG_KINDS = {"mcap": "mcap", "ros1": "ros1", "ros2": "ros2", "ros2-mcap": "ros2"}
+"""Log format -> output kind of :mod:`pipeline.fileio.outputs`."""
 
-def check_writable(path: str | os.PathLike[str]) -> None:
-    """Raise LogWriteError unless a file can be created next to ``path`` (probe and remove)."""
-    target = Path(path)
-    parent = target.parent if str(target.parent) else Path(".")
-    if not parent.is_dir():
-        raise LogWriteError(f"{target}: directory {parent} does not exist; create it first")
+
+def simulated_here(log: Path) -> bool:
+    """Whether ``log`` is a log this simulator wrote: its ``NAME.truth.json`` names it."""
     try:
-        fd, probe = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".probe", dir=parent)
+        meta = json.loads(sidecar_paths(log)[1].read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(meta, dict) and meta.get("log_name") == log.name
+
+
+def check_outputs(path: str | os.PathLike[str], fmt: str, *, overwrite: bool = False,
+                  inputs: Iterable[str | os.PathLike[str]] = ()) -> tuple[Path, Path, Path]:
+    """Check the log and both sidecar files before any work; returns their paths.
+
+    Raises :class:`~pipeline.errors.OutputError` (see the module docstring) naming the file.
+    """
+    if fmt not in FORMATS:
+        raise SimulationConfigError(f"unknown log format {fmt!r}; use one of {FORMATS}")
+    target = Path(path)
+    srcs = [Path(p) for p in inputs]
+    check_output_file(target, kind=LOG_KINDS[fmt], overwrite=overwrite, inputs=srcs)
+    if target.is_dir() and not simulated_here(target):
+        raise OutputError(f"{target} is a directory that swaylab simulate did not write (no "
+                          f"{sidecar_paths(target)[1].name} naming it); choose another output")
+    npz, js = sidecar_paths(target)
+    check_output_file(npz, kind="npz", overwrite=overwrite, inputs=srcs)
+    check_output_file(js, kind="json", overwrite=overwrite, inputs=srcs)
+    probe_writable(target)
+    return target, npz, js
+
+
+def probe_writable(path: Path) -> None:
+    """Raise LogWriteError unless a file can be created next to ``path`` (probe and remove;
+    a permission check alone passes for root on read-only file systems such as /proc)."""
+    parent = path.parent if str(path.parent) else Path(".")
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".{path.name[:200]}.", suffix=".probe",
+                                     dir=parent)
     except OSError as err:
-        raise LogWriteError(f"{target}: cannot write in {parent} ({err.strerror or err})"
+        raise LogWriteError(f"{path}: cannot write in {parent} ({err.strerror or err})"
                             ) from err
     os.close(fd)
     os.unlink(probe)
@@ -44,13 +83,7 @@ def write_simulation(sim: Simulation, path: str | os.PathLike[str], fmt: str, *,
     """Write the log and its sidecar; returns (log, truth.npz, truth.json) paths."""
     if fmt not in FORMATS:
         raise SimulationConfigError(f"unknown log format {fmt!r}; use one of {FORMATS}")
-    target = Path(path)
-    check_writable(target)
-    if not overwrite:
-        for p in (target, *sidecar_paths(target)):
-            if p.exists() or p.is_symlink():
-                raise LogExistsError(f"{p} exists; pass --force to replace it or choose a new "
-                                     "output path")
+    target, _npz, _js = check_outputs(path, fmt, overwrite=overwrite)
     meta = dict(sim.meta)
     meta["format"] = fmt
     meta["log_name"] = target.name
@@ -71,4 +104,4 @@ def write_simulation(sim: Simulation, path: str | os.PathLike[str], fmt: str, *,
     return log, npz, js
 
 
-__all__ = ["SidecarError", "write_simulation"]
+__all__ = ["SidecarError", "check_outputs", "simulated_here", "write_simulation"]

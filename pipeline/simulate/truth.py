@@ -3,7 +3,8 @@
 In: a :class:`Truth` (per-sample arrays on the joint-state clock) and a JSON-safe metadata
 dict (springs, payload, seed, gait kind, moves with start/end times, noise config, torque
 bias, timing, format). Out: the two files next to the log, written atomically and
-deterministically; :func:`read_truth` loads them back.
+deterministically, with the mode the umask gives (:mod:`pipeline.fileio.outputs`; temporaries
+are removed on failure and on SIGTERM); :func:`read_truth` loads them back.
 
 NAME is the log's file name without ``.mcap`` / ``.bag`` (a ROS 2 bag directory: its name).
 ``NAME.truth.npz`` holds exactly DESIGN.md's arrays (float64 unless noted):
@@ -30,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.fileio.outputs import discard_temp, finish_file, register_temp
 from pipeline.simulate.errors import SidecarError
 
 TRUTH_ARRAYS: tuple[str, ...] = ("t", "base_pose", "q", "forces", "in_contact", "tau",
@@ -120,9 +122,9 @@ class StagedSidecar:
                 fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
                                            dir=target.parent)
                 self._temps.append(Path(tmp))
+                register_temp(Path(tmp))  # removed on SIGTERM too
                 with os.fdopen(fd, "wb") as fh:
                     fh.write(data)
-                os.chmod(tmp, 0o644)
         except OSError as err:
             self.discard()
             raise SidecarError(f"cannot write the truth sidecar {self.targets[0]} "
@@ -132,7 +134,7 @@ class StagedSidecar:
         """Rename the staged files into place; returns (npz, json) paths."""
         try:
             for tmp, target in zip(self._temps, self.targets, strict=True):
-                os.replace(tmp, target)
+                finish_file(tmp, target)  # the mode the umask gives, then rename
         except OSError as err:
             self.discard()
             raise SidecarError(f"cannot install the truth sidecar: {err}") from err
@@ -142,7 +144,7 @@ class StagedSidecar:
     def discard(self) -> None:
         """Remove the staged files (idempotent)."""
         for tmp in self._temps:
-            tmp.unlink(missing_ok=True)
+            discard_temp(tmp)
         self._temps = []
 
 

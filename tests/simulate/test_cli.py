@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 from pathlib import Path
 
 import pytest
 
 from pipeline.cli.main import main
+from pipeline.simulate.output import write_simulation
+from pipeline.simulate.run import Simulation
 
 
 def _run(capsys: pytest.CaptureFixture[str], *argv: str) -> tuple[int, list[str]]:
@@ -21,13 +24,13 @@ def _listing(d: Path) -> list[str]:
     return sorted(p.name for p in d.iterdir())
 
 
-def test_existing_output_is_refused_without_force(tmp_path: Path,
+def test_existing_output_is_refused_without_overwrite(tmp_path: Path,
                                                   capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "walk.mcap"
     out.write_bytes(b"precious")
     rc, lines = _run(capsys, "-o", str(out))
     assert rc == 1 and len(lines) == 1
-    assert "exists" in lines[0] and "--force" in lines[0]
+    assert "exists" in lines[0] and "--overwrite" in lines[0]
     assert out.read_bytes() == b"precious"
     assert _listing(tmp_path) == ["walk.mcap"]
 
@@ -95,3 +98,35 @@ def test_format_must_fit_the_suffix(tmp_path: Path, capsys: pytest.CaptureFixtur
     rc, lines = _run(capsys, "--format", "mcap", "-o", str(tmp_path / "w.bag"))
     assert rc == 2 and len(lines) == 1
     assert _listing(tmp_path) == []
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+@pytest.mark.parametrize(("fmt", "name"), [("mcap", "w.mcap"), ("ros2", "w_bag")])
+def test_outputs_get_the_umask_mode(tmp_path: Path, short_sim: Simulation, umask: int,
+                                    fmt: str, name: str) -> None:
+    old = os.umask(umask)
+    try:
+        log, npz, js = write_simulation(short_sim, tmp_path / name, fmt)
+    finally:
+        os.umask(old)
+    files = [npz, js, *(sorted(log.iterdir()) if log.is_dir() else [log])]
+    for path in files:
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~umask, path
+    if log.is_dir():
+        assert stat.S_IMODE(log.stat().st_mode) == 0o777 & ~umask
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
+
+
+def test_overwrite_replaces_only_its_own_earlier_bag(tmp_path: Path,
+                                                     short_sim: Simulation) -> None:
+    from pipeline.errors import OutputError
+
+    bag = tmp_path / "walk"
+    write_simulation(short_sim, bag, "ros2")
+    (bag / "stale.txt").write_text("from the earlier run")
+    log, _npz, js = write_simulation(short_sim, bag, "ros2", overwrite=True)
+    assert not (log / "stale.txt").exists() and (log / "metadata.yaml").is_file()
+    js.unlink()  # without its truth sidecar the bag is nobody's output
+    with pytest.raises(OutputError, match="did not write"):
+        write_simulation(short_sim, bag, "ros2", overwrite=True)
+    assert (log / "metadata.yaml").is_file()
