@@ -1,4 +1,5 @@
 """Reports: measured vs predicted torque ratios as HTML and PDF.
 
-Filled in by the report issue; the package exists so the layout is importable.
+Comparisons of the estimated and predicted costs, figures, and the HTML/PDF rendering;
+the report reads only a results directory, never a log.
 """
