@@ -55,13 +55,24 @@ def telemetry_frame(tel: Telemetry) -> pd.DataFrame:
 
 
 def telemetry_table(tel: Telemetry, schema: pa.Schema | None = None) -> pa.Table:
-    """The per-sample table as a pyarrow Table (columns as in the module docstring)."""
+    """The per-sample table as a pyarrow Table (columns as in the module docstring).
+
+    Each column is handed to Arrow as a contiguous buffer (``Array.from_buffers``): pyarrow's
+    converters from numpy look for pandas objects and import pandas (~0.3 s) on first use.
+    NaN stays NaN (no nulls). ``schema``: the schema of the table (a chunk of a stream).
+    """
     import pyarrow as pa
 
-    cols = telemetry_columns(tel)
+    types = {np.dtype(np.float64): pa.float64(), np.dtype(np.int64): pa.int64()}
+    names, arrays = [], []
+    for name, col in telemetry_columns(tel).items():
+        arr = np.ascontiguousarray(col)
+        names.append(name)
+        arrays.append(pa.Array.from_buffers(types[arr.dtype], arr.size,
+                                            [None, pa.py_buffer(arr)]))
     if schema is not None:
-        return pa.Table.from_pydict(cols, schema=schema)
-    return pa.table(cols)
+        return pa.Table.from_arrays(arrays, schema=schema)
+    return pa.Table.from_arrays(arrays, names=names)
 
 
 def telemetry_columns(tel: Telemetry) -> dict[str, Any]:

@@ -5,8 +5,9 @@ type). Out: a validated, frozen :class:`SimulationConfig` whose :meth:`~Simulati
 goes into the truth sidecar (``truth.json["config"]``).
 
 Noise levels are standard deviations of zero-mean Gaussian noise unless named otherwise.
-The defaults are those of a field-grade sensor suite: encoders ~0.01 deg, IMU attitude ~0.05 deg with slow yaw drift,
-torque bias up to +-10 % of tau_max per joint, laser corner heights ~1 mm.
+The defaults are those of a field-grade sensor suite: encoders ~0.01 deg, IMU attitude
+~0.05 deg with slow yaw drift, torque bias up to +-10 % of tau_max per joint, laser corner
+heights ~1 mm.
 """
 
 from __future__ import annotations

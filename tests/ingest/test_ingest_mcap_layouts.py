@@ -121,8 +121,8 @@ def test_mcap_writer_variant_ingests_identically(tmp_path: Path, options: dict[s
 def test_summary_without_channels_is_really_that_layout(tmp_path: Path,
                                                         reference: tuple[Path, Telemetry]
                                                         ) -> None:
-    """The layout mcap's own indexed reader refuses: chunk indexes and statistics, no Channel/Schema records in
-    the summary; mcap's own indexed reader cannot read it, ingest and inspect can."""
+    """Chunk indexes and statistics but no Channel/Schema records in the summary: mcap's own
+    indexed reader cannot read it, ingest and inspect can."""
     from pipeline.ingest.inspect import inspect_log
 
     src, ref = reference
