@@ -8,6 +8,7 @@ Raw message bytes are dropped after each batch is decoded.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -132,7 +133,7 @@ class _JointRows:
                           self.fast, self.malformed, self.extra)
 
 
-def _decode_ranges(logs: NDArray[np.int64], payloads: list[bytes], dec: GeneralDecoder,
+def _decode_ranges(logs: NDArray[np.int64], payloads: Sequence[bytes], dec: GeneralDecoder,
                    out: RangeRaw) -> int:
     bad = 0
     stamps: list[int] = []

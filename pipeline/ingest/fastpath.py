@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline.ingest.decode import imu_fields, joint_fields, stamp_ns
+from pipeline.ingest.readers.base import PayloadBlock
 
 _U32 = struct.Struct("<I")
 _MAX_LAYOUTS = 8
@@ -153,7 +154,7 @@ class JointStateDecoder:
         self.layouts.append(new)
         return new
 
-    def decode(self, log_ns: NDArray[np.int64], payloads: list[bytes]) -> JointBatch:
+    def decode(self, log_ns: NDArray[np.int64], payloads: Sequence[bytes]) -> JointBatch:
         """Decode one batch (see the module docstring)."""
         n, nj = len(payloads), len(self.joints)
         out = JointBatch(np.zeros(n, np.int64), np.asarray(log_ns, np.int64),
@@ -161,14 +162,13 @@ class JointStateDecoder:
                          np.full((n, nj), np.nan), np.zeros(nj, np.int64), 0, 0, set())
         keep = np.ones(n, dtype=bool)
         pending = np.arange(n)
-        lengths = np.fromiter((len(p) for p in payloads), dtype=np.int64, count=n)
+        lengths = payload_lengths(payloads)
         while self.fast_enabled and pending.size:
             lay = self._template_for(payloads[int(pending[0])])
             if lay is None:
                 break
             same = pending[lengths[pending] == lay.length]
-            chosen = payloads if same.size == n else [payloads[i] for i in same.tolist()]
-            arr = np.frombuffer(b"".join(chosen), np.uint8).reshape(same.size, lay.length)
+            arr = payload_rows(payloads, same, lay.length)
             tmpl = np.frombuffer(lay.template, np.uint8)
             match = np.ones(same.size, dtype=bool)
             for a, b in lay.fixed:
@@ -235,6 +235,22 @@ class JointStateDecoder:
         return True
 
 
+def payload_lengths(payloads: Sequence[bytes]) -> NDArray[np.int64]:
+    """(n,) byte length of every payload."""
+    if isinstance(payloads, PayloadBlock):
+        return np.full(len(payloads), payloads.width, dtype=np.int64)
+    return np.array(list(map(len, payloads)), dtype=np.int64)
+
+
+def payload_rows(payloads: Sequence[bytes], rows: NDArray[Any], length: int
+                 ) -> NDArray[np.uint8]:
+    """(len(rows), length) uint8: the payloads at ``rows`` (each ``length`` bytes long)."""
+    if isinstance(payloads, PayloadBlock):
+        return payloads.rows if rows.size == len(payloads) else payloads.rows[rows]
+    chosen = payloads if rows.size == len(payloads) else [payloads[i] for i in rows.tolist()]
+    return np.frombuffer(b"".join(chosen), np.uint8).reshape(rows.size, length)
+
+
 def _floats(arr: NDArray[np.uint8], offset: int, count: int) -> NDArray[np.float64]:
     """(n, count) float64 from bytes [offset, offset + 8·count) of every row."""
     return np.ascontiguousarray(arr[:, offset:offset + 8 * count]).view("<f8")
@@ -255,7 +271,7 @@ class ImuBatch:
 _IMU_COLS = np.r_[0:4, 13:16, 25:28]
 
 
-def decode_imu(log_ns: NDArray[np.int64], payloads: list[bytes], encoding: str,
+def decode_imu(log_ns: NDArray[np.int64], payloads: Sequence[bytes], encoding: str,
                general: Callable[[bytes], Any], *, fast: bool = True) -> ImuBatch:
     """Vectorised Imu decoding for messages shaped like the first one; general otherwise."""
     n = len(payloads)
@@ -273,10 +289,8 @@ def decode_imu(log_ns: NDArray[np.int64], payloads: list[bytes], encoding: str,
         if len(first) != offset + 8 * 37:
             offset = None
     if offset is not None:
-        lengths = np.fromiter((len(p) for p in payloads), dtype=np.int64, count=n)
-        rows = np.flatnonzero(lengths == len(first))
-        chosen = payloads if rows.size == n else [payloads[i] for i in rows.tolist()]
-        arr = np.frombuffer(b"".join(chosen), np.uint8).reshape(rows.size, len(first))
+        rows = np.flatnonzero(payload_lengths(payloads) == len(first))
+        arr = payload_rows(payloads, rows, len(first))
         same = (arr[:, 12:16] == arr[0, 12:16]).all(axis=1)
         rows, arr = rows[same], arr[same]
         try:

@@ -198,3 +198,33 @@ def test_rosbags_writers_ingest_identically(tmp_path: Path, streams: SensorStrea
         np.testing.assert_array_equal(getattr(got, key), getattr(ref, key), err_msg=key)
     assert got.metadata.message_counts == {t: n for t, n in ref.metadata.message_counts.items()
                                            if t in ("/joint_states", "/imu/data")}
+
+
+@pytest.mark.parametrize("options", [{**DEFAULTS, "chunk_size": 16384},
+                                     {**DEFAULTS, "chunk_size": 16384, "shuffle": True},
+                                     {**DEFAULTS, "chunk_size": 4096}],
+                         ids=["strided", "shuffled", "small-chunks"])
+def test_reader_payloads_are_the_records_bytes(tmp_path: Path, options: dict[str, Any],
+                                               reference: tuple[Path, Telemetry]) -> None:
+    """Every payload the reader yields (rows of a block or bytes) equals mcap's own reader's
+    message data, in file order per topic; blocks are used for the fixed-size topics (the
+    first chunk, which also holds the Channel records, is parsed record by record)."""
+    from pipeline.ingest.formats import detect
+    from pipeline.ingest.readers import open_source
+    from pipeline.ingest.readers.base import PayloadBlock
+
+    src, _ref = reference
+    variant = rewrite(src, tmp_path / "v.mcap", options)
+    with variant.open("rb") as f:
+        expected: dict[str, list[bytes]] = {}
+        for _s, channel, message in make_reader(f).iter_messages(log_time_order=False):
+            expected.setdefault(channel.topic, []).append(message.data)
+    got: dict[str, list[bytes]] = {}
+    kinds: set[str] = set()
+    source = open_source(detect(variant))
+    for batch in source.batches(set(expected)):
+        got.setdefault(batch.topic, []).extend(batch.payloads)
+        if isinstance(batch.payloads, PayloadBlock):
+            kinds.add(batch.topic)
+    assert got == expected
+    assert "/joint_states" in kinds

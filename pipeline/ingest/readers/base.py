@@ -7,9 +7,9 @@ Times here are recorder log times in int64 ns.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import Protocol, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -40,16 +40,69 @@ class TopicInfo:
     log_times_ns: NDArray[np.int64] | None = None
 
 
+class PayloadBlock(Sequence[bytes]):
+    """K serialised messages of one length L, held as the rows of one (K, L) uint8 array.
+
+    A sequence of ``bytes`` like a list of payloads (``block[i]`` copies row i); the
+    vectorised decoders (:mod:`pipeline.ingest.fastpath`) use :attr:`rows` directly, which
+    spares slicing every message out of its chunk and joining the copies again.
+    """
+
+    def __init__(self, rows: NDArray[np.uint8]) -> None:
+        if rows.ndim != 2:
+            raise ValueError(f"PayloadBlock rows must be (K, L), got shape {rows.shape}")
+        self.rows = rows
+
+    def __len__(self) -> int:
+        return int(self.rows.shape[0])
+
+    @overload
+    def __getitem__(self, i: int) -> bytes: ...
+
+    @overload
+    def __getitem__(self, i: slice) -> PayloadBlock: ...
+
+    def __getitem__(self, i: int | slice) -> bytes | PayloadBlock:
+        if isinstance(i, slice):
+            return PayloadBlock(self.rows[i])
+        return self.rows[i].tobytes()
+
+    def __iter__(self) -> Iterator[bytes]:
+        for row in self.rows:
+            yield row.tobytes()
+
+    @property
+    def width(self) -> int:
+        """L, the length of every payload, bytes."""
+        return int(self.rows.shape[1])
+
+
+def join_payloads(parts: Iterable[Sequence[bytes]]) -> Sequence[bytes]:
+    """One payload sequence from consecutive parts: a :class:`PayloadBlock` when every part
+    is a block of the same width (one copy), else a list of bytes."""
+    parts = [p for p in parts if len(p)]
+    if parts and all(isinstance(p, PayloadBlock) for p in parts):
+        blocks = [p for p in parts if isinstance(p, PayloadBlock)]
+        if len({b.width for b in blocks}) == 1:
+            return blocks[0] if len(blocks) == 1 else PayloadBlock(
+                np.concatenate([b.rows for b in blocks]))
+    out: list[bytes] = []
+    for p in parts:
+        out.extend(p)
+    return out
+
+
 @dataclass(frozen=True)
 class RawBatch:
     """Consecutive serialised messages of one topic.
 
-    Attributes: topic; log_time_ns (K,) int64; payloads: K message bodies (bytes).
+    Attributes: topic; log_time_ns (K,) int64; payloads: K message bodies (``bytes`` each;
+    a list, or a :class:`PayloadBlock` when they share one length).
     """
 
     topic: str
     log_time_ns: NDArray[np.int64]
-    payloads: list[bytes]
+    payloads: Sequence[bytes]
 
 
 @dataclass(frozen=True)

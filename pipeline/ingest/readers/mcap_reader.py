@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import struct
 import zlib
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from io import BytesIO
 from pathlib import Path
 from typing import IO
@@ -30,14 +30,17 @@ from mcap.stream_reader import get_chunk_data_stream
 from pipeline.ingest.errors import UnreadableLogError, brief
 from pipeline.ingest.formats import MCAP_MAGIC, DetectedLog
 from pipeline.ingest.readers.base import (
+    PayloadBlock,
     ProgressFn,
     RawBatch,
     ReadReport,
     TimeRange,
     TopicInfo,
+    join_payloads,
     ns_to_s,
     scanned_topics,
 )
+from pipeline.ingest.readers.mcap_index import Staged, locate_messages
 
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 1, 2, 3, 4, 5, 6
 _OP_MESSAGE_INDEX = 0x07
@@ -202,7 +205,7 @@ class _FilePass:
         self.payloads = payloads
         self.report = report
         self.logs: dict[int, list[int]] = {}
-        self.data: dict[int, list[bytes]] = {}
+        self.data: dict[int, list[Sequence[bytes]]] = {}  # parts, joined at the flush
         self.first_ns: int | None = None
         self.last_ns: int | None = None
         self.chunk_at = {c.chunk_start_offset: c for c in state.chunk_indexes}
@@ -216,13 +219,18 @@ class _FilePass:
 
     def _flush(self, cid: int) -> RawBatch:
         logs = np.asarray(self.logs.pop(cid), dtype=np.uint64).astype(np.int64)  # u64 on disk
-        data = self.data.pop(cid, [])
+        data = join_payloads(self.data.pop(cid, []))
         return RawBatch(self.state.channels[cid].topic, logs, data)
 
     def _add(self, cid: int, log: int, payload: bytes) -> RawBatch | None:
         self.logs.setdefault(cid, []).append(log)
         if self.payloads:
-            self.data.setdefault(cid, []).append(payload)
+            parts = self.data.setdefault(cid, [])
+            if not parts or not isinstance(parts[-1], list):
+                parts.append([])
+            last = parts[-1]
+            assert isinstance(last, list)
+            last.append(payload)
         self.first_ns = log if self.first_ns is None else min(self.first_ns, log)
         self.last_ns = log if self.last_ns is None else max(self.last_ns, log)
         return self._flush(cid) if len(self.logs[cid]) >= _BATCH else None
@@ -253,7 +261,9 @@ class _FilePass:
             chunk = Chunk.read(ReadDataStream(BytesIO(body)))
             stream, length = get_chunk_data_stream(chunk, validate_crc=True)
             buf = stream.read(length)
-            staged = self._from_indexes(buf, indexes or []) or self._parse_chunk(buf)
+            wanted = {c for c in self.state.channels if self._wanted(c)}
+            staged = (locate_messages(buf, indexes or [], self.state.channels, wanted,
+                                      self.payloads) or self._parse_chunk(buf))
         except Exception as err:  # decompression, CRC or layout: the chunk is lost
             start_ns = chunk.message_start_time if chunk else (
                 index.message_start_time if index else None)
@@ -265,60 +275,22 @@ class _FilePass:
         for cid, (logs, data) in staged.items():
             if not logs:
                 continue
-            self.logs.setdefault(cid, []).extend(logs)
-            if self.payloads:
-                self.data.setdefault(cid, []).extend(data)
             lo, hi = min(logs), max(logs)
             self.first_ns = lo if self.first_ns is None else min(self.first_ns, lo)
             self.last_ns = hi if self.last_ns is None else max(self.last_ns, hi)
+            if isinstance(data, PayloadBlock):  # a chunk's block is a batch of its own
+                if cid in self.logs:
+                    yield self._flush(cid)
+                yield RawBatch(self.state.channels[cid].topic,
+                               np.asarray(logs, dtype=np.uint64).astype(np.int64), data)
+                continue
+            self.logs.setdefault(cid, []).extend(logs)
+            if self.payloads:
+                self.data.setdefault(cid, []).append(data)
             if len(self.logs[cid]) >= _BATCH:
                 yield self._flush(cid)
 
-    def _from_indexes(self, buf: bytes, indexes: list[bytes]
-                      ) -> dict[int, tuple[list[int], list[bytes]]] | None:
-        """Wanted messages located through the chunk's MessageIndex records (vectorised).
-
-        Used only when the indexed Message records tile the whole chunk (so nothing else,
-        e.g. a Channel record, hides in it) and every channel is known; None otherwise,
-        and the caller parses the chunk record by record.
-        """
-        if not indexes:
-            return None
-        per_channel: dict[int, np.ndarray] = {}
-        for raw in indexes:
-            if len(raw) < 6:
-                return None
-            cid, nbytes = struct.unpack_from("<HI", raw, 0)
-            if cid not in self.state.channels or nbytes % 16 or 6 + nbytes > len(raw):
-                return None
-            pairs = np.frombuffer(raw, "<u8", count=nbytes // 8, offset=6).reshape(-1, 2)
-            per_channel[cid] = np.sort(pairs[:, 1].astype(np.int64))
-        every = np.sort(np.concatenate(list(per_channel.values())))
-        n = len(buf)
-        if every.size == 0 or every[0] != 0 or every[-1] + 31 > n:
-            return None
-        arr = np.frombuffer(buf, np.uint8)
-        step = np.arange(8)
-        lens = arr[every[:, None] + 1 + step].copy().view("<u8").ravel().astype(np.int64)
-        ends = every + 9 + lens
-        if (arr[every] != _OP_MESSAGE).any() or ends[-1] != n or (ends[:-1] != every[1:]).any():
-            return None
-        staged: dict[int, tuple[list[int], list[bytes]]] = {}
-        for cid, offs in per_channel.items():
-            if not self._wanted(cid) or offs.size == 0:
-                continue
-            chans = arr[offs[:, None] + 9 + step[:2]].copy().view("<u2").ravel()
-            if (chans != cid).any():
-                return None
-            logs = arr[offs[:, None] + 15 + step].copy().view("<u8").ravel()
-            rec_end = offs + 9 + arr[offs[:, None] + 1 + step].copy().view("<u8").ravel(
-                ).astype(np.int64)
-            data = ([buf[a:b] for a, b in zip((offs + 31).tolist(), rec_end.tolist(),
-                                               strict=True)] if self.payloads else [])
-            staged[cid] = (logs.astype(np.int64).tolist(), data)
-        return staged
-
-    def _parse_chunk(self, buf: bytes) -> dict[int, tuple[list[int], list[bytes]]]:
+    def _parse_chunk(self, buf: bytes) -> Staged:
         """Wanted messages of a decompressed chunk, per channel id (file order)."""
         staged: dict[int, tuple[list[int], list[bytes]]] = {}
         wanted: dict[int, bool] = {}
@@ -351,7 +323,7 @@ class _FilePass:
                 self._meta_record(op, buf[pos + 9:end])
                 wanted.clear()
             pos = end
-        return staged
+        return {cid: (logs, data) for cid, (logs, data) in staged.items()}
 
     def _meta_record(self, op: int, body: bytes) -> None:
         stream = ReadDataStream(BytesIO(body))
