@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -45,15 +46,19 @@ print(np.array(rows).shape)
 """The baseline: joint positions of every JointState message, read the plain rosbags way."""
 
 
-def wall(cmd: list[str], env: dict[str, str] | None = None) -> float:
-    """Wall seconds of one process (fails loudly on a non-zero exit)."""
+def wall(cmd: list[str], env: dict[str, str] | None = None) -> tuple[float, float]:
+    """(wall, CPU) seconds of one process, CPU = its user + system time (fails loudly on a
+    non-zero exit). On a shared machine CPU time is the steadier figure."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True, env=env, check=False,
                           cwd=tempfile.gettempdir())  # not a source tree: -m finds the install
     dt = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
         raise RuntimeError(f"{cmd} exited {done.returncode}: {done.stderr[-500:]}")
-    return dt
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return dt, cpu
 
 
 def swaylab_cmd(before: Path | None) -> tuple[list[str], dict[str, str] | None]:
@@ -71,16 +76,17 @@ def commands() -> list[str]:
 
 
 def run_side_by_side(cases: dict[str, tuple[list[str], dict[str, str] | None]], repeat: int,
-                     cleanup: Path | None = None) -> dict[str, float]:
-    """Median wall time per case; the cases run interleaved, round after round."""
-    times: dict[str, list[float]] = {name: [] for name in cases}
+                     cleanup: Path | None = None) -> dict[str, tuple[float, float]]:
+    """Median (wall, CPU) seconds per case; the cases run interleaved, round after round."""
+    times: dict[str, list[tuple[float, float]]] = {name: [] for name in cases}
     for _ in range(repeat):
         for name, (cmd, env) in cases.items():
             if cleanup is not None:
                 for f in cleanup.iterdir():
                     f.unlink()
             times[name].append(wall(cmd, env))
-    return {name: statistics.median(ts) for name, ts in times.items()}
+    return {name: (statistics.median(t[0] for t in ts), statistics.median(t[1] for t in ts))
+            for name, ts in times.items()}
 
 
 def startup(repeat: int, before: Path | None) -> None:
@@ -94,14 +100,15 @@ def startup(repeat: int, before: Path | None) -> None:
         for name in commands():
             cases[f"{label}swaylab {name} --help"] = ([*prefix, name, "--help"], env)
     med = run_side_by_side(cases, repeat)
-    base = med['python -c "import numpy"']
+    base, base_cpu = med['python -c "import numpy"']
     print(f"start-up, median of {repeat} (target: within 3x the numpy import)")
-    print(f"{'command':<40} {'seconds':>8} {'x numpy':>8}  target")
-    for name, sec in med.items():
+    print(f"{'command':<40} {'wall s':>8} {'x numpy':>8} {'CPU s':>7} {'x numpy':>8}  target")
+    for name, (sec, cpu) in med.items():
         ratio = sec / base
         verdict = "" if name.startswith(("python", "before")) else (
             "met" if ratio <= 3.0 else "NOT met")
-        print(f"{name:<40} {sec:>8.3f} {ratio:>8.2f}  {verdict}")
+        print(f"{name:<40} {sec:>8.3f} {ratio:>8.2f} {cpu:>7.3f} {cpu / base_cpu:>8.2f}  "
+              f"{verdict}")
 
 
 def ingest_from_shell(minutes: float, repeat: int, before: Path | None) -> None:
@@ -119,16 +126,17 @@ def ingest_from_shell(minutes: float, repeat: int, before: Path | None) -> None:
                 cases[f"{label}swaylab ingest LOG -o OUT{ext}"] = (
                     [*prefix, "ingest", str(log), "-o", str(out / f"out{ext}")], env)
         med = run_side_by_side(cases, repeat, cleanup=out)
-    base = med["rosbags AnyReader + deserialize script"]
+    base, base_cpu = med["rosbags AnyReader + deserialize script"]
     print(f"\ningest from the shell: {log.name} ({log.stat().st_size / 1e6:.0f} MB, "
           f"{minutes:g} min at 100 Hz, 36-joint JointState + Imu, zstd MCAP), median of {repeat}"
           " (target: >= 3x faster than the script)")
-    print(f"{'command':<40} {'seconds':>8} {'speed-up':>9}  target")
-    for name, sec in med.items():
+    print(f"{'command':<40} {'wall s':>8} {'speed-up':>9} {'CPU s':>7} {'speed-up':>9}  target")
+    for name, (sec, cpu) in med.items():
         ratio = base / sec
         verdict = "" if not name.startswith("swaylab") else ("met" if ratio >= 3.0 else
                                                             "NOT met")
-        print(f"{name:<40} {sec:>8.2f} {ratio:>8.2f}x  {verdict}")
+        print(f"{name:<40} {sec:>8.2f} {ratio:>8.2f}x {cpu:>7.2f} {base_cpu / cpu:>8.2f}x  "
+              f"{verdict}")
 
 
 def main() -> None:

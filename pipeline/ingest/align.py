@@ -53,6 +53,20 @@ class StampReport:
     dup_dst: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, np.intp))
 
 
+def median(values: NDArray[np.generic]) -> float:
+    """The median of a non-empty 1-D array, as ``np.median`` (mean of the two middle values for
+    an even count) but by ``np.partition``: ``np.median``'s NaN check imports ``numpy.ma``
+    (~40 ms) on first use, a tenth of ingesting a 10-minute log from the shell."""
+    x = np.asarray(values, dtype=np.float64)
+    n = x.size
+    if n == 0:
+        raise ValueError("median of an empty array")
+    if np.isnan(x).any():
+        return float("nan")
+    part = np.partition(x, [(n - 1) // 2, n // 2])
+    return 0.5 * (float(part[(n - 1) // 2]) + float(part[n // 2]))
+
+
 def repair_jumps(stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64], median_lag_ns: int
                  ) -> tuple[NDArray[np.int64], int]:
     """Header stamps (n,) ns with jumped ones replaced by log time − ``median_lag_ns``.
@@ -109,7 +123,7 @@ def stamp_stats(stamps: NDArray[np.int64]) -> tuple[float, list[tuple[float, flo
     if stamps.size < 2:
         return float("nan"), []
     dt = np.diff(stamps)
-    period = float(np.median(dt))
+    period = float(median(dt))
     rate = 1e9 / period if period > 0 else float("nan")
     big = np.flatnonzero(dt > GAP_FACTOR * period)
     return rate, [(stamps[i] * 1e-9, stamps[i + 1] * 1e-9) for i in big.tolist()]
@@ -210,7 +224,7 @@ def resample_imu(t_joint_ns: NDArray[np.int64], imu_ns: NDArray[np.int64],
     ti = (imu_ns - t0) * 1e-9
     tj = (t_joint_ns - t0) * 1e-9
     # within half a period of the ends: hold
-    tol = 0.5 * float(np.median(np.diff(ti))) if tol_s is None else float(tol_s)
+    tol = 0.5 * float(median(np.diff(ti))) if tol_s is None else float(tol_s)
     inside = (tj >= ti[0] - tol) & (tj <= ti[-1] + tol)
     tq = np.clip(tj[inside], ti[0], ti[-1])
     quat = nan4.copy()
@@ -253,7 +267,7 @@ def _binned_median(log: NDArray[np.int64], lag: NDArray[np.int64], edges: NDArra
     for b in range(edges.size - 1):
         sel = lag[which == b]
         if sel.size:
-            out[b] = float(np.median(sel))
+            out[b] = float(median(sel))
     return out
 
 
@@ -277,8 +291,8 @@ def clock_model(joint_stamp: NDArray[np.int64], joint_log: NDArray[np.int64],
     if ok.sum() >= 3:
         # bin centre (recorder time) -> typical IMU stamp there, relative to ref
         centre = 0.5 * (edges[:-1] + edges[1:]) - lo
-        x = centre + (lo - ref - float(np.median(imu_log - imu_stamp)))
+        x = centre + (lo - ref - float(median(imu_log - imu_stamp)))
         drift, offset = np.polyfit(x[ok], d[ok], 1)
         return ClockModel(float(offset), float(drift), ref)
-    offset = float(np.median(imu_log - imu_stamp) - np.median(joint_log - joint_stamp))
+    offset = median(imu_log - imu_stamp) - median(joint_log - joint_stamp)
     return ClockModel(offset, 0.0, ref)

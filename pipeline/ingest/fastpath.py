@@ -176,7 +176,9 @@ class JointStateDecoder:
             rows, arr = same[match], arr[match]
             self._fill(out, rows, arr, lay)
             out.fast += rows.size
-            pending = np.setdiff1d(pending, rows, assume_unique=True)
+            done = np.zeros(n, dtype=bool)
+            done[rows] = True
+            pending = pending[~done[pending]]
         for i in pending.tolist():
             if not self._general(out, i, payloads[i]):
                 keep[i] = False

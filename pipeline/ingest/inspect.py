@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.ingest.align import median
 from pipeline.ingest.errors import IngestError, UnreadableLogError, brief, read_errors
 from pipeline.ingest.formats import detect
 from pipeline.ingest.mapping import TopicMapping, role_type_problem
@@ -29,7 +30,7 @@ def _topic_summary(info: TopicInfo) -> dict[str, Any]:
         out["start_s"], out["end_s"] = logs[0] * 1e-9, logs[-1] * 1e-9
     if logs.size > 1:
         dt = np.diff(logs)
-        period = float(np.median(dt))
+        period = float(median(dt))
         out["rate_hz"] = 1e9 / period if period > 0 else None
         big: list[int] = (np.flatnonzero(dt > GAP_FACTOR * period).tolist() if period > 0
                           else [])

@@ -294,7 +294,7 @@ class RowStreamer:
         n, (at, applied, tol) = self.imu_valid.n, self._tol_at
         if n != at and (n >= 2 * at or applied != self.applied or self._final):
             valid = self._mapped(self.imu_valid.view())
-            tol = 0.5 * float(np.median(np.diff((valid - t0) * 1e-9))) if n > 1 else 0.0
+            tol = 0.5 * float(align.median(np.diff((valid - t0) * 1e-9))) if n > 1 else 0.0
             self._tol_at = (n, self.applied, tol)
         return tol
 

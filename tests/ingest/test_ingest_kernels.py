@@ -1,4 +1,5 @@
-"""The numpy slerp kernel against scipy's ``Slerp`` (an independent implementation)."""
+"""ingest's own numpy kernels against the libraries they stand in for: slerp against scipy's
+``Slerp``, the partition median against ``np.median``."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
+from pipeline.ingest.align import median
 from pipeline.ingest.quaternions import slerp
 
 
@@ -44,3 +46,14 @@ def test_slerp_midpoint_of_a_quarter_turn() -> None:
     mid = slerp(t, q, np.array([0.5]))[0]
     np.testing.assert_allclose(mid, [0.0, 0.0, np.sin(np.pi / 8), np.cos(np.pi / 8)],
                                atol=1e-15)
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 10, 11, 1000])
+def test_median_matches_numpy(n: int) -> None:
+    rng = np.random.default_rng(n)
+    for values in (rng.normal(size=n), rng.integers(-10**12, 10**12, size=n),
+                   rng.integers(0, 3, size=n)):
+        assert median(values) == pytest.approx(float(np.median(values)), rel=0, abs=1e-9)
+    with_nan = rng.normal(size=n)
+    with_nan[n // 2] = np.nan
+    assert np.isnan(median(with_nan))
