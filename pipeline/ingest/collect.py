@@ -83,6 +83,8 @@ class _JointRows:
 
     Sized from the log's own message count when it has one, so the decoded telemetry exists
     once in memory (no list-of-parts + concatenation copy); grows by doubling otherwise.
+    Column-major (Fortran order): every joint's column is contiguous, as the column-wise
+    repairs and the Parquet export (one Arrow buffer per column, no copy) read them.
     """
 
     def __init__(self, capacity: int, nj: int) -> None:
@@ -90,7 +92,7 @@ class _JointRows:
         self.n = 0
         self.stamp = np.empty(cap, np.int64)
         self.log = np.empty(cap, np.int64)
-        self.values = [np.empty((cap, nj)) for _ in range(3)]
+        self.values = [np.empty((cap, nj), order="F") for _ in range(3)]
         self.missing = np.zeros(nj, np.int64)
         self.fast = 0
         self.malformed = 0
@@ -104,7 +106,7 @@ class _JointRows:
             setattr(self, name, new)
         grown = []
         for arr in self.values:
-            new2 = np.empty((cap, arr.shape[1]))
+            new2 = np.empty((cap, arr.shape[1]), order="F")
             new2[: self.n] = arr[: self.n]
             grown.append(new2)
         self.values = grown

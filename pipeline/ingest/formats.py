@@ -19,8 +19,6 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from pipeline.ingest.errors import LogNotFoundError, UnknownFormatError, UnreadableLogError, brief
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -65,6 +63,8 @@ def _file_format(path: Path) -> str | None:
 
 
 def _read_metadata(path: Path) -> dict[str, Any]:
+    import yaml  # only ROS 2 bag directories need it
+
     meta = path / "metadata.yaml"
     try:
         data = yaml.safe_load(meta.read_text(encoding="utf-8"))

@@ -17,7 +17,6 @@ TOML layout (every key optional; relative .msg paths are relative to the TOML fi
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -104,6 +103,8 @@ class TopicMapping:
     @classmethod
     def from_toml(cls, path: str | Path, base: TopicMapping | None = None) -> TopicMapping:
         """Read a mapping TOML file over ``base`` (the defaults)."""
+        import tomllib  # only a mapping file needs it
+
         p = Path(path)
         try:
             data = tomllib.loads(p.read_text(encoding="utf-8"))
