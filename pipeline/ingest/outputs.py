@@ -48,20 +48,21 @@ CSV_HEADER = b"t,stamp_ns,"
 """How every CSV ingest writes begins."""
 
 
-def _sniff_csv(path: Path) -> bool:
+def _head(path: Path, n: int) -> bytes:
+    """The first ``n`` bytes of ``path`` (b"" when it cannot be read)."""
     try:
         with path.open("rb") as f:
-            return f.read(len(CSV_HEADER)) == CSV_HEADER
+            return f.read(n)
     except OSError:
-        return False
+        return b""
+
+
+def _sniff_csv(path: Path) -> bool:
+    return _head(path, len(CSV_HEADER)) == CSV_HEADER
 
 
 def _sniff_sidecar(path: Path) -> bool:
-    try:
-        with path.open("rb") as f:
-            head = f.read(64)
-    except OSError:
-        return False
+    head = _head(path, 64)
     return head.startswith(b"{") and head[1:].lstrip().startswith(b'"metadata"')
 
 
