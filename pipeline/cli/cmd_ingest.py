@@ -1,10 +1,12 @@
 """``swaylab ingest LOG -o OUT``: a field log -> aligned telemetry (Parquet, CSV or NPZ).
 
 In: command-line arguments. Out: the telemetry file(s), a short summary on stdout, a progress
-bar counted in messages on stderr. Parquet and CSV are streamed window by window in bounded
-memory (:func:`pipeline.ingest.stream.stream_to_file`); NPZ cannot be appended, so it is built
-in memory (:func:`pipeline.ingest.ingest` + :func:`pipeline.ingest.export.write_telemetry`).
-Every argument and every output file (the CSV sidecar too) is checked before the log is read.
+bar counted in messages on stderr. Logs up to
+:data:`~pipeline.ingest.stream.IN_MEMORY_LOG_BYTES` on disk, and every NPZ, are aligned in
+memory (:func:`pipeline.ingest.ingest` + :func:`pipeline.ingest.export.write_telemetry`);
+larger logs go to Parquet and CSV window by window in bounded memory
+(:func:`pipeline.ingest.stream.stream_to_file`). Every argument and every output file (the CSV
+sidecar too) is checked before the log is read.
 """
 
 from __future__ import annotations

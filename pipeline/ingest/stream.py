@@ -6,7 +6,8 @@ the mapping, the joint order and a window length (s of recorder time). Out: the 
 windows share one beyond :data:`MAX_ROW_GROUPS` — metadata and Range series in the footer; CSV:
 appended chunk by chunk, plus ``OUT.csv.meta.json``) and the :class:`IngestMetadata`,
 accumulated over the windows. ``.npz`` cannot be appended (a zip of whole arrays): it goes
-through the in-memory path. Written to a temporary file beside the target and renamed at the
+through the in-memory path, as does any log up to ``in_memory_max_bytes`` on disk (the command
+line's :data:`IN_MEMORY_LOG_BYTES`: exact, and faster than windows). Written to a temporary file beside the target and renamed at the
 end: on any error (also the whole-log checks: no JointState, a joint never logged, degrees)
 nothing is left. Memory: the values of about one window, plus 24-32 B per message (twice that
 while growing) for the whole-log statistics (stamps, lags, clock model, rates and gaps).
