@@ -7,10 +7,11 @@ windows share one beyond :data:`MAX_ROW_GROUPS` — metadata and Range series in
 appended chunk by chunk, plus ``OUT.csv.meta.json``) and the :class:`IngestMetadata`,
 accumulated over the windows. ``.npz`` cannot be appended (a zip of whole arrays): it goes
 through the in-memory path, as does any log up to ``in_memory_max_bytes`` on disk (the command
-line's :data:`IN_MEMORY_LOG_BYTES`: exact, and faster than windows). Written to a temporary file beside the target and renamed at the
-end: on any error (also the whole-log checks: no JointState, a joint never logged, degrees)
-nothing is left. Memory: the values of about one window, plus 24-32 B per message (twice that
-while growing) for the whole-log statistics (stamps, lags, clock model, rates and gaps).
+line's :data:`IN_MEMORY_LOG_BYTES`: exact, and faster than windows). Written to a temporary
+file beside the target and renamed at the end: on any error (also the whole-log checks: no
+JointState, a joint never logged, degrees) nothing is left. Memory: the values of about one
+window, plus 24-32 B per message (twice that while growing) for the whole-log statistics
+(stamps, lags, clock model, rates and gaps).
 
 How (:mod:`pipeline.ingest.windows`): the log is read once. Per topic, decoded messages are
 repaired as they arrive (clock jumps, out-of-order counts; :mod:`pipeline.ingest.align`); a
