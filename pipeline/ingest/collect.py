@@ -197,6 +197,7 @@ class BatchDecoder:
         self.ranges: dict[str, RangeRaw] = {}
         self.dropped: dict[str, int] = {}
         self.joint_rows = 0
+        self.imu_layouts: set[bytes] = set()  # IMU layouts checked against rosbags
 
     def topics(self) -> set[str]:
         """The topics to read."""
@@ -218,6 +219,7 @@ class BatchDecoder:
         if role == "imu":
             fast_imu = self.fast and self.infos[batch.topic].msgtype == "sensor_msgs/msg/Imu"
             return role, decode_imu(batch.log_time_ns, batch.payloads, dec.encoding, dec,
+                                    verified=self.imu_layouts,
                                     fast=fast_imu)
         raw = self.ranges.setdefault(role, RangeRaw(np.zeros(0, np.int64),
                                                     np.zeros(0, np.int64), [], np.zeros(0)))

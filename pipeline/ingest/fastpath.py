@@ -274,8 +274,13 @@ _IMU_COLS = np.r_[0:4, 13:16, 25:28]
 
 
 def decode_imu(log_ns: NDArray[np.int64], payloads: Sequence[bytes], encoding: str,
-               general: Callable[[bytes], Any], *, fast: bool = True) -> ImuBatch:
-    """Vectorised Imu decoding for messages shaped like the first one; general otherwise."""
+               general: Callable[[bytes], Any], *, fast: bool = True,
+               verified: set[bytes] | None = None) -> ImuBatch:
+    """Vectorised Imu decoding for messages shaped like the first one; general otherwise.
+
+    The first message's vectorised values are checked against the general deserialiser once
+    per layout (length and frame_id bytes); ``verified`` keeps the layouts checked so far
+    across the batches of one topic (None: check every batch)."""
     n = len(payloads)
     stamps = np.zeros(n, np.int64)
     values = np.full((n, 10), np.nan)
@@ -295,12 +300,18 @@ def decode_imu(log_ns: NDArray[np.int64], payloads: Sequence[bytes], encoding: s
         arr = payload_rows(payloads, rows, len(first))
         same = (arr[:, 12:16] == arr[0, 12:16]).all(axis=1)
         rows, arr = rows[same], arr[same]
-        try:
-            ref = imu_fields(general(first))
-        except Exception:
-            ref = None
         vals = _floats(arr, offset, 37)[:, _IMU_COLS]
-        if ref is not None and np.array_equal(vals[0], ref, equal_nan=True):
+        key = len(first).to_bytes(4, "little") + bytes(first[12:offset])
+        if verified is not None and key in verified:
+            ok = True
+        else:
+            try:
+                ok = np.array_equal(vals[0], imu_fields(general(first)), equal_nan=True)
+            except Exception:
+                ok = False
+            if ok and verified is not None:
+                verified.add(key)
+        if ok:
             kind = "<i4" if encoding == "cdr" else "<u4"
             sec = arr[:, 4:8].copy().view(kind)[:, 0].astype(np.int64)
             nsec = arr[:, 8:12].copy().view("<u4")[:, 0].astype(np.int64)

@@ -2,8 +2,9 @@
 
 In: the output path a user gives (``-o OUT``). Out: its table format (by extension) and every
 file the export will create: the table itself and, for CSV only, the JSON sidecar
-``OUT.csv.meta.json`` (metadata and Range series, which CSV cannot hold). The command line
-checks all of them before any work starts.
+``OUT.csv.meta.json`` (metadata and Range series, which CSV cannot hold), and
+:func:`check_outputs`, which checks all of them before any work starts with the shared policy
+of :mod:`pipeline.fileio.outputs` (two output kinds of ingest's own are registered there).
 """
 
 from __future__ import annotations
