@@ -49,9 +49,13 @@ EPILOG = """examples:
 
 
 class _Parser(argparse.ArgumentParser):
+    command: str | None = None
+    """The subcommand being parsed (the top-level parser reports its unknown options)."""
+
     def error(self, message: str) -> None:  # type: ignore[override]
         """Usage errors: one line on stderr (``swaylab: error: ...`` like every error), exit 2."""
-        sys.stderr.write(f"swaylab: error: {message} (see {self.prog} --help)\n")
+        prog = f"swaylab {self.command}" if self.command else self.prog
+        sys.stderr.write(f"swaylab: error: {message} (see {prog} --help)\n")
         raise SystemExit(2)
 
 
@@ -98,6 +102,8 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
+    if command in COMMANDS:
+        parser.command = command
     parser.add_argument("--version", action=_VersionAction, help="print the version and exit")
     parser.add_argument(
         "--debug", action="store_true", help="show the full traceback of any error"
