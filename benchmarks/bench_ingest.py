@@ -259,12 +259,20 @@ def main() -> None:
                         help="also on the log rewritten by mcap's and rosbags' own writers")
     parser.add_argument("--quick", action="store_true", help="a 1-minute log")
     parser.add_argument("--child", help=argparse.SUPPRESS)
+    parser.add_argument("--make", help=argparse.SUPPRESS)
     parser.add_argument("--log", type=Path, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         _child(args.child, args.log)
         return
     minutes = 1.0 if args.quick else args.minutes
+    if args.make:
+        rewritten(minutes, args.make)
+        return
+    if args.writers:  # made in their own processes: a child's peak RSS starts at its parent's
+        for kind in WRITERS:
+            subprocess.run([sys.executable, __file__, "--make", kind, "--minutes", str(minutes)],
+                           check=True)
     what = f"{minutes:g} min at 100 Hz, 36-joint JointState + Imu"
     report(make_log(minutes), f"{what}, zstd MCAP by swaylab's logio", args.repeat)
     if args.writers:
