@@ -68,9 +68,11 @@ def test_damaged_crate_files_report_problems() -> None:
     assert any("does not match the storage" in p for p in talker["problems"])
 
 
-def test_wrong_type_mapped_as_joint_states(capsys: pytest.CaptureFixture[str]) -> None:
+def test_wrong_type_mapped_as_joint_states(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
     log = EXTERNAL / "rosbag2" / "talker_mcap"
-    code = main(["ingest", str(log), "-o", "/nonexistent-dir/x.npz", "--joint-states", "/topic"])
+    code = main(["ingest", str(log), "-o", str(tmp_path / "x.npz"), "--joint-states", "/topic"])
     assert code == 1
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "/topic" in err and "std_msgs/msg/String" in err and "Traceback" not in err
+    assert list(tmp_path.iterdir()) == []
