@@ -4,35 +4,43 @@ In: scenario options (distance, face or heading, step length, payload, mu_s, spr
 DOF subset, approaches, granularity). Out: in DIR ``prediction.json`` (fields documented in
 :mod:`pipeline.gait.output`), ``<approach>.csv`` per approach, and the figures
 ``ratio_per_move``, ``body_path`` and ``contour_step<N>`` as SVG and PNG; a summary table on
-stdout and progress on stderr. All work is done by :func:`pipeline.gait.predict.predict`.
+stdout, warnings and progress on stderr. All work is done by :mod:`pipeline.gait`; DIR is built
+in a temporary sibling and swapped in when complete (:class:`pipeline.fileio.outputs.OutputDir`).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from pipeline.cli.progress import Progress
 from pipeline.errors import UsageError
-from pipeline.gait.predict import APPROACHES, DEMO_PAYLOAD_KG, THESIS_PEAKS, Scenario, predict
-from pipeline.robot.model import default_robot
-from pipeline.statics.springs import Springs
+
+APPROACH_NAMES = ("reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
+                  "sway_full_lp")
+DEFAULT_PAYLOAD_KG = 192.0
+"""Mirrors :data:`pipeline.gait.predict.DEMO_PAYLOAD_KG` (kept light here for ``--help``;
+tests check they agree)."""
 
 EXAMPLES = f"""examples:
   swaylab predict -o out/predict                    the thesis scenario, all six approaches
+  swaylab predict -o out/p --payload 0              the bare robot (the sample logs' case)
   swaylab predict -o out/p --approaches reference,sway --dofs x,y
   swaylab predict -o out/p --distance 2 --face 2 --payload 100 --mu-s 0.6
-  swaylab predict -o out/p --springs springs.json --granularity lift_drop
+  swaylab predict -o out/p --springs springs.toml --granularity lift_drop
+  swaylab predict -o out/p --distance 1 --capacity reference,sway --overwrite
 
-approaches: {", ".join(APPROACHES)}
-springs file: JSON with k_xx, k_yy, k_zz in N/m (one number or one per leg), optionally
-  k_zz2 and f_break_n (two-stage tires), at the top level or under "springs".
+payload: the default {DEFAULT_PAYLOAD_KG:g} kg is CALIBRATED: with it the reference gait of the
+  thesis scenario peaks at the thesis' 103 % on the assumed ATHLETE geometry (81.5 % without
+  payload, at step 4 rather than the thesis' step 5). The sample logs carry no payload: use
+  --payload 0 to compare with them. The thesis column of the table is shown only for the
+  thesis scenario (5 m out face 1, default stride and payload).
+springs: DESIGN.md's springs file (TOML, what `swaylab calibrate` writes; a JSON file with
+  k_xx, k_yy, k_zz is accepted too). With springs every approach is costed at the pose after
+  sag, the reference and sway costs with the spring-mass forces (--force-model overrides).
+approaches: {", ".join(APPROACH_NAMES)}
 """
 
 
@@ -44,7 +52,10 @@ def register(subparsers: Any) -> None:
         "and that of the sway, null-space LP and combined gaits (thesis ch. 3-6).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR",
-                   help="output directory (created; existing files are replaced)")
+                   help="output directory (created; an earlier predict output is replaced "
+                        "only with --overwrite)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace DIR if it holds an earlier swaylab predict output")
     p.add_argument("--distance", type=float, default=5.0, metavar="M",
                    help="distance to walk, m (default 5)")
     p.add_argument("--face", type=int, default=1, help="walk out of face K (default 1)")
@@ -52,63 +63,70 @@ def register(subparsers: Any) -> None:
                    help="heading in the body frame, deg (overrides --face)")
     p.add_argument("--step-length", type=float, default=None, metavar="M",
                    help="stride lambda, m (default 0.952: 5 m in 34 steps)")
-    p.add_argument("--payload", type=float, default=DEMO_PAYLOAD_KG, metavar="KG",
-                   help=f"mass at the chassis, kg (default {DEMO_PAYLOAD_KG:g}: the reference "
-                        "gait then peaks near the thesis' 103 %%)")
+    p.add_argument("--payload", type=float, default=DEFAULT_PAYLOAD_KG, metavar="KG",
+                   help=f"mass at the chassis, kg (default {DEFAULT_PAYLOAD_KG:g}, calibrated "
+                        "so the reference gait peaks at the thesis' 103 %%; see below)")
     p.add_argument("--mu-s", type=float, default=1.0, help="static friction (default 1.0)")
-    p.add_argument("--springs", type=Path, default=None, metavar="JSON",
-                   help="tire springs (for tolerances and --force-model springs)")
-    p.add_argument("--force-model", choices=("zero_interaction", "springs"),
-                   default="zero_interaction",
-                   help="forces of the reference and sway costs (default zero_interaction)")
+    p.add_argument("--springs", type=Path, default=None, metavar="FILE",
+                   help="tire springs file (TOML, or JSON alias): costs at the sagged pose")
+    p.add_argument("--force-model", choices=("zero_interaction", "springs"), default=None,
+                   help="forces of the reference and sway costs (default: springs if "
+                        "--springs is given, else zero_interaction)")
     p.add_argument("--dofs", default="x,y,yaw",
                    help="body offset DOFs of the sway optimisation (default x,y,yaw)")
-    p.add_argument("--approaches", default=",".join(APPROACHES),
+    p.add_argument("--approaches", default=",".join(APPROACH_NAMES),
                    help="comma-separated approaches (default: all six)")
     p.add_argument("--granularity", choices=("lift", "lift_drop"), default="lift",
                    help="optimise at the lift waypoint, or at lift and drop (§4.6)")
     p.add_argument("--contour-step", type=int, default=None, metavar="N",
                    help="step of the contour plot (default: the sway gait's critical step)")
+    p.add_argument("--capacity", default=None, metavar="APPROACHES",
+                   help="also find the payload capacity (peak = 100 %%) of these approaches "
+                        "(comma-separated; re-plans several times, slow)")
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
     p.add_argument("--no-tolerances", action="store_true", help="skip the ch. 5 tolerances")
     p.set_defaults(func=run)
 
 
-def load_springs(path: Path, n_legs: int) -> Springs:
-    """Springs from a JSON file (see the epilog)."""
-    try:
-        doc = json.loads(path.read_text())
-    except OSError as err:
-        raise UsageError(f"--springs {path}: {err.strerror}") from err
-    except json.JSONDecodeError as err:
-        raise UsageError(f"--springs {path}: not JSON ({err})") from err
-    if isinstance(doc, dict) and isinstance(doc.get("springs"), dict):
-        doc = doc["springs"]
-    if not isinstance(doc, dict) or not all(k in doc for k in ("k_xx", "k_yy", "k_zz")):
-        raise UsageError(f"--springs {path}: needs k_xx, k_yy and k_zz (N/m)")
-    return Springs.create(n_legs, np.asarray(doc["k_xx"], float), np.asarray(doc["k_yy"], float),
-                          np.asarray(doc["k_zz"], float),
-                          None if doc.get("k_zz2") is None else np.asarray(doc["k_zz2"], float),
-                          None if doc.get("f_break_n") is None else np.asarray(doc["f_break_n"],
-                                                                              float))
-
-
 def _split(text: str) -> tuple[str, ...]:
     return tuple(s.strip() for s in text.split(",") if s.strip())
 
 
-def run(args: argparse.Namespace) -> int:
-    """Predict, write, summarise."""
-    from pipeline.gait.contour import contour_grid
-    from pipeline.gait.output import write_prediction
-    from pipeline.gait.plots import fig_body_path, fig_contour, fig_ratio_per_move, save_figure
-    from pipeline.gait.sway import step_problems
-
+def _check_args(args: argparse.Namespace) -> None:
+    """Usage errors found before any work (and before any byte is written)."""
     if args.workers < 1:
         raise UsageError("--workers must be >= 1")
+    if args.contour_step is not None and args.contour_step < 1:
+        raise UsageError(f"--contour-step must be >= 1 (a step number), got {args.contour_step}")
+    for name in ("distance", "payload", "mu_s", "step_length", "heading"):
+        value = getattr(args, name)
+        if value is not None and not math.isfinite(value):
+            raise UsageError(f"--{name.replace('_', '-')} must be a finite number, got {value}")
+    if args.capacity is not None:
+        bad = [a for a in _split(args.capacity) if a not in _split(args.approaches)]
+        if bad or not _split(args.capacity):
+            raise UsageError(f"--capacity {args.capacity}: name approaches that are also in "
+                             "--approaches")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate, predict, write, summarise; exit 1 if an approach has no feasible move."""
+    _check_args(args)
+    from pipeline.fileio.outputs import OutputDir
+    from pipeline.gait.contour import contour_figure_inputs
+    from pipeline.gait.output import write_prediction
+    from pipeline.gait.payload import payload_capacity
+    from pipeline.gait.plots import fig_body_path, fig_contour, fig_ratio_per_move, save_figure
+    from pipeline.gait.predict import Scenario, predict
+    from pipeline.robot.model import default_robot
+
     robot = default_robot()
-    springs = None if args.springs is None else load_springs(args.springs, robot.n_legs)
+    springs = None
+    if args.springs is not None:
+        from pipeline.fileio.springs_file import read_springs_file
+
+        springs = read_springs_file(args.springs, robot.n_legs).springs
     scenario = Scenario(
         distance_m=args.distance, face=args.face,
         heading_rad=None if args.heading is None else math.radians(args.heading),
@@ -116,6 +134,43 @@ def run(args: argparse.Namespace) -> int:
         springs=springs, dofs=_split(args.dofs), approaches=_split(args.approaches),
         granularity=args.granularity, force_model=args.force_model, workers=args.workers,
         with_tolerances=not args.no_tolerances)
+    scenario.check()
+    out_dir = OutputDir(args.output, command="predict", overwrite=args.overwrite,
+                        inputs=[] if args.springs is None else [args.springs])
+    out_dir.check()
+    pred = _with_progress(lambda progress: predict(robot, scenario, progress))
+    if args.contour_step is not None and args.contour_step > pred.reference.n_steps:
+        raise UsageError(f"--contour-step must lie in 1..{pred.reference.n_steps}")
+    capacities = []
+    for name in _split(args.capacity or ""):
+        sys.stderr.write(f"payload capacity of {name} ...\n")
+        capacities.append(payload_capacity(robot, scenario, name))
+    with out_dir as out:
+        paths = write_prediction(pred, out.path, capacities=capacities)
+        if not args.no_plots:
+            paths += save_figure(fig_ratio_per_move(pred), out.path / "ratio_per_move")
+            paths += save_figure(fig_body_path(pred), out.path / "body_path")
+            if "x" in scenario.dofs and "y" in scenario.dofs:
+                c = contour_figure_inputs(robot, pred, args.contour_step)
+                fig = fig_contour(c.grid, c.step, c.leg, c.optimum_xy, c.title, c.slice_yaw_rad)
+                paths += save_figure(fig, out.path / f"contour_step{c.step}")
+            else:
+                sys.stderr.write("no contour plot: the DOF subset lacks x or y\n")
+    _summary(pred, capacities)
+    for line in pred.warnings:
+        sys.stderr.write(f"WARNING: {line}\n")
+    sys.stderr.write(f"wrote {len(paths)} files to {args.output}\n")
+    hopeless = [n for n, a in pred.approaches.items() if all(m.infeasible for m in a.cost.moves)]
+    if hopeless:
+        sys.stderr.write(f"swaylab predict: error: {', '.join(hopeless)} infeasible on every "
+                         "move (see the warnings); the prediction is incomplete\n")
+        return 1
+    return 0
+
+
+def _with_progress(work: Any) -> Any:
+    from pipeline.cli.progress import Progress
+
     bars: dict[str, Progress] = {}
 
     def progress(stage: str, done: int, total: int) -> None:
@@ -127,54 +182,29 @@ def run(args: argparse.Namespace) -> int:
             bars[stage].close()
 
     try:
-        pred = predict(robot, scenario, progress)
+        return work(progress)
     finally:
         for b in bars.values():
             b.abandon()
-    paths = write_prediction(pred, args.output)
-    if not args.no_plots:
-        paths += save_figure(fig_ratio_per_move(pred), args.output / "ratio_per_move")
-        paths += save_figure(fig_body_path(pred), args.output / "body_path")
-        paths += _contour(pred, args, robot, contour_grid, fig_contour, save_figure,
-                          step_problems)
-    _summary(pred)
-    sys.stderr.write(f"wrote {len(paths)} files to {args.output}\n")
-    return 0
 
 
-def _contour(pred: Any, args: argparse.Namespace, robot: Any, contour_grid: Any,
-             fig_contour: Any, save_figure: Any, step_problems: Any) -> list[Path]:
+def _summary(pred: Any, capacities: list[Any]) -> None:
+    from pipeline.gait.predict import PAYLOAD_NOTE, THESIS_PEAKS
+
     sc = pred.scenario
-    if "x" not in sc.dofs or "y" not in sc.dofs:
-        sys.stderr.write("no contour plot: the DOF subset lacks x or y\n")
-        return []
-    sway = pred.approaches.get("sway")
-    optima = {o.step: o for o in sway.optima if o.waypoint == "lift"} if sway else {}
-    step = args.contour_step
-    if step is None:
-        step = (max(optima.values(), key=lambda o: o.cost_opt).step if optima else
-                int(pred.approaches["reference"].cost.peak_move.step)
-                if "reference" in pred.approaches else 1)
-    if not 1 <= step <= pred.reference.n_steps:
-        raise UsageError(f"--contour-step must lie in 1..{pred.reference.n_steps}")
-    payload_robot = robot.with_payload(sc.payload_kg)
-    prob = step_problems(payload_robot, pred.reference, step, sc.dofs, "lift", sc.min_ssm_m)[0]
-    opt = optima.get(step)
-    theta = np.zeros(prob.n_dof) if opt is None else opt.offset[list(prob.dof_idx)]
-    others = theta.copy()
-    ix, iy = prob.dofs.index("x"), prob.dofs.index("y")
-    others[ix] = others[iy] = 0.0
-    grid = contour_grid(prob, 0.4, 25, others)
-    title = f"step {step}, leg {prob.leg} lifted (hatched: infeasible)"
-    fig = fig_contour(grid, step, prob.leg, (float(theta[ix]), float(theta[iy])), title)
-    return save_figure(fig, args.output / f"contour_step{step}")
-
-
-def _summary(pred: Any) -> None:
-    print(f"{'approach':20s} {'peak %':>8s} {'thesis %':>9s} {'at':>6s} {'step':>5s} "
-          f"{'critical joint':18s} {'mu needed':>9s}")
+    thesis = sc.is_thesis_scenario
+    print(f"payload {sc.payload_kg:g} kg" + (f" ({PAYLOAD_NOTE})" if thesis else "")
+          + f"; forces {sc.cost_force_model}"
+          + ("; costs at the pose after sag" if sc.springs is not None else ""))
+    print(f"{'approach':20s} {'peak %':>8s}" + (f" {'thesis %':>9s}" if thesis else "")
+          + f" {'at':>6s} {'step':>5s} {'critical joint':18s} {'mu needed':>9s}")
     for name, a in pred.approaches.items():
         pm = a.cost.peak_move
-        print(f"{name:20s} {100 * a.peak:8.1f} {100 * THESIS_PEAKS[name]:9.0f} "
-              f"{pm.label if pm else '-':>6s} {pm.step if pm else '-':>5} "
+        peak = f"{100 * a.peak:8.1f}" if math.isfinite(a.peak) else f"{'infeas.':>8s}"
+        print(f"{name:20s} {peak}" + (f" {100 * THESIS_PEAKS[name]:9.0f}" if thesis else "")
+              + f" {pm.label if pm else '-':>6s} {pm.step if pm else '-':>5} "
               f"{pm.critical_joint if pm else '-':18s} {a.mu_needed:9.3f}")
+    for cap in capacities:
+        state = "" if cap.converged else " (not converged: best payload below saturation)"
+        print(f"payload capacity of {cap.approach}: {cap.payload_kg:.0f} kg "
+              f"(peak {100 * cap.peak_at_capacity:.1f} %){state}")

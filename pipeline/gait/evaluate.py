@@ -1,12 +1,28 @@
 """Predicted cost of every move of a plan under one force model (thesis §4.5, §6.4, ch. 5).
 
-In: a robot, a :class:`~pipeline.gait.skeleton.GaitPlan`, the force model (``"zero_interaction"``
-pseudo-inverse forces, §2.2.1/§4.3; ``"springs"`` the spring-mass solution, §2.2.2;
-``"lp_tangential"`` / ``"lp_full"`` the null-space LP of :mod:`pipeline.gait.lp`, with the
-tangential LP's normal forces from the zero-interaction solution, or from the springs if given),
-mu_s and the tire springs (for the chapter-5 tolerances). Out: one :class:`MoveCost` per move,
-evaluated at the move's goal waypoint (for a lift: the stepping leg at its lift waypoint; a
-swing: at its drop waypoint; plant and shift: all feet down), the thesis' data points.
+In: a robot, a :class:`~pipeline.gait.skeleton.GaitPlan`, the force model, mu_s and the tire
+springs. Out: one :class:`MoveCost` per move, evaluated at the move's goal waypoint (for a
+lift: the stepping leg at its lift waypoint; a swing: at its drop waypoint; plant and shift:
+all feet down), the thesis' data points.
+
+Force models and the one geometry every model of a plan is costed on
+(:func:`plan_geometry`, built by :func:`pipeline.statics.pose.pose_statics`):
+
+==================  ===========================================  ==============================
+model               forces                                       geometry
+==================  ===========================================  ==============================
+zero_interaction    pseudo-inverse, §2.2.1 / §4.3                commanded pose (rigid robot)
+springs             spring-mass solution, §2.2.2                 pose after sag
+lp_tangential       LP, f_z pinned (§6.4.1) to the springs' f_z  with springs: pose after sag;
+                    (or the zero-interaction f_z without)        without: commanded pose
+lp_full             LP, all components (§6.4.2)                  as lp_tangential
+==================  ===========================================  ==============================
+
+After sag the balance uses the spring model's displaced contact points and centre of mass, so
+normal forces pinned from the spring solution balance the weight exactly there and the
+tangential LP is feasible (pinning them on the unsagged contacts left a moment imbalance that
+no tangential force on flat ground can remove: every move was infeasible). The springs (default
+4 kgf/mm) also set the chapter-5 tolerances (bump = df_z / k_z, footfall offset = df_t / k_x).
 
 A pose whose forces cannot be found (an LP that is infeasible, a spring solution that tips)
 gets ``infeasible=True``, a reason and NaN costs: never a silent number.
@@ -14,6 +30,7 @@ gets ``infeasible=True``, a reason and NaN costs: never a silent number.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 from typing import Any
@@ -25,11 +42,9 @@ from pipeline.gait.lp import LPWorkspace, force_lp
 from pipeline.gait.sensitivity import Tolerances, tolerances
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.stability import conservative_stability_margin, nesm, static_stability_margin
-from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.robot.poses import hip_azimuths_rad
-from pipeline.statics.compliant import solve_compliant
-from pipeline.statics.pseudoinverse import zero_interaction_forces
+from pipeline.statics.pose import PoseStatics, pose_statics
 from pipeline.statics.springs import Springs
 
 FORCE_MODELS = ("zero_interaction", "springs", "lp_tangential", "lp_full")
@@ -83,16 +98,27 @@ class PlanCost:
         return max(ok, key=lambda m: m.max_ratio) if ok else None
 
 
-def _normal_forces(robot: Robot, contact: np.ndarray, com: np.ndarray, loaded: np.ndarray,
-                   springs: Springs | None) -> tuple[np.ndarray, np.ndarray]:
-    """(forces (M, L, 3), ok (M,)) from the springs if given, else zero-interaction."""
+def plan_geometry(robot: Robot, plan: GaitPlan, springs: Springs | None) -> PoseStatics:
+    """Forces and the geometry they balance at for the goal waypoint of every move (M moves).
+
+    ``springs`` None: the commanded poses, zero-interaction forces of the planned contact set.
+    Otherwise the spring-mass solution at the pose after sag (:func:`pose_statics`), flagged
+    (``ok`` False) where it tips or loads a foot the plan says is lifted. Every approach of a
+    plan is costed on this one geometry (module docstring)."""
+    wps = [m.goal for m in plan.moves]
+    base = np.array([w.base_pose for w in wps])
+    q = np.array([w.q_rad for w in wps])
+    loaded = np.array([w.lift_m <= 0 for w in wps])
     if springs is None:
-        return zero_interaction_forces(contact, com, robot.weight_n, loaded), np.ones(
-            len(contact), bool)
-    lift = np.where(loaded, 0.0, np.inf)
-    sol = solve_compliant(contact, com, robot.weight_n, springs, lift, on_failure="flag")
-    ok = sol.converged & np.all(sol.in_contact == loaded, axis=1)
-    return np.nan_to_num(sol.forces_world_n), ok
+        return pose_statics(robot, base, q, loaded=loaded)
+    try:
+        return pose_statics(robot, base, q, springs=springs,
+                            lift_m=np.where(loaded, 0.0, np.inf), loaded=loaded,
+                            on_failure="flag")
+    except StaticsError:
+        st = pose_statics(robot, base, q, loaded=loaded)
+        return dataclasses.replace(st, ok=np.zeros(len(wps), bool),
+                                   forces_world_n=np.full_like(st.forces_world_n, np.nan))
 
 
 def evaluate_plan(robot: Robot, plan: GaitPlan, model: str = "zero_interaction", *,
@@ -101,38 +127,38 @@ def evaluate_plan(robot: Robot, plan: GaitPlan, model: str = "zero_interaction",
     """Cost of every move of ``plan`` (module docstring)."""
     if model not in FORCE_MODELS:
         raise ValueError(f"force model must be one of {FORCE_MODELS}, got {model!r}")
-    wps = [m.goal for m in plan.moves]
-    base = np.array([w.base_pose for w in wps])
-    q = np.array([w.q_rad for w in wps])
-    loaded = np.array([w.lift_m <= 0 for w in wps])
-    kin = leg_kinematics(robot, base, q)
-    assert kin.jacobian is not None and kin.gravity_torque_nm is not None
+    if model == "springs" and springs is None:
+        springs = Springs.uniform(robot.n_legs)
+    st = plan_geometry(robot, plan, None if model == "zero_interaction" else springs)
+    return cost_moves(robot, plan, st, model, mu_s=mu_s, springs=springs,
+                      with_tolerances=with_tolerances)
+
+
+def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_s: float,
+               springs: Springs | None, with_tolerances: bool) -> PlanCost:
+    """Costs of the moves of ``plan`` on the geometry ``st`` of :func:`plan_geometry`: the
+    forces of ``st`` (``"zero_interaction"``, ``"springs"``) or the LP's on its geometry."""
     n_legs, n = robot.n_legs, robot.joints_per_leg
     tau_max = robot.tau_max_nm.reshape(n_legs, n)
-    use_springs = (springs or Springs.uniform(n_legs)) if model == "springs" else (
-        springs if model == "lp_tangential" else None)
-    try:
-        f0, ok = _normal_forces(robot, kin.contact_world_m, kin.com_world_m, loaded, use_springs)
-    except StaticsError as err:
-        f0, ok = np.zeros_like(kin.contact_world_m), np.zeros(len(wps), bool)
-        why0 = str(err)
-    else:
-        why0 = "the spring-mass solution tips or unloads a foot"
+    why0 = "the spring-mass solution tips or loads a foot the plan lifts"
     k_springs = springs or Springs.uniform(n_legs)
     az = hip_azimuths_rad(robot)
     out, lp_times = [], []
     workspace = LPWorkspace()
+    planned = np.array([m.goal.lift_m <= 0 for m in plan.moves])
     for i, mv in enumerate(plan.moves):
-        ld = loaded[i]
-        forces = f0[i].copy()
-        reason = "" if ok[i] else why0
-        infeasible = not ok[i]
+        ld = planned[i]
+        ok = bool(st.ok[i])
+        forces = np.nan_to_num(st.forces_world_n[i])
+        reason = "" if ok else why0
+        infeasible = not ok
+        jac, tg = st.jacobian[i], st.gravity_torque_nm[i]
+        c, com = st.contact_world_m[i], st.com_world_m[i]
         if model.startswith("lp") and not infeasible:
             variant = "full" if model == "lp_full" else "tangential"
             t0 = time.perf_counter()
-            sol = force_lp(kin.gravity_torque_nm[i][ld], kin.jacobian[i][ld], tau_max[ld],
-                           kin.contact_world_m[i][ld], kin.com_world_m[i], robot.weight_n,
-                           mu_s, variant, f0[i][ld, 2] if variant == "tangential" else None,
+            sol = force_lp(tg[ld], jac[ld], tau_max[ld], c[ld], com, robot.weight_n, mu_s,
+                           variant, forces[ld, 2] if variant == "tangential" else None,
                            workspace=workspace)
             lp_times.append(time.perf_counter() - t0)
             if sol.status == "optimal":
@@ -140,7 +166,7 @@ def evaluate_plan(robot: Robot, plan: GaitPlan, model: str = "zero_interaction",
                 forces[ld] = sol.forces
             else:
                 infeasible, reason = True, f"{model}: {sol.reason}"
-        tau = kin.gravity_torque_nm[i] - np.einsum("lkj,lk->lj", kin.jacobian[i], forces)
+        tau = tg - np.einsum("lkj,lk->lj", jac, forces)
         ratio = np.abs(tau) / tau_max
         masked = np.where(ld[:, None], ratio, -np.inf)
         j = int(np.argmax(masked))
@@ -149,12 +175,12 @@ def evaluate_plan(robot: Robot, plan: GaitPlan, model: str = "zero_interaction",
         mu_max = float(np.nanmax(np.where(forces[ld, 2] > 1e-6, mu, np.nan))) if ld.any() else 0.0
         tol = None
         if with_tolerances and not infeasible:
-            tol = tolerances(tau[ld], forces[ld], kin.jacobian[i][ld], tau_max[ld], az[ld],
+            tol = tolerances(tau[ld], forces[ld], jac[ld], tau_max[ld], az[ld],
                              k_springs.k_zz_n_per_m[ld], k_springs.k_xx_n_per_m[ld])
-        c, com = kin.contact_world_m[i], kin.com_world_m[i]
         out.append(MoveCost(
             index=mv.index, step=mv.step, kind=mv.kind, leg=mv.leg, label=mv.label,
-            base_pose=base[i], loaded=ld, forces_world_n=forces, tau_ratio=ratio.ravel(),
+            base_pose=st.base_pose_used[i], loaded=ld, forces_world_n=forces,
+            tau_ratio=ratio.ravel(),
             max_ratio=float("nan") if infeasible else float(masked.ravel()[j]),
             critical_joint=robot.joint_names[j], ssm_m=static_stability_margin(c, ld, com),
             ssm_conservative_m=conservative_stability_margin(c, ld, com),

@@ -7,10 +7,15 @@ name in the same directory and renamed into place.
 ``prediction.json`` fields (non-finite numbers, e.g. an infinite tolerance where no joint can
 saturate, are ``null``; angles in rad unless the key says ``_deg``):
 
-* ``swaylab_version``, ``robot``, ``payload_kg``; ``scenario`` (distance_m, face, heading_deg,
-  step_length_m, mu_s, dofs, granularity, force_model, approaches, springs: ``"default"`` or the
+* ``swaylab_version``, ``robot``, ``payload_kg``, ``payload_note`` (the default payload is
+  calibrated to the thesis' 103 %, and says so), ``thesis_scenario`` (bool); ``scenario``
+  (distance_m, face, heading_deg, step_length_m, mu_s, dofs, granularity, force_model (of the
+  reference and sway costs), costs_at_sagged_pose, approaches, springs: ``"default"`` or the
   per-leg k_xx/k_yy/k_zz N/m); ``reference_plan`` (n_steps, n_moves, sequence, step_length_m,
-  lift_height_m, distance_m, heading_deg); ``thesis_peaks`` (Fig. 6.18); ``timings_s``.
+  lift_height_m, distance_m, heading_deg); ``thesis_peaks`` (Fig. 6.18; null unless
+  ``thesis_scenario``); ``timings_s``; ``warnings`` (approaches with infeasible moves);
+  ``payload_capacity`` (per approach asked for: payload_kg at peak 1.0, peak_at_capacity,
+  converged, evaluations).
 * ``approaches.<name>``: ``peak_ratio`` (max over moves of the max torque ratio of the loaded
   legs' joints, 1.0 = saturation), ``peak_move`` / ``peak_label`` / ``peak_step`` /
   ``peak_critical_joint``, ``mu_needed_max`` (largest |f_t|/f_z of a loaded foot, eq. 6.7),
@@ -38,6 +43,7 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -47,7 +53,14 @@ from scipy.spatial.transform import Rotation
 from pipeline import __version__
 from pipeline.errors import OutputError
 from pipeline.gait.evaluate import MoveCost
-from pipeline.gait.predict import THESIS_PEAKS, ApproachResult, Prediction
+from pipeline.gait.payload import Capacity
+from pipeline.gait.predict import (
+    DEMO_PAYLOAD_KG,
+    PAYLOAD_NOTE,
+    THESIS_PEAKS,
+    ApproachResult,
+    Prediction,
+)
 from pipeline.gait.sway import StepOptimum
 
 
@@ -123,7 +136,14 @@ def approach_dict(a: ApproachResult) -> dict[str, Any]:
             "moves": [move_dict(m) for m in a.cost.moves]}
 
 
-def prediction_dict(pred: Prediction) -> dict[str, Any]:
+def capacity_dict(cap: Capacity) -> dict[str, Any]:
+    """The JSON record of one payload capacity (:mod:`pipeline.gait.payload`)."""
+    return {"payload_kg": cap.payload_kg, "peak_at_capacity": cap.peak_at_capacity,
+            "converged": cap.converged,
+            "evaluations": [{"payload_kg": m, "peak": p} for m, p in cap.evaluations]}
+
+
+def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = ()) -> dict[str, Any]:
     """The whole ``prediction.json`` document (module docstring)."""
     sc = pred.scenario
     ref = pred.reference
@@ -133,17 +153,23 @@ def prediction_dict(pred: Prediction) -> dict[str, Any]:
                    "k_zz": sc.springs.k_zz_n_per_m, "model": sc.springs.model}
     doc = {
         "swaylab_version": __version__, "robot": pred.robot_name, "payload_kg": sc.payload_kg,
+        "payload_note": (PAYLOAD_NOTE if sc.payload_kg == DEMO_PAYLOAD_KG
+                         else "payload chosen by the user"),
+        "thesis_scenario": sc.is_thesis_scenario,
         "scenario": {"distance_m": sc.distance_m, "face": sc.face,
                      "heading_deg": math.degrees(ref.heading_rad),
                      "step_length_m": ref.step_length_m, "mu_s": sc.mu_s, "dofs": list(sc.dofs),
-                     "granularity": sc.granularity, "force_model": sc.force_model,
+                     "granularity": sc.granularity, "force_model": sc.cost_force_model,
+                     "costs_at_sagged_pose": sc.springs is not None,
                      "approaches": list(sc.approaches), "springs": springs},
         "reference_plan": {"n_steps": ref.n_steps, "n_moves": len(ref.moves),
                            "sequence": list(ref.sequence), "step_length_m": ref.step_length_m,
                            "lift_height_m": ref.lift_height_m, "distance_m": ref.distance_m,
                            "heading_deg": math.degrees(ref.heading_rad)},
-        "thesis_peaks": THESIS_PEAKS, "timings_s": pred.timings,
+        "thesis_peaks": THESIS_PEAKS if sc.is_thesis_scenario else None,
+        "timings_s": pred.timings, "warnings": list(pred.warnings),
         "approaches": {n: approach_dict(a) for n, a in pred.approaches.items()},
+        "payload_capacity": {c.approach: capacity_dict(c) for c in capacities},
     }
     return _clean(doc)
 
@@ -183,14 +209,16 @@ def csv_rows(a: ApproachResult) -> list[dict[str, Any]]:
     return rows
 
 
-def write_prediction(pred: Prediction, out_dir: str | Path) -> list[Path]:
-    """Write ``prediction.json`` and the CSVs into ``out_dir``; return the paths."""
+def write_prediction(pred: Prediction, out_dir: str | Path,
+                     capacities: Sequence[Capacity] = ()) -> list[Path]:
+    """Write ``prediction.json`` (with the payload ``capacities`` found, if any) and the CSVs
+    into ``out_dir``; return the paths."""
     out = Path(out_dir)
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise OutputError(f"cannot create output directory {out}: {err.strerror}") from err
-    doc = prediction_dict(pred)
+    doc = prediction_dict(pred, capacities)
     paths = [out / "prediction.json"]
     _atomic_write(paths[0], lambda fh: json.dump(doc, fh, indent=1, allow_nan=False))
     for name, a in pred.approaches.items():

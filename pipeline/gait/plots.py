@@ -81,8 +81,10 @@ def fig_body_path(pred: Prediction) -> Figure:
 
 
 def fig_contour(grid: ContourGrid, step: int, leg: int, optimum_xy: tuple[float, float],
-                title: str = "") -> Figure:
-    """Contours of the max torque ratio (%) over (dx, dy), reference (0, 0) and optimum."""
+                title: str = "", slice_yaw_rad: float = 0.0) -> Figure:
+    """Contours of the max torque ratio (%) over (dx, dy) in a slice at the body yaw offset
+    ``slice_yaw_rad`` (the optimum's), the reference (dx, dy) = (0, 0) and the optimum. The
+    reference pose has yaw offset 0: its marker says whether it lies in the slice."""
     fig, ax = plt.subplots(figsize=(6.4, 5.6))
     xx, yy = np.meshgrid(grid.dx, grid.dy)
     raw = np.where(np.isfinite(grid.raw), 100 * grid.raw, np.nan)
@@ -94,7 +96,10 @@ def fig_contour(grid: ContourGrid, step: int, leg: int, optimum_xy: tuple[float,
     if infeasible.any():
         ax.contourf(xx, yy, infeasible, levels=[0.5, 1.5], colors="none", hatches=["//"])
         ax.contour(xx, yy, infeasible, levels=[0.5], colors="w", linewidths=0.8)
-    ax.plot(0, 0, "o", color="w", mec="k", ms=8, label="reference")
+    in_slice = abs(slice_yaw_rad) < 1e-9
+    ax.plot(0, 0, "o", color="w" if in_slice else "none", mec="k", ms=8,
+            label="reference" if in_slice else
+            f"reference x, y (its yaw is {np.degrees(-slice_yaw_rad):+.1f} deg from this slice)")
     ax.plot(*optimum_xy, "*", color="r", mec="k", ms=14, label="optimum")
     ax.set_xlabel("body offset dx, m")
     ax.set_ylabel("body offset dy, m")

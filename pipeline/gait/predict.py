@@ -53,9 +53,14 @@ FORCE_MODEL = {"reference": "zero_interaction", "sway": "zero_interaction",
                "tangential_lp": "lp_tangential", "full_lp": "lp_full",
                "sway_tangential_lp": "lp_tangential", "sway_full_lp": "lp_full"}
 DEMO_PAYLOAD_KG = 192.0
-"""Default payload at the chassis: the reference gait then peaks at 103.0 % (the thesis' 103 %),
-at step 4's drop waypoint (leg 1 swinging, knee pitch of leg 2), on our assumed geometry
-(81.5 % without payload, about +0.112 % per kg)."""
+"""Default payload at the chassis, a *calibrated* value: the reference gait of the thesis
+scenario then peaks at 103.0 % (the thesis' 103 %), at step 4's drop waypoint (leg 1 swinging,
+knee pitch of leg 2), on our assumed geometry. Without payload the assumed ATHLETE peaks at
+81.5 % (step 4, not the thesis' step 5); about +0.112 % per kg. The sample logs carry no
+payload: compare like with like (``payload_kg=0``)."""
+PAYLOAD_NOTE = (f"default payload {DEMO_PAYLOAD_KG:g} kg is calibrated so that the reference "
+                "gait of the thesis scenario peaks at the thesis' 103 % on the assumed ATHLETE "
+                "geometry (81.5 % without payload); the sample logs carry no payload")
 THESIS_PEAKS = {"reference": 1.03, "sway": 0.80, "tangential_lp": 0.63, "full_lp": 0.49,
                 "sway_tangential_lp": 0.48, "sway_full_lp": 0.44}
 
@@ -63,7 +68,9 @@ THESIS_PEAKS = {"reference": 1.03, "sway": 0.80, "tangential_lp": 0.63, "full_lp
 @dataclass(frozen=True)
 class Scenario:
     """What to predict. ``force_model`` is the model of the reference and sway costs
-    (``"zero_interaction"``, the thesis' §4.3 choice, or ``"springs"``)."""
+    (``"zero_interaction"``, the thesis' §4.3 choice, or ``"springs"``); None (default):
+    ``"springs"`` when ``springs`` are given (every approach is then costed at the pose after
+    sag, :mod:`pipeline.gait.evaluate`), else ``"zero_interaction"``."""
 
     distance_m: float = 5.0
     face: int = 1
@@ -75,7 +82,7 @@ class Scenario:
     dofs: tuple[str, ...] = DEFAULT_DOFS
     approaches: tuple[str, ...] = APPROACHES
     granularity: Granularity = "lift"
-    force_model: str = "zero_interaction"
+    force_model: str | None = None
     min_ssm_m: float = 0.05
     workers: int = 2
     with_tolerances: bool = True
@@ -87,10 +94,26 @@ class Scenario:
             raise OptimisationError(f"unknown or no approaches {bad}; choose from "
                                     f"{', '.join(APPROACHES)}")
         check_dofs(self.dofs)
-        if self.force_model not in ("zero_interaction", "springs"):
+        if self.force_model not in (None, "zero_interaction", "springs"):
             raise OptimisationError("force_model must be 'zero_interaction' or 'springs'")
         if not np.isfinite(self.mu_s) or self.mu_s < 0:
             raise OptimisationError(f"mu_s must be >= 0, got {self.mu_s}")
+        if not np.isfinite(self.payload_kg) or self.payload_kg < 0:
+            raise OptimisationError(f"payload must be >= 0 kg, got {self.payload_kg}")
+
+    @property
+    def cost_force_model(self) -> str:
+        """The force model of the reference and sway costs (class docstring)."""
+        if self.force_model is not None:
+            return self.force_model
+        return "zero_interaction" if self.springs is None else "springs"
+
+    @property
+    def is_thesis_scenario(self) -> bool:
+        """True for the thesis' walk (5 m out face 1, default stride, default payload): the
+        only scenario its Fig. 6.18 peaks apply to."""
+        return (self.distance_m == 5.0 and self.face == 1 and self.heading_rad is None
+                and self.step_length_m is None and self.payload_kg == DEMO_PAYLOAD_KG)
 
 
 @dataclass(frozen=True)
@@ -118,13 +141,15 @@ class ApproachResult:
 
 @dataclass(frozen=True)
 class Prediction:
-    """All approaches of one scenario plus timings (s)."""
+    """All approaches of one scenario plus timings (s) and one warning line per approach with
+    infeasible moves (:func:`approach_warnings`)."""
 
     scenario: Scenario
     robot_name: str
     reference: GaitPlan
     approaches: dict[str, ApproachResult]
     timings: dict[str, float] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
 
 _WORK: dict[str, object] = {}
@@ -177,7 +202,7 @@ def _finish_job(name: str) -> ApproachResult:
         opt = tuple(opt_list)
     model = FORCE_MODEL[name]
     if model == "zero_interaction":
-        model = sc.force_model
+        model = sc.cost_force_model
     cost = evaluate_plan(robot, plan, model, mu_s=sc.mu_s, springs=sc.springs,
                          with_tolerances=sc.with_tolerances)
     return ApproachResult(name=name, plan=plan, cost=cost, optima=opt,
@@ -212,20 +237,52 @@ def _run(jobs: list[tuple[str, str, int]], workers: int, stage: str,
 
 def predict(robot: Robot, scenario: Scenario,
             progress: Callable[[str, int, int], None] | None = None) -> Prediction:
-    """Run every approach of ``scenario`` (module docstring).
+    """Plan the reference gait of ``scenario`` and run every approach on it
+    (:func:`predict_plan`). ``robot`` is without payload (the scenario's is added)."""
+    scenario.check()
+    t0 = time.perf_counter()
+    heavy = robot.with_payload(scenario.payload_kg)
+    ref = plan_reference_gait(heavy, distance_m=scenario.distance_m, face=scenario.face,
+                              heading_rad=scenario.heading_rad,
+                              step_length_m=scenario.step_length_m)
+    t_plan = time.perf_counter() - t0
+    pred = predict_plan(heavy, ref, scenario, progress)
+    pred.timings["reference_plan_s"] = t_plan
+    pred.timings["total_s"] += t_plan
+    return pred
 
+
+def approach_warnings(approaches: dict[str, ApproachResult]) -> tuple[str, ...]:
+    """One line per approach with moves that have no valid force solution (module
+    docstring of :mod:`pipeline.gait.evaluate`): the peak of such an approach is over the
+    feasible moves only, or NaN when none is feasible."""
+    out = []
+    for name, a in approaches.items():
+        bad = [m for m in a.cost.moves if m.infeasible]
+        if not bad:
+            continue
+        if len(bad) == len(a.cost.moves):
+            out.append(f"{name}: infeasible on every move ({bad[0].reason}); no peak")
+        else:
+            out.append(f"{name}: {len(bad)} of {len(a.cost.moves)} moves infeasible (first: "
+                       f"move {bad[0].index} {bad[0].label}, {bad[0].reason}); the peak is over "
+                       "the feasible moves only")
+    return tuple(out)
+
+
+def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
+                 progress: Callable[[str, int, int], None] | None = None) -> Prediction:
+    """Run every approach of ``scenario`` on the reference plan ``ref`` (module docstring).
+
+    ``robot`` already carries the payload ``ref`` was planned with (``scenario.payload_kg``
+    is not added again); the scenario's distance, face, heading and stride are not used.
     Stage "optimise": every step of every sway approach, plus the evaluation of the approaches
     without optimisation, spread over the workers; stage "evaluate": the sway plans are
     assembled (and repaired, :func:`~pipeline.gait.sway.repair_sway_plan`) and evaluated.
     """
     scenario.check()
     t_all = time.perf_counter()
-    robot = robot.with_payload(scenario.payload_kg)
-    t0 = time.perf_counter()
-    ref = plan_reference_gait(robot, distance_m=scenario.distance_m, face=scenario.face,
-                              heading_rad=scenario.heading_rad,
-                              step_length_m=scenario.step_length_m)
-    timings = {"reference_plan_s": time.perf_counter() - t0}
+    timings: dict[str, float] = {}
     sway_names = [a for a in scenario.approaches if a in SWAY_APPROACHES]
     plain = [a for a in scenario.approaches if a not in SWAY_APPROACHES]
     jobs = [("opt", a, s) for a in sway_names for s in range(1, ref.n_steps + 1)]
@@ -254,5 +311,7 @@ def predict(robot: Robot, scenario: Scenario,
     finally:
         _WORK.clear()
     timings["total_s"] = time.perf_counter() - t_all
+    results = {a: done[a] for a in scenario.approaches}
     return Prediction(scenario=scenario, robot_name=robot.name, reference=ref,
-                      approaches={a: done[a] for a in scenario.approaches}, timings=timings)
+                      approaches=results, timings=timings,
+                      warnings=approach_warnings(results))
