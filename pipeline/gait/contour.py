@@ -3,9 +3,9 @@
 In: a :class:`~pipeline.gait.stepproblem.StepProblem` (stepping leg at its lift waypoint), the
 grid half-widths (m) and resolution, and the values of the other offset components (e.g. the
 optimal yaw); or a whole prediction (:func:`contour_figure_inputs`: the sway gait's critical
-step, the slice through its optimum). Out: :class:`ContourGrid` -- the max torque ratio of the loaded legs at every
-(dx, dy) (zero-interaction forces), NaN where the pose violates a joint limit, the knee reach
-or the SSM margin (what the optimiser may not use).
+step, the slice through its optimum). Out: :class:`ContourGrid` -- the max torque ratio of
+the loaded legs at every (dx, dy) (zero-interaction forces), NaN where the pose violates a
+joint limit, the knee reach or the SSM margin (what the optimiser may not use).
 """
 
 from __future__ import annotations

@@ -20,3 +20,8 @@ class GaitPlanningError(GaitError):
 
 class OptimisationError(GaitError):
     """A sway or LP problem that is malformed (e.g. an empty DOF subset)."""
+
+
+class FootfallsError(GaitError):
+    """Logged footfalls that cannot be a walk (wrong shapes, a leg that does not exist, NaN,
+    a zero quaternion) or that no reference body schedule makes reachable and stable."""

@@ -173,47 +173,13 @@ def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M,
     body_disp = np.concatenate([[0.0], np.cumsum(shifts)])  # (n+1,) along the heading
     bases = np.tile(base0, (n + 1, 1))
     bases[:, :3] += body_disp[:, None] * direction
-    # footfalls: current footfall of every leg before each step
-    foot = contacts0.copy()
-    wp_base, wp_contacts, wp_lift, meta = [], [], [], []
-    for k in range(n):
-        leg = seq[k % n_legs]
-        li = leg - 1
-        future = body_disp[np.minimum(np.arange(k, k + n_legs + 1), n)]
-        target = nominal[li] + future.mean() * direction
-        lifted = np.zeros(n_legs)
-        lifted[li] = lift_height_m
-        up = np.array([0.0, 0.0, lift_height_m])
-        c_i = foot.copy()
-        c_l = foot.copy()
-        c_l[li] = foot[li] + up
-        c_d = foot.copy()
-        c_d[li] = target + up
-        foot = foot.copy()
-        foot[li] = target
-        c_g = foot.copy()
-        zero = np.zeros(n_legs)
-        wp_base += [bases[k], bases[k], bases[k], bases[k], bases[k + 1]]
-        wp_contacts += [c_i, c_l, c_d, c_g, c_g]
-        wp_lift += [zero, lifted, lifted, zero, zero]
-        meta.append(leg)
-    q_all = _ik(robot, np.array(wp_base), np.array(wp_contacts), q0)
-    moves: list[Move] = []
-    kinds: tuple[MoveKind, ...] = ("lift", "swing", "plant", "shift")
-    for k in range(n):
-        w = [Waypoint(base_pose=wp_base[5 * k + j], q_rad=q_all[5 * k + j],
-                      contacts_world_m=wp_contacts[5 * k + j], lift_m=wp_lift[5 * k + j])
-             for j in range(5)]
-        if k > 0:
-            w[0] = moves[-1].goal  # the previous shift's goal is this step's start
-        for j, kind_j in enumerate(kinds):
-            moves.append(Move(index=len(moves), step=k + 1, kind=kind_j,
-                              leg=None if kind_j == "shift" else meta[k], start=w[j],
-                              goal=w[j + 1]))
-    plan = GaitPlan(kind="reference", robot_name=robot.name, payload_kg=robot.payload_kg,
-                    sequence=seq, step_length_m=float(step_length_m),
-                    lift_height_m=float(lift_height_m), moves=tuple(moves),
-                    distance_m=float(distance_m), heading_rad=heading)
+    legs = [seq[k % n_legs] for k in range(n)]
+    targets = np.array([nominal[leg - 1] + body_disp[np.minimum(np.arange(k, k + n_legs + 1),
+                                                                   n)].mean() * direction
+                        for k, leg in enumerate(legs)])
+    plan = plan_from_footfalls(robot, bases, q0, contacts0, legs, targets, lift_height_m,
+                               sequence=seq, step_length_m=float(step_length_m),
+                               distance_m=float(distance_m), heading_rad=heading)
     for chk in check_plan(robot, plan, q_ref=q0):
         if not chk.min_ssm_m > min_ssm_m:
             mv = plan.moves[chk.index]
@@ -222,6 +188,59 @@ def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M,
                 f"SSM {chk.min_ssm_m:.3f} m <= {min_ssm_m} m; shorten the step length"
             )
     return plan
+
+
+def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contacts0: np.ndarray,
+                        legs: list[int], targets: np.ndarray, lift_height_m: float, *,
+                        sequence: tuple[int, ...], step_length_m: float, distance_m: float,
+                        heading_rad: float, kind: str = "reference") -> GaitPlan:
+    """The skeleton of a one-leg-at-a-time walk with given body poses and footfalls.
+
+    ``bases`` (n+1, 7): body pose during step k (row k) and after its shift (row k+1);
+    ``q0`` (J,) rad start joint angles (IK branch reference); ``contacts0`` (L, 3) m start
+    footfalls; ``legs`` (n,) 1-based stepping legs; ``targets`` (n, 3) m their new footfalls
+    in {W}. Per step: lift (foot ``lift_height_m`` above its old footfall), swing (the same
+    height above the new one), plant, body shift. Joint angles by one batched IK call;
+    an unreachable waypoint raises GaitPlanningError.
+    """
+    n_legs = robot.n_legs
+    n = len(legs)
+    foot = np.array(contacts0, dtype=float)
+    wp_base, wp_contacts, wp_lift = [], [], []
+    up = np.array([0.0, 0.0, lift_height_m])
+    for k, leg in enumerate(legs):
+        li = leg - 1
+        lifted = np.zeros(n_legs)
+        lifted[li] = lift_height_m
+        c_i = foot.copy()
+        c_l = foot.copy()
+        c_l[li] = foot[li] + up
+        c_d = foot.copy()
+        c_d[li] = targets[k] + up
+        foot = foot.copy()
+        foot[li] = targets[k]
+        c_g = foot.copy()
+        zero = np.zeros(n_legs)
+        wp_base += [bases[k], bases[k], bases[k], bases[k], bases[k + 1]]
+        wp_contacts += [c_i, c_l, c_d, c_g, c_g]
+        wp_lift += [zero, lifted, lifted, zero, zero]
+    q_all = _ik(robot, np.array(wp_base), np.array(wp_contacts), q0)
+    moves: list[Move] = []
+    kinds: tuple[MoveKind, ...] = ("lift", "swing", "plant", "shift")
+    for k in range(n):
+        w = [Waypoint(base_pose=np.array(wp_base[5 * k + j]), q_rad=q_all[5 * k + j],
+                      contacts_world_m=wp_contacts[5 * k + j], lift_m=wp_lift[5 * k + j])
+             for j in range(5)]
+        if k > 0:
+            w[0] = moves[-1].goal  # the previous shift's goal is this step's start
+        for j, kind_j in enumerate(kinds):
+            moves.append(Move(index=len(moves), step=k + 1, kind=kind_j,
+                              leg=None if kind_j == "shift" else legs[k], start=w[j],
+                              goal=w[j + 1]))
+    return GaitPlan(kind=kind, robot_name=robot.name, payload_kg=robot.payload_kg,
+                    sequence=tuple(sequence), step_length_m=float(step_length_m),
+                    lift_height_m=float(lift_height_m), moves=tuple(moves),
+                    distance_m=float(distance_m), heading_rad=float(heading_rad))
 
 
 def _ik(robot: Robot, bases: np.ndarray, contacts: np.ndarray, q_ref: np.ndarray) -> np.ndarray:

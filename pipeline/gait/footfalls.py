@@ -1,0 +1,218 @@
+"""Prediction over logged footfalls: the six approaches of thesis Fig. 6.18 on a given walk.
+
+The public API of prediction over logged footfalls: :class:`StepFootfall`,
+:class:`WalkFootfalls` (:mod:`pipeline.gait.walkfootfalls`), :func:`walk_footfalls_from_plan`,
+:func:`predict_walk`, :class:`WalkPrediction`, :class:`WalkApproach`.
+
+In: a robot (without payload), a :class:`WalkFootfalls` (any walk: the
+footfalls of a log, swaylab's or not), the approaches, springs (a calibrated springs file's
+:class:`~pipeline.statics.springs.Springs`, or None), mu_s and the payload. Out: a
+:class:`WalkPrediction`, JSON-safe through ``to_dict()``.
+
+The reference gait keeps the logged footfalls and moves the body by the reference planner's
+rule at the logged standing height (:func:`~pipeline.gait.walkref.reference_plan_for_walk`);
+the sway approaches optimise the body pose of each step over the same footfalls (SQP, ch. 4 and
+§6.4.3-6.4.4); every approach is then costed by :func:`pipeline.gait.predict.predict_plan` (with
+springs: the spring-mass forces at the pose after sag, :mod:`pipeline.gait.evaluate`).
+Per approach: the peak torque ratio (fraction, 1.0 = saturation), per step and per move the max
+ratio and its critical joint, the friction the forces need (eq. 6.7), infeasible-move flags;
+for the reference and sway gaits the chapter-5 tolerances at each step's lift waypoint (the
+pose where the stepping leg is off the ground) and their minima; optionally (slow) the payload
+capacity (:func:`~pipeline.gait.payload.capacity_search`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.gait.evaluate import MoveCost
+from pipeline.gait.payload import Capacity, capacity_search
+from pipeline.gait.predict import APPROACHES, ApproachResult, Prediction, Scenario, predict_plan
+from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
+from pipeline.gait.sway import DEFAULT_DOFS
+from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfalls_from_plan
+from pipeline.gait.walkref import BodySchedule, reference_plan_for_walk
+from pipeline.robot.model import Robot
+from pipeline.statics.springs import Springs
+
+__all__ = ["StepFootfall", "WalkApproach", "WalkFootfalls", "WalkPrediction", "predict_walk",
+           "walk_footfalls_from_plan"]
+
+TOLERANCE_APPROACHES = ("reference", "sway")
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+@dataclass(frozen=True)
+class WalkApproach:
+    """One approach over the walk. peak: max over feasible moves of the max torque ratio
+    (NaN if none is feasible); steps: per step {step, leg, peak_tau_ratio, critical_joint};
+    moves: per move {index, kind, leg, step, max_tau_ratio, critical_joint, infeasible,
+    reason}; friction_needed: largest |f_t|/f_z of a loaded foot; infeasible: per-move flags;
+    tolerances: None or {per_step: [...], min_*: ...} (module docstring); capacity: payload
+    capacity or None."""
+
+    name: str
+    peak: float
+    steps: tuple[dict[str, Any], ...]
+    moves: tuple[dict[str, Any], ...]
+    friction_needed: float
+    infeasible: tuple[bool, ...]
+    tolerances: dict[str, Any] | None = None
+    capacity: Capacity | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict (non-finite numbers as None)."""
+        cap = None if self.capacity is None else {
+            "payload_kg": _finite(self.capacity.payload_kg),
+            "peak_at_capacity": _finite(self.capacity.peak_at_capacity),
+            "converged": self.capacity.converged}
+        return _clean({"peak": self.peak, "steps": list(self.steps), "moves": list(self.moves),
+                       "friction_needed": self.friction_needed,
+                       "infeasible": list(self.infeasible), "n_infeasible": sum(self.infeasible),
+                       "tolerances": self.tolerances, "capacity": cap})
+
+
+@dataclass(frozen=True)
+class WalkPrediction:
+    """All approaches over one walk; ``schedule`` the reference body schedule fitted to the
+    footfalls; ``prediction`` the full :class:`~pipeline.gait.predict.Prediction` (plans,
+    forces, poses); ``warnings`` approaches with infeasible moves."""
+
+    approaches: dict[str, WalkApproach]
+    schedule: BodySchedule
+    payload_kg: float
+    springs_model: str
+    prediction: Prediction = field(repr=False)
+    warnings: tuple[str, ...] = ()
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict of every approach plus the walk's schedule."""
+        s = self.schedule
+        return _clean({
+            "payload_kg": self.payload_kg, "springs": self.springs_model,
+            "n_steps": self.prediction.reference.n_steps,
+            "reference_schedule": {"direction": s.direction, "sigma_m": s.sigma_m,
+                                   "end_step": s.end_step, "distance_m": s.distance_m,
+                                   "body_displacement_m": s.displacement_m,
+                                   "residual_m": s.residual_m},
+            "warnings": list(self.warnings),
+            "approaches": {n: a.to_dict() for n, a in self.approaches.items()}})
+
+
+def _clean(x: Any) -> Any:
+    if isinstance(x, dict):
+        return {str(k): _clean(v) for k, v in x.items()}
+    if isinstance(x, list | tuple):
+        return [_clean(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return _clean(x.tolist())
+    if isinstance(x, bool | np.bool_):
+        return bool(x)
+    if isinstance(x, int | np.integer):
+        return int(x)
+    if isinstance(x, float | np.floating):
+        return _finite(float(x))
+    return x
+
+
+def step_tolerances(moves: tuple[MoveCost, ...]) -> dict[str, Any] | None:
+    """Chapter-5 tolerances at each step's lift move and their minima over the walk: bump
+    (mm), footfall offset (mm), contact slope (deg), tolerable f_z increase and tangential
+    force (N), each with the leg that sets it. None if no tolerances were computed."""
+    per_step = []
+    for m in moves:
+        if m.kind != "lift" or m.tolerances is None:
+            continue
+        t = m.tolerances
+        legs = np.flatnonzero(m.loaded) + 1
+        row: dict[str, Any] = {"step": m.step, "leg": m.leg}
+        for key, vals in (("bump_mm", 1e3 * t.bump_m), ("offset_mm", 1e3 * t.offset_m),
+                          ("slope_deg", np.degrees(t.slope_rad)), ("delta_fz_n", t.delta_fz_n),
+                          ("delta_ft_n", t.delta_ft_n)):
+            i = int(np.argmin(vals))
+            row[key] = float(vals[i])
+            row[f"{key}_leg"] = int(legs[i])
+        per_step.append(row)
+    if not per_step:
+        return None
+    out: dict[str, Any] = {"per_step": per_step}
+    for key in ("bump_mm", "offset_mm", "slope_deg", "delta_fz_n", "delta_ft_n"):
+        best = min(per_step, key=lambda r, k=key: r[k])
+        out[f"min_{key}"] = best[key]
+        out[f"min_{key}_step"] = best["step"]
+    return out
+
+
+def summarise(a: ApproachResult) -> WalkApproach:
+    """The :class:`WalkApproach` of one costed approach (no tolerances or capacity)."""
+    moves = tuple({"index": m.index, "kind": m.kind, "leg": m.leg, "step": m.step,
+                   "max_tau_ratio": m.max_ratio, "critical_joint": m.critical_joint,
+                   "infeasible": m.infeasible, "reason": m.reason} for m in a.cost.moves)
+    steps = []
+    for step in sorted({m.step for m in a.cost.moves}):
+        ok = [m for m in a.cost.moves if m.step == step and not m.infeasible]
+        leg = next(m.leg for m in a.cost.moves if m.step == step and m.leg is not None)
+        top = max(ok, key=lambda m: m.max_ratio) if ok else None
+        steps.append({"step": step, "leg": leg,
+                      "peak_tau_ratio": top.max_ratio if top else float("nan"),
+                      "critical_joint": top.critical_joint if top else None})
+    return WalkApproach(name=a.name, peak=a.peak, steps=tuple(steps), moves=moves,
+                        friction_needed=a.mu_needed,
+                        infeasible=tuple(m.infeasible for m in a.cost.moves))
+
+
+def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
+                 approaches: tuple[str, ...] = APPROACHES, springs: Springs | None = None,
+                 mu_s: float = 1.0, payload_kg: float = 0.0,
+                 progress: Callable[[str, int, int], None] | None = None,
+                 dofs: tuple[str, ...] = DEFAULT_DOFS,
+                 lift_height_m: float = DEFAULT_LIFT_HEIGHT_M, workers: int = 2,
+                 with_tolerances: bool = True, with_capacity: bool = False) -> WalkPrediction:
+    """Every approach over the footfalls of a walk (module docstring).
+
+    ``robot`` without payload; ``payload_kg`` at the chassis (the sample logs carry none).
+    ``progress(stage, done, total)`` as :func:`~pipeline.gait.predict.predict`.
+    ``with_capacity`` also finds each approach's payload capacity (re-optimising at several
+    payloads: about 5-8 times the cost of the prediction). Raises
+    :class:`~pipeline.gait.errors.FootfallsError` for a malformed or unwalkable walk and
+    :class:`~pipeline.gait.errors.OptimisationError` for bad options.
+    """
+    heavy = robot.with_payload(payload_kg)
+    ref, sched = reference_plan_for_walk(heavy, footfalls, lift_height_m=lift_height_m)
+    scenario = Scenario(payload_kg=payload_kg, mu_s=mu_s, springs=springs, dofs=tuple(dofs),
+                        approaches=tuple(approaches), workers=workers,
+                        with_tolerances=with_tolerances)
+    pred = predict_plan(heavy, ref, scenario, progress)
+    out: dict[str, WalkApproach] = {}
+    for name, a in pred.approaches.items():
+        summary = summarise(a)
+        tol = step_tolerances(a.cost.moves) if name in TOLERANCE_APPROACHES else None
+        cap = None
+        if with_capacity:
+            cap = capacity_search(name, _peak_at(robot, ref, scenario, name), robot.weight_n)
+        out[name] = dataclasses.replace(summary, tolerances=tol, capacity=cap)
+    return WalkPrediction(approaches=out, schedule=sched, payload_kg=payload_kg,
+                          springs_model="default" if springs is None else springs.model,
+                          prediction=pred, warnings=pred.warnings)
+
+
+def _peak_at(robot: Robot, ref: Any, scenario: Scenario, name: str
+             ) -> Callable[[float], float]:
+    """peak(payload kg) of approach ``name`` over the footfalls of ``ref`` (body schedule and
+    footfalls do not depend on the payload; the costs and the sway optima do)."""
+    def peak(m: float) -> float:
+        sc = dataclasses.replace(scenario, payload_kg=m, approaches=(name,),
+                                 with_tolerances=False)
+        plan = dataclasses.replace(ref, payload_kg=m)
+        return predict_plan(robot.with_payload(m), plan, sc).approaches[name].peak
+
+    return peak

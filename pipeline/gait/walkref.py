@@ -1,0 +1,163 @@
+"""The reference gait over given footfalls (thesis §3.5, §4.5.3).
+
+In: a robot and a :class:`~pipeline.gait.walkfootfalls.WalkFootfalls` (any walk: planned by
+swaylab or not, any number of steps, any leg order, any standing height). Out: the reference
+:class:`~pipeline.gait.skeleton.GaitPlan` over exactly those footfalls and the fitted
+:class:`BodySchedule` (:func:`reference_plan_for_walk`), which
+:func:`pipeline.gait.footfalls.predict_walk` costs with every approach.
+
+Reference body rule over given footfalls. The reference planner
+(:func:`~pipeline.gait.reference.plan_reference_gait`) keeps the start height and attitude and
+moves the body along the heading d only in the shift after each step, by the schedule
+b_j = sigma R_j (R_j = sum_{i<j} min(1, (i+1)/L), the first-cycle ramp, sigma = lambda / L)
+up to the walk's end, where the last shift is shortened to the total distance D (b_N = D).
+It places the foot of step k at its start footfall (plus a lateral stance outset) advanced
+by the mean body displacement over its coming support phase:
+    s_k = (t_k - c0_leg) . d = mean_{j=k..k+L} b_min(j, N).
+Given footfalls, this module inverts that rule. The direction d is given
+(``heading_world_rad``) or chosen among the faces of the start body frame within
+``FACE_SNAP_DEG`` of the mean foot displacement and that displacement's own direction, as the
+one whose fit (below) explains the footfalls best (the planner walks out of faces; the lateral
+stance outsets of a partial first cycle tilt the mean displacement by up to ~25 deg). For every
+possible end N (n .. n+L, where N >= n+L means the walk goes on past the log), the s_k are
+linear in (sigma, D), fitted by least squares; the N with the smallest residual wins (on a tie,
+the walk that goes on: short walks leave the fit underdetermined). For a
+walk swaylab planned the residual is zero and the body poses are the planner's to rounding; for
+any other walk they are the reference schedule that best explains the footfalls. The body
+keeps the start pose's height and attitude (the logged standing height).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from pipeline.errors import UnreachableError
+from pipeline.gait.errors import FootfallsError, GaitPlanningError
+from pipeline.gait.formula import face_heading_rad
+from pipeline.gait.reference import (
+    DEFAULT_LIFT_HEIGHT_M,
+    MIN_SSM_M,
+    check_plan,
+    plan_from_footfalls,
+)
+from pipeline.gait.skeleton import GaitPlan
+from pipeline.gait.walkfootfalls import WalkFootfalls
+from pipeline.robot.ik import solve_ik
+from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose
+
+FACE_SNAP_DEG = 45.0
+
+
+def _ramp(j: np.ndarray, n_legs: int) -> np.ndarray:
+    """R_j = sum_{i<j} min(1, (i+1)/L) (module docstring), for integer j >= 0."""
+    full = np.concatenate([[0.0], np.cumsum(np.minimum(1.0, (np.arange(int(j.max()) + 1) + 1)
+                                                       / n_legs))])
+    return full[j]
+
+
+@dataclass(frozen=True)
+class BodySchedule:
+    """The reference body schedule fitted to a walk: direction (3,) unit in {W}; sigma_m the
+    steady shift; end_step N (a value >= n + L: the walk goes on); distance_m D (NaN if the walk
+    goes on); displacement_m (n+1,) b_0..b_n along the direction; residual_m the RMS misfit
+    of the footfalls along the direction (0 for a swaylab plan)."""
+
+    direction: np.ndarray
+    sigma_m: float
+    end_step: int
+    distance_m: float
+    displacement_m: np.ndarray
+    residual_m: float
+
+
+def candidate_directions(walk: WalkFootfalls, n_legs: int) -> list[np.ndarray]:
+    """Unit horizontal walking directions (3,) in {W} to try (module docstring): the given
+    heading alone, else the faces of the start body frame within ``FACE_SNAP_DEG`` of the
+    mean foot displacement, then that displacement's own direction."""
+    if walk.heading_world_rad is not None:
+        h = float(walk.heading_world_rad)
+        return [np.array([np.cos(h), np.sin(h), 0.0])]
+    yaw = float(Rotation.from_quat(walk.initial_base_pose[3:]).as_euler("ZYX")[0])
+    foot = np.array(walk.initial_contacts_world_m, dtype=float)
+    total = np.zeros(3)
+    for st in walk.steps:
+        total += np.asarray(st.contact_world_m, float) - foot[st.leg - 1]
+        foot[st.leg - 1] = st.contact_world_m
+    if np.hypot(total[0], total[1]) < 1e-6:
+        return [np.array([np.cos(yaw), np.sin(yaw), 0.0])]
+    heading = float(np.arctan2(total[1], total[0]))
+    faces = yaw + np.array([face_heading_rad(k, n_legs) for k in range(1, n_legs + 1)])
+    near = faces[np.abs(np.angle(np.exp(1j * (faces - heading)))) <= np.radians(FACE_SNAP_DEG)]
+    return [np.array([np.cos(h), np.sin(h), 0.0]) for h in (*near, heading)]
+
+
+def fit_body_schedule(walk: WalkFootfalls, n_legs: int, direction: np.ndarray) -> BodySchedule:
+    """Least-squares inversion of the reference footfall rule (module docstring)."""
+    n = len(walk.steps)
+    c0 = np.asarray(walk.initial_contacts_world_m, float)
+    s = np.array([(np.asarray(st.contact_world_m, float) - c0[st.leg - 1]) @ direction
+                  for st in walk.steps])
+    j = np.arange(n)[:, None] + np.arange(n_legs + 1)[None, :]  # (n, L+1) window indices
+    r = _ramp(j, n_legs)
+    best: tuple[float, int, float, float] | None = None
+    for end in range(n + n_legs, n - 1, -1):  # ties: the simplest (the walk goes on)
+        tail = j >= end
+        a = np.where(tail, 0.0, r).mean(axis=1)
+        b = tail.mean(axis=1)
+        cols = np.stack([a, b], 1) if b.any() else a[:, None]
+        coef, *_ = np.linalg.lstsq(cols, s, rcond=None)
+        res = float(np.sqrt(np.mean((cols @ coef - s) ** 2)))
+        if best is None or res < best[0] - 1e-9:
+            best = (res, end, float(coef[0]), float(coef[1]) if b.any() else float("nan"))
+    assert best is not None
+    res, end, sigma, dist = best
+    jj = np.arange(n + 1)
+    disp = np.where(jj < end, sigma * _ramp(jj, n_legs), dist)
+    return BodySchedule(direction=direction, sigma_m=sigma, end_step=end, distance_m=dist,
+                        displacement_m=disp, residual_m=res)
+
+
+def reference_plan_for_walk(robot: Robot, walk: WalkFootfalls, *,
+                            lift_height_m: float = DEFAULT_LIFT_HEIGHT_M,
+                            q_hint: np.ndarray | None = None) -> tuple[GaitPlan, BodySchedule]:
+    """The reference gait over the footfalls of ``walk`` (module docstring) and its fitted
+    schedule. ``q_hint`` (J,) picks the IK branches (default: the driving pose's).
+    Raises FootfallsError if the walk is malformed, unreachable or statically unstable."""
+    walk.check(robot.n_legs)
+    n_legs = robot.n_legs
+    fits = [fit_body_schedule(walk, n_legs, d) for d in candidate_directions(walk, n_legs)]
+    sched = min(fits, key=lambda f: f.residual_m - 1e-9 * (f is fits[0]))
+    direction = sched.direction
+    base0 = np.array(walk.initial_base_pose, dtype=float)
+    base0[3:] /= np.linalg.norm(base0[3:])
+    bases = np.tile(base0, (len(walk.steps) + 1, 1))
+    bases[:, :3] += sched.displacement_m[:, None] * direction
+    hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
+    c0 = np.asarray(walk.initial_contacts_world_m, float)
+    try:
+        q0 = solve_ik(robot, base0, c0[None], hint)[0]
+    except UnreachableError as err:
+        raise FootfallsError(f"the start pose cannot reach its footfalls: {err}") from err
+    legs = [int(st.leg) for st in walk.steps]
+    targets = np.array([np.asarray(st.contact_world_m, float) for st in walk.steps])
+    heading = float(np.arctan2(direction[1], direction[0]))
+    try:
+        plan = plan_from_footfalls(robot, bases, q0, c0, legs, targets, lift_height_m,
+                                   sequence=tuple(dict.fromkeys(legs)),
+                                   step_length_m=n_legs * sched.sigma_m,
+                                   distance_m=float(sched.displacement_m[-1]),
+                                   heading_rad=heading)
+        checks = check_plan(robot, plan, q_ref=q0)
+    except GaitPlanningError as err:
+        raise FootfallsError(f"the reference gait over these footfalls: {err}") from err
+    for chk in checks:
+        if not chk.min_ssm_m > MIN_SSM_M:
+            mv = plan.moves[chk.index]
+            raise FootfallsError(f"the reference gait over these footfalls is not statically "
+                                 f"stable at move {mv.index} ({mv.label}, step {mv.step}): SSM "
+                                 f"{chk.min_ssm_m:.3f} m")
+    return plan, sched
