@@ -224,7 +224,17 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
         wp_base += [bases[k], bases[k], bases[k], bases[k], bases[k + 1]]
         wp_contacts += [c_i, c_l, c_d, c_g, c_g]
         wp_lift += [zero, lifted, lifted, zero, zero]
-    q_all = _ik(robot, np.array(wp_base), np.array(wp_contacts), q0)
+    try:
+        q_all = solve_ik(robot, np.array(wp_base), np.array(wp_contacts), q0)
+    except UnreachableError as err:
+        for k, leg in enumerate(legs):  # name the first step that fails
+            rows = slice(5 * k, 5 * k + 5)
+            try:
+                solve_ik(robot, np.array(wp_base[rows]), np.array(wp_contacts[rows]), q0)
+            except UnreachableError as step_err:
+                raise GaitPlanningError(f"step {k + 1} (leg {leg}) is not reachable: {step_err};"
+                                        " shorten the step length or distance") from err
+        raise GaitPlanningError(f"{kind} gait: {err}") from err
     moves: list[Move] = []
     kinds: tuple[MoveKind, ...] = ("lift", "swing", "plant", "shift")
     for k in range(n):
@@ -241,14 +251,6 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
                     sequence=tuple(sequence), step_length_m=float(step_length_m),
                     lift_height_m=float(lift_height_m), moves=tuple(moves),
                     distance_m=float(distance_m), heading_rad=float(heading_rad))
-
-
-def _ik(robot: Robot, bases: np.ndarray, contacts: np.ndarray, q_ref: np.ndarray) -> np.ndarray:
-    try:
-        return solve_ik(robot, bases, contacts, q_ref)
-    except UnreachableError as err:
-        raise GaitPlanningError(f"reference gait: {err}; shorten the step length or distance"
-                                ) from err
 
 
 def check_plan(robot: Robot, plan: GaitPlan, q_ref: np.ndarray | None = None,
