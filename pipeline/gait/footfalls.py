@@ -146,7 +146,7 @@ def step_tolerances(moves: tuple[MoveCost, ...]) -> dict[str, Any] | None:
         return None
     out: dict[str, Any] = {"per_step": per_step}
     for key in ("bump_mm", "offset_mm", "slope_deg", "delta_fz_n", "delta_ft_n"):
-        best = min(per_step, key=lambda r, k=key: r[k])
+        best = min(per_step, key=lambda r, k=key: float(r[k]))  # type: ignore[misc]
         out[f"min_{key}"] = best[key]
         out[f"min_{key}_step"] = best["step"]
     return out

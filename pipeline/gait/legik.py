@@ -20,13 +20,15 @@ Then dF/dq qdot = -dF/dpose (v, omega): rows 0-2 use a_k x (o_ankle - o_k), rows
 
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.gait.chain import ChainFrames, cross3
-from pipeline.robot.ik import _leg_geometry, _rot_y, _rot_z
+from pipeline.robot.ik import leg_geometry, rot_y, rot_z
+from pipeline.robot.kinematics import cross3
+from pipeline.robot.kinematics_rates import LegFrames
 from pipeline.robot.model import Robot
 
 TWO_PI = 2.0 * np.pi
@@ -45,20 +47,22 @@ class Branch:
     ankle_flip: np.ndarray
 
 
-_GEOMETRY_CACHE: dict[int, np.ndarray] = {}
+_GEOMETRY_CACHE: weakref.WeakKeyDictionary[Robot, np.ndarray] = weakref.WeakKeyDictionary()
 
 
 def leg_geometry_table(robot: Robot) -> np.ndarray:
     """(L, 5) hp_x, hp_z, thigh, shank, foot lengths (m) of every leg, validated once per robot
-    by :func:`pipeline.robot.ik._leg_geometry` and cached."""
-    key = id(robot)
-    if key not in _GEOMETRY_CACHE:
+    by :func:`pipeline.robot.ik.leg_geometry` and cached for as long as the (immutable) robot
+    lives (a weak reference, so a new robot at a reused address never sees a stale entry)."""
+    table = _GEOMETRY_CACHE.get(robot)
+    if table is None:
         rows = []
         for li in range(robot.n_legs):
-            g = _leg_geometry(robot, li)
+            g = leg_geometry(robot, li)
             rows.append([g["hp_x"], g["hp_z"], g["thigh"], g["shank"], g["foot"]])
-        _GEOMETRY_CACHE[key] = np.array(rows)
-    return _GEOMETRY_CACHE[key]
+        table = np.array(rows)
+        _GEOMETRY_CACHE[robot] = table
+    return table
 
 
 def _closed_form(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_index: np.ndarray,
@@ -81,7 +85,7 @@ def _closed_form(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_i
     phi2 = knee_sign * np.arccos(np.clip(c2, -1.0, 1.0))
     phi1 = np.arctan2(w, u) - np.arctan2(l2 * np.sin(phi2), l1 + l2 * np.cos(phi2))
     th1, th2 = -phi1, -phi2
-    r_k = (r_b[None] @ r_hip) @ _rot_z(psi) @ _rot_y(th1 + th2)
+    r_k = (r_b[None] @ r_hip) @ rot_z(psi) @ rot_y(th1 + th2)
     d = -r_k[:, 2, :]  # R_k^T (0, 0, -1)
     s_ap = np.hypot(d[:, 1], d[:, 2])
     # ankle flip: the one nearest the reference, so KR/AP stay continuous through AP = 0
@@ -137,7 +141,7 @@ rate does not need them (the hip-yaw rate moves the hip-pitch origin perpendicul
 ankle's vertical plane), and the feasible region (c2 <= 0.98) is unaffected."""
 
 
-def ik_rates(fr: ChainFrames, v: np.ndarray, omega: np.ndarray,
+def ik_rates(fr: LegFrames, v: np.ndarray, omega: np.ndarray,
              c2: np.ndarray | None = None) -> np.ndarray:
     """(D, K, 6) joint rates keeping every contact target fixed while the body moves with the
     twists ``v``, ``omega`` (D, 3) (module docstring); zero for stretched instances (c2)."""
@@ -147,7 +151,7 @@ def ik_rates(fr: ChainFrames, v: np.ndarray, omega: np.ndarray,
     return out
 
 
-def _ik_rates(fr: ChainFrames, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
+def _ik_rates(fr: LegFrames, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     o = fr.origins  # (K, 6, 3)
     a = fr.axes
     ankle = o[:, 4]
@@ -178,7 +182,7 @@ def ankle_targets(robot: Robot, targets: np.ndarray, leg_index: np.ndarray) -> n
     return out
 
 
-def reach_rates(robot: Robot, fr: ChainFrames, d_origins: np.ndarray,
+def reach_rates(robot: Robot, fr: LegFrames, d_origins: np.ndarray,
                 ankle_target: np.ndarray) -> np.ndarray:
     """(D, K) rate of c2 with the ankle target fixed in {W}: d|a* - o_HP|^2 / (2 l1 l2)."""
     l1 = robot.placement_pos_m[fr.leg_index, 2, 0]

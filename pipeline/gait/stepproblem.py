@@ -12,7 +12,8 @@ Body offset (eq. 4.9 with the world-fixed footfalls): p = p_ref + (dx, dy, dz),
 R = Rz(dpsi) Ry(dtheta) Rx(dphi) R_ref. Footfalls never change; the stepping leg's tire is
 ``lift_height_m`` above its old (lift) or new (drop) footfall. Loaded legs: all but the stepping
 leg. Everything is differentiated along the body twists of the DOFs: d q from the implicit IK
-(:mod:`pipeline.gait.legik`), the frame rates (:mod:`pipeline.gait.chain`), the zero-interaction
+(:mod:`pipeline.gait.legik`), the frame rates (:mod:`pipeline.robot.kinematics_rates`), the
+zero-interaction
 force rates (:mod:`pipeline.gait.zistatics`) and
     d tau = d tau_grav - dJ^T f - J^T df     (tau = tau_grav - J^T f, eq. 2.19).
 """
@@ -24,21 +25,18 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.gait.chain import (
-    ChainFrames,
-    chain_frames,
-    chain_rates,
-    contact_jacobian,
-    contact_jacobian_rates,
-    gravity_torque_rates,
-    gravity_torques,
-    robot_com,
-    robot_com_rate,
-)
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.legik import Branch, ankle_targets, branch_ik, find_branch, ik_rates, reach_rates
 from pipeline.gait.stability import convex_hull_ccw
 from pipeline.gait.zistatics import zero_interaction
+from pipeline.robot.kinematics_rates import (
+    LegFrames,
+    contact_jacobian_rates,
+    frame_rates,
+    gravity_torque_rates,
+    leg_frames,
+    robot_com_rate,
+)
 from pipeline.robot.model import Robot
 
 DOF_NAMES = ("x", "y", "z", "roll", "pitch", "yaw")
@@ -110,7 +108,7 @@ class StepEval:
     tau: np.ndarray
     q: np.ndarray
     pose: np.ndarray
-    frames: ChainFrames
+    frames: LegFrames
     com: np.ndarray
     d_com: np.ndarray
     d_tau_grav: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
@@ -177,20 +175,20 @@ class StepProblem:
         full = self.full_offset(np.asarray(theta, float))
         pose = offset_pose(self.ref_pose, full)
         q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref, self.branch)
-        fr = chain_frames(robot, pose, q, self.leg_index)
+        fr = leg_frames(robot, pose, q, self.leg_index)
         v, w = twist_basis(full, self.dof_idx)
         qdot = ik_rates(fr, v, w, c2)
-        rt = chain_rates(fr, v, w, qdot)
+        rt = frame_rates(fr, v, w, qdot)
         legs = np.arange(robot.n_legs)
-        com = robot_com(robot, fr, legs)
-        d_com = robot_com_rate(robot, fr, rt, v, w, legs)
+        com = fr.com
+        d_com = robot_com_rate(robot, fr, rt, v, w)
         ld = legs[self.loaded]
         f, df = zero_interaction(fr.contact[ld], com, robot.weight_n,
                                  rt.d_contact[:, ld], d_com)
         assert df is not None
-        tg = gravity_torques(robot, fr)[ld]
+        tg = fr.gravity_torque[ld]
         d_tg = gravity_torque_rates(robot, fr, rt)[:, ld]
-        jac = contact_jacobian(fr)[ld]
+        jac = fr.jacobian[ld]
         d_jac = contact_jacobian_rates(fr, rt)[:, ld]
         tau = tg - np.einsum("cij,ci->cj", jac, f)
         d_tau = (d_tg - np.einsum("dcij,ci->dcj", d_jac, f)

@@ -46,7 +46,7 @@ FEAS_TOL = 1e-6
 RESTARTS = 3
 
 
-def _stalled(cache: _Cache, cost_ref: float) -> bool:
+def stalled(cache: EvalCache, cost_ref: float) -> bool:
     """True if no feasible point better than the reference (by 1e-3) has been seen."""
     return cache.best is None or cache.best[0] > cost_ref - 1e-3
 
@@ -107,8 +107,9 @@ def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
                         w_g.contacts_world_m[li][None], leg_q(w_g)[None], min_ssm_m)]
 
 
-class _Cache:
-    """Last evaluation (SLSQP asks for values and Jacobians at the same point) and the best
+class EvalCache:
+    """Shared by the SQPs of :mod:`pipeline.gait.sway` and :mod:`pipeline.gait.swaylp`: the last
+    evaluation (SLSQP asks for values and Jacobians at the same point) and the best
     feasible point seen so far (cost, offset)."""
 
     def __init__(self, prob: StepProblem, cost_fn: Callable[[StepEval], float]) -> None:
@@ -132,7 +133,8 @@ class _Cache:
         return self.val
 
 
-def _bounds(prob: StepProblem, scale: float = 1.0) -> list[tuple[float, float]]:
+def offset_bounds(prob: StepProblem, scale: float = 1.0) -> list[tuple[float, float]]:
+    """SLSQP bounds of the offset (m, rad), the box scaled by ``scale`` (restarts halve it)."""
     return [(-scale * TRANSLATION_BOUND_M, scale * TRANSLATION_BOUND_M) if i < 3
             else (-scale * ROTATION_BOUND_RAD, scale * ROTATION_BOUND_RAD) for i in prob.dof_idx]
 
@@ -156,7 +158,7 @@ def optimise_step(prob: StepProblem, step: int, waypoint: str, *, gradient: str 
     (up to ``RESTARTS`` times), and the best feasible point evaluated is returned.
     """
     t0 = time.perf_counter()
-    cache = _Cache(prob, _max_ratio)
+    cache = EvalCache(prob, _max_ratio)
     d = prob.n_dof
     ref = cache.get(np.zeros(d))
     cost_ref = _max_ratio(ref)
@@ -185,20 +187,21 @@ def optimise_step(prob: StepProblem, step: int, waypoint: str, *, gradient: str 
         x0 = np.concatenate([np.zeros(d), [cost_ref]])
         res = minimize(lambda x: float(x[d]), x0,
                        jac=(lambda x: c_vec.copy()) if gradient == "analytic" else None,
-                       method="SLSQP", bounds=[*_bounds(prob, scale), (0.0, 10.0)],
+                       method="SLSQP", bounds=[*offset_bounds(prob, scale), (0.0, 10.0)],
                        constraints=[constraint], options={"maxiter": maxiter, "ftol": ftol})
         nit += int(res.nit)
         message = str(res.message)
         e = cache.get(res.x[:d])
         success = bool(res.success) and feasibility(e) >= -FEAS_TOL
-        if success or not _stalled(cache, cost_ref):
+        if success or not stalled(cache, cost_ref):
             break
         scale *= 0.5
-    return _finish(prob, step, waypoint, cache, cost_ref, success, message, nit, t0)
+    return finish_step(prob, step, waypoint, cache, cost_ref, success, message, nit, t0)
 
 
-def _finish(prob: StepProblem, step: int, waypoint: str, cache: _Cache, cost_ref: float,
-            success: bool, message: str, nit: int, t0: float) -> StepOptimum:
+def finish_step(prob: StepProblem, step: int, waypoint: str, cache: EvalCache,
+                cost_ref: float, success: bool, message: str, nit: int, t0: float
+                ) -> StepOptimum:
     """Pick the final offset: the SLSQP optimum if it converged feasibly, else the best
     feasible point evaluated (status ``"improved"``), else the reference pose."""
     assert cache.x is not None and cache.best is not None

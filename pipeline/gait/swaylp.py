@@ -26,17 +26,17 @@ import time
 import numpy as np
 from scipy.optimize import minimize
 
-from pipeline.gait.chain import cross3
 from pipeline.gait.lp import LPSolution, LPWorkspace, force_lp
 from pipeline.gait.stepproblem import StepEval, StepProblem
 from pipeline.gait.sway import (
+    EvalCache,
     StepOptimum,
-    _bounds,
-    _Cache,
-    _finish,
-    _stalled,
     feasibility,
+    finish_step,
+    offset_bounds,
+    stalled,
 )
+from pipeline.robot.kinematics import cross3
 
 FEAS_TOL = 1e-6
 
@@ -68,19 +68,20 @@ def lp_gradient(prob: StepProblem, e: StepEval, sol: LPSolution, variant: str) -
 
 
 class _LPCost:
-    """Memoised LP cost t* (the LP's max torque ratio) at a StepEval."""
+    """Memoised LP cost t* (the LP's max torque ratio) at a StepEval: the last evaluation is
+    kept alive with its solution and recognised by identity (never by ``id()`` of an object
+    that may have been freed and its address reused)."""
 
     def __init__(self, prob: StepProblem, variant: str, mu_s: float) -> None:
         self.prob, self.variant, self.mu_s = prob, variant, mu_s
         self.workspace = LPWorkspace()
-        self.key: int | None = None
+        self.last: StepEval | None = None
         self.sol: LPSolution | None = None
 
     def solution(self, e: StepEval) -> LPSolution:
-        if self.key != id(e):
-            self.key, self.sol = id(e), lp_at(self.prob, e, self.variant, self.mu_s,
-                                            self.workspace)
-        assert self.sol is not None
+        if self.last is not e or self.sol is None:
+            self.last, self.sol = e, lp_at(self.prob, e, self.variant, self.mu_s,
+                                           self.workspace)
         return self.sol
 
     def __call__(self, e: StepEval) -> float:
@@ -98,7 +99,7 @@ def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: st
     starts from it if its LP optimum beats the reference pose's, else from the reference."""
     t0 = time.perf_counter()
     lp_cost = _LPCost(prob, variant, mu_s)
-    cache = _Cache(prob, lp_cost)
+    cache = EvalCache(prob, lp_cost)
     d = prob.n_dof
     ref = cache.get(np.zeros(d))
     cost_ref = lp_cost(ref)
@@ -131,14 +132,14 @@ def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: st
     nit, success, message, scale = 0, False, "", 1.0
     for _ in range(restarts + 1):
         res = minimize(fun, start, jac=jac if gradient == "analytic" else None,
-                       method="SLSQP", bounds=_bounds(prob, scale), constraints=[constraint],
+                       method="SLSQP", bounds=offset_bounds(prob, scale), constraints=[constraint],
                        options={"maxiter": maxiter, "ftol": ftol})
         nit += int(res.nit)
         message = str(res.message)
         feasible = feasibility(cache.get(res.x)) >= -FEAS_TOL
         success = bool(res.success) and feasible
-        if success or not _stalled(cache, cost_ref):
+        if success or not stalled(cache, cost_ref):
             break  # converged, or improved (the LP optimum is only piecewise smooth)
         scale *= 0.5
-    return _finish(prob, step, waypoint, cache, cost_ref, success, message, nit, t0)
+    return finish_step(prob, step, waypoint, cache, cost_ref, success, message, nit, t0)
 

@@ -30,8 +30,10 @@ _EXPECTED_AXES = np.array(
 _LIMIT_TOL = 1e-9
 
 
-def _leg_geometry(robot: Robot, leg_index: int) -> dict[str, float]:
-    """Link lengths of an ATHLETE-type leg, checked against the expected topology."""
+def leg_geometry(robot: Robot, leg_index: int) -> dict[str, float]:
+    """Link lengths (m) of 0-based leg ``leg_index`` of an ATHLETE-type leg, checked against
+    the expected topology: hp_x, hp_z (hip-yaw to hip-pitch offsets), thigh, shank, foot.
+    Raises RobotModelError for another topology."""
     if robot.joints_per_leg != 6 or not np.allclose(robot.axis[leg_index], _EXPECTED_AXES):
         raise RobotModelError(
             f"{robot.name} leg {robot.leg_names[leg_index]} is not an ATHLETE-type leg "
@@ -52,14 +54,16 @@ def _leg_geometry(robot: Robot, leg_index: int) -> dict[str, float]:
             "shank": float(pos[4, 0]), "foot": float(robot.foot_pos_m[leg_index, 0])}
 
 
-def _rot_y(theta: np.ndarray) -> np.ndarray:
+def rot_y(theta: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations about y by ``theta`` (...) rad."""
     c, s = np.cos(theta), np.sin(theta)
     z, o = np.zeros_like(c), np.ones_like(c)
     return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
                      np.stack([-s, z, c], -1)], -2)
 
 
-def _rot_z(theta: np.ndarray) -> np.ndarray:
+def rot_z(theta: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotations about z by ``theta`` (...) rad."""
     c, s = np.cos(theta), np.sin(theta)
     z, o = np.zeros_like(c), np.ones_like(c)
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
@@ -76,7 +80,7 @@ def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.nd
     """
     li = leg - 1
     sl = robot.leg_slice(leg)
-    geo = _leg_geometry(robot, li)
+    geo = leg_geometry(robot, li)
     target = np.atleast_2d(np.asarray(contact_world_m, dtype=float))
     pose = check_base_pose(base_pose)
     n_s = max(len(target), len(pose))
@@ -111,7 +115,7 @@ def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.nd
                 phi2 = sign * np.arccos(c2)
                 phi1 = np.arctan2(w, u) - np.arctan2(l2 * np.sin(phi2), l1 + l2 * np.cos(phi2))
                 th1, th2 = -phi1, -phi2
-                r_k = (r_b @ r_hip) @ _rot_z(psi) @ _rot_y(th1 + th2)
+                r_k = (r_b @ r_hip) @ rot_z(psi) @ rot_y(th1 + th2)
                 d = np.einsum("nji,j->ni", r_k, down_w)
                 s_ap = np.hypot(d[:, 1], d[:, 2])
                 degenerate = s_ap < 1e-9

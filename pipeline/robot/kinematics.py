@@ -52,6 +52,8 @@ class LegKinematics:
     com_world_m : (N, 3) whole-robot centre of mass including payload, m.
     joint_origin_world_m : (N, L, n, 3) joint origins, m (only with ``frames=True``).
     joint_axis_world : (N, L, n, 3) unit joint axes (only with ``frames=True``).
+    link_com_world_m : (N, L, n, 3) centre of mass of the link each joint moves, m (only with
+        ``frames=True``).
     """
 
     contact_world_m: np.ndarray
@@ -61,6 +63,7 @@ class LegKinematics:
     gravity_torque_nm: np.ndarray | None = None
     joint_origin_world_m: np.ndarray | None = None
     joint_axis_world: np.ndarray | None = None
+    link_com_world_m: np.ndarray | None = None
 
 
 _PRINCIPAL = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
@@ -78,16 +81,22 @@ def _principal_axis(axes: np.ndarray) -> int | None:
     return None
 
 
-def _chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
-                  want_grav: bool, want_frames: bool) -> dict[str, np.ndarray]:
-    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, J) checked.
+def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
+                 want_grav: bool, want_frames: bool, leg_index: np.ndarray | None = None
+                 ) -> dict[str, np.ndarray]:
+    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, K * n) checked.
 
-    The frame of each link is carried as its three world-frame column vectors
-    ``cols[k]`` (M, L, 3) (R e_x, R e_y, R e_z), so a joint rotation about a principal axis
-    mixes two columns with elementwise operations instead of a 3x3 matrix product.
+    ``leg_index`` (K,) 0-based: which robot leg each of the K *leg instances* is (default
+    ``arange(L)``: every leg once; a leg may appear several times, e.g. a stepping leg at its
+    lift and drop waypoints); the whole-robot CoM uses the first L instances, which must then
+    be the legs in order. The frame of each link is carried as its three world-frame column
+    vectors ``cols[k]`` (M, K, 3) (R e_x, R e_y, R e_z), so a joint rotation about a principal
+    axis mixes two columns with elementwise operations instead of a 3x3 matrix product.
+    Returns arrays keyed contact, foot, com and (if asked) jac, grav, origins, axes, link_com.
     """
     m = len(pose)
-    n_legs, n = robot.n_legs, robot.joints_per_leg
+    li = np.arange(robot.n_legs) if leg_index is None else np.asarray(leg_index, dtype=int)
+    n_legs, n = len(li), robot.joints_per_leg
     q_leg = q.reshape(m, n_legs, n)
     r_base = base_rotation(pose)  # (M, 3, 3)
     p_base = pose[:, :3]
@@ -103,12 +112,12 @@ def _chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
                 + cols[2] * vec_leg[None, :, 2, None])
 
     for k in range(n):
-        pos = pos + apply(robot.placement_pos_m[:, k])
-        rpl = robot.placement_rot[:, k]  # (L, 3, 3)
+        pos = pos + apply(robot.placement_pos_m[li, k])
+        rpl = robot.placement_rot[li, k]  # (K, 3, 3)
         if not np.array_equal(rpl, np.broadcast_to(np.eye(3), rpl.shape)):
             cols = [apply(rpl[:, :, j]) for j in range(3)]
         origins[:, :, k] = pos
-        principal = _principal_axis(robot.axis[:, k])
+        principal = _principal_axis(robot.axis[li, k])
         angle = q_leg[:, :, k, None]
         if principal is not None:
             axes[:, :, k] = cols[principal]
@@ -116,30 +125,31 @@ def _chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
             c, s_ = np.cos(angle), np.sin(angle)
             cols[i], cols[j] = c * cols[i] + s_ * cols[j], c * cols[j] - s_ * cols[i]
         else:
-            axes[:, :, k] = apply(robot.axis[:, k])
-            rq = rotation_matrices_about(np.broadcast_to(robot.axis[:, k], (m, n_legs, 3)),
+            axes[:, :, k] = apply(robot.axis[li, k])
+            rq = rotation_matrices_about(np.broadcast_to(robot.axis[li, k], (m, n_legs, 3)),
                                          q_leg[:, :, k])
             cols = [cols[0] * rq[..., 0, j, None] + cols[1] * rq[..., 1, j, None]
                     + cols[2] * rq[..., 2, j, None] for j in range(3)]
-        coms[:, :, k] = pos + apply(robot.link_com_m[:, k])
-    foot = pos + apply(robot.foot_pos_m)
+        coms[:, :, k] = pos + apply(robot.link_com_m[li, k])
+    foot = pos + apply(robot.foot_pos_m[li])
     contact = foot.copy()
     contact[..., 2] -= robot.wheel_radius_m
 
-    masses = robot.link_mass_kg  # (L, n)
-    leg_moment = (masses[None, :, :, None] * coms).sum(axis=(1, 2))
+    masses = robot.link_mass_kg[li]  # (K, n)
+    first = slice(0, robot.n_legs)
+    leg_moment = (masses[None, first, :, None] * coms[:, first]).sum(axis=(1, 2))
     base_com = p_base + r_base @ robot.base_com_m
     payload_com = p_base + r_base @ robot.payload_com_base_m
     com = (robot.base_mass_kg * base_com + robot.payload_kg * payload_com + leg_moment)
     com /= robot.total_mass_kg
     out = {"contact": contact, "foot": foot, "com": com}
     if want_jac:
-        out["jac"] = _cross(axes, contact[:, :, None, :] - origins).transpose(0, 1, 3, 2)
+        out["jac"] = cross3(axes, contact[:, :, None, :] - origins).transpose(0, 1, 3, 2)
     if want_grav:
         # first moments of the distal subtrees, accumulated from the foot inwards
         moments = masses[None, :, :, None] * coms  # (M, L, n, 3)
         sub_moment = np.cumsum(moments[:, :, ::-1], axis=2)[:, :, ::-1]
-        sub_mass = np.cumsum(masses[:, ::-1], axis=1)[:, ::-1]  # (L, n)
+        sub_mass = np.cumsum(masses[:, ::-1], axis=1)[:, ::-1]  # (K, n)
         lever = sub_moment - sub_mass[None, :, :, None] * origins
         g = GRAVITY_WORLD_M_S2
         # tau = -a . (lever x g)
@@ -150,11 +160,13 @@ def _chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
     if want_frames:
         out["origins"] = origins
         out["axes"] = axes
+        out["link_com"] = coms
     return out
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b over the last axis, elementwise (faster than np.cross for large stacks)."""
+def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (3,), broadcast, elementwise (faster than ``np.cross`` for
+    both large stacks and the small arrays of the sway optimiser)."""
     out = np.empty(np.broadcast_shapes(a.shape, b.shape))
     out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
     out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
@@ -179,11 +191,12 @@ def iter_leg_kinematics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, 
             )
     for start in range(0, len(q), chunk):
         rows = slice(start, min(start + chunk, len(q)))
-        o = _chunk_kernel(robot, pose[rows], q[rows], jacobians, gravity, frames)
+        o = chunk_kernel(robot, pose[rows], q[rows], jacobians, gravity, frames)
         yield rows, LegKinematics(
             contact_world_m=o["contact"], foot_world_m=o["foot"], com_world_m=o["com"],
             jacobian=o.get("jac"), gravity_torque_nm=o.get("grav"),
             joint_origin_world_m=o.get("origins"), joint_axis_world=o.get("axes"),
+            link_com_world_m=o.get("link_com"),
         )
 
 
@@ -214,4 +227,5 @@ def leg_kinematics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, *,
         gravity_torque_nm=cat("gravity_torque_nm"),
         joint_origin_world_m=cat("joint_origin_world_m"),
         joint_axis_world=cat("joint_axis_world"),
+        link_com_world_m=cat("link_com_world_m"),
     )

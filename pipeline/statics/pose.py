@@ -105,6 +105,7 @@ def pose_statics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, *,
         pose_used = np.array(pose)
     else:
         raise InputValueError("pose_statics needs springs (spring-mass) or loaded (pseudo-inverse)")
+    assert kin.jacobian is not None and kin.gravity_torque_nm is not None
     tau = joint_torques(kin.gravity_torque_nm, kin.jacobian, forces)
     ratio = torque_ratios(tau, robot.tau_max_nm)
     crit = critical_joint(ratio, mask, robot.joints_per_leg)

@@ -1,4 +1,5 @@
-"""Analytic derivatives of the sway problem against finite differences and the foundation."""
+"""Analytic derivatives of the sway problem against finite differences and the foundation
+(the kinematics of leg instances and their rates: ``tests/robot/test_kinematics_rates.py``)."""
 
 from __future__ import annotations
 
@@ -6,18 +7,11 @@ import numpy as np
 import pytest
 
 from pipeline.gait import GaitPlan, plan_reference_gait
-from pipeline.gait.chain import (
-    chain_frames,
-    contact_jacobian,
-    gravity_torques,
-    robot_com,
-)
 from pipeline.gait.lp import LPWorkspace
 from pipeline.gait.stepproblem import DOF_NAMES, StepProblem
 from pipeline.gait.sway import step_problems
 from pipeline.gait.swaylp import lp_at, lp_gradient
 from pipeline.gait.zistatics import zero_interaction
-from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.pseudoinverse import zero_interaction_forces
@@ -43,20 +37,6 @@ def _fd(fun, theta: np.ndarray, h: float = 1e-6) -> np.ndarray:
         tm[d] -= h
         cols.append((fun(tp) - fun(tm)) / (2 * h))
     return np.stack(cols, axis=-1)
-
-
-def test_chain_frames_match_foundation_kinematics(athlete: Robot) -> None:
-    rng = np.random.default_rng(3)
-    for _ in range(3):
-        q = rng.uniform(athlete.q_min_rad, athlete.q_max_rad)
-        pose = np.concatenate([rng.normal(size=3), rng.normal(size=4)])
-        pose[3:] /= np.linalg.norm(pose[3:])
-        kin = leg_kinematics(athlete, pose, q[None])
-        fr = chain_frames(athlete, pose, q.reshape(6, 6), np.arange(6))
-        assert np.allclose(fr.contact, kin.contact_world_m[0], atol=1e-12)
-        assert np.allclose(contact_jacobian(fr), kin.jacobian[0], atol=1e-12)
-        assert np.allclose(gravity_torques(athlete, fr), kin.gravity_torque_nm[0], atol=1e-9)
-        assert np.allclose(robot_com(athlete, fr, np.arange(6)), kin.com_world_m[0], atol=1e-12)
 
 
 def test_reference_evaluation_matches_pose_statics(athlete: Robot, short_plan: GaitPlan,

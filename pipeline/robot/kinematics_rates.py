@@ -1,0 +1,147 @@
+"""Leg-instance kinematics of one body pose and its first-order rates (for analytic gradients).
+
+In: a :class:`~pipeline.robot.model.Robot`, one base pose (7,) (x y z qx qy qz qw of {R} in
+{W}), joint angles (K, n) rad of K *leg instances* and ``leg_index`` (K,) 0-based: which robot
+leg each instance is (the first L instances must be the legs in order: they make the
+whole-robot CoM; later ones may repeat a leg, e.g. a stepping leg at its lift and drop
+waypoints). Out: :class:`LegFrames` from the one batched kernel of
+:mod:`pipeline.robot.kinematics` (joint origins and axes, link centres of mass, wheel centres,
+tire contact points, contact Jacobians, gravity torques and the CoM, all in {W}) and, for D
+directions of motion given as a body twist (v, omega) (D, 3) + joint rates (D, K, n), the rates
+of all those quantities (:func:`frame_rates`, :func:`gravity_torque_rates`,
+:func:`contact_jacobian_rates`, :func:`robot_com_rate`), from which the sway optimiser
+(:mod:`pipeline.gait.stepproblem`) builds exact derivatives of torques and forces.
+
+Rates (conventions of :mod:`pipeline.robot.kinematics`: link k's body is moved by joint k).
+With W_k = sum_{j<k} qdot_j a_j and M_k = sum_{j<k} qdot_j (a_j x o_j):
+    d o_k = v + omega x (o_k - p_b) + W_k x o_k - M_k,     d a_k = (omega + W_k) x a_k,
+and a point rigidly attached to link k (its CoM, or the wheel centre for the last link) uses the
+inclusive sums W_{k+1}, M_{k+1}. Gravity torque tau_g,k = -a_k . (S_k x g), S_k the first
+moment of the distal links about o_k (thesis eq. 2.19's tau_grav), is differentiated by the
+product rule; the contact Jacobian column a_k x (p_c - o_k) likewise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.robot.kinematics import chunk_kernel, cross3
+from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
+from pipeline.robot.rotations import base_rotation, check_base_pose
+
+
+@dataclass(frozen=True)
+class LegFrames:
+    """Frames of K leg instances at one base pose; all in {W}.
+
+    base_pos (3,) m; base_rot (3, 3) {R} -> {W}; origins, axes, link_com (K, n, 3);
+    foot (K, 3) wheel centres, contact (K, 3) tire contact points (m); leg_index (K,);
+    jacobian (K, 3, n) m/rad; gravity_torque (K, n) N m; com (3,) m whole robot.
+    """
+
+    base_pos: np.ndarray
+    base_rot: np.ndarray
+    origins: np.ndarray
+    axes: np.ndarray
+    link_com: np.ndarray
+    foot: np.ndarray
+    contact: np.ndarray
+    leg_index: np.ndarray
+    jacobian: np.ndarray
+    gravity_torque: np.ndarray
+    com: np.ndarray
+
+
+@dataclass(frozen=True)
+class FrameRates:
+    """Rates along D directions: d_origins, d_axes, d_link_com (D, K, n, 3); d_foot,
+    d_contact (D, K, 3)."""
+
+    d_origins: np.ndarray
+    d_axes: np.ndarray
+    d_link_com: np.ndarray
+    d_foot: np.ndarray
+    d_contact: np.ndarray
+
+
+def leg_frames(robot: Robot, base_pose: np.ndarray, q_legs: np.ndarray,
+               leg_index: np.ndarray) -> LegFrames:
+    """Kinematics of K leg instances at one base pose (module docstring)."""
+    li = np.asarray(leg_index, dtype=int)
+    pose = check_base_pose(base_pose)
+    q = np.asarray(q_legs, dtype=float).reshape(1, -1)
+    o = chunk_kernel(robot, pose, q, True, True, True, leg_index=li)
+    return LegFrames(base_pos=pose[0, :3], base_rot=base_rotation(pose)[0],
+                     origins=o["origins"][0], axes=o["axes"][0], link_com=o["link_com"][0],
+                     foot=o["foot"][0], contact=o["contact"][0], leg_index=li,
+                     jacobian=o["jac"][0], gravity_torque=o["grav"][0], com=o["com"][0])
+
+
+def frame_rates(fr: LegFrames, v: np.ndarray, omega: np.ndarray, qdot: np.ndarray
+                ) -> FrameRates:
+    """Rates of every frame quantity along D directions.
+
+    ``v``, ``omega`` (D, 3): velocity of the body origin and body angular velocity ({W});
+    ``qdot`` (D, K, n) joint rates (rad per unit of the direction's parameter).
+    """
+    w_j = qdot[..., None] * fr.axes[None]  # (D, K, n, 3)
+    m_j = qdot[..., None] * cross3(fr.axes, fr.origins)[None]
+    zeros = np.zeros_like(w_j[:, :, :1])
+    w_incl = np.cumsum(w_j, axis=2)
+    m_incl = np.cumsum(m_j, axis=2)
+    w_excl = np.concatenate([zeros, w_incl[:, :, :-1]], axis=2)
+    m_excl = np.concatenate([zeros, m_incl[:, :, :-1]], axis=2)
+    vb = v[:, None, None, :]
+    wb = omega[:, None, None, :]
+
+    def body_point(x: np.ndarray) -> np.ndarray:
+        return vb + cross3(wb, x[None] - fr.base_pos)
+
+    d_orig = body_point(fr.origins) + cross3(w_excl, fr.origins[None]) - m_excl
+    d_axes = cross3(wb + w_excl, fr.axes[None])
+    d_com = body_point(fr.link_com) + cross3(w_incl, fr.link_com[None]) - m_incl
+    foot = fr.foot[:, None, :]
+    d_foot = (body_point(foot) + cross3(w_incl[:, :, -1:], foot[None]) - m_incl[:, :, -1:]
+              )[:, :, 0]
+    return FrameRates(d_origins=d_orig, d_axes=d_axes, d_link_com=d_com, d_foot=d_foot,
+                      d_contact=d_foot.copy())
+
+
+def body_point_rate(fr: LegFrames, v: np.ndarray, omega: np.ndarray, x: np.ndarray
+                    ) -> np.ndarray:
+    """(D, 3) rate of a body-fixed point ``x`` (3,) in {W}."""
+    return v + cross3(omega, x - fr.base_pos)
+
+
+def gravity_torque_rates(robot: Robot, fr: LegFrames, rt: FrameRates) -> np.ndarray:
+    """(D, K, n) rates of the gravity torques ``fr.gravity_torque``."""
+    g = GRAVITY_WORLD_M_S2
+    m = robot.link_mass_kg[fr.leg_index]
+    mx = np.cumsum((m[..., None] * fr.link_com)[:, ::-1], axis=1)[:, ::-1]
+    mu = np.cumsum(m[:, ::-1], axis=1)[:, ::-1]
+    s = mx - mu[..., None] * fr.origins
+    d_mx = np.cumsum((m[None, ..., None] * rt.d_link_com)[:, :, ::-1], axis=2)[:, :, ::-1]
+    d_s = d_mx - mu[None, ..., None] * rt.d_origins
+    return -(np.einsum("dkni,kni->dkn", rt.d_axes, cross3(s, g))
+             + np.einsum("kni,dkni->dkn", fr.axes, cross3(d_s, g)))
+
+
+def contact_jacobian_rates(fr: LegFrames, rt: FrameRates) -> np.ndarray:
+    """(D, K, 3, n) rates of the contact Jacobians ``fr.jacobian``."""
+    lever = fr.contact[:, None, :] - fr.origins
+    d_lever = rt.d_contact[:, :, None, :] - rt.d_origins
+    d = cross3(rt.d_axes, lever[None]) + cross3(fr.axes[None], d_lever)
+    return d.transpose(0, 1, 3, 2)
+
+
+def robot_com_rate(robot: Robot, fr: LegFrames, rt: FrameRates, v: np.ndarray,
+                   omega: np.ndarray) -> np.ndarray:
+    """(D, 3) rate of the whole-robot CoM ``fr.com`` (first L instances, chassis, payload)."""
+    legs = np.arange(robot.n_legs)
+    m = robot.link_mass_kg
+    leg = np.einsum("kn,dkni->di", m, rt.d_link_com[:, legs])
+    base = body_point_rate(fr, v, omega, fr.base_pos + fr.base_rot @ robot.base_com_m)
+    pay = body_point_rate(fr, v, omega, fr.base_pos + fr.base_rot @ robot.payload_com_base_m)
+    return (robot.base_mass_kg * base + robot.payload_kg * pay + leg) / robot.total_mass_kg
