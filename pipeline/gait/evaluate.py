@@ -38,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import StaticsError
-from pipeline.gait.lp import LPWorkspace, force_lp
+from pipeline.gait.lp import LPWorkspace, balanced_normal_forces, force_lp
 from pipeline.gait.sensitivity import Tolerances, tolerances
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.stability import conservative_stability_margin, nesm, static_stability_margin
@@ -157,9 +157,10 @@ def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_
         if model.startswith("lp") and not infeasible:
             variant = "full" if model == "lp_full" else "tangential"
             t0 = time.perf_counter()
+            fz = (balanced_normal_forces(c[ld], com, robot.weight_n, forces[ld])
+                  if variant == "tangential" else None)
             sol = force_lp(tg[ld], jac[ld], tau_max[ld], c[ld], com, robot.weight_n, mu_s,
-                           variant, forces[ld, 2] if variant == "tangential" else None,
-                           workspace=workspace)
+                           variant, fz, workspace=workspace)
             lp_times.append(time.perf_counter() - t0)
             if sol.status == "optimal":
                 forces = np.zeros((n_legs, 3))

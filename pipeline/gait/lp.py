@@ -70,6 +70,22 @@ class LPModel:
     n_torque_rows: int
 
 
+def balanced_normal_forces(contacts: np.ndarray, com: np.ndarray, weight_n: float,
+                           forces: np.ndarray) -> np.ndarray:
+    """Normal forces (C,) N to pin in the tangential LP: those of ``forces`` (C, 3) N (e.g. a
+    spring-mass solution, balanced to its solver's tolerance, ~1e-9 of the weight) with the
+    least-norm correction that makes the three balance rows they enter -- sum f_z = W and the
+    x and y moments about ``com`` (3,) of contacts (C, 3), given the tangential forces of
+    ``forces`` -- hold to rounding. Without it a residual of a few 1e-5 N exceeds HiGHS'
+    feasibility tolerance (1e-7) and the LP, whose tangential forces cannot produce x/y
+    moments on flat ground, is reported infeasible."""
+    g = grasp(contacts, com)
+    res = g @ forces.ravel() - np.array([0.0, 0.0, weight_n, 0.0, 0.0, 0.0])
+    zc = 3 * np.arange(len(contacts)) + 2
+    a = g[2:5][:, zc]  # (3, C): d rows / d f_z
+    return forces[:, 2] - np.linalg.lstsq(a, res[2:5], rcond=None)[0]
+
+
 def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contacts: np.ndarray,
              com: np.ndarray, weight_n: float, mu_s: float, variant: str = "full",
              fz_fixed: np.ndarray | None = None, eps: float = EPSILON_PER_N) -> LPModel:

@@ -40,21 +40,14 @@ def build_plan(robot: Robot, gait: str, *, n_steps: int = DEFAULT_STEPS,
         raise SimulationConfigError(f"unknown gait {gait!r}; use one of {GAITS}")
     if gait == CALIBRATION_KIND:
         return calibration_plan(robot)
-    from pipeline import gait as gait_pkg
+    from pipeline.gait import plan_reference_gait, plan_sway_gait
 
     try:
-        reference = first_steps(gait_pkg.plan_reference_gait(robot), n_steps)
+        reference = first_steps(plan_reference_gait(robot), n_steps)
         if gait == "reference":
             return reference
-        plan_sway = getattr(gait_pkg, "plan_sway_gait", None)
-        if plan_sway is None:
-            raise PlanExecutionError("the sway gait planner (pipeline.gait.plan_sway_gait) is "
-                                     "not available in this installation")
-        plan: GaitPlan = plan_sway(robot, reference, springs=springs)
-        return plan
+        return plan_sway_gait(robot, reference, springs=springs)
     except SimulationConfigError:
-        raise
-    except PlanExecutionError:
         raise
     except SwaylabError as err:
         raise PlanExecutionError(f"planning the {gait} gait failed: {err}") from err

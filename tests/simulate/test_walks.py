@@ -1,12 +1,11 @@
-"""Executing the gait planner's plans: the first steps of the reference gait (and the sway
-gait when the planner provides it), checked against the plan and the statics of the poses."""
+"""Executing the gait planner's plans: the first steps of the reference and the sway gait,
+checked against the plan and the statics of the poses."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from pipeline import gait as gait_pkg
 from pipeline.robot.model import Robot
 from pipeline.simulate.config import SimulationConfig
 from pipeline.simulate.errors import SimulationConfigError
@@ -45,8 +44,6 @@ def test_first_steps_of_the_reference_gait(athlete: Robot, springs: Springs) -> 
     np.testing.assert_allclose(tr.base_pose[still], ps.base_pose_used, atol=1e-12)
 
 
-@pytest.mark.skipif(not hasattr(gait_pkg, "plan_sway_gait"),
-                    reason="pipeline.gait.plan_sway_gait is not available yet")
 def test_first_steps_of_the_sway_gait(athlete: Robot, springs: Springs) -> None:
     ref = build_plan(athlete, "reference", n_steps=2)
     plan = build_plan(athlete, "sway", n_steps=2)
