@@ -194,6 +194,23 @@ def _state(d: np.ndarray, rot: np.ndarray, rho0: np.ndarray, lift: np.ndarray,
     return f, res, jac, compression, touching, rho
 
 
+def balance_residual_jacobian(d: np.ndarray, rot: np.ndarray, rho0: np.ndarray,
+                              lift: np.ndarray, springs: Springs, weight_n: np.ndarray
+                              ) -> tuple[np.ndarray, np.ndarray]:
+    """The Newton kernel's balance residual (N, 6) (N and N m, eqs. 2.5-2.6) and its exact
+    Jacobian (N, 6, 6) with respect to (d, a left-multiplied rotation increment), at body
+    displacements ``d`` (N, 3) m and rotations ``rot`` (N, 3, 3); lever arms ``rho0``
+    (3, N, L) m (component-major), lift heights (N, L) m, weights (N,) N."""
+    _, res, jac, *_ = _state(d, rot, rho0, lift, springs, weight_n)
+    assert jac is not None
+    return res, jac
+
+
+def increment_rotations(rotvec: np.ndarray) -> np.ndarray:
+    """Rotation matrices (N, 3, 3) of rotation vectors (N, 3) rad (Rodrigues)."""
+    return _increment(rotvec)
+
+
 def _increment(rotvec: np.ndarray) -> np.ndarray:
     """Rotation matrices (N, 3, 3) of rotation vectors (N, 3) rad (Rodrigues)."""
     ang = np.linalg.norm(rotvec, axis=1)

@@ -174,9 +174,12 @@ def test_bad_input_is_refused(athlete: Robot) -> None:
 
 
 def test_newton_jacobian_matches_finite_differences() -> None:
-    """The hand-expanded Jacobian of the balance residual (private kernel) against central
-    differences, with partly lifted feet inside the tangential ramp and rotated bodies."""
-    from pipeline.statics.compliant import _increment, _state
+    """The hand-expanded Jacobian of the balance residual (the Newton kernel's) against
+    central differences, with partly lifted feet inside the tangential ramp and rotated
+    bodies; and LM's analytic Jacobian (through the SO(3) left Jacobian) likewise."""
+    from pipeline.statics.compliant import balance_residual_jacobian as kernel
+    from pipeline.statics.compliant import increment_rotations as _increment
+    from pipeline.statics.compliant_lm import spring_jacobian, spring_residual
 
     rng = np.random.default_rng(41)
     n, n_legs = 60, 6
@@ -190,15 +193,20 @@ def test_newton_jacobian_matches_finite_differences() -> None:
     d = rng.normal(scale=0.01, size=(n, 3))
     d[:, 2] = -0.03
     rot = _increment(rng.normal(scale=0.01, size=(n, 3)))
-    _, _, jac, *_ = _state(d, rot, rho0, lift, springs, w)
+    _, jac = kernel(d, rot, rho0, lift, springs, w)
     h = 1e-7
     fd = np.zeros_like(jac)
     for k in range(6):
         du = np.zeros((n, 6))
         du[:, k] = h
-        rp = _state(d + du[:, :3], _increment(du[:, 3:]) @ rot, rho0, lift, springs, w,
-                    want_jac=False)[1]
-        rm = _state(d - du[:, :3], _increment(-du[:, 3:]) @ rot, rho0, lift, springs, w,
-                    want_jac=False)[1]
+        rp = kernel(d + du[:, :3], _increment(du[:, 3:]) @ rot, rho0, lift, springs, w)[0]
+        rm = kernel(d - du[:, :3], _increment(-du[:, 3:]) @ rot, rho0, lift, springs, w)[0]
         fd[:, :, k] = (rp - rm) / (2 * h)
     assert np.abs(jac - fd).max() < 1e-5 * np.abs(jac).max()
+    for i in range(5):
+        u = np.concatenate([d[i], rng.normal(scale=0.05, size=3)])
+        args = (rho0[:, i].T, lift[i], springs, float(w[i]))
+        num = np.stack([(spring_residual(u + h * e, *args) - spring_residual(u - h * e, *args))
+                        / (2 * h) for e in np.eye(6)], axis=1)
+        ana = spring_jacobian(u, *args)
+        assert np.abs(ana - num).max() < 1e-5 * np.abs(num).max()
