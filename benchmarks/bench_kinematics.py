@@ -5,20 +5,23 @@ gravity torques, CoM) on N random configurations of the default ATHLETE, side by
 the obvious alternative -- Pinocchio's ``framesForwardKinematics`` + ``computeJointJacobians``
 + ``getFrameJacobian`` + ``computeGeneralizedGravity`` + ``centerOfMass`` per configuration,
 timed on a subset and scaled. Also streams N = 1,000,000 samples through
-:func:`~pipeline.robot.kinematics.iter_leg_kinematics` and reports the peak resident memory.
-Run: ``python benchmarks/bench_kinematics.py``.
+:func:`~pipeline.robot.kinematics.iter_leg_kinematics` in a fresh process of its own and
+reports that process's peak resident memory next to the peak of an identical process that only
+imports and builds the robot (so the 100k batch above cannot hide the streaming peak).
+Run: ``python benchmarks/bench_kinematics.py [--quick]``.
 """
 
 from __future__ import annotations
 
 import argparse
-import resource
+import subprocess
+import sys
 import time
 
 import numpy as np
 import pinocchio as pin
 
-from pipeline.robot.kinematics import iter_leg_kinematics, leg_kinematics
+from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import default_robot
 
 
@@ -47,7 +50,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("-n", type=int, default=100_000)
     parser.add_argument("--stream", type=int, default=1_000_000)
+    parser.add_argument("--quick", action="store_true", help="n = 10000, stream 200000")
     args = parser.parse_args()
+    if args.quick:
+        args.n, args.stream = 10_000, 200_000
     robot = default_robot()
     rng = np.random.default_rng(0)
     q = rng.uniform(robot.q_min_rad, robot.q_max_rad, (args.n, robot.n_joints))
@@ -64,18 +70,39 @@ def main() -> None:
     print(f"  Pinocchio per configuration      {t_loop:8.3f} s  {args.n / t_loop:12,.0f} /s"
           f"  (timed on {m}, scaled)")
     print(f"  ratio (loop / batched)           {t_loop / t_batch:8.1f} x")
-    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    t0 = time.perf_counter()
-    peak_ratio = 0.0
-    for start in range(0, args.stream, 200_000):
-        n = min(200_000, args.stream - start)
-        qs = rng.uniform(robot.q_min_rad, robot.q_max_rad, (n, robot.n_joints))
-        for _, kin in iter_leg_kinematics(robot, np.array([0, 0, 2.0, 0, 0, 0, 1.0]), qs):
-            peak_ratio = max(peak_ratio, float(np.abs(kin.gravity_torque_nm).max()))
-    t_stream = time.perf_counter() - t0
-    rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    print(f"  streamed {args.stream:,} samples in {t_stream:.2f} s; peak RSS {rss1:.0f} MB "
-          f"(before streaming {rss0:.0f} MB)")
+    base_mb = _child_peak_mb(0)
+    stream_mb, t_stream = _child_peak_mb(args.stream), _LAST_WALL[0]
+    print(f"  streamed {args.stream:,} samples in {t_stream:.2f} s in its own process: peak RSS "
+          f"{stream_mb:.0f} MB (the same process without streaming: {base_mb:.0f} MB; "
+          f"streaming adds {stream_mb - base_mb:.0f} MB)")
+
+
+_LAST_WALL = [0.0]
+
+
+def _child_peak_mb(n_stream: int) -> float:
+    """Peak RSS (MB) of a fresh Python process that builds the robot and streams ``n_stream``
+    random configurations (200,000 generated at a time) through iter_leg_kinematics."""
+    code = f"""
+import resource, time
+import numpy as np
+from pipeline.robot.kinematics import iter_leg_kinematics
+from pipeline.robot.model import default_robot
+robot = default_robot()
+rng = np.random.default_rng(0)
+t0 = time.perf_counter()
+peak = 0.0
+for start in range(0, {n_stream}, 200_000):
+    n = min(200_000, {n_stream} - start)
+    qs = rng.uniform(robot.q_min_rad, robot.q_max_rad, (n, robot.n_joints))
+    for _, kin in iter_leg_kinematics(robot, np.array([0, 0, 2.0, 0, 0, 0, 1.0]), qs):
+        peak = max(peak, float(np.abs(kin.gravity_torque_nm).max()))
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_counter() - t0)
+"""
+    out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
+                         text=True).stdout.split()
+    _LAST_WALL[0] = float(out[1])
+    return float(out[0])
 
 
 if __name__ == "__main__":

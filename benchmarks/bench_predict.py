@@ -3,12 +3,14 @@
 Prints, side by side:
 * the wall time of the whole default scenario (all six approaches, ``--workers`` processes;
   target < 20 s on 2 cores) and each approach's peak next to the thesis' Fig. 6.18;
-* per-step SQP times of each sway approach and per-pose LP times (persistent HiGHS model vs
-  ``scipy.optimize.linprog`` building the LP anew);
+* per-step SQP times of each sway approach and per-pose LP times on the same poses (every move
+  of the reference plan, both LP variants), build included: the persistent HiGHS model
+  (:class:`~pipeline.gait.lp.LPWorkspace`, only changed coefficients passed) vs
+  ``scipy.optimize.linprog`` on a model built anew, with the largest disagreement of the optima;
 * SLSQP with analytic gradients vs SLSQP's finite differences on the same steps (target:
   analytic >= 2x faster), with the optima they reach.
 
-Run: ``python benchmarks/bench_predict.py [--workers 2] [--steps 34]``. Not a test.
+Run: ``python benchmarks/bench_predict.py [--workers 2] [--steps 34] [--quick]``. Not a test.
 """
 
 from __future__ import annotations
@@ -18,11 +20,11 @@ import time
 
 import numpy as np
 
-from pipeline.gait.evaluate import evaluate_plan
-from pipeline.gait.lp import build_lp, solve_lp
+from pipeline.gait.evaluate import plan_geometry
+from pipeline.gait.lp import LPWorkspace, force_lp
 from pipeline.gait.predict import THESIS_PEAKS, Scenario, predict
 from pipeline.gait.sway import optimise_step, step_problems
-from pipeline.gait.swaylp import lp_at, optimise_step_lp
+from pipeline.gait.swaylp import optimise_step_lp
 from pipeline.robot.model import default_robot
 
 
@@ -38,34 +40,51 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--steps", type=int, default=34, help="steps for the gradient comparison")
+    ap.add_argument("--quick", action="store_true",
+                    help="a 1.5 m walk (12 steps) and the gradient comparison on 4 steps")
     args = ap.parse_args()
     robot = default_robot()
-    sc = Scenario(workers=args.workers)
+    sc = Scenario(workers=args.workers, distance_m=1.5 if args.quick else 5.0)
+    if args.quick:
+        args.steps = min(args.steps, 4)
     t0 = time.perf_counter()
     pred = predict(robot, sc)
     wall = time.perf_counter() - t0
-    print(f"default scenario, all six approaches, {args.workers} workers: {wall:.1f} s wall "
-          f"(target < 20 s); optimisation {pred.timings['optimise_s']:.1f} s")
+    print(f"{'default' if sc.is_thesis_scenario else 'quick'} scenario "
+          f"({sc.distance_m:g} m, payload {sc.payload_kg:g} kg), all six approaches, "
+          f"{args.workers} workers: {wall:.1f} s wall (target < 20 s); optimisation "
+          f"{pred.timings['optimise_s']:.1f} s")
     print(f"{'approach':20s} {'peak %':>7s} {'thesis %':>8s} {'CPU s':>7s}  per-step SQP")
     for name, a in pred.approaches.items():
-        print(f"{name:20s} {100 * a.peak:7.1f} {100 * THESIS_PEAKS[name]:8.0f} {a.wall_s:7.2f}  "
+        thesis = f"{100 * THESIS_PEAKS[name]:8.0f}" if sc.is_thesis_scenario else f"{'-':>8s}"
+        print(f"{name:20s} {100 * a.peak:7.1f} {thesis} {a.wall_s:7.2f}  "
               f"{_stats(a.step_times_s)}")
     heavy = robot.with_payload(sc.payload_kg)
     ref = pred.reference
-    for model in ("lp_tangential", "lp_full"):
-        cost = evaluate_plan(heavy, ref, model, with_tolerances=False)
-        print(f"per-pose LP ({model}, persistent HiGHS model): {_stats(cost.lp_times_s)}")
-    # the same LPs built anew each time with scipy.optimize.linprog
-    prob = step_problems(heavy, ref, 4, sc.dofs, "lift", sc.min_ssm_m)[0]
-    times = []
-    for k in range(40):
-        e = prob.evaluate(np.array([0.002 * k, -0.001 * k, 0.0]))
-        m = build_lp(e.tau_grav, e.jac, prob.tau_max, e.frames.contact[:6][prob.loaded], e.com,
-                     heavy.weight_n, 1.0, "full")
-        t = time.perf_counter()
-        solve_lp(m, e.tau_grav, e.jac, prob.tau_max)
-        times.append(time.perf_counter() - t)
-    print(f"per-pose LP (full, linprog each time):             {_stats(times)}")
+    st = plan_geometry(heavy, ref, None)
+    planned = [m.goal.lift_m <= 0 for m in ref.moves]
+    tau_max = heavy.tau_max_nm.reshape(heavy.n_legs, -1)
+    print(f"per-pose LP on the same {len(ref.moves)} poses (the reference plan's moves), "
+          "build + solve:")
+    for variant in ("tangential", "full"):
+        times: dict[str, list[float]] = {"workspace": [], "linprog": []}
+        optima: dict[str, list[float]] = {"workspace": [], "linprog": []}
+        ws = LPWorkspace()
+        for way in ("workspace", "linprog"):
+            for i, ld in enumerate(planned):
+                lp_args = (st.gravity_torque_nm[i][ld], st.jacobian[i][ld], tau_max[ld],
+                           st.contact_world_m[i][ld], st.com_world_m[i], heavy.weight_n,
+                           sc.mu_s, variant, st.forces_world_n[i][ld, 2]
+                           if variant == "tangential" else None)
+                t = time.perf_counter()
+                sol = force_lp(*lp_args, workspace=ws if way == "workspace" else None)
+                times[way].append(time.perf_counter() - t)
+                optima[way].append(sol.t)
+        gap = np.nanmax(np.abs(np.subtract(optima["workspace"], optima["linprog"])))
+        tw, tl = np.sum(times["workspace"]), np.sum(times["linprog"])
+        print(f"  {variant:10s} persistent HiGHS: {_stats(times['workspace'])}")
+        print(f"  {variant:10s} linprog anew:     {_stats(times['linprog'])}   "
+              f"ratio {tl / tw:.1f} x, max |t_ws - t_linprog| {gap:.1e}")
     print(f"\nSQP with analytic vs finite-difference gradients, steps 1..{args.steps} "
           "(one process):")
     rows = []
@@ -93,7 +112,6 @@ def main() -> None:
         d = np.asarray(diffs)
         print(f"{label:22s} {n:5d} {ta:10.2f} {tf:8.2f} {tf / ta:8.1f} {nfa:5d}/{nff:<6d} "
               f"{np.abs(d).max():22.2e} {d.mean():13.2e}")
-    _ = lp_at  # the LP-sway objective used above
 
 
 if __name__ == "__main__":
