@@ -24,7 +24,6 @@ capacity (:func:`~pipeline.gait.payload.capacity_search`).
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.gait.evaluate import MoveCost
+from pipeline.gait.output import json_safe
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import APPROACHES, ApproachResult, Prediction, Scenario, predict_plan
 from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
@@ -45,10 +45,6 @@ __all__ = ["StepFootfall", "WalkApproach", "WalkFootfalls", "WalkPrediction", "p
            "walk_footfalls_from_plan"]
 
 TOLERANCE_APPROACHES = ("reference", "sway")
-
-
-def _finite(x: float) -> float | None:
-    return float(x) if math.isfinite(x) else None
 
 
 @dataclass(frozen=True)
@@ -72,10 +68,10 @@ class WalkApproach:
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict (non-finite numbers as None)."""
         cap = None if self.capacity is None else {
-            "payload_kg": _finite(self.capacity.payload_kg),
-            "peak_at_capacity": _finite(self.capacity.peak_at_capacity),
+            "payload_kg": self.capacity.payload_kg,
+            "peak_at_capacity": self.capacity.peak_at_capacity,
             "converged": self.capacity.converged}
-        return _clean({"peak": self.peak, "steps": list(self.steps), "moves": list(self.moves),
+        return json_safe({"peak": self.peak, "steps": list(self.steps), "moves": list(self.moves),
                        "friction_needed": self.friction_needed,
                        "infeasible": list(self.infeasible), "n_infeasible": sum(self.infeasible),
                        "tolerances": self.tolerances, "capacity": cap})
@@ -97,7 +93,7 @@ class WalkPrediction:
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of every approach plus the walk's schedule."""
         s = self.schedule
-        return _clean({
+        return json_safe({
             "payload_kg": self.payload_kg, "springs": self.springs_model,
             "n_steps": self.prediction.reference.n_steps,
             "reference_schedule": {"direction": s.direction, "sigma_m": s.sigma_m,
@@ -106,22 +102,6 @@ class WalkPrediction:
                                    "residual_m": s.residual_m},
             "warnings": list(self.warnings),
             "approaches": {n: a.to_dict() for n, a in self.approaches.items()}})
-
-
-def _clean(x: Any) -> Any:
-    if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
-    if isinstance(x, bool | np.bool_):
-        return bool(x)
-    if isinstance(x, int | np.integer):
-        return int(x)
-    if isinstance(x, float | np.floating):
-        return _finite(float(x))
-    return x
 
 
 def step_tolerances(moves: tuple[MoveCost, ...]) -> dict[str, Any] | None:

@@ -64,14 +64,14 @@ from pipeline.gait.predict import (
 from pipeline.gait.sway import StepOptimum
 
 
-def _clean(x: Any) -> Any:
+def json_safe(x: Any) -> Any:
     """JSON-safe copy: numpy -> lists/floats, non-finite -> None."""
     if isinstance(x, dict):
-        return {str(k): _clean(v) for k, v in x.items()}
+        return {str(k): json_safe(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
-        return [_clean(v) for v in x]
+        return [json_safe(v) for v in x]
     if isinstance(x, np.ndarray):
-        return _clean(x.tolist())
+        return json_safe(x.tolist())
     if isinstance(x, np.bool_ | bool):
         return bool(x)
     if isinstance(x, np.integer):
@@ -171,7 +171,7 @@ def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = ()) -> di
         "approaches": {n: approach_dict(a) for n, a in pred.approaches.items()},
         "payload_capacity": {c.approach: capacity_dict(c) for c in capacities},
     }
-    return _clean(doc)
+    return json_safe(doc)
 
 
 def _atomic_write(path: Path, write: Any, mode: str = "w") -> None:
