@@ -21,6 +21,7 @@ from pipeline.gait.predict import (
     ApproachResult,
     Prediction,
     Scenario,
+    approach_warnings,
     predict,
 )
 from pipeline.robot.kinematics import leg_kinematics
@@ -88,6 +89,23 @@ def test_all_approaches_and_their_guarantees(athlete: Robot, pred: Prediction) -
     assert sum(o.cost_opt < o.cost_ref - 0.01 for o in sway.optima) >= n // 2
     assert not pred.warnings
     assert all(np.isfinite(a.peak) for a in pred.approaches.values())
+
+
+def test_infeasible_moves_are_warned_never_a_quiet_nan(pred: Prediction) -> None:
+    ref = pred.approaches["reference"]
+    moves = list(ref.cost.moves)
+    some = [dataclasses.replace(m, infeasible=True, max_ratio=float("nan"), reason="HiGHS: x")
+            if i in (3, 7) else m for i, m in enumerate(moves)]
+    every = [dataclasses.replace(m, infeasible=True, max_ratio=float("nan"), reason="HiGHS: x")
+             for m in moves]
+    part = dataclasses.replace(ref, cost=dataclasses.replace(ref.cost, moves=tuple(some)))
+    none = dataclasses.replace(ref, cost=dataclasses.replace(ref.cost, moves=tuple(every)))
+    warned = approach_warnings({"reference": part, "full_lp": none, "sway": pred.approaches[
+        "sway"]})
+    assert len(warned) == 2
+    assert warned[0].startswith("reference: 2 of") and "feasible moves only" in warned[0]
+    assert warned[1].startswith("full_lp: infeasible on every move") and np.isnan(none.peak)
+    assert part.peak == max(m.max_ratio for m in some if not m.infeasible)
 
 
 def _springs(kind: str) -> Springs:
