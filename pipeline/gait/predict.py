@@ -1,8 +1,10 @@
 """Predicted torque cost of the reference and the five optimised gaits (thesis Fig. 6.18).
 
 In: a robot and a :class:`Scenario` (distance, heading, step length, payload, mu_s, springs,
-DOF subset, approaches, granularity, worker processes). Out: a :class:`Prediction` with, per
-approach, its plan, per-step optima and per-move costs (:mod:`pipeline.gait.evaluate`).
+DOF subset, approaches, granularity, worker processes), or a reference plan already made
+(:func:`predict_plan`, e.g. over logged footfalls, :mod:`pipeline.gait.footfalls`). Out: a
+:class:`Prediction` with, per approach, its plan, per-step optima and per-move costs
+(:mod:`pipeline.gait.evaluate`), and warnings naming approaches with infeasible moves.
 
 Approaches (names used in files and on the command line):
 
@@ -17,6 +19,11 @@ sway_tangential_lp     SQP per step on the LP optimum    LP, f_z pinned (§6.4.3
 sway_full_lp           SQP per step on the LP optimum    LP, all components (§6.4.4)
 =====================  ===============================  ==================================
 
+Without springs every cost uses the rigid robot at the commanded pose; with springs every
+approach is costed at the pose after sag, the reference and sway costs with the spring-mass
+forces (unless ``force_model`` says otherwise) and the tangential LP with the springs' normal
+forces (:mod:`pipeline.gait.evaluate`). The SQPs optimise the thesis' rigid costs (§4.3,
+§6.3.3) at the commanded pose either way; only the costing of their plans uses the springs.
 Steps are independent optimisations, so they run in ``workers`` forked processes.
 """
 
