@@ -53,8 +53,8 @@ class WalkApproach:
     (NaN if none is feasible); steps: per step {step, leg, peak_tau_ratio, critical_joint};
     moves: per move {index, kind, leg, step, max_tau_ratio, critical_joint, infeasible,
     reason}; friction_needed: largest |f_t|/f_z of a loaded foot; infeasible: per-move flags;
-    tolerances: None or {per_step: [...], min_*: ...} (module docstring); capacity: payload
-    capacity or None."""
+    tolerances: None or {per_step: [...], min_*, min_*_step, at_peak_step} (module docstring);
+    capacity: payload capacity or None."""
 
     name: str
     peak: float
@@ -176,6 +176,10 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
     for name, a in pred.approaches.items():
         summary = summarise(a)
         tol = step_tolerances(a.cost.moves) if name in TOLERANCE_APPROACHES else None
+        pm = a.cost.peak_move
+        if tol is not None and pm is not None:  # the thesis quotes them at the critical step
+            tol["at_peak_step"] = next((r for r in tol["per_step"] if r["step"] == pm.step),
+                                       None)
         cap = None
         if with_capacity:
             cap = capacity_search(name, _peak_at(robot, ref, scenario, name), robot.weight_n)

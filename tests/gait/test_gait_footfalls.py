@@ -135,6 +135,17 @@ def test_walk_swaylab_did_not_plan_balances_and_keeps_limits(athlete: Robot,
     np.testing.assert_allclose([m.max_ratio for m in ref_cost.moves], st.max_ratio, atol=1e-9)
     tol = got.approaches["sway"].tolerances
     assert tol is not None and len(tol["per_step"]) == 3 and tol["min_bump_mm"] > 0
+    peak_step = pred.approaches["sway"].cost.peak_move.step
+    assert tol["at_peak_step"]["step"] == peak_step
+    # bump = tolerable f_z increase / k_z of the leg that sets it (thesis eq. 5.13)
+    k_z = (sp or Springs.uniform(6)).k_zz_n_per_m
+    for row in tol["per_step"]:
+        lift = next(m for m in pred.approaches["sway"].cost.moves
+                    if m.step == row["step"] and m.kind == "lift")
+        t = lift.tolerances
+        legs = list(np.flatnonzero(lift.loaded) + 1)
+        i = legs.index(row["bump_mm_leg"])
+        assert row["bump_mm"] == pytest.approx(1e3 * t.delta_fz_n[i] / k_z[legs[i] - 1])
 
 
 def test_bad_walks_are_typed_errors(athlete: Robot) -> None:
