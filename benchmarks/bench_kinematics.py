@@ -81,8 +81,9 @@ _LAST_WALL = [0.0]
 
 
 def _child_peak_mb(n_stream: int) -> float:
-    """Peak RSS (MB) of a fresh Python process that builds the robot and streams ``n_stream``
-    random configurations (200,000 generated at a time) through iter_leg_kinematics."""
+    """Peak RSS (MB, /proc's VmHWM: ``ru_maxrss`` would carry this process's peak over the
+    exec) of a fresh Python process that builds the robot and streams ``n_stream`` random
+    configurations (200,000 generated at a time) through iter_leg_kinematics."""
     code = f"""
 import resource, time
 import numpy as np
@@ -97,7 +98,13 @@ for start in range(0, {n_stream}, 200_000):
     qs = rng.uniform(robot.q_min_rad, robot.q_max_rad, (n, robot.n_joints))
     for _, kin in iter_leg_kinematics(robot, np.array([0, 0, 2.0, 0, 0, 0, 1.0]), qs):
         peak = max(peak, float(np.abs(kin.gravity_torque_nm).max()))
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024, time.perf_counter() - t0)
+# VmHWM: this process's own high-water mark (ru_maxrss keeps the parent's across exec on Linux)
+try:
+    hwm = next(int(line.split()[1]) for line in open("/proc/self/status")
+               if line.startswith("VmHWM:")) / 1024
+except OSError:
+    hwm = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+print(hwm, time.perf_counter() - t0)
 """
     out = subprocess.run([sys.executable, "-c", code], check=True, capture_output=True,
                          text=True).stdout.split()
