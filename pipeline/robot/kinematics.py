@@ -25,6 +25,7 @@ generalized gravity). Conventions (DESIGN.md):
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Iterator
 from dataclasses import dataclass
 
@@ -81,6 +82,25 @@ def _principal_axis(axes: np.ndarray) -> int | None:
     return None
 
 
+_LAYOUT: weakref.WeakKeyDictionary[Robot, tuple[tuple[int | None, bool], ...]] = (
+    weakref.WeakKeyDictionary())
+
+
+def _joint_layout(robot: Robot) -> tuple[tuple[int | None, bool], ...]:
+    """Per joint index k: the principal axis shared by every leg's joint k (or None) and
+    whether every leg's placement rotation is the identity; computed once per (immutable)
+    robot, held by a weak reference (no stale entry for a new robot at a reused address)."""
+    layout = _LAYOUT.get(robot)
+    if layout is None:
+        eye = np.eye(3)
+        layout = tuple((_principal_axis(robot.axis[:, k]),
+                        bool(np.array_equal(robot.placement_rot[:, k],
+                                            np.broadcast_to(eye, robot.placement_rot[:, k].shape))))
+                       for k in range(robot.joints_per_leg))
+        _LAYOUT[robot] = layout
+    return layout
+
+
 def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
                  want_grav: bool, want_frames: bool, leg_index: np.ndarray | None = None
                  ) -> dict[str, np.ndarray]:
@@ -111,13 +131,16 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
         return (cols[0] * vec_leg[None, :, 0, None] + cols[1] * vec_leg[None, :, 1, None]
                 + cols[2] * vec_leg[None, :, 2, None])
 
+    layout = _joint_layout(robot)
     for k in range(n):
         pos = pos + apply(robot.placement_pos_m[li, k])
-        rpl = robot.placement_rot[li, k]  # (K, 3, 3)
-        if not np.array_equal(rpl, np.broadcast_to(np.eye(3), rpl.shape)):
+        shared_axis, unrotated = layout[k]
+        if not unrotated:
+            rpl = robot.placement_rot[li, k]  # (K, 3, 3)
             cols = [apply(rpl[:, :, j]) for j in range(3)]
         origins[:, :, k] = pos
-        principal = _principal_axis(robot.axis[li, k])
+        principal = shared_axis if shared_axis is not None else _principal_axis(
+            robot.axis[li, k])
         angle = q_leg[:, :, k, None]
         if principal is not None:
             axes[:, :, k] = cols[principal]
