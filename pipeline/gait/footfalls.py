@@ -18,7 +18,9 @@ Per approach: the peak torque ratio (fraction, 1.0 = saturation), per step and p
 ratio and its critical joint, the friction the forces need (eq. 6.7), infeasible-move flags;
 for the reference and sway gaits the chapter-5 tolerances at each step's lift waypoint (the
 pose where the stepping leg is off the ground) and their minima; optionally (slow) the payload
-capacity (:func:`~pipeline.gait.payload.capacity_search`).
+capacity (:func:`~pipeline.gait.payload.capacity_search`). When every step carries its logged
+body pose, also each step's cost at that logged pose (:func:`logged_lift_costs`), to set beside
+the measured torques.
 """
 
 from __future__ import annotations
@@ -30,15 +32,19 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.errors import SwaylabError
 from pipeline.gait.evaluate import MoveCost
 from pipeline.gait.output import json_safe
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import APPROACHES, ApproachResult, Prediction, Scenario, predict_plan
 from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
+from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.sway import DEFAULT_DOFS
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfalls_from_plan
 from pipeline.gait.walkref import BodySchedule, reference_plan_for_walk
+from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
+from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
 
 __all__ = ["StepFootfall", "WalkApproach", "WalkFootfalls", "WalkPrediction", "predict_walk",
@@ -81,7 +87,9 @@ class WalkApproach:
 class WalkPrediction:
     """All approaches over one walk; ``schedule`` the reference body schedule fitted to the
     footfalls; ``prediction`` the full :class:`~pipeline.gait.predict.Prediction` (plans,
-    forces, poses); ``warnings`` approaches with infeasible moves."""
+    forces, poses); ``warnings`` approaches with infeasible moves; ``logged_lifts`` each
+    step's cost at its logged lift pose (:func:`logged_lift_costs`; None without logged
+    poses)."""
 
     approaches: dict[str, WalkApproach]
     schedule: BodySchedule
@@ -89,6 +97,7 @@ class WalkPrediction:
     springs_model: str
     prediction: Prediction = field(repr=False)
     warnings: tuple[str, ...] = ()
+    logged_lifts: tuple[dict[str, Any], ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of every approach plus the walk's schedule."""
@@ -101,6 +110,7 @@ class WalkPrediction:
                                    "body_displacement_m": s.displacement_m,
                                    "residual_m": s.residual_m},
             "warnings": list(self.warnings),
+            "logged_lifts": None if self.logged_lifts is None else list(self.logged_lifts),
             "approaches": {n: a.to_dict() for n, a in self.approaches.items()}})
 
 
@@ -150,6 +160,43 @@ def summarise(a: ApproachResult) -> WalkApproach:
                         infeasible=tuple(m.infeasible for m in a.cost.moves))
 
 
+def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
+                      springs: Springs | None) -> tuple[dict[str, Any], ...] | None:
+    """The cost of every step at its *logged* body pose (``base_pose_before``) with the
+    stepping foot at the reference plan's lift waypoint (``lift_height_m`` above its old
+    footfall): per step {step, leg, max_tau_ratio, critical_joint, infeasible, reason}, with
+    zero-interaction forces, or with springs the spring-mass forces and the torques *at the
+    logged pose* (a logged pose is already the pose after sag: it is not sagged again). Joint
+    angles by IK to the footfalls. None unless every step has a logged pose. ``robot`` with
+    payload."""
+    if not walk.steps or any(st.base_pose_before is None for st in walk.steps):
+        return None
+    lifts = [m for m in ref.moves if m.kind == "lift"]
+    out: list[dict[str, Any]] = []
+    for st, lift in zip(walk.steps, lifts, strict=True):
+        row: dict[str, Any] = {"step": lift.step, "leg": lift.leg, "max_tau_ratio": float("nan"),
+                               "critical_joint": None, "infeasible": True, "reason": ""}
+        pose = np.asarray(st.base_pose_before, dtype=float)
+        loaded = lift.goal.lift_m <= 0
+        try:
+            q = solve_ik(robot, pose, lift.goal.contacts_world_m[None], lift.goal.q_rad)
+            ps = (pose_statics(robot, pose, q, loaded=loaded[None]) if springs is None else
+                  pose_statics(robot, pose, q, springs=springs, loaded=loaded[None],
+                               lift_m=np.where(loaded, 0.0, np.inf)[None], on_failure="flag",
+                               at_sagged_pose=False))
+        except SwaylabError as err:
+            row["reason"] = str(err)
+            out.append(row)
+            continue
+        if bool(ps.ok[0]):
+            row.update(max_tau_ratio=float(ps.max_ratio[0]), infeasible=False,
+                       critical_joint=robot.joint_names[int(ps.critical_joint[0])])
+        else:
+            row["reason"] = "the spring-mass solution tips or loads the lifted foot"
+        out.append(row)
+    return tuple(out)
+
+
 def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
                  approaches: tuple[str, ...] = APPROACHES, springs: Springs | None = None,
                  mu_s: float = 1.0, payload_kg: float = 0.0,
@@ -186,7 +233,8 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
         out[name] = dataclasses.replace(summary, tolerances=tol, capacity=cap)
     return WalkPrediction(approaches=out, schedule=sched, payload_kg=payload_kg,
                           springs_model="default" if springs is None else springs.model,
-                          prediction=pred, warnings=pred.warnings)
+                          prediction=pred, warnings=pred.warnings,
+                          logged_lifts=logged_lift_costs(heavy, ref, footfalls, springs))
 
 
 def _peak_at(robot: Robot, ref: Any, scenario: Scenario, name: str

@@ -66,6 +66,12 @@ def test_predict_walk_reproduces_the_plans_costs(athlete: Robot) -> None:
                                         workers=1))
     assert got.approaches["sway"].peak == pytest.approx(planned.approaches["sway"].peak,
                                                         abs=1e-9)
+    # the logged lift poses (here the planner's) cost what the reference lift moves cost
+    assert got.logged_lifts is not None
+    ref_lifts = [c for c in ref_cost.moves if c.kind == "lift"]
+    for row, c in zip(got.logged_lifts, ref_lifts, strict=True):
+        assert not row["infeasible"] and row["step"] == c.step
+        assert row["max_tau_ratio"] == pytest.approx(c.max_ratio, abs=1e-9)
     # per-step peaks are the maxima of the moves of the step
     for st in got.approaches["reference"].steps:
         vals = [m["max_tau_ratio"] for m in got.approaches["reference"].moves
@@ -98,7 +104,7 @@ def test_walk_swaylab_did_not_plan_balances_and_keeps_limits(athlete: Robot,
     got = predict_walk(athlete, walk, springs=sp, payload_kg=50.0, workers=1)
     pred = got.prediction
     heavy = athlete.with_payload(50.0)
-    assert not got.warnings
+    assert not got.warnings and got.logged_lifts is None  # no logged poses given
     ref = pred.reference
     assert ref.n_steps == 3 and [m.leg for m in ref.moves if m.kind == "lift"] == [2, 5, 3]
     assert all(abs(m.goal.base_pose[2] - 1.85) < 1e-12 for m in ref.moves)
