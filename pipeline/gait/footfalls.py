@@ -160,15 +160,48 @@ def summarise(a: ApproachResult) -> WalkApproach:
                         infeasible=tuple(m.infeasible for m in a.cost.moves))
 
 
+UNSAG_ITERATIONS = 8
+UNSAG_TOL_M = 1e-9
+
+
+def unsagged_pose(robot: Robot, logged_pose: np.ndarray, contacts_world_m: np.ndarray,
+                  lift_m: np.ndarray, q_ref: np.ndarray, springs: Springs
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The commanded pose (7,) whose pose after sag is ``logged_pose`` (7,), its joint angles
+    (J,) and the remaining mismatch (m, rad): fixed-point iteration p <- p + (logged -
+    sagged(p)) on position and attitude (the sag changes little between iterates), each
+    iterate's joint angles by IK to the footfalls ``contacts_world_m`` (L, 3) with tire
+    heights ``lift_m`` (L,) (inf: in the air)."""
+    from scipy.spatial.transform import Rotation
+
+    target = np.asarray(logged_pose, dtype=float)
+    rot_t = Rotation.from_quat(target[3:])
+    pose = target.copy()
+    err = float("inf")
+    q = np.asarray(q_ref, dtype=float)
+    for _ in range(UNSAG_ITERATIONS):
+        q = solve_ik(robot, pose, contacts_world_m[None], q)[0]
+        st = pose_statics(robot, pose, q[None], springs=springs, lift_m=lift_m[None])
+        used = st.base_pose_used[0]
+        d_rot = rot_t * Rotation.from_quat(used[3:]).inv()
+        err = max(float(np.abs(target[:3] - used[:3]).max()), float(d_rot.magnitude()))
+        if err < UNSAG_TOL_M:
+            break
+        pose = np.concatenate([pose[:3] + target[:3] - used[:3],
+                               (d_rot * Rotation.from_quat(pose[3:])).as_quat()])
+    return pose, q, err
+
+
 def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
                       springs: Springs | None) -> tuple[dict[str, Any], ...] | None:
     """The cost of every step at its *logged* body pose (``base_pose_before``) with the
     stepping foot at the reference plan's lift waypoint (``lift_height_m`` above its old
-    footfall): per step {step, leg, max_tau_ratio, critical_joint, infeasible, reason}, with
-    zero-interaction forces, or with springs the spring-mass forces and the torques *at the
-    logged pose* (a logged pose is already the pose after sag: it is not sagged again). Joint
-    angles by IK to the footfalls. None unless every step has a logged pose. ``robot`` with
-    payload."""
+    footfall): per step {step, leg, max_tau_ratio, critical_joint, infeasible, reason}.
+    Without springs: zero-interaction forces at the logged pose, joint angles by IK to the
+    footfalls. With springs a logged pose is a pose *after* sag: the commanded pose that sags
+    onto it is found first (:func:`unsagged_pose`), then costed like the reference approach
+    (spring-mass forces and torques after sag). None unless every step has a logged pose.
+    ``robot`` with payload."""
     if not walk.steps or any(st.base_pose_before is None for st in walk.steps):
         return None
     lifts = [m for m in ref.moves if m.kind == "lift"]
@@ -178,12 +211,17 @@ def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
                                "critical_joint": None, "infeasible": True, "reason": ""}
         pose = np.asarray(st.base_pose_before, dtype=float)
         loaded = lift.goal.lift_m <= 0
+        lift_m = np.where(loaded, 0.0, np.inf)
         try:
-            q = solve_ik(robot, pose, lift.goal.contacts_world_m[None], lift.goal.q_rad)
-            ps = (pose_statics(robot, pose, q, loaded=loaded[None]) if springs is None else
-                  pose_statics(robot, pose, q, springs=springs, loaded=loaded[None],
-                               lift_m=np.where(loaded, 0.0, np.inf)[None], on_failure="flag",
-                               at_sagged_pose=False))
+            if springs is None:
+                q = solve_ik(robot, pose, lift.goal.contacts_world_m[None], lift.goal.q_rad)
+                ps = pose_statics(robot, pose, q, loaded=loaded[None])
+            else:
+                pose, q1, err = unsagged_pose(robot, pose, lift.goal.contacts_world_m, lift_m,
+                                              lift.goal.q_rad, springs)
+                ps = pose_statics(robot, pose, q1[None], springs=springs, loaded=loaded[None],
+                                  lift_m=lift_m[None], on_failure="flag")
+                row["unsag_mismatch"] = err
         except SwaylabError as err:
             row["reason"] = str(err)
             out.append(row)

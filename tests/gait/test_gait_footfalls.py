@@ -4,7 +4,9 @@ heading) gives balanced forces and plans within the joint limits."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +22,7 @@ from pipeline.gait.footfalls import (
 )
 from pipeline.gait.predict import Scenario, predict
 from pipeline.gait.reference import check_plan, plan_reference_gait
+from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.walkref import reference_plan_for_walk
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.kinematics import leg_kinematics
@@ -27,6 +30,7 @@ from pipeline.robot.model import Robot
 from pipeline.robot.poses import driving_pose, symmetric_footprint
 from pipeline.robot.rotations import pose_from_rpy
 from pipeline.simulate.plans import first_steps
+from pipeline.simulate.truth import read_truth
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.pseudoinverse import grasp_matrix
 from pipeline.statics.springs import KGF_N, Springs
@@ -164,3 +168,34 @@ def test_bad_walks_are_typed_errors(athlete: Robot) -> None:
     with pytest.raises(FootfallsError, match="step 1"):
         predict_walk(athlete, WalkFootfalls(base, feet, (StepFootfall(1, feet[0] + 3.0),)))
     assert solve_ik(athlete, base, feet[None], q0).shape == (1, 36)
+
+
+SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
+
+
+@pytest.mark.parametrize("name", ["walk_reference.mcap", "walk_sway.mcap"])
+def test_costs_at_logged_poses_match_the_simulators_truth(athlete: Robot, name: str) -> None:
+    """The sample logs' footfalls and their true (sagged) body poses at every lift, with the
+    true springs: each step's predicted cost at its logged pose equals the truth's torque ratio
+    there; for the reference walk so do the reference approach's lift moves."""
+    truth, meta = read_truth(SAMPLES / name)
+    plan = GaitPlan.from_dict(meta["plan"])
+    k = meta["springs"]
+    springs = Springs.create(6, np.array(k["k_xx"]), np.array(k["k_yy"]), np.array(k["k_zz"]))
+    rows = [int(np.searchsorted(truth.t, m["t_end"])) for m in meta["moves"]
+            if m["kind"] == "lift"]  # the first still sample with the foot lifted
+    walk = walk_footfalls_from_plan(plan)
+    walk = dataclasses.replace(walk, steps=tuple(
+        dataclasses.replace(st, base_pose_before=truth.base_pose[i])
+        for st, i in zip(walk.steps, rows, strict=True)))
+    got = predict_walk(athlete, walk, springs=springs, approaches=("reference",), workers=1,
+                       with_tolerances=False)
+    true_peak = [float(np.where(np.repeat(truth.in_contact[i], 6), truth.tau_ratio[i], -1).max())
+                 for i in rows]
+    assert got.logged_lifts is not None
+    np.testing.assert_allclose([r["max_tau_ratio"] for r in got.logged_lifts], true_peak,
+                               atol=1e-6)
+    if meta["gait"] == "reference":
+        lifts = [m["max_tau_ratio"] for m in got.approaches["reference"].moves
+                 if m["kind"] == "lift"]
+        np.testing.assert_allclose(lifts, true_peak, atol=1e-6)
