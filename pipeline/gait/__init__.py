@@ -5,8 +5,9 @@ payload, friction, springs, DOF subset). Out: gait skeletons (:mod:`pipeline.gai
 the reference gait (:mod:`~pipeline.gait.reference`) and the optimised gaits
 (:mod:`~pipeline.gait.sway`, :mod:`~pipeline.gait.swaylp`), their predicted per-move torque
 cost, stability margins and tolerances (:mod:`~pipeline.gait.evaluate`), the null-space LP
-(:mod:`~pipeline.gait.lp`), payload capacity (:mod:`~pipeline.gait.payload`) and the whole
-prediction of the six approaches (:mod:`~pipeline.gait.predict`).
+(:mod:`~pipeline.gait.lp`), payload capacity (:mod:`~pipeline.gait.payload`), the whole
+prediction of the six approaches (:mod:`~pipeline.gait.predict`) and the same over the footfalls
+of a logged walk (:mod:`~pipeline.gait.footfalls`: ``predict_walk``).
 """
 
 from pipeline.gait.reference import check_plan, plan_reference_gait
