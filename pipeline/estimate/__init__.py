@@ -1,0 +1,21 @@
+"""Estimation (issue 10, thesis ch. 7): a field log's Telemetry -> what every joint carried.
+
+In: :class:`~pipeline.ingest.telemetry.Telemetry`, a robot, springs and payload. Out:
+:class:`Estimate` (body pose, loaded feet, spring-mass and zero-interaction contact forces,
+joint torques and torque ratios per sample; the moves and steps found in the data; the
+torque sensors' biases, flags and bias-corrected readings), written by :func:`write_estimate`
+to ``estimate.npz``, ``estimate.parquet``, ``moves.csv`` and ``estimate.json`` and read back
+by :func:`read_estimate`.
+
+Modules: ``api`` (:func:`estimate`), ``container``, ``smoothing``, ``motion``, ``support``,
+``odometry``, ``kinematic_pose``, ``statics_pass``, ``attitude``, ``torque_sensors``,
+``moves``, ``files``, ``errors``.
+"""
+
+from pipeline.estimate.api import estimate
+from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedStep
+from pipeline.estimate.errors import EstimateError
+from pipeline.estimate.files import read_estimate, write_estimate
+
+__all__ = ["Estimate", "EstimateError", "EstimatedMove", "EstimatedStep", "estimate",
+           "read_estimate", "write_estimate"]

@@ -1,0 +1,185 @@
+"""The estimate stage's entry point: a field log's Telemetry -> :class:`Estimate` (thesis ch. 7).
+
+In: :class:`~pipeline.ingest.telemetry.Telemetry` (any joint order naming the robot's joints),
+a :class:`~pipeline.robot.model.Robot`, optional springs (default 4 kgf/mm on every axis of
+every foot), payload (kg, at the chassis CoM or at ``payload_xyz_m`` in {R}). Out: an
+:class:`~pipeline.estimate.container.Estimate`. Never reads a plan or a truth sidecar.
+
+Pipeline (one module each):
+1. ``smoothing``: encoder angles smoothed (cubic Savitzky-Golay over 0.25 s);
+2. ``motion``: which feet move in {R} (own moves vs body shifts);
+3. ``support``: the plane of the planted wheel centres, swing phases with hysteresis,
+   clearances (eq. 2.10's lift heights);
+4. ``kinematic_pose``/``odometry``: pre-sag roll, pitch, height from the plane; x, y, yaw by
+   leg odometry anchored on the planted feet;
+5. ``statics_pass``: spring-mass forces and sag (eqs. 2.5-2.14), sagged pose, torques
+   tau = tau_grav - J^T F (eq. 2.19), ratios, pseudo-inverse forces beside them;
+6. ``attitude``: IMU + gyro Kalman filter / RTS smoother (filterpy) -> tilt disagreement,
+   yaw drift; it carries the attitude where the kinematics cannot;
+7. ``torque_sensors``: bias from the still periods, flagged sensors, measured torque;
+8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
+from pipeline.estimate.container import Estimate
+from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
+from pipeline.estimate.kinematic_pose import kinematic_pose
+from pipeline.estimate.motion import foot_motion
+from pipeline.estimate.moves import find_moves, summarise
+from pipeline.estimate.smoothing import smooth
+from pipeline.estimate.statics_pass import solve_statics
+from pipeline.estimate.support import coarse_clearance, support_plane, swing_phases
+from pipeline.estimate.torque_sensors import check_sensors
+from pipeline.ingest.telemetry import Telemetry
+from pipeline.robot.kinematics import leg_kinematics
+from pipeline.robot.model import Robot
+from pipeline.statics.springs import Springs
+from pipeline.statics.torques import critical_joint, torque_ratios
+
+DEFAULT_SPRINGS_SOURCE = "default 4 kgf/mm"
+MIN_SAMPLES = 8
+TILT_FLAG_FACTOR = 4.5
+"""Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter."""
+
+ProgressFn = Callable[[int, int], None]
+
+
+def robot_joint_columns(telemetry: Telemetry, robot: Robot) -> np.ndarray:
+    """(J,) column of each robot joint in the telemetry; JointMismatchError naming the
+    missing joints (a log of another robot)."""
+    where = {name: i for i, name in enumerate(telemetry.joint_names)}
+    missing = [n for n in robot.joint_names if n not in where]
+    if missing:
+        shown = ", ".join(missing[:8]) + (f" and {len(missing) - 8} more" if len(missing) > 8
+                                          else "")
+        raise JointMismatchError(
+            f"the telemetry from {telemetry.metadata.source} lacks {len(missing)} of the "
+            f"{robot.name} joints: {shown}; it has {list(telemetry.joint_names)[:6]}...; "
+            "pass the matching robot model or remap the joint names"
+        )
+    return np.array([where[n] for n in robot.joint_names])
+
+
+def _yaw0(telemetry: Telemetry, t_rel: np.ndarray) -> float:
+    """Initial heading from the IMU (median over the first 0.5 s), else 0."""
+    quat = telemetry.imu_quat_xyzw
+    have = np.isfinite(quat).all(axis=1) & (t_rel <= t_rel[0] + 0.5)
+    if not have.any():
+        return 0.0
+    yaw = Rotation.from_quat(quat[have]).as_euler("ZYX")[:, 0]
+    return float(np.angle(np.mean(np.exp(1j * yaw))))
+
+
+def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
+                     valid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    ratio = torque_ratios(tau_measured, robot.tau_max_nm)
+    crit = critical_joint(np.where(np.isfinite(ratio), ratio, -np.inf), loaded,
+                          robot.joints_per_leg)
+    ok = valid & np.isfinite(crit.max_ratio)
+    return ratio, np.where(ok, crit.max_ratio, np.nan), np.where(ok, crit.joint_index, -1)
+
+
+def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
+             payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
+             progress: ProgressFn | None = None, springs_source: str | None = None
+             ) -> Estimate:
+    """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
+
+    ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
+    names where ``springs`` came from (default: "given" or DESIGN.md's default).
+    Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
+    """
+    cols = robot_joint_columns(telemetry, robot)
+    n = len(telemetry)
+    if n < MIN_SAMPLES:
+        raise TelemetryValueError(
+            f"the telemetry from {telemetry.metadata.source} has {n} joint-state samples; "
+            f"estimation needs at least {MIN_SAMPLES}")
+    t = np.asarray(telemetry.t, dtype=float)
+    if not np.all(np.diff(t) > 0):
+        raise TelemetryValueError(f"joint-state times of {telemetry.metadata.source} are not "
+                                  "strictly increasing; ingest the log with swaylab ingest")
+    if payload_kg or payload_xyz_m is not None:
+        robot = robot.with_payload(payload_kg or robot.payload_kg,
+                                   None if payload_xyz_m is None else np.asarray(payload_xyz_m))
+    if springs is None:
+        springs = Springs.uniform(robot.n_legs)
+        source = DEFAULT_SPRINGS_SOURCE
+    else:
+        source = springs_source or "given"
+    warnings = list(telemetry.metadata.warnings)
+    t_rel = t - t[0]
+    q = smooth(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols])
+    effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
+    identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    centres = leg_kinematics(robot, identity, q, jacobians=False, gravity=False).foot_world_m
+    motion = foot_motion(t_rel, centres)
+    off = swing_phases(coarse_clearance(centres, motion), motion)
+    sup = support_plane(centres, off, robot.wheel_radius_m)
+    has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
+    kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+    st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs, sup.ok, progress)
+    valid = st.converged
+    base_pose = st.base_pose.copy()
+    tilt_dis = np.full(n, np.nan)
+    tilt_flag = np.zeros(n, dtype=bool)
+    yaw_drift = None
+    if has_imu:
+        kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
+        att = smooth_attitude(t_rel, telemetry.imu_quat_xyzw, telemetry.gyro,
+                              np.where(valid, kin_yaw, np.nan))
+        if att is not None:
+            imu_q = att.quaternions()
+            tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
+            if valid.any():
+                med = float(np.nanmedian(tilt_dis))
+                thr = max(TILT_FLAG_FACTOR * med / 1.1774, 1e-5)
+                tilt_flag = valid & (tilt_dis > thr)
+            base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
+            yaw_drift = float(att.gyro_bias_rad_s[2])
+            if tilt_flag.any():
+                warnings.append(
+                    f"kinematic and IMU tilt disagree beyond their noise at {int(tilt_flag.sum())}"
+                    f" samples (max {np.degrees(np.nanmax(tilt_dis)):.3f} deg): uneven ground, "
+                    "a slipping foot or an IMU fault there")
+    else:
+        warnings.append("no IMU attitude in the log: pose from kinematics only "
+                        "(no tilt cross-check, no yaw-drift estimate)")
+    if (~valid).any():
+        warnings.append(
+            f"{int((~valid).sum())} of {n} samples are not valid (fewer than three feet "
+            "resolved on a support plane, or no statically stable spring-mass solution): "
+            "forces and torques are NaN there and `valid` is False")
+    still = motion.still & valid
+    sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names)
+    for f in sensors.flagged:
+        warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
+                        "follow the model's torque within its noise; check the sensor")
+    ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
+    spans = find_moves(t, motion, off, sup.clearance_m)
+    moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
+                             crit_m, st.contact_presag_m, base_pose)
+    first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
+    return Estimate(
+        t=t, base_pose=base_pose, q=q, forces=st.forces, forces_pinv=st.forces_pinv,
+        in_contact=st.in_contact, lift_m=kp.lift_m, tau=st.tau, tau_ratio=st.tau_ratio,
+        max_tau_ratio=st.max_ratio, critical_joint=st.critical,
+        tau_measured=sensors.tau_measured_nm, tau_ratio_measured=ratio_m,
+        max_tau_ratio_measured=max_m, effort_bias=sensors.bias_nm,
+        effort_bias_sigma=sensors.sigma_nm, valid=valid, tilt_disagreement_rad=tilt_dis,
+        tilt_flagged=tilt_flag, still=still, joint_names=tuple(robot.joint_names),
+        moves=moves, steps=steps, initial_contacts_world_m=st.contact_presag_m[first].copy(),
+        springs=springs, springs_source=source, payload_kg=float(robot.payload_kg),
+        payload_xyz_m=None if payload_xyz_m is None else np.asarray(payload_xyz_m, float),
+        flagged_sensors=sensors.flagged, warnings=warnings,
+        ingest=telemetry.metadata.to_dict(),
+        attitude_source="kinematics+imu" if has_imu else "kinematics only",
+        yaw_drift_rad_s=yaw_drift,
+    )

@@ -1,0 +1,230 @@
+"""The output of the estimate stage: :class:`Estimate`, its moves and its steps.
+
+In: arrays computed by :func:`pipeline.estimate.estimate`. Out: plain frozen containers, one
+row per joint-state sample (the ingest ``Telemetry`` clock), read by calibration, the report
+and the exporters, written by :mod:`pipeline.estimate.files`.
+
+Frames and units (DESIGN.md): {W} world, z up, origin on the ground under the chassis centre
+at the first sample (before sag), x along the initial heading given by the IMU (or the
+initial body x without IMU); {R} the robot frame. SI units; quaternions x y z w.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.statics.springs import Springs
+
+
+@dataclass(frozen=True)
+class EstimatedMove:
+    """One move found in the data.
+
+    index: 0-based order in the log. kind: ``lift``, ``swing``, ``plant`` or ``shift``.
+    leg: 1-based leg (0 for a shift). step: the step it belongs to (1.. ; a shift belongs to
+    the step whose lift follows it; a trailing shift to the last step).
+    t_start, t_end: s on the ``t`` clock. peak_tau_ratio / critical_joint: the largest modelled
+    torque ratio over loaded-leg joints during the move and that joint's name;
+    *_measured: the same from the bias-corrected torque sensors.
+    """
+
+    index: int
+    kind: str
+    leg: int
+    step: int
+    t_start: float
+    t_end: float
+    peak_tau_ratio: float
+    critical_joint: str
+    peak_tau_ratio_measured: float
+    critical_joint_measured: str
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return _clean(dict(self.__dict__))
+
+
+@dataclass(frozen=True)
+class EstimatedStep:
+    """One step: a leg's lift, swing and plant with the body shift before it (if any).
+
+    step: 1-based. leg: 1-based. t_start, t_end: s (shift start or lift start .. plant end).
+    peak_tau_ratio / critical_joint (+ _measured): over the whole step, as for moves.
+    lift_contact_world_m (3,): where the foot left the ground, {W}, m (before sag).
+    plant_contact_world_m (3,): where it was set down, {W}, m. base_pose_at_lift (7,):
+    the sagged body pose when the lift began, {W}.
+    """
+
+    step: int
+    leg: int
+    t_start: float
+    t_end: float
+    peak_tau_ratio: float
+    critical_joint: str
+    peak_tau_ratio_measured: float
+    critical_joint_measured: str
+    lift_contact_world_m: np.ndarray
+    plant_contact_world_m: np.ndarray
+    base_pose_at_lift: np.ndarray
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict (arrays as lists)."""
+        d = dict(self.__dict__)
+        for k in ("lift_contact_world_m", "plant_contact_world_m", "base_pose_at_lift"):
+            d[k] = np.asarray(d[k], dtype=float).tolist()
+        return _clean(d)
+
+
+@dataclass(frozen=True, eq=False)
+class Estimate:
+    """What every joint carried at every sample, and what its torque sensor said.
+
+    N samples (the joint-state clock), J joints (robot order), L legs. Arrays:
+
+    t : (N,) s, joint-state header stamps (the truth sidecar's clock).
+    base_pose : (N, 7) sagged body pose x y z qx qy qz qw of {R} in {W}, m.
+    q : (N, J) rad, joint angles used (encoder readings, smoothed over ``SMOOTH_WINDOW_S``).
+    forces : (N, L, 3) spring-mass ground reaction on each foot, {W}, N (thesis 2.2.2).
+    forces_pinv : (N, L, 3) zero-interaction (pseudo-inverse) forces on the same loaded
+        feet, {W}, N (thesis 2.2.1).
+    in_contact : (N, L) bool, feet bearing load (spring model with eq. 2.10's lift heights).
+    lift_m : (N, L) clearance of each tire bottom over the support plane before sag, m
+        (0 for a planted foot).
+    tau : (N, J) N m, tau = tau_grav - J^T F at the sagged pose (the motor torque holding it).
+    tau_ratio : (N, J) |tau / tau_max|. max_tau_ratio : (N,) over loaded-leg joints.
+    critical_joint : (N,) int, column of that joint (-1 where not valid).
+    tau_measured : (N, J) N m, effort minus ``effort_bias``.
+    tau_ratio_measured : (N, J); max_tau_ratio_measured : (N,) over loaded-leg joints.
+    effort_bias : (J,) N m, per-joint sensor bias from the still periods;
+    effort_bias_sigma : (J,) its standard error, N m.
+    valid : (N,) bool; False where fewer than three feet could be resolved or the spring
+        model has no statically stable solution (forces, tau, ratios are NaN there).
+    tilt_disagreement_rad : (N,) angle between the kinematic and the IMU body z axes, rad
+        (NaN without IMU). tilt_flagged : (N,) bool, beyond its noise.
+    still : (N,) bool, samples in still periods (used for the bias).
+    joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
+    used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
+    payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
+    (list of {joint, reason, ...}), warnings (list of str, ingest's included), ingest
+    (``IngestMetadata.to_dict()``), attitude_source ("kinematics+imu" or "kinematics only"),
+    yaw_drift_rad_s (gyro z bias estimated by the Kalman smoother, or None).
+    """
+
+    t: np.ndarray
+    base_pose: np.ndarray
+    q: np.ndarray
+    forces: np.ndarray
+    forces_pinv: np.ndarray
+    in_contact: np.ndarray
+    lift_m: np.ndarray
+    tau: np.ndarray
+    tau_ratio: np.ndarray
+    max_tau_ratio: np.ndarray
+    critical_joint: np.ndarray
+    tau_measured: np.ndarray
+    tau_ratio_measured: np.ndarray
+    max_tau_ratio_measured: np.ndarray
+    effort_bias: np.ndarray
+    effort_bias_sigma: np.ndarray
+    valid: np.ndarray
+    tilt_disagreement_rad: np.ndarray
+    tilt_flagged: np.ndarray
+    still: np.ndarray
+    joint_names: tuple[str, ...]
+    moves: tuple[EstimatedMove, ...]
+    steps: tuple[EstimatedStep, ...]
+    initial_contacts_world_m: np.ndarray
+    springs: Springs
+    springs_source: str
+    payload_kg: float
+    payload_xyz_m: np.ndarray | None = None
+    flagged_sensors: list[dict[str, Any]] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    ingest: dict[str, Any] = field(default_factory=dict)
+    attitude_source: str = "kinematics+imu"
+    yaw_drift_rad_s: float | None = None
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The JSON summary (``estimate.json``): springs, payload, bias table with sigma,
+        flags, warnings, moves, steps, counts, version. No per-sample arrays."""
+        from pipeline import __version__
+
+        valid = self.valid
+        peak = np.where(valid, self.max_tau_ratio, -np.inf)
+        i_peak = int(np.argmax(peak)) if valid.any() else -1
+        return _clean({
+            "swaylab_version": __version__,
+            "n_samples": len(self),
+            "t_start": float(self.t[0]) if len(self) else None,
+            "t_end": float(self.t[-1]) if len(self) else None,
+            "joint_names": list(self.joint_names),
+            "springs": springs_dict(self.springs),
+            "springs_source": self.springs_source,
+            "payload_kg": self.payload_kg,
+            "payload_xyz_m": None if self.payload_xyz_m is None else
+            np.asarray(self.payload_xyz_m, float).tolist(),
+            "attitude_source": self.attitude_source,
+            "yaw_drift_rad_s": self.yaw_drift_rad_s,
+            "effort_bias": [
+                {"joint": name, "bias_nm": float(b), "sigma_nm": float(s)}
+                for name, b, s in zip(self.joint_names, self.effort_bias,
+                                      self.effort_bias_sigma, strict=True)],
+            "flagged_sensors": self.flagged_sensors,
+            "valid_samples": int(valid.sum()),
+            "invalid_samples": int((~valid).sum()),
+            "still_samples": int(self.still.sum()),
+            "tilt_flagged_samples": int(self.tilt_flagged.sum()),
+            "peak_tau_ratio": float(peak[i_peak]) if i_peak >= 0 else None,
+            "peak_t": float(self.t[i_peak]) if i_peak >= 0 else None,
+            "peak_critical_joint": (self.joint_names[int(self.critical_joint[i_peak])]
+                                    if i_peak >= 0 else None),
+            "initial_contacts_world_m": np.asarray(self.initial_contacts_world_m).tolist(),
+            "moves": [m.to_dict() for m in self.moves],
+            "steps": [s.to_dict() for s in self.steps],
+            "warnings": list(self.warnings),
+            "ingest": self.ingest,
+        })
+
+
+def springs_dict(springs: Springs) -> dict[str, Any]:
+    """JSON-safe springs (N/m; ``f_break_n`` N) in DESIGN.md's key names."""
+    d: dict[str, Any] = {"model": "linear" if springs.model == "linear" else "two_stage",
+                         "k_xx": springs.k_xx_n_per_m.tolist(),
+                         "k_yy": springs.k_yy_n_per_m.tolist(),
+                         "k_zz": springs.k_zz_n_per_m.tolist()}
+    if springs.k_zz2_n_per_m is not None and springs.f_break_n is not None:
+        d["k_zz2"] = springs.k_zz2_n_per_m.tolist()
+        d["f_break_n"] = springs.f_break_n.tolist()
+    return d
+
+
+def springs_from_dict(d: dict[str, Any]) -> Springs:
+    """Inverse of :func:`springs_dict`."""
+    n = len(d["k_zz"])
+    return Springs.create(n, np.asarray(d["k_xx"], float), np.asarray(d["k_yy"], float),
+                          np.asarray(d["k_zz"], float),
+                          None if "k_zz2" not in d else np.asarray(d["k_zz2"], float),
+                          None if "f_break_n" not in d else np.asarray(d["f_break_n"], float))
+
+
+def _clean(value: Any) -> Any:
+    """Recursively JSON-safe: numpy scalars to Python, non-finite floats to None."""
+    if isinstance(value, dict):
+        return {str(k): _clean(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_clean(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _clean(value.tolist())
+    if isinstance(value, np.bool_ | bool):
+        return bool(value)
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        return float(value) if np.isfinite(value) else None
+    return value

@@ -1,0 +1,162 @@
+"""Writing and reading an :class:`~pipeline.estimate.container.Estimate` as four files.
+
+In: an Estimate and an output directory. Out (each written to a temporary name beside it and
+renamed into place only once complete; an existing file is refused unless ``overwrite``):
+
+- ``estimate.npz``: every per-sample array under its Estimate name (the truth sidecar's
+  ``t``, ``base_pose``, ``q``, ``forces``, ``in_contact``, ``tau``, ``tau_ratio`` among
+  them, plus ``tau_measured``, ``tau_ratio_measured``, ``effort_bias``, ``valid`` ...) and
+  ``joint_names``;
+- ``estimate.parquet``: one row per sample, flat pandas-friendly columns (``t``, ``valid``,
+  ``x`` .. ``qw``, ``f{leg}_x`` .., ``in_contact_{leg}``, ``lift_{leg}``, and per joint
+  ``q__{joint}``, ``tau__{joint}``, ``tau_ratio__{joint}``, ``tau_measured__{joint}``,
+  ``tau_ratio_measured__{joint}``);
+- ``moves.csv``: ``index,kind,leg,step,t_start,t_end,peak_tau_ratio,critical_joint,
+  peak_tau_ratio_measured`` (times on the ``t`` clock, ratios as fractions);
+- ``estimate.json``: :meth:`Estimate.to_dict` (springs, payload, bias table with sigma,
+  flags, warnings, ingest metadata, moves, steps, version).
+
+:func:`read_estimate` reads the npz and the json back into an equal Estimate.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.estimate.container import (
+    Estimate,
+    EstimatedMove,
+    EstimatedStep,
+    springs_from_dict,
+)
+from pipeline.estimate.errors import EstimateFileError
+
+NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
+FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
+MOVES_COLUMNS = ("index", "kind", "leg", "step", "t_start", "t_end", "peak_tau_ratio",
+                 "critical_joint", "peak_tau_ratio_measured")
+ARRAYS = ("t", "base_pose", "q", "forces", "forces_pinv", "in_contact", "lift_m", "tau",
+          "tau_ratio", "max_tau_ratio", "critical_joint", "tau_measured", "tau_ratio_measured",
+          "max_tau_ratio_measured", "effort_bias", "effort_bias_sigma", "valid",
+          "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
+
+
+def sample_table(est: Estimate, rows: slice | None = None) -> Any:
+    """The per-sample pandas DataFrame of ``estimate.parquet`` (``rows`` of it)."""
+    import pandas as pd
+
+    sl = rows if rows is not None else slice(None)
+    cols: dict[str, np.ndarray] = {"t": est.t[sl], "valid": est.valid[sl],
+                                   "still": est.still[sl]}
+    for k, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw")):
+        cols[name] = est.base_pose[sl, k]
+    names = est.joint_names
+    crit = est.critical_joint[sl]
+    cols["max_tau_ratio"] = est.max_tau_ratio[sl]
+    cols["critical_joint"] = np.array([names[i] if i >= 0 else "" for i in crit], dtype=object)
+    cols["max_tau_ratio_measured"] = est.max_tau_ratio_measured[sl]
+    cols["tilt_disagreement_rad"] = est.tilt_disagreement_rad[sl]
+    for leg in range(est.forces.shape[1]):
+        for k, ax in enumerate("xyz"):
+            cols[f"f{leg + 1}_{ax}"] = est.forces[sl, leg, k]
+        cols[f"in_contact_{leg + 1}"] = est.in_contact[sl, leg]
+        cols[f"lift_{leg + 1}"] = est.lift_m[sl, leg]
+    for prefix, arr in (("q", est.q), ("tau", est.tau), ("tau_ratio", est.tau_ratio),
+                        ("tau_measured", est.tau_measured),
+                        ("tau_ratio_measured", est.tau_ratio_measured)):
+        for j, name in enumerate(names):
+            cols[f"{prefix}__{name}"] = arr[sl, j]
+    return pd.DataFrame(cols)
+
+
+def _target(out_dir: Path, name: str, overwrite: bool) -> tuple[Path, Path]:
+    path = out_dir / name
+    if path.exists() and not overwrite:
+        raise EstimateFileError(f"{path} exists; pass overwrite (--force) or choose another "
+                                "output directory")
+    return path, out_dir / f".{name}.tmp-{os.getpid()}"
+
+
+def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False) -> list[Path]:
+    """Write the four files into ``out_dir`` (created if needed); returns their paths."""
+    out = Path(out_dir)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise EstimateFileError(f"cannot create output directory {out}: {err.strerror}") from err
+    targets = {name: _target(out, name, overwrite) for name in FILES}
+    written: list[Path] = []
+    try:
+        path, tmp = targets[NPZ]
+        with tmp.open("wb") as fh:
+            arrays = {k: np.asarray(getattr(est, k)) for k in ARRAYS}
+            arrays["joint_names"] = np.array(est.joint_names)
+            np.savez(fh, **arrays)  # type: ignore[arg-type]
+        path, tmp = targets[PARQUET]
+        sample_table(est).to_parquet(tmp, index=False)
+        path, tmp = targets[MOVES_CSV]
+        with tmp.open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(MOVES_COLUMNS)
+            for m in est.moves:
+                w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
+                            repr(m.peak_tau_ratio), m.critical_joint,
+                            repr(m.peak_tau_ratio_measured)])
+        path, tmp = targets[JSON]
+        tmp.write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False), encoding="utf-8")
+        for name in FILES:
+            path, tmp = targets[name]
+            os.replace(tmp, path)
+            written.append(path)
+    except OSError as err:
+        raise EstimateFileError(f"cannot write the estimate into {out}: {err}") from err
+    finally:
+        for _, tmp in targets.values():
+            tmp.unlink(missing_ok=True)
+    return written
+
+
+def read_estimate(out_dir: str | Path) -> Estimate:
+    """Read ``estimate.npz`` and ``estimate.json`` of ``out_dir`` back into an Estimate."""
+    out = Path(out_dir)
+    try:
+        with np.load(out / NPZ, allow_pickle=False) as z:
+            arrays = {k: z[k] for k in ARRAYS}
+            names = tuple(str(s) for s in z["joint_names"])
+        meta = json.loads((out / JSON).read_text(encoding="utf-8"))
+    except (OSError, KeyError, ValueError) as err:
+        raise EstimateFileError(f"cannot read an estimate from {out}: {err}; write it with "
+                                "swaylab estimate LOG -o DIR") from err
+    moves = tuple(EstimatedMove(**_nan(m)) for m in meta["moves"])
+    steps = tuple(EstimatedStep(**{**_nan(s), **{
+        k: np.asarray(_nan_list(s[k]), float)
+        for k in ("lift_contact_world_m", "plant_contact_world_m", "base_pose_at_lift")}})
+        for s in meta["steps"])
+    xyz = meta.get("payload_xyz_m")
+    return Estimate(
+        **arrays, joint_names=names, moves=moves, steps=steps,
+        springs=springs_from_dict(meta["springs"]), springs_source=meta["springs_source"],
+        payload_kg=float(meta["payload_kg"]),
+        payload_xyz_m=None if xyz is None else np.asarray(xyz, float),
+        flagged_sensors=list(meta["flagged_sensors"]), warnings=list(meta["warnings"]),
+        ingest=dict(meta["ingest"]), attitude_source=meta["attitude_source"],
+        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"))
+
+
+def _nan(d: dict[str, Any]) -> dict[str, Any]:
+    """JSON None back to NaN for the float fields of a move/step dict."""
+    out = dict(d)
+    for k in ("t_start", "t_end", "peak_tau_ratio", "peak_tau_ratio_measured"):
+        if k in out and out[k] is None:
+            out[k] = float("nan")
+    return out
+
+
+def _nan_list(v: list[Any]) -> list[float]:
+    return [float("nan") if x is None else float(x) for x in v]

@@ -1,0 +1,97 @@
+"""Which feet move relative to the body, sample by sample, from the encoders alone.
+
+In: sample times t (N,) s and the wheel centres of every foot in {R}, (N, L, 3) m (forward
+kinematics of the smoothed joint angles at the identity base pose). Out: :class:`FootMotion`:
+per-foot speed in {R} and boolean motion flags with hysteresis, and the shift flag.
+
+A walking robot of the thesis' kind (ch. 3) moves either one foot (lift, swing, plant: only
+that leg's contact point moves in {R}) or the body (shift: every planted foot moves in {R}
+by the same rigid motion). So "foot k moves alone" marks its own moves and "at least three
+feet move" a body shift; nothing here reads a plan.
+
+Hysteresis: a foot is moving from where its speed first exceeds ``SPEED_ON_M_S`` back to
+where it last was below ``SPEED_OFF_M_S``, and forward to where it next drops below it (the
+two-threshold rule run forwards and backwards in time).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.estimate.smoothing import smooth
+
+SPEED_WINDOW_S = 0.3
+"""Window of the local cubic fit whose slope is the foot speed, s."""
+SPEED_ON_M_S = 0.015
+"""A foot faster than this in {R} is moving (encoder noise gives < 8 mm/s at 0.01 deg)."""
+SPEED_OFF_M_S = 0.005
+"""...and keeps moving until slower than this."""
+MIN_SHIFT_FEET = 3
+"""At least this many feet moving together in {R}: the body is moving (a shift)."""
+SHIFT_OFF_M_S = 0.002
+"""A shift lasts while the mean speed of all feet exceeds this (averaging lowers the noise)."""
+
+
+@dataclass(frozen=True)
+class FootMotion:
+    """speed_m_s (N, L) m/s in {R}; moving (N, L) bool; shift (N,) bool: the body moves
+    (>= MIN_SHIFT_FEET feet move together); solo (N, L) bool: the foot moves while the body
+    does not (its own lift, swing or plant)."""
+
+    speed_m_s: np.ndarray
+    moving: np.ndarray
+    shift: np.ndarray
+    solo: np.ndarray
+
+    @property
+    def still(self) -> np.ndarray:
+        """(N,) bool: nothing moves."""
+        return ~self.moving.any(axis=1)
+
+
+def hysteresis(x: np.ndarray, on: float, off: float, initial: bool = False) -> np.ndarray:
+    """Two-threshold state of ``x`` (N, ...) along axis 0: True once x > on, False once
+    x < off, unchanged in between (``initial`` before the first crossing)."""
+    ev = np.where(x > on, 1, np.where(x < off, -1, 0))
+    n = x.shape[0]
+    idx = np.where(ev != 0, np.arange(n).reshape((n,) + (1,) * (x.ndim - 1)), -1)
+    last = np.maximum.accumulate(idx, axis=0)
+    state = np.take_along_axis(ev, np.maximum(last, 0), axis=0) == 1
+    out: np.ndarray = np.where(last < 0, initial, state)
+    return out
+
+
+def two_sided_hysteresis(x: np.ndarray, on: float, off: float) -> np.ndarray:
+    """Runs of x > on extended backwards and forwards until x < off (see module docstring)."""
+    fwd = hysteresis(x, on, off)
+    bwd = hysteresis(x[::-1], on, off)[::-1]
+    return fwd | bwd
+
+
+def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray) -> FootMotion:
+    """Foot speeds and motion flags (module docstring)."""
+    vel = smooth(t_s, centres_body_m, SPEED_WINDOW_S, deriv=1)
+    speed = np.linalg.norm(vel, axis=2)
+    moving = two_sided_hysteresis(speed, SPEED_ON_M_S, SPEED_OFF_M_S)
+    core = moving.sum(axis=1) >= min(MIN_SHIFT_FEET, moving.shape[1])
+    around = speed.mean(axis=1) > SHIFT_OFF_M_S
+    shift = np.zeros_like(core)
+    for a, b in runs(around):
+        if core[a:b + 1].any():
+            shift[a:b + 1] = True
+    shift &= moving.sum(axis=1) >= 1
+    solo = moving & ~shift[:, None]
+    return FootMotion(speed_m_s=speed, moving=moving, shift=shift, solo=solo)
+
+
+def runs(mask: np.ndarray) -> np.ndarray:
+    """(R, 2) inclusive [start, end] indices of the True runs of a 1-D bool array."""
+    m = np.asarray(mask, dtype=bool)
+    if m.size == 0:
+        return np.zeros((0, 2), dtype=int)
+    d = np.diff(np.r_[0, m.astype(np.int8), 0])
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1) - 1
+    return np.stack([starts, ends], axis=1)

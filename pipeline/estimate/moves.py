@@ -1,0 +1,135 @@
+"""Moves and steps from the data: lift, swing and plant of each foot, body shifts.
+
+In: sample times t (N,) s, the :class:`~pipeline.estimate.motion.FootMotion` flags, the
+swing phases (N, L) bool of :func:`pipeline.estimate.support.swing_phases` and every foot's
+clearance (N, L) m. Out: :class:`MoveSpan` intervals (sample indices), turned into
+:class:`~pipeline.estimate.container.EstimatedMove` / ``EstimatedStep`` by :func:`summarise`
+with the per-sample torque ratios.
+
+A swing phase of foot k (off the support) is cut along foot k's own motion runs inside it:
+with three or more runs (the robot holds still between moves, as ATHLETE does) the first is
+the lift, the last the plant and the runs between the swing; with fewer (continuous foot
+motion) the lift ends where the clearance first reaches ``AIR_FRACTION`` of its peak and the
+plant begins where it last leaves it. Runs of body motion (at least three feet moving
+together in {R}) are shifts. A step is a lift, swing and plant of one leg with the shift
+before it (thesis ch. 3's step: ``↔ ↑k → ↓k``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.estimate.container import EstimatedMove, EstimatedStep
+from pipeline.estimate.motion import FootMotion, runs
+
+AIR_FRACTION = 0.9
+MIN_SHIFT_S = 0.1
+"""Body-motion runs shorter than this are noise, not shifts."""
+
+
+@dataclass(frozen=True)
+class MoveSpan:
+    """kind, leg (1-based, 0 for a shift), first and last sample index (inclusive)."""
+
+    kind: str
+    leg: int
+    start: int
+    end: int
+
+
+def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray) -> list[MoveSpan]:
+    inner = runs(own[lo:hi + 1]) + lo
+    if len(inner) >= 3:
+        return [MoveSpan("lift", leg, int(inner[0, 0]), int(inner[0, 1])),
+                MoveSpan("swing", leg, int(inner[1, 0]), int(inner[-2, 1])),
+                MoveSpan("plant", leg, int(inner[-1, 0]), int(inner[-1, 1]))]
+    a, b = (int(inner[0, 0]), int(inner[-1, 1])) if len(inner) else (lo, hi)
+    seg = h[a:b + 1]
+    high = np.flatnonzero(seg >= AIR_FRACTION * np.nanmax(seg))
+    up, down = a + int(high[0]), a + int(high[-1])
+    out = [MoveSpan("lift", leg, a, up)]
+    if down > up:
+        out.append(MoveSpan("swing", leg, up, down))
+    out.append(MoveSpan("plant", leg, down, b))
+    return out
+
+
+def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m: np.ndarray
+               ) -> list[MoveSpan]:
+    """Every move in the log, in time order (module docstring)."""
+    spans: list[MoveSpan] = []
+    for k in range(off.shape[1]):
+        for lo, hi in runs(off[:, k]):
+            spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k])
+    for a, b in runs(motion.shift):
+        if t_s[b] - t_s[a] >= MIN_SHIFT_S:
+            spans.append(MoveSpan("shift", 0, int(a), int(b)))
+    spans.sort(key=lambda s: (s.start, s.end))
+    return spans
+
+
+def step_numbers(spans: list[MoveSpan]) -> list[int]:
+    """Step of every span: a lift opens a step; a shift belongs to the step whose lift comes
+    next (a trailing shift to the last step); swing and plant to the open step."""
+    lifts = 0
+    steps = []
+    total = sum(1 for s in spans if s.kind == "lift")
+    for s in spans:
+        if s.kind == "lift":
+            lifts += 1
+            steps.append(lifts)
+        elif s.kind == "shift":
+            steps.append(min(lifts + 1, max(total, 1)))
+        else:
+            steps.append(max(lifts, 1))
+    return steps
+
+
+def _peak(ratio: np.ndarray, crit: np.ndarray, a: int, b: int, names: tuple[str, ...]
+          ) -> tuple[float, str]:
+    seg = ratio[a:b + 1]
+    if not np.isfinite(seg).any():
+        return float("nan"), ""
+    i = a + int(np.nanargmax(seg))
+    return float(ratio[i]), names[int(crit[i])] if crit[i] >= 0 else ""
+
+
+def summarise(spans: list[MoveSpan], t_s: np.ndarray, names: tuple[str, ...],
+              max_ratio: np.ndarray, critical: np.ndarray, max_ratio_measured: np.ndarray,
+              critical_measured: np.ndarray, contact_presag_m: np.ndarray,
+              base_pose: np.ndarray) -> tuple[tuple[EstimatedMove, ...], tuple[EstimatedStep, ...]]:
+    """Moves and steps with their peak torque ratios (modelled and measured) and joints.
+
+    ``max_ratio`` / ``max_ratio_measured`` (N,), ``critical`` / ``critical_measured`` (N,)
+    joint columns (-1 none), ``contact_presag_m`` (N, L, 3) {W}, ``base_pose`` (N, 7) sagged."""
+    steps_of = step_numbers(spans)
+    moves = []
+    for i, (s, step) in enumerate(zip(spans, steps_of, strict=True)):
+        p, c = _peak(max_ratio, critical, s.start, s.end, names)
+        pm, cm = _peak(max_ratio_measured, critical_measured, s.start, s.end, names)
+        moves.append(EstimatedMove(index=i, kind=s.kind, leg=s.leg, step=step,
+                                   t_start=float(t_s[s.start]), t_end=float(t_s[s.end]),
+                                   peak_tau_ratio=p, critical_joint=c,
+                                   peak_tau_ratio_measured=pm, critical_joint_measured=cm))
+    steps = []
+    for number in sorted({st for s, st in zip(spans, steps_of, strict=True) if s.kind == "lift"}):
+        mine = [s for s, st in zip(spans, steps_of, strict=True) if st == number]
+        lift = next(s for s in mine if s.kind == "lift")
+        plant = next((s for s in mine if s.kind == "plant" and s.leg == lift.leg), None)
+        shift = next((s for s in mine if s.kind == "shift" and s.end <= lift.start), None)
+        a = shift.start if shift is not None else lift.start
+        b = plant.end if plant is not None else max(s.end for s in mine)
+        p, c = _peak(max_ratio, critical, a, b, names)
+        pm, cm = _peak(max_ratio_measured, critical_measured, a, b, names)
+        leg = lift.leg - 1
+        steps.append(EstimatedStep(
+            step=number, leg=lift.leg, t_start=float(t_s[a]), t_end=float(t_s[b]),
+            peak_tau_ratio=p, critical_joint=c, peak_tau_ratio_measured=pm,
+            critical_joint_measured=cm,
+            lift_contact_world_m=contact_presag_m[lift.start, leg].copy(),
+            plant_contact_world_m=(contact_presag_m[plant.end, leg].copy() if plant is not None
+                                   else np.full(3, np.nan)),
+            base_pose_at_lift=base_pose[lift.start].copy()))
+    return tuple(moves), tuple(steps)

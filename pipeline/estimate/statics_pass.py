@@ -1,0 +1,107 @@
+"""Forces, sag and joint torques of every sample at the estimated pose (thesis ch. 2, 2.3).
+
+In: a :class:`~pipeline.robot.model.Robot` (with its payload), the pre-sag base poses
+(N, 7) in {W}, joint angles (N, J) rad, the lift height of every foot before sag (N, L) m
+(eq. 2.10's Delta h: 0 planted, the measured clearance otherwise), the springs and the rows
+to solve (N,) bool. Out: :class:`StaticsPass`, all in {W}, N and N m.
+
+Per chunk of samples: contact points and centre of mass at the pre-sag pose -> the
+spring-mass solution (:func:`~pipeline.statics.compliant.solve_compliant`, forces and sag
+together, partial loads from the lift heights) -> the sagged pose (``apply_sag``) ->
+contact Jacobians and gravity torques there -> tau = tau_grav - J^T F (eq. 2.19, the motor
+torque holding the pose) -> ratios |tau / tau_max| and the critical joint over loaded legs.
+The zero-interaction forces (eq. 2.28-2.29, pseudo-inverse) on the same loaded feet are
+computed beside them. Rows where the spring model has no statically stable solution (the
+robot would tip) come back with ``converged`` False and NaN forces and torques.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.errors import StaticsError
+from pipeline.robot.kinematics import leg_kinematics
+from pipeline.robot.model import Robot
+from pipeline.statics.compliant import apply_sag, solve_compliant
+from pipeline.statics.pseudoinverse import MIN_LOADED_FEET, zero_interaction_forces
+from pipeline.statics.springs import Springs
+from pipeline.statics.torques import critical_joint, joint_torques, torque_ratios
+
+CHUNK_ROWS = 8192
+"""Samples per chunk (bounds the Jacobians' memory to ~70 MB)."""
+
+ProgressFn = Callable[[int, int], None]
+
+
+@dataclass(frozen=True)
+class StaticsPass:
+    """N samples. forces (N, L, 3) spring-mass; forces_pinv (N, L, 3); in_contact (N, L);
+    base_pose (N, 7) after sag; contact_presag_m (N, L, 3) tire bottoms before sag;
+    tau (N, J); tau_ratio (N, J); max_ratio (N,); critical (N,) int (-1 unsolved);
+    converged (N,) bool."""
+
+    forces: np.ndarray
+    forces_pinv: np.ndarray
+    in_contact: np.ndarray
+    base_pose: np.ndarray
+    contact_presag_m: np.ndarray
+    tau: np.ndarray
+    tau_ratio: np.ndarray
+    max_ratio: np.ndarray
+    critical: np.ndarray
+    converged: np.ndarray
+
+
+def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift_m: np.ndarray,
+                  springs: Springs, rows: np.ndarray, progress: ProgressFn | None = None
+                  ) -> StaticsPass:
+    """Spring-mass statics of the ``rows`` samples (module docstring)."""
+    n, n_legs, n_j = len(q_rad), robot.n_legs, robot.n_joints
+    forces = np.full((n, n_legs, 3), np.nan)
+    pinv = np.full((n, n_legs, 3), np.nan)
+    contact = np.zeros((n, n_legs), dtype=bool)
+    pose_out = np.array(pose_presag, dtype=float)
+    presag = np.full((n, n_legs, 3), np.nan)
+    tau = np.full((n, n_j), np.nan)
+    converged = np.zeros(n, dtype=bool)
+    idx_all = np.flatnonzero(rows)
+    for start in range(0, idx_all.size, CHUNK_ROWS):
+        idx = idx_all[start:start + CHUNK_ROWS]
+        kin = leg_kinematics(robot, pose_presag[idx], q_rad[idx], jacobians=False, gravity=False)
+        presag[idx] = kin.contact_world_m
+        sol = solve_compliant(kin.contact_world_m, kin.com_world_m, robot.weight_n, springs,
+                              lift_m[idx], on_failure="flag")
+        ok = sol.converged
+        good = idx[ok]
+        sagged = apply_sag(pose_presag[good], kin.com_world_m[ok], sol.sag_translation_m[ok],
+                           sol.sag_rotvec_rad[ok])
+        pose_out[good] = sagged
+        kin_s = leg_kinematics(robot, sagged, q_rad[good])
+        assert kin_s.jacobian is not None and kin_s.gravity_torque_nm is not None
+        f = sol.forces_world_n[ok]
+        forces[good] = f
+        contact[good] = sol.in_contact[ok]
+        tau[good] = joint_torques(kin_s.gravity_torque_nm, kin_s.jacobian, f)
+        enough = sol.in_contact[ok].sum(axis=1) >= MIN_LOADED_FEET
+        if enough.any():
+            sub = np.flatnonzero(enough)
+            try:
+                pinv[good[sub]] = zero_interaction_forces(
+                    kin.contact_world_m[ok][sub], kin.com_world_m[ok][sub], robot.weight_n,
+                    sol.in_contact[ok][sub])
+            except StaticsError:  # a degenerate (collinear) support somewhere in the chunk
+                pass
+        converged[good] = True
+        if progress is not None:
+            progress(min(start + CHUNK_ROWS, idx_all.size), idx_all.size)
+    ratio = torque_ratios(tau, robot.tau_max_nm)
+    crit = critical_joint(np.where(np.isfinite(ratio), ratio, -np.inf), contact,
+                          robot.joints_per_leg)
+    max_ratio = np.where(converged, crit.max_ratio, np.nan)
+    critical = np.where(converged, crit.joint_index, -1)
+    return StaticsPass(forces=forces, forces_pinv=pinv, in_contact=contact, base_pose=pose_out,
+                       contact_presag_m=presag, tau=tau, tau_ratio=ratio, max_ratio=max_ratio,
+                       critical=critical, converged=converged)

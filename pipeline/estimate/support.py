@@ -1,0 +1,144 @@
+"""The support plane of the planted feet and every foot's clearance over it, from encoders.
+
+In: wheel centres of every foot in {R}, (N, L, 3) m (forward kinematics at the identity base
+pose), the :class:`~pipeline.estimate.motion.FootMotion` flags and the wheel radius r (m).
+Out: :class:`Support`: which feet define the plane, the plane in {R}, the pre-sag body tilt
+and height, and every foot's clearance (N, L) m -- the lift height h_i of thesis eq. 2.10.
+
+On flat ground the tire bottoms of the planted feet lie on the ground before sag, so their
+wheel centres lie on a plane at height r above it (the contact point is the wheel centre
+minus r along world z). The plane z = a x + b y + c fitted in {R} through the planted wheel
+centres fixes the body's roll, pitch and height above the ground from kinematics alone; the
+clearance of foot i is its wheel centre's distance above that plane,
+h_i = (z_i - a x_i - b y_i - c) / sqrt(1 + a^2 + b^2).
+
+Which feet are planted, never from a plan: a foot leaves the support set when its clearance
+over the plane of the others exceeds ``CLEAR_UP_M`` and rejoins it when below
+``CLEAR_DOWN_M`` (hysteresis); the interval is then widened to the whole of the foot's own
+motion around those crossings (its lift begins before it is measurably off the ground, its
+plant ends after it touches), so the plane is never pulled by a foot that is leaving or
+arriving -- a partly loaded foot's load follows from its clearance to a fraction of a mm.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.estimate.motion import FootMotion, hysteresis, runs
+from pipeline.statics.pseudoinverse import MIN_LOADED_FEET
+
+CLEAR_UP_M = 0.003
+"""Clearance over the plane of the other feet beyond which a foot has left the support."""
+CLEAR_DOWN_M = 0.001
+"""...and below which it is back (encoder noise on clearance is ~0.03 mm at 0.01 deg)."""
+COARSE_EXCLUDE_M = 0.010
+"""First pass: feet this far above the plane of the others do not define it."""
+
+
+@dataclass(frozen=True)
+class Support:
+    """Support of N samples (L feet), all in {R} unless said.
+
+    support : (N, L) bool, feet defining the plane (planted, not in a swing phase).
+    plane : (N, 3) coefficients (a, b, c) of z = a x + b y + c through the planted wheel
+        centres, {R}, m. normal_body : (N, 3) unit upward normal of the ground in {R}.
+    height_m : (N,) height of the {R} origin above the ground along the normal, m.
+    clearance_m : (N, L) tire-bottom clearance over the ground before sag, m (~0 planted).
+    ok : (N,) bool, at least three non-collinear planted feet.
+    """
+
+    support: np.ndarray
+    plane: np.ndarray
+    normal_body: np.ndarray
+    height_m: np.ndarray
+    clearance_m: np.ndarray
+    ok: np.ndarray
+
+
+def fit_plane(centres_m: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Weighted least-squares plane z = a x + b y + c through (N, L, 3) points with (N, L)
+    weights (0/1). Returns (N, 3) coefficients and (N,) ok (>= 3 points, not collinear)."""
+    x, y, z = centres_m[..., 0], centres_m[..., 1], centres_m[..., 2]
+    w = weights.astype(float)
+    one = np.ones_like(x)
+    basis = np.stack([x, y, one], axis=-1)  # (N, L, 3)
+    a_mat = np.einsum("nl,nli,nlj->nij", w, basis, basis)
+    rhs = np.einsum("nl,nli,nl->ni", w, basis, z)
+    det = np.linalg.det(a_mat)
+    scale = np.maximum(np.einsum("nii->n", a_mat), 1e-30) ** 3
+    ok = (w.sum(axis=1) >= MIN_LOADED_FEET) & (np.abs(det) > 1e-10 * scale)
+    a_safe = np.where(ok[:, None, None], a_mat, np.eye(3))
+    coef = np.linalg.solve(a_safe, np.where(ok[:, None], rhs, 0.0)[..., None])[..., 0]
+    return coef, ok
+
+
+def clearance(centres_m: np.ndarray, plane: np.ndarray) -> np.ndarray:
+    """(N, L) distance of every wheel centre above the plane (N, 3) along its normal, m."""
+    a, b, c = plane[:, 0:1], plane[:, 1:2], plane[:, 2:3]
+    s = np.sqrt(1.0 + a * a + b * b)
+    return (centres_m[..., 2] - a * centres_m[..., 0] - b * centres_m[..., 1] - c) / s
+
+
+def leave_one_out_clearance(centres_m: np.ndarray, support: np.ndarray) -> np.ndarray:
+    """(N, L): clearance of each foot over the plane of the *other* support feet (NaN where
+    those do not define a plane)."""
+    n, n_legs, _ = centres_m.shape
+    out = np.full((n, n_legs), np.nan)
+    for i in range(n_legs):
+        w = support.copy()
+        w[:, i] = False
+        coef, ok = fit_plane(centres_m, w)
+        out[:, i] = np.where(ok, clearance(centres_m[:, i:i + 1], coef)[:, 0], np.nan)
+    return out
+
+
+def coarse_clearance(centres_m: np.ndarray, motion: FootMotion) -> np.ndarray:
+    """(N, L) clearance of each foot over the plane of the others, with feet far above the
+    first plane, or moving alone, excluded (two passes); robust to one or two feet in the
+    air."""
+    support = ~motion.solo
+    h = leave_one_out_clearance(centres_m, support)
+    for _ in range(2):
+        support = ~(h > COARSE_EXCLUDE_M) & ~motion.solo
+        h = leave_one_out_clearance(centres_m, support)
+    return h
+
+
+def swing_phases(coarse_m: np.ndarray, motion: FootMotion) -> np.ndarray:
+    """(N, L) bool: the foot is away from the support set (module docstring).
+
+    Off from the start of the foot's own motion run containing the up-crossing of the
+    clearance hysteresis, to the end of the run containing the down-crossing."""
+    h = np.where(np.isfinite(coarse_m), coarse_m, 0.0)
+    up = hysteresis(h, CLEAR_UP_M, CLEAR_DOWN_M)
+    off = up.copy()
+    for k in range(h.shape[1]):
+        own = motion.solo[:, k]
+        own_runs = runs(own)
+        for a, b in runs(up[:, k]):
+            if not own[a:b + 1].any():  # a planted foot cannot leave without moving
+                off[a:b + 1, k] = False
+                continue
+            lo, hi = a, b
+            if own[a]:
+                lo = int(own_runs[(own_runs[:, 0] <= a) & (own_runs[:, 1] >= a)][0, 0])
+            if own[b]:
+                hi = int(own_runs[(own_runs[:, 0] <= b) & (own_runs[:, 1] >= b)][0, 1])
+            elif b + 1 < len(own) and own[b + 1]:
+                hi = int(own_runs[(own_runs[:, 0] == b + 1)][0, 1])
+            off[lo:hi + 1, k] = True
+    return off
+
+
+def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float) -> Support:
+    """The support of the feet not in a swing phase (``off`` (N, L) bool)."""
+    support = ~off
+    plane, ok = fit_plane(centres_m, support)
+    a, b, c = plane[:, 0], plane[:, 1], plane[:, 2]
+    s = np.sqrt(1.0 + a * a + b * b)
+    normal = np.stack([-a, -b, np.ones_like(a)], axis=1) / s[:, None]
+    h = clearance(centres_m, plane)
+    return Support(support=support, plane=plane, normal_body=normal,
+                   height_m=-c / s + wheel_radius_m, clearance_m=h, ok=ok)
