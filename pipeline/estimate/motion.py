@@ -48,7 +48,7 @@ class FootMotion:
     @property
     def still(self) -> np.ndarray:
         """(N,) bool: nothing moves."""
-        return ~self.moving.any(axis=1)
+        return np.asarray(~self.moving.any(axis=1))
 
 
 def hysteresis(x: np.ndarray, on: float, off: float, initial: bool = False) -> np.ndarray:
