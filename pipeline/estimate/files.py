@@ -1,7 +1,7 @@
 """Writing and reading an :class:`~pipeline.estimate.container.Estimate` as four files.
 
-In: an Estimate and an output directory. Out (each written to a temporary name beside it and
-renamed into place only once complete; an existing file is refused unless ``overwrite``):
+In: an Estimate and an output directory. Out (the directory is built in a temporary
+sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.OutputDir`):
 
 - ``estimate.npz``: every per-sample array under its Estimate name (the truth sidecar's
   ``t``, ``base_pose``, ``q``, ``forces``, ``in_contact``, ``tau``, ``tau_ratio`` among
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import csv
 import json
-import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -36,6 +36,7 @@ from pipeline.estimate.container import (
     springs_from_dict,
 )
 from pipeline.estimate.errors import EstimateFileError
+from pipeline.fileio.outputs import OutputDir
 
 NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
 FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
@@ -75,51 +76,43 @@ def sample_table(est: Estimate, rows: slice | None = None) -> Any:
     return pd.DataFrame(cols)
 
 
-def _target(out_dir: Path, name: str, overwrite: bool) -> tuple[Path, Path]:
-    path = out_dir / name
-    if path.exists() and not overwrite:
-        raise EstimateFileError(f"{path} exists; pass overwrite (--force) or choose another "
-                                "output directory")
-    return path, out_dir / f".{name}.tmp-{os.getpid()}"
+def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
+    """Write the four files into an existing ``directory`` (for a caller that builds its
+    own output directory, e.g. ``swaylab run``); returns their paths. No atomicity here:
+    :func:`write_estimate` builds them in a temporary directory swapped in at the end."""
+    d = Path(directory)
+    arrays = {k: np.asarray(getattr(est, k)) for k in ARRAYS}
+    arrays["joint_names"] = np.array(est.joint_names)
+    with (d / NPZ).open("wb") as fh:
+        np.savez(fh, **arrays)  # type: ignore[arg-type]
+    sample_table(est).to_parquet(d / PARQUET, index=False)
+    with (d / MOVES_CSV).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(MOVES_COLUMNS)
+        for m in est.moves:
+            w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
+                        repr(m.peak_tau_ratio), m.critical_joint,
+                        repr(m.peak_tau_ratio_measured)])
+    (d / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
+                          encoding="utf-8")
+    return [d / name for name in FILES]
 
 
-def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False) -> list[Path]:
-    """Write the four files into ``out_dir`` (created if needed); returns their paths."""
+def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False,
+                   inputs: Iterable[str | Path] = ()) -> list[Path]:
+    """Write the four files as the directory ``out_dir`` (module docstring), atomically: it
+    is built beside the target and swapped in when complete (:class:`OutputDir`); an
+    existing estimate directory is replaced only with ``overwrite``, and never one that holds
+    an input or that ``swaylab estimate`` did not make. Returns the final paths."""
     out = Path(out_dir)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise EstimateFileError(f"cannot create output directory {out}: {err.strerror}") from err
-    targets = {name: _target(out, name, overwrite) for name in FILES}
-    written: list[Path] = []
-    try:
-        path, tmp = targets[NPZ]
-        with tmp.open("wb") as fh:
-            arrays = {k: np.asarray(getattr(est, k)) for k in ARRAYS}
-            arrays["joint_names"] = np.array(est.joint_names)
-            np.savez(fh, **arrays)  # type: ignore[arg-type]
-        path, tmp = targets[PARQUET]
-        sample_table(est).to_parquet(tmp, index=False)
-        path, tmp = targets[MOVES_CSV]
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(MOVES_COLUMNS)
-            for m in est.moves:
-                w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
-                            repr(m.peak_tau_ratio), m.critical_joint,
-                            repr(m.peak_tau_ratio_measured)])
-        path, tmp = targets[JSON]
-        tmp.write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False), encoding="utf-8")
-        for name in FILES:
-            path, tmp = targets[name]
-            os.replace(tmp, path)
-            written.append(path)
+        with OutputDir(out, command="estimate", overwrite=overwrite, inputs=inputs,
+                       settings={"springs_source": est.springs_source,
+                                 "payload_kg": est.payload_kg}) as od:
+            write_estimate_files(est, od.path)
     except OSError as err:
         raise EstimateFileError(f"cannot write the estimate into {out}: {err}") from err
-    finally:
-        for _, tmp in targets.values():
-            tmp.unlink(missing_ok=True)
-    return written
+    return [out / name for name in FILES]
 
 
 def read_estimate(out_dir: str | Path) -> Estimate:

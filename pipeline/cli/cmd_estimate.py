@@ -1,0 +1,110 @@
+"""``swaylab estimate LOG -o DIR``: a field log -> pose, forces, torques, moves, sensor biases.
+
+In: command-line arguments (the log, the springs file, the payload, the topic mapping).
+Out: ``DIR/estimate.npz``, ``estimate.parquet``, ``moves.csv``, ``estimate.json``
+(:mod:`pipeline.estimate.files`), a summary on stdout and a progress bar on stderr.
+The work is :func:`pipeline.ingest.ingest` + :func:`pipeline.estimate.estimate`; this module
+only parses, calls and prints.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
+from pipeline.errors import UsageError
+
+EXAMPLES = """examples:
+  swaylab estimate walk.mcap -o out/walk
+  swaylab estimate walk.mcap -o out/walk --springs springs.toml --payload 300
+  swaylab estimate walk.bag -o out/walk --payload 150 --payload-xyz 0.2,0,-0.1 --overwrite
+  swaylab estimate walk_bag/ -o out/walk --imu ''        kinematics only (no IMU topic)
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``estimate`` subcommand."""
+    parser = subparsers.add_parser(
+        "estimate", help="reconstruct pose, contact forces, joint torques and moves from a log",
+        description="Reconstruct, from a field log and never from a plan, the body pose, the "
+                    "loaded feet, the spring-mass and zero-interaction contact forces, the "
+                    "joint torques and torque ratios at every sample, the moves and steps, "
+                    "and the torque sensors' biases (thesis ch. 7).",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
+    parser.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                        help="output directory (estimate.npz, .parquet, moves.csv, .json)")
+    parser.add_argument("--springs", type=Path, metavar="FILE",
+                        help="springs file (DESIGN.md TOML); default 4 kgf/mm on every foot")
+    parser.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                        help="payload mass at the chassis centre of mass, kg (default 0)")
+    parser.add_argument("--payload-xyz", metavar="X,Y,Z",
+                        help="payload centre of mass in {R}, m (default: the chassis CoM)")
+    parser.add_argument("--overwrite", action="store_true",
+                        help="replace an earlier swaylab estimate output in DIR")
+    add_mapping_arguments(parser)
+    parser.set_defaults(func=run)
+
+
+def parse_xyz(text: str | None) -> tuple[float, float, float] | None:
+    """``X,Y,Z`` -> three floats (UsageError otherwise); None stays None."""
+    if text is None:
+        return None
+    parts = text.split(",")
+    try:
+        x, y, z = (float(p) for p in parts)
+    except ValueError as err:
+        raise UsageError(f"--payload-xyz {text!r}: expected three numbers X,Y,Z in m, "
+                         "e.g. 0.2,0,-0.1") from err
+    return x, y, z
+
+
+def run(args: argparse.Namespace) -> int:
+    """Ingest, estimate, write, print; 0 on success."""
+    xyz = parse_xyz(args.payload_xyz)
+    if not args.payload >= 0:
+        raise UsageError(f"--payload {args.payload:g}: must be a mass >= 0 kg")
+    mapping = mapping_from_args(args)
+    import numpy as np
+
+    from pipeline.cli.progress import Progress
+    from pipeline.estimate import estimate, write_estimate
+    from pipeline.fileio.outputs import OutputDir
+    from pipeline.fileio.springs_file import read_springs_file
+    from pipeline.ingest import ingest
+    from pipeline.robot.model import default_robot
+
+    OutputDir(args.output, command="estimate", overwrite=args.overwrite,
+              inputs=[args.log]).check()  # refuse a bad target before any work
+    robot = default_robot()
+    springs = None
+    if args.springs is not None:
+        springs = read_springs_file(args.springs, robot.n_legs).springs
+    with Progress(0, f"ingest {args.log.name}") as bar:
+        tel = ingest(args.log, mapping, joint_names=robot.joint_names,
+                     progress=lambda done, total: bar.set(done, total))
+    with Progress(len(tel), "estimate", unit="samples") as bar:
+        est = estimate(tel, robot, springs=springs, payload_kg=args.payload,
+                       payload_xyz_m=None if xyz is None else np.array(xyz),
+                       progress=lambda done, total: bar.set(done, total),
+                       springs_source=None if args.springs is None else str(args.springs))
+    written = write_estimate(est, args.output, overwrite=args.overwrite, inputs=[args.log])
+    n = len(est)
+    print(f"{tel.metadata.source}: {n} samples, {est.t[-1] - est.t[0]:.2f} s; "
+          f"{int(est.valid.sum())} valid; springs: {est.springs_source}; payload "
+          f"{est.payload_kg:g} kg; attitude: {est.attitude_source}")
+    lifts = sum(1 for m in est.moves if m.kind == "lift")
+    print(f"moves: {len(est.moves)} ({lifts} steps); peak torque ratio "
+          f"{100 * float(np.nanmax(est.max_tau_ratio)) if est.valid.any() else float('nan'):.1f}"
+          f" % modelled, "
+          f"{100 * float(np.nanmax(est.max_tau_ratio_measured)) if est.valid.any() else 0:.1f}"
+          " % measured")
+    for flag in est.flagged_sensors:
+        print(f"  flagged sensor: {flag['joint']} ({flag['reason']})")
+    for line in est.warnings:
+        print(f"  warning: {line}")
+    for path in written:
+        print(f"wrote {path}")
+    return 0
