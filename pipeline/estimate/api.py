@@ -16,7 +16,8 @@ Pipeline (one module each):
    tau = tau_grav - J^T F (eq. 2.19), ratios, pseudo-inverse forces beside them;
 6. ``attitude``: IMU + gyro Kalman filter / RTS smoother (filterpy) -> tilt disagreement,
    yaw drift; it carries the attitude where the kinematics cannot;
-7. ``torque_sensors``: bias from the still periods, flagged sensors, measured torque;
+7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
+   for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
 """
 
@@ -35,6 +36,7 @@ from pipeline.estimate.motion import foot_motion
 from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import solve_statics
+from pipeline.estimate.still import still_periods
 from pipeline.estimate.support import coarse_clearance, support_plane, swing_phases
 from pipeline.estimate.torque_sensors import check_sensors
 from pipeline.ingest.telemetry import Telemetry
@@ -46,7 +48,10 @@ from pipeline.statics.torques import critical_joint, torque_ratios
 DEFAULT_SPRINGS_SOURCE = "default 4 kgf/mm"
 MIN_SAMPLES = 8
 TILT_FLAG_FACTOR = 4.5
-"""Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter."""
+"""Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter
+(and of the smoother's own tilt sigma)."""
+TILT_FLOOR_RAD = float(np.radians(0.03))
+"""...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class)."""
 
 ProgressFn = Callable[[int, int], None]
 
@@ -140,7 +145,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
             if valid.any():
                 med = float(np.nanmedian(tilt_dis))
-                thr = max(TILT_FLAG_FACTOR * med / 1.1774, 1e-5)
+                thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
+                                 TILT_FLAG_FACTOR * att.tilt_sigma_rad)
                 tilt_flag = valid & (tilt_dis > thr)
             base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
             yaw_drift = float(att.gyro_bias_rad_s[2])
@@ -157,7 +163,12 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             f"{int((~valid).sum())} of {n} samples are not valid (fewer than three feet "
             "resolved on a support plane, or no statically stable spring-mass solution): "
             "forces and torques are NaN there and `valid` is False")
-    still = motion.still & valid
+    periods = still_periods(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
+                            telemetry.gyro if has_imu else None)
+    still = np.zeros(n, dtype=bool)
+    for p in periods:
+        still[p.start_index:p.end_index] = True
+    still &= valid
     sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names)
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "

@@ -8,10 +8,13 @@ with its standard error, the bias-corrected measured torque and the flagged sens
 Bias (thesis ch. 7: the indirect torque sensing carries a per-joint offset): the residual
 r = effort - tau over the still samples, averaged per still period (the model's own error is
 constant over a period, the sensor noise is not), then over periods; its standard error is
-the scatter of the period means / sqrt(periods) (with a single period: std / sqrt(samples)).
+the scatter of the period means / sqrt(periods), widened to the 68 % Student-t interval
+for the few-period case (with a single period: std / sqrt(samples)), and never below the
+white-noise standard error of all still samples.
 Flags, on the bias-corrected residual over all valid samples, per joint:
-- ``mis-scaled``: the least-squares gain s of effort - bias ~ s tau differs from 1 by more
-  than ``GAIN_TOL`` and by more than 5 of its standard errors;
+- ``mis-scaled``: the least-squares gain s of effort ~ a + s tau differs from 1 by more
+  than ``GAIN_TOL`` and by more than 5 of its standard errors (judged only for joints whose
+  modelled torque spans at least ``SCALE_RANGE_FRAC`` of tau_max);
 - ``noisy``: the residual's standard deviation (as a fraction of tau_max) exceeds
   ``NOISE_FACTOR`` times the median over all joints and the floor ``NOISE_FLOOR_FRAC``;
 - ``stuck``: the effort does not change (std < 1e-9 N m) while the model's torque does.
@@ -23,10 +26,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+from scipy.stats import t as student_t
 
 from pipeline.estimate.motion import runs
 
 GAIN_TOL = 0.05
+SCALE_RANGE_FRAC = 0.05
+"""A joint's gain is judged only where its modelled torque spans 5 % of tau_max."""
 NOISE_FACTOR = 3.0
 NOISE_FLOOR_FRAC = 0.002
 MIN_STILL_SAMPLES = 3
@@ -58,7 +64,8 @@ def effort_bias(residual_nm: np.ndarray, still: np.ndarray) -> tuple[np.ndarray,
     bias = w @ means
     if len(periods) >= 2:
         scatter = np.sqrt((w[:, None] * (means - bias) ** 2).sum(axis=0) / (len(periods) - 1))
-        sigma = scatter
+        # few periods: the scatter itself is uncertain; widen to the 68 % Student-t interval
+        sigma = scatter * float(student_t.ppf(0.8413, len(periods) - 1))
     else:
         a, b = periods[0]
         sigma = np.nanstd(residual_nm[a:b + 1], axis=0) / np.sqrt(b - a + 1)
@@ -83,19 +90,22 @@ def check_sensors(effort_nm: np.ndarray, tau_nm: np.ndarray, still: np.ndarray,
     flagged: list[dict[str, Any]] = []
     if use.sum() >= 3:
         m, tau = measured[use], tau_nm[use]
-        tt = (tau * tau).sum(axis=0)
-        gain = np.where(tt > 0, (m * tau).sum(axis=0) / np.maximum(tt, 1e-300), np.nan)
+        tc = tau - tau.mean(axis=0)
+        tt = (tc * tc).sum(axis=0)
+        gain = np.where(tt > 0, (m * tc).sum(axis=0) / np.maximum(tt, 1e-300), np.nan)
         res = m - tau
         rstd = res.std(axis=0)
-        fit_res = m - gain * tau
+        fit_res = m - m.mean(axis=0) - gain * tc
         gain_se = fit_res.std(axis=0) / np.sqrt(np.maximum(tt, 1e-300))
+        judged = np.ptp(tau, axis=0) > SCALE_RANGE_FRAC * tau_max_nm
         frac = rstd / tau_max_nm
         median = float(np.median(frac))
         for j, name in enumerate(joint_names):
             if m[:, j].std() < 1e-9 and tau[:, j].std() > 1e-6 * tau_max_nm[j]:
                 flagged.append({"joint": name, "reason": "stuck",
                                 "effort_nm": float(m[0, j])})
-            elif abs(gain[j] - 1.0) > GAIN_TOL and abs(gain[j] - 1.0) > 5 * gain_se[j]:
+            elif (judged[j] and abs(gain[j] - 1.0) > GAIN_TOL
+                  and abs(gain[j] - 1.0) > 5 * gain_se[j]):
                 flagged.append({"joint": name, "reason": "mis-scaled", "gain": float(gain[j]),
                                 "gain_sigma": float(gain_se[j])})
             elif frac[j] > max(NOISE_FACTOR * median, NOISE_FLOOR_FRAC):
