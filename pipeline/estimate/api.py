@@ -82,6 +82,27 @@ def _yaw0(telemetry: Telemetry, t_rel: np.ndarray) -> float:
     return float(np.angle(np.mean(np.exp(1j * yaw))))
 
 
+def fill_gaps(t_s: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(N, K) ``x`` with NaN entries linearly interpolated in time per column (a column with
+    no finite value becomes 0); the caller keeps its own mask of what was missing."""
+    out = np.array(x, dtype=float)
+    bad = ~np.isfinite(out)
+    for j in np.flatnonzero(bad.any(axis=0)):  # one pass per damaged column, not per sample
+        good = ~bad[:, j]
+        out[:, j] = np.interp(t_s, t_s[good], out[good, j]) if good.any() else 0.0
+    return out
+
+
+def _imu_up_body(telemetry: Telemetry) -> np.ndarray:
+    """(N, 3) world up in {R} from the logged IMU attitude (NaN where there is none)."""
+    quat = telemetry.imu_quat_xyzw
+    out = np.full((len(quat), 3), np.nan)
+    have = np.isfinite(quat).all(axis=1)
+    if have.any():
+        out[have] = Rotation.from_quat(quat[have]).inv().apply([0.0, 0.0, 1.0])
+    return out
+
+
 def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
                      valid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ratio = torque_ratios(tau_measured, robot.tau_max_nm)
@@ -121,16 +142,20 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         source = springs_source or "given"
     warnings = list(telemetry.metadata.warnings)
     t_rel = t - t[0]
-    q = smooth(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols])
+    q_raw = np.asarray(telemetry.q, dtype=float)[:, cols]
+    resolvable = np.isfinite(q_raw).reshape(n, robot.n_legs, -1).all(axis=2)
+    q = smooth(t_rel, fill_gaps(t_rel, q_raw))
     effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
     identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     centres = leg_kinematics(robot, identity, q, jacobians=False, gravity=False).foot_world_m
     motion = foot_motion(t_rel, centres)
-    off = swing_phases(coarse_clearance(centres, motion), motion)
-    sup = support_plane(centres, off, robot.wheel_radius_m)
     has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
+    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
+    off = swing_phases(coarse, motion) | ~resolvable
+    sup = support_plane(centres, off, robot.wheel_radius_m)
     kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
-    st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs, sup.ok, progress)
+    st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
+                       sup.ok & resolvable.all(axis=1), sup.support, progress)
     valid = st.converged
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)
@@ -160,9 +185,13 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                         "(no tilt cross-check, no yaw-drift estimate)")
     if (~valid).any():
         warnings.append(
-            f"{int((~valid).sum())} of {n} samples are not valid (fewer than three feet "
-            "resolved on a support plane, or no statically stable spring-mass solution): "
-            "forces and torques are NaN there and `valid` is False")
+            f"{int((~valid).sum())} of {n} samples are not valid ({int((~sup.ok).sum())} with "
+            f"fewer than three feet resolved on a support plane, "
+            f"{int((~resolvable.all(axis=1)).sum())} with a foot whose joint angles are "
+            f"unknown, {int(st.tipping.sum())} with "
+            "the centre of mass outside the support polygon: the robot would tip; others "
+            "without a statically stable spring-mass solution): forces and torques are NaN "
+            "there and `valid` is False")
     periods = still_periods(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
                             telemetry.gyro if has_imu else None)
     still = np.zeros(n, dtype=bool)
@@ -179,7 +208,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
     return Estimate(
-        t=t, base_pose=base_pose, q=q, forces=st.forces, forces_pinv=st.forces_pinv,
+        t=t, base_pose=base_pose, base_pose_presag=kp.pose_presag, q=q, forces=st.forces,
+        forces_pinv=st.forces_pinv,
         in_contact=st.in_contact, lift_m=kp.lift_m, tau=st.tau, tau_ratio=st.tau_ratio,
         max_tau_ratio=st.max_ratio, critical_joint=st.critical,
         tau_measured=sensors.tau_measured_nm, tau_ratio_measured=ratio_m,

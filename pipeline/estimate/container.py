@@ -86,6 +86,7 @@ class Estimate:
 
     t : (N,) s, joint-state header stamps (the truth sidecar's clock).
     base_pose : (N, 7) sagged body pose x y z qx qy qz qw of {R} in {W}, m.
+    base_pose_presag : (N, 7) the kinematic pose before sag (planted tire bottoms on z = 0).
     q : (N, J) rad, joint angles used (encoder readings, smoothed over ``SMOOTH_WINDOW_S``).
     forces : (N, L, 3) spring-mass ground reaction on each foot, {W}, N (thesis 2.2.2).
     forces_pinv : (N, L, 3) zero-interaction (pseudo-inverse) forces on the same loaded
@@ -115,6 +116,7 @@ class Estimate:
 
     t: np.ndarray
     base_pose: np.ndarray
+    base_pose_presag: np.ndarray
     q: np.ndarray
     forces: np.ndarray
     forces_pinv: np.ndarray

@@ -42,10 +42,10 @@ NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv",
 FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
 MOVES_COLUMNS = ("index", "kind", "leg", "step", "t_start", "t_end", "peak_tau_ratio",
                  "critical_joint", "peak_tau_ratio_measured")
-ARRAYS = ("t", "base_pose", "q", "forces", "forces_pinv", "in_contact", "lift_m", "tau",
-          "tau_ratio", "max_tau_ratio", "critical_joint", "tau_measured", "tau_ratio_measured",
-          "max_tau_ratio_measured", "effort_bias", "effort_bias_sigma", "valid",
-          "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
+ARRAYS = ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv", "in_contact",
+          "lift_m", "tau", "tau_ratio", "max_tau_ratio", "critical_joint", "tau_measured",
+          "tau_ratio_measured", "max_tau_ratio_measured", "effort_bias", "effort_bias_sigma",
+          "valid", "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
 
 
 def sample_table(est: Estimate, rows: slice | None = None) -> Any:

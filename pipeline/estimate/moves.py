@@ -23,6 +23,7 @@ import numpy as np
 
 from pipeline.estimate.container import EstimatedMove, EstimatedStep
 from pipeline.estimate.motion import FootMotion, runs
+from pipeline.estimate.support import CLEAR_UP_M
 
 AIR_FRACTION = 0.9
 MIN_SHIFT_S = 0.1
@@ -46,9 +47,9 @@ def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray) -> l
                 MoveSpan("swing", leg, int(inner[1, 0]), int(inner[-2, 1])),
                 MoveSpan("plant", leg, int(inner[-1, 0]), int(inner[-1, 1]))]
     a, b = (int(inner[0, 0]), int(inner[-1, 1])) if len(inner) else (lo, hi)
-    seg = h[a:b + 1]
-    high = np.flatnonzero(seg >= AIR_FRACTION * np.nanmax(seg))
-    up, down = a + int(high[0]), a + int(high[-1])
+    seg = np.nan_to_num(h[a:b + 1], nan=0.0)
+    high = np.flatnonzero(seg >= AIR_FRACTION * seg.max())
+    up, down = (a + int(high[0]), a + int(high[-1])) if high.size else (a, b)
     out = [MoveSpan("lift", leg, a, up)]
     if down > up:
         out.append(MoveSpan("swing", leg, up, down))
@@ -62,6 +63,9 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
     spans: list[MoveSpan] = []
     for k in range(off.shape[1]):
         for lo, hi in runs(off[:, k]):
+            h = clearance_m[lo:hi + 1, k]
+            if not (np.isfinite(h).all() and h.max() > CLEAR_UP_M):
+                continue  # not a swing of this foot (e.g. no ground plane found there)
             spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k])
     for a, b in runs(motion.shift):
         if t_s[b] - t_s[a] >= MIN_SHIFT_S:

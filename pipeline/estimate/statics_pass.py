@@ -41,7 +41,7 @@ class StaticsPass:
     """N samples. forces (N, L, 3) spring-mass; forces_pinv (N, L, 3); in_contact (N, L);
     base_pose (N, 7) after sag; contact_presag_m (N, L, 3) tire bottoms before sag;
     tau (N, J); tau_ratio (N, J); max_ratio (N,); critical (N,) int (-1 unsolved);
-    converged (N,) bool."""
+    converged (N,) bool; tipping (N,) bool: the CoM outside the support polygon."""
 
     forces: np.ndarray
     forces_pinv: np.ndarray
@@ -53,12 +53,32 @@ class StaticsPass:
     max_ratio: np.ndarray
     critical: np.ndarray
     converged: np.ndarray
+    tipping: np.ndarray
+
+
+def com_inside_support(contact_xy_m: np.ndarray, com_xy_m: np.ndarray, feet: np.ndarray
+                       ) -> np.ndarray:
+    """(N,) bool: the centre of mass (N, 2) projects inside the convex hull of the ``feet``
+    (N, L) bool contact points (N, L, 2) in {W} (thesis ch. 3's static stability). Outside
+    iff some line through the CoM has every foot on one side, i.e. the largest angular gap
+    between the feet seen from the CoM exceeds pi."""
+    d = contact_xy_m - com_xy_m[:, None, :]
+    ang = np.where(feet, np.arctan2(d[..., 1], d[..., 0]), np.inf)
+    ang = np.sort(ang, axis=1)
+    count = feet.sum(axis=1)
+    first = ang[:, 0]
+    last = np.take_along_axis(ang, np.maximum(count - 1, 0)[:, None], axis=1)[:, 0]
+    gaps = np.diff(np.where(np.isfinite(ang), ang, np.nan), axis=1)
+    widest = np.fmax(np.nanmax(np.where(np.isnan(gaps), -np.inf, gaps), axis=1),
+                     2 * np.pi - (last - first))
+    return np.asarray((count >= MIN_LOADED_FEET) & (widest < np.pi))
 
 
 def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift_m: np.ndarray,
-                  springs: Springs, rows: np.ndarray, progress: ProgressFn | None = None
-                  ) -> StaticsPass:
-    """Spring-mass statics of the ``rows`` samples (module docstring)."""
+                  springs: Springs, rows: np.ndarray, support: np.ndarray,
+                  progress: ProgressFn | None = None) -> StaticsPass:
+    """Spring-mass statics of the ``rows`` samples (module docstring). Rows whose centre of
+    mass lies outside the polygon of the ``support`` (N, L) feet would tip: not solved."""
     n, n_legs, n_j = len(q_rad), robot.n_legs, robot.n_joints
     forces = np.full((n, n_legs, 3), np.nan)
     pinv = np.full((n, n_legs, 3), np.nan)
@@ -67,11 +87,21 @@ def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift
     presag = np.full((n, n_legs, 3), np.nan)
     tau = np.full((n, n_j), np.nan)
     converged = np.zeros(n, dtype=bool)
+    tipping = np.zeros(n, dtype=bool)
     idx_all = np.flatnonzero(rows)
     for start in range(0, idx_all.size, CHUNK_ROWS):
         idx = idx_all[start:start + CHUNK_ROWS]
         kin = leg_kinematics(robot, pose_presag[idx], q_rad[idx], jacobians=False, gravity=False)
         presag[idx] = kin.contact_world_m
+        stable = com_inside_support(kin.contact_world_m[..., :2], kin.com_world_m[:, :2],
+                                    support[idx])
+        tipping[idx] = ~stable
+        idx = idx[stable]
+        if idx.size == 0:
+            if progress is not None:
+                progress(min(start + CHUNK_ROWS, idx_all.size), idx_all.size)
+            continue
+        kin = leg_kinematics(robot, pose_presag[idx], q_rad[idx], jacobians=False, gravity=False)
         sol = solve_compliant(kin.contact_world_m, kin.com_world_m, robot.weight_n, springs,
                               lift_m[idx], on_failure="flag")
         ok = sol.converged
@@ -104,4 +134,4 @@ def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift
     critical = np.where(converged, crit.joint_index, -1)
     return StaticsPass(forces=forces, forces_pinv=pinv, in_contact=contact, base_pose=pose_out,
                        contact_presag_m=presag, tau=tau, tau_ratio=ratio, max_ratio=max_ratio,
-                       critical=critical, converged=converged)
+                       critical=critical, converged=converged, tipping=tipping)

@@ -23,6 +23,7 @@ arriving -- a partly loaded foot's load follows from its clearance to a fraction
 from __future__ import annotations
 
 from dataclasses import dataclass
+from itertools import combinations
 
 import numpy as np
 
@@ -35,6 +36,13 @@ CLEAR_DOWN_M = 0.001
 """...and below which it is back (encoder noise on clearance is ~0.03 mm at 0.01 deg)."""
 COARSE_EXCLUDE_M = 0.010
 """First pass: feet this far above the plane of the others do not define it."""
+LOWEST_TOL_M = 0.002
+"""A foot within this of a candidate ground plane is on it; none may be further below."""
+MAX_TILT_RAD = float(np.radians(30.0))
+"""Candidate ground planes tilted more than this in {R} are not the ground."""
+IMU_GATE_RAD = float(np.radians(3.0))
+"""Candidate ground planes further than this from the IMU's up direction are refused (the
+IMU sees the sagged body: soft tires tilt it by up to ~1.5 deg when a foot lifts)."""
 
 
 @dataclass(frozen=True)
@@ -94,16 +102,64 @@ def leave_one_out_clearance(centres_m: np.ndarray, support: np.ndarray) -> np.nd
     return out
 
 
-def coarse_clearance(centres_m: np.ndarray, motion: FootMotion) -> np.ndarray:
-    """(N, L) clearance of each foot over the plane of the others, with feet far above the
-    first plane, or moving alone, excluded (two passes); robust to one or two feet in the
-    air."""
-    support = ~motion.solo
+def lowest_plane_clearance(centres_m: np.ndarray, usable: np.ndarray,
+                           up_body: np.ndarray | None = None, chunk: int = 32768
+                           ) -> np.ndarray:
+    """(N, L) clearance over the ground plane that carries the most feet with none below it.
+
+    Every plane through three usable wheel centres (tilted less than ``MAX_TILT_RAD``) is a
+    candidate; it must have no usable foot more than ``LOWEST_TOL_M`` below it and, where the
+    IMU's up direction in {R} ``up_body`` (N, 3) is known (finite), lie within
+    ``IMU_GATE_RAD`` of it (the IMU decides between kinematically possible supports: a body
+    tilted on three feet or level on two); the one with the most feet within
+    ``LOWEST_TOL_M`` wins (ties: the smaller spread). NaN rows: no candidate (fewer than three
+    usable feet, or none that the IMU accepts). Independent of how many feet are in the air.
+    """
+    n, n_legs, _ = centres_m.shape
+    out = np.full((n, n_legs), np.nan)
+    cos_max = np.cos(MAX_TILT_RAD)
+    for start in range(0, n, chunk):
+        p = centres_m[start:start + chunk]
+        use = usable[start:start + chunk]
+        m = len(p)
+        up = (np.full((m, 3), np.nan) if up_body is None else up_body[start:start + chunk])
+        gated = np.isfinite(up).all(axis=1)
+        up = np.where(gated[:, None], up, 0.0)
+        best = np.full(m, -np.inf)
+        for i, j, k in combinations(range(n_legs), 3):
+            nrm = np.cross(p[:, j] - p[:, i], p[:, k] - p[:, i])
+            nrm *= np.where(nrm[:, 2:3] < 0, -1.0, 1.0)
+            size = np.linalg.norm(nrm, axis=1)
+            unit = nrm / np.maximum(size, 1e-12)[:, None]
+            h = np.einsum("mlk,mk->ml", p - p[:, i:i + 1], unit)
+            hu = np.where(use, h, np.inf)
+            on = use & (np.abs(h) < LOWEST_TOL_M)
+            spread = np.where(on, np.abs(h), 0.0).sum(axis=1)
+            score = on.sum(axis=1) - spread / (n_legs * LOWEST_TOL_M + 1e-300) * 0.5
+            ok = (use[:, i] & use[:, j] & use[:, k] & (size > 1e-6) & (unit[:, 2] > cos_max)
+                  & (hu.min(axis=1) >= -LOWEST_TOL_M) & (score > best)
+                  & (~gated | ((unit * up).sum(axis=1) > np.cos(IMU_GATE_RAD))))
+            best = np.where(ok, score, best)
+            out[start:start + m][ok] = h[ok]
+    return out
+
+
+def coarse_clearance(centres_m: np.ndarray, motion: FootMotion,
+                     usable: np.ndarray | None = None, up_body: np.ndarray | None = None
+                     ) -> np.ndarray:
+    """(N, L) clearance of each foot over the plane of the other planted feet: the feet on
+    the lowest supporting plane (:func:`lowest_plane_clearance`), minus those moving alone,
+    refined twice by leave-one-out fits; robust to any number of feet in the air. NaN
+    where no ground plane is found (those feet count as off the support)."""
+    use = np.ones(centres_m.shape[:2], dtype=bool) if usable is None else usable
+    h0 = lowest_plane_clearance(centres_m, use, up_body)
+    support = use & (np.nan_to_num(h0, nan=np.inf) < COARSE_EXCLUDE_M) & ~motion.solo
     h = leave_one_out_clearance(centres_m, support)
     for _ in range(2):
-        support = ~(h > COARSE_EXCLUDE_M) & ~motion.solo
+        support = use & ~(h > COARSE_EXCLUDE_M) & ~motion.solo
         h = leave_one_out_clearance(centres_m, support)
-    return h
+    return np.where(np.isfinite(h0).all(axis=1, keepdims=True), np.where(np.isfinite(h), h, h0),
+                    np.nan)
 
 
 def swing_phases(coarse_m: np.ndarray, motion: FootMotion) -> np.ndarray:
@@ -111,14 +167,15 @@ def swing_phases(coarse_m: np.ndarray, motion: FootMotion) -> np.ndarray:
 
     Off from the start of the foot's own motion run containing the up-crossing of the
     clearance hysteresis, to the end of the run containing the down-crossing."""
-    h = np.where(np.isfinite(coarse_m), coarse_m, 0.0)
+    unknown = ~np.isfinite(coarse_m)
+    h = np.where(unknown, 0.0, coarse_m)
     up = hysteresis(h, CLEAR_UP_M, CLEAR_DOWN_M)
     off = up.copy()
     for k in range(h.shape[1]):
         own = motion.solo[:, k]
         own_runs = runs(own)
         for a, b in runs(up[:, k]):
-            if not own[a:b + 1].any():  # a planted foot cannot leave without moving
+            if not motion.moving[a:b + 1, k].any():  # a foot cannot leave without moving
                 off[a:b + 1, k] = False
                 continue
             lo, hi = a, b
@@ -129,7 +186,7 @@ def swing_phases(coarse_m: np.ndarray, motion: FootMotion) -> np.ndarray:
             elif b + 1 < len(own) and own[b + 1]:
                 hi = int(own_runs[(own_runs[:, 0] == b + 1)][0, 1])
             off[lo:hi + 1, k] = True
-    return off
+    return off | unknown
 
 
 def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float) -> Support:
