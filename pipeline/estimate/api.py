@@ -147,7 +147,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     q = smooth(t_rel, fill_gaps(t_rel, q_raw))
     effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
     identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    centres = leg_kinematics(robot, identity, q, jacobians=False, gravity=False).foot_world_m
+    body = leg_kinematics(robot, identity, q, jacobians=False, gravity=False)
+    centres, com_body = body.foot_world_m, body.com_world_m
     motion = foot_motion(t_rel, centres)
     has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
     coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
@@ -155,7 +156,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     sup = support_plane(centres, off, robot.wheel_radius_m)
     kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
-                       sup.ok & resolvable.all(axis=1), sup.support, progress)
+                       sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
+                       progress)
     valid = st.converged
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)

@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from pipeline.errors import StaticsError
 from pipeline.robot.kinematics import leg_kinematics
@@ -74,11 +75,23 @@ def com_inside_support(contact_xy_m: np.ndarray, com_xy_m: np.ndarray, feet: np.
     return np.asarray((count >= MIN_LOADED_FEET) & (widest < np.pi))
 
 
+def to_world(pose: np.ndarray, points_body_m: np.ndarray) -> np.ndarray:
+    """Points (M, K, 3) in {R} -> {W} under base poses (M, 7)."""
+    rot = Rotation.from_quat(pose[:, 3:]).as_matrix()
+    p = points_body_m
+    return (rot[:, None, :, 0] * p[..., 0:1] + rot[:, None, :, 1] * p[..., 1:2]
+            + rot[:, None, :, 2] * p[..., 2:3] + pose[:, None, :3])
+
+
 def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift_m: np.ndarray,
                   springs: Springs, rows: np.ndarray, support: np.ndarray,
+                  centres_body_m: np.ndarray, com_body_m: np.ndarray,
                   progress: ProgressFn | None = None) -> StaticsPass:
     """Spring-mass statics of the ``rows`` samples (module docstring). Rows whose centre of
-    mass lies outside the polygon of the ``support`` (N, L) feet would tip: not solved."""
+    mass lies outside the polygon of the ``support`` (N, L) feet would tip: not solved.
+    ``centres_body_m`` (N, L, 3) wheel centres and ``com_body_m`` (N, 3) centre of mass in
+    {R} (the kinematics at the identity pose) give the pre-sag contacts without a second
+    forward-kinematics pass."""
     n, n_legs, n_j = len(q_rad), robot.n_legs, robot.n_joints
     forces = np.full((n, n_legs, 3), np.nan)
     pinv = np.full((n, n_legs, 3), np.nan)
@@ -91,22 +104,22 @@ def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift
     idx_all = np.flatnonzero(rows)
     for start in range(0, idx_all.size, CHUNK_ROWS):
         idx = idx_all[start:start + CHUNK_ROWS]
-        kin = leg_kinematics(robot, pose_presag[idx], q_rad[idx], jacobians=False, gravity=False)
-        presag[idx] = kin.contact_world_m
-        stable = com_inside_support(kin.contact_world_m[..., :2], kin.com_world_m[:, :2],
-                                    support[idx])
+        contact_w = to_world(pose_presag[idx], centres_body_m[idx])
+        contact_w[..., 2] -= robot.wheel_radius_m
+        com_w = to_world(pose_presag[idx], com_body_m[idx, None, :])[:, 0]
+        presag[idx] = contact_w
+        stable = com_inside_support(contact_w[..., :2], com_w[:, :2], support[idx])
         tipping[idx] = ~stable
-        idx = idx[stable]
+        idx, contact_w, com_w = idx[stable], contact_w[stable], com_w[stable]
         if idx.size == 0:
             if progress is not None:
                 progress(min(start + CHUNK_ROWS, idx_all.size), idx_all.size)
             continue
-        kin = leg_kinematics(robot, pose_presag[idx], q_rad[idx], jacobians=False, gravity=False)
-        sol = solve_compliant(kin.contact_world_m, kin.com_world_m, robot.weight_n, springs,
-                              lift_m[idx], on_failure="flag")
+        sol = solve_compliant(contact_w, com_w, robot.weight_n, springs, lift_m[idx],
+                              on_failure="flag")
         ok = sol.converged
         good = idx[ok]
-        sagged = apply_sag(pose_presag[good], kin.com_world_m[ok], sol.sag_translation_m[ok],
+        sagged = apply_sag(pose_presag[good], com_w[ok], sol.sag_translation_m[ok],
                            sol.sag_rotvec_rad[ok])
         pose_out[good] = sagged
         kin_s = leg_kinematics(robot, sagged, q_rad[good])
@@ -120,8 +133,7 @@ def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift
             sub = np.flatnonzero(enough)
             try:
                 pinv[good[sub]] = zero_interaction_forces(
-                    kin.contact_world_m[ok][sub], kin.com_world_m[ok][sub], robot.weight_n,
-                    sol.in_contact[ok][sub])
+                    contact_w[ok][sub], com_w[ok][sub], robot.weight_n, sol.in_contact[ok][sub])
             except StaticsError:  # a degenerate (collinear) support somewhere in the chunk
                 pass
         converged[good] = True

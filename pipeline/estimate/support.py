@@ -65,21 +65,40 @@ class Support:
     ok: np.ndarray
 
 
+def _plane_from_sums(sums: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """Solve the 3x3 normal equations of z = a x + b y + c from the weighted sums
+    (w, wx, wy, wxx, wxy, wyy, wz, wxz, wyz), each (N,), by the explicit inverse (batched
+    3x3 solves of tiny matrices are an order of magnitude slower)."""
+    s0, sx, sy, sxx, sxy, syy, sz, sxz, syz = sums
+    # A = [[sxx, sxy, sx], [sxy, syy, sy], [sx, sy, s0]], rhs = [sxz, syz, sz]
+    c00 = syy * s0 - sy * sy
+    c01 = sy * sx - sxy * s0
+    c02 = sxy * sy - syy * sx
+    c11 = sxx * s0 - sx * sx
+    c12 = sxy * sx - sxx * sy
+    c22 = sxx * syy - sxy * sxy
+    det = sxx * c00 + sxy * c01 + sx * c02
+    scale = (sxx + syy + s0) ** 3
+    ok = (s0 >= MIN_LOADED_FEET - 0.5) & (np.abs(det) > 1e-10 * np.maximum(scale, 1e-300))
+    inv = 1.0 / np.where(ok, det, 1.0)
+    a = (c00 * sxz + c01 * syz + c02 * sz) * inv
+    b = (c01 * sxz + c11 * syz + c12 * sz) * inv
+    c = (c02 * sxz + c12 * syz + c22 * sz) * inv
+    coef = np.stack([a, b, c], axis=1)
+    return np.where(ok[:, None], coef, 0.0), ok
+
+
+def _plane_terms(centres_m: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Per-foot terms (1, x, y, xx, xy, yy, z, xz, yz), each (N, L)."""
+    x, y, z = centres_m[..., 0], centres_m[..., 1], centres_m[..., 2]
+    return np.ones_like(x), x, y, x * x, x * y, y * y, z, x * z, y * z
+
+
 def fit_plane(centres_m: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weighted least-squares plane z = a x + b y + c through (N, L, 3) points with (N, L)
     weights (0/1). Returns (N, 3) coefficients and (N,) ok (>= 3 points, not collinear)."""
-    x, y, z = centres_m[..., 0], centres_m[..., 1], centres_m[..., 2]
     w = weights.astype(float)
-    one = np.ones_like(x)
-    basis = np.stack([x, y, one], axis=-1)  # (N, L, 3)
-    a_mat = np.einsum("nl,nli,nlj->nij", w, basis, basis)
-    rhs = np.einsum("nl,nli,nl->ni", w, basis, z)
-    det = np.linalg.det(a_mat)
-    scale = np.maximum(np.einsum("nii->n", a_mat), 1e-30) ** 3
-    ok = (w.sum(axis=1) >= MIN_LOADED_FEET) & (np.abs(det) > 1e-10 * scale)
-    a_safe = np.where(ok[:, None, None], a_mat, np.eye(3))
-    coef = np.linalg.solve(a_safe, np.where(ok[:, None], rhs, 0.0)[..., None])[..., 0]
-    return coef, ok
+    return _plane_from_sums(tuple((w * term).sum(axis=1) for term in _plane_terms(centres_m)))
 
 
 def clearance(centres_m: np.ndarray, plane: np.ndarray) -> np.ndarray:
@@ -93,11 +112,13 @@ def leave_one_out_clearance(centres_m: np.ndarray, support: np.ndarray) -> np.nd
     """(N, L): clearance of each foot over the plane of the *other* support feet (NaN where
     those do not define a plane)."""
     n, n_legs, _ = centres_m.shape
+    w = support.astype(float)
+    terms = [w * term for term in _plane_terms(centres_m)]
+    totals = [t.sum(axis=1) for t in terms]
     out = np.full((n, n_legs), np.nan)
     for i in range(n_legs):
-        w = support.copy()
-        w[:, i] = False
-        coef, ok = fit_plane(centres_m, w)
+        coef, ok = _plane_from_sums(tuple(tot - t[:, i] for tot, t in zip(totals, terms,
+                                                                          strict=True)))
         out[:, i] = np.where(ok, clearance(centres_m[:, i:i + 1], coef)[:, 0], np.nan)
     return out
 
@@ -144,6 +165,29 @@ def lowest_plane_clearance(centres_m: np.ndarray, usable: np.ndarray,
     return out
 
 
+def _quick_ground(centres_m: np.ndarray, use: np.ndarray, up_body: np.ndarray | None
+                  ) -> np.ndarray:
+    """The common case in one fit: all usable feet but the highest lie on a plane (within
+    ``LOWEST_TOL_M``, the highest not below it, the plane within the IMU gate). (N, L)
+    clearances over it; NaN rows where that does not hold (the general search decides)."""
+    n = centres_m.shape[0]
+    h_loo = leave_one_out_clearance(centres_m, use)
+    top = np.argmax(np.where(use, np.nan_to_num(h_loo, nan=-np.inf), -np.inf), axis=1)
+    rest = use.copy()
+    rest[np.arange(n), top] = False
+    coef, ok = fit_plane(centres_m, rest)
+    h = clearance(centres_m, coef)
+    on = np.where(rest, np.abs(h) < LOWEST_TOL_M, True).all(axis=1)
+    ok &= on & (h[np.arange(n), top] > -LOWEST_TOL_M) & use.all(axis=1)
+    if up_body is not None:
+        a, b = coef[:, 0], coef[:, 1]
+        normal = np.stack([-a, -b, np.ones(n)], axis=1) / np.sqrt(1 + a * a + b * b)[:, None]
+        gated = np.isfinite(up_body).all(axis=1)
+        cos = (normal * np.where(gated[:, None], up_body, 0.0)).sum(axis=1)
+        ok &= ~gated | (cos > np.cos(IMU_GATE_RAD))
+    return np.where(ok[:, None], h, np.nan)
+
+
 def coarse_clearance(centres_m: np.ndarray, motion: FootMotion,
                      usable: np.ndarray | None = None, up_body: np.ndarray | None = None
                      ) -> np.ndarray:
@@ -152,7 +196,11 @@ def coarse_clearance(centres_m: np.ndarray, motion: FootMotion,
     refined twice by leave-one-out fits; robust to any number of feet in the air. NaN
     where no ground plane is found (those feet count as off the support)."""
     use = np.ones(centres_m.shape[:2], dtype=bool) if usable is None else usable
-    h0 = lowest_plane_clearance(centres_m, use, up_body)
+    h0 = _quick_ground(centres_m, use, up_body)
+    hard = ~np.isfinite(h0).all(axis=1)
+    if hard.any():
+        h0[hard] = lowest_plane_clearance(centres_m[hard], use[hard],
+                                          None if up_body is None else up_body[hard])
     support = use & (np.nan_to_num(h0, nan=np.inf) < COARSE_EXCLUDE_M) & ~motion.solo
     h = leave_one_out_clearance(centres_m, support)
     for _ in range(2):
