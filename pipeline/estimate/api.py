@@ -204,6 +204,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
+    assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
     spans = find_moves(t, motion, off, sup.clearance_m)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,

@@ -17,11 +17,13 @@ Flags, on the bias-corrected residual over all valid samples, per joint:
   modelled torque spans at least ``SCALE_RANGE_FRAC`` of tau_max);
 - ``noisy``: the residual's standard deviation (as a fraction of tau_max) exceeds
   ``NOISE_FACTOR`` times the median over all joints and the floor ``NOISE_FLOOR_FRAC``;
-- ``stuck``: the effort does not change (std < 1e-9 N m) while the model's torque does.
+- ``stuck``: the effort does not change (range < 1e-9 N m) while the model's torque does.
+:class:`SensorStats` accumulates all of this window by window for long logs.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,77 +42,132 @@ MIN_STILL_SAMPLES = 3
 
 @dataclass(frozen=True)
 class SensorCheck:
-    """bias_nm (J,), sigma_nm (J,), tau_measured_nm (N, J) = effort - bias, flagged: list of
-    {joint, reason, detail numbers}, residual_std_nm (J,), gain (J,)."""
+    """bias_nm (J,), sigma_nm (J,), tau_measured_nm (N, J) = effort - bias (None when the
+    check was built from accumulated statistics), flagged: list of {joint, reason, detail
+    numbers}, residual_std_nm (J,), gain (J,)."""
 
     bias_nm: np.ndarray
     sigma_nm: np.ndarray
-    tau_measured_nm: np.ndarray
+    tau_measured_nm: np.ndarray | None
     residual_std_nm: np.ndarray
     gain: np.ndarray
     flagged: list[dict[str, Any]] = field(default_factory=list)
 
 
-def effort_bias(residual_nm: np.ndarray, still: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Bias (J,) and its standard error (J,) from the residuals (N, J) of the still samples
-    (module docstring). NaN where there is no still period."""
-    n_j = residual_nm.shape[1]
-    periods = [(a, b) for a, b in runs(still) if b - a + 1 >= MIN_STILL_SAMPLES]
-    if not periods:
-        return np.full(n_j, np.nan), np.full(n_j, np.nan)
-    means = np.array([np.nanmean(residual_nm[a:b + 1], axis=0) for a, b in periods])
-    counts = np.array([b - a + 1 for a, b in periods], dtype=float)
-    w = counts / counts.sum()
-    bias = w @ means
-    if len(periods) >= 2:
-        scatter = np.sqrt((w[:, None] * (means - bias) ** 2).sum(axis=0) / (len(periods) - 1))
-        # few periods: the scatter itself is uncertain; widen to the 68 % Student-t interval
-        sigma = scatter * float(student_t.ppf(0.8413, len(periods) - 1))
-    else:
-        a, b = periods[0]
-        sigma = np.nanstd(residual_nm[a:b + 1], axis=0) / np.sqrt(b - a + 1)
-    # the white-noise floor of the mean, whichever is larger
-    pooled = np.concatenate([residual_nm[a:b + 1] - m for (a, b), m in zip(periods, means,
-                                                                            strict=True)])
-    floor = np.nanstd(pooled, axis=0) / np.sqrt(counts.sum())
-    return bias, np.maximum(sigma, floor)
+class SensorStats:
+    """Running statistics of effort against the modelled torque, fed window by window
+    (:meth:`add`), so a log longer than memory gets the same bias, sigma and flags as one
+    estimated whole (:meth:`finish`). Sums are taken about a shift (the first batch's
+    means) to keep the variances accurate."""
+
+    def __init__(self, n_joints: int) -> None:
+        self.n_j = n_joints
+        self.means: list[np.ndarray] = []
+        self.counts: list[int] = []
+        self.within_ss = np.zeros(n_joints)
+        self.n = 0
+        self.shift_e: np.ndarray | None = None
+        self.shift_t = np.zeros(n_joints)
+        self.se = np.zeros(n_joints)
+        self.st = np.zeros(n_joints)
+        self.see = np.zeros(n_joints)
+        self.stt = np.zeros(n_joints)
+        self.set = np.zeros(n_joints)
+        self.e_min = np.full(n_joints, np.inf)
+        self.e_max = np.full(n_joints, -np.inf)
+        self.t_min = np.full(n_joints, np.inf)
+        self.t_max = np.full(n_joints, -np.inf)
+
+    def add(self, effort_nm: np.ndarray, tau_nm: np.ndarray, still: np.ndarray,
+            valid: np.ndarray) -> None:
+        """Accumulate (N, J) effort and model torque; ``still`` / ``valid`` (N,) bool."""
+        use = valid & np.isfinite(tau_nm).all(axis=1) & np.isfinite(effort_nm).all(axis=1)
+        resid = effort_nm - tau_nm
+        for a, b in runs(still & use):
+            if b - a + 1 >= MIN_STILL_SAMPLES:
+                seg = resid[a:b + 1]
+                m = seg.mean(axis=0)
+                self.means.append(m)
+                self.counts.append(b - a + 1)
+                self.within_ss += ((seg - m) ** 2).sum(axis=0)
+        if not use.any():
+            return
+        e, t = effort_nm[use], tau_nm[use]
+        if self.shift_e is None:
+            self.shift_e, self.shift_t = e.mean(axis=0), t.mean(axis=0)
+        e, t = e - self.shift_e, t - self.shift_t
+        self.n += len(e)
+        self.se += e.sum(axis=0)
+        self.st += t.sum(axis=0)
+        self.see += (e * e).sum(axis=0)
+        self.stt += (t * t).sum(axis=0)
+        self.set += (e * t).sum(axis=0)
+        self.e_min, self.e_max = np.minimum(self.e_min, e.min(0)), np.maximum(self.e_max, e.max(0))
+        self.t_min, self.t_max = np.minimum(self.t_min, t.min(0)), np.maximum(self.t_max, t.max(0))
+
+    def bias(self) -> tuple[np.ndarray, np.ndarray]:
+        """Bias (J,) and its standard error (J,) (module docstring); NaN without a still
+        period."""
+        if not self.counts:
+            return np.full(self.n_j, np.nan), np.full(self.n_j, np.nan)
+        means = np.array(self.means)
+        counts = np.array(self.counts, dtype=float)
+        w = counts / counts.sum()
+        bias = w @ means
+        floor = np.sqrt(self.within_ss / max(counts.sum() - 1, 1)) / np.sqrt(counts.sum())
+        if len(counts) >= 2:
+            scatter = np.sqrt((w[:, None] * (means - bias) ** 2).sum(axis=0)
+                              / (len(counts) - 1))
+            # few periods: the scatter itself is uncertain; widen to the 68 % t interval
+            sigma = scatter * float(student_t.ppf(0.8413, len(counts) - 1))
+        else:
+            sigma = floor
+        return bias, np.maximum(sigma, floor)
+
+    def finish(self, tau_max_nm: np.ndarray, joint_names: tuple[str, ...]) -> SensorCheck:
+        """Bias, sigma, gains and flags of everything added."""
+        bias, sigma = self.bias()
+        n_j = self.n_j
+        gain = np.full(n_j, np.nan)
+        rstd = np.full(n_j, np.nan)
+        flagged: list[dict[str, Any]] = []
+        if self.n >= 3:
+            n = float(self.n)
+            me, mt = self.se / n, self.st / n
+            var_e = np.maximum(self.see / n - me * me, 0.0)
+            var_t = np.maximum(self.stt / n - mt * mt, 0.0)
+            cov = self.set / n - me * mt
+            gain = np.where(var_t > 0, cov / np.maximum(var_t, 1e-300), np.nan)
+            rstd = np.sqrt(np.maximum(var_e + var_t - 2 * cov, 0.0))
+            fit_var = np.maximum(var_e - cov * cov / np.maximum(var_t, 1e-300), 0.0)
+            gain_se = np.sqrt(fit_var / (n * np.maximum(var_t, 1e-300)))
+            judged = (self.t_max - self.t_min) > SCALE_RANGE_FRAC * tau_max_nm
+            frac = rstd / tau_max_nm
+            median = float(np.median(frac))
+            for j, name in enumerate(joint_names):
+                if self.e_max[j] - self.e_min[j] < 1e-9 and \
+                        self.t_max[j] - self.t_min[j] > 1e-6 * tau_max_nm[j]:
+                    flagged.append({"joint": name, "reason": "stuck",
+                                    "effort_nm": float(self.e_min[j] + self.shift_e[j])
+                                    if self.shift_e is not None else None})
+                elif (judged[j] and abs(gain[j] - 1.0) > GAIN_TOL
+                      and abs(gain[j] - 1.0) > 5 * gain_se[j]):
+                    flagged.append({"joint": name, "reason": "mis-scaled",
+                                    "gain": float(gain[j]), "gain_sigma": float(gain_se[j])})
+                elif frac[j] > max(NOISE_FACTOR * median, NOISE_FLOOR_FRAC):
+                    flagged.append({"joint": name, "reason": "noisy",
+                                    "residual_std_nm": float(rstd[j]),
+                                    "median_residual_frac": median})
+        return SensorCheck(bias_nm=bias, sigma_nm=sigma, tau_measured_nm=None,
+                           residual_std_nm=rstd, gain=gain, flagged=flagged)
 
 
 def check_sensors(effort_nm: np.ndarray, tau_nm: np.ndarray, still: np.ndarray,
                   valid: np.ndarray, tau_max_nm: np.ndarray, joint_names: tuple[str, ...]
                   ) -> SensorCheck:
-    """Bias, corrected torque and flags (module docstring)."""
-    use = valid & np.isfinite(tau_nm).all(axis=1) & np.isfinite(effort_nm).all(axis=1)
-    residual = np.where(use[:, None], effort_nm - tau_nm, np.nan)
-    bias, sigma = effort_bias(residual, still & use)
-    measured = effort_nm - np.where(np.isfinite(bias), bias, 0.0)
-    n_j = len(joint_names)
-    gain = np.full(n_j, np.nan)
-    rstd = np.full(n_j, np.nan)
-    flagged: list[dict[str, Any]] = []
-    if use.sum() >= 3:
-        m, tau = measured[use], tau_nm[use]
-        tc = tau - tau.mean(axis=0)
-        tt = (tc * tc).sum(axis=0)
-        gain = np.where(tt > 0, (m * tc).sum(axis=0) / np.maximum(tt, 1e-300), np.nan)
-        res = m - tau
-        rstd = res.std(axis=0)
-        fit_res = m - m.mean(axis=0) - gain * tc
-        gain_se = fit_res.std(axis=0) / np.sqrt(np.maximum(tt, 1e-300))
-        judged = np.ptp(tau, axis=0) > SCALE_RANGE_FRAC * tau_max_nm
-        frac = rstd / tau_max_nm
-        median = float(np.median(frac))
-        for j, name in enumerate(joint_names):
-            if m[:, j].std() < 1e-9 and tau[:, j].std() > 1e-6 * tau_max_nm[j]:
-                flagged.append({"joint": name, "reason": "stuck",
-                                "effort_nm": float(m[0, j])})
-            elif (judged[j] and abs(gain[j] - 1.0) > GAIN_TOL
-                  and abs(gain[j] - 1.0) > 5 * gain_se[j]):
-                flagged.append({"joint": name, "reason": "mis-scaled", "gain": float(gain[j]),
-                                "gain_sigma": float(gain_se[j])})
-            elif frac[j] > max(NOISE_FACTOR * median, NOISE_FLOOR_FRAC):
-                flagged.append({"joint": name, "reason": "noisy",
-                                "residual_std_nm": float(rstd[j]),
-                                "median_residual_frac": median})
-    return SensorCheck(bias_nm=bias, sigma_nm=sigma, tau_measured_nm=measured,
-                       residual_std_nm=rstd, gain=gain, flagged=flagged)
+    """Bias, corrected torque and flags of whole arrays (module docstring)."""
+    stats = SensorStats(len(joint_names))
+    stats.add(effort_nm, tau_nm, still, valid)
+    check = stats.finish(tau_max_nm, joint_names)
+    measured = effort_nm - np.where(np.isfinite(check.bias_nm), check.bias_nm, 0.0)
+    return dataclasses.replace(check, tau_measured_nm=measured)
