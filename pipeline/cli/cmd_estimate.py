@@ -3,8 +3,9 @@
 In: command-line arguments (the log, the springs file, the payload, the topic mapping).
 Out: ``DIR/estimate.npz``, ``estimate.parquet``, ``moves.csv``, ``estimate.json``
 (:mod:`pipeline.estimate.files`), a summary on stdout and a progress bar on stderr.
-The work is :func:`pipeline.ingest.ingest` + :func:`pipeline.estimate.estimate`; this module
-only parses, calls and prints.
+The work is :func:`pipeline.estimate.windowed.estimate_log` (streaming ingest, then
+:func:`pipeline.estimate.estimate` window by window in bounded memory); this module only
+parses, calls and prints.
 """
 
 from __future__ import annotations
@@ -44,6 +45,9 @@ def register(subparsers: Any) -> None:
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier swaylab estimate output in DIR")
+    parser.add_argument("--window-s", type=float, default=600.0, metavar="S",
+                        help="estimate the log in windows of S seconds (default 600; memory "
+                             "grows with it; each window sees 30 s of context either side)")
     add_mapping_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -70,41 +74,50 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pipeline.cli.progress import Progress
-    from pipeline.estimate import estimate, write_estimate
+    from pipeline.estimate.windowed import discard_work, estimate_log
     from pipeline.fileio.outputs import OutputDir
     from pipeline.fileio.springs_file import read_springs_file
-    from pipeline.ingest import ingest
     from pipeline.robot.model import default_robot
 
-    OutputDir(args.output, command="estimate", overwrite=args.overwrite,
-              inputs=[args.log]).check()  # refuse a bad target before any work
+    if not args.window_s > 2 * 30.0:
+        raise UsageError(f"--window-s {args.window_s:g}: must exceed 60 s (two margins)")
+    out = OutputDir(args.output, command="estimate", overwrite=args.overwrite,
+                    inputs=[args.log], settings={"springs": str(args.springs),
+                                                 "payload_kg": args.payload})
+    out.check()  # refuse a bad target before any work
     robot = default_robot()
     springs = None
     if args.springs is not None:
         springs = read_springs_file(args.springs, robot.n_legs).springs
-    with Progress(0, f"ingest {args.log.name}") as bar:
-        tel = ingest(args.log, mapping, joint_names=robot.joint_names,
-                     progress=lambda done, total: bar.set(done, total))
-    with Progress(len(tel), "estimate", unit="samples") as bar:
-        est = estimate(tel, robot, springs=springs, payload_kg=args.payload,
-                       payload_xyz_m=None if xyz is None else np.array(xyz),
-                       progress=lambda done, total: bar.set(done, total),
-                       springs_source=None if args.springs is None else str(args.springs))
-    written = write_estimate(est, args.output, overwrite=args.overwrite, inputs=[args.log])
-    n = len(est)
-    print(f"{tel.metadata.source}: {n} samples, {est.t[-1] - est.t[0]:.2f} s; "
-          f"{int(est.valid.sum())} valid; springs: {est.springs_source}; payload "
-          f"{est.payload_kg:g} kg; attitude: {est.attitude_source}")
-    lifts = sum(1 for m in est.moves if m.kind == "lift")
-    print(f"moves: {len(est.moves)} ({lifts} steps); peak torque ratio "
-          f"{100 * float(np.nanmax(est.max_tau_ratio)) if est.valid.any() else float('nan'):.1f}"
-          f" % modelled, "
-          f"{100 * float(np.nanmax(est.max_tau_ratio_measured)) if est.valid.any() else 0:.1f}"
-          " % measured")
-    for flag in est.flagged_sensors:
-        print(f"  flagged sensor: {flag['joint']} ({flag['reason']})")
-    for line in est.warnings:
-        print(f"  warning: {line}")
-    for path in written:
-        print(f"wrote {path}")
+    with out, Progress(0, f"ingest {args.log.name}") as ing, \
+            Progress(0, "estimate", unit="samples") as bar:
+        est = estimate_log(args.log, out.path, robot, mapping=mapping, springs=springs,
+                           springs_source=None if args.springs is None else str(args.springs),
+                           payload_kg=args.payload,
+                           payload_xyz_m=None if xyz is None else np.array(xyz),
+                           window_s=args.window_s,
+                           progress=lambda done, total: bar.set(done, total),
+                           ingest_progress=lambda done, total: ing.set(done, total))
+        lines = _summary(est, np)
+        discard_work(out.path)
+    print("\n".join(lines))
+    for name in ("estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"):
+        print(f"wrote {args.output / name}")
     return 0
+
+
+def _summary(est: Any, np: Any) -> list[str]:
+    """The stdout lines about ``est``."""
+    n = len(est)
+    valid = np.asarray(est.valid)
+    peak = float(np.nanmax(est.max_tau_ratio)) if valid.any() else float("nan")
+    peak_m = float(np.nanmax(est.max_tau_ratio_measured)) if valid.any() else float("nan")
+    lifts = sum(1 for m in est.moves if m.kind == "lift")
+    lines = [f"{est.ingest.get('source')}: {n} samples, {est.t[-1] - est.t[0]:.2f} s; "
+             f"{int(valid.sum())} valid; springs: {est.springs_source}; payload "
+             f"{est.payload_kg:g} kg; attitude: {est.attitude_source}",
+             f"moves: {len(est.moves)} ({lifts} steps); peak torque ratio {100 * peak:.1f} % "
+             f"modelled, {100 * peak_m:.1f} % measured"]
+    lines += [f"  flagged sensor: {f['joint']} ({f['reason']})" for f in est.flagged_sensors]
+    lines += [f"  warning: {w}" for w in est.warnings]
+    return lines

@@ -114,12 +114,14 @@ def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
 
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
-             progress: ProgressFn | None = None, springs_source: str | None = None
-             ) -> Estimate:
+             progress: ProgressFn | None = None, springs_source: str | None = None,
+             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
     names where ``springs`` came from (default: "given" or DESIGN.md's default).
+    ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
+    (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -154,7 +156,11 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
     off = swing_phases(coarse, motion) | ~resolvable
     sup = support_plane(centres, off, robot.wheel_radius_m)
-    kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+    if start_xy_yaw is None:
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+    else:
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
+                            np.array(start_xy_yaw[:2], dtype=float))
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
                        sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
                        progress)

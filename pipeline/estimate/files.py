@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import csv
 import json
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -40,6 +40,10 @@ from pipeline.fileio.outputs import OutputDir
 
 NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
 FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
+PER_SAMPLE = ("t", "valid", "still", "base_pose", "critical_joint", "max_tau_ratio",
+              "max_tau_ratio_measured", "tilt_disagreement_rad", "forces", "in_contact",
+              "lift_m", "q", "tau", "tau_ratio", "tau_measured", "tau_ratio_measured")
+"""The Estimate arrays that make up ``estimate.parquet``."""
 MOVES_COLUMNS = ("index", "kind", "leg", "step", "t_start", "t_end", "peak_tau_ratio",
                  "critical_joint", "peak_tau_ratio_measured")
 ARRAYS = ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv", "in_contact",
@@ -48,32 +52,41 @@ ARRAYS = ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv", "i
           "valid", "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
 
 
+def sample_columns(arrays: Mapping[str, np.ndarray], names: tuple[str, ...]
+                   ) -> dict[str, np.ndarray]:
+    """Column name -> (n,) array of ``estimate.parquet`` from per-sample arrays named as the
+    Estimate's fields (rows already selected)."""
+    cols: dict[str, np.ndarray] = {"t": np.asarray(arrays["t"]),
+                                   "valid": np.asarray(arrays["valid"]),
+                                   "still": np.asarray(arrays["still"])}
+    pose = np.asarray(arrays["base_pose"])
+    for k, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw")):
+        cols[name] = pose[:, k]
+    crit = np.asarray(arrays["critical_joint"])
+    cols["max_tau_ratio"] = np.asarray(arrays["max_tau_ratio"])
+    cols["critical_joint"] = np.array([names[i] if i >= 0 else "" for i in crit], dtype=object)
+    cols["max_tau_ratio_measured"] = np.asarray(arrays["max_tau_ratio_measured"])
+    cols["tilt_disagreement_rad"] = np.asarray(arrays["tilt_disagreement_rad"])
+    forces, contact, lift = (np.asarray(arrays[k]) for k in ("forces", "in_contact", "lift_m"))
+    for leg in range(forces.shape[1]):
+        for k, ax in enumerate("xyz"):
+            cols[f"f{leg + 1}_{ax}"] = forces[:, leg, k]
+        cols[f"in_contact_{leg + 1}"] = contact[:, leg]
+        cols[f"lift_{leg + 1}"] = lift[:, leg]
+    for prefix in ("q", "tau", "tau_ratio", "tau_measured", "tau_ratio_measured"):
+        arr = np.asarray(arrays[prefix])
+        for j, name in enumerate(names):
+            cols[f"{prefix}__{name}"] = arr[:, j]
+    return cols
+
+
 def sample_table(est: Estimate, rows: slice | None = None) -> Any:
     """The per-sample pandas DataFrame of ``estimate.parquet`` (``rows`` of it)."""
     import pandas as pd
 
     sl = rows if rows is not None else slice(None)
-    cols: dict[str, np.ndarray] = {"t": est.t[sl], "valid": est.valid[sl],
-                                   "still": est.still[sl]}
-    for k, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw")):
-        cols[name] = est.base_pose[sl, k]
-    names = est.joint_names
-    crit = est.critical_joint[sl]
-    cols["max_tau_ratio"] = est.max_tau_ratio[sl]
-    cols["critical_joint"] = np.array([names[i] if i >= 0 else "" for i in crit], dtype=object)
-    cols["max_tau_ratio_measured"] = est.max_tau_ratio_measured[sl]
-    cols["tilt_disagreement_rad"] = est.tilt_disagreement_rad[sl]
-    for leg in range(est.forces.shape[1]):
-        for k, ax in enumerate("xyz"):
-            cols[f"f{leg + 1}_{ax}"] = est.forces[sl, leg, k]
-        cols[f"in_contact_{leg + 1}"] = est.in_contact[sl, leg]
-        cols[f"lift_{leg + 1}"] = est.lift_m[sl, leg]
-    for prefix, arr in (("q", est.q), ("tau", est.tau), ("tau_ratio", est.tau_ratio),
-                        ("tau_measured", est.tau_measured),
-                        ("tau_ratio_measured", est.tau_ratio_measured)):
-        for j, name in enumerate(names):
-            cols[f"{prefix}__{name}"] = arr[sl, j]
-    return pd.DataFrame(cols)
+    arrays = {k: getattr(est, k)[sl] for k in PER_SAMPLE}
+    return pd.DataFrame(sample_columns(arrays, est.joint_names))
 
 
 def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
@@ -86,16 +99,21 @@ def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
     with (d / NPZ).open("wb") as fh:
         np.savez(fh, **arrays)  # type: ignore[arg-type]
     sample_table(est).to_parquet(d / PARQUET, index=False)
-    with (d / MOVES_CSV).open("w", newline="", encoding="utf-8") as fh:
+    write_summary_files(est, d)
+    return [d / name for name in FILES]
+
+
+def write_summary_files(est: Estimate, directory: Path) -> None:
+    """``moves.csv`` and ``estimate.json`` of ``est`` into ``directory``."""
+    with (directory / MOVES_CSV).open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(MOVES_COLUMNS)
         for m in est.moves:
             w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
                         repr(m.peak_tau_ratio), m.critical_joint,
                         repr(m.peak_tau_ratio_measured)])
-    (d / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
-                          encoding="utf-8")
-    return [d / name for name in FILES]
+    (directory / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
+                                  encoding="utf-8")
 
 
 def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False,

@@ -44,12 +44,12 @@ def level_rotation(normal_body: np.ndarray) -> Rotation:
 
 
 def kinematic_pose(centres_body_m: np.ndarray, support: Support, wheel_radius_m: float,
-                   yaw0_rad: float) -> KinematicPose:
-    """Pre-sag poses and lift heights (module docstring)."""
+                   yaw0_rad: float, xy0_m: np.ndarray | None = None) -> KinematicPose:
+    """Pre-sag poses and lift heights (module docstring); ``xy0_m`` (2,) the first x, y."""
     n, _n_legs, _ = centres_body_m.shape
     tilt = level_rotation(support.normal_body)
     level = _rotate_each(tilt, centres_body_m)
-    odo = leg_odometry(level[..., :2], support.support, support.ok, yaw0_rad)
+    odo = leg_odometry(level[..., :2], support.support, support.ok, yaw0_rad, xy0_m)
     yaw_rot = Rotation.from_rotvec(np.outer(odo.yaw_rad, [0.0, 0.0, 1.0]))
     pose = np.empty((n, 7))
     pose[:, :2] = odo.xy_m

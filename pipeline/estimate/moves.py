@@ -17,7 +17,8 @@ before it (thesis ch. 3's step: ``↔ ↑k → ↓k``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -74,7 +75,7 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
     return spans
 
 
-def step_numbers(spans: list[MoveSpan]) -> list[int]:
+def step_numbers(spans: Sequence[MoveSpan | EstimatedMove]) -> list[int]:
     """Step of every span: a lift opens a step; a shift belongs to the step whose lift comes
     next (a trailing shift to the last step); swing and plant to the open step."""
     lifts = 0
@@ -137,3 +138,36 @@ def summarise(spans: list[MoveSpan], t_s: np.ndarray, names: tuple[str, ...],
                                    else np.full(3, np.nan)),
             base_pose_at_lift=base_pose[lift.start].copy()))
     return tuple(moves), tuple(steps)
+
+
+def with_measured_peaks(moves: tuple[EstimatedMove, ...], steps: tuple[EstimatedStep, ...],
+                        t_s: np.ndarray, max_ratio_measured: np.ndarray,
+                        critical_measured: np.ndarray, names: tuple[str, ...]
+                        ) -> tuple[tuple[EstimatedMove, ...], tuple[EstimatedStep, ...]]:
+    """Moves and steps with their measured peaks taken from the (N,) per-sample measured
+    ratios (used once the whole log's sensor bias is known)."""
+    def span(a: float, b: float) -> tuple[int, int]:
+        return int(np.searchsorted(t_s, a, "left")), int(np.searchsorted(t_s, b, "right")) - 1
+
+    out_m = []
+    for m in moves:
+        pm, cm = _peak(max_ratio_measured, critical_measured, *span(m.t_start, m.t_end), names)
+        out_m.append(replace(m, peak_tau_ratio_measured=pm, critical_joint_measured=cm))
+    out_s = []
+    for s in steps:
+        pm, cm = _peak(max_ratio_measured, critical_measured, *span(s.t_start, s.t_end), names)
+        out_s.append(replace(s, peak_tau_ratio_measured=pm, critical_joint_measured=cm))
+    return tuple(out_m), tuple(out_s)
+
+
+def renumbered(moves: Sequence[EstimatedMove], steps: Sequence[EstimatedStep]
+               ) -> tuple[tuple[EstimatedMove, ...], tuple[EstimatedStep, ...]]:
+    """Moves gathered from several windows, re-indexed in time order with their steps
+    renumbered 1.. (as :func:`step_numbers` numbers one whole log)."""
+    ordered = sorted(moves, key=lambda m: (m.t_start, m.t_end))
+    numbers = step_numbers(ordered)
+    out_m = tuple(replace(m, index=i, step=k) for i, (m, k) in enumerate(zip(ordered, numbers,
+                                                                             strict=True)))
+    out_s = tuple(replace(s, step=i + 1) for i, s in enumerate(sorted(steps,
+                                                                      key=lambda s: s.t_start)))
+    return out_m, out_s

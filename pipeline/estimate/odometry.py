@@ -57,9 +57,10 @@ def _apply(yaw: float, t: np.ndarray, u: np.ndarray) -> np.ndarray:
     return np.stack([c * u[..., 0] - s * u[..., 1], s * u[..., 0] + c * u[..., 1]], -1) + t
 
 
-def leg_odometry(u_m: np.ndarray, support: np.ndarray, ok: np.ndarray, yaw0_rad: float
-                 ) -> Odometry:
-    """Yaw and x, y of every sample (module docstring); rows not ``ok`` hold the last pose."""
+def leg_odometry(u_m: np.ndarray, support: np.ndarray, ok: np.ndarray, yaw0_rad: float,
+                 xy0_m: np.ndarray | None = None) -> Odometry:
+    """Yaw and x, y of every sample (module docstring); rows not ``ok`` hold the last pose.
+    ``xy0_m`` (2,): the body's x, y at the first sample (default 0, 0)."""
     n, n_legs, _ = u_m.shape
     yaw = np.full(n, np.nan)
     xy = np.full((n, 2), np.nan)
@@ -78,7 +79,8 @@ def leg_odometry(u_m: np.ndarray, support: np.ndarray, ok: np.ndarray, yaw0_rad:
         if anchored.sum() < 2:  # first support (or lost track): restart at the last pose
             prev = np.flatnonzero(np.isfinite(yaw[:a]))
             y0 = float(yaw[prev[-1]]) if prev.size else yaw0_rad
-            t0 = xy[prev[-1]] if prev.size else np.zeros(2)
+            t0 = xy[prev[-1]] if prev.size else (np.zeros(2) if xy0_m is None
+                                                  else np.asarray(xy0_m, dtype=float))
             anchors[feet] = _apply(y0, t0, u_m[a, feet])
             for leg in np.flatnonzero(feet):
                 footfalls.append((int(a), int(leg), anchors[leg].copy()))

@@ -1,0 +1,48 @@
+"""The windowed runner (what ``swaylab estimate`` uses) against one in-memory estimate."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.estimate import read_estimate
+from pipeline.estimate.windowed import discard_work, estimate_log
+from tests.estimate.conftest import SAMPLES, Case
+
+
+@pytest.fixture(scope="module")
+def windowed(sample_reference: Case, tmp_path_factory: pytest.TempPathFactory) -> Path:
+    out = tmp_path_factory.mktemp("win")
+    estimate_log(SAMPLES / "walk_reference.mcap", out, sample_reference.robot,
+                 springs=sample_reference.springs, window_s=20.0)  # three windows
+    discard_work(out)
+    return out
+
+
+def test_windows_agree_with_one_estimate(windowed: Path, sample_reference: Case) -> None:
+    whole, win = sample_reference.est, read_estimate(windowed)
+    assert len(win) == len(whole)
+    np.testing.assert_array_equal(win.t, whole.t)
+    w6 = sample_reference.robot.weight_n / 6
+    assert np.abs(win.forces - whole.forces).max() < 0.002 * w6
+    assert np.abs(win.tau_ratio - whole.tau_ratio).max() < 0.002
+    np.testing.assert_array_equal(win.in_contact, whole.in_contact)
+    assert np.abs(win.base_pose[:, :3] - whole.base_pose[:, :3]).max() < 1e-3
+    assert [(m.kind, m.leg, m.step) for m in win.moves] == [
+        (m.kind, m.leg, m.step) for m in whole.moves]
+    assert [(s.step, s.leg) for s in win.steps] == [(s.step, s.leg) for s in whole.steps]
+    z = (win.effort_bias - sample_reference.bias) / win.effort_bias_sigma
+    assert np.abs(z).max() <= 3.0
+    np.testing.assert_allclose(win.tau_measured, sample_reference.tel.effort - win.effort_bias,
+                               atol=1e-9)
+
+
+def test_windowed_accuracy_against_truth(windowed: Path, sample_reference: Case) -> None:
+    win = read_estimate(windowed)
+    err = win.forces - sample_reference.truth["forces"]
+    rms = np.sqrt(np.mean((err ** 2).sum(axis=-1)))
+    assert rms <= 0.01 * sample_reference.robot.weight_n / 6
+    assert np.abs(win.tau_ratio - sample_reference.truth["tau_ratio"]).max() <= 0.02
+    assert not (windowed / ".work").exists()
