@@ -29,6 +29,7 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -51,7 +52,7 @@ def make_walk_log(minutes: float) -> Path:
         return path
     t0 = time.perf_counter()
     robot = default_robot()
-    steps = max(1, int(round(minutes * 60.0 / STEP_S)))
+    steps = max(1, round(minutes * 60.0 / STEP_S))
     plan = plan_reference_gait(robot, distance_m=max(1.0, 0.159 * steps * 1.05))
     plan = first_steps(plan, min(steps, max(m.step for m in plan.moves)))
     springs = true_springs(robot.n_legs, np.random.default_rng(1))
@@ -64,12 +65,14 @@ def make_walk_log(minutes: float) -> Path:
     return path
 
 
-def per_sample_loop(robot, tel, springs, rows: np.ndarray) -> tuple[np.ndarray, float]:
+def per_sample_loop(robot: Any, tel: Any, springs: Any, rows: np.ndarray
+                    ) -> tuple[np.ndarray, float]:
     """The straightforward per-sample estimate (module docstring, 2.); (tau (k, J), s)."""
     import pinocchio as pin
     from scipy.optimize import least_squares
     from scipy.spatial.transform import Rotation
 
+    from pipeline.statics.compliant import foot_forces
     from pipeline.statics.compliant_lm import spring_residual
 
     model = robot.model
@@ -101,9 +104,6 @@ def per_sample_loop(robot, tel, springs, rows: np.ndarray) -> tuple[np.ndarray, 
         sol = least_squares(spring_residual, u0, method="lm",
                             args=(rho0, np.zeros(robot.n_legs), springs, robot.weight_n))
         rot = Rotation.from_rotvec(sol.x[3:])
-        forces = -np.array(sol.fun[:0]) if False else None
-        from pipeline.statics.compliant import foot_forces
-
         forces = foot_forces(sol.x[:3] + rot.apply(rho0) - rho0, np.zeros(robot.n_legs),
                              springs)[0]
         qq[:3] = com + sol.x[:3] + rot.apply(qq[:3] - com)
