@@ -29,8 +29,9 @@ import numpy as np
 from filterpy.kalman import KalmanFilter
 from scipy.spatial.transform import Rotation
 
-BLOCK_S = 0.2
-"""Filter step: the IMU is averaged over blocks of this length, s."""
+BLOCK_S = 0.4
+"""Filter step: the IMU is averaged over blocks of this length, s (the gyro is integrated at
+the sample rate outside the filter, so the blocks only set how fast the bias can wander)."""
 KIN_YAW_SIGMA_RAD = 1e-3
 """Noise assumed on the odometry's yaw (mm-level footfalls over a 3 m support)."""
 BIAS_WALK_RAD_S = 1e-6
