@@ -92,3 +92,18 @@ def test_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
         main(["estimate", "--help"])
     out = capsys.readouterr().out
     assert "examples:" in out and "--springs" in out and "--payload-xyz" in out
+
+
+def test_log_of_another_robot_names_missing_joints(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    from pipeline.logio import write_log
+    from pipeline.logio.synthetic import synthetic_streams
+    from pipeline.robot.names import default_joint_names
+
+    names = tuple(n.replace("leg6_", "arm1_") for n in default_joint_names())
+    log = write_log(synthetic_streams(duration_s=2.0, joint_names=names, ranges=False),
+                    tmp_path / "other.mcap", "mcap")
+    rc, _, err = _run(capsys, str(log), "-o", str(tmp_path / "est"))
+    assert rc == 1 and len(err) == 1
+    assert "leg6_hip_yaw" in err[0]
+    assert not (tmp_path / "est").exists()
