@@ -14,14 +14,18 @@ stdout:
    of samples, scaled to all of them; its agreement with (1) on that subset;
 3. ``swaylab estimate LOG -o DIR`` in its own process: seconds and peak RSS (target 1 GB).
 
-Run: ``python benchmarks/bench_estimate.py [--minutes 60] [--subset 300] [--quick]``
-(``--quick``: a 5-minute log and a 60-sample subset).
+Run: ``python benchmarks/bench_estimate.py [--minutes 60] [--subset 300] [--quick] [--tiled]``
+(``--quick``: a 5-minute log and a 60-sample subset; ``--tiled``: the hour built from
+alternately forward and time-reversed copies of the 5-minute walk, continuous at the seams,
+when simulating the whole hour is too slow; wall and CPU seconds are both printed, as the
+wall time depends on the machine's load).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import resource
 import shutil
 import subprocess
@@ -63,6 +67,75 @@ def make_walk_log(minutes: float) -> Path:
           f"{path.stat().st_size / 1e6:.1f} MB) in {time.perf_counter() - t0:.1f} s",
           file=sys.stderr)
     return path
+
+
+def _mirror_tiles(stamps: np.ndarray, n_tiles: int) -> tuple[np.ndarray, np.ndarray]:
+    """Row order and new stamps (ns) of ``n_tiles`` alternately forward and time-reversed
+    copies of a stream: positions stay continuous at every seam (the walk is replayed
+    backwards, itself a quasi-static walk)."""
+    rel = stamps - stamps[0]
+    span = int(rel[-1]) + int(np.median(np.diff(rel)))
+    order, out = [], []
+    for k in range(n_tiles):
+        idx = np.arange(len(rel)) if k % 2 == 0 else np.arange(len(rel))[::-1]
+        off = rel[idx] if k % 2 == 0 else rel[-1] - rel[idx]
+        order.append(idx)
+        out.append(stamps[0] + k * span + off)
+    return np.concatenate(order), np.concatenate(out)
+
+
+def make_tiled_log(minutes: float, tile_minutes: float = 5.0) -> Path:
+    """A ``minutes`` log from mirror-tiled copies of the cached ``tile_minutes`` simulated
+    walk (quicker than simulating the whole hour on a loaded machine; no truth sidecar)."""
+    from dataclasses import replace as dc_replace
+
+    from pipeline.logio import write_log
+    from pipeline.logio.streams import ImuStream, JointStateStream
+
+    path = CACHE / f"walk_{minutes:g}min_100hz_tiled.mcap"
+    if path.exists():
+        return path
+    tile = make_walk_log(tile_minutes)
+    t0 = time.perf_counter()
+    streams = _streams_of(tile)
+    n = int(np.ceil(minutes / tile_minutes))
+    js = streams.joint_states
+    idx, stamps = _mirror_tiles(js.header_stamp_ns, n)
+    sign = np.concatenate([np.full(len(js.header_stamp_ns), 1.0 if k % 2 == 0 else -1.0)
+                           for k in range(n)])[:, None]
+    lag = js.log_time_ns - js.header_stamp_ns
+    joints = JointStateStream(stamps, stamps + np.resize(lag, len(stamps)), js.names,
+                              js.position[idx], js.velocity[idx] * sign, js.effort[idx])
+    imu = streams.imu
+    assert imu is not None
+    iidx, istamps = _mirror_tiles(imu.header_stamp_ns, n)
+    isign = np.concatenate([np.full(len(imu.header_stamp_ns), 1.0 if k % 2 == 0 else -1.0)
+                            for k in range(n)])[:, None]
+    ilag = imu.log_time_ns - imu.header_stamp_ns
+    imu_t = ImuStream(istamps, istamps + np.resize(ilag, len(istamps)),
+                      imu.orientation_xyzw[iidx], imu.angular_velocity[iidx] * isign,
+                      imu.linear_acceleration[iidx])
+    write_log(dc_replace(streams, joint_states=joints, imu=imu_t, ranges=()), path, "mcap")
+    print(f"wrote {path} ({len(stamps)} samples, {path.stat().st_size / 1e6:.1f} MB) in "
+          f"{time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    return path
+
+
+def _streams_of(log: Path) -> Any:
+    """The sensor streams of a cached simulated tile (re-simulated: same seed, same plan)."""
+    from pipeline.gait import plan_reference_gait
+    from pipeline.robot.model import default_robot
+    from pipeline.simulate import SimulationConfig, first_steps, read_truth, true_springs
+    from pipeline.simulate import simulate as run_simulation
+
+    _, meta = read_truth(log)
+    robot = default_robot()
+    steps = max(m["step"] for m in meta["moves"])
+    plan = first_steps(plan_reference_gait(robot, distance_m=max(1.0, 0.159 * steps * 1.05)),
+                       steps)
+    springs = true_springs(robot.n_legs, np.random.default_rng(1))
+    return run_simulation(robot, plan, springs,
+                          SimulationConfig(seed=1, joint_rate_hz=100.0, imu_rate_hz=100.0)).streams
 
 
 def per_sample_loop(robot: Any, tel: Any, springs: Any, rows: np.ndarray
@@ -138,6 +211,8 @@ def main() -> None:
     ap.add_argument("--subset", type=int, default=300)
     ap.add_argument("--quick", action="store_true", help="5-minute log, 60-sample subset")
     ap.add_argument("--no-cli", action="store_true", help="skip the swaylab estimate run")
+    ap.add_argument("--tiled", action="store_true",
+                    help="build the log from mirror-tiled 5-minute simulated walks (no truth)")
     args = ap.parse_args()
     if args.quick:
         args.minutes, args.subset = 5.0, 60
@@ -147,40 +222,43 @@ def main() -> None:
     from pipeline.simulate import read_truth
     from pipeline.simulate.springs_truth import springs_from_dict
 
-    log = make_walk_log(args.minutes)
-    truth, meta = read_truth(log)
+    log = make_tiled_log(args.minutes) if args.tiled else make_walk_log(args.minutes)
     robot = default_robot()
+    truth, meta = read_truth(make_walk_log(5.0) if args.tiled else log)
     springs = springs_from_dict(meta["springs"], robot.n_legs)
     t0 = time.perf_counter()
     tel = ingest(log)
     t_ingest = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     est = estimate(tel, robot, springs=springs)
-    t_est = time.perf_counter() - t0
+    t_est, c_est = time.perf_counter() - t0, time.process_time() - c0
     n = len(est)
     rows = np.linspace(0, n - 1, min(args.subset, n)).astype(int)
     tau_loop, t_loop = per_sample_loop(robot, tel, springs, rows)
     t_loop_all = t_loop * n / len(rows)
     still = ~np.isnan(est.tau[rows]).any(axis=1)
     dis = np.abs(tau_loop[still] - est.tau[rows][still]) / robot.tau_max_nm
-    err = np.abs(est.tau_ratio - truth.tau_ratio).max()
+    err = (np.abs(est.tau_ratio - truth.tau_ratio).max() if len(truth.t) == n
+           else float("nan"))
     print(f"log: {log.name}, {n} samples ({n / 100 / 60:.1f} min at 100 Hz); ingest "
           f"{t_ingest:.1f} s (not counted)")
     print(f"{'method':58s} {'seconds':>9s} {'samples/s':>11s} {'ratio':>8s}")
     print(f"{'pipeline.estimate.estimate (batched)':58s} {t_est:9.2f} {n / t_est:11.0f} "
-          f"{1.0:8.1f}")
+          f"{1.0:8.1f}   (CPU {c_est:.1f} s)")
     print(f"{'per-sample Pinocchio + least_squares loop (scaled)':58s} {t_loop_all:9.1f} "
           f"{n / t_loop_all:11.0f} {t_loop_all / t_est:8.1f}")
     print(f"  loop on {len(rows)} samples: {t_loop:.2f} s; its torque ratios differ from "
           f"the estimate by up to {100 * np.percentile(dis, 50):.2f} pts (median), "
           f"{100 * dis.max():.2f} pts (max): it fits the plane through all feet and "
           "ignores the lifted foot's partial load")
-    print(f"  estimate vs truth: torque ratio error max {100 * err:.3f} pts")
+    print(f"  estimate vs truth: torque ratio error max {100 * err:.3f} pts; load average "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     if not args.no_cli:
         dt, rss = run_cli(log)
         print(f"{'swaylab estimate LOG -o DIR (own process, ingest included)':58s} {dt:9.1f}"
               f" {n / dt:11.0f}   peak RSS {rss:.0f} MB")
-    print(json.dumps({"samples": n, "estimate_s": t_est, "loop_scaled_s": t_loop_all}))
+    print(json.dumps({"samples": n, "estimate_s": t_est, "estimate_cpu_s": c_est,
+                      "loop_scaled_s": t_loop_all}))
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ by :func:`read_estimate`.
 
 Modules: ``api`` (:func:`estimate`), ``container``, ``smoothing``, ``motion``, ``support``,
 ``odometry``, ``kinematic_pose``, ``statics_pass``, ``attitude``, ``torque_sensors``,
-``moves``, ``files``, ``errors``.
+``moves``, ``still``, ``files``, ``windowed`` (long logs in bounded memory: what
+``swaylab estimate`` runs), ``errors``.
 """
 
 from pipeline.estimate.api import estimate

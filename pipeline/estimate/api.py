@@ -5,6 +5,12 @@ a :class:`~pipeline.robot.model.Robot`, optional springs (default 4 kgf/mm on ev
 every foot), payload (kg, at the chassis CoM or at ``payload_xyz_m`` in {R}). Out: an
 :class:`~pipeline.estimate.container.Estimate`. Never reads a plan or a truth sidecar.
 
+Thesis §7.2: tau_hat = tau_grav(q_m) - J_m^T F_hat (eq. 7.1 with eq. 2.19) from the measured
+joint angles and the spring-mass forces of ch. 2. The thesis took the body attitude from the
+IMU quaternion; here roll, pitch and height come from the planted feet (the support plane,
+which is what the spring model needs: the feet's lift heights) and the IMU is the
+cross-check that takes over where the kinematics cannot decide.
+
 Pipeline (one module each):
 1. ``smoothing``: encoder angles smoothed (cubic Savitzky-Golay over 0.25 s);
 2. ``motion``: which feet move in {R} (own moves vs body shifts);

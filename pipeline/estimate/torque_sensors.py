@@ -5,7 +5,8 @@ In: JointState effort (N, J) N m as logged, the estimated torque tau (N, J) N m
 (N,) bool, tau_max (J,) N m and the joint names. Out: :class:`SensorCheck`: the bias (J,)
 with its standard error, the bias-corrected measured torque and the flagged sensors.
 
-Bias (thesis ch. 7: the indirect torque sensing carries a per-joint offset): the residual
+Bias (thesis §7.2: ATHLETE's indirect torque sensing showed biases large enough to make it
+unusable without correction): the residual
 r = effort - tau over the still samples, averaged per still period (the model's own error is
 constant over a period, the sensor noise is not), then over periods; its standard error is
 the scatter of the period means / sqrt(periods), widened to the 68 % Student-t interval
