@@ -45,8 +45,8 @@ def register(subparsers: Any) -> None:
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier swaylab estimate output in DIR")
-    parser.add_argument("--window-s", type=float, default=600.0, metavar="S",
-                        help="estimate the log in windows of S seconds (default 600; memory "
+    parser.add_argument("--window-s", type=float, default=300.0, metavar="S",
+                        help="estimate the log in windows of S seconds (default 300; memory "
                              "grows with it; each window sees 30 s of context either side)")
     add_mapping_arguments(parser)
     parser.set_defaults(func=run)

@@ -14,7 +14,7 @@ rows, appends them to ``.npy`` files and feeds the torque-sensor statistics
 (:class:`~pipeline.estimate.torque_sensors.SensorStats`); a move or step belongs to the
 window in whose core it starts (the margin holds all of it). Pass 2, once the whole log's
 bias is known, adds the measured torques and writes ``estimate.parquet`` row group by row
-group. Memory: about one window's arrays (600 s at 100 Hz: ~60k samples, a few hundred MB).
+group. Memory: about one window's arrays (300 s at 100 Hz: 30k samples + margins).
 Differences to one whole-log estimate: the IMU smoother and the still-period test run per
 window (with margins), and the odometry is re-anchored at every window start.
 """
@@ -50,7 +50,7 @@ from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
 from pipeline.statics.torques import critical_joint, torque_ratios
 
-WINDOW_S = 600.0
+WINDOW_S = 300.0
 MARGIN_S = 30.0
 """Context each side of a window's core, s (longer than any step: shift + lift + swing +
 plant with holds)."""
@@ -81,6 +81,22 @@ class NpyAppender:
         self.fh.close()
         if self.rows != self.shape[0]:
             raise RuntimeError(f"{self.path}: {self.rows} rows written, {self.shape[0]} expected")
+
+
+def read_rows(path: Path, a: int, b: int) -> np.ndarray:
+    """Rows [a, b) of a C-order ``.npy`` file, read (not memory-mapped: mapped pages would
+    count as resident memory for the rest of the run)."""
+    with path.open("rb") as fh:
+        version = np.lib.format.read_magic(fh)
+        read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                else np.lib.format.read_array_header_2_0)
+        shape, fortran, dtype = read(fh)
+        if fortran:
+            raise RuntimeError(f"{path}: Fortran-ordered arrays are not written here")
+        row = int(np.prod(shape[1:], dtype=np.int64))
+        fh.seek(fh.tell() + a * row * dtype.itemsize)
+        data = np.fromfile(fh, dtype=dtype, count=(b - a) * row)
+    return data.reshape((b - a, *shape[1:]))
 
 
 class TelemetryFile:
@@ -214,7 +230,6 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
     assert first is not None
     check = stats.finish(robot.tau_max_nm, robot.joint_names)
     bias = np.where(np.isfinite(check.bias_nm), check.bias_nm, 0.0)
-    arrays = {name: np.load(work / f"{name}.npy", mmap_mode="r") for name in writers}
     meas = {name: NpyAppender(work / f"{name}.npy", shape, np.dtype(float)) for name, shape in
             (("tau_measured", (n, robot.n_joints)), ("tau_ratio_measured", (n, robot.n_joints)),
              ("max_tau_ratio_measured", (n,)))}
@@ -228,8 +243,9 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
             effort = np.stack([eff[c] for c in cols_e], axis=1).astype(float)
             tau_m = effort - bias
             ratio = torque_ratios(tau_m, robot.tau_max_nm)
-            contact = np.asarray(arrays["in_contact"][ca:cb])
-            valid = np.asarray(arrays["valid"][ca:cb])
+            rows = {name: read_rows(work / f"{name}.npy", ca, cb) for name in PER_SAMPLE
+                    if name in writers}
+            contact, valid = rows["in_contact"], rows["valid"]
             crit = critical_joint(np.where(np.isfinite(ratio), ratio, -np.inf), contact,
                                   robot.joints_per_leg)
             ok = valid & np.isfinite(crit.max_ratio)
@@ -238,8 +254,6 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
             for name, block in (("tau_measured", tau_m), ("tau_ratio_measured", ratio),
                                 ("max_tau_ratio_measured", max_m[ca:cb])):
                 meas[name].append(block)
-            rows = {name: np.asarray(arrays[name][ca:cb]) for name in PER_SAMPLE
-                    if name in arrays}
             rows.update(tau_measured=tau_m, tau_ratio_measured=ratio,
                         max_tau_ratio_measured=max_m[ca:cb])
             table = pa.Table.from_pydict(sample_columns(rows, robot.joint_names))
@@ -264,6 +278,7 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
         for name in (*ARRAYS, "joint_names"):
             zf.write(work / f"{name}.npy", arcname=f"{name}.npy")
     arrays = {name: np.load(work / f"{name}.npy", mmap_mode="r") for name in ARRAYS}
+    # (memory-mapped for the summary: only its (N,) arrays are touched)
     moves_m, steps_m = with_measured_peaks(*renumbered(moves, steps), t, max_m, crit_m,
                                            robot.joint_names)
     for f in sorted(check.flagged, key=lambda f: str(f["joint"])):
