@@ -218,7 +218,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                         "follow the model's torque within its noise; check the sensor")
     assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
-    spans = find_moves(t, motion, off, sup.clearance_m)
+    spans = find_moves(t, motion, off, sup.clearance_m, centres)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0

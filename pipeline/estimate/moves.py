@@ -7,12 +7,14 @@ clearance (N, L) m. Out: :class:`MoveSpan` intervals (sample indices), turned in
 with the per-sample torque ratios.
 
 A swing phase of foot k (off the support) is cut along foot k's own motion runs inside it:
-with three or more runs (the robot holds still between moves, as ATHLETE does) the first is
-the lift, the last the plant and the runs between the swing; with fewer (continuous foot
-motion) the lift ends where the clearance first reaches ``AIR_FRACTION`` of its peak and the
-plant begins where it last leaves it. Runs of body motion (at least three feet moving
-together in {R}) are shifts. A step is a lift, swing and plant of one leg with the shift
-before it (thesis ch. 3's step: ``↔ ↑k → ↓k``).
+the first run is the lift and the last the plant when they only raise or lower the foot
+(the robot holds still between moves, as ATHLETE does); a run that also carries the foot
+sideways is cut where the clearance first reaches (last leaves) ``AIR_FRACTION`` of its
+peak. What lies between is the swing if it carries the foot at least ``SWING_MIN_M``
+sideways (a foot lifted and set down in place, as in a calibration routine, has none).
+Runs of body motion (at least three feet moving together in {R}) are shifts. A step is a
+lift, swing and plant of one leg with the shift before it (thesis ch. 3's step:
+``↔ ↑k → ↓k``).
 """
 
 from __future__ import annotations
@@ -27,6 +29,8 @@ from pipeline.estimate.motion import FootMotion, runs
 from pipeline.estimate.support import CLEAR_UP_M
 
 AIR_FRACTION = 0.9
+SWING_MIN_M = 0.02
+"""A foot carried less than this sideways while in the air was only lifted and set down."""
 MIN_SHIFT_S = 0.1
 """Body-motion runs shorter than this are noise, not shifts."""
 
@@ -41,33 +45,55 @@ class MoveSpan:
     end: int
 
 
-def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray) -> list[MoveSpan]:
+def _horizontal(xy: np.ndarray, a: int, b: int) -> float:
+    """Largest horizontal excursion (m) of a foot over samples a..b from its position at a."""
+    if b <= a:
+        return 0.0
+    return float(np.linalg.norm(xy[a:b + 1] - xy[a], axis=1).max())
+
+
+def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray,
+                xy: np.ndarray) -> list[MoveSpan]:
+    """Lift, swing, plant of one swing phase [lo, hi] (module docstring). ``own`` (N,) the
+    foot's own motion, ``h`` (N,) clearance m, ``xy`` (N, 2) wheel centre in {R} m."""
     inner = runs(own[lo:hi + 1]) + lo
-    if len(inner) >= 3:
-        return [MoveSpan("lift", leg, int(inner[0, 0]), int(inner[0, 1])),
-                MoveSpan("swing", leg, int(inner[1, 0]), int(inner[-2, 1])),
-                MoveSpan("plant", leg, int(inner[-1, 0]), int(inner[-1, 1]))]
-    a, b = (int(inner[0, 0]), int(inner[-1, 1])) if len(inner) else (lo, hi)
-    seg = np.nan_to_num(h[a:b + 1], nan=0.0)
-    high = np.flatnonzero(seg >= AIR_FRACTION * seg.max())
-    up, down = (a + int(high[0]), a + int(high[-1])) if high.size else (a, b)
-    out = [MoveSpan("lift", leg, a, up)]
-    if down > up:
-        out.append(MoveSpan("swing", leg, up, down))
-    out.append(MoveSpan("plant", leg, down, b))
+    if len(inner) == 0:
+        inner = np.array([[lo, hi]])
+    first, last = inner[0], inner[-1]
+    seg = np.nan_to_num(h[lo:hi + 1], nan=0.0)
+    high = np.flatnonzero(seg >= AIR_FRACTION * seg.max()) + lo
+    up, down = (int(high[0]), int(high[-1])) if high.size else (int(first[1]), int(last[0]))
+    # a run that only raises (lowers) the foot is all lift (plant); one that also carries it
+    # sideways once in the air ends its lift where the foot reaches the air (the plant
+    # begins where it leaves it)
+    lift_end = int(first[1])
+    if len(inner) == 1 or _horizontal(xy, up, lift_end) >= SWING_MIN_M:
+        lift_end = min(up, lift_end)
+    plant_start = int(last[0])
+    if len(inner) == 1 or _horizontal(xy, plant_start, down) >= SWING_MIN_M:
+        plant_start = max(down, plant_start)
+    out = [MoveSpan("lift", leg, int(first[0]), lift_end)]
+    moving = inner[(inner[:, 1] > lift_end) & (inner[:, 0] < plant_start)]
+    if plant_start > lift_end and _horizontal(xy, lift_end, plant_start) >= SWING_MIN_M:
+        a = max(lift_end, int(moving[0, 0])) if len(moving) else lift_end
+        b = min(plant_start, int(moving[-1, 1])) if len(moving) else plant_start
+        out.append(MoveSpan("swing", leg, a, b))
+    out.append(MoveSpan("plant", leg, plant_start, int(last[1])))
     return out
 
 
-def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m: np.ndarray
-               ) -> list[MoveSpan]:
-    """Every move in the log, in time order (module docstring)."""
+def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m: np.ndarray,
+               centres_body_m: np.ndarray) -> list[MoveSpan]:
+    """Every move in the log, in time order (module docstring); ``centres_body_m`` (N, L, 3)
+    the wheel centres in {R}, m (a swing carries its foot sideways)."""
     spans: list[MoveSpan] = []
     for k in range(off.shape[1]):
         for lo, hi in runs(off[:, k]):
             h = clearance_m[lo:hi + 1, k]
             if not (np.isfinite(h).all() and h.max() > CLEAR_UP_M):
                 continue  # not a swing of this foot (e.g. no ground plane found there)
-            spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k])
+            spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k],
+                                 centres_body_m[:, k, :2])
     for a, b in runs(motion.shift):
         if t_s[b] - t_s[a] >= MIN_SHIFT_S:
             spans.append(MoveSpan("shift", 0, int(a), int(b)))

@@ -94,6 +94,13 @@ def sample_ros2() -> Case:
 
 
 @pytest.fixture(scope="session")
+def sample_calibration() -> Case:
+    """Poses at 1.85 / 2.0 / 2.15 m, the body shifted, rolled and pitched 3 deg, single-leg
+    lifts set down in place (no swing), Range topics with six sensors sharing each stamp."""
+    return _sample_case("calibration", "calibration.mcap")
+
+
+@pytest.fixture(scope="session")
 def logs_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.mktemp("estimate_logs")
 

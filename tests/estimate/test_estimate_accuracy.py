@@ -1,9 +1,10 @@
 """The issue's accuracy targets against the simulator's truth, on the sample logs and on logs
 made other ways (payload, rates, timing, noise, bias, IMU clock, standing pose, Tweels, no
-holds, no IMU). Outside lift/plant transitions (+-0.5 s): forces RMS <= 0.5 % of weight/6,
-torque ratios within 1 point at every sample, loaded feet wrong on <= 0.1 % of samples;
-over all samples: forces RMS <= 1 % of weight/6, ratios within 2 points; every lift, swing
-and plant found with the right leg; the torque bias within 3 sigma of the injected one."""
+holds, no IMU, the calibration routine's tilted poses and in-place lifts). Outside lift/plant
+transitions (+-0.5 s): forces RMS <= 0.5 % of weight/6, torque ratios within 1 point at
+every sample, loaded feet wrong on <= 0.1 % of samples; over all samples: forces RMS <= 1 %
+of weight/6, ratios within 2 points; every lift, swing and plant found with the right leg;
+the torque bias within 3 sigma of the injected one."""
 
 from __future__ import annotations
 
@@ -12,8 +13,8 @@ import pytest
 
 from tests.estimate.conftest import Case
 
-CASES = ("sample_reference", "sample_sway", "sample_ros1", "sample_ros2", "payload_fast",
-         "low_tweel", "no_imu")
+CASES = ("sample_reference", "sample_sway", "sample_ros1", "sample_ros2", "sample_calibration",
+         "payload_fast", "low_tweel", "no_imu")
 
 
 def transitions(case: Case) -> np.ndarray:
