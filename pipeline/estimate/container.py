@@ -104,7 +104,8 @@ class Estimate:
     valid : (N,) bool; False where fewer than three feet could be resolved or the spring
         model has no statically stable solution (forces, tau, ratios are NaN there).
     tilt_disagreement_rad : (N,) angle between the kinematic and the IMU body z axes, rad
-        (NaN without IMU). tilt_flagged : (N,) bool, beyond its noise.
+        (NaN without IMU and on samples that are not valid). tilt_flagged : (N,) bool,
+        beyond its noise (4.5 sigma of its own scatter, at least 0.03 deg).
     still : (N,) bool, samples in still periods (used for the bias).
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
