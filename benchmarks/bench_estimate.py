@@ -26,7 +26,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import shutil
 import subprocess
 import sys
@@ -193,14 +192,22 @@ def per_sample_loop(robot: Any, tel: Any, springs: Any, rows: np.ndarray
     return out, time.perf_counter() - start
 
 
+MEASURE = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
+           "subprocess.run(sys.argv[1:], check=True, stdout=subprocess.DEVNULL); "
+           "print(time.perf_counter() - t, "
+           "resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0)")
+"""A fresh, small helper runs the command and reports its children's peak RSS: forking the
+command straight from this (large) process would count this process's pages in the
+child's peak before its exec."""
+
+
 def run_cli(log: Path) -> tuple[float, float]:
     """``swaylab estimate`` in a child process: (seconds, peak RSS MB)."""
     out = Path(tempfile.mkdtemp(prefix="bench-est-")) / "est"
-    t0 = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "pipeline.cli.main", "estimate", str(log), "-o",
-                    str(out)], check=True, stdout=subprocess.DEVNULL)
-    dt = time.perf_counter() - t0
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    done = subprocess.run([sys.executable, "-c", MEASURE, sys.executable, "-m",
+                           "pipeline.cli.main", "estimate", str(log), "-o", str(out)],
+                          check=True, capture_output=True, text=True)
+    dt, rss = (float(x) for x in done.stdout.split())
     shutil.rmtree(out.parent, ignore_errors=True)
     return dt, rss
 
