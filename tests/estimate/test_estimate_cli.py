@@ -107,3 +107,17 @@ def test_log_of_another_robot_names_missing_joints(tmp_path: Path,
     assert rc == 1 and len(err) == 1
     assert "leg6_hip_yaw" in err[0]
     assert not (tmp_path / "est").exists()
+
+
+EXTERNAL = Path(__file__).resolve().parents[2].parent / "shared" / "external_logs"
+
+
+@pytest.mark.skipif(not EXTERNAL.is_dir(), reason=f"third-party logs folder {EXTERNAL} is absent")
+def test_a_log_without_joint_states_is_refused(tmp_path: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    """Real third-party files (not legged robots): one line naming the missing topic."""
+    for log in (EXTERNAL / "mcap_crate" / "compressed.mcap", EXTERNAL / "rosbag2" / "talker_mcap"):
+        rc, _, err = _run(capsys, str(log), "-o", str(tmp_path / "est"))
+        assert rc == 1 and len(err) == 1, err
+        assert "/joint_states" in err[0]
+        assert not (tmp_path / "est").exists()
