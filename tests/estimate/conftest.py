@@ -64,11 +64,14 @@ def simulated_case(tmp: Path, name: str, robot: Robot, plan: Any, springs: Sprin
         streams = replace(streams, imu=None)
     if streams_hook is not None:
         streams = streams_hook(streams)
-    path = write_log(streams, tmp / f"{name}.{'bag' if fmt == 'ros1' else 'mcap'}", fmt)
+    suffix = {"ros1": ".bag", "ros2": ""}.get(fmt, ".mcap")
+    path = write_log(streams, tmp / f"{name}{suffix}", fmt)
     tel = ingest(path)
     base = default_robot()
+    off_centre = not np.allclose(robot.payload_com_base_m, robot.base_com_m)
     est = estimate(tel, base, springs=springs,
-                   payload_kg=robot.payload_kg if payload_given else 0.0)
+                   payload_kg=robot.payload_kg if payload_given else 0.0,
+                   payload_xyz_m=robot.payload_com_base_m if off_centre else None)
     return Case(name, est, tel, sim.truth.arrays(), sim.meta["moves"], sim.torque_bias_nm,
                 robot, springs)
 
@@ -135,6 +138,18 @@ def low_tweel(logs_dir: Path) -> Case:
                            final_hold_s=2.0, lift_s=1.2, swing_s=1.8, plant_s=1.2,
                            shift_s=2.5, torque_bias_frac=0.12)
     return simulated_case(logs_dir, "low_tweel", robot, plan, springs, cfg)
+
+
+@pytest.fixture(scope="session")
+def payload_off_centre(logs_dir: Path) -> Case:
+    """180 kg carried 0.35 m towards face 1, 0.2 m to the side, 0.1 m below the hip plane,
+    one sway-free reference step, ROS 2 bag directory."""
+    xyz = np.array([0.35, -0.2, -0.1])
+    robot = default_robot().with_payload(180.0, xyz)
+    plan = first_steps(plan_reference_gait(robot), 2)
+    springs = true_springs(robot.n_legs, np.random.default_rng(77))
+    return simulated_case(logs_dir, "payload_off_centre", robot, plan, springs,
+                          SimulationConfig(seed=44, joint_rate_hz=60.0), fmt="ros2")
 
 
 @pytest.fixture(scope="session")
