@@ -223,7 +223,7 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
             yaw = float(Rotation.from_quat(pose[3:]).as_euler("ZYX")[0])
             start = (float(pose[0]), float(pose[1]), yaw)
         if progress is not None:
-            progress(cb, 2 * n)
+            progress(cb // 2, n)  # pass 1: the first half of the work
         del tel, est
     for w in writers.values():
         w.close()
@@ -261,7 +261,7 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
                 writer = pq.ParquetWriter(out_dir / PARQUET, table.schema, compression="zstd")
             writer.write_table(table)
             if progress is not None:
-                progress(n + cb, 2 * n)
+                progress((n + cb) // 2, n)
     finally:
         if writer is not None:
             writer.close()
