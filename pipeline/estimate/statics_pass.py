@@ -75,6 +75,23 @@ def com_inside_support(contact_xy_m: np.ndarray, com_xy_m: np.ndarray, feet: np.
     return np.asarray((count >= MIN_LOADED_FEET) & (widest < np.pi))
 
 
+def pinv_forces(contact_w: np.ndarray, com_w: np.ndarray, weight_n: float,
+                loaded: np.ndarray) -> np.ndarray:
+    """Zero-interaction forces (M, L, 3) of :func:`zero_interaction_forces`; rows whose
+    loaded feet do not span a support (collinear) come back NaN instead of failing the
+    others (the batch is halved until the bad rows are isolated)."""
+    if len(contact_w) == 0:
+        return np.zeros((0, *contact_w.shape[1:]))
+    try:
+        return zero_interaction_forces(contact_w, com_w, weight_n, loaded)
+    except StaticsError:
+        if len(contact_w) == 1:
+            return np.full(contact_w.shape, np.nan)
+        h = len(contact_w) // 2
+        return np.concatenate([pinv_forces(contact_w[:h], com_w[:h], weight_n, loaded[:h]),
+                               pinv_forces(contact_w[h:], com_w[h:], weight_n, loaded[h:])])
+
+
 def to_world(pose: np.ndarray, points_body_m: np.ndarray) -> np.ndarray:
     """Points (M, K, 3) in {R} -> {W} under base poses (M, 7)."""
     rot = Rotation.from_quat(pose[:, 3:]).as_matrix()
@@ -129,13 +146,9 @@ def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift
         contact[good] = sol.in_contact[ok]
         tau[good] = joint_torques(kin_s.gravity_torque_nm, kin_s.jacobian, f)
         enough = sol.in_contact[ok].sum(axis=1) >= MIN_LOADED_FEET
-        if enough.any():
-            sub = np.flatnonzero(enough)
-            try:
-                pinv[good[sub]] = zero_interaction_forces(
-                    contact_w[ok][sub], com_w[ok][sub], robot.weight_n, sol.in_contact[ok][sub])
-            except StaticsError:  # a degenerate (collinear) support somewhere in the chunk
-                pass
+        sub = np.flatnonzero(enough)
+        pinv[good[sub]] = pinv_forces(contact_w[ok][sub], com_w[ok][sub], robot.weight_n,
+                                      sol.in_contact[ok][sub])
         converged[good] = True
         if progress is not None:
             progress(min(start + CHUNK_ROWS, idx_all.size), idx_all.size)

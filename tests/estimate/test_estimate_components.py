@@ -145,3 +145,20 @@ def test_unknown_joint_angles_make_samples_invalid_not_nan(sample_reference: Cas
     assert est.valid[(t > 3.0) & (t < 39.0)].all()
     assert np.isfinite(est.base_pose).all() and np.isfinite(est.q).all()
     assert any("joint angles are unknown" in w for w in est.warnings)
+
+
+def test_pinv_forces_isolate_a_degenerate_support() -> None:
+    from pipeline.estimate.statics_pass import pinv_forces
+    from pipeline.statics.pseudoinverse import zero_interaction_forces
+
+    rng = np.random.default_rng(6)
+    p = np.zeros((5, 4, 3))
+    p[..., :2] = rng.uniform(-1.5, 1.5, (5, 4, 2))
+    p[2, :, 1] = 0.0  # sample 2: all feet on one line
+    com = np.tile([0.0, 0.0, 1.5], (5, 1))
+    loaded = np.ones((5, 4), bool)
+    f = pinv_forces(p, com, 1000.0, loaded)
+    assert np.isnan(f[2]).all() and np.isfinite(np.delete(f, 2, axis=0)).all()
+    good = [0, 1, 3, 4]
+    np.testing.assert_allclose(f[good], zero_interaction_forces(p[good], com[good], 1000.0,
+                                                                loaded[good]))
