@@ -43,7 +43,12 @@ from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import solve_statics
 from pipeline.estimate.still import still_periods
-from pipeline.estimate.support import coarse_clearance, support_plane, swing_phases
+from pipeline.estimate.support import (
+    coarse_clearance,
+    hovering_feet,
+    support_plane,
+    swing_phases,
+)
 from pipeline.estimate.torque_sensors import check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
@@ -162,6 +167,11 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
     off = swing_phases(coarse, motion) | ~resolvable
     sup = support_plane(centres, off, robot.wheel_radius_m)
+    for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
+        warnings.append(
+            f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
+            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
+            "uneven ground there, its load (and the forces) are wrong")
     if start_xy_yaw is None:
         kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
     else:

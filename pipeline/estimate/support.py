@@ -40,6 +40,8 @@ LOWEST_TOL_M = 0.002
 """A foot within this of a candidate ground plane is on it; none may be further below."""
 MAX_TILT_RAD = float(np.radians(30.0))
 """Candidate ground planes tilted more than this in {R} are not the ground."""
+HOVER_MAX_M = 0.03
+HOVER_MIN_S = 0.5
 IMU_GATE_RAD = float(np.radians(3.0))
 """Candidate ground planes further than this from the IMU's up direction are refused (the
 IMU sees the sagged body: soft tires tilt it by up to ~1.5 deg when a foot lifts)."""
@@ -247,3 +249,20 @@ def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float)
     h = clearance(centres_m, plane)
     return Support(support=support, plane=plane, normal_body=normal,
                    height_m=-c / s + wheel_radius_m, clearance_m=h, ok=ok)
+
+
+def hovering_feet(t_s: np.ndarray, off: np.ndarray, clearance_m: np.ndarray,
+                  moving: np.ndarray) -> list[tuple[int, float, float, float]]:
+    """Feet at rest off the support but close above it: (leg 1-based, t_start, t_end, median
+    clearance m) for every stretch of at least ``HOVER_MIN_S`` with the foot not moving and
+    CLEAR_UP_M < clearance < ``HOVER_MAX_M``. On flat ground a foot does not wait a few mm
+    above it; such a foot more likely stands on a bump (uneven ground, which the support
+    plane does not model: it is then taken as unloaded)."""
+    out = []
+    near = off & ~moving & (clearance_m > CLEAR_UP_M) & (clearance_m < HOVER_MAX_M)
+    for k in range(off.shape[1]):
+        for a, b in runs(near[:, k]):
+            if t_s[b] - t_s[a] >= HOVER_MIN_S:
+                out.append((k + 1, float(t_s[a]), float(t_s[b]),
+                            float(np.median(clearance_m[a:b + 1, k]))))
+    return out

@@ -114,3 +114,17 @@ def test_no_imu_is_kinematics_only(no_imu: Case) -> None:
     assert est.attitude_source == "kinematics only" and est.yaw_drift_rad_s is None
     assert np.isnan(est.tilt_disagreement_rad).all() and not est.tilt_flagged.any()
     assert any("no IMU" in w for w in est.warnings)
+
+
+def test_a_foot_resting_above_the_support_is_reported(sample_reference: Case) -> None:
+    """Foot 6 set down ~1 cm short of the plane of the others (a bump under it, or a foot
+    that stops short) and held there until its next step: said in the warnings."""
+    tel = sample_reference.tel
+    t = tel.t - tel.t[0]
+    q = tel.q.copy()
+    up = np.clip((t - 6.0) / 0.4, 0, 1) * np.clip((44.0 - t) / 0.4, 0, 1)
+    q[:, tel.joint_names.index("leg6_hip_pitch")] -= 0.009 * up
+    est = estimate(replace(tel, q=q), sample_reference.robot, springs=sample_reference.springs)
+    said = [w for w in est.warnings if w.startswith("foot 6 rests")]
+    assert said and "uneven ground" in said[0]
+    assert not any(w.startswith("foot") for w in sample_reference.est.warnings)
