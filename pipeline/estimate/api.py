@@ -41,7 +41,7 @@ from pipeline.estimate.kinematic_pose import kinematic_pose
 from pipeline.estimate.motion import foot_motion
 from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
-from pipeline.estimate.statics_pass import solve_statics
+from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.support import (
     coarse_clearance,
@@ -62,6 +62,8 @@ TILT_FLAG_FACTOR = 4.5
 """Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter
 (and of the smoother's own tilt sigma)."""
 TILT_FLOOR_RAD = float(np.radians(0.03))
+PLANE_TOL_M = 1e-3
+"""Planted wheel centres further than this from their plane: the ground is not flat there."""
 """...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class)."""
 
 ProgressFn = Callable[[int, int], None]
@@ -121,6 +123,24 @@ def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
                           robot.joints_per_leg)
     ok = valid & np.isfinite(crit.max_ratio)
     return ratio, np.where(ok, crit.max_ratio, np.nan), np.where(ok, crit.joint_index, -1)
+
+
+def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.ndarray,
+                      imu_quat: np.ndarray, rows: np.ndarray, q: np.ndarray, lift_m: np.ndarray,
+                      springs: Springs, support: np.ndarray, centres: np.ndarray,
+                      com_body: np.ndarray) -> StaticsPass:
+    """Statics of ``rows`` with the pre-sag tilt taken from the IMU: the smoothed IMU attitude
+    is of the sagged body, so the sag rotation S found with the kinematic tilt is taken off,
+    R_pre = S^-1 R_imu, keeping the odometry's heading and the body's x, y, z."""
+    pre = Rotation.from_quat(pose_presag[rows, 3:])
+    sag = Rotation.from_quat(pose_sagged[rows, 3:]) * pre.inv()
+    euler = (sag.inv() * Rotation.from_quat(imu_quat[rows])).as_euler("ZYX")
+    euler[:, 0] = pre.as_euler("ZYX")[:, 0]
+    pose = pose_presag[rows].copy()
+    pose[:, 3:] = Rotation.from_euler("ZYX", euler).as_quat()
+    return solve_statics(robot, pose, q[rows], lift_m[rows], springs,
+                         np.ones(rows.size, dtype=bool), support[rows], centres[rows],
+                         com_body[rows])
 
 
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
@@ -184,6 +204,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)
     tilt_flag = np.zeros(n, dtype=bool)
+    from_imu = np.zeros(n, dtype=bool)
     yaw_drift = None
     if has_imu:
         kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
@@ -197,6 +218,21 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                 thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
                                  TILT_FLAG_FACTOR * att.tilt_sigma_rad)
                 tilt_flag = valid & (tilt_dis > thr)
+            uneven = np.flatnonzero(valid & (sup.residual_m > PLANE_TOL_M))
+            if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
+                imu_tilted = _imu_tilt_resolve(robot, kp.pose_presag, st.base_pose, imu_q,
+                                               uneven, q, kp.lift_m, springs, sup.support,
+                                               centres, com_body)
+                replace_rows(st, uneven, imu_tilted)
+                from_imu[uneven] = imu_tilted.converged
+                valid = st.converged
+                base_pose = st.base_pose.copy()
+                tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
+                tilt_flag &= valid & ~from_imu
+                warnings.append(
+                    f"the planted feet are not coplanar (by up to "
+                    f"{1000 * float(sup.residual_m[uneven].max()):.1f} mm) at {uneven.size} "
+                    "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
             base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
             yaw_drift = float(att.gyro_bias_rad_s[2])
             if tilt_flag.any():
@@ -247,5 +283,6 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         flagged_sensors=sensors.flagged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(),
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
+        attitude_from_imu=from_imu,
         yaw_drift_rad_s=yaw_drift,
     )

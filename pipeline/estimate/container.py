@@ -107,6 +107,8 @@ class Estimate:
         (NaN without IMU and on samples that are not valid). tilt_flagged : (N,) bool,
         beyond its noise (4.5 sigma of its own scatter, at least 0.03 deg).
     still : (N,) bool, samples in still periods (used for the bias).
+    attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
+        were not coplanar: uneven ground), not the support plane's.
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
@@ -149,6 +151,7 @@ class Estimate:
     ingest: dict[str, Any] = field(default_factory=dict)
     attitude_source: str = "kinematics+imu"
     yaw_drift_rad_s: float | None = None
+    attitude_from_imu: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __len__(self) -> int:
         return int(self.t.size)

@@ -49,7 +49,8 @@ MOVES_COLUMNS = ("index", "kind", "leg", "step", "t_start", "t_end", "peak_tau_r
 ARRAYS = ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv", "in_contact",
           "lift_m", "tau", "tau_ratio", "max_tau_ratio", "critical_joint", "tau_measured",
           "tau_ratio_measured", "max_tau_ratio_measured", "effort_bias", "effort_bias_sigma",
-          "valid", "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
+          "valid", "tilt_disagreement_rad", "tilt_flagged", "still", "attitude_from_imu",
+          "initial_contacts_world_m")
 
 
 def sample_columns(arrays: Mapping[str, np.ndarray], names: tuple[str, ...]

@@ -160,3 +160,10 @@ def solve_statics(robot: Robot, pose_presag: np.ndarray, q_rad: np.ndarray, lift
     return StaticsPass(forces=forces, forces_pinv=pinv, in_contact=contact, base_pose=pose_out,
                        contact_presag_m=presag, tau=tau, tau_ratio=ratio, max_ratio=max_ratio,
                        critical=critical, converged=converged, tipping=tipping)
+
+
+def replace_rows(st: StaticsPass, rows: np.ndarray, new: StaticsPass) -> None:
+    """Overwrite the samples ``rows`` (M,) int of ``st`` with the M samples of ``new``."""
+    for name in ("forces", "forces_pinv", "in_contact", "base_pose", "contact_presag_m", "tau",
+                 "tau_ratio", "max_ratio", "critical", "converged", "tipping"):
+        getattr(st, name)[rows] = getattr(new, name)

@@ -57,6 +57,8 @@ class Support:
     height_m : (N,) height of the {R} origin above the ground along the normal, m.
     clearance_m : (N, L) tire-bottom clearance over the ground before sag, m (~0 planted).
     ok : (N,) bool, at least three non-collinear planted feet.
+    residual_m : (N,) largest distance of a planted wheel centre from the plane, m (more
+        than encoder noise: the planted feet are not coplanar, the ground is uneven).
     """
 
     support: np.ndarray
@@ -65,6 +67,7 @@ class Support:
     height_m: np.ndarray
     clearance_m: np.ndarray
     ok: np.ndarray
+    residual_m: np.ndarray
 
 
 def _plane_from_sums(sums: tuple[np.ndarray, ...]) -> tuple[np.ndarray, np.ndarray]:
@@ -247,8 +250,9 @@ def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float)
     s = np.sqrt(1.0 + a * a + b * b)
     normal = np.stack([-a, -b, np.ones_like(a)], axis=1) / s[:, None]
     h = clearance(centres_m, plane)
+    resid = np.where(support, np.abs(h), 0.0).max(axis=1)
     return Support(support=support, plane=plane, normal_body=normal,
-                   height_m=-c / s + wheel_radius_m, clearance_m=h, ok=ok)
+                   height_m=-c / s + wheel_radius_m, clearance_m=h, ok=ok, residual_m=resid)
 
 
 def hovering_feet(t_s: np.ndarray, off: np.ndarray, clearance_m: np.ndarray,
