@@ -21,7 +21,9 @@ Pipeline (one module each):
 5. ``statics_pass``: spring-mass forces and sag (eqs. 2.5-2.14), sagged pose, torques
    tau = tau_grav - J^T F (eq. 2.19), ratios, pseudo-inverse forces beside them;
 6. ``attitude``: IMU + gyro Kalman filter / RTS smoother (filterpy) -> tilt disagreement,
-   yaw drift; it carries the attitude where the kinematics cannot;
+   yaw drift; it carries the attitude where the kinematics cannot (no support plane, or
+   planted feet that are not coplanar: the statics are then solved again with the IMU's
+   tilt, the sag rotation taken off);
 7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
    for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
