@@ -1,4 +1,18 @@
-"""Spring-constant calibration (thesis 2.5, 7.5.2): fits tire stiffness from calibration runs.
+"""Spring-constant calibration (thesis 2.5, 7.5.2): tire stiffness fitted from calibration runs.
 
-Filled in by the calibration issue; the package exists so the layout is importable.
+In: a calibration log's :class:`~pipeline.ingest.telemetry.Telemetry`, the robot, optionally a
+rig file. Out: a :class:`Calibration` (fitted :class:`~pipeline.statics.springs.Springs`, their
+uncertainty, identifiability, residuals) and DESIGN.md's springs file.
+
+    from calibration import calibrate, load_rig
+    cal = calibrate(telemetry, robot, rig=load_rig("rig.toml", robot), mode="auto")
 """
+
+from calibration.api import calibrate
+from calibration.errors import CalibrationError, UnidentifiedError
+from calibration.output import write_calibration_report, write_springs
+from calibration.result import Calibration
+from calibration.rig import Rig, default_rig, load_rig
+
+__all__ = ["Calibration", "CalibrationError", "Rig", "UnidentifiedError", "calibrate",
+           "default_rig", "load_rig", "write_calibration_report", "write_springs"]
