@@ -247,11 +247,24 @@ def _ranges(p: Path, topic: str | None, raw: RangeRaw | None, prefix: str,
             meta: IngestMetadata, warnings: list[str]) -> dict[int, RangeSeries]:
     if topic is None or raw is None or raw.stamp_ns.size == 0:
         return {}
-    idx, stamp, rep = align.clean_stamps(raw.stamp_ns, raw.log_ns)
-    rep.gaps = []  # Range topics are sparse by design: gaps mean nothing
+    # every (stamp, frame_id) is its own reading (DESIGN.md: the six lasers of a round may
+    # share one stamp), so stamps are cleaned and de-duplicated per frame_id
+    frames_in = np.asarray(raw.frame_ids, dtype=object)
+    rep = align.StampReport()
+    parts: list[tuple[np.ndarray, np.ndarray]] = []
+    for frame in sorted(set(frames_in.tolist())):
+        sel = np.flatnonzero(frames_in == frame)
+        i, st, r = align.clean_stamps(raw.stamp_ns[sel], raw.log_ns[sel])
+        parts.append((sel[i], st))
+        rep.out_of_order += r.out_of_order
+        rep.duplicates += r.duplicates
+        rep.clock_jumps += r.clock_jumps
+    idx = np.concatenate([a for a, _ in parts])
+    stamp = np.concatenate([b for _, b in parts])
+    rep.rate_hz = align.stamp_stats(np.unique(stamp))[0]  # Range topics are sparse: no gaps
     _stamp_report(meta, topic, rep, int(raw.stamp_ns.size), warnings, p)
     out: dict[int, RangeSeries] = {}
-    frames = np.asarray(raw.frame_ids, dtype=object)[idx]
+    frames = frames_in[idx]
     values = raw.range_m[idx]
     bad = ~np.isfinite(values)
     if bad.any():

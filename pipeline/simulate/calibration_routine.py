@@ -12,6 +12,11 @@ The routine, from the standard driving pose (feet on the 1.60 m circle, chassis 
   3. single-leg lifts: each foot 1..6 in turn lifted by ``lift_m`` and set down again.
 The simulator holds every pose for ``calibration_hold_s``; calibration Range readings
 (corner heights, tire compressions) are taken only while it holds still.
+
+Every number is a parameter, so runs other than the default routine can be built (other
+standing heights ``height_m`` and footprints ``foot_radius_m``, other shifts and tilts, no
+asymmetric poses, lifts of some feet only, or an explicit list of body poses): the
+defaults reproduce the routine above exactly.
 """
 
 from __future__ import annotations
@@ -64,10 +69,18 @@ def calibration_poses(height_step_m: float = 0.15, shift_m: float = 0.15,
 
 def calibration_plan(robot: Robot, *, lift_m: float = 0.10, height_step_m: float = 0.15,
                      shift_m: float = 0.15, tilt_deg: float = 3.0,
-                     legs: tuple[int, ...] | None = None) -> GaitPlan:
-    """The calibration routine as a plan (see module docstring)."""
-    base0, q0 = driving_pose(robot)
-    feet = symmetric_footprint(robot)
+                     legs: tuple[int, ...] | None = None, height_m: float = 2.0,
+                     foot_radius_m: float = 1.60, asymmetric: bool = True,
+                     poses: list[np.ndarray] | None = None) -> GaitPlan:
+    """The calibration routine as a plan (see module docstring).
+
+    ``legs``: the feet lifted in part 3, in order (None: every foot; ``()``: none).
+    ``height_m``: standing height of the hip plane; ``foot_radius_m``: footprint circle.
+    ``asymmetric=False`` keeps only the symmetric poses of part 1. ``poses``: body poses
+    (7,) to hold instead of parts 1-2 (all feet planted on the footprint).
+    """
+    base0, q0 = driving_pose(robot, height_m, foot_radius_m)
+    feet = symmetric_footprint(robot, foot_radius_m)
     current = _waypoint(robot, base0, feet, q0)
     moves: list[Move] = []
 
@@ -77,14 +90,20 @@ def calibration_plan(robot: Robot, *, lift_m: float = 0.10, height_step_m: float
                           leg=leg, start=current, goal=goal))
         current = goal
 
-    for name, pose in calibration_poses(height_step_m, shift_m, tilt_deg):
-        del name
+    if poses is None:
+        named = calibration_poses(height_step_m, shift_m, tilt_deg, height_m)
+        held = [pose for name, pose in named if asymmetric or name in ("low", "high",
+                                                                           "symmetric")]
+    else:
+        held = [np.asarray(p, dtype=float) for p in poses]
+    for pose in held:
         add("shift", None, _waypoint(robot, pose, feet, current.q_rad), step=0)
-    for leg in legs or tuple(range(1, robot.n_legs + 1)):
+    lifted_legs = tuple(range(1, robot.n_legs + 1)) if legs is None else tuple(legs)
+    for leg in lifted_legs:
         lifted = feet.copy()
         lifted[leg - 1, 2] = lift_m
         add("lift", leg, _waypoint(robot, base0, lifted, current.q_rad), step=leg)
         add("plant", leg, _waypoint(robot, base0, feet, current.q_rad), step=leg)
     return GaitPlan(kind=CALIBRATION_KIND, robot_name=robot.name, payload_kg=robot.payload_kg,
-                    sequence=tuple(legs or range(1, robot.n_legs + 1)), step_length_m=0.0,
+                    sequence=lifted_legs, step_length_m=0.0,
                     lift_height_m=lift_m, moves=tuple(moves))

@@ -20,6 +20,11 @@ from pipeline.simulate.errors import SimulationConfigError
 T0_NS_DEFAULT = 1_700_000_000_000_000_000
 """First joint-state header stamp (a 2023 epoch, ns): realistic magnitudes for float seconds."""
 
+_SIGNED = ("yaw_drift_deg_s", "imu_mount_roll_deg", "imu_mount_pitch_deg", "imu_mount_yaw_deg")
+_LATER_OPTIONS = ("range_shared_stamp", "imu_mount_roll_deg", "imu_mount_pitch_deg",
+                  "imu_mount_yaw_deg")
+"""Options added after the sample logs were made: written to the sidecar only when set, so
+the shipped logs' truth.json stays byte-identical."""
 _POSITIVE = ("joint_rate_hz", "imu_rate_hz", "range_rate_hz", "lift_s", "swing_s", "plant_s",
              "shift_s")
 
@@ -47,6 +52,12 @@ class SimulationConfig:
         gyro_noise_deg_s, accel_noise_m_s2: gyro and accelerometer noise.
         laser_noise_m: corner-height lasers. compression_noise_m: tire compression sensors.
         range_rate_hz: rate of the calibration Range readings while the robot holds still.
+        range_shared_stamp: every sensor of a Range round carries the round's one header
+        stamp (one device reading six lasers at once), told apart only by frame_id; default
+        False: the sensors of a round are stamped 1 ms apart.
+        imu_mount_roll_deg, imu_mount_pitch_deg, imu_mount_yaw_deg: the IMU's mounting
+        rotation in {R} (extrinsic x-y-z angles): the attitude reported is that of the IMU
+        frame, R M (default 0: aligned with {R}).
         ranges: write corner-height and tire-compression topics (None: only for calibration).
         *_resolution: quantisation step of each reading (encoder ticks, ADC steps; 0 = none).
         The defaults are powers of two, far below the noise (they add < 0.1 % to its std),
@@ -93,6 +104,10 @@ class SimulationConfig:
     accel_resolution_m_s2: float = 2.0**-12
     ranges: bool | None = None
     strict_continuity: bool = False
+    range_shared_stamp: bool = False
+    imu_mount_roll_deg: float = 0.0
+    imu_mount_pitch_deg: float = 0.0
+    imu_mount_yaw_deg: float = 0.0
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -105,9 +120,9 @@ class SimulationConfig:
                 if value is not None and not isinstance(value, bool):
                     raise SimulationConfigError("ranges must be True, False or None")
                 continue
-            if f.name == "strict_continuity":
+            if f.name in ("strict_continuity", "range_shared_stamp"):
                 if not isinstance(value, bool):
-                    raise SimulationConfigError("strict_continuity must be True or False")
+                    raise SimulationConfigError(f"{f.name} must be True or False")
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise SimulationConfigError(f"{f.name} must be a number, got {value!r}")
@@ -115,7 +130,7 @@ class SimulationConfig:
                 raise SimulationConfigError(f"{f.name} must be finite, got {value!r}")
             if f.name in _POSITIVE and value <= 0:
                 raise SimulationConfigError(f"{f.name} must be > 0, got {value!r}")
-            if f.name != "yaw_drift_deg_s" and value < 0:
+            if f.name not in _SIGNED and value < 0:
                 raise SimulationConfigError(f"{f.name} must be >= 0, got {value!r}")
         if self.joint_jitter_s * 6 >= 1.0 / self.joint_rate_hz:
             raise SimulationConfigError(
@@ -139,5 +154,9 @@ class SimulationConfig:
             raise SimulationConfigError(f"unknown move kind {kind!r}") from err
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-safe dict of every field."""
-        return asdict(self)
+        """JSON-safe dict of every field (the later options only when not at their default)."""
+        out = asdict(self)
+        for name in _LATER_OPTIONS:
+            if out[name] == getattr(SimulationConfig, name):
+                del out[name]
+        return out

@@ -131,6 +131,9 @@ def _range_streams(robot: Robot, schedule: Schedule, springs: Springs, cfg: Simu
     if len(clock) == 0:
         return ()
     state = physics(robot, schedule, springs, clock.t_s)
+    stamps = clock.header_stamp_ns
+    if cfg.range_shared_stamp:  # one device, one stamp per round of n_legs readings
+        stamps = np.repeat(stamps[::robot.n_legs], robot.n_legs)
     rows = np.arange(len(clock))
     heights = sensors.corner_heights(robot, state.base_pose)[rows, sensor]
     comp = np.maximum(state.compliant.compression_m[rows, sensor], 0.0)
@@ -140,7 +143,7 @@ def _range_streams(robot: Robot, schedule: Schedule, springs: Springs, cfg: Simu
         (TIRE_COMPRESSION_TOPIC, "tire", comp, cfg.compression_noise_m, "tires"),
     ):
         streams.append(RangeStream(
-            topic=topic, header_stamp_ns=clock.header_stamp_ns, log_time_ns=clock.log_time_ns,
+            topic=topic, header_stamp_ns=stamps, log_time_ns=clock.log_time_ns,
             frame_id=tuple(f"{prefix}_{k + 1}" for k in sensor.tolist()),
             range_m=sensors.measure_ranges(true, sigma, rng[key]),
             radiation_type=1, field_of_view=0.01, min_range=0.0,

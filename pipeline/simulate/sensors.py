@@ -10,7 +10,8 @@ Models (sigma = configured standard deviation; all noise white Gaussian, indepen
                 the true angles at the true sample times) + N(0, velocity_noise)
   torque        tau_meas = tau + b_j + N(0, torque_noise_frac tau_max_j),
                 b_j ~ U(-torque_bias_frac, +torque_bias_frac) x tau_max_j, constant per joint
-  attitude      q_meas = Rz(yaw_drift t) * Exp(N(0, imu_noise) per axis) * q_true (unit, w >= 0)
+  attitude      q_meas = Rz(yaw_drift t) * Exp(N(0, imu_noise) per axis) * q_true * M (unit,
+                w >= 0), M the IMU's mounting rotation in {R} (identity by default)
   gyro          omega_meas = omega_body (finite-differenced true attitude) + R^T [0, 0,
                 yaw_drift] (the bias that integrates into the yaw drift) + N(0, gyro_noise)
   accelerometer a_meas = R^T (p_ddot - g) + N(0, accel_noise): the specific force at the IMU
@@ -91,7 +92,12 @@ def measure_imu(quat_xyzw: np.ndarray, pos_world_m: np.ndarray, t_s: np.ndarray,
     drift_rate = np.deg2rad(cfg.yaw_drift_deg_s)
     drift = Rotation.from_rotvec(np.outer(t_s, [0.0, 0.0, drift_rate]))
     att_noise = Rotation.from_rotvec(rng.normal(0.0, 1.0, (m, 3)) * np.deg2rad(cfg.imu_noise_deg))
-    meas = (drift * att_noise * rot).as_quat()
+    mount_deg = (cfg.imu_mount_roll_deg, cfg.imu_mount_pitch_deg, cfg.imu_mount_yaw_deg)
+    if any(mount_deg):  # a mounted IMU reports its own frame's attitude (default: {R})
+        meas = (drift * att_noise * rot * Rotation.from_euler("xyz", mount_deg, degrees=True)
+                ).as_quat()
+    else:
+        meas = (drift * att_noise * rot).as_quat()
     meas = np.where(meas[:, 3:4] < 0, -meas, meas)
     meas = quantise(meas, cfg.quaternion_resolution)
     gyro_bias = rot.inv().apply(np.tile([0.0, 0.0, drift_rate], (m, 1)))
@@ -103,6 +109,9 @@ def measure_imu(quat_xyzw: np.ndarray, pos_world_m: np.ndarray, t_s: np.ndarray,
         acc_world = np.zeros((m, 3))
     accel = rot.inv().apply(acc_world - GRAVITY_WORLD_M_S2)
     accel += rng.normal(0.0, 1.0, (m, 3)) * cfg.accel_noise_m_s2
+    if any(mount_deg):  # body rates and specific force in the IMU frame too
+        mount = Rotation.from_euler("xyz", mount_deg, degrees=True)
+        gyro, accel = mount.inv().apply(gyro), mount.inv().apply(accel)
     return (meas, quantise(gyro, cfg.gyro_resolution_rad_s),
             quantise(accel, cfg.accel_resolution_m_s2))
 
