@@ -43,6 +43,7 @@ from calibration.fit import (
     Observations,
     analyse,
     fit,
+    identified_basis,
     weighted_jacobian,
 )
 from calibration.holds import HoldData, SensorBlock, average_holds
@@ -135,20 +136,26 @@ def choose_mode(hd: HoldData, mode: str, source: str) -> str:
     return mode
 
 
-def _check_feet(hd_stance_planted: np.ndarray, warnings: list[str]) -> None:
-    never_up = np.flatnonzero(hd_stance_planted.all(axis=0)) + 1
-    never_down = np.flatnonzero(~hd_stance_planted.any(axis=0)) + 1
+def _feet(legs: np.ndarray) -> str:
+    return ("foot " if legs.size == 1 else "feet ") + ", ".join(map(str, legs.tolist()))
+
+
+def _check_feet(planted: np.ndarray, warnings: list[str]) -> None:
+    """Warn about feet never unloaded (never lifted) and feet never on the ground."""
+    never_up = np.flatnonzero(planted.all(axis=0)) + 1
+    never_down = np.flatnonzero(~planted.any(axis=0)) + 1
     if never_up.size:
-        warnings.append("foot " + ", ".join(map(str, never_up)) + " is never unloaded (lifted) "
-                        "in any hold; its k_zz rests on the shifted and tilted poses alone")
+        warnings.append(f"{_feet(never_up)} never unloaded (lifted) in any hold: per-foot "
+                        "stiffness then rests on the shifted and tilted poses alone")
     if never_down.size:
-        warnings.append("foot " + ", ".join(map(str, never_down)) + " is off the ground in "
-                        "every hold; its stiffness cannot be calibrated")
+        warnings.append(f"{_feet(never_down)} off the ground in every hold: no stiffness can "
+                        "be calibrated there")
 
 
 def _run_fit(model: CalibrationModel, obs: Observations, theta0: np.ndarray) -> FitResult:
+    """Fit from ``theta0``; in the identified subspace only when the run is rank-deficient."""
     try:
-        return fit(model, obs, theta0)
+        return fit(model, obs, theta0, basis=identified_basis(model, obs, theta0))
     except StaticsError as err:
         raise FitError(f"the spring-mass model has no solution for these holds: {err}") from err
 
@@ -309,7 +316,7 @@ def _assemble(cm: CalibrationModel, obs: Observations, result: FitResult, hd: Ho
         unidentified=list(result.unidentified), holds=hd.records(),
         residuals=_residual_records(obs, pred.stacked(), loho.normalised),
         loho_error=_loho_summary(obs, loho.normalised),
-        bootstrap_sigma=np.std(np.exp(boot[:, :n]), axis=0, ddof=1),
+        bootstrap_sigma=springs.k_zz_n_per_m * np.std(boot[:, :n], axis=0, ddof=1),
         warnings=warnings, converged=result.converged, chi2=result.chi2, dof=result.dof,
         sigma_scale=float(np.sqrt(result.birge)), k_zz2_sigma_n_per_m=k2_sigma,
         f_break_sigma_n=f_sigma,

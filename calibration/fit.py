@@ -137,30 +137,56 @@ def analyse(jac_w: np.ndarray, residual_w: np.ndarray, names: list[str], n_sprin
     rank = int(ident.sum())
     condition = float(s.max() / s.min()) if s.size and s.min() > 0 else float("inf")
     unidentified = [describe_direction(vt[i], names) for i in np.flatnonzero(~ident)]
-    per_sigma = np.sqrt(np.diag(cov))
-    bad_params = [names[j] for j in range(n_par) if per_sigma[j] > IDENT_SIGMA_MAX]
-    if bad_params and n_springs >= 2:
+    basis = vt[ident]  # (rank, P) identified directions
+
+    def identified(a: np.ndarray) -> bool:
+        """Whether combination ``a`` (P,) lies in the identified subspace."""
+        rest = a - basis.T @ (basis @ a)
+        return bool(np.linalg.norm(rest) <= 0.1 * np.linalg.norm(a))
+
+    eye = np.eye(n_par)
+    bad_params = [names[j] for j in range(n_par) if not identified(eye[j])]
+    legs = [j for j in range(n_springs) if names[j].startswith("k_zz[")]
+    per_foot_bad = [n for n in bad_params if n.startswith("k_zz[")]
+    if per_foot_bad and len(legs) >= 2:
         mean_dir = np.zeros(n_par)
-        legs = [j for j in range(n_springs) if names[j].startswith("k_zz[")]
-        mean_dir[legs] = 1.0 / np.sqrt(len(legs))
-        mean_sigma = float(np.sqrt(mean_dir @ cov @ mean_dir))
-        per_foot_bad = [n for n in bad_params if n.startswith("k_zz[")]
-        if per_foot_bad and mean_sigma <= IDENT_SIGMA_MAX:
-            unidentified.insert(0, "per-foot k_zz: the holds determine the mean k_zz "
-                                   f"(sigma {100 * mean_sigma / np.sqrt(len(legs)):.2g} %) "
-                                   "but not the differences between feet")
+        mean_dir[legs] = 1.0 / len(legs)
+        if identified(mean_dir):
+            mean_sigma = float(np.linalg.norm((basis @ mean_dir) * sigma_dir[ident]))
+            k_rank = int(np.linalg.matrix_rank(basis[:, legs], tol=0.1))
+            unidentified.insert(0, (
+                f"per-foot k_zz: the holds determine the mean k_zz (sigma "
+                f"{100 * mean_sigma:.2g} %) and only {k_rank} of the {len(legs)} per-foot "
+                f"combinations, not each foot's own value ({', '.join(per_foot_bad)} are not "
+                "separated)"))
     return cov, chi2, birge, s, rank, condition, unidentified, bad_params
 
 
+def identified_basis(model: CalibrationModel, obs: Observations, theta: np.ndarray
+                     ) -> np.ndarray | None:
+    """(P, r) orthonormal basis of the directions the data identify at ``theta`` judged by
+    the sensor noise alone (no chi-square scaling: ``theta`` need not be an optimum), or None
+    when every direction is identified."""
+    _, s, vt = np.linalg.svd(weighted_jacobian(model, obs, theta), full_matrices=False)
+    ok = s * IDENT_SIGMA_MAX >= 1.0
+    return None if ok.all() else vt[ok].T
+
+
 def fit(model: CalibrationModel, obs: Observations, theta0: np.ndarray, *,
-        max_nfev: int = 50, tol: float = 1e-10) -> FitResult:
-    """Weighted least squares from ``theta0`` (see module docstring)."""
+        max_nfev: int = 50, tol: float = 1e-10, basis: np.ndarray | None = None) -> FitResult:
+    """Weighted least squares from ``theta0`` (see module docstring).
+
+    ``basis`` (P, r): move theta only within theta0 + span(basis) (the identified
+    directions of a rank-deficient run: the unidentified combinations keep their starting
+    values instead of wandering); the analysis at the optimum uses the full Jacobian.
+    """
     if obs.n_used < 1:
         raise ValueError("no observations to fit")
-    res = least_squares(lambda th: residuals(model, obs, th), theta0,
-                        jac=lambda th: weighted_jacobian(model, obs, th), method="trf",
-                        xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
-    theta = np.asarray(res.x, dtype=float)
+    b = np.eye(theta0.size) if basis is None else basis
+    res = least_squares(lambda c: residuals(model, obs, theta0 + b @ c), np.zeros(b.shape[1]),
+                        jac=lambda c: weighted_jacobian(model, obs, theta0 + b @ c) @ b,
+                        method="trf", xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
+    theta = theta0 + b @ np.asarray(res.x, dtype=float)
     jac_w = weighted_jacobian(model, obs, theta)
     r = residuals(model, obs, theta)
     names = model.layout.names
