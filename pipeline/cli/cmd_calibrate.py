@@ -88,16 +88,17 @@ def run(args: argparse.Namespace) -> int:
     rig = load_rig(args.rig, robot) if args.rig is not None else None
     mapping = mapping_from_args(args)
     bar = Progress(0, f"calibrate {args.log.name}")
-    with bar:
+    with bar:  # closed (one final line) only on success: an error stays the one stderr line
         tel = ingest(args.log, mapping, progress=lambda done, total: bar.set(done, total))
-    try:
-        cal = calibrate(tel, robot, rig=rig, mode=args.mode, model=args.model,
-                        payload_kg=args.payload, allow_unidentified=args.allow_unidentified)
-    except UnidentifiedError as err:
-        if args.report is not None and err.calibration is not None:
-            write_calibration_report(err.calibration, args.report, overwrite=args.overwrite)
-            print(f"wrote {args.report} (figures of the unidentified fit)")
-        raise
+        try:
+            cal = calibrate(tel, robot, rig=rig, mode=args.mode, model=args.model,
+                            payload_kg=args.payload, allow_unidentified=args.allow_unidentified)
+        except UnidentifiedError as err:
+            if args.report is not None and err.calibration is not None:
+                write_calibration_report(err.calibration, args.report,
+                                         overwrite=args.overwrite)
+                print(f"wrote {args.report} (figures of the unidentified fit)")
+            raise
     if not cal.converged:
         raise FitError(f"{args.log}: the spring fit did not converge; nothing written "
                        f"({'; '.join(cal.warnings[-1:])})")

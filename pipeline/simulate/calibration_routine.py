@@ -92,8 +92,7 @@ def calibration_plan(robot: Robot, *, lift_m: float = 0.10, height_step_m: float
 
     if poses is None:
         named = calibration_poses(height_step_m, shift_m, tilt_deg, height_m)
-        held = [pose for name, pose in named if asymmetric or name in ("low", "high",
-                                                                           "symmetric")]
+        held = [pose for _, pose in (named if asymmetric else named[:3])]  # low, high, back
     else:
         held = [np.asarray(p, dtype=float) for p in poses]
     for pose in held:
