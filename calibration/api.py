@@ -27,7 +27,7 @@ from collections.abc import Callable
 from typing import Any
 
 import numpy as np
-from scipy.stats import chi2 as chi2_dist
+from scipy.special import chdtrc
 
 from calibration.diagnostics import bootstrap_theta, leave_one_hold_out
 from calibration.errors import (
@@ -264,10 +264,10 @@ def calibrate(telemetry: Telemetry, robot: Robot, *, rig: Rig | None = None,
         cm = CalibrationModel(st, robot.weight_n, rig.corners_base_m, layout)
         result = tang
     chosen_model = "linear"
-    p_linear = float(chi2_dist.sf(result.chi2, result.dof))
+    p_linear = float(chdtrc(result.dof, result.chi2))
     if model == "two_stage" or (model == "auto" and p_linear < LINEAR_REJECT_P):
         cm2, res2 = _two_stage(cm, obs, result, layout)
-        better = chi2_dist.sf(result.chi2 - res2.chi2, 2) < LINEAR_REJECT_P
+        better = chdtrc(2, max(result.chi2 - res2.chi2, 0.0)) < LINEAR_REJECT_P
         if model == "two_stage" or (better and not res2.unidentified_params):
             cm, result, layout, chosen_model = cm2, res2, cm2.layout, "two_stage"
             _say(progress, f"two-stage fit: chi2/dof {result.chi2 / result.dof:.3g}")

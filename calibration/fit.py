@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import least_squares
 
-from calibration.model import CalibrationModel
+from calibration.model import CalibrationModel, Prediction
 
 IDENT_SIGMA_MAX = 0.10
 """A parameter direction with sigma (relative, ln k units) above this is not identified."""
@@ -90,20 +90,38 @@ class FitResult:
         return np.where(np.isfinite(c), c, 0.0)
 
 
-def residuals(model: CalibrationModel, obs: Observations, theta: np.ndarray) -> np.ndarray:
+def residuals(model: CalibrationModel, obs: Observations, theta: np.ndarray,
+              solved: Solved | None = None) -> np.ndarray:
     """Weighted residuals (R,) at ``theta``; failed holds get ``FAILED_RESIDUAL``."""
-    pred = model.predict(theta)
+    pred = model.predict(theta) if solved is None else solved.at(theta)[0]
     r = (pred.stacked() - obs.y) / obs.sem
     r = np.where(pred.converged[:, None], r, FAILED_RESIDUAL)
     return r[obs.use]
 
 
-def weighted_jacobian(model: CalibrationModel, obs: Observations, theta: np.ndarray
-                      ) -> np.ndarray:
+def weighted_jacobian(model: CalibrationModel, obs: Observations, theta: np.ndarray,
+                      solved: Solved | None = None) -> np.ndarray:
     """(R, P) Jacobian of :func:`residuals`."""
-    _, jac = model.jacobian(theta)
+    _, jac = model.jacobian(theta, None if solved is None else solved.at(theta))
     jw = jac / obs.sem[..., None]
     return jw[obs.use]
+
+
+class Solved:
+    """The last spring-mass solution of a model, keyed by the parameter values (least_squares
+    asks for the residuals and then the Jacobian at the same point: one solve serves both)."""
+
+    def __init__(self, model: CalibrationModel) -> None:
+        self.model = model
+        self._key = b""
+        self._value: tuple[Prediction, np.ndarray, np.ndarray] | None = None
+
+    def at(self, theta: np.ndarray) -> tuple[Prediction, np.ndarray, np.ndarray]:
+        """:meth:`CalibrationModel.solve` at ``theta`` (cached for the last theta)."""
+        key = np.asarray(theta, dtype=float).tobytes()
+        if self._value is None or key != self._key:
+            self._key, self._value = key, self.model.solve(theta)
+        return self._value
 
 
 def describe_direction(v: np.ndarray, names: list[str], tol: float = 0.15) -> str:
@@ -183,8 +201,10 @@ def fit(model: CalibrationModel, obs: Observations, theta0: np.ndarray, *,
     if obs.n_used < 1:
         raise ValueError("no observations to fit")
     b = np.eye(theta0.size) if basis is None else basis
-    res = least_squares(lambda c: residuals(model, obs, theta0 + b @ c), np.zeros(b.shape[1]),
-                        jac=lambda c: weighted_jacobian(model, obs, theta0 + b @ c) @ b,
+    cache = Solved(model)
+    res = least_squares(lambda c: residuals(model, obs, theta0 + b @ c, cache),
+                        np.zeros(b.shape[1]),
+                        jac=lambda c: weighted_jacobian(model, obs, theta0 + b @ c, cache) @ b,
                         method="trf", xtol=tol, ftol=tol, gtol=tol, max_nfev=max_nfev)
     theta = theta0 + b @ np.asarray(res.x, dtype=float)
     jac_w = weighted_jacobian(model, obs, theta)

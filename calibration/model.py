@@ -19,10 +19,10 @@ Jacobian by the implicit-function theorem: the balance residual G(u, theta) (sum
 and of moments about c, eqs. 2.5-2.6) is zero at the solution, so
   du/dtheta = -(dG/du)^-1 dG/dtheta,   dm/dtheta = dm/du du/dtheta + dm/dtheta|_u.
 dG/du and dm/du are central differences over the six components of u (evaluated for every
-hold at once with :func:`~pipeline.statics.compliant.foot_forces`), dG/dtheta central
-differences over the spring constants at fixed u: 6 + P small batched evaluations instead of
+hold at once with :func:`~pipeline.statics.compliant.foot_forces`), dG/dtheta is analytic
+(every force is a stiffness times a deflection): 12 small batched evaluations instead of
 P full spring-mass solves (``benchmarks/bench_calibrate.py`` compares with plain finite
-differences of the solver).
+differences of the solver; ``tests/calibration/test_model.py`` checks the two agree).
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from pipeline.statics.springs import Springs
 STEP_U = 1e-6
 """Central-difference step of the sag displacement, m and rad."""
 STEP_THETA = 1e-6
-"""Central-difference step of ln k (relative) and of the mount rotation, rad."""
+"""Central-difference step of the mount rotation, rad."""
 
 
 @dataclass(frozen=True)
@@ -134,6 +134,39 @@ class CalibrationModel:
         out[..., 3:] = np.cross(rho, f).sum(axis=-2)
         return out
 
+    def _spring_sensitivity(self, d: np.ndarray, rot: np.ndarray, springs: Springs
+                            ) -> np.ndarray:
+        """dG/dtheta (H, 6, n_springs) at fixed sag (d (H, 3), rot (H, 3, 3)): the forces of
+        eqs. 2.11-2.13 differentiated by ln k (f = k x deflection, so df/dln k = f; for the
+        second Tweel stage f = F + k2 (delta - F / k1))."""
+        s, lay = self.stance, self.layout
+        n_legs, n_spr = lay.n_legs, lay.n_springs
+        rho0 = s.contact_world_m - s.com_world_m[:, None, :]
+        rho = np.einsum("hij,hlj->hli", rot, rho0)
+        f, comp, _ = foot_forces(d[:, None, :] + rho - rho0, s.lift_m, springs)
+        h = len(d)
+        df = np.zeros((h, n_legs, 3, n_spr))  # d f_foot / d theta_j
+        legs = np.arange(n_legs)
+        dfz_dk1 = f[..., 2]
+        k1 = springs.k_zz_n_per_m
+        if lay.two_stage and springs.k_zz2_n_per_m is not None and springs.f_break_n is not None:
+            k2, fb = springs.k_zz2_n_per_m, springs.f_break_n
+            second = comp > fb / k1
+            dfz_dk1 = np.where(second, k2 * fb / k1, f[..., 2])
+            df[:, :, 2, -2] = np.where(second, k2 * (comp - fb / k1), 0.0)
+            df[:, :, 2, -1] = np.where(second, fb * (1.0 - k2 / k1), 0.0)
+        df[:, legs, 2, legs] = dfz_dk1
+        tang = legs + n_legs if lay.tangential else legs  # tied: k_xx = k_yy = k_zz
+        df[:, legs, 0, tang] = f[..., 0]
+        df[:, legs, 1, tang] = f[..., 1]
+        r = rho[..., None]  # (H, L, 3, 1)
+        out = np.empty((h, 6, n_spr))
+        out[:, :3] = df.sum(axis=1)
+        out[:, 3] = (r[:, :, 1] * df[:, :, 2] - r[:, :, 2] * df[:, :, 1]).sum(axis=1)
+        out[:, 4] = (r[:, :, 2] * df[:, :, 0] - r[:, :, 0] * df[:, :, 2]).sum(axis=1)
+        out[:, 5] = (r[:, :, 0] * df[:, :, 1] - r[:, :, 1] * df[:, :, 0]).sum(axis=1)
+        return out
+
     def solve(self, theta: np.ndarray) -> tuple[Prediction, np.ndarray, np.ndarray]:
         """Predictions at ``theta`` plus the sag (d (H, 3) m, rot (H, 3, 3))."""
         springs = self.layout.springs(theta)
@@ -152,10 +185,13 @@ class CalibrationModel:
         """Predictions of every hold at ``theta`` (P,)."""
         return self.solve(theta)[0]
 
-    def jacobian(self, theta: np.ndarray) -> tuple[Prediction, np.ndarray]:
-        """Predictions and d(stacked measurements)/d theta, (H, C + L + 3, P)."""
+    def jacobian(self, theta: np.ndarray,
+                 solved: tuple[Prediction, np.ndarray, np.ndarray] | None = None
+                 ) -> tuple[Prediction, np.ndarray]:
+        """Predictions and d(stacked measurements)/d theta, (H, C + L + 3, P); ``solved``:
+        :meth:`solve`'s result at ``theta`` when already at hand."""
         lay = self.layout
-        pred, d, rot = self.solve(theta)
+        pred, d, rot = self.solve(theta) if solved is None else solved
         springs = lay.springs(theta)
         mount = lay.mount_rotvec(theta)
         h = self.n_holds
@@ -171,12 +207,7 @@ class CalibrationModel:
         dm_du = ((m_p[:6] - m_p[6:]) / (2 * STEP_U)).transpose(1, 2, 0)  # (H, M, 6)
         n_spr = lay.n_springs
         dg_dth = np.zeros((h, 6, lay.size))
-        for j in range(n_spr):
-            step = np.zeros(lay.size)
-            step[j] = STEP_THETA
-            gp = self._balance(d, rot, lay.springs(theta + step))
-            gm = self._balance(d, rot, lay.springs(theta - step))
-            dg_dth[:, :, j] = (gp - gm) / (2 * STEP_THETA)
+        dg_dth[:, :, :n_spr] = self._spring_sensitivity(d, rot, springs)
         du_dth = -np.linalg.solve(dg_du, dg_dth)  # (H, 6, P)
         jac = dm_du @ du_dth
         for j in range(n_spr, lay.size):  # the IMU mount moves only the IMU reading
