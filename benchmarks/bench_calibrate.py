@@ -38,6 +38,7 @@ from calibration.model import CalibrationModel
 from calibration.params import Layout
 from calibration.rig import default_rig
 from calibration.stance import stance
+from pipeline.errors import KinematicsError
 from pipeline.ingest import ingest
 from pipeline.robot.model import Robot, default_robot
 from pipeline.simulate.calibration_routine import calibration_plan
@@ -140,15 +141,17 @@ def process(repeats: int) -> None:
           f"{np.median(walls):.2f} s, best {min(walls):.2f} s over {repeats} (target <= 5 s)")
 
 
-def _run_settings(seed: int) -> tuple[float, dict[str, object], dict[str, object]]:
-    """(payload kg, plan kwargs, config kwargs) of study seed ``seed``."""
+def _run_settings(seed: int, attempt: int = 0
+                  ) -> tuple[float, dict[str, object], dict[str, object]]:
+    """(payload kg, plan kwargs, config kwargs) of study seed ``seed`` (``attempt``: a new
+    draw when the previous one put a foot out of reach)."""
     if seed % 2 == 0:
         return 0.0, {}, {}
-    rng = np.random.default_rng([seed, 77])
+    rng = np.random.default_rng([seed, 77, attempt])
     legs = tuple(int(i) + 1 for i in rng.permutation(6))
-    plan = {"height_m": float(rng.uniform(1.85, 2.1)),
-            "foot_radius_m": float(rng.uniform(1.5, 1.7)),
-            "shift_m": float(rng.uniform(0.1, 0.18)), "tilt_deg": float(rng.uniform(2, 4)),
+    plan = {"height_m": float(rng.uniform(1.85, 2.05)),
+            "foot_radius_m": float(rng.uniform(1.5, 1.65)),
+            "shift_m": float(rng.uniform(0.1, 0.15)), "tilt_deg": float(rng.uniform(2, 3.5)),
             "legs": legs}
     cfg = {"calibration_hold_s": float(rng.uniform(1.5, 2.5)),
            "range_rate_hz": float(rng.choice([2.0, 5.0, 10.0])),
@@ -166,12 +169,17 @@ def study(robot: Robot, seeds: int) -> None:
     boot: dict[str, list[np.ndarray]] = {"laser": [], "imu": []}
     with tempfile.TemporaryDirectory() as tmp:
         for seed in range(seeds):
-            payload, plan_kw, cfg_kw = _run_settings(seed)
-            heavy = robot.with_payload(payload) if payload else robot
             springs = true_springs(6, np.random.default_rng([seed, 0x5EED]))
+            for attempt in range(10):
+                payload, plan_kw, cfg_kw = _run_settings(seed, attempt)
+                heavy = robot.with_payload(payload) if payload else robot
+                try:
+                    plan = calibration_plan(heavy, **plan_kw)  # type: ignore[arg-type]
+                except KinematicsError:
+                    continue  # a pose out of the legs' reach: draw another run
+                break
             cfg = SimulationConfig(seed=100 + seed, **cfg_kw)  # type: ignore[arg-type]
-            sim = simulate(heavy, calibration_plan(heavy, **plan_kw), springs,  # type: ignore
-                           cfg)
+            sim = simulate(heavy, plan, springs, cfg)
             path = Path(tmp) / f"cal{seed}.mcap"
             write_simulation(sim, path, "mcap")
             tel = ingest(path)
@@ -204,6 +212,8 @@ def walk(robot: Robot) -> None:
     if importlib.util.find_spec("pipeline.estimate.api") is None:
         print("walk: pipeline.estimate is not available on this branch; comparison skipped")
         return
+    from scipy.spatial.transform import Rotation
+
     from pipeline.estimate import estimate
     from pipeline.simulate.truth import read_truth
     from pipeline.statics.springs import Springs
@@ -215,15 +225,16 @@ def walk(robot: Robot) -> None:
           f"{'tilt rms mdeg':>14s}")
     log = ROOT / "sample_logs" / "walk_reference.mcap"
     tel = ingest(log)
-    truth, _ = read_truth(log)
-    for name, springs in (("default", Springs.uniform(6)), ("calibrated", cal.springs)):
+    truth, meta = read_truth(log)
+    side = meta["springs"]
+    true = Springs.create(6, side["k_xx"], side["k_yy"], side["k_zz"])
+    for name, springs in (("default", Springs.uniform(6)), ("calibrated", cal.springs),
+                          ("true", true)):
         est = estimate(tel, robot, springs=springs)
         ok = est.valid & truth.in_contact.any(axis=1)
         f_err = (est.forces - truth.forces)[ok]
         tau_err = (est.tau - truth.tau)[ok]
         z_err = (est.base_pose[:, 2] - truth.base_pose[:, 2])[ok]
-        from scipy.spatial.transform import Rotation
-
         up_e = Rotation.from_quat(est.base_pose[ok, 3:]).as_matrix()[:, 2, :]
         up_t = Rotation.from_quat(truth.base_pose[ok, 3:]).as_matrix()[:, 2, :]
         tilt = np.degrees(np.arccos(np.clip((up_e * up_t).sum(axis=1), -1, 1)))

@@ -62,6 +62,7 @@ def predicted_vs_measured(cal: Calibration) -> tuple[Any, pd.DataFrame]:
     table["kind"] = table["sensor"].map(_kind)
     kinds = [k for k in ("corner", "tire", "up") if (table["kind"] == k).any()]
     scale = {"corner": (1.0, "m"), "tire": (1e3, "mm"), "up": (1e3, "mrad")}
+    residual_scale = {"corner": (1e3, "mm"), "tire": (1e3, "mm"), "up": (1e3, "mrad")}
     fig = Figure(figsize=(4.2 * max(len(kinds), 1), 7))
     for col, kind in enumerate(kinds):
         sel = table[table["kind"] == kind]
@@ -73,12 +74,13 @@ def predicted_vs_measured(cal: Calibration) -> tuple[Any, pd.DataFrame]:
         ax.plot([lo, hi], [lo, hi], "k-", lw=0.8)
         ax.set_xlabel(f"measured {kind} ({unit})")
         ax.set_ylabel(f"predicted ({unit})")
+        fr, unit_r = residual_scale[kind]
         ax2 = fig.add_subplot(2, len(kinds), len(kinds) + col + 1)
-        ax2.errorbar(sel["measured"] * f, (sel["predicted"] - sel["measured"]) * f,
-                     yerr=sel["sigma"] * f, fmt=".", ms=3, lw=0.6)
+        ax2.errorbar(sel["measured"] * f, (sel["predicted"] - sel["measured"]) * fr,
+                     yerr=sel["sigma"] * fr, fmt=".", ms=3, lw=0.6)
         ax2.axhline(0.0, color="k", lw=0.8)
         ax2.set_xlabel(f"measured {kind} ({unit})")
-        ax2.set_ylabel(f"predicted - measured ({unit})")
+        ax2.set_ylabel(f"predicted - measured ({unit_r})")
     fig.suptitle("Predicted vs measured hold means")
     fig.tight_layout()
     return fig, table.drop(columns=["kind"])
@@ -93,19 +95,24 @@ def constants(cal: Calibration) -> tuple[Any, pd.DataFrame]:
         "bootstrap_sigma_n_per_m": cal.bootstrap_sigma,
         "k_xx_n_per_m": cal.springs.k_xx_n_per_m, "k_yy_n_per_m": cal.springs.k_yy_n_per_m,
     })
-    fig = Figure(figsize=(6.5, 4))
-    ax = fig.add_subplot()
+    fig = Figure(figsize=(6.5, 6))
+    ax = fig.add_subplot(2, 1, 1)
     ax.errorbar(legs, k / KGF_MM, yerr=2 * cal.k_zz_sigma_n_per_m / KGF_MM, fmt="none",
                 ecolor="tab:blue", alpha=0.4, lw=6, label="2 sigma")
     ax.errorbar(legs, k / KGF_MM, yerr=cal.k_zz_sigma_n_per_m / KGF_MM, fmt="o",
                 color="tab:blue", capsize=4, label="k_zz, 1 sigma")
-    ax.errorbar(legs + 0.15, k / KGF_MM, yerr=cal.bootstrap_sigma / KGF_MM, fmt="none",
-                ecolor="tab:orange", capsize=3, label="bootstrap sigma")
     ax.set_xticks(legs)
-    ax.set_xlabel("leg")
     ax.set_ylabel("k_zz (kgf/mm)")
     ax.set_title(f"Fitted vertical tire stiffness ({cal.model}, {cal.mode} mode)")
     ax.legend(fontsize=8)
+    # the intervals are small against the spread between tires: their size on its own
+    ax2 = fig.add_subplot(2, 1, 2, sharex=ax)
+    width = 0.35
+    ax2.bar(legs - width / 2, 100 * cal.k_zz_sigma_n_per_m / k, width, label="1 sigma (fit)")
+    ax2.bar(legs + width / 2, 100 * cal.bootstrap_sigma / k, width, label="bootstrap sigma")
+    ax2.set_xlabel("leg")
+    ax2.set_ylabel("sigma of k_zz (%)")
+    ax2.legend(fontsize=8)
     fig.tight_layout()
     return fig, table
 
