@@ -94,3 +94,16 @@ def test_usage_errors_exit_2(sample_run: Run, tmp_path: Path,
         main(["calibrate", str(sample_run.path), "-o", "x.toml", "--mode", "sonar"])
     assert info.value.code == 2
     assert not (tmp_path / "s.toml").exists()
+
+
+EXTERNAL = Path(__file__).resolve().parents[2].parent / "shared" / "external_logs"
+
+
+@pytest.mark.skipif(not EXTERNAL.is_dir(), reason="third-party logs (../shared/external_logs) "
+                                                  "are not on this machine")
+def test_a_third_party_log_without_joint_states_is_one_line(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "springs.toml"
+    rc, _, err = _run(capsys, str(EXTERNAL / "rosbag2" / "talker_mcap"), "-o", str(out))
+    assert rc == 1 and len(err) == 1 and "joint" in err[0].lower()
+    assert not out.exists()
