@@ -108,6 +108,14 @@ class Calibration:
             out["f_break_n"] = np.full(self.n_legs, self.f_break_sigma_n)
         return out
 
+    def residual_rms_per_hold(self) -> list[float]:
+        """(H,) rms normalised residual of each hold (NaN for a hold without residuals)."""
+        out = []
+        for h in range(len(self.holds)):
+            r = [x["normalised"] for x in self.residuals if x["hold"] == h]
+            out.append(float(np.sqrt(np.mean(np.square(r)))) if r else float("nan"))
+        return out
+
     def fit_summary(self) -> dict[str, Any]:
         """The compact summary written as the springs file's ``[fit]`` table."""
         return _clean({
@@ -121,7 +129,10 @@ class Calibration:
             "correlation": np.round(self.correlation, 4),
             "bootstrap_k_zz_sigma": self.bootstrap_sigma,
             "loho_rms_normalised": self.loho_error.get("rms_normalised"),
+            "loho_rms": self.loho_error.get("rms"),
+            "residual_rms_per_hold": self.residual_rms_per_hold(),
             "warnings": self.warnings,
+            "holds": self.holds,
         })
 
     def to_dict(self) -> dict[str, Any]:
