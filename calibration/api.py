@@ -266,7 +266,15 @@ def calibrate(telemetry: Telemetry, robot: Robot, *, rig: Rig | None = None,
     chosen_model = "linear"
     p_linear = float(chdtrc(result.dof, result.chi2))
     if model == "two_stage" or (model == "auto" and p_linear < LINEAR_REJECT_P):
-        cm2, res2 = _two_stage(cm, obs, result, layout)
+        try:
+            cm2, res2 = _two_stage(cm, obs, result, layout)
+        except FitError as err:
+            if model == "two_stage":
+                raise
+            warnings.append(f"the linear spring model fits poorly and the two-stage fit "
+                            f"failed ({err})")
+            return _assemble(cm, obs, result, hd, chosen, "linear", warnings, robot, rig,
+                             allow_unidentified)
         better = chdtrc(2, max(result.chi2 - res2.chi2, 0.0)) < LINEAR_REJECT_P
         if model == "two_stage" or (better and not res2.unidentified_params):
             cm, result, layout, chosen_model = cm2, res2, cm2.layout, "two_stage"

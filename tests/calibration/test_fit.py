@@ -87,3 +87,17 @@ def test_linearised_hold_out_matches_full_refits(athlete: Robot, sample_run: Run
         pred = model.predict(refit.theta).stacked()[h]
         exact = ((pred - obs.y[h]) / obs.sem[h])[obs.use[h]]
         np.testing.assert_allclose(loho.normalised[rows == h], exact, atol=0.02)
+
+
+def test_sigma_covers_the_error_pooled_over_runs_and_modes(
+        athlete: Robot, sample_run: Run, other_run: Run) -> None:
+    """The CI-sized coverage check (2 runs x 2 modes x 6 feet); the 24-seed study is in
+    benchmarks/bench_calibrate.py. About 95 % of |error| / sigma should fall below 2."""
+    z = []
+    for run in (sample_run, other_run):
+        for mode in ("laser", "imu"):
+            cal = calibrate(run.telemetry, athlete, mode=mode, payload_kg=run.payload_kg)
+            z.append(np.abs(_rel_error(cal, run)) * cal.springs.k_zz_n_per_m
+                     / cal.k_zz_sigma_n_per_m)
+    z_all = np.concatenate(z)
+    assert np.mean(z_all < 2.0) >= 0.8 and np.mean(z_all < 1.0) >= 0.4, np.round(z_all, 2)
