@@ -90,9 +90,11 @@ def test_usage_errors_exit_2(sample_run: Run, tmp_path: Path,
     rc, _, err = _run(capsys, str(sample_run.path), "-o", str(tmp_path / "s.toml"),
                       "--payload", "-5")
     assert rc == 2 and len(err) == 1 and "--payload" in err[0]
-    with pytest.raises(SystemExit) as info:
-        main(["calibrate", str(sample_run.path), "-o", "x.toml", "--mode", "sonar"])
-    assert info.value.code == 2
+    try:  # argparse's refusal: exit code 2 (returned, or raised as SystemExit)
+        code = main(["calibrate", str(sample_run.path), "-o", "x.toml", "--mode", "sonar"])
+    except SystemExit as info:
+        code = int(info.code or 0)
+    assert code == 2 and "--mode" in capsys.readouterr().err
     assert not (tmp_path / "s.toml").exists()
 
 
