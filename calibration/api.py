@@ -153,9 +153,14 @@ def _check_feet(planted: np.ndarray, warnings: list[str]) -> None:
 
 
 def _run_fit(model: CalibrationModel, obs: Observations, theta0: np.ndarray) -> FitResult:
-    """Fit from ``theta0``; in the identified subspace only when the run is rank-deficient."""
+    """Fit from ``theta0``; in the identified subspace only when the run is rank-deficient
+    there (and again in full when the optimum turns out to identify every direction)."""
     try:
-        return fit(model, obs, theta0, basis=identified_basis(model, obs, theta0))
+        basis = identified_basis(model, obs, theta0)
+        result = fit(model, obs, theta0, basis=basis)
+        if basis is not None and not result.unidentified:
+            result = fit(model, obs, result.theta)
+        return result
     except StaticsError as err:
         raise FitError(f"the spring-mass model has no solution for these holds: {err}") from err
 
