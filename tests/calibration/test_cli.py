@@ -74,11 +74,14 @@ def test_a_five_corner_rig_is_one_line_and_no_output(sample_run: Run, tmp_path: 
 def test_unidentified_springs_are_refused_unless_allowed(symmetric_run: Run, tmp_path: Path,
                                                          capsys: pytest.CaptureFixture[str]
                                                          ) -> None:
-    out = tmp_path / "springs.toml"
-    rc, _, err = _run(capsys, str(symmetric_run.path), "-o", str(out), "--mode", "laser")
+    out, rep = tmp_path / "springs.toml", tmp_path / "why"
+    rc, _, err = _run(capsys, str(symmetric_run.path), "-o", str(out), "--mode", "laser",
+                      "--report", str(rep))
     assert rc == 1 and len(err) == 1
     assert "mean k_zz" in err[0] and "--allow-unidentified" in err[0]
     assert not out.exists()
+    # the report still shows why: the flagged fit, marked as not identifiable
+    assert json.loads((rep / "calibration.json").read_text())["identifiable"] is False
     rc, stdout, _ = _run(capsys, str(symmetric_run.path), "-o", str(out), "--mode", "laser",
                          "--allow-unidentified")
     assert rc == 0 and "not identified" in stdout
