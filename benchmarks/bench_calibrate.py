@@ -5,6 +5,7 @@ Prints, side by side:
   least-squares fit with plain finite differences of the spring-mass solver
   (``least_squares(jac="2-point")``), on the shipped 98 s calibration log: wall time, model
   evaluations, the optima reached, and the ratio;
+* the bootstrap's one-step replicates against full nonlinear refits of the same data;
 * the whole command from the shell on the shipped log (process wall time; target <= 5 s);
 * accuracy over many seeds (default 24): random true springs within 3-5 kgf/mm, every other
   seed on a run the calibration was not designed around (random standing height, footprint,
@@ -32,6 +33,7 @@ from scipy.optimize import least_squares
 
 from calibration import calibrate
 from calibration.api import observations
+from calibration.diagnostics import bootstrap_refits, bootstrap_theta, leave_one_hold_out
 from calibration.fit import fit, residuals
 from calibration.holds import average_holds
 from calibration.model import CalibrationModel
@@ -88,6 +90,34 @@ def speed(robot: Robot, repeats: int) -> None:
             print(f"{label:14s} {name:20s} {1e3 * best:8.1f} {nfev:5d} {njev:5d} {dk:21.2e}")
         print(f"{label:14s} ratio finite differences / implicit: "
               f"{times['finite differences'] / times['implicit']:.1f}x")
+
+
+def bootstrap_check(robot: Robot, samples: int) -> None:
+    """The one-step wild-bootstrap replicates against full nonlinear refits."""
+    tel = ingest(SAMPLE)
+    rig = default_rig(robot)
+    hd = average_holds(tel, rig)
+    print(f"bootstrap: {samples} replicates, one Gauss-Newton step vs full refit "
+          "(k_zz sigma in %)")
+    for mode, lay in (("laser", Layout(6)), ("imu", Layout(6, imu_mount=True))):
+        obs = observations(hd, 6, mode, rig.tire_ids, [])
+        model = CalibrationModel(stance(robot, hd.q_rad), robot.weight_n, rig.corners_base_m,
+                                 lay)
+        res = fit(model, obs, lay.initial(default_springs(robot)))
+        rows, _ = np.nonzero(obs.use)
+        loho = leave_one_hold_out(res, rows, hd.n_holds)
+        t0 = time.perf_counter()
+        one = bootstrap_theta(res, rows, hd.n_holds, loho.normalised)[:samples]
+        t_one = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        full = bootstrap_refits(model, obs, res, rows, loho.normalised, samples=samples)
+        t_full = time.perf_counter() - t0
+        dev = (np.abs(one - full) / res.sigma).max()
+        print(f"  {mode:6s} one-step {1e3 * t_one:6.1f} ms, refits {t_full:5.2f} s; "
+              f"max |difference| {dev:.3f} sigma; sigma one-step "
+              + " ".join(f"{100 * v:.3f}" for v in one[:, :6].std(axis=0, ddof=1))
+              + " | refits " + " ".join(f"{100 * v:.3f}" for v in full[:, :6].std(axis=0,
+                                                                                  ddof=1)))
 
 
 def jacobian_only(robot: Robot, repeats: int) -> None:
@@ -254,6 +284,7 @@ def main() -> None:
     repeats = 1 if args.quick else 3
     speed(robot, repeats)
     jacobian_only(robot, repeats)
+    bootstrap_check(robot, 10 if args.quick else 40)
     process(repeats)
     walk(robot)
     if not args.skip_study:

@@ -25,7 +25,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from calibration.fit import FitResult
+from calibration.fit import FitResult, Observations, fit
+from calibration.model import CalibrationModel
 
 BOOTSTRAP_SAMPLES = 400
 BOOTSTRAP_SEED = 20110611
@@ -56,16 +57,39 @@ def leave_one_hold_out(result: FitResult, row_hold: np.ndarray, n_holds: int) ->
     return HoldOut(normalised=pred, delta=delta)
 
 
+def bootstrap_signs(n_holds: int, samples: int = BOOTSTRAP_SAMPLES,
+                    seed: int = BOOTSTRAP_SEED) -> np.ndarray:
+    """(B, H) Rademacher weights, one per hold and replicate (seeded)."""
+    rng = np.random.default_rng(seed)
+    return rng.choice(np.array([-1.0, 1.0]), size=(samples, n_holds))
+
+
 def bootstrap_theta(result: FitResult, row_hold: np.ndarray, n_holds: int,
                     residual: np.ndarray | None = None, *, samples: int = BOOTSTRAP_SAMPLES,
                     seed: int = BOOTSTRAP_SEED) -> np.ndarray:
     """(B, P) theta of ``samples`` wild-bootstrap replicates over the holds; ``residual``
     (R,) are the residuals to flip (default: the fit's; the leave-one-hold-out residuals
     undo the shrinking of a hold's residuals by its own leverage)."""
-    rng = np.random.default_rng(seed)
-    signs = rng.choice(np.array([-1.0, 1.0]), size=(samples, n_holds))
+    signs = bootstrap_signs(n_holds, samples, seed)
     jac = result.jac_w
     r = result.residual_w if residual is None else residual
     pinv = np.linalg.pinv(jac, rcond=1e-12)  # (P, R)
     delta = -(signs[:, row_hold] * r[None, :]) @ pinv.T
     return result.theta[None, :] + delta
+
+
+def bootstrap_refits(model: CalibrationModel, obs: Observations, result: FitResult,
+                     row_hold: np.ndarray, residual: np.ndarray, *, samples: int = 20,
+                     seed: int = BOOTSTRAP_SEED) -> np.ndarray:
+    """(B, P) the same wild-bootstrap replicates as :func:`bootstrap_theta` (its first
+    ``samples``), each a full nonlinear refit of resampled data y* = m(theta) - s_b r sem:
+    the check of the one-step replicates (tests, benchmark; too slow for every run)."""
+    signs = bootstrap_signs(obs.y.shape[0], BOOTSTRAP_SAMPLES, seed)[:samples]
+    pred = model.predict(result.theta).stacked()
+    out = np.empty((samples, result.theta.size))
+    for b in range(samples):  # one least-squares fit per replicate
+        y = obs.y.copy()
+        y[obs.use] = pred[obs.use] - signs[b, row_hold] * residual * obs.sem[obs.use]
+        replica = Observations(y=y, sem=obs.sem, use=obs.use, labels=obs.labels)
+        out[b] = fit(model, replica, result.theta).theta
+    return out

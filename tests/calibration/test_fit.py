@@ -9,7 +9,7 @@ import pytest
 
 from calibration import calibrate
 from calibration.api import observations
-from calibration.diagnostics import leave_one_hold_out
+from calibration.diagnostics import bootstrap_refits, bootstrap_theta, leave_one_hold_out
 from calibration.fit import fit
 from calibration.holds import average_holds
 from calibration.model import CalibrationModel
@@ -87,6 +87,11 @@ def test_linearised_hold_out_matches_full_refits(athlete: Robot, sample_run: Run
         pred = model.predict(refit.theta).stacked()[h]
         exact = ((pred - obs.y[h]) / obs.sem[h])[obs.use[h]]
         np.testing.assert_allclose(loho.normalised[rows == h], exact, atol=0.02)
+    # the bootstrap's one-step replicates are the full nonlinear refits of the same data
+    one_step = bootstrap_theta(res, rows, hd.n_holds, loho.normalised)[:4]
+    refits = bootstrap_refits(model, obs, res, rows, loho.normalised, samples=4)
+    np.testing.assert_allclose(one_step, refits, atol=0.02 * res.sigma.min())
+    assert np.all(np.abs(refits - res.theta).max(axis=0) > 0.2 * res.sigma)  # they do move
 
 
 def test_sigma_covers_the_error_pooled_over_runs_and_modes(
