@@ -53,7 +53,8 @@ class Calibration:
         ``loho``: normalised residual when that hold is left out of the fit).
     loho_error : leave-one-hold-out summary (``rms_normalised``, ``max_abs_normalised``,
         ``worst_hold``, per-sensor-kind ``rms`` in the measurement's unit).
-    bootstrap_sigma : (L,) k_zz spread over hold resamplings, N/m.
+    bootstrap_sigma : (L,) k_zz spread, N/m, over 400 wild-bootstrap replicates of the holds
+        (each hold's residuals flipped in sign at random: :mod:`calibration.diagnostics`).
     chi2, dof : weighted residual sum of squares and its degrees of freedom; sigma_scale :
         the factor (>= 1) applied to the sigmas because chi2/dof exceeded 1.
     imu_mount_rad : (3,) fitted IMU mounting rotation vector (IMU mode), else None.
