@@ -1,0 +1,263 @@
+"""Figures of the report, built from a results document (matplotlib, Agg; no I/O here).
+
+In: a validated results document (:mod:`reports.schema`). Out: :class:`ReportFigure` items,
+each a matplotlib Figure with its name, title, caption (what it shows and how to read it) and
+the rows of data it plots (saved beside it as CSV by :mod:`reports.write`):
+
+* ``timeline_<walk>`` -- max torque ratio over the loaded legs' joints against time, estimated
+  and measured (thesis Figs. 7.3, 7.6), lift-to-plant spans shaded and labelled with the leg;
+* ``steps_<walk>`` -- per-step peaks: measured, estimated, predicted reference and predicted
+  sway over the walk's footfalls (Fig. 7.6's comparison);
+* ``approaches_<walk>`` -- every approach's predicted peak over the walk's footfalls
+  (Fig. 6.18);
+* ``springs`` -- the per-foot vertical stiffness with its 1-sigma interval;
+* ``calibration_residuals`` -- the normalised residual of every sensor in every hold;
+* ``torque_bias_<walk>`` -- the per-joint torque-sensor bias with its 1-sigma interval,
+  flagged sensors in red.
+
+SVG output is deterministic (fixed hash salt, no date), so the same results give the same
+HTML and PDF bytes.
+"""
+
+from __future__ import annotations
+
+import io
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt
+from matplotlib.figure import Figure
+
+from reports.compare import SOURCES, walks
+
+COLOURS = {"measured": "tab:red", "estimated": "k", "predicted_reference": "0.55",
+           "predicted_sway": "tab:blue"}
+LABELS = {"measured": "measured (torque sensors, bias-corrected)",
+          "estimated": "estimated (model at the logged pose)",
+          "predicted_reference": "predicted, reference gait", "predicted_sway":
+          "predicted, sway gait"}
+SPAN_COLOURS = {"lift": "#fde0c5", "swing": "#fcd0a1", "plant": "#fde0c5"}
+
+matplotlib.rcParams["svg.hashsalt"] = "swaylab-report"
+
+
+@dataclass
+class ReportFigure:
+    """One figure: ``name`` (file stem), ``title``, ``caption``, the Figure and its data rows."""
+
+    name: str
+    title: str
+    caption: str
+    figure: Figure
+    rows: list[dict[str, Any]] = field(default_factory=list)
+
+
+def _pct(v: Any) -> float:
+    return 100.0 * float(v) if isinstance(v, int | float) and not isinstance(v, bool) \
+        else math.nan
+
+
+def _limit_line(ax: Any, doc: Mapping[str, Any]) -> None:
+    ax.axhline(100.0 * doc["run"]["thresholds"]["fail_ratio"], color="r", lw=0.8, ls="--")
+
+
+def timeline(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Max torque ratio vs time, estimated and measured (Figs. 7.3, 7.6)."""
+    s = walk["series"] or {"t": [], "estimated_max_ratio": [], "measured_max_ratio": []}
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    for m in walk["moves"]:
+        if m["kind"] in SPAN_COLOURS and m["t_start"] is not None and m["t_end"] is not None:
+            ax.axvspan(m["t_start"], m["t_end"], color=SPAN_COLOURS[m["kind"]], lw=0)
+    for st in walk["steps"]:
+        if st["t_start"] is not None:
+            ax.text(st["t_start"], 2, f"↑{st['leg']}", fontsize=7, va="bottom")
+    ax.plot(s["t"], [_pct(v) for v in s["measured_max_ratio"]], lw=0.6,
+            color=COLOURS["measured"], label=LABELS["measured"])
+    ax.plot(s["t"], [_pct(v) for v in s["estimated_max_ratio"]], lw=1.0,
+            color=COLOURS["estimated"], label=LABELS["estimated"])
+    _limit_line(ax, doc)
+    ax.set_xlabel("time, s (joint-state clock)")
+    ax.set_ylabel("max torque ratio, % τmax")
+    ax.set_ylim(bottom=0)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    rows = [{"t_s": t, "estimated_max_ratio": e, "measured_max_ratio": m}
+            for t, e, m in zip(s["t"], s["estimated_max_ratio"], s["measured_max_ratio"],
+                               strict=True)]
+    return ReportFigure(
+        f"timeline_{role}", f"{role} walk: torque ratio over time",
+        f"The largest torque ratio over the joints of the loaded legs at every sample of the "
+        f"{role} walk (thesis Figs. 7.3 and 7.6): black is the model at the logged pose, red "
+        "the torque sensors after their bias is removed. Shaded spans are a foot's lift, swing "
+        "and plant, labelled with the leg that steps; the dashed line is 100 % τmax, above "
+        "which a joint saturates. Each point is the peak of its time bin, so no peak is lost.",
+        fig, rows)
+
+
+def step_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Per-step peaks of the four sources as grouped bars."""
+    steps = walk["steps"]
+    fig, ax = plt.subplots(figsize=(10, 3.6))
+    width = 0.2
+    for k, src in enumerate(SOURCES):
+        xs = [st["step"] + (k - 1.5) * width for st in steps]
+        ax.bar(xs, [_pct(st[f"{src}_peak"]) for st in steps], width, color=COLOURS[src],
+               label=LABELS[src])
+    _limit_line(ax, doc)
+    ax.set_xticks([st["step"] for st in steps],
+                  [f"{st['step']}\n↑{st['leg']}" for st in steps], fontsize=7)
+    ax.set_xlabel("step (leg lifted)")
+    ax.set_ylabel("peak torque ratio, % τmax")
+    ax.grid(alpha=0.3, axis="y")
+    ax.legend(fontsize=7, ncol=2, loc="lower right")
+    fig.tight_layout()
+    rows = [{"step": st["step"], "leg": st["leg"], **{f"{s}_peak": st[f"{s}_peak"]
+                                                       for s in SOURCES}} for st in steps]
+    return ReportFigure(
+        f"steps_{role}", f"{role} walk: peak torque ratio per step",
+        f"For each step of the {role} walk (a foot's lift, swing and plant with the body "
+        "shift before it), the highest torque ratio reached: measured by the torque sensors, "
+        "estimated by the model at the logged pose, and predicted by the planner for the "
+        "reference and the sway gait over the same footfalls. Bars above the dashed 100 % line "
+        "saturate; the gap between the grey and blue bars is what sway saves on that step.",
+        fig, rows)
+
+
+def approach_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Each approach's predicted peak (Fig. 6.18)."""
+    apps = walk["approaches"]
+    fig, ax = plt.subplots(figsize=(7, 3.2))
+    ax.barh([a["name"] for a in apps][::-1], [_pct(a["peak"]) for a in apps][::-1],
+            color="tab:blue")
+    ax.axvline(100.0 * doc["run"]["thresholds"]["fail_ratio"], color="r", lw=0.8, ls="--")
+    ax.set_xlabel("peak torque ratio over the walk, % τmax")
+    ax.grid(alpha=0.3, axis="x")
+    fig.tight_layout()
+    rows = [{k: a[k] for k in ("name", "peak", "peak_step", "critical_joint",
+                               "friction_needed", "payload_capacity_kg")} for a in apps]
+    return ReportFigure(
+        f"approaches_{role}", f"{role} walk: peak torque ratio by approach",
+        f"The planner's predicted peak over the {role} walk's own footfalls for the reference "
+        "gait and every optimisation (thesis Fig. 6.18): sway moves the body, the null-space "
+        "LPs redistribute the contact forces, the combined ones do both. Shorter is better; "
+        "the dashed line is saturation.", fig, rows)
+
+
+def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
+    """k_zz per foot with 1-sigma error bars (kgf/mm)."""
+    sp = doc["springs"]
+    legs = list(range(1, len(sp["k_zz"]) + 1))
+    k = [v / 9806.65 for v in sp["k_zz"]]
+    sig = [0.0 if s is None else s / 9806.65 for s in (sp["k_zz_sigma"] or [None] * len(k))]
+    fig, ax = plt.subplots(figsize=(6, 3))
+    ax.errorbar(legs, k, yerr=sig, fmt="o", capsize=4, color="k")
+    ax.set_xticks(legs, [f"leg {i}" for i in legs])
+    ax.set_ylabel("k_zz, kgf/mm")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    rows = [{"leg": i, "k_zz_n_per_m": sp["k_zz"][i - 1],
+             "k_zz_sigma_n_per_m": (sp["k_zz_sigma"] or [None] * len(k))[i - 1]} for i in legs]
+    return ReportFigure(
+        "springs", "tire spring constants",
+        f"Vertical stiffness of each tire ({sp['source']}), with its 1-σ interval where the "
+        "calibration gives one; 1 kgf/mm = 9806.65 N/m, ATHLETE's pneumatic tires are "
+        "3-5 kgf/mm. Points whose intervals do not overlap are feet the fit tells apart.",
+        fig, rows)
+
+
+def residuals_figure(doc: Mapping[str, Any]) -> ReportFigure:
+    """Normalised residual per hold, one marker per sensor."""
+    res = doc["calibration"]["residuals"]
+    holds = sorted({r["hold"] for r in res}, key=str)
+    pos = {h: i for i, h in enumerate(holds)}
+    fig, ax = plt.subplots(figsize=(8, 3))
+    ax.plot([pos[r["hold"]] for r in res], [r["normalised"] for r in res], "o", ms=3,
+            color="k")
+    for y in (-3, 3):
+        ax.axhline(y, color="r", lw=0.8, ls="--")
+    ax.set_xlabel("hold")
+    ax.set_ylabel("residual / σ")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    return ReportFigure(
+        "calibration_residuals", "calibration residuals",
+        "For every still hold of the calibration run and every sensor, measured minus the "
+        "spring-mass model's prediction with the fitted springs, divided by the measurement's "
+        "noise. A good fit scatters within ±3 (dashed); a hold far outside points at a sensor "
+        "or a pose the model does not explain.", fig, [dict(r) for r in res])
+
+
+def bias_figure(role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Per-joint torque-sensor bias ± sigma; flagged joints in red."""
+    sens = walk["sensors"]
+    names = sens["joint_names"]
+    flagged = set(sens["flagged"])
+    fig, ax = plt.subplots(figsize=(10, 3.2))
+    xs = list(range(len(names)))
+    sig = [0.0 if s is None else s for s in sens["bias_sigma_nm"]]
+    bias = [math.nan if b is None else b for b in sens["bias_nm"]]
+    ax.errorbar(xs, bias, yerr=sig, fmt="o", ms=3, capsize=2, color="k")
+    bad = [i for i, n in enumerate(names) if n in flagged]
+    if bad:
+        ax.plot(bad, [bias[i] for i in bad], "o", ms=6, color="tab:red", label="flagged")
+        ax.legend(fontsize=7)
+    ax.set_xticks(xs, [str(i + 1) for i in xs], fontsize=6)
+    ax.set_xlabel("joint (index in the report's sensor table)")
+    ax.set_ylabel("bias, N·m")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    rows = [{"joint": n, "bias_nm": b, "bias_sigma_nm": s, "flagged": n in flagged}
+            for n, b, s in zip(names, sens["bias_nm"], sens["bias_sigma_nm"], strict=True)]
+    return ReportFigure(
+        f"torque_bias_{role}", f"{role} walk: torque-sensor biases",
+        "The constant offset of every joint's torque sensor, estimated from the walk's still "
+        "periods against the model, with its 1-σ standard error; joints are numbered as in "
+        "the sensor table. Red points are sensors whose residual exceeds their noise after "
+        "the bias is removed: broken or mis-scaled, their measured torque is not trusted.",
+        fig, rows)
+
+
+def build_figures(doc: Mapping[str, Any]) -> list[ReportFigure]:
+    """Every figure the results support, in report order."""
+    figs = []
+    if doc.get("springs") is not None:
+        figs.append(springs_figure(doc))
+    if doc.get("calibration") and doc["calibration"].get("residuals"):
+        figs.append(residuals_figure(doc))
+    for role, walk in walks(doc):
+        if walk["series"]:
+            figs.append(timeline(doc, role, walk))
+        if walk["steps"]:
+            figs.append(step_peaks(doc, role, walk))
+        if walk["approaches"]:
+            figs.append(approach_peaks(doc, role, walk))
+        if walk["sensors"] and walk["sensors"]["joint_names"]:
+            figs.append(bias_figure(role, walk))
+    return figs
+
+
+def svg_text(fig: Figure) -> str:
+    """The figure as an SVG element (no XML prolog, no date: deterministic)."""
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", metadata={"Date": None})
+    text = buf.getvalue()
+    return text[text.index("<svg"):]
+
+
+def png_bytes(fig: Figure, dpi: int = 110) -> bytes:
+    """The figure as PNG bytes (no software or date stamp)."""
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
+    return buf.getvalue()
+
+
+def close_all(figs: list[ReportFigure]) -> None:
+    """Release the matplotlib figures."""
+    for f in figs:
+        plt.close(f.figure)

@@ -1,0 +1,124 @@
+"""The HTML report: one self-contained file rendered from a results document with Jinja2.
+
+In: a validated results document (:mod:`reports.schema`) and, optionally, figures already
+built from it (:func:`reports.figures.build_figures`). Out: the HTML text -- inline CSS and
+SVG, no JavaScript, nothing fetched. Autoescaping is on for every value: topic names,
+frame_ids, joint names, warnings and file names come from logs and are shown as text.
+The template (``templates/report.html``, package data) lays out the sections after thesis
+Figs. 7.3-7.6 and 6.18; the tables come from :mod:`reports.compare`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import jinja2
+from markupsafe import Markup
+
+from reports import compare
+from reports.errors import RenderError
+from reports.figures import ReportFigure, build_figures, close_all, svg_text
+
+DASH = "—"
+
+
+def pct(value: Any, digits: int = 1) -> str:
+    """A ratio as a percentage, ``0.8312 -> '83.1 %'``; missing -> an em dash."""
+    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+        return DASH
+    return f"{100.0 * value:.{digits}f} %"
+
+
+def num(value: Any, fmt: str = ".1f") -> str:
+    """A number in ``fmt``; missing -> an em dash."""
+    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
+        return DASH
+    return format(value, fmt)
+
+
+def kgf_mm(value: Any) -> str:
+    """N/m as kgf/mm with 3 decimals."""
+    return num(value / 9806.65 if isinstance(value, int | float) else None, ".3f")
+
+
+def verdict(value: Any, limit: float) -> str:
+    """``pass``, ``fail`` (above ``limit``) or ``n/a``."""
+    if not isinstance(value, int | float) or not math.isfinite(value):
+        return "n/a"
+    return "fail" if value > limit else "pass"
+
+
+def summarise(value: Any) -> str:
+    """A short text of a number, a list (its largest entry) or a mapping (key: value)."""
+    if isinstance(value, Mapping):
+        return "; ".join(f"{k}: {summarise(v)}" for k, v in value.items()) or DASH
+    if isinstance(value, list):
+        vals = [v for v in value if isinstance(v, int | float) and math.isfinite(v)]
+        return f"max {max(vals):.3g} over {len(vals)}" if vals else DASH
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return num(value, ".3g")
+    return DASH if value is None else str(value)
+
+
+def calibration_view(cal: Mapping[str, Any] | None) -> dict[str, Any] | None:
+    """The calibration section with what the template sorts and prints added."""
+    if cal is None:
+        return None
+    res = [{**r, "abs_normalised": abs(r["normalised"]) if isinstance(r.get("normalised"),
+                                                                    int | float) else 0.0}
+           for r in cal.get("residuals") or []]
+    return {**cal, "residuals": res, "loho_summary": summarise(cal.get("loho_error"))}
+
+
+def environment() -> jinja2.Environment:
+    """The Jinja2 environment: package templates, autoescape always on, strict undefined."""
+    env = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"),
+                             autoescape=True, undefined=jinja2.StrictUndefined,
+                             trim_blocks=True, lstrip_blocks=True)
+    env.filters.update(pct=pct, num=num, kgf_mm=kgf_mm)
+    env.globals.update(verdict=verdict)
+    return env
+
+
+def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, Any]:
+    """Everything the template shows, derived from ``doc`` only."""
+    cut = compare.sway_cut_rows(doc)
+    agree = compare.agreement_rows(doc)
+    thr = compare.threshold_rows(doc)
+    highlights = [c for c in (compare.largest_cut(cut, f"predicted over the {r} walk's "
+                                                  "footfalls") for r, _ in compare.walks(doc))
+                  if c is not None]
+    for kind in ("estimated", "measured"):
+        c = compare.largest_cut(cut, f"{kind}: reference walk -> sway walk")
+        if c is not None:
+            highlights.append(c)
+    return {
+        "doc": doc, "run": doc["run"], "springs": doc["springs"],
+        "calibration": calibration_view(doc["calibration"]), "walks": compare.walks(doc),
+        "move_rows": compare.move_rows(doc),
+        "limit": float(doc["run"]["thresholds"]["fail_ratio"]),
+        "warn": float(doc["run"]["thresholds"]["warn_ratio"]),
+        "sway_cut": cut, "cut_highlights": highlights,
+        "agreement": agree, "agreement_summary": compare.agreement_summary(agree),
+        "threshold_summary": compare.threshold_summary(thr),
+        "threshold_failures": [r for r in thr if r["status"] == "fail"],
+        "figures": {f.name: {"title": f.title, "caption": f.caption,
+                             "svg": Markup(svg_text(f.figure))} for f in figures},
+        "sources": compare.SOURCES,
+    }
+
+
+def render_html(doc: Mapping[str, Any], figures: list[ReportFigure] | None = None) -> str:
+    """The report's HTML text (module docstring). Figures are built here when not given
+    (and then released)."""
+    own = figures is None
+    figs = build_figures(doc) if figures is None else figures
+    try:
+        return environment().get_template("report.html").render(**context(doc, figs))
+    except jinja2.TemplateError as err:
+        raise RenderError(f"report template failed: {type(err).__name__}: {err}") from err
+    finally:
+        if own:
+            close_all(figs)
