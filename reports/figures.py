@@ -181,6 +181,7 @@ def residuals_figure(doc: Mapping[str, Any]) -> ReportFigure:
             color="k")
     for y in (-3, 3):
         ax.axhline(y, color="r", lw=0.8, ls="--")
+    ax.set_xticks(range(len(holds)), [str(h) for h in holds], fontsize=7)
     ax.set_xlabel("hold")
     ax.set_ylabel("residual / σ")
     ax.grid(alpha=0.3)

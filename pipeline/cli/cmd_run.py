@@ -1,0 +1,133 @@
+"""``swaylab run -o DIR``: the main job, field logs -> HTML and PDF report.
+
+In: command-line arguments (logs, springs or calibration, rig, payload). Out: DIR with
+``report.html``, ``report.pdf``, ``results.json``, the CSV tables, ``figures/`` and
+``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr and a one-line
+summary per stage on stdout. The work is :class:`reports.run.MainJob`; DIR is built in a
+temporary directory and swapped in only when every file is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+from typing import Any
+
+from pipeline.errors import UsageError
+
+EXAMPLES = """examples:
+  swaylab run -o swaylab-out                     the shipped sample logs (calibration,
+                                                 reference walk, sway walk)
+  swaylab run --calibration cal.mcap --reference ref.mcap --sway sway.mcap -o out
+  swaylab run --springs springs.toml --reference ref.bag -o out --payload 120
+  swaylab run -o out --overwrite                 replace an earlier swaylab run output
+  swaylab report out                             rebuild out/report.html and .pdf
+
+Without log arguments the sample logs shipped with swaylab are used (found beside the
+installed package, in the source tree pip installed from, or in $SWAYLAB_SAMPLE_LOGS).
+Giving any log uses only the logs given. Exit 1 when a stage failed: the report is still
+written, marked INCOMPLETE, and says what failed.
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``run`` subcommand."""
+    p = subparsers.add_parser(
+        "run", help="the main job: logs -> calibrated springs, estimates, predictions, report",
+        description="Ingest the calibration run and the walks, fit the tire springs, estimate "
+        "every joint's torque along each walk, predict the reference and sway gaits over the "
+        "walks' own footfalls, and write an HTML and PDF report of measured vs predicted "
+        "torque ratios.", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR",
+                   help="output directory (refused if it exists, unless --overwrite and it "
+                        "holds an earlier swaylab run)")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--calibration", type=Path, metavar="LOG", help="calibration run log")
+    src.add_argument("--springs", type=Path, metavar="FILE",
+                     help="springs file (TOML, as swaylab calibrate writes) instead of a "
+                          "calibration run")
+    p.add_argument("--reference", type=Path, metavar="LOG", help="log of the reference gait")
+    p.add_argument("--sway", type=Path, metavar="LOG", help="log of the sway gait")
+    p.add_argument("--rig", type=Path, metavar="FILE",
+                   help="rig file: where the calibration lasers sit (default: the simulator's)")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                   help="payload at the chassis centre of mass, kg (default 0)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="replace DIR if it holds an earlier swaylab run output")
+    p.set_defaults(func=run)
+
+
+def _inputs(args: argparse.Namespace) -> Any:
+    from reports.run import RunInputs
+    from reports.samples import find_sample_logs
+
+    if not (args.payload >= 0.0) or args.payload != args.payload or args.payload > 1e5:
+        raise UsageError(f"--payload must be a mass >= 0 kg, got {args.payload}")
+    given = [args.calibration, args.reference, args.sway]
+    if all(g is None for g in given):
+        logs = find_sample_logs()
+        cal = None if args.springs is not None else logs.calibration
+        return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
+                         sway=logs.sway, rig=args.rig, payload_kg=args.payload)
+    if args.reference is None and args.sway is None:
+        raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
+    for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
+                       ("--sway", args.sway), ("--springs", args.springs), ("--rig", args.rig)):
+        if path is not None and not path.exists():
+            raise UsageError(f"{flag} {path}: no such file or directory")
+    return RunInputs(calibration=args.calibration, springs=args.springs,
+                     reference=args.reference, sway=args.sway, rig=args.rig,
+                     payload_kg=args.payload)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Check the output, run the stages, write the report, summarise."""
+    from pipeline.cli.progress import Progress
+    from pipeline.fileio.outputs import OutputDir, install_signal_handlers
+    from pipeline.robot.model import default_robot
+    from reports.errors import IncompleteRunError
+    from reports.run import MainJob, StageRecord
+    from reports.write import write_report_dir
+
+    install_signal_handlers()
+    inputs = _inputs(args)
+    files = [p for p in (inputs.calibration, inputs.springs, inputs.reference, inputs.sway,
+                         inputs.rig) if p is not None]
+    out = OutputDir(args.output, command="run", overwrite=args.overwrite, inputs=files,
+                    settings={"payload_kg": inputs.payload_kg,
+                              "logs": [str(p) for p in files]})
+    out.check()  # refuse before any work
+    bars: dict[str, Progress] = {}
+
+    def progress(label: str, done: int, total: int) -> None:
+        bar = bars.get(label)
+        if bar is None:
+            bar = bars[label] = Progress(total, label, unit="")
+        bar.set(done, total)
+
+    def on_stage(rec: StageRecord) -> None:
+        for bar in bars.values():
+            bar.abandon()
+        bars.clear()
+        mark = "ok" if rec.status == "ok" else rec.status.upper()
+        line = f"{rec.stage:9s} {rec.item:28s} {mark:7s} {rec.wall_s:6.1f} s  {rec.summary}"
+        if rec.error:
+            line += f": {rec.error}"
+        print(line, flush=True)
+
+    try:
+        outcome = MainJob(inputs, default_robot(), progress=progress, on_stage=on_stage).run()
+    finally:
+        for bar in bars.values():
+            bar.abandon()
+    with out:
+        paths = write_report_dir(outcome.doc, out.path, outcome.springs_text)
+    print(f"report    {args.output / 'report.html'} and report.pdf ({len(paths)} files)")
+    failures = outcome.failures
+    if failures:
+        what = "; ".join(f"{f['stage']} {f['item']}" for f in failures)
+        raise IncompleteRunError(f"{len(failures)} stage(s) failed ({what}); the report in "
+                                 f"{args.output} is marked INCOMPLETE and says what failed")
+    sys.stdout.flush()
+    return 0

@@ -1,0 +1,261 @@
+"""Build the ``results.json`` document from the stages' outputs (pure: no I/O, no physics).
+
+In: what the stages return -- the robot (:class:`~pipeline.robot.model.Robot`), each log's
+:class:`~pipeline.ingest.telemetry.Telemetry` metadata, a
+:class:`~calibration.Calibration` or springs from a file, each walk's
+:class:`~pipeline.estimate.Estimate` and the planner's walk prediction over its footfalls
+(``WalkPrediction.to_dict()`` of :mod:`pipeline.gait.footfalls`). Out: the sections of the
+document described in :mod:`reports.schema`, JSON-ready (fractions of tau_max, SI units).
+
+Per step (an :class:`EstimatedStep` of the estimate, matched by step number to the planner's
+steps over the same footfalls): ``measured_peak`` = bias-corrected torque sensors,
+``estimated_peak`` = the model at the logged pose, ``predicted_reference_peak`` and
+``predicted_sway_peak`` = the planner's reference and sway gaits over those footfalls.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from pipeline import __version__
+from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES, clean
+
+SERIES_POINTS = 1500
+"""At most this many points per time series in results.json (peak of each bin kept)."""
+
+FAIL_RATIO = 1.0
+"""A move whose peak torque ratio exceeds this fraction of tau_max fails (saturation)."""
+WARN_RATIO = 0.9
+"""Peaks above this fraction are shown as a warning (thesis: steady-state peaks > 90 %)."""
+
+
+def _f(x: Any) -> float | None:
+    """A finite float or None."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None
+
+
+def peak_series(t: NDArray[np.float64], values: Sequence[NDArray[np.float64]],
+                max_points: int = SERIES_POINTS) -> dict[str, list[Any]]:
+    """Bin ``t`` (N,) into at most ``max_points`` equal-count bins; per bin the first time and
+    the peak of each of ``values`` (each (N,), NaN ignored; an all-NaN bin gives None)."""
+    n = int(t.size)
+    if n == 0:
+        return {"t": [], "values": []}
+    per = max(1, math.ceil(n / max_points))
+    nb = math.ceil(n / per)
+    pad = nb * per - n
+    out_t = t[::per]
+    peaks = []
+    for v in values:
+        a = np.concatenate([np.asarray(v, float), np.full(pad, np.nan)]).reshape(nb, per)
+        finite = np.isfinite(a)
+        m = np.where(finite, a, -np.inf).max(axis=1)
+        peaks.append(np.where(finite.any(axis=1), m, np.nan))
+    return {"t": out_t.tolist(), "values": [clean(p) for p in peaks]}
+
+
+def robot_section(robot: Any) -> dict[str, Any]:
+    """Name, legs, joints and mass (kg) of the robot model."""
+    return {"name": str(robot.name), "n_legs": int(robot.n_legs),
+            "n_joints": int(robot.n_joints), "mass_kg": _f(robot.weight_n / 9.81)}
+
+
+def log_section(role: str, path: Path, metadata: Any) -> dict[str, Any]:
+    """One log's row of the run table from its :class:`IngestMetadata`."""
+    return {"role": role, "name": path.name, "format": metadata.format,
+            "duration_s": _f(metadata.duration_s),
+            "n_samples": int(metadata.message_counts.get(metadata.topics.get("joint_states",
+                                                                              ""), 0)),
+            "rates_hz": {str(k): _f(v) for k, v in metadata.rates_hz.items()},
+            "warnings": [str(w) for w in metadata.warnings]}
+
+
+def springs_section(springs: Any, *, mode: str, source: str,
+                    k_zz_sigma: Any = None) -> dict[str, Any]:
+    """The springs used by every stage: per-leg k (N/m), their 1-sigma, model and origin."""
+    sigma = None if k_zz_sigma is None else [_f(s) for s in np.asarray(k_zz_sigma, float)]
+    out: dict[str, Any] = {"model": springs.model, "mode": mode, "source": source,
+                           "k_zz": clean(springs.k_zz_n_per_m), "k_zz_sigma": sigma,
+                           "k_xx": clean(springs.k_xx_n_per_m),
+                           "k_yy": clean(springs.k_yy_n_per_m)}
+    if springs.k_zz2_n_per_m is not None:
+        out["k_zz2"] = clean(springs.k_zz2_n_per_m)
+        out["f_break_n"] = clean(springs.f_break_n)
+    return out
+
+
+def calibration_section(cal: Any, log_name: str) -> dict[str, Any]:
+    """The fit of a :class:`~calibration.Calibration`: mode, identifiability, residuals."""
+    sigma = getattr(cal, "sigma", None)
+    return clean({
+        "log": log_name, "mode": cal.mode, "model": cal.model,
+        "converged": bool(cal.converged), "identifiable": bool(cal.identifiable),
+        "rank": int(cal.rank), "condition_number": _f(cal.condition_number),
+        "parameter_names": [str(p) for p in cal.parameter_names],
+        "sigma": None if sigma is None else np.asarray(sigma, float),
+        "correlation": np.asarray(cal.correlation, float),
+        "unidentified": [str(u) for u in cal.unidentified],
+        "n_holds": len(cal.holds),
+        "residuals": [{"hold": r["hold"], "sensor": str(r["sensor"]),
+                       "measured": _f(r["measured"]), "predicted": _f(r["predicted"]),
+                       "sigma": _f(r["sigma"]), "normalised": _f(r["normalised"])}
+                      for r in cal.residuals],
+        "loho_error": cal.loho_error, "warnings": [str(w) for w in cal.warnings]})
+
+
+def _first(d: Mapping[str, Any], *keys: str) -> Any:
+    for k in keys:
+        if k in d:
+            return d[k]
+    return None
+
+
+def _approaches(pred: Mapping[str, Any]) -> dict[str, Mapping[str, Any]]:
+    apps = pred.get("approaches", {})
+    if isinstance(apps, list):
+        return {str(a["name"]): a for a in apps}
+    return dict(apps)
+
+
+def approach_rows(pred: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Per approach of a walk prediction: peak, where, friction, capacity, min tolerances."""
+    rows = []
+    for name, a in _approaches(pred).items():
+        tol = a.get("tolerances") or {}
+        peak_step = _first(a, "peak_step")
+        crit = _first(a, "critical_joint", "peak_critical_joint")
+        steps = a.get("steps") or []
+        if (peak_step is None or crit is None) and steps:
+            top = max(steps, key=lambda s: _f(_first(s, "peak_tau_ratio", "peak")) or -1.0)
+            peak_step = top["step"] if peak_step is None else peak_step
+            crit = top.get("critical_joint") if crit is None else crit
+        n_bad = a.get("n_infeasible")
+        if n_bad is None:
+            n_bad = sum(bool(x) for x in a.get("infeasible") or [])
+        cap = a.get("capacity") or {}
+        rows.append({
+            "name": name, "peak": _f(_first(a, "peak", "peak_tau_ratio", "peak_ratio")),
+            "peak_step": peak_step, "critical_joint": crit,
+            "friction_needed": _f(_first(a, "friction_needed", "mu_needed_max")),
+            "n_infeasible": int(n_bad),
+            "payload_capacity_kg": _f(cap.get("payload_kg")),
+            "tolerances": {k: _f(_first(tol, k, f"min_{k}")) for k in
+                           ("bump_mm", "offset_mm", "slope_deg", "delta_fz_n", "delta_ft_n")}})
+    return rows
+
+
+def predicted_moves(pred: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    """The planner's moves of the reference and sway approaches: index, kind, leg, step, peak,
+    critical joint."""
+    out = {}
+    for name, a in _approaches(pred).items():
+        if name not in WALK_ROLES:
+            continue
+        out[name] = [{"index": int(m["index"]), "kind": m["kind"], "leg": m.get("leg"),
+                      "step": m.get("step"),
+                      "peak": _f(_first(m, "max_tau_ratio", "peak_tau_ratio", "peak")),
+                      "critical_joint": m.get("critical_joint")} for m in a.get("moves", [])]
+    return out
+
+
+def _pred_steps(pred: Mapping[str, Any] | None, name: str) -> dict[int, Mapping[str, Any]]:
+    if pred is None:
+        return {}
+    a = _approaches(pred).get(name)
+    return {} if a is None else {int(s["step"]): s for s in a.get("steps", [])}
+
+
+def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
+                 pred_error: str | None) -> dict[str, Any]:
+    """One walk: steps, moves, peaks, sensors, series and the prediction over its footfalls.
+
+    ``est``: the walk's Estimate; ``pred``: ``WalkPrediction.to_dict()`` or None when the
+    prediction failed (``pred_error`` says why).
+    """
+    pref, psway = _pred_steps(pred, "reference"), _pred_steps(pred, "sway")
+    steps = []
+    for s in est.steps:
+        r, w = pref.get(int(s.step), {}), psway.get(int(s.step), {})
+        steps.append({
+            "step": int(s.step), "leg": int(s.leg), "t_start": _f(s.t_start),
+            "t_end": _f(s.t_end), "measured_peak": _f(s.peak_tau_ratio_measured),
+            "estimated_peak": _f(s.peak_tau_ratio),
+            "predicted_reference_peak": _f(_first(r, "peak_tau_ratio", "peak")),
+            "predicted_sway_peak": _f(_first(w, "peak_tau_ratio", "peak")),
+            "critical_joint": s.critical_joint,
+            "critical_joint_measured": s.critical_joint_measured,
+            "critical_joint_predicted_reference": r.get("critical_joint"),
+            "critical_joint_predicted_sway": w.get("critical_joint")})
+    moves = [{"index": int(m.index), "kind": m.kind, "leg": None if m.leg is None else int(m.leg),
+              "step": None if m.step is None else int(m.step), "t_start": _f(m.t_start),
+              "t_end": _f(m.t_end), "measured_peak": _f(m.peak_tau_ratio_measured),
+              "estimated_peak": _f(m.peak_tau_ratio), "critical_joint": m.critical_joint,
+              "critical_joint_measured": m.critical_joint_measured} for m in est.moves]
+    series = peak_series(np.asarray(est.t, float), [np.asarray(est.max_tau_ratio, float),
+                                                    np.asarray(est.max_tau_ratio_measured,
+                                                               float)])
+    apps = [] if pred is None else approach_rows(pred)
+
+    def peak(key: str) -> float | None:
+        vals = [s[key] for s in steps if s[key] is not None]
+        return max(vals) if vals else None
+
+    valid = np.asarray(est.valid, bool)
+    return clean({
+        "log": log_name, "status": "ok" if pred is not None else "prediction failed",
+        "error": pred_error, "steps": steps, "moves": moves,
+        "predicted_moves": {} if pred is None else predicted_moves(pred),
+        "approaches": apps,
+        "peaks": {"measured": peak("measured_peak"), "estimated": peak("estimated_peak"),
+                  "predicted_reference": peak("predicted_reference_peak"),
+                  "predicted_sway": peak("predicted_sway_peak")},
+        "sensors": {"joint_names": [str(j) for j in est.joint_names],
+                    "bias_nm": np.asarray(est.effort_bias, float),
+                    "bias_sigma_nm": np.asarray(est.effort_bias_sigma, float),
+                    "flagged": [str(f) for f in est.flagged_sensors]},
+        "series": {"t": series["t"], "estimated_max_ratio": series["values"][0],
+                   "measured_max_ratio": series["values"][1]},
+        "estimate": {"n_samples": int(valid.size),
+                     "valid_fraction": float(valid.mean()) if valid.size else None,
+                     "springs_source": str(est.springs_source),
+                     "payload_kg": _f(est.payload_kg),
+                     "warnings": [str(w) for w in est.warnings]},
+        "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error}})
+
+
+def failed_walk(log_name: str, error: str) -> dict[str, Any]:
+    """A walk whose ingest or estimate failed: no numbers, the error said."""
+    return {"log": log_name, "status": "failed", "error": error, "steps": [], "moves": [],
+            "predicted_moves": {}, "approaches": [],
+            "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
+                      "predicted_sway": None},
+            "sensors": None, "series": None, "estimate": None,
+            "prediction": {"status": "skipped", "error": error}}
+
+
+def assemble(*, robot: Mapping[str, Any], payload_kg: float, logs: list[dict[str, Any]],
+             springs_input: dict[str, Any], rig: str | None, stages: list[dict[str, Any]],
+             failures: list[dict[str, Any]], springs: dict[str, Any] | None,
+             calibration: dict[str, Any] | None,
+             walks: Mapping[str, dict[str, Any] | None]) -> dict[str, Any]:
+    """The whole results document (:mod:`reports.schema`)."""
+    doc: dict[str, Any] = {
+        "schema": SCHEMA, "schema_version": SCHEMA_VERSION, "swaylab_version": __version__,
+        "complete": not failures, "failures": failures,
+        "run": {"robot": robot, "payload_kg": float(payload_kg), "logs": logs,
+                "springs_input": springs_input, "rig": rig, "stages": stages,
+                "thresholds": {"fail_ratio": FAIL_RATIO, "warn_ratio": WARN_RATIO}},
+        "springs": springs, "calibration": calibration}
+    for role in WALK_ROLES:
+        doc[role] = walks.get(role)
+    return clean(doc)

@@ -1,0 +1,318 @@
+"""The main job: ingest -> calibrate -> estimate -> predict -> results document.
+
+In: :class:`RunInputs` (the calibration log or a springs file, the reference and sway walk
+logs, a rig file, a payload) and a robot. Out: :class:`RunOutcome` -- the results document
+(:mod:`reports.schema`) and the springs file text; :mod:`reports.write` turns them into the
+report directory. This module sits above the stages and calls each through its public API:
+:func:`pipeline.ingest.ingest`, :func:`calibration.calibrate`,
+:func:`pipeline.estimate.estimate`, :func:`pipeline.gait.footfalls.predict_walk`.
+
+Prediction of a logged walk (issue item 2): the estimate's footfalls -- where each foot was at
+the start, and per step the leg, its plant position and the body pose at lift -- drive the
+planner, which costs its reference gait and every optimised gait over those same footfalls.
+Nothing here reads a plan or a truth sidecar.
+
+Failures: inputs that cannot form one run (logs of different robots) raise
+:class:`~reports.errors.RunInputError` before anything is computed. A stage that fails on
+one item is recorded (``failures``, the stage table, the walk's section) and the others go
+on: a failed calibration falls back to the default springs (said in the springs section), a
+failed walk leaves the other walk. The document then has ``complete = false``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pipeline.errors import SwaylabError
+from reports import build
+from reports.errors import RunInputError
+
+ProgressFn = Callable[[str, int, int], None]
+"""``progress(label, done, total)``: the CLI draws one bar per label."""
+
+
+@dataclass(frozen=True)
+class RunInputs:
+    """What ``swaylab run`` was given. ``calibration`` and ``springs`` exclude each other;
+    with neither, the default springs (4 kgf/mm) are used."""
+
+    calibration: Path | None = None
+    springs: Path | None = None
+    reference: Path | None = None
+    sway: Path | None = None
+    rig: Path | None = None
+    payload_kg: float = 0.0
+
+    def logs(self) -> list[tuple[str, Path]]:
+        """``(role, path)`` of every log given, calibration first."""
+        return [(r, p) for r, p in (("calibration", self.calibration),
+                                    ("reference", self.reference), ("sway", self.sway))
+                if p is not None]
+
+
+@dataclass
+class StageRecord:
+    """One stage on one item: status ok|failed|skipped, wall time (s), a one-line summary."""
+
+    stage: str
+    item: str
+    status: str
+    wall_s: float
+    summary: str
+    error: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """The stage table row of results.json."""
+        return {"stage": self.stage, "item": self.item, "status": self.status,
+                "wall_s": self.wall_s, "summary": self.summary}
+
+
+@dataclass
+class RunOutcome:
+    """The results document, the springs file text (None without springs) and the stages."""
+
+    doc: dict[str, Any]
+    springs_text: str | None
+    records: list[StageRecord] = field(default_factory=list)
+
+    @property
+    def failures(self) -> list[dict[str, Any]]:
+        """The stages that failed (``doc['failures']``)."""
+        return list(self.doc["failures"])
+
+
+def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
+    """The planner's :class:`WalkFootfalls` of a logged walk, from its estimate only.
+
+    Initial base pose = the first valid sample's (7,), initial contacts = the estimate's
+    (L, 3) world contact points at the start; per step the leg, the world plant point (3,)
+    and the body pose at lift (7,). Raises RunInputError when the walk has no step.
+    """
+    from pipeline.gait.footfalls import StepFootfall, WalkFootfalls
+
+    if not est.steps:
+        raise RunInputError(f"{walk}: no steps found (no foot was lifted and planted again); "
+                            "check that the log holds a walk, or pass it as --calibration")
+    valid = np.flatnonzero(np.asarray(est.valid, bool))
+    first = int(valid[0]) if valid.size else 0
+    steps = tuple(StepFootfall(leg=int(s.leg),
+                               contact_world_m=np.asarray(s.plant_contact_world_m, float),
+                               base_pose_before=np.asarray(s.base_pose_at_lift, float))
+                  for s in est.steps)
+    return WalkFootfalls(initial_base_pose=np.asarray(est.base_pose[first], float),
+                         initial_contacts_world_m=np.asarray(est.initial_contacts_world_m,
+                                                             float),
+                         steps=steps)
+
+
+class MainJob:
+    """Run the stages for ``inputs`` on ``robot`` (module docstring).
+
+    ``on_stage(record)`` is called after each stage (the CLI prints the one-line summary);
+    ``progress`` feeds the progress bars.
+    """
+
+    def __init__(self, inputs: RunInputs, robot: Any, *, progress: ProgressFn | None = None,
+                 on_stage: Callable[[StageRecord], None] | None = None) -> None:
+        if inputs.calibration is not None and inputs.springs is not None:
+            raise RunInputError("give --calibration LOG or --springs FILE, not both")
+        self.inputs = inputs
+        self.robot = robot
+        self.progress = progress
+        self.on_stage = on_stage
+        self.records: list[StageRecord] = []
+        self.failures: list[dict[str, Any]] = []
+
+    # -- bookkeeping ---------------------------------------------------------------------
+    def _record(self, stage: str, item: str, status: str, t0: float, summary: str,
+                error: str | None = None) -> None:
+        rec = StageRecord(stage, item, status, time.perf_counter() - t0, summary, error)
+        self.records.append(rec)
+        if status == "failed":
+            self.failures.append({"stage": stage, "item": item, "error": error or summary})
+        if self.on_stage is not None:
+            self.on_stage(rec)
+
+    def _bar(self, label: str) -> Callable[..., None] | None:
+        prog = self.progress
+        if prog is None:
+            return None
+
+        def cb(done: int, total: int, *rest: Any) -> None:
+            prog(label, int(done), int(total))
+        return cb
+
+    def _stage_bar(self, label: str) -> ProgressFn | None:
+        prog = self.progress
+        if prog is None:
+            return None
+
+        def cb(stage: str, done: int, total: int) -> None:
+            prog(f"{label}: {stage}", int(done), int(total))
+        return cb
+
+    # -- stages --------------------------------------------------------------------------
+    def ingest_all(self) -> dict[str, Any]:
+        """Ingest every log; raise RunInputError when the logs are of different robots."""
+        from pipeline.ingest import ingest
+        from pipeline.ingest.errors import MissingJointError
+
+        tele: dict[str, Any] = {}
+        wrong_robot: dict[str, str] = {}
+        for role, path in self.inputs.logs():
+            t0 = time.perf_counter()
+            try:
+                tele[role] = ingest(path, joint_names=self.robot.joint_names,
+                                    progress=self._bar(f"ingest {path.name}"))
+            except MissingJointError as err:
+                wrong_robot[role] = str(err)
+                continue
+            except SwaylabError as err:
+                self._record("ingest", path.name, "failed", t0, "unreadable", str(err))
+                continue
+            m = tele[role].metadata
+            self._record("ingest", path.name, "ok", t0,
+                         f"{len(tele[role])} samples, {m.duration_s:.1f} s, "
+                         f"{len(m.warnings)} warning(s)")
+        if wrong_robot:
+            names = {r: p.name for r, p in self.inputs.logs()}
+            bad = ", ".join(names[r] for r in wrong_robot)
+            first = next(iter(wrong_robot.values()))
+            if tele:
+                raise RunInputError(
+                    f"logs of different robots: {bad} lack joints of {self.robot.name} that "
+                    f"{', '.join(names[r] for r in tele)} have ({first}); give logs of one "
+                    "robot")
+            raise RunInputError(f"no log is of robot {self.robot.name}: {first}")
+        return tele
+
+    def springs(self, tele: dict[str, Any]) -> tuple[Any, dict[str, Any], Any, str | None]:
+        """Calibrate or read the springs: (Springs, springs section, calibration section or
+        None, springs file text)."""
+        from pipeline.fileio.springs_file import read_springs_file, springs_file_text
+        from pipeline.statics.springs import ATHLETE_PNEUMATIC_K_N_PER_M, Springs
+
+        t0 = time.perf_counter()
+        n = self.robot.n_legs
+        if self.inputs.springs is not None:
+            sf = read_springs_file(self.inputs.springs, n)  # bad file: the run cannot start
+            sig = sf.sigma.get("k_zz")
+            src = f"from the file {self.inputs.springs.name}"
+            self._record("springs", self.inputs.springs.name, "ok", t0, f"read, {sf.springs.model}")
+            return (sf.springs, build.springs_section(sf.springs, mode="file", source=src,
+                                                      k_zz_sigma=sig), None,
+                    springs_file_text(sf.springs, sigma=sf.sigma, fit=sf.fit or None,
+                                      comment=f"springs {src}"))
+        cal_path = self.inputs.calibration
+        if cal_path is not None and "calibration" in tele:
+            try:
+                from calibration import calibrate, load_rig
+
+                rig = None if self.inputs.rig is None else load_rig(self.inputs.rig)
+                cal = calibrate(tele["calibration"], self.robot, rig=rig,
+                                payload_kg=self.inputs.payload_kg,
+                                progress=self._bar("calibrate"))
+            except SwaylabError as err:
+                self._record("calibrate", cal_path.name, "failed", t0, "no springs fitted",
+                             str(err))
+            else:
+                sig = np.asarray(cal.k_zz_sigma_n_per_m, float)
+                self._record("calibrate", cal_path.name, "ok", t0,
+                             f"{cal.mode} mode, {cal.model}, k_zz "
+                             f"{np.min(cal.springs.k_zz_n_per_m):.0f}-"
+                             f"{np.max(cal.springs.k_zz_n_per_m):.0f} N/m, "
+                             f"{'identifiable' if cal.identifiable else 'NOT identifiable'}")
+                src = f"calibrated from {cal_path.name}"
+                return (cal.springs, build.springs_section(cal.springs, mode=cal.mode,
+                                                           source=src, k_zz_sigma=sig),
+                        build.calibration_section(cal, cal_path.name),
+                        springs_file_text(cal.springs, sigma={"k_zz": sig},
+                                          fit={"mode": cal.mode, "log": cal_path.name},
+                                          comment=f"springs {src} by swaylab run"))
+        k = ATHLETE_PNEUMATIC_K_N_PER_M
+        springs = Springs.create(n, k, k, k)
+        why = ("the calibration failed" if cal_path is not None
+               else "no calibration log or springs file was given")
+        src = f"default 4 kgf/mm on every axis ({why})"
+        return (springs, build.springs_section(springs, mode="default", source=src), None,
+                springs_file_text(springs, comment=f"springs: {src}"))
+
+    def walk(self, role: str, path: Path, tele: Any, springs: Any) -> dict[str, Any]:
+        """Estimate one walk and predict the planner's gaits over its footfalls."""
+        from pipeline.estimate import estimate
+        from pipeline.gait.footfalls import predict_walk
+
+        t0 = time.perf_counter()
+        try:
+            est = estimate(tele, self.robot, springs=springs, payload_kg=self.inputs.payload_kg,
+                           progress=self._bar(f"estimate {path.name}"))
+        except SwaylabError as err:
+            self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
+            return build.failed_walk(path.name, f"estimate failed: {err}")
+        self._record("estimate", path.name, "ok", t0,
+                     f"{len(est.steps)} steps, {len(est.moves)} moves, peak "
+                     f"{100 * np.nanmax(est.max_tau_ratio):.1f} % estimated, "
+                     f"{len(est.flagged_sensors)} flagged sensor(s)")
+        t0 = time.perf_counter()
+        pred: dict[str, Any] | None = None
+        error = None
+        try:
+            feet = footfalls_from_estimate(est, walk=path.name)
+            wp = predict_walk(self.robot, feet, springs=springs,
+                              payload_kg=self.inputs.payload_kg,
+                              progress=self._stage_bar(f"predict {path.name}"))
+            pred = wp.to_dict()
+        except SwaylabError as err:
+            error = f"prediction failed: {err}"
+            self._record("predict", path.name, "failed", t0, "no prediction", str(err))
+        else:
+            apps = build.approach_rows(pred)
+            best = min((a for a in apps if a["peak"] is not None), key=lambda a: a["peak"],
+                       default=None)
+            self._record("predict", path.name, "ok", t0,
+                         f"{len(apps)} approaches over {len(est.steps)} footfalls"
+                         + ("" if best is None else f", best {best['name']} "
+                            f"{100 * best['peak']:.1f} %"))
+        return build.walk_section(path.name, est, pred, error)
+
+    def run(self) -> RunOutcome:
+        """Every stage in order; the results document and the springs file text."""
+        tele = self.ingest_all()
+        springs, springs_doc, cal_doc, springs_text = self.springs(tele)
+        walks: dict[str, dict[str, Any] | None] = {}
+        for role, path in ((r, p) for r, p in self.inputs.logs() if r != "calibration"):
+            if role not in tele:
+                walks[role] = build.failed_walk(path.name, "ingest failed: "
+                                                + self._error_of("ingest", path.name))
+                continue
+            walks[role] = self.walk(role, path, tele[role], springs)
+        logs = [build.log_section(r, p, tele[r].metadata) for r, p in self.inputs.logs()
+                if r in tele]
+        logs += [{"role": r, "name": p.name, "format": None, "duration_s": None,
+                  "n_samples": 0, "rates_hz": {}, "warnings": []}
+                 for r, p in self.inputs.logs() if r not in tele]
+        if self.inputs.springs is not None:
+            sp_in = {"kind": "file", "name": self.inputs.springs.name}
+        elif self.inputs.calibration is not None:
+            sp_in = {"kind": "calibration", "name": self.inputs.calibration.name}
+        else:
+            sp_in = {"kind": "default", "name": None}
+        doc = build.assemble(
+            robot=build.robot_section(self.robot), payload_kg=self.inputs.payload_kg,
+            logs=logs, springs_input=sp_in,
+            rig=None if self.inputs.rig is None else self.inputs.rig.name,
+            stages=[r.to_dict() for r in self.records], failures=self.failures,
+            springs=springs_doc, calibration=cal_doc, walks=walks)
+        return RunOutcome(doc=doc, springs_text=springs_text, records=list(self.records))
+
+    def _error_of(self, stage: str, item: str) -> str:
+        for f in self.failures:
+            if f["stage"] == stage and f["item"] == item:
+                return str(f["error"])
+        return "unknown error"

@@ -1,0 +1,134 @@
+"""Write a report directory from a results document (the only module here that writes files).
+
+In: a validated results document and a directory to fill (the temporary directory of a
+:class:`~pipeline.fileio.outputs.OutputDir`, swapped in by the caller when complete). Out:
+
+* ``results.json`` -- the document (:mod:`reports.schema`);
+* ``report.html`` and ``report.pdf`` (:mod:`reports.html`, :mod:`reports.pdf`);
+* the CSV tables ``steps.csv``, ``moves.csv``, ``sway_cut.csv``, ``approaches.csv``,
+  ``thresholds.csv``, ``agreement.csv``, ``sensors.csv``, ``springs.csv`` and, with a
+  calibration, ``calibration_residuals.csv`` (:mod:`reports.compare`);
+* ``figures/NAME.svg``, ``figures/NAME.png`` and ``figures/NAME.csv`` (its data) per figure;
+* ``springs.toml`` -- the springs every stage used (DESIGN.md's springs file), when given.
+
+:func:`rebuild_report` re-renders ``report.html`` and ``report.pdf`` of an existing directory
+from its ``results.json`` alone, each file replaced atomically.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from pipeline.fileio.outputs import atomic_file, write_text_atomic
+from reports import compare
+from reports.figures import build_figures, close_all, png_bytes, svg_text
+from reports.html import render_html
+from reports.pdf import render_pdf
+from reports.schema import load_results, results_json_text, validate
+
+
+def csv_text(rows: list[dict[str, Any]]) -> str:
+    """Rows as CSV text (header = the union of keys in first-seen order; None -> empty)."""
+    keys: list[str] = []
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    buf = io.StringIO()
+    w = csv.DictWriter(buf, fieldnames=keys, lineterminator="\n")
+    w.writeheader()
+    for r in rows:
+        w.writerow({k: "" if r.get(k) is None else r.get(k) for k in keys})
+    return buf.getvalue()
+
+
+def _with_walk(rows_of: Callable[[dict[str, Any]], list[dict[str, Any]]],
+               doc: Mapping[str, Any]) -> list[dict[str, Any]]:
+    out = []
+    for role, walk in compare.walks(doc):
+        out += [{"walk": role, **r} for r in rows_of(walk)]
+    return out
+
+
+def _sensor_rows(walk: dict[str, Any]) -> list[dict[str, Any]]:
+    s = walk["sensors"]
+    if not s:
+        return []
+    return [{"joint": n, "bias_nm": b, "bias_sigma_nm": g, "flagged": n in s["flagged"]}
+            for n, b, g in zip(s["joint_names"], s["bias_nm"], s["bias_sigma_nm"], strict=True)]
+
+
+def _approach_rows(walk: dict[str, Any]) -> list[dict[str, Any]]:
+    return [{**{k: v for k, v in a.items() if k != "tolerances"},
+             **{f"min_{k}": v for k, v in (a["tolerances"] or {}).items()}}
+            for a in walk["approaches"]]
+
+
+def tables(doc: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
+    """File name -> rows of every CSV table (module docstring)."""
+    out = {"steps.csv": compare.step_rows(doc), "moves.csv": compare.move_rows(doc),
+           "sway_cut.csv": compare.sway_cut_rows(doc),
+           "approaches.csv": _with_walk(_approach_rows, doc),
+           "thresholds.csv": compare.threshold_rows(doc),
+           "agreement.csv": compare.agreement_rows(doc),
+           "sensors.csv": _with_walk(_sensor_rows, doc)}
+    sp = doc.get("springs")
+    if sp is not None:
+        sig = sp["k_zz_sigma"] or [None] * len(sp["k_zz"])
+        out["springs.csv"] = [{"leg": i + 1, "k_xx_n_per_m": sp["k_xx"][i],
+                               "k_yy_n_per_m": sp["k_yy"][i], "k_zz_n_per_m": k,
+                               "k_zz_sigma_n_per_m": sig[i], "model": sp["model"],
+                               "mode": sp["mode"]} for i, k in enumerate(sp["k_zz"])]
+    cal = doc.get("calibration")
+    if cal is not None and cal.get("residuals"):
+        out["calibration_residuals.csv"] = [dict(r) for r in cal["residuals"]]
+    return out
+
+
+def write_report_dir(doc: Mapping[str, Any], out_dir: Path,
+                     springs_text: str | None = None) -> list[Path]:
+    """Fill ``out_dir`` (existing, empty) with every file of the report; return the paths."""
+    doc = validate(dict(doc))
+    paths: list[Path] = []
+
+    def put_text(rel: str, text: str) -> None:
+        p = out_dir / rel
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_text(text, encoding="utf-8")
+        paths.append(p)
+
+    put_text("results.json", results_json_text(doc))
+    if springs_text is not None:
+        put_text("springs.toml", springs_text)
+    for name, rows in tables(doc).items():
+        put_text(name, csv_text(rows))
+    figs = build_figures(doc)
+    try:
+        for f in figs:
+            put_text(f"figures/{f.name}.svg", svg_text(f.figure))
+            put_text(f"figures/{f.name}.csv", csv_text(f.rows))
+            png = out_dir / "figures" / f"{f.name}.png"
+            png.write_bytes(png_bytes(f.figure))
+            paths.append(png)
+        html = render_html(doc, figs)
+    finally:
+        close_all(figs)
+    put_text("report.html", html)
+    pdf = out_dir / "report.pdf"
+    pdf.write_bytes(render_pdf(html))
+    paths.append(pdf)
+    return paths
+
+
+def rebuild_report(directory: str | Path) -> list[Path]:
+    """Re-render ``report.html`` and ``report.pdf`` in ``directory`` from its results.json."""
+    d = Path(directory)
+    doc = load_results(d)
+    html = render_html(doc)
+    pdf = render_pdf(html)
+    out = [write_text_atomic(d / "report.html", html)]
+    with atomic_file(d / "report.pdf") as tmp:
+        tmp.write_bytes(pdf)
+    return [*out, d / "report.pdf"]
