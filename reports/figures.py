@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import io
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -243,12 +244,20 @@ def build_figures(doc: Mapping[str, Any]) -> list[ReportFigure]:
     return figs
 
 
-def svg_text(fig: Figure) -> str:
-    """The figure as an SVG element (no XML prolog, no date: deterministic)."""
+_ID_REF = re.compile(r'(\sid="|url\(#|xlink:href="#)([^")]+)')
+
+
+def svg_text(fig: Figure, prefix: str = "") -> str:
+    """The figure as an SVG element (no XML prolog, no date: deterministic). With ``prefix``
+    every element id and reference to one is prefixed, so several figures inlined in one
+    HTML page cannot resolve each other's clip paths or glyphs."""
     buf = io.StringIO()
     fig.savefig(buf, format="svg", metadata={"Date": None})
     text = buf.getvalue()
-    return text[text.index("<svg"):]
+    text = text[text.index("<svg"):]
+    if prefix:
+        text = _ID_REF.sub(lambda m: f"{m.group(1)}{prefix}-{m.group(2)}", text)
+    return text
 
 
 def png_bytes(fig: Figure, dpi: int = 110) -> bytes:

@@ -105,7 +105,7 @@ def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, An
         "threshold_summary": compare.threshold_summary(thr),
         "threshold_failures": [r for r in thr if r["status"] == "fail"],
         "figures": {f.name: {"title": f.title, "caption": f.caption,
-                             "svg": Markup(svg_text(f.figure))} for f in figures},
+                             "svg": Markup(svg_text(f.figure, f.name))} for f in figures},
         "sources": compare.SOURCES,
     }
 

@@ -4,7 +4,7 @@ In: nothing (or an explicit folder). Out: :class:`SampleLogs`, the calibration r
 reference and sway walks. A non-editable ``pip install .`` does not copy ``sample_logs/`` into
 site-packages, so the folder is looked for, in order:
 
-1. ``$SWAYLAB_SAMPLE_LOGS`` when set (a folder holding the three logs);
+1. ``$SWAYLAB_SAMPLE_LOGS`` when set (a folder holding the three logs; then only it);
 2. beside the imported package (a source checkout or an editable install:
    ``<source tree>/sample_logs``);
 3. the source tree pip installed from, as recorded in the installed distribution's
@@ -66,10 +66,10 @@ def installed_source_tree(dist: str = DIST) -> Path | None:
 
 def candidates() -> list[Path]:
     """The folders searched, in order (module docstring)."""
-    out = []
     env = os.environ.get(ENV)
     if env:
-        out.append(Path(env))
+        return [Path(env)]  # an explicit choice: nothing else is searched
+    out = []
     out.append(Path(__file__).resolve().parents[1] / "sample_logs")
     src = installed_source_tree()
     if src is not None:

@@ -1,0 +1,170 @@
+"""The report as a person sees it: HTML through headless Chromium, PDF through poppler.
+
+Every number checked is chosen in ``_docs.py``; the test formats it itself (``104.6 %``) and
+looks for it where a reader would. Chromium and poppler tests skip (with the reason) when the
+programs are missing; ``.ci/run`` installs them.
+"""
+
+from __future__ import annotations
+
+import html as htmlmod
+import re
+import shutil
+import subprocess
+import sys
+from html.parser import HTMLParser
+from pathlib import Path
+
+import markupsafe
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _docs import EVIL, REFERENCE_STEPS, SWAY_STEPS, make_doc  # noqa: E402
+
+from reports.html import render_html  # noqa: E402
+from reports.pdf import render_pdf  # noqa: E402
+from reports.schema import validate  # noqa: E402
+from reports.write import write_report_dir  # noqa: E402
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+PDFTOTEXT = shutil.which("pdftotext")
+PDFTOPPM = shutil.which("pdftoppm")
+SECTIONS = ("Summary", "The run", "Calibration", "Reference walk", "Sway walk",
+            "What sway brings", "Approaches, payload capacity, tolerances and friction",
+            "Torque sensors", "Thresholds", "Agreement")
+
+
+class _Collect(HTMLParser):
+    """Tags seen and visible text (script/style content excluded)."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.tags: list[str] = []
+        self.attrs: list[tuple[str, str | None]] = []
+        self.text: list[str] = []
+        self._skip = 0
+
+    def handle_starttag(self, tag: str, attrs: list[tuple[str, str | None]]) -> None:
+        self.tags.append(tag)
+        self.attrs += attrs
+        if tag in ("style", "script"):
+            self._skip += 1
+
+    def handle_endtag(self, tag: str) -> None:
+        if tag in ("style", "script"):
+            self._skip -= 1
+
+    def handle_data(self, data: str) -> None:
+        if not self._skip:
+            self.text.append(data)
+
+
+@pytest.fixture(scope="module")
+def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    d = tmp_path_factory.mktemp("report")
+    write_report_dir(make_doc(), d, springs_text=None)
+    return d
+
+
+def _pct(x: float) -> str:
+    return f"{100 * x:.1f} %"
+
+
+def test_html_is_self_contained_escaped_and_shows_the_numbers(report_dir: Path) -> None:
+    text = (report_dir / "report.html").read_text(encoding="utf-8")
+    p = _Collect()
+    p.feed(text)
+    assert "script" not in p.tags  # the log's <script> never becomes an element
+    assert not {"img", "link", "iframe", "object", "embed"} & set(p.tags)
+    assert not [v for k, v in p.attrs if k in ("src", "href") and v]  # nothing fetched
+    visible = " ".join(" ".join(p.text).split())
+    assert EVIL in visible  # shown as text (warnings, a topic name, a flagged joint)
+    assert str(markupsafe.escape(EVIL)) in text
+    for title in SECTIONS:
+        assert title in visible
+    # the step-5 row of the reference walk: the four peaks, as chosen in _docs
+    leg, meas, est, pr, ps = REFERENCE_STEPS[4]
+    row = re.search(r"<tr><td>5</td><td>2</td>.*?</tr>", text, re.S)
+    assert row is not None
+    cells = re.findall(r">([0-9.]+ %)<", row.group(0))
+    assert cells == [_pct(meas), _pct(est), _pct(pr), _pct(ps)]
+    # the sway cut of step 5, as the thesis quotes it, and the inline figures
+    assert f"{_pct(pr)} → {_pct(ps)}" in visible
+    assert text.count("<svg") >= 8
+    ids = re.findall(r'\sid="([^"]+)"', text)
+    assert len(ids) == len(set(ids))  # figures inlined together share no element id
+
+
+def test_incomplete_run_says_what_failed() -> None:
+    doc = make_doc()
+    doc["complete"] = False
+    doc["failures"] = [{"stage": "calibrate", "item": "calibration.mcap",
+                        "error": f"no hold found {EVIL}"}]
+    doc["sway"] = None
+    text = render_html(validate(doc))
+    assert "INCOMPLETE REPORT" in text and "COMPLETE: every stage ran" not in text
+    assert f"no hold found {markupsafe.escape(EVIL)}" in text
+    assert "Sway walk" not in text
+
+
+def test_pdf_is_deterministic_and_reads_as_the_results(report_dir: Path) -> None:
+    pdf = (report_dir / "report.pdf").read_bytes()
+    html = (report_dir / "report.html").read_text(encoding="utf-8")
+    assert render_pdf(html) == pdf  # same HTML, same bytes
+    assert pdf.startswith(b"%PDF-")
+    if PDFTOTEXT is None or PDFTOPPM is None:
+        pytest.skip("pdftotext/pdftoppm not installed (Debian poppler-utils; .ci/run installs)")
+    out = subprocess.run([PDFTOTEXT, "-layout", str(report_dir / "report.pdf"), "-"],
+                         capture_output=True, text=True, check=True, timeout=60).stdout
+    flat = " ".join(out.split())
+    for title in SECTIONS:
+        assert title in flat
+    assert EVIL in flat
+    for role, steps in (("reference", REFERENCE_STEPS), ("sway", SWAY_STEPS)):
+        for k, (leg, meas, est, pr, ps) in enumerate(steps, start=1):
+            cells = r"\s+".join(re.escape(_pct(v)) for v in (meas, est, pr, ps))
+            assert re.search(rf"^\s*{k}\s+{leg}\s+[\d.]+–[\d.]+\s+{cells}\s", out, re.M), \
+                (role, k)
+        peaks = [_pct(max(s[i] for s in steps)) for i in (1, 2, 3, 4)]
+        assert re.search(rf"{role}\s+" + r"\s+".join(map(re.escape, peaks)), out), role
+    subprocess.run([PDFTOPPM, "-r", "40", "-png", "-f", "1", "-l", "1",
+                    str(report_dir / "report.pdf"), str(report_dir / "page")], check=True,
+                   timeout=60)
+    page = _png_rgb(next(report_dir.glob("page*.png")))
+    assert page.shape[0] > page.shape[1]  # A4 portrait
+    assert _red_fraction(page) > 0  # the FAIL cells of step 5 are visible on page 1
+
+
+def _png_rgb(path: Path) -> np.ndarray:
+    import matplotlib.image as mpimg
+
+    img = mpimg.imread(path)
+    return (np.asarray(img)[..., :3] * 255).astype(np.uint8)
+
+
+def _red_fraction(img: np.ndarray) -> float:
+    r, g, b = (img[..., i].astype(int) for i in range(3))
+    return float(np.mean((r > 180) & (g < 80) & (b < 80)))
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium not installed (Debian chromium; "
+                    ".ci/run installs it)")
+def test_chromium_renders_the_report(report_dir: Path, tmp_path: Path) -> None:
+    assert CHROMIUM is not None
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+             "--disable-background-networking", "--disable-component-update", "--disable-sync",
+             f"--user-data-dir={tmp_path / 'profile'}", "--hide-scrollbars"]
+    url = (report_dir / "report.html").as_uri()
+    dom = subprocess.run([CHROMIUM, *flags, "--dump-dom", url], capture_output=True,
+                         text=True, timeout=120, check=True).stdout
+    assert "<script" not in dom  # no script element in the page Chromium built
+    assert htmlmod.escape(EVIL, quote=False) in dom
+    shot = tmp_path / "shot.png"
+    subprocess.run([CHROMIUM, *flags, "--window-size=1200,1000", f"--screenshot={shot}", url],
+                   capture_output=True, timeout=120, check=True)
+    img = _png_rgb(shot)
+    assert img.shape[:2] == (1000, 1200)
+    white = np.mean(img.min(axis=2) > 245)
+    assert 0.3 < white < 0.98  # a page with content, not blank, not a solid block
+    assert _red_fraction(img) > 0.0005  # the red FAIL cells of the summary table

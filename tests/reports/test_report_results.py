@@ -1,0 +1,130 @@
+"""results.json: schema errors name the field, comparisons follow from chosen numbers, the
+report command rebuilds from results.json alone, the sample logs are found."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _docs import REFERENCE_STEPS, SWAY_STEPS, make_doc  # noqa: E402
+
+from pipeline.cli.main import main  # noqa: E402
+from reports import compare  # noqa: E402
+from reports.build import peak_series  # noqa: E402
+from reports.errors import ResultsFileError, SampleLogsNotFoundError  # noqa: E402
+from reports.samples import ENV, find_sample_logs  # noqa: E402
+from reports.schema import load_results, results_json_text, validate  # noqa: E402
+from reports.write import write_report_dir  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_schema_errors_name_the_field(tmp_path: Path) -> None:
+    doc = make_doc()
+    del doc["sway"]["steps"][2]["predicted_sway_peak"]
+    with pytest.raises(ResultsFileError, match=r"sway\.steps\[2\] lacks predicted_sway_peak"):
+        validate(doc)
+    doc = make_doc()
+    doc["reference"]["steps"][0]["measured_peak"] = -0.2
+    with pytest.raises(ResultsFileError, match=r"reference\.steps\[0\]\.measured_peak"):
+        validate(doc)
+    bad = tmp_path / "results.json"
+    bad.write_text("{not json")
+    with pytest.raises(ResultsFileError, match="not JSON"):
+        load_results(tmp_path)
+    # a round trip through the file keeps every value
+    bad.write_text(results_json_text(make_doc()))
+    assert load_results(bad) == json.loads(json.dumps(make_doc()))
+
+
+def test_sway_cut_and_thresholds_follow_the_chosen_numbers() -> None:
+    doc = validate(make_doc())
+    cut = compare.sway_cut_rows(doc)
+    pred = [r for r in cut if r["comparison"] == "predicted over the reference walk's footfalls"]
+    assert [r["step"] for r in pred] == [1, 2, 3, 4, 5]
+    for r, (_leg, _m, _e, pr, ps) in zip(pred, REFERENCE_STEPS, strict=True):
+        assert r["cut_pp"] == pytest.approx(100 * (pr - ps))
+    top = compare.largest_cut(cut, "measured: reference walk -> sway walk")
+    assert top is not None and top["step"] == 5
+    assert (top["before"], top["after"]) == (REFERENCE_STEPS[4][1], SWAY_STEPS[4][1])
+    # moves are peak x (0.9, 1.0, 0.95, 0.7) in _docs: only swing (and, predicted, plant)
+    # of step 5 exceed 100 %
+    rows = compare.threshold_rows(doc)
+    fails = {(r["walk"], r["source"], r["step"], r["kind"]) for r in rows
+             if r["status"] == "fail"}
+    assert fails == {("reference", "measured", 5, "swing"), ("reference", "estimated", 5, "swing"),
+                     ("reference", "predicted_reference", 5, "swing"),
+                     ("reference", "predicted_reference", 5, "plant"),
+                     ("sway", "predicted_reference", 5, "swing"),
+                     ("sway", "predicted_reference", 5, "plant")}
+    summary = {(s["walk"], s["source"]): s for s in compare.threshold_summary(rows)}
+    assert summary["sway", "measured"]["status"] == "pass"
+    assert summary["reference", "predicted_reference"]["failed"] == 2
+    agree = compare.agreement_summary(compare.agreement_rows(doc))
+    ref = next(a for a in agree if a["walk"] == "reference"
+               and a["difference"] == "measured - estimated")
+    d = [100 * (m - e) for _l, m, e, _p, _s in REFERENCE_STEPS]
+    assert ref["rms_pp"] == pytest.approx(math.sqrt(sum(x * x for x in d) / len(d)))
+
+
+def test_peak_series_keeps_every_peak() -> None:
+    rng = np.random.default_rng(3)
+    t = np.arange(100_003) * 0.01
+    y = rng.uniform(0.2, 0.6, t.size)
+    spikes = rng.choice(t.size, 25, replace=False)
+    y[spikes] = 0.95
+    y[17] = np.nan
+    s = peak_series(t, [y], max_points=1500)
+    assert len(s["t"]) <= 1500
+    peaks = np.array(s["values"][0], float)
+    assert np.nanmax(peaks) == 0.95
+    bins = np.searchsorted(np.array(s["t"]), t[spikes], side="right") - 1
+    assert np.all(peaks[bins] == 0.95)  # every spike's bin shows it
+
+
+def test_report_command_rebuilds_from_results_json(tmp_path: Path,
+                                                   capsys: pytest.CaptureFixture[str]) -> None:
+    out = tmp_path / "out"
+    out.mkdir()
+    write_report_dir(make_doc(), out)
+    doc = json.loads((out / "results.json").read_text())
+    doc["reference"]["steps"][0]["measured_peak"] = 0.4321
+    (out / "results.json").write_text(json.dumps(doc))
+    assert main(["report", str(out)]) == 0
+    assert "43.2 %" in (out / "report.html").read_text()
+    (out / "results.json").write_text(json.dumps({**doc, "schema_version": 99}))
+    before = (out / "report.html").read_bytes()
+    assert main(["report", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "schema_version" in err[0]
+    assert (out / "report.html").read_bytes() == before  # nothing half-replaced
+
+
+def test_run_refuses_an_existing_output_before_any_work(tmp_path: Path,
+                                                        capsys: pytest.CaptureFixture[str]
+                                                        ) -> None:
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "notes.txt").write_text("the user's")
+    assert main(["run", "-o", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "did not make" in err[0]
+    assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
+    with pytest.raises(SystemExit) as usage:
+        main(["run", "--springs", "x.toml", "--calibration", "y.mcap", "-o", str(out)])
+    assert usage.value.code == 2
+
+
+def test_sample_logs_found_in_the_source_tree_and_by_env(tmp_path: Path,
+                                                         monkeypatch: pytest.MonkeyPatch) -> None:
+    logs = find_sample_logs()
+    assert logs.reference.is_file() and logs.reference.name == "walk_reference.mcap"
+    monkeypatch.setenv(ENV, str(tmp_path))
+    with pytest.raises(SampleLogsNotFoundError, match=ENV):
+        find_sample_logs()
