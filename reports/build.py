@@ -11,6 +11,8 @@ Per step (an :class:`EstimatedStep` of the estimate, matched by step number to t
 steps over the same footfalls): ``measured_peak`` = bias-corrected torque sensors,
 ``estimated_peak`` = the model at the logged pose, ``predicted_reference_peak`` and
 ``predicted_sway_peak`` = the planner's reference and sway gaits over those footfalls.
+Times of a walk (steps, moves, series) are seconds from its first joint-state sample, whose
+header stamp is the walk's ``t0_s``.
 """
 
 from __future__ import annotations
@@ -96,13 +98,13 @@ def springs_section(springs: Any, *, mode: str, source: str,
 
 def calibration_section(cal: Any, log_name: str) -> dict[str, Any]:
     """The fit of a :class:`~calibration.Calibration`: mode, identifiability, residuals."""
-    sigma = getattr(cal, "sigma", None)
+    sigma = cal.k_zz_sigma_n_per_m
     return clean({
         "log": log_name, "mode": cal.mode, "model": cal.model,
         "converged": bool(cal.converged), "identifiable": bool(cal.identifiable),
         "rank": int(cal.rank), "condition_number": _f(cal.condition_number),
         "parameter_names": [str(p) for p in cal.parameter_names],
-        "sigma": None if sigma is None else np.asarray(sigma, float),
+        "k_zz_sigma_n_per_m": None if sigma is None else np.asarray(sigma, float),
         "correlation": np.asarray(cal.correlation, float),
         "unidentified": [str(u) for u in cal.unidentified],
         "n_holds": len(cal.holds),
@@ -183,12 +185,19 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
     prediction failed (``pred_error`` says why).
     """
     pref, psway = _pred_steps(pred, "reference"), _pred_steps(pred, "sway")
+    t_all = np.asarray(est.t, float)
+    t0 = float(t_all[0]) if t_all.size else 0.0
+
+    def rel(x: Any) -> float | None:
+        v = _f(x)
+        return None if v is None else v - t0
+
     steps = []
     for s in est.steps:
         r, w = pref.get(int(s.step), {}), psway.get(int(s.step), {})
         steps.append({
-            "step": int(s.step), "leg": int(s.leg), "t_start": _f(s.t_start),
-            "t_end": _f(s.t_end), "measured_peak": _f(s.peak_tau_ratio_measured),
+            "step": int(s.step), "leg": int(s.leg), "t_start": rel(s.t_start),
+            "t_end": rel(s.t_end), "measured_peak": _f(s.peak_tau_ratio_measured),
             "estimated_peak": _f(s.peak_tau_ratio),
             "predicted_reference_peak": _f(_first(r, "peak_tau_ratio", "peak")),
             "predicted_sway_peak": _f(_first(w, "peak_tau_ratio", "peak")),
@@ -196,12 +205,13 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
             "critical_joint_measured": s.critical_joint_measured,
             "critical_joint_predicted_reference": r.get("critical_joint"),
             "critical_joint_predicted_sway": w.get("critical_joint")})
-    moves = [{"index": int(m.index), "kind": m.kind, "leg": None if m.leg is None else int(m.leg),
-              "step": None if m.step is None else int(m.step), "t_start": _f(m.t_start),
-              "t_end": _f(m.t_end), "measured_peak": _f(m.peak_tau_ratio_measured),
+    moves = [{"index": int(m.index), "kind": m.kind,
+              "leg": None if m.kind == "shift" or not m.leg else int(m.leg),
+              "step": None if m.step is None else int(m.step), "t_start": rel(m.t_start),
+              "t_end": rel(m.t_end), "measured_peak": _f(m.peak_tau_ratio_measured),
               "estimated_peak": _f(m.peak_tau_ratio), "critical_joint": m.critical_joint,
               "critical_joint_measured": m.critical_joint_measured} for m in est.moves]
-    series = peak_series(np.asarray(est.t, float), [np.asarray(est.max_tau_ratio, float),
+    series = peak_series(t_all - t0, [np.asarray(est.max_tau_ratio, float),
                                                     np.asarray(est.max_tau_ratio_measured,
                                                                float)])
     apps = [] if pred is None else approach_rows(pred)
@@ -212,7 +222,8 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
 
     valid = np.asarray(est.valid, bool)
     return clean({
-        "log": log_name, "status": "ok" if pred is not None else "prediction failed",
+        "log": log_name, "t0_s": t0,
+        "status": "ok" if pred is not None else "prediction failed",
         "error": pred_error, "steps": steps, "moves": moves,
         "predicted_moves": {} if pred is None else predicted_moves(pred),
         "approaches": apps,
@@ -222,20 +233,23 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
         "sensors": {"joint_names": [str(j) for j in est.joint_names],
                     "bias_nm": np.asarray(est.effort_bias, float),
                     "bias_sigma_nm": np.asarray(est.effort_bias_sigma, float),
-                    "flagged": [str(f) for f in est.flagged_sensors]},
+                    "flagged": [str(f["joint"]) for f in est.flagged_sensors],
+                    "flag_reasons": {str(f["joint"]): str(f.get("reason", "flagged"))
+                                     for f in est.flagged_sensors}},
         "series": {"t": series["t"], "estimated_max_ratio": series["values"][0],
                    "measured_max_ratio": series["values"][1]},
         "estimate": {"n_samples": int(valid.size),
                      "valid_fraction": float(valid.mean()) if valid.size else None,
                      "springs_source": str(est.springs_source),
                      "payload_kg": _f(est.payload_kg),
-                     "warnings": [str(w) for w in est.warnings]},
+                     "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
+                                  for w in est.warnings]},
         "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error}})
 
 
 def failed_walk(log_name: str, error: str) -> dict[str, Any]:
     """A walk whose ingest or estimate failed: no numbers, the error said."""
-    return {"log": log_name, "status": "failed", "error": error, "steps": [], "moves": [],
+    return {"log": log_name, "t0_s": None, "status": "failed", "error": error, "steps": [], "moves": [],
             "predicted_moves": {}, "approaches": [],
             "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
                       "predicted_sway": None},

@@ -48,6 +48,7 @@ class RunInputs:
     sway: Path | None = None
     rig: Path | None = None
     payload_kg: float = 0.0
+    capacity: bool = False
 
     def logs(self) -> list[tuple[str, Path]]:
         """``(role, path)`` of every log given, calibration first."""
@@ -214,10 +215,10 @@ class MainJob:
             try:
                 from calibration import calibrate, load_rig
 
-                rig = None if self.inputs.rig is None else load_rig(self.inputs.rig)
+                rig = (None if self.inputs.rig is None
+                       else load_rig(self.inputs.rig, self.robot))
                 cal = calibrate(tele["calibration"], self.robot, rig=rig,
-                                payload_kg=self.inputs.payload_kg,
-                                progress=self._bar("calibrate"))
+                                payload_kg=self.inputs.payload_kg)
             except SwaylabError as err:
                 self._record("calibrate", cal_path.name, "failed", t0, "no springs fitted",
                              str(err))
@@ -243,7 +244,8 @@ class MainJob:
         return (springs, build.springs_section(springs, mode="default", source=src), None,
                 springs_file_text(springs, comment=f"springs: {src}"))
 
-    def walk(self, role: str, path: Path, tele: Any, springs: Any) -> dict[str, Any]:
+    def walk(self, role: str, path: Path, tele: Any, springs: Any,
+             springs_source: str) -> dict[str, Any]:
         """Estimate one walk and predict the planner's gaits over its footfalls."""
         from pipeline.estimate import estimate
         from pipeline.gait.footfalls import predict_walk
@@ -251,7 +253,8 @@ class MainJob:
         t0 = time.perf_counter()
         try:
             est = estimate(tele, self.robot, springs=springs, payload_kg=self.inputs.payload_kg,
-                           progress=self._bar(f"estimate {path.name}"))
+                           progress=self._bar(f"estimate {path.name}"),
+                           springs_source=springs_source)
         except SwaylabError as err:
             self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
             return build.failed_walk(path.name, f"estimate failed: {err}")
@@ -266,7 +269,8 @@ class MainJob:
             feet = footfalls_from_estimate(est, walk=path.name)
             wp = predict_walk(self.robot, feet, springs=springs,
                               payload_kg=self.inputs.payload_kg,
-                              progress=self._stage_bar(f"predict {path.name}"))
+                              progress=self._stage_bar(f"predict {path.name}"),
+                              with_capacity=self.inputs.capacity)
             pred = wp.to_dict()
         except SwaylabError as err:
             error = f"prediction failed: {err}"
@@ -291,9 +295,12 @@ class MainJob:
                 walks[role] = build.failed_walk(path.name, "ingest failed: "
                                                 + self._error_of("ingest", path.name))
                 continue
-            walks[role] = self.walk(role, path, tele[role], springs)
+            walks[role] = self.walk(role, path, tele[role], springs, springs_doc["source"])
         logs = [build.log_section(r, p, tele[r].metadata) for r, p in self.inputs.logs()
                 if r in tele]
+        for log, (_r, p) in zip(logs, [rp for rp in self.inputs.logs() if rp[0] in tele],
+                                strict=True):
+            log["warnings"] = [w.replace(str(p), p.name) for w in log["warnings"]]
         logs += [{"role": r, "name": p.name, "format": None, "duration_s": None,
                   "n_samples": 0, "rates_hz": {}, "warnings": []}
                  for r, p in self.inputs.logs() if r not in tele]

@@ -5,8 +5,9 @@ same document validated (:func:`validate`), loaded (:func:`load_results`) or wri
 (:func:`results_json_text`, the exact bytes every writer uses, so the same results give the
 same file). The report (:mod:`reports.html`, :mod:`reports.pdf`) reads nothing else.
 
-Conventions: SI units; torque ratios are fractions (0.83 = 83 % of tau_max); times in s on
-each log's joint-state clock; non-finite numbers are ``null``. Top-level keys (the README's
+Conventions: SI units; torque ratios are fractions (0.83 = 83 % of tau_max); times of a walk
+in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbers are
+``null``. Top-level keys (the README's
 "results.json" section documents every field):
 
 * ``schema`` (``"swaylab-results"``), ``schema_version`` (int), ``swaylab_version``;

@@ -53,6 +53,9 @@ def register(subparsers: Any) -> None:
                    help="rig file: where the calibration lasers sit (default: the simulator's)")
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="payload at the chassis centre of mass, kg (default 0)")
+    p.add_argument("--capacity", action="store_true",
+                   help="also find every approach's payload capacity (re-optimises at several "
+                        "payloads: several times slower)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab run output")
     p.set_defaults(func=run)
@@ -69,7 +72,8 @@ def _inputs(args: argparse.Namespace) -> Any:
         logs = find_sample_logs()
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
-                         sway=logs.sway, rig=args.rig, payload_kg=args.payload)
+                         sway=logs.sway, rig=args.rig, payload_kg=args.payload,
+                         capacity=args.capacity)
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -78,7 +82,7 @@ def _inputs(args: argparse.Namespace) -> Any:
             raise UsageError(f"{flag} {path}: no such file or directory")
     return RunInputs(calibration=args.calibration, springs=args.springs,
                      reference=args.reference, sway=args.sway, rig=args.rig,
-                     payload_kg=args.payload)
+                     payload_kg=args.payload, capacity=args.capacity)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -90,7 +94,6 @@ def run(args: argparse.Namespace) -> int:
     from reports.run import MainJob, StageRecord
     from reports.write import write_report_dir
 
-    install_signal_handlers()
     inputs = _inputs(args)
     files = [p for p in (inputs.calibration, inputs.springs, inputs.reference, inputs.sway,
                          inputs.rig) if p is not None]
@@ -121,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
     finally:
         for bar in bars.values():
             bar.abandon()
+    install_signal_handlers()  # only now: the planner's forked workers must keep the default
     with out:
         paths = write_report_dir(outcome.doc, out.path, outcome.springs_text)
     print(f"report    {args.output / 'report.html'} and report.pdf ({len(paths)} files)")

@@ -1,0 +1,103 @@
+"""``swaylab run`` end to end on a shipped walk, checked against its truth sidecar (the test
+reads the truth; the stages never do), with a damaged second walk and another robot's log."""
+
+from __future__ import annotations
+
+import json
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from pipeline.cli.main import main
+from pipeline.fileio.springs_file import read_springs_file, springs_file_text
+from pipeline.logio.synthetic import synthetic_streams
+from pipeline.logio.write import write_log
+from pipeline.statics.springs import Springs
+
+ROOT = Path(__file__).resolve().parents[2]
+SAMPLES = ROOT / "sample_logs"
+REF = SAMPLES / "walk_reference.mcap"
+
+
+def _truth_springs_file(tmp: Path) -> Path:
+    sp = json.loads((SAMPLES / "walk_reference.truth.json").read_text())["springs"]
+    springs = Springs.create(6, np.array(sp["k_xx"]), np.array(sp["k_yy"]), np.array(sp["k_zz"]))
+    path = tmp / "true_springs.toml"
+    path.write_text(springs_file_text(springs))
+    return path
+
+
+@pytest.fixture(scope="module")
+def run_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int, str]:
+    tmp = tmp_path_factory.mktemp("run")
+    broken = tmp / "walk_sway.mcap"
+    broken.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 8)  # a truncated, damaged log
+    out = tmp / "out"
+    code = main(["run", "--springs", str(_truth_springs_file(tmp)), "--reference", str(REF),
+                 "--sway", str(broken), "-o", str(out)])
+    return out, code, ""
+
+
+def test_run_reports_the_walk_as_the_truth_has_it(run_out: tuple[Path, int, str]) -> None:
+    out, code, _ = run_out
+    assert code == 1  # the damaged sway walk is a failed stage ...
+    doc = json.loads((out / "results.json").read_text())
+    assert doc["complete"] is False
+    assert [f["item"] for f in doc["failures"]] == ["walk_sway.mcap"]
+    assert doc["sway"]["status"] == "failed" and doc["sway"]["steps"] == []
+    # ... and the reference walk is all there, against its truth
+    truth = json.loads((SAMPLES / "walk_reference.truth.json").read_text())
+    npz = np.load(SAMPLES / "walk_reference.truth.npz")
+    steps = doc["reference"]["steps"]
+    lifts = [m for m in truth["moves"] if m["kind"] == "lift"]
+    assert [s["leg"] for s in steps] == [m["leg"] for m in lifts]
+    tr = npz["tau_ratio"].reshape(len(npz["t"]), 6, 6)
+    loaded = np.where(npz["in_contact"][:, :, None], tr, 0.0).reshape(len(npz["t"]), 36)
+    t0 = doc["reference"]["t0_s"]
+    assert t0 == pytest.approx(float(npz["t"][0]), abs=1e-6)
+    for s in steps:
+        win = (npz["t"] >= t0 + s["t_start"]) & (npz["t"] <= t0 + s["t_end"])
+        true_peak = float(loaded[win].max())
+        assert abs(s["estimated_peak"] - true_peak) < 0.02, s
+        assert abs(s["measured_peak"] - true_peak) < 0.04, s
+        assert s["predicted_reference_peak"] is not None and s["predicted_sway_peak"] is not None
+    names = [a["name"] for a in doc["reference"]["approaches"]]
+    assert names == ["reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
+                     "sway_full_lp"]
+    # the springs file is DESIGN.md's and holds what every stage used
+    sf = read_springs_file(out / "springs.toml", 6)
+    assert np.allclose(sf.springs.k_zz_n_per_m, truth["springs"]["k_zz"])
+    html = (out / "report.html").read_text()
+    assert "INCOMPLETE REPORT" in html and "walk_sway.mcap" in html
+    for s in steps:  # every step row of the report shows results.json's numbers
+        cells = r"(?:(?!</tr>).)*?".join(re.escape(f"{100 * s[k]:.1f} %") for k in
+                            ("measured_peak", "estimated_peak", "predicted_reference_peak",
+                             "predicted_sway_peak"))
+        assert re.search(rf"<tr><td>{s['step']}</td><td>{s['leg']}</td>(?:(?!</tr>).)*?{cells}", html,
+                         re.S), s
+    for name in ("timeline_reference", "steps_reference", "approaches_reference"):
+        for ext in ("svg", "png", "csv"):
+            assert (out / "figures" / f"{name}.{ext}").stat().st_size > 0
+
+
+def test_report_rebuild_gives_the_same_bytes(run_out: tuple[Path, int, str]) -> None:
+    out, _, _ = run_out
+    html, pdf = (out / "report.html").read_bytes(), (out / "report.pdf").read_bytes()
+    assert main(["report", str(out)]) == 0
+    assert (out / "report.html").read_bytes() == html
+    assert (out / "report.pdf").read_bytes() == pdf
+
+
+def test_logs_of_different_robots_are_refused(tmp_path: Path,
+                                              capsys: pytest.CaptureFixture[str]) -> None:
+    other = tmp_path / "quadruped.mcap"
+    names = tuple(f"leg{i}_{j}" for i in range(1, 5) for j in ("hip", "thigh", "knee"))
+    write_log(synthetic_streams(2.0, joint_names=names, ranges=False), other, "mcap")
+    out = tmp_path / "out"
+    assert main(["run", "--springs", str(_truth_springs_file(tmp_path)), "--reference", str(REF),
+                 "--sway", str(other), "-o", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "logs of different robots" in err[0] and "quadruped.mcap" in err[0]
+    assert not out.exists()  # nothing presented as a report
