@@ -249,8 +249,8 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
 
 def failed_walk(log_name: str, error: str) -> dict[str, Any]:
     """A walk whose ingest or estimate failed: no numbers, the error said."""
-    return {"log": log_name, "t0_s": None, "status": "failed", "error": error, "steps": [], "moves": [],
-            "predicted_moves": {}, "approaches": [],
+    return {"log": log_name, "t0_s": None, "status": "failed", "error": error, "steps": [],
+            "moves": [], "predicted_moves": {}, "approaches": [],
             "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
                       "predicted_sway": None},
             "sensors": None, "series": None, "estimate": None,

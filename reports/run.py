@@ -304,6 +304,7 @@ class MainJob:
         logs += [{"role": r, "name": p.name, "format": None, "duration_s": None,
                   "n_samples": 0, "rates_hz": {}, "warnings": []}
                  for r, p in self.inputs.logs() if r not in tele]
+        sp_in: dict[str, str | None]
         if self.inputs.springs is not None:
             sp_in = {"kind": "file", "name": self.inputs.springs.name}
         elif self.inputs.calibration is not None:

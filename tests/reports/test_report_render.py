@@ -11,7 +11,6 @@ import html as htmlmod
 import re
 import shutil
 import subprocess
-import sys
 from html.parser import HTMLParser
 from pathlib import Path
 
@@ -19,13 +18,11 @@ import markupsafe
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _docs import EVIL, REFERENCE_STEPS, SWAY_STEPS, make_doc  # noqa: E402
-
-from reports.html import render_html  # noqa: E402
-from reports.pdf import render_pdf  # noqa: E402
-from reports.schema import validate  # noqa: E402
-from reports.write import write_report_dir  # noqa: E402
+from reports.html import render_html
+from reports.pdf import render_pdf
+from reports.schema import validate
+from reports.write import write_report_dir
+from tests.reports._docs import EVIL, REFERENCE_STEPS, SWAY_STEPS, make_doc
 
 CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
 PDFTOTEXT = shutil.which("pdftotext")
@@ -84,7 +81,7 @@ def test_html_is_self_contained_escaped_and_shows_the_numbers(report_dir: Path) 
     for title in SECTIONS:
         assert title in visible
     # the step-5 row of the reference walk: the four peaks, as chosen in _docs
-    leg, meas, est, pr, ps = REFERENCE_STEPS[4]
+    _leg, meas, est, pr, ps = REFERENCE_STEPS[4]
     row = re.search(r"<tr><td>5</td><td>2</td>.*?</tr>", text, re.S)
     assert row is not None
     cells = re.findall(r">([0-9.]+ %)<", row.group(0))

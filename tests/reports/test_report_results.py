@@ -5,22 +5,19 @@ from __future__ import annotations
 
 import json
 import math
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from _docs import REFERENCE_STEPS, SWAY_STEPS, make_doc  # noqa: E402
-
-from pipeline.cli.main import main  # noqa: E402
-from reports import compare  # noqa: E402
-from reports.build import peak_series  # noqa: E402
-from reports.errors import ResultsFileError, SampleLogsNotFoundError  # noqa: E402
-from reports.samples import ENV, find_sample_logs  # noqa: E402
-from reports.schema import load_results, results_json_text, validate  # noqa: E402
-from reports.write import write_report_dir  # noqa: E402
+from pipeline.cli.main import main
+from reports import compare
+from reports.build import peak_series
+from reports.errors import ResultsFileError, SampleLogsNotFoundError
+from reports.samples import ENV, find_sample_logs
+from reports.schema import load_results, results_json_text, validate
+from reports.write import write_report_dir
+from tests.reports._docs import REFERENCE_STEPS, SWAY_STEPS, make_doc
 
 ROOT = Path(__file__).resolve().parents[2]
 

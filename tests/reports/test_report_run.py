@@ -75,8 +75,8 @@ def test_run_reports_the_walk_as_the_truth_has_it(run_out: tuple[Path, int, str]
         cells = r"(?:(?!</tr>).)*?".join(re.escape(f"{100 * s[k]:.1f} %") for k in
                             ("measured_peak", "estimated_peak", "predicted_reference_peak",
                              "predicted_sway_peak"))
-        assert re.search(rf"<tr><td>{s['step']}</td><td>{s['leg']}</td>(?:(?!</tr>).)*?{cells}", html,
-                         re.S), s
+        row = rf"<tr><td>{s['step']}</td><td>{s['leg']}</td>(?:(?!</tr>).)*?{cells}"
+        assert re.search(row, html, re.S), s
     for name in ("timeline_reference", "steps_reference", "approaches_reference"):
         for ext in ("svg", "png", "csv"):
             assert (out / "figures" / f"{name}.{ext}").stat().st_size > 0
