@@ -5,6 +5,10 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +18,7 @@ from pipeline.cli.main import main
 from reports import compare
 from reports.build import peak_series
 from reports.errors import ResultsFileError, SampleLogsNotFoundError
-from reports.samples import ENV, find_sample_logs
+from reports.samples import ENV, FILES, find_sample_logs
 from reports.schema import load_results, results_json_text, validate
 from reports.write import write_report_dir
 from tests.reports._docs import REFERENCE_STEPS, SWAY_STEPS, make_doc
@@ -125,3 +129,29 @@ def test_sample_logs_found_in_the_source_tree_and_by_env(tmp_path: Path,
     monkeypatch.setenv(ENV, str(tmp_path))
     with pytest.raises(SampleLogsNotFoundError, match=ENV):
         find_sample_logs()
+
+
+def test_sample_logs_found_from_a_non_editable_install(tmp_path: Path) -> None:
+    """``pip install .`` copies no sample_logs into site-packages: the installed package finds
+    them in the source tree pip recorded (direct_url.json), wherever that tree is."""
+    src = tmp_path / "checkout"
+    src.mkdir()
+    for name in ("pyproject.toml", "README.md"):
+        shutil.copy(ROOT / name, src / name)
+    for pkg in ("pipeline", "calibration", "reports"):
+        shutil.copytree(ROOT / pkg, src / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    (src / "sample_logs").mkdir()
+    for name in FILES.values():
+        shutil.copy(ROOT / "sample_logs" / name, src / "sample_logs" / name)
+    target = tmp_path / "site"
+    subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps",
+                    "--target", str(target), str(src)], check=True, capture_output=True,
+                   timeout=300)
+    assert not (target / "sample_logs").exists()
+    assert (target / "reports" / "templates" / "report.html").is_file()  # package data
+    code = ("import sys; sys.path[:0] = [sys.argv[1]]; "
+            "from reports.samples import find_sample_logs; print(find_sample_logs().folder)")
+    env = {k: v for k, v in os.environ.items() if k != ENV}
+    out = subprocess.run([sys.executable, "-S", "-c", code, str(target)], cwd=tmp_path,
+                         env=env, capture_output=True, text=True, check=True, timeout=60)
+    assert Path(out.stdout.strip()) == (src / "sample_logs").resolve()
