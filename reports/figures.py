@@ -16,7 +16,7 @@ the rows of data it plots (saved beside it as CSV by :mod:`reports.write`):
   flagged sensors in red.
 
 SVG output is deterministic (fixed hash salt, no date), so the same results give the same
-HTML and PDF bytes.
+HTML and PDF bytes; its text is SVG text (escaped by matplotlib), in DejaVu Sans.
 """
 
 from __future__ import annotations
@@ -45,6 +45,8 @@ LABELS = {"measured": "measured (torque sensors, bias-corrected)",
 SPAN_COLOURS = {"lift": "#fde0c5", "swing": "#fcd0a1", "plant": "#fde0c5"}
 
 matplotlib.rcParams["svg.hashsalt"] = "swaylab-report"
+matplotlib.rcParams["svg.fonttype"] = "none"  # real (escaped) text: 2-3x faster PDF, searchable
+matplotlib.rcParams["font.family"] = ["DejaVu Sans"]
 
 
 @dataclass

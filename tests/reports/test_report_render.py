@@ -60,7 +60,9 @@ class _Collect(HTMLParser):
 @pytest.fixture(scope="module")
 def report_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     d = tmp_path_factory.mktemp("report")
-    write_report_dir(make_doc(), d, springs_text=None)
+    doc = make_doc()  # a log-borne name even inside a figure (the approaches' tick labels)
+    doc["reference"]["approaches"].append({**doc["reference"]["approaches"][0], "name": EVIL})
+    write_report_dir(doc, d, springs_text=None)
     return d
 
 
