@@ -32,6 +32,7 @@ import numpy as np
 from pipeline.errors import SwaylabError
 from reports import build
 from reports.errors import RunInputError
+from reports.footfalls import footfalls_from_estimate
 
 ProgressFn = Callable[[str, int, int], None]
 """``progress(label, done, total)``: the CLI draws one bar per label."""
@@ -86,30 +87,6 @@ class RunOutcome:
     def failures(self) -> list[dict[str, Any]]:
         """The stages that failed (``doc['failures']``)."""
         return list(self.doc["failures"])
-
-
-def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
-    """The planner's :class:`WalkFootfalls` of a logged walk, from its estimate only.
-
-    Initial base pose = the first valid sample's (7,), initial contacts = the estimate's
-    (L, 3) world contact points at the start; per step the leg, the world plant point (3,)
-    and the body pose at lift (7,). Raises RunInputError when the walk has no step.
-    """
-    from pipeline.gait.footfalls import StepFootfall, WalkFootfalls
-
-    if not est.steps:
-        raise RunInputError(f"{walk}: no steps found (no foot was lifted and planted again); "
-                            "check that the log holds a walk, or pass it as --calibration")
-    valid = np.flatnonzero(np.asarray(est.valid, bool))
-    first = int(valid[0]) if valid.size else 0
-    steps = tuple(StepFootfall(leg=int(s.leg),
-                               contact_world_m=np.asarray(s.plant_contact_world_m, float),
-                               base_pose_before=np.asarray(s.base_pose_at_lift, float))
-                  for s in est.steps)
-    return WalkFootfalls(initial_base_pose=np.asarray(est.base_pose[first], float),
-                         initial_contacts_world_m=np.asarray(est.initial_contacts_world_m,
-                                                             float),
-                         steps=steps)
 
 
 class MainJob:
