@@ -170,11 +170,33 @@ def predicted_moves(pred: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def _pred_steps(pred: Mapping[str, Any] | None, name: str) -> dict[int, Mapping[str, Any]]:
+def step_peaks_from_moves(moves: Sequence[Mapping[str, Any]]) -> dict[int, dict[str, Any]]:
+    """Per step, the peak and critical joint over the moves of that step *as the estimate
+    counts them*: the body shift just before the step's lift, then its lift, swing and
+    plant. (The planner's own per-step lists end each step with the shift after it, so its
+    last step would carry the walk's final shift, which the log does not hold.)"""
+    out: dict[int, dict[str, Any]] = {}
+    for i, m in enumerate(moves):
+        if m.get("kind") not in ("lift", "swing", "plant") or m.get("step") is None:
+            continue
+        group = [m]
+        if m["kind"] == "lift" and i > 0 and moves[i - 1].get("kind") == "shift":
+            group.append(moves[i - 1])
+        for g in group:
+            v = _f(_first(g, "max_tau_ratio", "peak_tau_ratio", "peak"))
+            if g.get("infeasible") or v is None:
+                continue
+            best = out.get(int(m["step"]))
+            if best is None or v > best["peak"]:
+                out[int(m["step"])] = {"peak": v, "critical_joint": g.get("critical_joint")}
+    return out
+
+
+def _pred_steps(pred: Mapping[str, Any] | None, name: str) -> dict[int, dict[str, Any]]:
     if pred is None:
         return {}
     a = _approaches(pred).get(name)
-    return {} if a is None else {int(s["step"]): s for s in a.get("steps", [])}
+    return {} if a is None else step_peaks_from_moves(a.get("moves", []))
 
 
 def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
@@ -199,8 +221,8 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
             "step": int(s.step), "leg": int(s.leg), "t_start": rel(s.t_start),
             "t_end": rel(s.t_end), "measured_peak": _f(s.peak_tau_ratio_measured),
             "estimated_peak": _f(s.peak_tau_ratio),
-            "predicted_reference_peak": _f(_first(r, "peak_tau_ratio", "peak")),
-            "predicted_sway_peak": _f(_first(w, "peak_tau_ratio", "peak")),
+            "predicted_reference_peak": _f(r.get("peak")),
+            "predicted_sway_peak": _f(w.get("peak")),
             "critical_joint": s.critical_joint,
             "critical_joint_measured": s.critical_joint_measured,
             "critical_joint_predicted_reference": r.get("critical_joint"),
