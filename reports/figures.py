@@ -42,6 +42,8 @@ LABELS = {"measured": "measured (torque sensors, bias-corrected)",
           "estimated": "estimated (model at the logged pose)",
           "predicted_reference": "predicted, reference gait", "predicted_sway":
           "predicted, sway gait"}
+BAR_STEPS = 40
+"""Walks with more steps plot their per-step peaks as lines, not bars."""
 SPAN_COLOURS = {"lift": "#fde0c5", "swing": "#fcd0a1", "plant": "#fde0c5"}
 
 matplotlib.rcParams["svg.hashsalt"] = "swaylab-report"
@@ -58,6 +60,13 @@ class ReportFigure:
     caption: str
     figure: Figure
     rows: list[dict[str, Any]] = field(default_factory=list)
+    _svg: str | None = field(default=None, repr=False)
+
+    def svg(self) -> str:
+        """The SVG text with ids prefixed by the name (rendered once, then kept)."""
+        if self._svg is None:
+            self._svg = svg_text(self.figure, self.name)
+        return self._svg
 
 
 def _pct(v: Any) -> float:
@@ -73,12 +82,14 @@ def timeline(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Repo
     """Max torque ratio vs time, estimated and measured (Figs. 7.3, 7.6)."""
     s = walk["series"] or {"t": [], "estimated_max_ratio": [], "measured_max_ratio": []}
     fig, ax = plt.subplots(figsize=(10, 3.6))
-    for m in walk["moves"]:
-        if m["kind"] in SPAN_COLOURS and m["t_start"] is not None and m["t_end"] is not None:
-            ax.axvspan(m["t_start"], m["t_end"], color=SPAN_COLOURS[m["kind"]], lw=0)
-    for st in walk["steps"]:
-        if st["t_start"] is not None:
-            ax.text(st["t_start"], 2, f"↑{st['leg']}", fontsize=7, va="bottom")
+    if len(walk["steps"]) <= BAR_STEPS:  # a long walk: spans and labels would be a blur
+        for m in walk["moves"]:
+            if m["kind"] in SPAN_COLOURS and m["t_start"] is not None \
+                    and m["t_end"] is not None:
+                ax.axvspan(m["t_start"], m["t_end"], color=SPAN_COLOURS[m["kind"]], lw=0)
+        for st in walk["steps"]:
+            if st["t_start"] is not None:
+                ax.text(st["t_start"], 2, f"↑{st['leg']}", fontsize=7, va="bottom")
     ax.plot(s["t"], [_pct(v) for v in s["measured_max_ratio"]], lw=0.6,
             color=COLOURS["measured"], label=LABELS["measured"])
     ax.plot(s["t"], [_pct(v) for v in s["estimated_max_ratio"]], lw=1.0,
@@ -98,7 +109,8 @@ def timeline(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Repo
         f"The largest torque ratio over the joints of the loaded legs at every sample of the "
         f"{role} walk (thesis Figs. 7.3 and 7.6): black is the model at the logged pose, red "
         "the torque sensors after their bias is removed. Shaded spans are a foot's lift, swing "
-        "and plant, labelled with the leg that steps; the dashed line is 100 % τmax, above "
+        "and plant, labelled with the leg that steps (short walks only); the dashed line is "
+        "100 % τmax, above "
         "which a joint saturates. Each point is the peak of its time bin, so no peak is lost.",
         fig, rows)
 
@@ -109,12 +121,17 @@ def step_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Re
     fig, ax = plt.subplots(figsize=(10, 3.6))
     width = 0.2
     for k, src in enumerate(SOURCES):
-        xs = [st["step"] + (k - 1.5) * width for st in steps]
-        ax.bar(xs, [_pct(st[f"{src}_peak"]) for st in steps], width, color=COLOURS[src],
-               label=LABELS[src])
+        ys = [_pct(st[f"{src}_peak"]) for st in steps]
+        if len(steps) <= BAR_STEPS:
+            xs = [st["step"] + (k - 1.5) * width for st in steps]
+            ax.bar(xs, ys, width, color=COLOURS[src], label=LABELS[src])
+        else:  # a long walk: one line per source
+            ax.plot([st["step"] for st in steps], ys, lw=0.8, color=COLOURS[src],
+                    label=LABELS[src])
     _limit_line(ax, doc)
-    ax.set_xticks([st["step"] for st in steps],
-                  [f"{st['step']}\n↑{st['leg']}" for st in steps], fontsize=7)
+    if len(steps) <= BAR_STEPS:
+        ax.set_xticks([st["step"] for st in steps],
+                      [f"{st['step']}\n↑{st['leg']}" for st in steps], fontsize=7)
     ax.set_xlabel("step (leg lifted)")
     ax.set_ylabel("peak torque ratio, % τmax")
     ax.grid(alpha=0.3, axis="y")

@@ -19,7 +19,7 @@ from markupsafe import Markup
 
 from reports import compare
 from reports.errors import RenderError
-from reports.figures import ReportFigure, build_figures, close_all, svg_text
+from reports.figures import ReportFigure, build_figures, close_all
 
 DASH = "—"
 
@@ -72,13 +72,33 @@ def calibration_view(cal: Mapping[str, Any] | None) -> dict[str, Any] | None:
     return {**cal, "residuals": res, "loho_summary": summarise(cal.get("loho_error"))}
 
 
+MAX_ROWS = 60
+"""Tables longer than this show their MAX_ROWS most loaded rows (in order) and say where the
+rest is: a one-hour walk has hundreds of steps, and every row is in the CSV tables."""
+
+
+def _load(row: Mapping[str, Any], keys: tuple[str, ...]) -> float:
+    vals = [abs(row[k]) for k in keys if isinstance(row.get(k), int | float)]
+    return max(vals) if vals else -1.0
+
+
+def shown(rows: list[Any], *keys: str, limit: int = MAX_ROWS) -> dict[str, Any]:
+    """``{"rows": at most limit rows (the largest by max |row[k]| over keys, kept in order),
+    "omitted": how many were left out}``."""
+    if len(rows) <= limit:
+        return {"rows": list(rows), "omitted": 0}
+    order = sorted(range(len(rows)), key=lambda i: _load(rows[i], keys), reverse=True)
+    keep = sorted(order[:limit])
+    return {"rows": [rows[i] for i in keep], "omitted": len(rows) - limit}
+
+
 def environment() -> jinja2.Environment:
     """The Jinja2 environment: package templates, autoescape always on, strict undefined."""
     env = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"),
                              autoescape=True, undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True)
     env.filters.update(pct=pct, num=num, kgf_mm=kgf_mm)
-    env.globals.update(verdict=verdict)
+    env.globals.update(verdict=verdict, shown=shown)
     return env
 
 
@@ -105,7 +125,7 @@ def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, An
         "threshold_summary": compare.threshold_summary(thr),
         "threshold_failures": [r for r in thr if r["status"] == "fail"],
         "figures": {f.name: {"title": f.title, "caption": f.caption,
-                             "svg": Markup(svg_text(f.figure, f.name))} for f in figures},
+                             "svg": Markup(f.svg())} for f in figures},
         "sources": compare.SOURCES,
     }
 

@@ -50,6 +50,8 @@ class RunInputs:
     rig: Path | None = None
     payload_kg: float = 0.0
     capacity: bool = False
+    approaches: tuple[str, ...] = ("reference", "sway", "tangential_lp", "full_lp",
+                                   "sway_tangential_lp", "sway_full_lp")
 
     def logs(self) -> list[tuple[str, Path]]:
         """``(role, path)`` of every log given, calibration first."""
@@ -244,7 +246,8 @@ class MainJob:
         error = None
         try:
             feet = footfalls_from_estimate(est, walk=path.name)
-            wp = predict_walk(self.robot, feet, springs=springs,
+            wp = predict_walk(self.robot, feet, approaches=self.inputs.approaches,
+                              springs=springs,
                               payload_kg=self.inputs.payload_kg,
                               progress=self._stage_bar(f"predict {path.name}"),
                               with_capacity=self.inputs.capacity)

@@ -25,7 +25,7 @@ from typing import Any
 
 from pipeline.fileio.outputs import atomic_file, write_text_atomic
 from reports import compare
-from reports.figures import build_figures, close_all, png_bytes, svg_text
+from reports.figures import build_figures, close_all, png_bytes
 from reports.html import render_html
 from reports.pdf import render_pdf
 from reports.schema import load_results, results_json_text, validate
@@ -107,7 +107,7 @@ def write_report_dir(doc: Mapping[str, Any], out_dir: Path,
     figs = build_figures(doc)
     try:
         for f in figs:
-            put_text(f"figures/{f.name}.svg", svg_text(f.figure))
+            put_text(f"figures/{f.name}.svg", f.svg())
             put_text(f"figures/{f.name}.csv", csv_text(f.rows))
             png = out_dir / "figures" / f"{f.name}.png"
             png.write_bytes(png_bytes(f.figure))

@@ -22,6 +22,8 @@ EXAMPLES = """examples:
   swaylab run --calibration cal.mcap --reference ref.mcap --sway sway.mcap -o out
   swaylab run --springs springs.toml --reference ref.bag -o out --payload 120
   swaylab run -o out --overwrite                 replace an earlier swaylab run output
+  swaylab run --reference long.mcap --springs s.toml --approaches reference,sway -o out
+                                                 a long walk: skip the slow LP approaches
   swaylab report out                             rebuild out/report.html and .pdf
 
 Without log arguments the sample logs shipped with swaylab are used (found beside the
@@ -53,12 +55,30 @@ def register(subparsers: Any) -> None:
                    help="rig file: where the calibration lasers sit (default: the simulator's)")
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="payload at the chassis centre of mass, kg (default 0)")
+    p.add_argument("--approaches", default=None, metavar="LIST",
+                   help="comma-separated approaches to predict over each walk (default all "
+                        "six: reference, sway, tangential_lp, full_lp, sway_tangential_lp, "
+                        "sway_full_lp; reference and sway are always included). The sway + "
+                        "LP approaches take about 90 %% of the prediction time")
     p.add_argument("--capacity", action="store_true",
                    help="also find every approach's payload capacity (re-optimises at several "
                         "payloads: several times slower)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab run output")
     p.set_defaults(func=run)
+
+
+def _approaches(text: str | None) -> tuple[str, ...]:
+    from pipeline.gait.predict import APPROACHES
+
+    if text is None:
+        return APPROACHES
+    names = [a.strip() for a in text.split(",") if a.strip()]
+    bad = [a for a in names if a not in APPROACHES]
+    if bad:
+        raise UsageError(f"--approaches: unknown {', '.join(bad)}; choose from "
+                         f"{', '.join(APPROACHES)}")
+    return tuple(a for a in APPROACHES if a in {"reference", "sway", *names})
 
 
 def _inputs(args: argparse.Namespace) -> Any:
@@ -73,7 +93,7 @@ def _inputs(args: argparse.Namespace) -> Any:
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,
-                         capacity=args.capacity)
+                         capacity=args.capacity, approaches=_approaches(args.approaches))
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -82,7 +102,8 @@ def _inputs(args: argparse.Namespace) -> Any:
             raise UsageError(f"{flag} {path}: no such file or directory")
     return RunInputs(calibration=args.calibration, springs=args.springs,
                      reference=args.reference, sway=args.sway, rig=args.rig,
-                     payload_kg=args.payload, capacity=args.capacity)
+                     payload_kg=args.payload, capacity=args.capacity,
+                     approaches=_approaches(args.approaches))
 
 
 def run(args: argparse.Namespace) -> int:

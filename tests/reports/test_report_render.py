@@ -167,3 +167,18 @@ def test_chromium_renders_the_report(report_dir: Path, tmp_path: Path) -> None:
     white = np.mean(img.min(axis=2) > 245)
     assert 0.3 < white < 0.98  # a page with content, not blank, not a solid block
     assert _red_fraction(img) > 0.0005  # the red FAIL cells of the summary table
+
+
+def test_a_long_walk_shows_its_most_loaded_rows_and_says_where_the_rest_is() -> None:
+    doc = make_doc()
+    walk = doc["reference"]
+    base = walk["steps"]
+    walk["steps"] = [{**s, "step": 5 * k + s["step"], "t_start": 30.0 * k + s["t_start"],
+                      "t_end": 30.0 * k + s["t_end"]} for k in range(40) for s in base]
+    walk["steps"][137]["estimated_peak"] = 1.234  # the one a reader must not miss
+    text = render_html(validate(doc))
+    assert "140 more are in <code>steps.csv</code>" in text
+    assert "123.4 %" in text
+    body = text[text.index('id="walk-reference"'):text.index('id="walk-sway"')]
+    per_step = body[body.index("<h3>Per step</h3>"):body.index("<h3>Per move</h3>")]
+    assert per_step.count("<tr><td>") == 60
