@@ -265,7 +265,8 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
                      "springs_source": str(est.springs_source),
                      "payload_kg": _f(est.payload_kg),
                      "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
-                                  for w in est.warnings]},
+                                  for w in est.warnings
+                                  if w not in set(est.ingest.get("warnings", []))]},
         "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error}})
 
 

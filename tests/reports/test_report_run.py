@@ -101,3 +101,24 @@ def test_logs_of_different_robots_are_refused(tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "logs of different robots" in err[0] and "quadruped.mcap" in err[0]
     assert not out.exists()  # nothing presented as a report
+
+
+def test_a_calibration_that_identifies_nothing_leaves_the_walk_and_says_so(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """A walk given as the calibration run holds no pose that separates the feet: the fit is
+    refused, the walk is estimated on the default springs, and the report says both."""
+    out = tmp_path / "out"
+    code = main(["run", "--calibration", str(SAMPLES / "walk_sway.mcap"), "--reference",
+                 str(REF), "--approaches", "reference,sway", "-o", str(out)])
+    assert code == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "calibrate walk_sway.mcap" in err[0] and "INCOMPLETE" in err[0]
+    doc = json.loads((out / "results.json").read_text())
+    assert [f["stage"] for f in doc["failures"]] == ["calibrate"]
+    assert "cannot separate the spring constants" in doc["failures"][0]["error"]
+    assert doc["springs"]["mode"] == "default" and "calibration failed" in doc["springs"]["source"]
+    assert np.allclose(doc["springs"]["k_zz"], 4.0 * 9806.65)
+    assert len(doc["reference"]["steps"]) == 8
+    assert [a["name"] for a in doc["reference"]["approaches"]] == ["reference", "sway"]
+    html = (out / "report.html").read_text()
+    assert "calibrate failed" in html and "INCOMPLETE REPORT" in html
