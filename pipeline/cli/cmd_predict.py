@@ -189,11 +189,12 @@ def _with_progress(work: Any) -> Any:
 
 
 def _summary(pred: Any, capacities: list[Any]) -> None:
-    from pipeline.gait.predict import PAYLOAD_NOTE, THESIS_PEAKS
+    from pipeline.gait.predict import DEMO_PAYLOAD_KG, PAYLOAD_NOTE, THESIS_PEAKS
 
     sc = pred.scenario
     thesis = sc.is_thesis_scenario
-    print(f"payload {sc.payload_kg:g} kg" + (f" ({PAYLOAD_NOTE})" if thesis else "")
+    print(f"payload {sc.payload_kg:g} kg"
+          + (f" ({PAYLOAD_NOTE})" if sc.payload_kg == DEMO_PAYLOAD_KG else "")
           + f"; forces {sc.cost_force_model}"
           + ("; costs at the pose after sag" if sc.springs is not None else ""))
     print(f"{'approach':20s} {'peak %':>8s}" + (f" {'thesis %':>9s}" if thesis else "")

@@ -191,7 +191,8 @@ def test_cli_writes_outputs_and_plots(tmp_path: Path, capsys: pytest.CaptureFixt
             "ratio_per_move.png", "body_path.svg", "body_path.png"} <= names
     assert any(n.startswith("contour_step") and n.endswith(".png") for n in names)
     printed = capsys.readouterr().out
-    assert "reference" in printed and "thesis" not in printed  # not the thesis scenario
+    assert "reference" in printed and "thesis %" not in printed  # not the thesis scenario
+    assert "192 kg is calibrated" in printed  # the default payload says what it is
     doc = json.loads((out / "prediction.json").read_text())
     assert doc["thesis_scenario"] is False and doc["thesis_peaks"] is None
     assert "calibrated" in doc["payload_note"] and doc["payload_kg"] == DEMO_PAYLOAD_KG
