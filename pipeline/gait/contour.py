@@ -99,8 +99,8 @@ def contour_figure_inputs(robot: Robot, pred: Prediction, step: int | None = Non
     rest = [f"d{d} {math.degrees(v):+.1f} deg" if d in ("roll", "pitch", "yaw")
             else f"d{d} {1e3 * v:+.0f} mm"
             for d, v in zip(prob.dofs, others, strict=True) if d not in ("x", "y")]
-    title = (f"step {step}, leg {prob.leg} lifted (hatched: infeasible)\nslice at the sway "
-             f"optimum's {', '.join(rest) if rest else 'offsets'}; zero-interaction forces")
+    title = (f"step {step}, leg {prob.leg} lifted (hatched: infeasible)\nslice at the "
+             f"optimum's {', '.join(rest) if rest else 'offsets'} (ZI forces)")
     return ContourFigure(grid=grid, step=step, leg=prob.leg,
                          optimum_xy=(float(theta[ix]), float(theta[iy])), slice_yaw_rad=yaw,
                          title=title)

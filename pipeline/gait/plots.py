@@ -105,7 +105,8 @@ def fig_contour(grid: ContourGrid, step: int, leg: int, optimum_xy: tuple[float,
     ax.set_ylabel("body offset dy, m")
     ax.set_aspect("equal")
     ax.legend(loc="upper right", fontsize=8)
-    ax.set_title(title or f"step {step} (leg {leg} at its lift waypoint); hatched: infeasible")
+    ax.set_title(title or f"step {step} (leg {leg} at its lift waypoint); hatched: infeasible",
+                 fontsize=10)
     fig.tight_layout()
     return fig
 
