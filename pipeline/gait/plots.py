@@ -24,7 +24,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from pipeline.gait.contour import ContourGrid
-from pipeline.gait.predict import Prediction
+from pipeline.gait.predict import DEMO_PAYLOAD_KG, Prediction
 
 COLOURS = {"reference": "k", "sway": "tab:blue", "tangential_lp": "tab:orange",
            "full_lp": "tab:green", "sway_tangential_lp": "tab:red", "sway_full_lp": "tab:purple"}
@@ -53,8 +53,9 @@ def fig_ratio_per_move(pred: Prediction) -> Figure:
     ax.set_xticklabels([f"↑{leg}" for leg in seq], fontsize=7)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=3)
-    ax.set_title(f"{pred.robot_name}: predicted torque ratio per move "
-                 f"(payload {pred.scenario.payload_kg:g} kg)")
+    pay = pred.scenario.payload_kg
+    ax.set_title(f"{pred.robot_name}: predicted torque ratio per move (payload {pay:g} kg"
+                 + (", the calibrated default" if pay == DEMO_PAYLOAD_KG else "") + ")")
     fig.tight_layout()
     return fig
 
