@@ -5,6 +5,12 @@ a :class:`~pipeline.robot.model.Robot`, optional springs (default 4 kgf/mm on ev
 every foot), payload (kg, at the chassis CoM or at ``payload_xyz_m`` in {R}). Out: an
 :class:`~pipeline.estimate.container.Estimate`. Never reads a plan or a truth sidecar.
 
+Thesis §7.2: tau_hat = tau_grav(q_m) - J_m^T F_hat (eq. 7.1 with eq. 2.19) from the measured
+joint angles and the spring-mass forces of ch. 2. The thesis took the body attitude from the
+IMU quaternion; here roll, pitch and height come from the planted feet (the support plane,
+which is what the spring model needs: the feet's lift heights) and the IMU is the
+cross-check that takes over where the kinematics cannot decide.
+
 Pipeline (one module each):
 1. ``smoothing``: encoder angles smoothed (cubic Savitzky-Golay over 0.25 s);
 2. ``motion``: which feet move in {R} (own moves vs body shifts);
@@ -16,7 +22,8 @@ Pipeline (one module each):
    tau = tau_grav - J^T F (eq. 2.19), ratios, pseudo-inverse forces beside them;
 6. ``attitude``: IMU + gyro Kalman filter / RTS smoother (filterpy) -> tilt disagreement,
    yaw drift; it carries the attitude where the kinematics cannot;
-7. ``torque_sensors``: bias from the still periods, flagged sensors, measured torque;
+7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
+   for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
 """
 
@@ -35,6 +42,7 @@ from pipeline.estimate.motion import foot_motion
 from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import solve_statics
+from pipeline.estimate.still import still_periods
 from pipeline.estimate.support import coarse_clearance, support_plane, swing_phases
 from pipeline.estimate.torque_sensors import check_sensors
 from pipeline.ingest.telemetry import Telemetry
@@ -46,7 +54,10 @@ from pipeline.statics.torques import critical_joint, torque_ratios
 DEFAULT_SPRINGS_SOURCE = "default 4 kgf/mm"
 MIN_SAMPLES = 8
 TILT_FLAG_FACTOR = 4.5
-"""Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter."""
+"""Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter
+(and of the smoother's own tilt sigma)."""
+TILT_FLOOR_RAD = float(np.radians(0.03))
+"""...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class)."""
 
 ProgressFn = Callable[[int, int], None]
 
@@ -77,6 +88,27 @@ def _yaw0(telemetry: Telemetry, t_rel: np.ndarray) -> float:
     return float(np.angle(np.mean(np.exp(1j * yaw))))
 
 
+def fill_gaps(t_s: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """(N, K) ``x`` with NaN entries linearly interpolated in time per column (a column with
+    no finite value becomes 0); the caller keeps its own mask of what was missing."""
+    out = np.array(x, dtype=float)
+    bad = ~np.isfinite(out)
+    for j in np.flatnonzero(bad.any(axis=0)):  # one pass per damaged column, not per sample
+        good = ~bad[:, j]
+        out[:, j] = np.interp(t_s, t_s[good], out[good, j]) if good.any() else 0.0
+    return out
+
+
+def _imu_up_body(telemetry: Telemetry) -> np.ndarray:
+    """(N, 3) world up in {R} from the logged IMU attitude (NaN where there is none)."""
+    quat = telemetry.imu_quat_xyzw
+    out = np.full((len(quat), 3), np.nan)
+    have = np.isfinite(quat).all(axis=1)
+    if have.any():
+        out[have] = Rotation.from_quat(quat[have]).inv().apply([0.0, 0.0, 1.0])
+    return out
+
+
 def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
                      valid: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     ratio = torque_ratios(tau_measured, robot.tau_max_nm)
@@ -88,12 +120,14 @@ def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
 
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
-             progress: ProgressFn | None = None, springs_source: str | None = None
-             ) -> Estimate:
+             progress: ProgressFn | None = None, springs_source: str | None = None,
+             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
     names where ``springs`` came from (default: "given" or DESIGN.md's default).
+    ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
+    (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -116,16 +150,26 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         source = springs_source or "given"
     warnings = list(telemetry.metadata.warnings)
     t_rel = t - t[0]
-    q = smooth(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols])
+    q_raw = np.asarray(telemetry.q, dtype=float)[:, cols]
+    resolvable = np.isfinite(q_raw).reshape(n, robot.n_legs, -1).all(axis=2)
+    q = smooth(t_rel, fill_gaps(t_rel, q_raw))
     effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
     identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    centres = leg_kinematics(robot, identity, q, jacobians=False, gravity=False).foot_world_m
+    body = leg_kinematics(robot, identity, q, jacobians=False, gravity=False)
+    centres, com_body = body.foot_world_m, body.com_world_m
     motion = foot_motion(t_rel, centres)
-    off = swing_phases(coarse_clearance(centres, motion), motion)
-    sup = support_plane(centres, off, robot.wheel_radius_m)
     has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
-    kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
-    st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs, sup.ok, progress)
+    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
+    off = swing_phases(coarse, motion) | ~resolvable
+    sup = support_plane(centres, off, robot.wheel_radius_m)
+    if start_xy_yaw is None:
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+    else:
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
+                            np.array(start_xy_yaw[:2], dtype=float))
+    st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
+                       sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
+                       progress)
     valid = st.converged
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)
@@ -140,7 +184,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
             if valid.any():
                 med = float(np.nanmedian(tilt_dis))
-                thr = max(TILT_FLAG_FACTOR * med / 1.1774, 1e-5)
+                thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
+                                 TILT_FLAG_FACTOR * att.tilt_sigma_rad)
                 tilt_flag = valid & (tilt_dis > thr)
             base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
             yaw_drift = float(att.gyro_bias_rad_s[2])
@@ -154,21 +199,32 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                         "(no tilt cross-check, no yaw-drift estimate)")
     if (~valid).any():
         warnings.append(
-            f"{int((~valid).sum())} of {n} samples are not valid (fewer than three feet "
-            "resolved on a support plane, or no statically stable spring-mass solution): "
-            "forces and torques are NaN there and `valid` is False")
-    still = motion.still & valid
+            f"{int((~valid).sum())} of {n} samples are not valid ({int((~sup.ok).sum())} with "
+            f"fewer than three feet resolved on a support plane, "
+            f"{int((~resolvable.all(axis=1)).sum())} with a foot whose joint angles are "
+            f"unknown, {int(st.tipping.sum())} with "
+            "the centre of mass outside the support polygon: the robot would tip; others "
+            "without a statically stable spring-mass solution): forces and torques are NaN "
+            "there and `valid` is False")
+    periods = still_periods(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
+                            telemetry.gyro if has_imu else None)
+    still = np.zeros(n, dtype=bool)
+    for p in periods:
+        still[p.start_index:p.end_index] = True
+    still &= valid
     sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names)
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
+    assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
     spans = find_moves(t, motion, off, sup.clearance_m)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
     return Estimate(
-        t=t, base_pose=base_pose, q=q, forces=st.forces, forces_pinv=st.forces_pinv,
+        t=t, base_pose=base_pose, base_pose_presag=kp.pose_presag, q=q, forces=st.forces,
+        forces_pinv=st.forces_pinv,
         in_contact=st.in_contact, lift_m=kp.lift_m, tau=st.tau, tau_ratio=st.tau_ratio,
         max_tau_ratio=st.max_ratio, critical_joint=st.critical,
         tau_measured=sensors.tau_measured_nm, tau_ratio_measured=ratio_m,

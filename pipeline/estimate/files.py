@@ -1,7 +1,7 @@
 """Writing and reading an :class:`~pipeline.estimate.container.Estimate` as four files.
 
-In: an Estimate and an output directory. Out (each written to a temporary name beside it and
-renamed into place only once complete; an existing file is refused unless ``overwrite``):
+In: an Estimate and an output directory. Out (the directory is built in a temporary
+sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.OutputDir`):
 
 - ``estimate.npz``: every per-sample array under its Estimate name (the truth sidecar's
   ``t``, ``base_pose``, ``q``, ``forces``, ``in_contact``, ``tau``, ``tau_ratio`` among
@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import csv
 import json
-import os
+from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import Any
 
@@ -36,15 +36,48 @@ from pipeline.estimate.container import (
     springs_from_dict,
 )
 from pipeline.estimate.errors import EstimateFileError
+from pipeline.fileio.outputs import OutputDir
 
 NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
 FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
+PER_SAMPLE = ("t", "valid", "still", "base_pose", "critical_joint", "max_tau_ratio",
+              "max_tau_ratio_measured", "tilt_disagreement_rad", "forces", "in_contact",
+              "lift_m", "q", "tau", "tau_ratio", "tau_measured", "tau_ratio_measured")
+"""The Estimate arrays that make up ``estimate.parquet``."""
 MOVES_COLUMNS = ("index", "kind", "leg", "step", "t_start", "t_end", "peak_tau_ratio",
                  "critical_joint", "peak_tau_ratio_measured")
-ARRAYS = ("t", "base_pose", "q", "forces", "forces_pinv", "in_contact", "lift_m", "tau",
-          "tau_ratio", "max_tau_ratio", "critical_joint", "tau_measured", "tau_ratio_measured",
-          "max_tau_ratio_measured", "effort_bias", "effort_bias_sigma", "valid",
-          "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
+ARRAYS = ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv", "in_contact",
+          "lift_m", "tau", "tau_ratio", "max_tau_ratio", "critical_joint", "tau_measured",
+          "tau_ratio_measured", "max_tau_ratio_measured", "effort_bias", "effort_bias_sigma",
+          "valid", "tilt_disagreement_rad", "tilt_flagged", "still", "initial_contacts_world_m")
+
+
+def sample_columns(arrays: Mapping[str, np.ndarray], names: tuple[str, ...]
+                   ) -> dict[str, np.ndarray]:
+    """Column name -> (n,) array of ``estimate.parquet`` from per-sample arrays named as the
+    Estimate's fields (rows already selected)."""
+    cols: dict[str, np.ndarray] = {"t": np.asarray(arrays["t"]),
+                                   "valid": np.asarray(arrays["valid"]),
+                                   "still": np.asarray(arrays["still"])}
+    pose = np.asarray(arrays["base_pose"])
+    for k, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw")):
+        cols[name] = pose[:, k]
+    crit = np.asarray(arrays["critical_joint"])
+    cols["max_tau_ratio"] = np.asarray(arrays["max_tau_ratio"])
+    cols["critical_joint"] = np.array([names[i] if i >= 0 else "" for i in crit], dtype=object)
+    cols["max_tau_ratio_measured"] = np.asarray(arrays["max_tau_ratio_measured"])
+    cols["tilt_disagreement_rad"] = np.asarray(arrays["tilt_disagreement_rad"])
+    forces, contact, lift = (np.asarray(arrays[k]) for k in ("forces", "in_contact", "lift_m"))
+    for leg in range(forces.shape[1]):
+        for k, ax in enumerate("xyz"):
+            cols[f"f{leg + 1}_{ax}"] = forces[:, leg, k]
+        cols[f"in_contact_{leg + 1}"] = contact[:, leg]
+        cols[f"lift_{leg + 1}"] = lift[:, leg]
+    for prefix in ("q", "tau", "tau_ratio", "tau_measured", "tau_ratio_measured"):
+        arr = np.asarray(arrays[prefix])
+        for j, name in enumerate(names):
+            cols[f"{prefix}__{name}"] = arr[:, j]
+    return cols
 
 
 def sample_table(est: Estimate, rows: slice | None = None) -> Any:
@@ -52,74 +85,52 @@ def sample_table(est: Estimate, rows: slice | None = None) -> Any:
     import pandas as pd
 
     sl = rows if rows is not None else slice(None)
-    cols: dict[str, np.ndarray] = {"t": est.t[sl], "valid": est.valid[sl],
-                                   "still": est.still[sl]}
-    for k, name in enumerate(("x", "y", "z", "qx", "qy", "qz", "qw")):
-        cols[name] = est.base_pose[sl, k]
-    names = est.joint_names
-    crit = est.critical_joint[sl]
-    cols["max_tau_ratio"] = est.max_tau_ratio[sl]
-    cols["critical_joint"] = np.array([names[i] if i >= 0 else "" for i in crit], dtype=object)
-    cols["max_tau_ratio_measured"] = est.max_tau_ratio_measured[sl]
-    cols["tilt_disagreement_rad"] = est.tilt_disagreement_rad[sl]
-    for leg in range(est.forces.shape[1]):
-        for k, ax in enumerate("xyz"):
-            cols[f"f{leg + 1}_{ax}"] = est.forces[sl, leg, k]
-        cols[f"in_contact_{leg + 1}"] = est.in_contact[sl, leg]
-        cols[f"lift_{leg + 1}"] = est.lift_m[sl, leg]
-    for prefix, arr in (("q", est.q), ("tau", est.tau), ("tau_ratio", est.tau_ratio),
-                        ("tau_measured", est.tau_measured),
-                        ("tau_ratio_measured", est.tau_ratio_measured)):
-        for j, name in enumerate(names):
-            cols[f"{prefix}__{name}"] = arr[sl, j]
-    return pd.DataFrame(cols)
+    arrays = {k: getattr(est, k)[sl] for k in PER_SAMPLE}
+    return pd.DataFrame(sample_columns(arrays, est.joint_names))
 
 
-def _target(out_dir: Path, name: str, overwrite: bool) -> tuple[Path, Path]:
-    path = out_dir / name
-    if path.exists() and not overwrite:
-        raise EstimateFileError(f"{path} exists; pass overwrite (--force) or choose another "
-                                "output directory")
-    return path, out_dir / f".{name}.tmp-{os.getpid()}"
+def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
+    """Write the four files into an existing ``directory`` (for a caller that builds its
+    own output directory, e.g. ``swaylab run``); returns their paths. No atomicity here:
+    :func:`write_estimate` builds them in a temporary directory swapped in at the end."""
+    d = Path(directory)
+    arrays = {k: np.asarray(getattr(est, k)) for k in ARRAYS}
+    arrays["joint_names"] = np.array(est.joint_names)
+    with (d / NPZ).open("wb") as fh:
+        np.savez(fh, **arrays)  # type: ignore[arg-type]
+    sample_table(est).to_parquet(d / PARQUET, index=False)
+    write_summary_files(est, d)
+    return [d / name for name in FILES]
 
 
-def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False) -> list[Path]:
-    """Write the four files into ``out_dir`` (created if needed); returns their paths."""
+def write_summary_files(est: Estimate, directory: Path) -> None:
+    """``moves.csv`` and ``estimate.json`` of ``est`` into ``directory``."""
+    with (directory / MOVES_CSV).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(MOVES_COLUMNS)
+        for m in est.moves:
+            w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
+                        repr(m.peak_tau_ratio), m.critical_joint,
+                        repr(m.peak_tau_ratio_measured)])
+    (directory / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
+                                  encoding="utf-8")
+
+
+def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False,
+                   inputs: Iterable[str | Path] = ()) -> list[Path]:
+    """Write the four files as the directory ``out_dir`` (module docstring), atomically: it
+    is built beside the target and swapped in when complete (:class:`OutputDir`); an
+    existing estimate directory is replaced only with ``overwrite``, and never one that holds
+    an input or that ``swaylab estimate`` did not make. Returns the final paths."""
     out = Path(out_dir)
     try:
-        out.mkdir(parents=True, exist_ok=True)
-    except OSError as err:
-        raise EstimateFileError(f"cannot create output directory {out}: {err.strerror}") from err
-    targets = {name: _target(out, name, overwrite) for name in FILES}
-    written: list[Path] = []
-    try:
-        path, tmp = targets[NPZ]
-        with tmp.open("wb") as fh:
-            arrays = {k: np.asarray(getattr(est, k)) for k in ARRAYS}
-            arrays["joint_names"] = np.array(est.joint_names)
-            np.savez(fh, **arrays)  # type: ignore[arg-type]
-        path, tmp = targets[PARQUET]
-        sample_table(est).to_parquet(tmp, index=False)
-        path, tmp = targets[MOVES_CSV]
-        with tmp.open("w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(MOVES_COLUMNS)
-            for m in est.moves:
-                w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
-                            repr(m.peak_tau_ratio), m.critical_joint,
-                            repr(m.peak_tau_ratio_measured)])
-        path, tmp = targets[JSON]
-        tmp.write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False), encoding="utf-8")
-        for name in FILES:
-            path, tmp = targets[name]
-            os.replace(tmp, path)
-            written.append(path)
+        with OutputDir(out, command="estimate", overwrite=overwrite, inputs=inputs,
+                       settings={"springs_source": est.springs_source,
+                                 "payload_kg": est.payload_kg}) as od:
+            write_estimate_files(est, od.path)
     except OSError as err:
         raise EstimateFileError(f"cannot write the estimate into {out}: {err}") from err
-    finally:
-        for _, tmp in targets.values():
-            tmp.unlink(missing_ok=True)
-    return written
+    return [out / name for name in FILES]
 
 
 def read_estimate(out_dir: str | Path) -> Estimate:

@@ -17,12 +17,14 @@ before it (thesis ch. 3's step: ``↔ ↑k → ↓k``).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from pipeline.estimate.container import EstimatedMove, EstimatedStep
 from pipeline.estimate.motion import FootMotion, runs
+from pipeline.estimate.support import CLEAR_UP_M
 
 AIR_FRACTION = 0.9
 MIN_SHIFT_S = 0.1
@@ -46,9 +48,9 @@ def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray) -> l
                 MoveSpan("swing", leg, int(inner[1, 0]), int(inner[-2, 1])),
                 MoveSpan("plant", leg, int(inner[-1, 0]), int(inner[-1, 1]))]
     a, b = (int(inner[0, 0]), int(inner[-1, 1])) if len(inner) else (lo, hi)
-    seg = h[a:b + 1]
-    high = np.flatnonzero(seg >= AIR_FRACTION * np.nanmax(seg))
-    up, down = a + int(high[0]), a + int(high[-1])
+    seg = np.nan_to_num(h[a:b + 1], nan=0.0)
+    high = np.flatnonzero(seg >= AIR_FRACTION * seg.max())
+    up, down = (a + int(high[0]), a + int(high[-1])) if high.size else (a, b)
     out = [MoveSpan("lift", leg, a, up)]
     if down > up:
         out.append(MoveSpan("swing", leg, up, down))
@@ -62,6 +64,9 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
     spans: list[MoveSpan] = []
     for k in range(off.shape[1]):
         for lo, hi in runs(off[:, k]):
+            h = clearance_m[lo:hi + 1, k]
+            if not (np.isfinite(h).all() and h.max() > CLEAR_UP_M):
+                continue  # not a swing of this foot (e.g. no ground plane found there)
             spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k])
     for a, b in runs(motion.shift):
         if t_s[b] - t_s[a] >= MIN_SHIFT_S:
@@ -70,7 +75,7 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
     return spans
 
 
-def step_numbers(spans: list[MoveSpan]) -> list[int]:
+def step_numbers(spans: Sequence[MoveSpan | EstimatedMove]) -> list[int]:
     """Step of every span: a lift opens a step; a shift belongs to the step whose lift comes
     next (a trailing shift to the last step); swing and plant to the open step."""
     lifts = 0
@@ -133,3 +138,36 @@ def summarise(spans: list[MoveSpan], t_s: np.ndarray, names: tuple[str, ...],
                                    else np.full(3, np.nan)),
             base_pose_at_lift=base_pose[lift.start].copy()))
     return tuple(moves), tuple(steps)
+
+
+def with_measured_peaks(moves: tuple[EstimatedMove, ...], steps: tuple[EstimatedStep, ...],
+                        t_s: np.ndarray, max_ratio_measured: np.ndarray,
+                        critical_measured: np.ndarray, names: tuple[str, ...]
+                        ) -> tuple[tuple[EstimatedMove, ...], tuple[EstimatedStep, ...]]:
+    """Moves and steps with their measured peaks taken from the (N,) per-sample measured
+    ratios (used once the whole log's sensor bias is known)."""
+    def span(a: float, b: float) -> tuple[int, int]:
+        return int(np.searchsorted(t_s, a, "left")), int(np.searchsorted(t_s, b, "right")) - 1
+
+    out_m = []
+    for m in moves:
+        pm, cm = _peak(max_ratio_measured, critical_measured, *span(m.t_start, m.t_end), names)
+        out_m.append(replace(m, peak_tau_ratio_measured=pm, critical_joint_measured=cm))
+    out_s = []
+    for s in steps:
+        pm, cm = _peak(max_ratio_measured, critical_measured, *span(s.t_start, s.t_end), names)
+        out_s.append(replace(s, peak_tau_ratio_measured=pm, critical_joint_measured=cm))
+    return tuple(out_m), tuple(out_s)
+
+
+def renumbered(moves: Sequence[EstimatedMove], steps: Sequence[EstimatedStep]
+               ) -> tuple[tuple[EstimatedMove, ...], tuple[EstimatedStep, ...]]:
+    """Moves gathered from several windows, re-indexed in time order with their steps
+    renumbered 1.. (as :func:`step_numbers` numbers one whole log)."""
+    ordered = sorted(moves, key=lambda m: (m.t_start, m.t_end))
+    numbers = step_numbers(ordered)
+    out_m = tuple(replace(m, index=i, step=k) for i, (m, k) in enumerate(zip(ordered, numbers,
+                                                                             strict=True)))
+    out_s = tuple(replace(s, step=i + 1) for i, s in enumerate(sorted(steps,
+                                                                      key=lambda s: s.t_start)))
+    return out_m, out_s
