@@ -122,3 +122,40 @@ def test_a_calibration_that_identifies_nothing_leaves_the_walk_and_says_so(
     assert [a["name"] for a in doc["reference"]["approaches"]] == ["reference", "sway"]
     html = (out / "report.html").read_text()
     assert "calibrate failed" in html and "INCOMPLETE REPORT" in html
+
+
+def test_a_walk_of_another_schedule_is_predicted_over_its_own_footfalls(tmp_path: Path) -> None:
+    """Three steps out of face 2 (leg order 1-6-5), standing 1.9 m high on a 1.7 m foot
+    circle, 0.7 m strides, slower shifts, other springs and seed: the planner's reference gait
+    over the logged footfalls costs what the log's truth says, step by step."""
+    from pipeline.gait.reference import plan_reference_gait
+    from pipeline.robot.model import default_robot
+    from pipeline.robot.poses import driving_pose
+    from pipeline.simulate.config import SimulationConfig
+    from pipeline.simulate.output import write_simulation
+    from pipeline.simulate.plans import first_steps
+    from pipeline.simulate.run import simulate
+    from pipeline.simulate.springs_truth import true_springs
+
+    robot = default_robot()
+    plan = first_steps(plan_reference_gait(robot, face=2, distance_m=2.1, step_length_m=0.7,
+                                           start=driving_pose(robot, 1.9, 1.7)), 3)
+    springs = true_springs(6, np.random.default_rng(7))
+    sim = simulate(robot, plan, springs, SimulationConfig(seed=7, shift_s=3.0, hold_s=0.3))
+    log, npz_path, _ = write_simulation(sim, tmp_path / "walk.mcap", "mcap")
+    sfile = tmp_path / "springs.toml"
+    sfile.write_text(springs_file_text(springs))
+    out = tmp_path / "out"
+    assert main(["run", "--springs", str(sfile), "--reference", str(log), "--approaches",
+                 "reference,sway", "-o", str(out)]) == 0
+    doc = json.loads((out / "results.json").read_text())
+    walk = doc["reference"]
+    assert [s["leg"] for s in walk["steps"]] == [1, 6, 5]
+    npz = np.load(npz_path)
+    n = len(npz["t"])
+    loaded = np.where(npz["in_contact"][:, :, None], npz["tau_ratio"].reshape(n, 6, 6), 0.0)
+    for s in walk["steps"]:
+        win = (npz["t"] >= walk["t0_s"] + s["t_start"]) & (npz["t"] <= walk["t0_s"] + s["t_end"])
+        true_peak = float(loaded[win].max())
+        assert abs(s["estimated_peak"] - true_peak) < 0.02, s
+        assert abs(s["predicted_reference_peak"] - true_peak) < 0.02, s
