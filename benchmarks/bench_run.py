@@ -110,6 +110,9 @@ def run_main_job(args: list[str], out: Path) -> tuple[float, dict[str, float], i
     stages: dict[str, float] = {}
     for s in doc["run"]["stages"]:
         stages[s["stage"]] = stages.get(s["stage"], 0.0) + float(s["wall_s"])
+    for line in proc.stdout.splitlines():  # the report is written after results.json
+        if line.startswith("report "):
+            stages["report (figures, HTML, PDF)"] = float(line.split(" s ")[0].split()[-1])
     return wall, stages, proc.returncode
 
 
@@ -119,7 +122,7 @@ def _print(title: str, wall: float, stages: dict[str, float], code: int, target_
     print(f"\n{title}: {wall:.1f} s wall (target <= {target_s:.0f} s: "
           f"{'met' if wall <= target_s else 'NOT met'}; exit {code})")
     print(f"  {'stage':28s} {'wall s':>8s} {'share':>7s}")
-    for name, sec in [*stages.items(), ("start-up, report writing", rest)]:
+    for name, sec in [*stages.items(), ("start-up and the rest", rest)]:
         print(f"  {name:28s} {sec:8.1f} {100 * sec / wall:6.1f} %")
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -146,9 +147,11 @@ def run(args: argparse.Namespace) -> int:
         for bar in bars.values():
             bar.abandon()
     install_signal_handlers()  # only now: the planner's forked workers must keep the default
+    t0 = time.perf_counter()
     with out:
         paths = write_report_dir(outcome.doc, out.path, outcome.springs_text)
-    print(f"report    {args.output / 'report.html'} and report.pdf ({len(paths)} files)")
+    print(f"report    {'report.html, report.pdf':28s} ok      {time.perf_counter() - t0:6.1f} s  "
+          f"{len(paths)} files in {args.output}")
     failures = outcome.failures
     if failures:
         what = "; ".join(f"{f['stage']} {f['item']}" for f in failures)
