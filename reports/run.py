@@ -34,6 +34,9 @@ from reports import build
 from reports.errors import RunInputError
 from reports.footfalls import footfalls_from_estimate
 
+AUTO_CAPACITY_STEPS = 50
+"""``capacity="auto"`` computes the gaits' payload capacity on walks up to this many steps."""
+
 ProgressFn = Callable[[str, int, int], None]
 """``progress(label, done, total)``: the CLI draws one bar per label."""
 
@@ -49,7 +52,11 @@ class RunInputs:
     sway: Path | None = None
     rig: Path | None = None
     payload_kg: float = 0.0
-    capacity: bool = False
+    capacity: str = "auto"
+    """Payload capacity: ``"gaits"`` of the reference and sway gaits (the two a robot walks;
+    about 5 s per 8-step walk), ``"all"`` six approaches (several times the prediction),
+    ``"none"``, or ``"auto"``: ``"gaits"`` on walks of at most :data:`AUTO_CAPACITY_STEPS`
+    steps, ``"none"`` on longer ones (the search re-plans the whole walk 4-8 times)."""
     approaches: tuple[str, ...] = ("reference", "sway", "tangential_lp", "full_lp",
                                    "sway_tangential_lp", "sway_full_lp")
 
@@ -250,8 +257,18 @@ class MainJob:
                               springs=springs,
                               payload_kg=self.inputs.payload_kg,
                               progress=self._stage_bar(f"predict {path.name}"),
-                              with_capacity=self.inputs.capacity)
+                              with_capacity=self.inputs.capacity == "all")
             pred = wp.to_dict()
+            gaits = tuple(a for a in ("reference", "sway") if a in self.inputs.approaches)
+            mode = self.inputs.capacity
+            if mode == "auto":
+                mode = "gaits" if len(est.steps) <= AUTO_CAPACITY_STEPS else "none"
+            if mode == "gaits" and gaits:
+                cap = predict_walk(self.robot, feet, approaches=gaits, springs=springs,
+                                   payload_kg=self.inputs.payload_kg, with_tolerances=False,
+                                   with_capacity=True).to_dict()
+                for name in gaits:
+                    pred["approaches"][name]["capacity"] = cap["approaches"][name]["capacity"]
         except SwaylabError as err:
             error = f"prediction failed: {err}"
             self._record("predict", path.name, "failed", t0, "no prediction", str(err))

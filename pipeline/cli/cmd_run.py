@@ -61,9 +61,11 @@ def register(subparsers: Any) -> None:
                         "six: reference, sway, tangential_lp, full_lp, sway_tangential_lp, "
                         "sway_full_lp; reference and sway are always included). The sway + "
                         "LP approaches take about 90 %% of the prediction time")
-    p.add_argument("--capacity", action="store_true",
-                   help="also find every approach's payload capacity (re-optimises at several "
-                        "payloads: several times slower)")
+    p.add_argument("--capacity", choices=("auto", "gaits", "all", "none"), default="auto",
+                   help="payload capacity (the payload at which the peak reaches 100 %%): of "
+                        "the reference and sway gaits, of all approaches (the sway + LP ones "
+                        "re-optimise at several payloads: several times slower), none; auto "
+                        "(default): the gaits' on walks of up to 50 steps, none on longer ones")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab run output")
     p.set_defaults(func=run)
