@@ -156,39 +156,62 @@ def approach_rows(pred: Mapping[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
+def _cost(m: Mapping[str, Any]) -> float | None:
+    """The planner's cost of a move (at its end pose), None if infeasible or missing."""
+    return None if m.get("infeasible") else _f(_first(m, "max_tau_ratio", "peak_tau_ratio",
+                                                       "peak"))
+
+
+def interval_peaks(moves: Sequence[Mapping[str, Any]]) -> list[tuple[float | None, Any]]:
+    """Per planner move, ``(peak, critical joint)`` over the whole move as the estimate
+    measures it: the planner costs a move at its end pose, the robot passes its start pose too
+    (the previous move's end), so the peak is the larger of the two costs. The walk's first
+    move has no costed start (the planner does not cost the initial stance)."""
+    out: list[tuple[float | None, Any]] = []
+    prev: tuple[float | None, Any] = (None, None)
+    for m in moves:
+        own = (_cost(m), m.get("critical_joint"))
+        cands = [c for c in (prev, own) if c[0] is not None]
+        out.append(max(cands, key=lambda c: c[0]) if cands else (None, None))
+        prev = own
+    return out
+
+
 def predicted_moves(pred: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
-    """The planner's moves of the reference and sway approaches: index, kind, leg, step, peak,
-    critical joint."""
+    """The planner's moves of the reference and sway approaches: index, kind, leg, step, peak
+    over the move (:func:`interval_peaks`), critical joint."""
     out = {}
     for name, a in _approaches(pred).items():
         if name not in WALK_ROLES:
             continue
+        moves = a.get("moves", [])
         out[name] = [{"index": int(m["index"]), "kind": m["kind"], "leg": m.get("leg"),
-                      "step": m.get("step"),
-                      "peak": _f(_first(m, "max_tau_ratio", "peak_tau_ratio", "peak")),
-                      "critical_joint": m.get("critical_joint")} for m in a.get("moves", [])]
+                      "step": m.get("step"), "peak": pk, "critical_joint": joint}
+                     for m, (pk, joint) in zip(moves, interval_peaks(moves), strict=True)]
     return out
 
 
 def step_peaks_from_moves(moves: Sequence[Mapping[str, Any]]) -> dict[int, dict[str, Any]]:
-    """Per step, the peak and critical joint over the moves of that step *as the estimate
-    counts them*: the body shift just before the step's lift, then its lift, swing and
-    plant. (The planner's own per-step lists end each step with the shift after it, so its
-    last step would carry the walk's final shift, which the log does not hold.)"""
+    """Per step, the peak and critical joint over the planner's moves of that step *as the
+    estimate counts them*: the body shift just before the step's lift, then its lift, swing
+    and plant, each move's peak taken over the whole move (:func:`interval_peaks`). (The
+    planner's own per-step lists end each step with the shift after it, so its last step
+    would carry the walk's final shift, which the log does not hold.)"""
+    peaks = interval_peaks(moves)
     out: dict[int, dict[str, Any]] = {}
     for i, m in enumerate(moves):
         if m.get("kind") not in ("lift", "swing", "plant") or m.get("step") is None:
             continue
-        group = [m]
+        group = [i]
         if m["kind"] == "lift" and i > 0 and moves[i - 1].get("kind") == "shift":
-            group.append(moves[i - 1])
+            group.append(i - 1)
         for g in group:
-            v = _f(_first(g, "max_tau_ratio", "peak_tau_ratio", "peak"))
-            if g.get("infeasible") or v is None:
+            v, joint = peaks[g]
+            if v is None:
                 continue
             best = out.get(int(m["step"]))
             if best is None or v > best["peak"]:
-                out[int(m["step"])] = {"peak": v, "critical_joint": g.get("critical_joint")}
+                out[int(m["step"])] = {"peak": v, "critical_joint": joint}
     return out
 
 

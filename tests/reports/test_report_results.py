@@ -16,7 +16,7 @@ import pytest
 
 from pipeline.cli.main import main
 from reports import compare
-from reports.build import peak_series, step_peaks_from_moves
+from reports.build import interval_peaks, peak_series, step_peaks_from_moves
 from reports.errors import ResultsFileError, SampleLogsNotFoundError
 from reports.samples import ENV, FILES, find_sample_logs
 from reports.schema import load_results, results_json_text, validate
@@ -158,15 +158,20 @@ def test_sample_logs_found_from_a_non_editable_install(tmp_path: Path) -> None:
 
 
 def test_predicted_step_peaks_count_moves_as_the_estimate_does() -> None:
-    """A step is the shift before its lift, then lift, swing, plant: the walk's final shift
-    (after the last plant) belongs to no step, an infeasible move to no peak."""
+    """A step is the shift before its lift, then lift, swing, plant, each move's peak over
+    the whole move (its start is the previous move's end: the planner costs only the end);
+    the walk's final shift belongs to no step, an infeasible move to no peak."""
     def mv(i: int, kind: str, step: int, peak: float, bad: bool = False) -> dict[str, object]:
         return {"index": i, "kind": kind, "step": step, "leg": None if kind == "shift" else 1,
                 "max_tau_ratio": peak, "critical_joint": f"j{i}", "infeasible": bad}
 
-    moves = [mv(0, "lift", 1, 0.50), mv(1, "swing", 1, 0.61), mv(2, "plant", 1, 0.55),
-             mv(3, "shift", 1, 0.70), mv(4, "lift", 2, 0.40), mv(5, "swing", 2, 0.45),
+    moves = [mv(0, "lift", 1, 0.50), mv(1, "swing", 1, 0.61), mv(2, "plant", 1, 0.80),
+             mv(3, "shift", 1, 0.30), mv(4, "lift", 2, 0.40), mv(5, "swing", 2, 0.45),
              mv(6, "plant", 2, 0.99, bad=True), mv(7, "shift", 2, 0.93)]
     got = step_peaks_from_moves(moves)
-    assert got == {1: {"peak": 0.61, "critical_joint": "j1"},
-                   2: {"peak": 0.70, "critical_joint": "j3"}}
+    # step 2 starts where step 1's plant ended (0.80): the estimate sees that pose in step 2
+    assert got == {1: {"peak": 0.80, "critical_joint": "j2"},
+                   2: {"peak": 0.80, "critical_joint": "j2"}}
+    peaks = interval_peaks(moves)
+    assert peaks[0] == (0.50, "j0") and peaks[4] == (0.40, "j4")
+    assert peaks[6] == (0.45, "j5") and peaks[7] == (0.93, "j7")
