@@ -171,7 +171,7 @@ def interval_peaks(moves: Sequence[Mapping[str, Any]]) -> list[tuple[float | Non
     prev: tuple[float | None, Any] = (None, None)
     for m in moves:
         own = (_cost(m), m.get("critical_joint"))
-        cands = [c for c in (prev, own) if c[0] is not None]
+        cands = [(v, j) for v, j in (prev, own) if v is not None]
         out.append(max(cands, key=lambda c: c[0]) if cands else (None, None))
         prev = own
     return out

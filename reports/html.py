@@ -69,7 +69,17 @@ def calibration_view(cal: Mapping[str, Any] | None) -> dict[str, Any] | None:
     res = [{**r, "abs_normalised": abs(r["normalised"]) if isinstance(r.get("normalised"),
                                                                     int | float) else 0.0}
            for r in cal.get("residuals") or []]
-    return {**cal, "residuals": res, "loho_summary": summarise(cal.get("loho_error"))}
+    loho = cal.get("loho_error")
+    if isinstance(loho, Mapping) and "rms_normalised" in loho:  # calibration's own summary
+        text = (f"RMS {num(loho.get('rms_normalised'), '.2f')} σ, worst "
+                f"{num(loho.get('max_abs_normalised'), '.2f')} σ (hold {loho.get('worst_hold')})")
+        rms = loho.get("rms")
+        if isinstance(rms, Mapping):
+            text += "; " + ", ".join(f"{k} {num(1e3 * v, '.2f')} mm" for k, v in rms.items()
+                                     if isinstance(v, int | float))
+    else:
+        text = summarise(loho)
+    return {**cal, "residuals": res, "loho_summary": text}
 
 
 MAX_ROWS = 60
