@@ -113,6 +113,9 @@ def run_main_job(args: list[str], out: Path) -> tuple[float, dict[str, float], i
     for line in proc.stdout.splitlines():  # the report is written after results.json
         if line.startswith("report "):
             stages["report (figures, HTML, PDF)"] = float(line.split(" s ")[0].split()[-1])
+    walk = doc.get("reference") or {}
+    print(f"  ({out.name}: reference walk {len(walk.get('steps') or [])} steps, "
+          f"{(walk.get('estimate') or {}).get('n_samples')} samples)")
     return wall, stages, proc.returncode
 
 
@@ -144,7 +147,8 @@ def main() -> None:
         _print("defaults (shipped sample logs)", wall, stages, code, 60.0)
         long_args = ["--calibration", str(SAMPLES / "calibration.mcap"), "--reference",
                      str(log)]
-        runs = [("all six approaches (default)", [])] if not a.fast_only else []
+        runs: list[tuple[str, list[str]]] = (
+            [] if a.fast_only else [("all six approaches (default)", [])])
         runs.append(("--approaches reference,sway,tangential_lp,full_lp",
                      ["--approaches", "reference,sway,tangential_lp,full_lp"]))
         for label, extra in runs:
