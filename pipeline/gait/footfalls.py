@@ -18,7 +18,9 @@ Per approach: the peak torque ratio (fraction, 1.0 = saturation), per step and p
 ratio and its critical joint, the friction the forces need (eq. 6.7), infeasible-move flags;
 for the reference and sway gaits the chapter-5 tolerances at each step's lift waypoint (the
 pose where the stepping leg is off the ground) and their minima; optionally (slow) the payload
-capacity (:func:`~pipeline.gait.payload.capacity_search`).
+capacity (:func:`~pipeline.gait.payload.capacity_search`). When every step carries its logged
+body pose, also each step's cost at that logged pose (:func:`logged_lift_costs`), to set beside
+the measured torques.
 """
 
 from __future__ import annotations
@@ -30,15 +32,19 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.errors import SwaylabError
 from pipeline.gait.evaluate import MoveCost
 from pipeline.gait.output import json_safe
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import APPROACHES, ApproachResult, Prediction, Scenario, predict_plan
 from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
+from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.sway import DEFAULT_DOFS
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfalls_from_plan
 from pipeline.gait.walkref import BodySchedule, reference_plan_for_walk
+from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
+from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
 
 __all__ = ["StepFootfall", "WalkApproach", "WalkFootfalls", "WalkPrediction", "predict_walk",
@@ -81,7 +87,9 @@ class WalkApproach:
 class WalkPrediction:
     """All approaches over one walk; ``schedule`` the reference body schedule fitted to the
     footfalls; ``prediction`` the full :class:`~pipeline.gait.predict.Prediction` (plans,
-    forces, poses); ``warnings`` approaches with infeasible moves."""
+    forces, poses); ``warnings`` approaches with infeasible moves; ``logged_lifts`` each
+    step's cost at its logged lift pose (:func:`logged_lift_costs`; None without logged
+    poses)."""
 
     approaches: dict[str, WalkApproach]
     schedule: BodySchedule
@@ -89,6 +97,7 @@ class WalkPrediction:
     springs_model: str
     prediction: Prediction = field(repr=False)
     warnings: tuple[str, ...] = ()
+    logged_lifts: tuple[dict[str, Any], ...] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of every approach plus the walk's schedule."""
@@ -101,6 +110,7 @@ class WalkPrediction:
                                    "body_displacement_m": s.displacement_m,
                                    "residual_m": s.residual_m},
             "warnings": list(self.warnings),
+            "logged_lifts": None if self.logged_lifts is None else list(self.logged_lifts),
             "approaches": {n: a.to_dict() for n, a in self.approaches.items()}})
 
 
@@ -150,6 +160,81 @@ def summarise(a: ApproachResult) -> WalkApproach:
                         infeasible=tuple(m.infeasible for m in a.cost.moves))
 
 
+UNSAG_ITERATIONS = 8
+UNSAG_TOL_M = 1e-9
+
+
+def unsagged_pose(robot: Robot, logged_pose: np.ndarray, contacts_world_m: np.ndarray,
+                  lift_m: np.ndarray, q_ref: np.ndarray, springs: Springs
+                  ) -> tuple[np.ndarray, np.ndarray, float]:
+    """The commanded pose (7,) whose pose after sag is ``logged_pose`` (7,), its joint angles
+    (J,) and the remaining mismatch (m, rad): fixed-point iteration p <- p + (logged -
+    sagged(p)) on position and attitude (the sag changes little between iterates), each
+    iterate's joint angles by IK to the footfalls ``contacts_world_m`` (L, 3) with tire
+    heights ``lift_m`` (L,) (inf: in the air)."""
+    from scipy.spatial.transform import Rotation
+
+    target = np.asarray(logged_pose, dtype=float)
+    rot_t = Rotation.from_quat(target[3:])
+    pose = target.copy()
+    err = float("inf")
+    q = np.asarray(q_ref, dtype=float)
+    for _ in range(UNSAG_ITERATIONS):
+        q = solve_ik(robot, pose, contacts_world_m[None], q)[0]
+        st = pose_statics(robot, pose, q[None], springs=springs, lift_m=lift_m[None])
+        used = st.base_pose_used[0]
+        d_rot = rot_t * Rotation.from_quat(used[3:]).inv()
+        err = max(float(np.abs(target[:3] - used[:3]).max()), float(d_rot.magnitude()))
+        if err < UNSAG_TOL_M:
+            break
+        pose = np.concatenate([pose[:3] + target[:3] - used[:3],
+                               (d_rot * Rotation.from_quat(pose[3:])).as_quat()])
+    return pose, q, err
+
+
+def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
+                      springs: Springs | None) -> tuple[dict[str, Any], ...] | None:
+    """The cost of every step at its *logged* body pose (``base_pose_before``) with the
+    stepping foot at the reference plan's lift waypoint (``lift_height_m`` above its old
+    footfall): per step {step, leg, max_tau_ratio, critical_joint, infeasible, reason}.
+    Without springs: zero-interaction forces at the logged pose, joint angles by IK to the
+    footfalls. With springs a logged pose is a pose *after* sag: the commanded pose that sags
+    onto it is found first (:func:`unsagged_pose`), then costed like the reference approach
+    (spring-mass forces and torques after sag). None unless every step has a logged pose.
+    ``robot`` with payload."""
+    if not walk.steps or any(st.base_pose_before is None for st in walk.steps):
+        return None
+    lifts = [m for m in ref.moves if m.kind == "lift"]
+    out: list[dict[str, Any]] = []
+    for st, lift in zip(walk.steps, lifts, strict=True):
+        row: dict[str, Any] = {"step": lift.step, "leg": lift.leg, "max_tau_ratio": float("nan"),
+                               "critical_joint": None, "infeasible": True, "reason": ""}
+        pose = np.asarray(st.base_pose_before, dtype=float)
+        loaded = lift.goal.lift_m <= 0
+        lift_m = np.where(loaded, 0.0, np.inf)
+        try:
+            if springs is None:
+                q = solve_ik(robot, pose, lift.goal.contacts_world_m[None], lift.goal.q_rad)
+                ps = pose_statics(robot, pose, q, loaded=loaded[None])
+            else:
+                pose, q1, err = unsagged_pose(robot, pose, lift.goal.contacts_world_m, lift_m,
+                                              lift.goal.q_rad, springs)
+                ps = pose_statics(robot, pose, q1[None], springs=springs, loaded=loaded[None],
+                                  lift_m=lift_m[None], on_failure="flag")
+                row["unsag_mismatch"] = err
+        except SwaylabError as err:
+            row["reason"] = str(err)
+            out.append(row)
+            continue
+        if bool(ps.ok[0]):
+            row.update(max_tau_ratio=float(ps.max_ratio[0]), infeasible=False,
+                       critical_joint=robot.joint_names[int(ps.critical_joint[0])])
+        else:
+            row["reason"] = "the spring-mass solution tips or loads the lifted foot"
+        out.append(row)
+    return tuple(out)
+
+
 def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
                  approaches: tuple[str, ...] = APPROACHES, springs: Springs | None = None,
                  mu_s: float = 1.0, payload_kg: float = 0.0,
@@ -186,7 +271,8 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
         out[name] = dataclasses.replace(summary, tolerances=tol, capacity=cap)
     return WalkPrediction(approaches=out, schedule=sched, payload_kg=payload_kg,
                           springs_model="default" if springs is None else springs.model,
-                          prediction=pred, warnings=pred.warnings)
+                          prediction=pred, warnings=pred.warnings,
+                          logged_lifts=logged_lift_costs(heavy, ref, footfalls, springs))
 
 
 def _peak_at(robot: Robot, ref: Any, scenario: Scenario, name: str
