@@ -26,7 +26,7 @@ heavy = sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))
 print(json.dumps({{"code": code, "heavy": heavy}}))
 """
 
-OWNED_ELSEWHERE = {"predict"}
+OWNED_ELSEWHERE: set[str] = set()
 """Command modules another branch converts to lazy imports; reported, not failed, here."""
 
 

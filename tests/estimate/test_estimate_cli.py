@@ -72,9 +72,7 @@ def test_bad_springs_file_names_leg_and_key(tmp_path: Path, capsys: pytest.Captu
 def test_usage_errors_exit_2(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     rc, _, err = _run(capsys, LOG, "-o", str(tmp_path / "e"), "--payload-xyz", "1,2")
     assert rc == 2 and len(err) == 1 and "X,Y,Z" in err[0]
-    with pytest.raises(SystemExit) as exc:  # argparse: -o is required
-        main(["estimate", LOG])
-    assert exc.value.code == 2
+    assert main(["estimate", LOG]) == 2  # argparse: -o is required
 
 
 def test_missing_log_and_refused_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]
@@ -88,8 +86,7 @@ def test_missing_log_and_refused_output(tmp_path: Path, capsys: pytest.CaptureFi
 
 
 def test_help_has_examples(capsys: pytest.CaptureFixture[str]) -> None:
-    with pytest.raises(SystemExit):
-        main(["estimate", "--help"])
+    assert main(["estimate", "--help"]) == 0
     out = capsys.readouterr().out
     assert "examples:" in out and "--springs" in out and "--payload-xyz" in out
 

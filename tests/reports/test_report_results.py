@@ -117,9 +117,7 @@ def test_run_refuses_an_existing_output_before_any_work(tmp_path: Path,
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "did not make" in err[0]
     assert sorted(p.name for p in out.iterdir()) == ["notes.txt"]
-    with pytest.raises(SystemExit) as usage:
-        main(["run", "--springs", "x.toml", "--calibration", "y.mcap", "-o", str(out)])
-    assert usage.value.code == 2
+    assert main(["run", "--springs", "x.toml", "--calibration", "y.mcap", "-o", str(out)]) == 2
 
 
 def test_sample_logs_found_in_the_source_tree_and_by_env(tmp_path: Path,
