@@ -42,7 +42,8 @@ NAME_MAX = 255
 """Longest file name most file systems accept (bytes)."""
 
 _SNIFFERS: dict[str, Callable[[Path], bool]] = {}
-_TEMPS: set[Path] = set()
+_TEMPS: dict[Path, int] = {}
+"""Tracked temporaries -> the pid of the process that made them (only it removes them)."""
 
 
 class Terminated(BaseException):
@@ -199,12 +200,12 @@ def check_output_file(path: str | Path, *, kind: str | None = None, overwrite: b
 
 def register_temp(path: Path) -> None:
     """Track a temporary file or directory for cleanup on SIGTERM or interpreter exit."""
-    _TEMPS.add(path)
+    _TEMPS[path] = os.getpid()
 
 
 def discard_temp(path: Path) -> None:
     """Remove ``path`` (file or tree) if it exists and stop tracking it."""
-    _TEMPS.discard(path)
+    _TEMPS.pop(path, None)
     if path.is_dir() and not path.is_symlink():
         shutil.rmtree(path, ignore_errors=True)
     else:
@@ -213,19 +214,33 @@ def discard_temp(path: Path) -> None:
 
 def cleanup_temps() -> None:
     """Remove every tracked temporary (called on SIGTERM and at exit)."""
-    for path in list(_TEMPS):
-        discard_temp(path)
+    for path, pid in list(_TEMPS.items()):
+        if pid == os.getpid():  # never a forked child's inherited copy of the parent's list
+            discard_temp(path)
 
 
 atexit.register(cleanup_temps)
 
 
+_HANDLER_PID: list[int] = []
+
+
 def _on_sigterm(signum: int, frame: FrameType | None) -> None:
+    if _HANDLER_PID and os.getpid() != _HANDLER_PID[0]:
+        # a forked worker (e.g. a process pool being terminated): die as the default would,
+        # quietly; the temporaries belong to the parent, which cleans them up
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
+        return
     raise Terminated(f"terminated by signal {signum}")
 
 
 def install_signal_handlers() -> None:
-    """Make SIGTERM (and SIGHUP) raise :class:`Terminated` so temporaries are cleaned up."""
+    """Make SIGTERM (and SIGHUP) raise :class:`Terminated` so temporaries are cleaned up.
+
+    Only in this process: a forked child that inherits the handler dies quietly on SIGTERM.
+    """
+    _HANDLER_PID[:] = [os.getpid()]
     for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
         if sig is not None:
             with contextlib.suppress(ValueError, OSError):  # not the main thread
@@ -236,7 +251,7 @@ def finish_file(tmp: Path, path: Path, mode: int | None = None) -> None:
     """Give ``tmp`` its final mode and rename it over ``path``."""
     os.chmod(tmp, file_mode() if mode is None else mode)
     os.replace(tmp, path)
-    _TEMPS.discard(tmp)
+    _TEMPS.pop(tmp, None)
 
 
 @contextlib.contextmanager

@@ -125,3 +125,25 @@ def test_sigterm_removes_temporaries(tmp_path: Path) -> None:
     proc.wait(timeout=20)
     assert proc.returncode != 0
     assert list(tmp_path.iterdir()) == []
+
+
+def test_forked_workers_die_quietly_and_leave_the_parents_temporaries(tmp_path: Path) -> None:
+    script = textwrap.dedent(f"""
+        import multiprocessing as mp, time
+        from pathlib import Path
+        from pipeline.fileio.outputs import atomic_file, install_signal_handlers
+        install_signal_handlers()
+        with atomic_file(Path({str(tmp_path / 'f.csv')!r})) as tmp:
+            tmp.write_text("half")
+            pool = mp.get_context("fork").Pool(2)
+            pool.map(abs, [1, 2, 3])
+            pool.terminate()  # SIGTERM to the workers, which inherited the handler
+            pool.join()
+            assert tmp.exists(), "a worker removed the parent's temporary"
+            tmp.write_text("whole")
+    """)
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          cwd=Path(__file__).resolve().parents[2], timeout=60, check=False)
+    assert done.returncode == 0, done.stderr
+    assert "Traceback" not in done.stderr
+    assert (tmp_path / "f.csv").read_text() == "whole"
