@@ -15,8 +15,10 @@ Pinocchio, matplotlib, mcap and rosbags are imported inside their ``run`` functi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import importlib.util
+import os
 import sys
 from collections.abc import Sequence
 
@@ -129,11 +131,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             args = parser.parse_args(args_list)
         except SystemExit as done:  # --help, --version (0) or a usage error (2)
+            sys.stdout.flush()  # inside the try: a closed pipe is caught below
             return done.code if isinstance(done.code, int) else 0
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
             return 2
-        return int(args.func(args))
+        code = int(args.func(args))
+        sys.stdout.flush()
+        return code
     except SwaylabError as err:
         if debug:
             raise
@@ -145,6 +150,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except Terminated:
         sys.stderr.write("swaylab: terminated (SIGTERM); partial outputs removed\n")
         return Terminated.exit_code
+    except BrokenPipeError:  # stdout closed early (``swaylab inspect LOG | head``): not an error
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as err:  # unknown failure: one line unless --debug
         if debug:
             raise

@@ -238,8 +238,9 @@ def range_series(p: Path, topic: str | None, raw: RangeRaw | None, prefix: str,
     Several sensors may share a topic and a header stamp (the six corner lasers of a round):
     each (stamp, frame_id) is its own reading. Stamps are therefore repaired, sorted and
     de-duplicated per frame_id (a duplicate is the same stamp from the same sensor); the
-    topic's counts in ``meta`` are the sums over its sensors, its rate that of its distinct
-    stamps (rounds). Non-finite ranges are dropped; frame ids without a number are ignored.
+    topic's counts in ``meta`` are the sums over its sensors, its rate the median rate of one
+    sensor (rounds per second). Non-finite ranges are dropped; frame ids without a number are
+    ignored.
     """
     if topic is None or raw is None or raw.stamp_ns.size == 0:
         return {}
@@ -265,8 +266,8 @@ def range_series(p: Path, topic: str | None, raw: RangeRaw | None, prefix: str,
         rounds.append(stamp)
         out[int(m.group(1))] = RangeSeries(frame, (stamp[good] * 1e-9).astype(np.float64),
                                            values[good])
-    if rounds:
-        rep.rate_hz, _gaps = align.stamp_stats(np.unique(np.concatenate(rounds)))
+    if rounds:  # the rate of one sensor (rounds per second), not of the topic's messages
+        rep.rate_hz = float(np.median([align.stamp_stats(r)[0] for r in rounds]))
     stamp_report(meta, topic, rep, int(raw.stamp_ns.size), warnings, p)  # no gaps: sparse
     if bad_total:
         meta.dropped[topic] = meta.dropped.get(topic, 0) + bad_total

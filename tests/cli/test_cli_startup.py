@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -26,9 +27,6 @@ heavy = sorted({{m.split('.')[0] for m in sys.modules}} & set({HEAVY!r}))
 print(json.dumps({{"code": code, "heavy": heavy}}))
 """
 
-OWNED_ELSEWHERE: set[str] = set()
-"""Command modules another branch converts to lazy imports; reported, not failed, here."""
-
 
 def _probe(*argv: str) -> dict[str, object]:
     done = subprocess.run([sys.executable, "-c", PROBE, *argv], capture_output=True, text=True,
@@ -46,10 +44,7 @@ def test_top_level_help_imports_no_heavy_stack() -> None:
         assert name in str(res["stdout"])
 
 
-@pytest.mark.parametrize("command", [
-    pytest.param(c, marks=pytest.mark.xfail(reason="module owned by another branch",
-                                            strict=False))
-    if c in OWNED_ELSEWHERE else c for c in COMMANDS])
+@pytest.mark.parametrize("command", list(COMMANDS))
 def test_command_help_imports_no_heavy_stack(command: str) -> None:
     if command not in available_commands():
         pytest.skip(f"pipeline.cli.cmd_{command} is not in this installation")
@@ -75,3 +70,16 @@ def test_simulate_help_constants_match_the_library() -> None:
     assert cmd_simulate.DEFAULT_STEPS == plans.DEFAULT_STEPS
     assert cmd_simulate.TIRE_MODELS == springs_truth.TIRE_MODELS
     assert cmd_simulate.DEFAULT_SPREAD == springs_truth.DEFAULT_SPREAD
+
+
+def test_a_closed_stdout_pipe_is_not_an_error() -> None:
+    """``swaylab inspect LOG | head -1``: the reader goes away; no 'internal error', exit 0."""
+    log = Path(__file__).resolve().parents[2] / "sample_logs" / "calibration.mcap"
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from pipeline.cli.main import "
+                             "main; raise SystemExit(main(['inspect', sys.argv[1]]))", str(log)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()  # before the child writes a byte
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=60) == 0, err
+    assert "internal error" not in err and "BrokenPipe" not in err and "Exception" not in err

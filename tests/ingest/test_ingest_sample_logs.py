@@ -40,3 +40,12 @@ def test_sample_log_matches_truth(name: str) -> None:
     if name.startswith("calibration"):
         assert sorted(tel.corner_heights) == [1, 2, 3, 4, 5, 6]
         assert sorted(tel.tire_compressions) == [1, 2, 3, 4, 5, 6]
+
+
+def test_range_topic_rate_is_one_sensors_rate() -> None:
+    """Six lasers on one topic, a round of readings at 5 Hz while still: the topic's rate is the
+    sensors' 5 Hz, not the spacing of the six readings inside a round."""
+    tel = ingest(SAMPLES / "calibration.mcap")
+    rates = tel.metadata.rates_hz
+    for topic in ("/calibration/corner_heights", "/calibration/tire_compression"):
+        assert abs(rates[topic] - 5.0) < 0.05, rates
