@@ -25,6 +25,8 @@ COMMANDS: tuple[str, ...] = (
     "calibrate",
     "report",
     "run",
+    "batch",
+    "export",
 )
 """Subcommand modules ``pipeline.cli.cmd_<name>``, in the order ``--help`` lists them.
 A name whose module does not exist yet is skipped."""

@@ -1,0 +1,76 @@
+"""The settings every log of a batch is processed with, and their fingerprint for resuming.
+
+In: the springs (from ``--springs FILE``, from ``--calibration LOG``, or None for the estimate
+stage's default), where they came from, and the payload. Out: a frozen :class:`BatchSettings`
+whose :meth:`~BatchSettings.fingerprint` (SHA-256 of the canonical JSON of the values, not of
+file names) decides whether an earlier result in the output directory can be kept.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+from pipeline import __version__
+from pipeline.batch.hashing import settings_hash
+from pipeline.errors import UsageError
+from pipeline.statics.springs import Springs
+
+
+def springs_values(springs: Springs) -> dict[str, Any]:
+    """The spring constants as plain lists (N/m; ``f_break_n`` N), for hashing and JSON."""
+    out: dict[str, Any] = {"model": springs.model}
+    for key, arr in (("k_xx", springs.k_xx_n_per_m), ("k_yy", springs.k_yy_n_per_m),
+                     ("k_zz", springs.k_zz_n_per_m), ("k_zz2", springs.k_zz2_n_per_m),
+                     ("f_break_n", springs.f_break_n)):
+        if arr is not None:
+            out[key] = [float(x) for x in arr]
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class BatchSettings:
+    """What every log is estimated with.
+
+    springs: per-foot stiffness, or None (the estimate stage's documented default).
+    springs_source: human-readable origin (``"default"``, ``"file springs.toml"``,
+    ``"calibration cal.mcap"``); shown on the pages, not hashed. payload_kg: payload on the
+    chassis, kg (>= 0).
+    """
+
+    springs: Springs | None = None
+    springs_source: str = "default"
+    payload_kg: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
+            raise UsageError(f"--payload {self.payload_kg:g}: must be a finite mass >= 0 kg")
+
+    def values(self) -> dict[str, Any]:
+        """The hashed values: springs, payload and the swaylab version."""
+        return {"springs": None if self.springs is None else springs_values(self.springs),
+                "payload_kg": float(self.payload_kg), "swaylab_version": __version__}
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: the values, their source and the fingerprint."""
+        return {**self.values(), "springs_source": self.springs_source,
+                "fingerprint": self.fingerprint()}
+
+    def fingerprint(self) -> str:
+        """SHA-256 hex of the canonical JSON of :meth:`values`."""
+        return settings_hash(self.values())
+
+    def describe_difference(self, other: dict[str, Any]) -> str:
+        """Which values differ from ``other`` (an earlier :meth:`to_dict`), in words."""
+        mine = self.values()
+        parts = []
+        for key, label in (("payload_kg", "payload"), ("springs", "springs"),
+                           ("swaylab_version", "swaylab version")):
+            if other.get(key) != mine[key]:
+                if key == "springs":
+                    parts.append(f"springs {other.get('springs_source', '?')} -> "
+                                 f"{self.springs_source}")
+                else:
+                    parts.append(f"{label} {other.get(key)!r} -> {mine[key]!r}")
+        return ", ".join(parts) or "settings differ"

@@ -1,0 +1,102 @@
+"""The work of one log, run on a Dask worker: ingest -> estimate -> the log's folder -> its row.
+
+In: a :class:`LogJob` (the log's absolute path, its output folder, its content hash and the
+:class:`~pipeline.batch.settings.BatchSettings`). Out: the log's results row (a plain dict,
+:mod:`pipeline.batch.rows`), after its folder (:mod:`pipeline.batch.folder`) has been swapped in.
+
+:func:`process_log` never raises for a bad log: any failure of ingest, estimation or writing
+becomes an ``error`` row (swaylab's typed errors keep their one-line message; anything else is
+reported as an internal error with its type), so one log never ends the batch. The worker
+needs the log and the output directory at the same paths (a shared file system).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+from pipeline.batch.figure import tau_ratio_svg
+from pipeline.batch.folder import ESTIMATE_DIR, identity, write_folder
+from pipeline.batch.pages import render_log_page
+from pipeline.batch.rows import error_row, ok_row
+from pipeline.batch.settings import BatchSettings
+from pipeline.errors import SwaylabError
+from pipeline.estimate import Estimate, estimate, write_estimate
+from pipeline.ingest import ingest
+from pipeline.robot.model import Robot, default_robot
+
+
+@dataclass(frozen=True)
+class LogJob:
+    """One log to process: ``log`` and ``folder`` are absolute paths (as text)."""
+
+    log: str
+    folder: str
+    content_hash: str
+    settings: BatchSettings
+
+
+@cache
+def worker_robot() -> Robot:
+    """The default robot, built once per worker process."""
+    return default_robot()
+
+
+def internal_message(err: BaseException) -> str:
+    """One line for a failure that is not a swaylab error (a bug or a library failure)."""
+    return f"internal error: {type(err).__name__}: {err}"
+
+
+def write_error_folder(job: LogJob, row: dict[str, Any]) -> None:
+    """Write the folder of a failed log (its page shows the error); never raises."""
+    settings = job.settings.to_dict()
+    ident = identity(job.log, job.content_hash, job.settings.fingerprint())
+    try:
+        write_folder(Path(job.folder), ident, row,
+                     lambda files: render_log_page(row, settings, files=files))
+    except (SwaylabError, OSError):
+        pass  # the row still reaches the results table
+
+
+def _estimate_files(est: Estimate, tmp: Path) -> list[str]:
+    write_estimate(est, tmp / ESTIMATE_DIR)
+    return sorted(p.relative_to(tmp).as_posix() for p in (tmp / ESTIMATE_DIR).rglob("*")
+                  if p.is_file() and not p.name.startswith("."))
+
+
+def _page(est: Estimate, row: dict[str, Any], settings: dict[str, Any], files: list[str]
+          ) -> str:
+    svg = tau_ratio_svg(est.t, est.max_tau_ratio, est.max_tau_ratio_measured,
+                        [(m.t_start, m.t_end) for m in est.moves])
+    return render_log_page(row, settings, moves=[m.to_dict() for m in est.moves],
+                           warnings=est.warnings, flagged=est.flagged_sensors, files=files,
+                           figure_svg=svg)
+
+
+def process_log(job: LogJob) -> dict[str, Any]:
+    """Ingest, estimate and write one log; return its row (``ok`` or ``error``)."""
+    start = time.perf_counter()
+    folder = Path(job.folder).name
+    s = job.settings
+    try:
+        tel = ingest(job.log)
+        est = estimate(tel, worker_robot(), springs=s.springs, payload_kg=s.payload_kg)
+        meta = tel.metadata.to_dict()
+        del tel
+        settings = s.to_dict()
+        ident = identity(job.log, job.content_hash, s.fingerprint())
+        row = ok_row(job.log, folder, job.content_hash, est, meta, time.perf_counter() - start)
+        write_folder(Path(job.folder), ident, row,
+                     lambda files: _page(est, row, settings, files),
+                     lambda tmp: _estimate_files(est, tmp))
+        return row
+    except SwaylabError as err:
+        row = error_row(job.log, folder, job.content_hash, err, time.perf_counter() - start)
+    except Exception as err:  # a bug or a library failure: still one error row
+        row = error_row(job.log, folder, job.content_hash, err, time.perf_counter() - start,
+                        message=internal_message(err))
+    write_error_folder(job, row)
+    return row

@@ -1,0 +1,105 @@
+"""``swaylab batch LOG_OR_GLOB... -o DIR``: many logs through ingest -> estimate on Dask.
+
+In: command-line arguments. Out: ``DIR/results.parquet``, ``DIR/results.csv``,
+``DIR/index.html`` and ``DIR/logs/NAME/`` per log (:mod:`pipeline.batch`); a progress bar over
+logs on stderr; a summary on stdout. Exit 0 when every log is ``ok``; 1 when some log is an
+``error`` row (the tables are complete either way) or the batch could not start.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from pipeline.errors import UsageError
+
+EPILOG = """examples:
+  swaylab batch 'field/*.mcap' -o out/campaign              local cluster, one worker per CPU
+  swaylab batch day1/*.bag day2/ -o out/c --springs springs.toml --payload 120
+  swaylab batch 'logs/**/*.mcap' -o out/c --scheduler tcp://10.0.0.5:8786
+  swaylab batch 'logs/*.mcap' -o out/c --calibration cal.mcap --workers 4
+
+Quote globs so that swaylab expands them (then files that are not logs are skipped). A rerun
+with the same settings skips logs whose results are complete and whose content is unchanged;
+logs that failed are tried again. With --scheduler, every worker must see the logs and DIR at
+the same paths (a shared file system). A worker that dies on a log is replaced and the log is
+retried once; if it dies again the log becomes an error row.
+"""
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``batch`` subcommand."""
+    p = subparsers.add_parser(
+        "batch", help="estimate many logs on a Dask cluster: one results row and page per log",
+        description="Run every log through ingest and estimate on Dask (a local cluster of "
+                    "processes by default, or an existing scheduler), and write a results "
+                    "table (Parquet and CSV), an index page and one folder per log.",
+        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("logs", nargs="+", metavar="LOG_OR_GLOB",
+                   help="MCAP file, ROS 1 bag, ROS 2 bag directory, or a quoted glob")
+    p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
+                   help="output directory (new, empty, or an earlier batch to resume)")
+    springs = p.add_mutually_exclusive_group()
+    springs.add_argument("--springs", type=Path, metavar="FILE",
+                         help="springs file (TOML of `swaylab calibrate`, or JSON)")
+    springs.add_argument("--calibration", type=Path, metavar="LOG",
+                         help="fit the springs from this calibration log first")
+    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
+                   help="payload on the chassis, kg (default 0)")
+    p.add_argument("--scheduler", metavar="ADDR",
+                   help="run on this Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes (default: CPU count); with --scheduler, wait "
+                        "for N workers")
+    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
+                   help="seconds to wait for the scheduler and its workers (default 10)")
+    p.add_argument("--overwrite", action="store_true",
+                   help="redo every log, also in a DIR made with other settings")
+    p.set_defaults(func=run)
+
+
+def _settings(args: argparse.Namespace) -> Any:
+    from pipeline.batch import BatchSettings
+    from pipeline.robot.model import default_robot
+
+    if args.springs is not None:
+        from pipeline.fileio.springs_file import read_springs_file
+
+        springs_file = read_springs_file(args.springs, default_robot().n_legs)
+        return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload)
+    if args.calibration is not None:
+        from pipeline.batch.calibration import springs_from_calibration
+
+        springs = springs_from_calibration(args.calibration, default_robot())
+        return BatchSettings(springs, f"calibration {args.calibration}", args.payload)
+    return BatchSettings(None, "default", args.payload)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``swaylab batch``; returns the exit code."""
+    from pipeline.batch import dask_client, expand_logs, run_batch
+    from pipeline.batch.cluster import check_address
+    from pipeline.batch.run import check_output_dir
+    from pipeline.cli.progress import Progress
+
+    if not args.connect_timeout > 0:
+        raise UsageError(f"--connect-timeout {args.connect_timeout:g}: must be > 0 s")
+    if args.scheduler is not None:
+        check_address(args.scheduler)
+    logs = expand_logs(args.logs)
+    settings = _settings(args)
+    check_output_dir(args.output, settings, logs, args.overwrite)  # before starting a cluster
+    bar = Progress(len(logs), "swaylab batch", unit="logs")
+    with bar, dask_client(args.scheduler, args.workers, timeout_s=args.connect_timeout) as client:
+        result = run_batch(logs, args.output, settings, client, overwrite=args.overwrite,
+                           progress=lambda done, total: bar.set(done, total))
+    n = len(result.rows)
+    print(f"{n} logs: {n - result.n_error} ok, {result.n_error} error "
+          f"({result.computed} processed, {result.reused} reused from an earlier run)")
+    for row in result.rows:
+        if row["status"] != "ok":
+            print(f"  error: {row['log']}: {row['error']}")
+    for path in result.files:
+        print(f"wrote {path}")
+    return 1 if result.n_error else 0
