@@ -26,7 +26,7 @@ from distributed import Client, LocalCluster
 from pipeline.batch.errors import SchedulerError
 from pipeline.errors import UsageError
 
-DEFAULT_TIMEOUT_S = 10.0
+DEFAULT_TIMEOUT_S = 5.0
 ALLOWED_FAILURES = 1
 """Worker deaths a log may cause on the local cluster before it is reported (one retry)."""
 

@@ -14,6 +14,9 @@ from typing import Any
 
 from pipeline.errors import UsageError
 
+DEFAULT_TIMEOUT_S = 5.0
+"""Connection timeout: an unreachable scheduler is reported well within 10 s."""
+
 EPILOG = """examples:
   swaylab batch 'field/*.mcap' -o out/campaign              local cluster, one worker per CPU
   swaylab batch day1/*.bag day2/ -o out/c --springs springs.toml --payload 120
@@ -52,8 +55,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes (default: CPU count); with --scheduler, wait "
                         "for N workers")
-    p.add_argument("--connect-timeout", type=float, default=10.0, metavar="S",
-                   help="seconds to wait for the scheduler and its workers (default 10)")
+    p.add_argument("--connect-timeout", type=float, default=DEFAULT_TIMEOUT_S, metavar="S",
+                   help="seconds to wait for the scheduler and its workers (default "
+                        f"{DEFAULT_TIMEOUT_S:g})")
     p.add_argument("--overwrite", action="store_true",
                    help="redo every log, also in a DIR made with other settings")
     p.set_defaults(func=run)

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -64,26 +65,26 @@ class _Builder:
         self.t = self.ts.types
         self.topics: list[OutTopic] = []
 
-    def header(self, stamp_ns: int) -> object:
+    def header(self, stamp_ns: int) -> Any:
         sec, nsec = divmod(int(stamp_ns), 1_000_000_000)
         return self.t["std_msgs/msg/Header"](
             stamp=self.t["builtin_interfaces/msg/Time"](sec=sec, nanosec=nsec),
             frame_id=WORLD_FRAME)
 
     def add(self, topic: str, msgtype: str, log_ns: NDArray[np.int64],
-            make: Callable[[int], object]) -> None:
+            make: Callable[[int], Any]) -> None:
         ser = self.ts.serialize_cdr
         payloads = [bytes(ser(make(i), msgtype)) for i in range(log_ns.size)]
         msgdef, _ = self.ts.generate_msgdef(msgtype, ros_version=2)
         self.topics.append(OutTopic(topic, msgtype, msgdef, self.ts.hash_rihs01(msgtype),
                                     log_ns.astype(np.int64), payloads))
 
-    def layout(self, label: str, size: int) -> object:
+    def layout(self, label: str, size: int) -> Any:
         dim = self.t["std_msgs/msg/MultiArrayDimension"](label=label, size=size, stride=size)
         return self.t["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0)
 
 
-def _pose_topic(b: _Builder, est: Estimate, stamps: NDArray[np.int64],
+def _pose_topic(b: _Builder, est: Estimate, stamps: list[int],
                 log_ns: NDArray[np.int64]) -> None:
     point, quat = b.t["geometry_msgs/msg/Point"], b.t["geometry_msgs/msg/Quaternion"]
     pose_cls, msg_cls = b.t["geometry_msgs/msg/Pose"], b.t[POSE_TYPE]
@@ -94,19 +95,23 @@ def _pose_topic(b: _Builder, est: Estimate, stamps: NDArray[np.int64],
                       orientation=quat(x=p[i][3], y=p[i][4], z=p[i][5], w=p[i][6]))))
 
 
-def _force_topics(b: _Builder, est: Estimate, stamps: NDArray[np.int64],
+def _force_topics(b: _Builder, est: Estimate, stamps: list[int],
                   log_ns: NDArray[np.int64]) -> None:
     vec, wrench, msg_cls = (b.t["geometry_msgs/msg/Vector3"], b.t["geometry_msgs/msg/Wrench"],
                             b.t[WRENCH_TYPE])
     zero = vec(x=0.0, y=0.0, z=0.0)
     for leg in range(est.forces.shape[1]):
-        f = est.forces[:, leg, :].astype(float).tolist()
-        b.add(CONTACT_FORCE.format(leg=leg + 1), WRENCH_TYPE, log_ns, lambda i, f=f: msg_cls(
-            header=b.header(stamps[i]),
-            wrench=wrench(force=vec(x=f[i][0], y=f[i][1], z=f[i][2]), torque=zero)))
+        f: list[list[float]] = est.forces[:, leg, :].astype(float).tolist()
+
+        def make(i: int, f: list[list[float]] = f) -> Any:
+            return msg_cls(header=b.header(stamps[i]),
+                           wrench=wrench(force=vec(x=f[i][0], y=f[i][1], z=f[i][2]),
+                                         torque=zero))
+
+        b.add(CONTACT_FORCE.format(leg=leg + 1), WRENCH_TYPE, log_ns, make)
 
 
-def _joint_topics(b: _Builder, est: Estimate, stamps: NDArray[np.int64],
+def _joint_topics(b: _Builder, est: Estimate, stamps: list[int],
                   log_ns: NDArray[np.int64]) -> None:
     msg_cls = b.t[JOINT_STATE_TYPE]
     names = list(est.joint_names)
@@ -116,9 +121,12 @@ def _joint_topics(b: _Builder, est: Estimate, stamps: NDArray[np.int64],
                           (JOINT_TORQUE.format(which="estimated"), est.tau),
                           (JOINT_TORQUE.format(which="measured"), est.tau_measured)):
         arr = np.ascontiguousarray(values, dtype=np.float64)
-        b.add(topic, JOINT_STATE_TYPE, log_ns, lambda i, arr=arr: msg_cls(
-            header=b.header(stamps[i]), name=names, position=empty, velocity=empty,
-            effort=arr[i]))
+
+        def make(i: int, arr: NDArray[np.float64] = arr) -> Any:
+            return msg_cls(header=b.header(stamps[i]), name=names, position=empty,
+                           velocity=empty, effort=arr[i])
+
+        b.add(topic, JOINT_STATE_TYPE, log_ns, make)
 
 
 def _summary_topics(b: _Builder, est: Estimate, log_ns: NDArray[np.int64]) -> None:
@@ -155,7 +163,7 @@ def estimate_topics(est: Estimate, stamp_ns: NDArray[np.int64], log_ns: NDArray[
         log_ns: (N,) int64 log time of each sample, ns.
     """
     b = _Builder()
-    stamps = np.asarray(stamp_ns, dtype=np.int64)
+    stamps = [int(x) for x in np.asarray(stamp_ns, dtype=np.int64)]
     _pose_topic(b, est, stamps, log_ns)
     _force_topics(b, est, stamps, log_ns)
     _joint_topics(b, est, stamps, log_ns)

@@ -1,0 +1,215 @@
+"""``swaylab batch`` end to end on real Dask clusters: a LocalCluster of processes, and a
+``dask scheduler`` + ``dask worker`` started as separate processes on loopback.
+
+The rows are checked against what the stages give for the same log run in this process, against
+the simulator's truth (sample counts, steps), and across formats (the sample walk as MCAP and as
+ROS 1 bag holds the same streams, so its row must not depend on the format).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import cloudpickle
+import numpy as np
+import pandas as pd
+import pytest
+from distributed import Client
+
+from pipeline.batch import BatchSettings, expand_logs, run_batch
+from pipeline.batch.errors import SettingsMismatchError
+from pipeline.batch.rows import QUALITY_COUNTS
+from pipeline.batch.task import LogJob, process_log
+from pipeline.cli.main import main
+from pipeline.estimate import estimate
+from pipeline.ingest import ingest
+from pipeline.robot.model import default_robot
+
+from .conftest import SAMPLES, broken_log
+
+
+def _truth(log: Path) -> tuple[int, int]:
+    """(samples, steps) of a simulated log's truth sidecar."""
+    base = log.parent / (log.name.rsplit(".", 1)[0] if log.is_file() else log.name)
+    npz = np.load(f"{base}.truth.npz")
+    meta = json.loads(Path(f"{base}.truth.json").read_text())
+    return int(npz["t"].size), len({m["step"] for m in meta["moves"] if m["step"] > 0})
+
+
+@pytest.fixture
+def campaign(tmp_path: Path, sim_dir: Path) -> Path:
+    """Logs of several formats and rates, one broken file, all copies (inputs never change)."""
+    d = tmp_path / "field"
+    d.mkdir()
+    for name in ("walk_reference.mcap", "walk_reference_ros1.bag"):
+        shutil.copy(SAMPLES / name, d / name)
+    shutil.copy(sim_dir / "walk100.bag", d / "walk100.bag")
+    shutil.copytree(sim_dir / "walk_ros2", d / "walk_ros2")
+    broken_log(d / "broken.mcap")
+    return d
+
+
+def test_local_cluster_rows_resume_and_settings(campaign: Path, tmp_path: Path, sim_dir: Path,
+                                                local_client: Client) -> None:
+    logs = expand_logs([str(campaign / "*")])
+    out = tmp_path / "out"
+    settings = BatchSettings()
+    seen: list[int] = []
+    result = run_batch(logs, out, settings, local_client, progress=lambda d, t: seen.append(d))
+    rows = {Path(r["log"]).name: r for r in result.rows}
+    assert [Path(r["log"]).name for r in result.rows] == sorted(rows)  # deterministic order
+    assert seen[-1] == 5 and result.computed == 5 and result.reused == 0
+
+    bad = rows["broken.mcap"]
+    assert bad["status"] == "error" and "broken.mcap" in bad["error"] and bad["error_type"]
+    assert (out / "logs" / "broken.mcap" / "index.html").is_file()  # the error has a page
+    robot = default_robot()
+    for name in ("walk_reference.mcap", "walk100.bag", "walk_ros2"):
+        row = rows[name]
+        assert row["status"] == "ok", row["error"]
+        samples, steps = _truth((SAMPLES if name.startswith("walk_ref") else sim_dir) / name)
+        assert row["samples"] == samples and row["steps"] == steps
+        tel = ingest(campaign / name)
+        est = estimate(tel, robot)
+        peak_move = max(est.moves, key=lambda m: m.peak_tau_ratio)
+        assert row["peak_tau_ratio"] == pytest.approx(peak_move.peak_tau_ratio, rel=1e-12)
+        assert row["peak_joint"] == peak_move.critical_joint
+        assert row["peak_move"] == peak_move.index
+        meta = tel.metadata.to_dict()
+        for key in QUALITY_COUNTS:
+            assert row[key] == sum(meta[key].values())
+        assert row["gaps"] == len(meta["gaps"])
+        assert row["peak_tau_ratio_measured"] == pytest.approx(
+            max(m.peak_tau_ratio_measured for m in est.moves), rel=1e-12)
+        assert (out / "logs" / row["folder"] / "estimate" / "estimate.json").is_file()
+    mcap, bag = rows["walk_reference.mcap"], rows["walk_reference_ros1.bag"]
+    for key in ("samples", "steps", "peak_tau_ratio", "peak_joint", "peak_tau_ratio_measured",
+                "peak_move_label"):
+        assert mcap[key] == bag[key]  # same streams, other container format
+
+    table = pd.read_parquet(out / "results.parquet")
+    csv = pd.read_csv(out / "results.csv", keep_default_na=False)
+    assert list(table["log"]) == [r["log"] for r in result.rows] == list(csv["log"])
+    assert np.allclose(table["peak_tau_ratio"].to_numpy(float)[table["status"] == "ok"],
+                       [r["peak_tau_ratio"] for r in result.rows if r["status"] == "ok"])
+    index = (out / "index.html").read_text()
+    for r in result.rows:
+        assert f'href="logs/{r["folder"]}/index.html"' in index
+
+    # rerun: finished logs are reused, the failed one is tried again
+    again = run_batch(logs, out, settings, local_client)
+    assert (again.computed, again.reused) == (1, 4)
+    assert [r["peak_tau_ratio"] for r in again.rows if r["status"] == "ok"] == \
+        [r["peak_tau_ratio"] for r in result.rows if r["status"] == "ok"]
+    # changed content: only that log is redone, and its row follows the new content
+    shutil.copy(SAMPLES / "walk_sway.mcap", campaign / "walk_reference.mcap")
+    third = run_batch(logs, out, settings, local_client)
+    assert (third.computed, third.reused) == (2, 3)
+    new = {Path(r["log"]).name: r for r in third.rows}["walk_reference.mcap"]
+    assert new["content_hash"] != mcap["content_hash"]
+    assert new["peak_tau_ratio"] != mcap["peak_tau_ratio"]
+    # other settings: refused with one clear line, unless --overwrite
+    heavier = BatchSettings(None, "default", 100.0)
+    with pytest.raises(SettingsMismatchError, match=r"payload 0\.0 -> 100\.0"):
+        run_batch(logs, out, heavier, local_client)
+
+
+def crash_on_crash_logs(job: LogJob) -> dict[str, Any]:
+    """Per-log work that kills its worker process for logs named ``crash*``."""
+    if Path(job.log).name.startswith("crash"):
+        os._exit(17)
+    return process_log(job)
+
+
+def test_worker_dying_mid_batch_is_an_error_row(tmp_path: Path, local_client: Client) -> None:
+    d = tmp_path / "logs"
+    d.mkdir()
+    shutil.copy(SAMPLES / "walk_reference.mcap", d / "good.mcap")
+    shutil.copy(SAMPLES / "walk_reference.mcap", d / "crash.mcap")
+    cloudpickle.register_pickle_by_value(sys.modules[__name__])
+    try:
+        result = run_batch(expand_logs([str(d / "*.mcap")]), tmp_path / "out", BatchSettings(),
+                           local_client, work=crash_on_crash_logs)
+    finally:
+        cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+    rows = {Path(r["log"]).name: r for r in result.rows}
+    assert rows["good.mcap"]["status"] == "ok"
+    crash = rows["crash.mcap"]
+    assert crash["status"] == "error" and crash["error_type"] == "KilledWorker"
+    assert "worker" in crash["error"] and "died" in crash["error"]
+    assert list(pd.read_csv(tmp_path / "out" / "results.csv")["status"]) == ["error", "ok"]
+    local_client.wait_for_workers(2, timeout=60)  # the nanny brought the worker back
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return int(s.getsockname()[1])
+
+
+def _dask(*args: str, log: Path) -> subprocess.Popen[bytes]:
+    exe = Path(sys.executable).with_name("dask")
+    return subprocess.Popen([str(exe), *args], stdout=log.open("wb"), stderr=subprocess.STDOUT,
+                            cwd=str(Path(__file__).resolve().parents[2]))
+
+
+def test_real_scheduler_and_worker_on_loopback(tmp_path: Path, sim_dir: Path,
+                                               capsys: pytest.CaptureFixture[str]) -> None:
+    port = _free_port()
+    address = f"tcp://127.0.0.1:{port}"
+    procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
+                   log=tmp_path / "scheduler.log")]
+    try:
+        procs.append(_dask("worker", address, "--nworkers", "1", "--nthreads", "1",
+                           "--no-dashboard", "--host", "127.0.0.1",
+                           log=tmp_path / "worker.log"))
+        out = tmp_path / "out"
+        logs = [str(sim_dir / "walk100.bag"), str(SAMPLES / "walk_reference.mcap")]
+        rc = main(["batch", *logs, "-o", str(out), "--scheduler", address, "--workers", "1",
+                   "--connect-timeout", "60"])
+        assert rc == 0, capsys.readouterr().err
+        table = pd.read_parquet(out / "results.parquet")
+        assert list(table["status"]) == ["ok", "ok"]
+        assert list(table["samples"]) == [_truth(sim_dir / "walk100.bag")[0],
+                                          _truth(SAMPLES / "walk_reference.mcap")[0]]
+        assert "2 logs: 2 ok, 0 error" in capsys.readouterr().out
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait(timeout=10)
+
+
+def test_cli_bad_inputs_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                     ) -> None:
+    assert main(["batch", str(tmp_path / "*.mcap"), "-o", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "matches nothing" in err
+    port = _free_port()
+    start = time.monotonic()
+    rc = main(["batch", str(SAMPLES / "walk_sway.mcap"), "-o", str(tmp_path / "o"),
+               "--scheduler", f"tcp://127.0.0.1:{port}", "--connect-timeout", "2"])
+    assert rc == 1 and time.monotonic() - start < 10
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "no Dask scheduler answered" in err
+    assert not (tmp_path / "o").exists()
+    foreign = tmp_path / "mine"
+    foreign.mkdir()
+    (foreign / "thesis.tex").write_text("precious")
+    assert main(["batch", str(SAMPLES / "walk_sway.mcap"), "-o", str(foreign)]) == 1
+    assert "did not make" in capsys.readouterr().err
+    assert (foreign / "thesis.tex").read_text() == "precious"
+    assert main(["batch", str(SAMPLES / "walk_sway.mcap"), "-o", str(tmp_path / "o"),
+                 "--scheduler", "localhost:8786"]) == 2
