@@ -7,26 +7,32 @@ serialised messages, plus warnings for topics left out.
 
 CDR topics are copied byte for byte with the definition the log embeds (``ros2msg`` or
 ``ros2idl``; generated from rosbags' ROS 2 Humble types when the log embeds none). ROS 1 topics
-are converted to CDR with rosbags (``Typestore.ros1_to_cdr``) against the log's own ROS 1
-definitions, and their definition is re-generated in ROS 2 form from the same types (so a
-ROS 1 ``std_msgs/Header`` keeps its ``seq``: the schema and the bytes always agree).
+are converted to the ROS 2 type of the same name with rosbags' bag converter
+(``rosbags.convert.converter.generate_message_converter``: byte-level ``ros1_to_cdr`` when the
+wire formats agree, field migration otherwise, e.g. ``std_msgs/Header`` loses ``seq``), so the
+export holds standard ROS 2 Humble types; a type Humble lacks keeps the log's definition.
 A topic without any usable definition is left out with a warning. Memory: the whole log is
 held (about its uncompressed size).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from rosbags.convert.converter import generate_message_converter
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.base import Nodetype
+from rosbags.typesys.store import Typestore
 
 from pipeline.errors import SwaylabError
 from pipeline.ingest.decode import build_typestore
 from pipeline.ingest.formats import detect
 from pipeline.ingest.readers import TopicInfo, open_source
 from pipeline.ingest.readers.base import ProgressFn
-from pipeline.logio.serialize import OutTopic
+from pipeline.logio.serialize import OutTopic, typestore_for
 
 
 @dataclass
@@ -45,12 +51,45 @@ class RawLog:
         return next((t for t in self.topics if t.topic == name), None)
 
 
-def _schema(info: TopicInfo, path: Path, warnings: list[str]) -> tuple[str, str, object]:
+def _ros2_store_for(ros1: Typestore, msgtype: str) -> Typestore:
+    """ROS 2 Humble's typestore, plus the log's own types that Humble lacks (a fresh store
+    when any is added: the shared one is never changed)."""
+    humble = typestore_for("cdr")
+    missing = {name: ros1.fielddefs[name] for name in _closure(ros1, msgtype)
+               if name not in humble.types}
+    if not missing:
+        return humble
+    store = get_typestore(Stores.ROS2_HUMBLE)
+    store.register(missing)
+    return store
+
+
+def _closure(store: Typestore, msgtype: str) -> list[str]:
+    """``msgtype`` and every type it nests, from ``store``'s field definitions."""
+    seen: list[str] = []
+    todo = [msgtype]
+    while todo:
+        name = todo.pop()
+        if name in seen:
+            continue
+        seen.append(name)
+        for _field, desc in store.fielddefs[name][1]:
+            sub = desc[1][0] if desc[0] in (Nodetype.SEQUENCE, Nodetype.ARRAY) else desc
+            if sub[0] == Nodetype.NAME:
+                todo.append(str(sub[1]))
+    return seen
+
+
+def _schema(info: TopicInfo, path: Path, warnings: list[str]
+            ) -> tuple[str, str, Callable[[bytes], bytes] | None]:
     """(definition text, schema encoding, converter or None) for one topic."""
     store = build_typestore(info, (), path, warnings)
     if info.encoding == "ros1":
-        text, _ = store.generate_msgdef(info.msgtype, ros_version=2)
-        return text, "ros2msg", store
+        dst = _ros2_store_for(store, info.msgtype)
+        convert = generate_message_converter(store, dst, info.msgtype, info.msgtype, {},
+                                             src_is2=False, dst_is2=True)
+        text, _ = dst.generate_msgdef(info.msgtype, ros_version=2)
+        return text, "ros2msg", lambda raw: bytes(convert(raw))
     if info.msgdef.strip():
         return info.msgdef, "ros2idl" if info.msgdef_format == "idl" else "ros2msg", None
     text, _ = store.generate_msgdef(info.msgtype, ros_version=2)
@@ -67,7 +106,7 @@ def read_raw(path: str | Path, progress: ProgressFn | None = None) -> RawLog:
     source = open_source(detect(p))
     infos = {t.topic: t for t in source.topics()}
     out = RawLog(topics=[], warnings=list(source.report.warnings))
-    schemas: dict[str, tuple[str, str, object]] = {}
+    schemas: dict[str, tuple[str, str, Callable[[bytes], bytes] | None]] = {}
     for name, info in sorted(infos.items()):
         if info.encoding not in ("cdr", "ros1"):
             out.warnings.append(f"{p}: topic {name}: encoding {info.encoding!r} is not ROS; "
@@ -87,11 +126,10 @@ def read_raw(path: str | Path, progress: ProgressFn | None = None) -> RawLog:
         if conv is None:
             payloads[batch.topic].extend(batch.payloads)
             continue
-        msgtype = infos[batch.topic].msgtype
         kept = []
         for k, raw in enumerate(batch.payloads):
             try:
-                payloads[batch.topic].append(bytes(conv.ros1_to_cdr(raw, msgtype)))  # type: ignore[attr-defined]
+                payloads[batch.topic].append(conv(raw))
                 kept.append(k)
             except Exception:  # rosbags raises assorted errors on malformed bytes
                 dropped[batch.topic] = dropped.get(batch.topic, 0) + 1
