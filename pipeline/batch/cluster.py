@@ -6,7 +6,8 @@ and any local cluster it started).
 
 Local cluster: ``workers`` processes (default: the CPU count) with one thread each (the
 estimate's Python parts hold the GIL, so processes, not threads, give parallelism; Dask's nanny
-already pins each worker's BLAS/OpenMP pools to one thread), no dashboard, quiet logs.
+already pins each worker's BLAS/OpenMP pools to one thread), on loopback, no dashboard (the
+scheduler's HTTP endpoint on a free port, so concurrent clusters do not collide), quiet logs.
 A task whose worker dies is rescheduled on another worker; after ``allowed_failures`` further
 deaths Dask gives up with ``KilledWorker`` and the batch reports the log as an error row.
 With ``--scheduler`` the cluster's own setting applies.
@@ -66,7 +67,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, *,
     if scheduler is None:
         with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
             cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
-                                   processes=True, dashboard_address=None,
+                                   processes=True, host="127.0.0.1", dashboard_address=None,
+                                   scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                                    silence_logs=logging.ERROR)
         try:
             with Client(cluster) as client:

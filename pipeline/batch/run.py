@@ -151,52 +151,91 @@ def lost_task_row(job: LogJob, err: BaseException) -> dict[str, Any]:
     return error_row(job.log, Path(job.folder).name, job.content_hash, err, message=what)
 
 
-def run_batch(logs: Sequence[BatchLog], out_dir: str | Path, settings: BatchSettings,
-              client: Client, *, overwrite: bool = False, progress: ProgressFn | None = None,
-              work: WorkFn = process_log) -> BatchResult:
-    """Process every log of ``logs`` on ``client``'s cluster; see the module docstring.
+@dataclass
+class BatchPlan:
+    """What a batch has to do: ``rows`` known already (reused, unreadable logs) and ``jobs``
+    to run, both keyed by the log's position in the sorted list of ``total`` logs."""
 
-    ``work`` is the per-log function run on the workers (default :func:`process_log`).
-    Raises the errors of :func:`prepare_output_dir`; a failing log is a row, never an error.
+    out_dir: Path
+    settings: BatchSettings
+    total: int
+    rows: dict[int, dict[str, Any]] = field(default_factory=dict)
+    jobs: dict[int, LogJob] = field(default_factory=dict)
+    reused: int = 0
+
+
+def plan_batch(logs: Sequence[BatchLog], out_dir: str | Path, settings: BatchSettings, *,
+               overwrite: bool = False) -> BatchPlan:
+    """Prepare the output directory, hash every log, and keep the finished ones.
+
+    Raises the errors of :func:`prepare_output_dir`.
     """
     from pipeline.batch.hashing import content_hash
 
     out = Path(out_dir)
     prepare_output_dir(out, settings, logs, overwrite)
-    total = len(logs)
-    rows: dict[int, dict[str, Any]] = {}
-    jobs: dict[int, LogJob] = {}
-    reused = 0
+    plan = BatchPlan(out, settings, len(logs))
     for i, log in enumerate(logs):
         try:
             digest = content_hash(log.path)
         except OSError as err:
             job = _job(log, out, "", settings)
-            rows[i] = error_row(job.log, log.folder, "", err,
-                                message=f"{log.path}: cannot read the log ({err.strerror})")
-            write_error_folder(job, rows[i])
+            plan.rows[i] = error_row(job.log, log.folder, "", err,
+                                     message=f"{log.path}: cannot read the log ({err.strerror})")
+            write_error_folder(job, plan.rows[i])
             continue
         job = _job(log, out, digest, settings)
         earlier = None if overwrite else reusable_row(
             Path(job.folder), identity(job.log, digest, settings.fingerprint()))
         if earlier is not None:
-            rows[i] = earlier
-            reused += 1
+            plan.rows[i] = earlier
+            plan.reused += 1
         else:
-            jobs[i] = job
+            plan.jobs[i] = job
+    return plan
+
+
+def run_jobs(plan: BatchPlan, client: Client, *, progress: ProgressFn | None = None,
+             work: WorkFn = process_log) -> None:
+    """Run ``plan.jobs`` on ``client``'s cluster, one task per log, filling ``plan.rows``.
+
+    ``work`` is the per-log function run on the workers (default :func:`process_log`).
+    """
     if progress is not None:
-        progress(len(rows), total)
-    futures = {client.submit(work, job, pure=False): i for i, job in jobs.items()}
+        progress(len(plan.rows), plan.total)
+    futures = {client.submit(work, job, pure=False): i for i, job in plan.jobs.items()}
     for future in as_completed(futures):
         i = futures[future]
         try:
-            rows[i] = future.result()
+            plan.rows[i] = future.result()
         except Exception as err:  # the task itself never raises: the worker or cluster failed
-            rows[i] = lost_task_row(jobs[i], err)
-            write_error_folder(jobs[i], rows[i])
+            plan.rows[i] = lost_task_row(plan.jobs[i], err)
+            write_error_folder(plan.jobs[i], plan.rows[i])
         if progress is not None:
-            progress(len(rows), total)
-    ordered = [rows[i] for i in range(total)]
-    files = write_results(out, ordered)
-    index = write_text_atomic(out / "index.html", render_index(ordered, settings.to_dict()))
-    return BatchResult(out, ordered, computed=len(jobs), reused=reused, files=[*files, index])
+            progress(len(plan.rows), plan.total)
+
+
+def finish_batch(plan: BatchPlan) -> BatchResult:
+    """Write the tables and the index once every log has a row."""
+    missing = [i for i in range(plan.total) if i not in plan.rows]
+    if missing:
+        raise BatchOutputError(f"{plan.out_dir}: {len(missing)} log(s) have no result yet; "
+                               "the tables are written only when every log has one")
+    ordered = [plan.rows[i] for i in range(plan.total)]
+    files = write_results(plan.out_dir, ordered)
+    index = write_text_atomic(plan.out_dir / "index.html",
+                              render_index(ordered, plan.settings.to_dict()))
+    return BatchResult(plan.out_dir, ordered, computed=len(plan.jobs), reused=plan.reused,
+                       files=[*files, index])
+
+
+def run_batch(logs: Sequence[BatchLog], out_dir: str | Path, settings: BatchSettings,
+              client: Client, *, overwrite: bool = False, progress: ProgressFn | None = None,
+              work: WorkFn = process_log) -> BatchResult:
+    """:func:`plan_batch`, :func:`run_jobs` on ``client``, :func:`finish_batch`.
+
+    A failing log is a row, never an error; raises the errors of :func:`prepare_output_dir`.
+    """
+    plan = plan_batch(logs, out_dir, settings, overwrite=overwrite)
+    run_jobs(plan, client, progress=progress, work=work)
+    return finish_batch(plan)

@@ -9,6 +9,7 @@ logs on stderr; a summary on stdout. Exit 0 when every log is ``ok``; 1 when som
 from __future__ import annotations
 
 import argparse
+import contextlib
 from pathlib import Path
 from typing import Any
 
@@ -82,9 +83,9 @@ def _settings(args: argparse.Namespace) -> Any:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``swaylab batch``; returns the exit code."""
-    from pipeline.batch import dask_client, expand_logs, run_batch
+    from pipeline.batch import dask_client, expand_logs
     from pipeline.batch.cluster import check_address
-    from pipeline.batch.run import check_output_dir
+    from pipeline.batch.run import check_output_dir, finish_batch, plan_batch, run_jobs
     from pipeline.cli.progress import Progress
 
     if not args.connect_timeout > 0:
@@ -95,9 +96,20 @@ def run(args: argparse.Namespace) -> int:
     settings = _settings(args)
     check_output_dir(args.output, settings, logs, args.overwrite)  # before starting a cluster
     bar = Progress(len(logs), "swaylab batch", unit="logs")
-    with bar, dask_client(args.scheduler, args.workers, timeout_s=args.connect_timeout) as client:
-        result = run_batch(logs, args.output, settings, client, overwrite=args.overwrite,
-                           progress=lambda done, total: bar.set(done, total))
+    with bar, contextlib.ExitStack() as stack:
+        def connect() -> Any:
+            return stack.enter_context(dask_client(args.scheduler, args.workers,
+                                                   timeout_s=args.connect_timeout))
+
+        # an existing cluster is contacted first (an unreachable one fails before any output);
+        # a local one is started only when some log is left to compute
+        client = connect() if args.scheduler is not None else None
+        plan = plan_batch(logs, args.output, settings, overwrite=args.overwrite)
+        if plan.jobs:
+            run_jobs(plan, client or connect(),
+                     progress=lambda done, total: bar.set(done, total))
+        bar.set(len(plan.rows), len(logs))
+        result = finish_batch(plan)
     n = len(result.rows)
     print(f"{n} logs: {n - result.n_error} ok, {result.n_error} error "
           f"({result.computed} processed, {result.reused} reused from an earlier run)")

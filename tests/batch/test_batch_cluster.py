@@ -30,8 +30,10 @@ from pipeline.batch.rows import QUALITY_COUNTS
 from pipeline.batch.task import LogJob, process_log
 from pipeline.cli.main import main
 from pipeline.estimate import estimate
+from pipeline.fileio.springs_file import springs_file_text
 from pipeline.ingest import ingest
 from pipeline.robot.model import default_robot
+from pipeline.statics.springs import Springs
 
 from .conftest import SAMPLES, broken_log
 
@@ -172,15 +174,22 @@ def test_real_scheduler_and_worker_on_loopback(tmp_path: Path, sim_dir: Path,
                            "--no-dashboard", "--host", "127.0.0.1",
                            log=tmp_path / "worker.log"))
         out = tmp_path / "out"
+        k_zz = [30000.0, 32000.0, 34000.0, 36000.0, 38000.0, 40000.0]
+        springs = tmp_path / "springs.toml"
+        springs.write_text(springs_file_text(Springs.create(6, 25000.0, 25000.0,
+                                                            np.array(k_zz))))
         logs = [str(sim_dir / "walk100.bag"), str(SAMPLES / "walk_reference.mcap")]
         rc = main(["batch", *logs, "-o", str(out), "--scheduler", address, "--workers", "1",
-                   "--connect-timeout", "60"])
+                   "--connect-timeout", "60", "--springs", str(springs)])
         assert rc == 0, capsys.readouterr().err
         table = pd.read_parquet(out / "results.parquet")
         assert list(table["status"]) == ["ok", "ok"]
         assert list(table["samples"]) == [_truth(sim_dir / "walk100.bag")[0],
                                           _truth(SAMPLES / "walk_reference.mcap")[0]]
         assert "2 logs: 2 ok, 0 error" in capsys.readouterr().out
+        for folder in table["folder"]:  # the workers estimated with the file's springs
+            used = json.loads((out / "logs" / folder / "estimate" / "estimate.json").read_text())
+            assert used["springs"]["k_zz"] == k_zz and used["springs"]["k_xx"] == [25000.0] * 6
     finally:
         for p in reversed(procs):
             p.terminate()
@@ -213,3 +222,20 @@ def test_cli_bad_inputs_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert (foreign / "thesis.tex").read_text() == "precious"
     assert main(["batch", str(SAMPLES / "walk_sway.mcap"), "-o", str(tmp_path / "o"),
                  "--scheduler", "localhost:8786"]) == 2
+
+
+def test_cli_calibration_springs_reach_every_log(tmp_path: Path, sim_dir: Path,
+                                                capsys: pytest.CaptureFixture[str]) -> None:
+    """--calibration fits the springs once; the fit is near the simulator's true springs and
+    is what the log was estimated with."""
+    out = tmp_path / "out"
+    rc = main(["batch", str(sim_dir / "walk100.bag"), "-o", str(out), "--workers", "1",
+               "--calibration", str(SAMPLES / "calibration.mcap")])
+    assert rc == 0, capsys.readouterr().err
+    truth = json.loads((SAMPLES / "calibration.truth.json").read_text())["springs"]["k_zz"]
+    marker = json.loads((out / ".swaylab-output.json").read_text())
+    fitted = marker["settings"]["springs"]["k_zz"]
+    np.testing.assert_allclose(fitted, truth, rtol=0.02)
+    used = json.loads((out / "logs" / "walk100.bag" / "estimate" / "estimate.json").read_text())
+    assert used["springs"]["k_zz"] == pytest.approx(fitted, rel=1e-12)
+    assert "calibration" in (out / "index.html").read_text()
