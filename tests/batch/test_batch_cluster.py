@@ -239,3 +239,20 @@ def test_cli_calibration_springs_reach_every_log(tmp_path: Path, sim_dir: Path,
     used = json.loads((out / "logs" / "walk100.bag" / "estimate" / "estimate.json").read_text())
     assert used["springs"]["k_zz"] == pytest.approx(fitted, rel=1e-12)
     assert "calibration" in (out / "index.html").read_text()
+
+
+EXTERNAL = Path(__file__).resolve().parents[3] / "shared" / "external_logs"
+
+
+@pytest.mark.skipif(not EXTERNAL.is_dir(), reason="no ../shared/external_logs beside the project")
+def test_third_party_logs_are_error_rows_naming_the_file(tmp_path: Path,
+                                                         local_client: Client) -> None:
+    """None of them is a walking robot's log: each is one clear error row, none an internal
+    error, and the batch completes with every row and page."""
+    logs = expand_logs([str(EXTERNAL / "mcap_crate" / "*.mcap"), str(EXTERNAL / "rosbag2" / "*")])
+    result = run_batch(logs, tmp_path / "out", BatchSettings(), local_client)
+    assert len(result.rows) == len(logs) >= 8
+    for row in result.rows:
+        assert row["status"] == "error"
+        assert Path(row["log"]).name in row["error"] and "internal error" not in row["error"]
+        assert (tmp_path / "out" / "logs" / row["folder"] / "index.html").is_file()
