@@ -22,6 +22,7 @@ from pipeline.cli.main import main
 from pipeline.estimate import Estimate, estimate
 from pipeline.export import export_mcap
 from pipeline.export.clock import cdr_header_stamps
+from pipeline.export.topics import estimate_topics
 from pipeline.ingest import ingest
 from pipeline.logio.serialize import typestore_for
 from pipeline.robot.model import default_robot
@@ -169,3 +170,47 @@ def test_cli_refuses_bad_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["export", str(log), "-o", str(tmp_path / "out.mcap")]) == 0
     assert main(["export", str(log), "-o", str(tmp_path / "out.mcap")]) == 1
     assert "exists" in capsys.readouterr().err
+
+
+def test_batched_cdr_equals_rosbags_per_message(walk: tuple[Path, Path, Estimate]) -> None:
+    """Every estimate topic's bytes, sample by sample, equal rosbags' own serialisation."""
+    _log, _out, est = walk
+    ts = typestore_for("cdr")
+    t = ts.types
+    stamps = ingest(SAMPLES / "walk_reference.mcap").stamp_ns
+    topics = {x.topic: x for x in estimate_topics(est, stamps, stamps)}
+
+    def header(i: int) -> Any:
+        sec, nsec = divmod(int(stamps[i]), 1_000_000_000)
+        return t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](
+            sec=sec, nanosec=nsec), frame_id="world")
+
+    vec = t["geometry_msgs/msg/Vector3"]
+    lay = t["std_msgs/msg/MultiArrayLayout"]
+    dim = t["std_msgs/msg/MultiArrayDimension"]
+    empty = np.zeros(0)
+    for i in range(0, len(est), 97):
+        p = est.base_pose[i].tolist()
+        f = est.forces[i, 4].tolist()
+        expect = {
+            "/swaylab/body_pose": t["geometry_msgs/msg/PoseStamped"](
+                header=header(i), pose=t["geometry_msgs/msg/Pose"](
+                    position=t["geometry_msgs/msg/Point"](x=p[0], y=p[1], z=p[2]),
+                    orientation=t["geometry_msgs/msg/Quaternion"](x=p[3], y=p[4], z=p[5],
+                                                                  w=p[6]))),
+            "/swaylab/contact_force/leg5": t["geometry_msgs/msg/WrenchStamped"](
+                header=header(i), wrench=t["geometry_msgs/msg/Wrench"](
+                    force=vec(x=f[0], y=f[1], z=f[2]), torque=vec(x=0.0, y=0.0, z=0.0))),
+            "/swaylab/joint_torque/measured": t["sensor_msgs/msg/JointState"](
+                header=header(i), name=list(est.joint_names), position=empty, velocity=empty,
+                effort=est.tau_measured[i].astype(float)),
+            "/swaylab/max_torque_ratio": t["std_msgs/msg/Float64MultiArray"](
+                layout=lay(dim=[dim(label="estimated,measured", size=2, stride=2)],
+                           data_offset=0),
+                data=np.array([est.max_tau_ratio[i], est.max_tau_ratio_measured[i]], float)),
+            "/swaylab/loaded_feet": t["std_msgs/msg/UInt8MultiArray"](
+                layout=lay(dim=[dim(label="leg", size=6, stride=6)], data_offset=0),
+                data=est.in_contact[i].astype(np.uint8)),
+        }
+        for topic, msg in expect.items():
+            assert topics[topic].payloads[i] == bytes(ts.serialize_cdr(msg, msg.__msgtype__))
