@@ -21,12 +21,14 @@ are written only when complete.
 from __future__ import annotations
 
 import json
+import shutil
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from distributed import Client, as_completed
+from distributed.scheduler import KilledWorker
 
 from pipeline.batch.errors import BatchOutputError, SettingsMismatchError
 from pipeline.batch.folder import identity, is_log_folder, reusable_row
@@ -124,8 +126,6 @@ def prepare_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Ba
 
 def _remove_stale_folders(out_dir: Path, logs: Sequence[BatchLog]) -> None:
     """With --overwrite: remove log folders of other logs (made with the old settings)."""
-    import shutil
-
     keep = {log.folder for log in logs}
     logs_dir = out_dir / LOGS_DIR
     if not logs_dir.is_dir():
@@ -142,12 +142,11 @@ def _job(log: BatchLog, out_dir: Path, content_hash: str, settings: BatchSetting
 
 def lost_task_row(job: LogJob, err: BaseException) -> dict[str, Any]:
     """The row of a log whose task the cluster could not finish (a worker died, ...)."""
-    name = type(err).__name__
-    if name == "KilledWorker":
+    if isinstance(err, KilledWorker):
         what = ("the Dask worker processing it died (and died again on retry); the log may "
                 "crash the reader or exhaust memory: run `swaylab estimate` on it alone")
     else:
-        what = f"the Dask cluster lost its task ({name}: {err})"
+        what = f"the Dask cluster lost its task ({type(err).__name__}: {err})"
     return error_row(job.log, Path(job.folder).name, job.content_hash, err, message=what)
 
 
