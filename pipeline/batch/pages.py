@@ -52,6 +52,10 @@ def environment() -> jinja2.Environment:
     return env
 
 
+def _minus(value: Any, t0_s: float) -> float:
+    return float(value) - t0_s if isinstance(value, int | float) else math.nan
+
+
 def page_href(folder: str) -> str:
     """Link from ``index.html`` to a log's page."""
     return str(PurePosixPath("logs") / folder / "index.html")
@@ -76,13 +80,15 @@ def render_index(rows: Sequence[dict[str, Any]], settings: dict[str, Any]) -> st
 def render_log_page(row: dict[str, Any], settings: dict[str, Any], *,
                     moves: Sequence[dict[str, Any]] = (), warnings: Sequence[str] = (),
                     flagged: Sequence[dict[str, Any]] = (), files: Sequence[str] = (),
-                    figure_svg: str = "") -> str:
+                    figure_svg: str = "", t0_s: float = 0.0) -> str:
     """One log's page: summary, figure, moves, flagged sensors, data quality, warnings.
 
-    ``moves`` are ``EstimatedMove.to_dict()`` entries (a ``label`` is added here); ``files``
-    are paths relative to the page.
+    ``moves`` are ``EstimatedMove.to_dict()`` entries (a ``label`` is added here, and their
+    times are shown from ``t0_s``, the first sample's stamp); ``files`` are paths relative to
+    the page.
     """
-    listed = [{**m, "label": move_label(str(m["kind"]), int(m["leg"]), int(m["step"]))}
+    listed = [{**m, "label": move_label(str(m["kind"]), int(m["leg"]), int(m["step"])),
+               "start_s": _minus(m.get("t_start"), t0_s), "end_s": _minus(m.get("t_end"), t0_s)}
               for m in moves]
     quality = [(k, row.get(k, 0)) for k in QUALITY_LABELS]
     return environment().get_template("log.html").render(

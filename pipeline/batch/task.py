@@ -73,7 +73,7 @@ def _page(est: Estimate, row: dict[str, Any], settings: dict[str, Any], files: l
                         [(m.t_start, m.t_end) for m in est.moves])
     return render_log_page(row, settings, moves=[m.to_dict() for m in est.moves],
                            warnings=est.warnings, flagged=est.flagged_sensors, files=files,
-                           figure_svg=svg)
+                           figure_svg=svg, t0_s=float(est.t[0]) if len(est) else 0.0)
 
 
 def process_log(job: LogJob) -> dict[str, Any]:
