@@ -81,7 +81,7 @@ def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Batc
 
     Raises:
         BatchOutputError: a file, a non-empty directory that is not a batch output, a log
-            inside it.
+            inside it, or it inside a bag directory.
         OutputError: a missing or unwritable parent.
         SettingsMismatchError: an earlier batch with other settings, without ``overwrite``.
     """
@@ -89,6 +89,9 @@ def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Batc
         if _inside(log.path, out_dir):
             raise BatchOutputError(f"{log.path} lies inside the output directory {out_dir}; "
                                    "choose an output directory outside the logs")
+        if log.path.is_dir() and _inside(out_dir, log.path):
+            raise BatchOutputError(f"-o {out_dir} lies inside the ROS 2 bag directory "
+                                   f"{log.path}; choose an output directory outside the logs")
     if out_dir.exists() and not out_dir.is_dir():
         raise BatchOutputError(f"-o {out_dir} exists and is not a directory; choose another")
     if not out_dir.exists():

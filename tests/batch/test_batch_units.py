@@ -125,3 +125,17 @@ def test_row_json_has_no_nan(tmp_path: Path) -> None:
     data = json.loads((tmp_path / "a" / "row.json").read_text())
     assert data["peak_tau_ratio"] is None and data["status"] == "error"
     assert np.isnan(row_from_json(data)["peak_tau_ratio"])
+
+
+def test_output_directory_never_holds_or_sits_in_a_log(sim_dir: Path, tmp_path: Path) -> None:
+    from pipeline.batch.errors import BatchOutputError
+    from pipeline.batch.run import check_output_dir
+
+    logs = expand_logs([str(sim_dir / "*")])
+    with pytest.raises(BatchOutputError, match="inside the ROS 2 bag directory"):
+        check_output_dir(sim_dir / "walk_ros2" / "out", BatchSettings(), logs)
+    with pytest.raises(BatchOutputError, match="lies inside the output directory"):
+        check_output_dir(sim_dir, BatchSettings(), logs)
+    (tmp_path / "f").write_text("x")
+    with pytest.raises(BatchOutputError, match="not a directory"):
+        check_output_dir(tmp_path / "f", BatchSettings(), logs)
