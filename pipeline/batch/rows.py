@@ -4,6 +4,23 @@ In: the log's ingest metadata (``IngestMetadata.to_dict()``) and its
 :class:`~pipeline.estimate.Estimate`, or the error that stopped it. Out: a plain dict with the
 columns of :data:`COLUMNS` (JSON-ready; missing numbers are NaN in memory, None in JSON).
 
+Columns (ratios are |tau / tau_max|, dimensionless; times in s):
+
+- ``log`` absolute path; ``folder`` its folder under ``DIR/logs``; ``status`` ``ok`` or
+  ``error``; ``error`` the one-line message and ``error_type`` the error's class ("" when ok);
+  ``duration_s`` wall time of ingest + estimate on the worker; ``format`` as ingest detected it;
+  ``log_duration_s`` joint-state time span; ``samples`` / ``valid_samples`` joint-state samples
+  (all / estimated); ``steps`` / ``moves`` found in the data; ``flagged_sensors`` torque sensors
+  the estimate flagged.
+- ``peak_tau_ratio``, ``peak_move`` (index, -1 if none), ``peak_move_label`` (``lift 6 (step
+  5)``), ``peak_joint``: the estimated peak (statics), and the same ``*_measured`` from the
+  bias-corrected torque sensors.
+- Data quality, from ingest: ``dropped``, ``duplicates``, ``out_of_order``, ``clock_jumps``,
+  ``merged_partial``, ``nan_samples``, ``missing_joint_samples`` (each summed over topics or
+  joints), ``gaps``, ``lost_ranges``, ``salvaged_ranges`` (counts of time ranges),
+  ``imu_samples_outside``, ``warnings`` (ingest warnings).
+- ``content_hash``: SHA-256 of the log's bytes (what a rerun compares).
+
 The peak of a log is taken over its moves (the largest ``peak_tau_ratio`` of any move, the
 move's index, label and critical joint); a log without moves (standing still) takes the
 largest ``max_tau_ratio`` over valid samples and its critical joint, with move -1.

@@ -15,7 +15,8 @@ failure of the log into an ``error`` row); a task whose worker died (Dask's ``Ki
 after its retries) or that the cluster lost becomes an ``error`` row written here. (4) When
 every log has a row, the tables and the index are written (atomically), rows sorted by log path.
 If the run is interrupted, finished folders stay and the next run resumes from them; the tables
-are written only when complete.
+are written only when complete. Steps (1)-(2) are :func:`plan_batch`, (3) :func:`run_jobs`,
+(4) :func:`finish_batch`; :func:`run_batch` does all three on a given client.
 """
 
 from __future__ import annotations
