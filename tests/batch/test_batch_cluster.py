@@ -27,6 +27,7 @@ from distributed import Client
 from pipeline.batch import BatchSettings, expand_logs, run_batch
 from pipeline.batch.errors import SettingsMismatchError
 from pipeline.batch.rows import QUALITY_COUNTS
+from pipeline.batch.run import prepare_output_dir
 from pipeline.batch.task import LogJob, process_log
 from pipeline.cli.main import main
 from pipeline.estimate import estimate
@@ -222,6 +223,12 @@ def test_cli_bad_inputs_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert (foreign / "thesis.tex").read_text() == "precious"
     assert main(["batch", str(SAMPLES / "walk_sway.mcap"), "-o", str(tmp_path / "o"),
                  "--scheduler", "localhost:8786"]) == 2
+    capsys.readouterr()
+    earlier = tmp_path / "earlier"
+    prepare_output_dir(earlier, BatchSettings(None, "default", 100.0), [])
+    assert main(["batch", str(SAMPLES / "walk_sway.mcap"), "-o", str(earlier)]) == 1
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "other settings (payload 100.0 -> 0.0)" in err
 
 
 def test_cli_calibration_springs_reach_every_log(tmp_path: Path, sim_dir: Path,

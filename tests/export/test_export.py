@@ -97,6 +97,10 @@ def test_mcap_reader_gets_raw_and_estimate_topics(walk: tuple[Path, Path, Estima
     for m in topics["/swaylab/body_pose"]:
         st = m.ros_msg.header.stamp
         assert m.log_time_ns == log_of_stamp[st.sec * 1_000_000_000 + st.nanosec]
+    with out.open("rb") as f:
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    assert meta["swaylab"]["source_log"] == "walk_reference.mcap"
+    assert json.loads(meta["swaylab"]["estimate_topics"])[0] == "/swaylab/body_pose"
     moves = [json.loads(m.ros_msg.data) for m in topics["/swaylab/moves"]]
     assert [mv["index"] for mv in moves] == [m.index for m in est.moves]
     assert moves[3]["kind"] == est.moves[3].kind and moves[3]["leg"] == est.moves[3].leg
