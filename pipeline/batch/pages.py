@@ -71,9 +71,12 @@ def _view(row: dict[str, Any]) -> dict[str, Any]:
 
 def render_index(rows: Sequence[dict[str, Any]], settings: dict[str, Any]) -> str:
     """``index.html``: one table row per log, linking its page."""
+    views = [_view(r) for r in rows]
     n_ok = sum(1 for r in rows if r["status"] == "ok")
+    peaks = [v for v in views if v["status"] == "ok" and math.isfinite(v["peak_tau_ratio"])]
+    worst = max(peaks, key=lambda v: v["peak_tau_ratio"]) if peaks else None
     return environment().get_template("index.html").render(
-        rows=[_view(r) for r in rows], settings=settings, n_ok=n_ok, n_error=len(rows) - n_ok,
+        rows=views, settings=settings, n_ok=n_ok, n_error=len(rows) - n_ok, worst=worst,
         version=__version__)
 
 

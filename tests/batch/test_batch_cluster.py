@@ -104,6 +104,9 @@ def test_local_cluster_rows_resume_and_settings(campaign: Path, tmp_path: Path, 
     assert np.allclose(table["peak_tau_ratio"].to_numpy(float)[table["status"] == "ok"],
                        [r["peak_tau_ratio"] for r in result.rows if r["status"] == "ok"])
     index = (out / "index.html").read_text()
+    worst = max((r for r in result.rows if r["status"] == "ok"),
+                key=lambda r: r["peak_tau_ratio"])
+    assert f'Highest estimated peak: {100 * worst["peak_tau_ratio"]:.1f} %' in index
     for r in result.rows:
         assert f'href="logs/{r["folder"]}/index.html"' in index
 
