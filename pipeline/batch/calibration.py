@@ -10,17 +10,18 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from pipeline.ingest import ingest
+from pipeline.ingest import TopicMapping, ingest
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
 
 
-def springs_from_calibration(log: Path, robot: Robot) -> Springs:
-    """Fit the springs to the calibration log at ``log``.
+def springs_from_calibration(log: Path, robot: Robot, mapping: TopicMapping | None = None
+                             ) -> Springs:
+    """Fit the springs to the calibration log at ``log`` (read with ``mapping``).
 
     Raises:
         IngestError / CalibrationError subclasses: the log cannot be read or fitted.
     """
     from calibration import calibrate
 
-    return calibrate(ingest(log), robot).springs
+    return calibrate(ingest(log, mapping), robot).springs

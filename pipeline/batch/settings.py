@@ -1,20 +1,25 @@
 """The settings every log of a batch is processed with, and their fingerprint for resuming.
 
 In: the springs (from ``--springs FILE``, from ``--calibration LOG``, or None for the estimate
-stage's default), where they came from, and the payload. Out: a frozen :class:`BatchSettings`
-whose :meth:`~BatchSettings.fingerprint` (SHA-256 of the canonical JSON of the values, not of
-file names) decides whether an earlier result in the output directory can be kept.
+stage's default), where they came from, the payload and the topic mapping. Out: a frozen
+:class:`BatchSettings` whose :meth:`~BatchSettings.fingerprint` (SHA-256 of the canonical JSON
+of the values, not of file names: the mapping's topics and the bytes of its ``.msg`` files)
+decides whether an earlier result in the output directory can be kept.
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 from typing import Any
 
 from pipeline import __version__
 from pipeline.batch.hashing import settings_hash
 from pipeline.errors import UsageError
+from pipeline.ingest import TopicMapping
+from pipeline.ingest.errors import MappingError
 from pipeline.statics.springs import Springs
 
 
@@ -36,21 +41,35 @@ class BatchSettings:
     springs: per-foot stiffness, or None (the estimate stage's documented default).
     springs_source: human-readable origin (``"default"``, ``"file springs.toml"``,
     ``"calibration cal.mcap"``); shown on the pages, not hashed. payload_kg: payload on the
-    chassis, kg (>= 0).
+    chassis, kg (>= 0). mapping: the topic mapping ingest reads every log with (default:
+    DESIGN.md's topics).
     """
 
     springs: Springs | None = None
     springs_source: str = "default"
     payload_kg: float = 0.0
+    mapping: TopicMapping = field(default_factory=TopicMapping)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise UsageError(f"--payload {self.payload_kg:g}: must be a finite mass >= 0 kg")
 
     def values(self) -> dict[str, Any]:
-        """The hashed values: springs, payload and the swaylab version."""
+        """The hashed values: springs, payload, topic mapping and the swaylab version.
+
+        Raises:
+            MappingError: a ``.msg`` file of the mapping cannot be read.
+        """
+        return dict(self._values)
+
+    @cached_property
+    def _values(self) -> dict[str, Any]:
+        """:meth:`values`, computed once (the ``.msg`` files are read here)."""
         return {"springs": None if self.springs is None else springs_values(self.springs),
-                "payload_kg": float(self.payload_kg), "swaylab_version": __version__}
+                "payload_kg": float(self.payload_kg), "topics": self.mapping.topics(),
+                "msg_files": [[name, _file_digest(path)] for name, path
+                              in self.mapping.msg_files],
+                "swaylab_version": __version__}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the values, their source and the fingerprint."""
@@ -66,6 +85,7 @@ class BatchSettings:
         mine = self.values()
         parts = []
         for key, label in (("payload_kg", "payload"), ("springs", "springs"),
+                           ("topics", "topics"), ("msg_files", ".msg files"),
                            ("swaylab_version", "swaylab version")):
             if other.get(key) != mine[key]:
                 if key == "springs":
@@ -74,3 +94,12 @@ class BatchSettings:
                 else:
                     parts.append(f"{label} {other.get(key)!r} -> {mine[key]!r}")
         return ", ".join(parts) or "settings differ"
+
+
+def _file_digest(path: Any) -> str:
+    try:
+        with open(path, "rb") as f:
+            return hashlib.sha256(f.read()).hexdigest()
+    except OSError as err:
+        raise MappingError(f"{path}: cannot read the message definition ({err.strerror}); fix "
+                           "the mapping's [types] or --msg", path=path) from err

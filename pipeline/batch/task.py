@@ -82,7 +82,7 @@ def process_log(job: LogJob) -> dict[str, Any]:
     folder = Path(job.folder).name
     s = job.settings
     try:
-        tel = ingest(job.log)
+        tel = ingest(job.log, s.mapping)
         est = estimate(tel, worker_robot(), springs=s.springs, payload_kg=s.payload_kg)
         meta = tel.metadata.to_dict()
         del tel

@@ -13,6 +13,7 @@ import contextlib
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
 from pipeline.errors import UsageError
 
 DEFAULT_TIMEOUT_S = 5.0
@@ -23,6 +24,7 @@ EPILOG = """examples:
   swaylab batch day1/*.bag day2/ -o out/c --springs springs.toml --payload 120
   swaylab batch 'logs/**/*.mcap' -o out/c --scheduler tcp://10.0.0.5:8786
   swaylab batch 'logs/*.mcap' -o out/c --calibration cal.mcap --workers 4
+  swaylab batch 'site/*.bag' -o out/c --mapping site.toml   topics named otherwise
 
 Quote globs so that swaylab expands them (then files that are not logs are skipped). A rerun
 with the same settings skips logs whose results are complete and whose content is unchanged;
@@ -61,6 +63,7 @@ def register(subparsers: Any) -> None:
                         f"{DEFAULT_TIMEOUT_S:g})")
     p.add_argument("--overwrite", action="store_true",
                    help="redo every log, also in a DIR made with other settings")
+    add_mapping_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -68,17 +71,18 @@ def _settings(args: argparse.Namespace) -> Any:
     from pipeline.batch import BatchSettings
     from pipeline.robot.model import default_robot
 
+    mapping = mapping_from_args(args)
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
         springs_file = read_springs_file(args.springs, default_robot().n_legs)
-        return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload)
+        return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping)
     if args.calibration is not None:
         from pipeline.batch.calibration import springs_from_calibration
 
-        springs = springs_from_calibration(args.calibration, default_robot())
-        return BatchSettings(springs, f"calibration {args.calibration}", args.payload)
-    return BatchSettings(None, "default", args.payload)
+        springs = springs_from_calibration(args.calibration, default_robot(), mapping)
+        return BatchSettings(springs, f"calibration {args.calibration}", args.payload, mapping)
+    return BatchSettings(None, "default", args.payload, mapping)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
 from pipeline.errors import UsageError
 
 EPILOG = """examples:
@@ -42,6 +43,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="payload on the chassis, kg (default 0)")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier export")
+    add_mapping_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -65,7 +67,8 @@ def run(args: argparse.Namespace) -> int:
         springs, source = read_springs_file(args.springs, robot.n_legs).springs, str(args.springs)
     bar = Progress(0, f"export {args.log.name}")
     with bar:
-        result = export_mcap(args.log, args.output, springs=springs, springs_source=source,
+        result = export_mcap(args.log, args.output, mapping=mapping_from_args(args),
+                             springs=springs, springs_source=source,
                              payload_kg=args.payload, overwrite=args.overwrite, robot=robot,
                              progress=lambda done, total: bar.set(done, total))
     print(f"{result.path}: {len(result.raw_topics)} log topics and "

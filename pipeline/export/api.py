@@ -23,7 +23,7 @@ from pipeline.export.raw import RawLog, read_raw
 from pipeline.export.topics import estimate_topics
 from pipeline.export.write import write_mcap
 from pipeline.fileio.outputs import check_output_file
-from pipeline.ingest import Telemetry, ingest
+from pipeline.ingest import Telemetry, TopicMapping, ingest
 from pipeline.ingest.readers.base import ProgressFn
 from pipeline.robot.model import Robot, default_robot
 from pipeline.statics.springs import Springs
@@ -69,11 +69,13 @@ def export_estimate(tel: Telemetry, est: Estimate, raw: RawLog, out: Path, *,
                         [*est.warnings, *raw.warnings])
 
 
-def export_mcap(log: str | Path, out: str | Path, *, springs: Springs | None = None,
+def export_mcap(log: str | Path, out: str | Path, *, mapping: TopicMapping | None = None,
+                springs: Springs | None = None,
                 springs_source: str = "", payload_kg: float = 0.0, overwrite: bool = False,
                 robot: Robot | None = None, progress: ProgressFn | None = None
                 ) -> ExportResult:
-    """Ingest and estimate ``log``, then write it with its estimate to ``out`` (an MCAP).
+    """Ingest (with ``mapping``) and estimate ``log``, then write it with its estimate to
+    ``out`` (an MCAP); the mapping's ``.msg`` files also serve to re-encode ROS 1 topics.
 
     Raises:
         OutputError: ``out`` exists (without ``overwrite``), is an input, or is not an MCAP.
@@ -81,7 +83,8 @@ def export_mcap(log: str | Path, out: str | Path, *, springs: Springs | None = N
         ExportWriteError: the MCAP cannot be written.
     """
     target = check_output_file(out, kind="mcap", overwrite=overwrite, inputs=[log])
-    tel = ingest(log, progress=progress)
+    mapping = mapping or TopicMapping()
+    tel = ingest(log, mapping, progress=progress)
     est = estimate(tel, robot or default_robot(), springs=springs, payload_kg=payload_kg)
-    raw = read_raw(log)
+    raw = read_raw(log, msg_files=mapping.msg_files)
     return export_estimate(tel, est, raw, target, springs_source=springs_source)

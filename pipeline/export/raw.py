@@ -80,10 +80,10 @@ def _closure(store: Typestore, msgtype: str) -> list[str]:
     return seen
 
 
-def _schema(info: TopicInfo, path: Path, warnings: list[str]
-            ) -> tuple[str, str, Callable[[bytes], bytes] | None]:
+def _schema(info: TopicInfo, path: Path, msg_files: tuple[tuple[str, Path], ...],
+            warnings: list[str]) -> tuple[str, str, Callable[[bytes], bytes] | None]:
     """(definition text, schema encoding, converter or None) for one topic."""
-    store = build_typestore(info, (), path, warnings)
+    store = build_typestore(info, msg_files, path, warnings)
     if info.encoding == "ros1":
         dst = _ros2_store_for(store, info.msgtype)
         convert = generate_message_converter(store, dst, info.msgtype, info.msgtype, {},
@@ -96,8 +96,10 @@ def _schema(info: TopicInfo, path: Path, warnings: list[str]
     return text, "ros2msg", None
 
 
-def read_raw(path: str | Path, progress: ProgressFn | None = None) -> RawLog:
-    """Every message of the log at ``path`` as CDR (see the module docstring).
+def read_raw(path: str | Path, progress: ProgressFn | None = None, *,
+             msg_files: tuple[tuple[str, Path], ...] = ()) -> RawLog:
+    """Every message of the log at ``path`` as CDR (see the module docstring); ``msg_files``
+    ((type, .msg path) pairs, as in a topic mapping) define types the log does not embed.
 
     Raises:
         IngestError subclasses: the log cannot be opened (as ``swaylab ingest`` would say).
@@ -113,7 +115,7 @@ def read_raw(path: str | Path, progress: ProgressFn | None = None) -> RawLog:
                                 "left out of the export")
             continue
         try:
-            schemas[name] = _schema(info, p, out.warnings)
+            schemas[name] = _schema(info, p, msg_files, out.warnings)
         except (SwaylabError, ValueError, KeyError) as err:
             out.warnings.append(f"{p}: topic {name}: no usable message definition ({err}); "
                                 "left out of the export")

@@ -32,8 +32,10 @@ from pipeline.batch.task import LogJob, process_log
 from pipeline.cli.main import main
 from pipeline.estimate import estimate
 from pipeline.fileio.springs_file import springs_file_text
-from pipeline.ingest import ingest
+from pipeline.ingest import TopicMapping, ingest
+from pipeline.logio import write_log
 from pipeline.robot.model import default_robot
+from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs
 from pipeline.statics.springs import Springs
 
 from .conftest import SAMPLES, broken_log
@@ -266,3 +268,25 @@ def test_third_party_logs_are_error_rows_naming_the_file(tmp_path: Path,
         assert row["status"] == "error"
         assert Path(row["log"]).name in row["error"] and "internal error" not in row["error"]
         assert (tmp_path / "out" / "logs" / row["folder"] / "index.html").is_file()
+
+
+def test_topic_mapping_reaches_the_workers(tmp_path: Path, local_client: Client) -> None:
+    """A log whose joint states are on another topic: an error row with the default mapping,
+    an ok row with the mapping, and the two runs have different fingerprints."""
+    robot = default_robot()
+    sim = simulate(robot, build_plan(robot, "reference", n_steps=1),
+                   true_springs(6, np.random.default_rng(4)), SimulationConfig(seed=4))
+    d = tmp_path / "logs"
+    d.mkdir()
+    write_log(sim.streams, d / "renamed.mcap", "mcap",
+              topics={"joint_states": "/athlete/joints", "imu": "/athlete/imu"})
+    logs = expand_logs([str(d / "renamed.mcap")])
+    plain = run_batch(logs, tmp_path / "plain", BatchSettings(), local_client)
+    assert plain.rows[0]["status"] == "error" and "/joint_states" in plain.rows[0]["error"]
+    mapping = TopicMapping(joint_states="/athlete/joints", imu="/athlete/imu")
+    mapped = BatchSettings(mapping=mapping)
+    assert mapped.fingerprint() != BatchSettings().fingerprint()
+    ok = run_batch(logs, tmp_path / "mapped", mapped, local_client)
+    row = ok.rows[0]
+    assert row["status"] == "ok", row["error"]
+    assert row["samples"] == sim.truth.t.size and row["steps"] == 1

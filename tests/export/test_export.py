@@ -24,6 +24,7 @@ from pipeline.export import export_mcap
 from pipeline.export.clock import cdr_header_stamps
 from pipeline.export.topics import estimate_topics
 from pipeline.ingest import ingest
+from pipeline.logio import write_log
 from pipeline.logio.serialize import typestore_for
 from pipeline.robot.model import default_robot
 from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs, write_simulation
@@ -218,3 +219,19 @@ def test_batched_cdr_equals_rosbags_per_message(walk: tuple[Path, Path, Estimate
         }
         for topic, msg in expect.items():
             assert topics[topic].payloads[i] == bytes(ts.serialize_cdr(msg, msg.__msgtype__))
+
+
+def test_cli_mapping_for_other_topic_names(tmp_path: Path,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    robot = default_robot()
+    sim = simulate(robot, build_plan(robot, "reference", n_steps=1),
+                   true_springs(6, np.random.default_rng(9)), SimulationConfig(seed=9))
+    log = write_log(sim.streams, tmp_path / "renamed.mcap", "mcap",
+                    topics={"joint_states": "/athlete/joints"})
+    out = tmp_path / "out.mcap"
+    assert main(["export", str(log), "-o", str(out)]) == 1
+    assert "/joint_states" in capsys.readouterr().err
+    assert main(["export", str(log), "-o", str(out), "--joint-states", "/athlete/joints"]) == 0
+    joints = [t for t, _d in _raw(out, "/athlete/joints")]
+    forces = [t for t, _d in _raw(out, "/swaylab/contact_force/leg2")]
+    assert len(joints) == sim.truth.t.size and forces == joints  # same log times, one each
