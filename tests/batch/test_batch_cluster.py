@@ -31,7 +31,7 @@ from pipeline.batch.run import prepare_output_dir
 from pipeline.batch.task import LogJob, process_log
 from pipeline.cli.main import main
 from pipeline.estimate import estimate
-from pipeline.fileio.springs_file import springs_file_text
+from pipeline.fileio.springs_file import read_springs_file, springs_file_text
 from pipeline.ingest import TopicMapping, ingest
 from pipeline.logio import write_log
 from pipeline.robot.model import default_robot
@@ -140,8 +140,8 @@ def crash_on_crash_logs(job: LogJob) -> dict[str, Any]:
 def test_worker_dying_mid_batch_is_an_error_row(tmp_path: Path, local_client: Client) -> None:
     d = tmp_path / "logs"
     d.mkdir()
-    shutil.copy(SAMPLES / "walk_reference.mcap", d / "good.mcap")
-    shutil.copy(SAMPLES / "walk_reference.mcap", d / "crash.mcap")
+    shutil.copy(SAMPLES / "walk_sway.mcap", d / "good.mcap")
+    shutil.copy(SAMPLES / "walk_sway.mcap", d / "crash.mcap")
     cloudpickle.register_pickle_by_value(sys.modules[__name__])
     try:
         result = run_batch(expand_logs([str(d / "*.mcap")]), tmp_path / "out", BatchSettings(),
@@ -176,26 +176,28 @@ def test_real_scheduler_and_worker_on_loopback(tmp_path: Path, sim_dir: Path,
     procs = [_dask("scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard",
                    log=tmp_path / "scheduler.log")]
     try:
-        procs.append(_dask("worker", address, "--nworkers", "1", "--nthreads", "1",
+        procs.append(_dask("worker", address, "--no-nanny", "--nthreads", "1",
                            "--no-dashboard", "--host", "127.0.0.1",
                            log=tmp_path / "worker.log"))
         out = tmp_path / "out"
-        k_zz = [30000.0, 32000.0, 34000.0, 36000.0, 38000.0, 40000.0]
-        springs = tmp_path / "springs.toml"
-        springs.write_text(springs_file_text(Springs.create(6, 25000.0, 25000.0,
-                                                            np.array(k_zz))))
-        logs = [str(sim_dir / "walk100.bag"), str(SAMPLES / "walk_reference.mcap")]
-        rc = main(["batch", *logs, "-o", str(out), "--scheduler", address, "--workers", "1",
-                   "--connect-timeout", "60", "--springs", str(springs)])
+        log = sim_dir / "walk100.bag"
+        rc = main(["batch", str(log), "-o", str(out), "--scheduler", address, "--workers", "1",
+                   "--connect-timeout", "60", "--calibration",
+                   str(SAMPLES / "calibration.mcap")])
         assert rc == 0, capsys.readouterr().err
         table = pd.read_parquet(out / "results.parquet")
-        assert list(table["status"]) == ["ok", "ok"]
-        assert list(table["samples"]) == [_truth(sim_dir / "walk100.bag")[0],
-                                          _truth(SAMPLES / "walk_reference.mcap")[0]]
-        assert "2 logs: 2 ok, 0 error" in capsys.readouterr().out
-        for folder in table["folder"]:  # the workers estimated with the file's springs
-            used = json.loads((out / "logs" / folder / "estimate" / "estimate.json").read_text())
-            assert used["springs"]["k_zz"] == k_zz and used["springs"]["k_xx"] == [25000.0] * 6
+        assert list(table["status"]) == ["ok"] and list(table["log"]) == [str(log)]
+        assert list(table["samples"]) == [_truth(log)[0]]
+        assert "1 logs: 1 ok, 0 error" in capsys.readouterr().out
+        # --calibration fitted the springs once, near the simulator's truth, and the worker
+        # estimated with exactly those
+        truth = json.loads((SAMPLES / "calibration.truth.json").read_text())["springs"]["k_zz"]
+        fitted = json.loads((out / ".swaylab-output.json").read_text())["settings"]["springs"]
+        np.testing.assert_allclose(fitted["k_zz"], truth, rtol=0.02)
+        used = json.loads((out / "logs" / "walk100.bag" / "estimate" / "estimate.json")
+                          .read_text())["springs"]
+        assert used["k_zz"] == pytest.approx(fitted["k_zz"], rel=1e-12)
+        assert "calibration" in (out / "index.html").read_text()
     finally:
         for p in reversed(procs):
             p.terminate()
@@ -236,23 +238,6 @@ def test_cli_bad_inputs_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert err.count("\n") == 1 and "other settings (payload 100.0 -> 0.0)" in err
 
 
-def test_cli_calibration_springs_reach_every_log(tmp_path: Path, sim_dir: Path,
-                                                capsys: pytest.CaptureFixture[str]) -> None:
-    """--calibration fits the springs once; the fit is near the simulator's true springs and
-    is what the log was estimated with."""
-    out = tmp_path / "out"
-    rc = main(["batch", str(sim_dir / "walk100.bag"), "-o", str(out), "--workers", "1",
-               "--calibration", str(SAMPLES / "calibration.mcap")])
-    assert rc == 0, capsys.readouterr().err
-    truth = json.loads((SAMPLES / "calibration.truth.json").read_text())["springs"]["k_zz"]
-    marker = json.loads((out / ".swaylab-output.json").read_text())
-    fitted = marker["settings"]["springs"]["k_zz"]
-    np.testing.assert_allclose(fitted, truth, rtol=0.02)
-    used = json.loads((out / "logs" / "walk100.bag" / "estimate" / "estimate.json").read_text())
-    assert used["springs"]["k_zz"] == pytest.approx(fitted, rel=1e-12)
-    assert "calibration" in (out / "index.html").read_text()
-
-
 EXTERNAL = Path(__file__).resolve().parents[3] / "shared" / "external_logs"
 
 
@@ -270,9 +255,10 @@ def test_third_party_logs_are_error_rows_naming_the_file(tmp_path: Path,
         assert (tmp_path / "out" / "logs" / row["folder"] / "index.html").is_file()
 
 
-def test_topic_mapping_reaches_the_workers(tmp_path: Path, local_client: Client) -> None:
+def test_topic_mapping_and_springs_reach_the_workers(tmp_path: Path,
+                                                     local_client: Client) -> None:
     """A log whose joint states are on another topic: an error row with the default mapping,
-    an ok row with the mapping, and the two runs have different fingerprints."""
+    an ok row with the mapping, estimated with the springs file's values."""
     robot = default_robot()
     sim = simulate(robot, build_plan(robot, "reference", n_steps=1),
                    true_springs(6, np.random.default_rng(4)), SimulationConfig(seed=4))
@@ -284,9 +270,15 @@ def test_topic_mapping_reaches_the_workers(tmp_path: Path, local_client: Client)
     plain = run_batch(logs, tmp_path / "plain", BatchSettings(), local_client)
     assert plain.rows[0]["status"] == "error" and "/joint_states" in plain.rows[0]["error"]
     mapping = TopicMapping(joint_states="/athlete/joints", imu="/athlete/imu")
-    mapped = BatchSettings(mapping=mapping)
-    assert mapped.fingerprint() != BatchSettings().fingerprint()
+    k_zz = [30000.0, 32000.0, 34000.0, 36000.0, 38000.0, 40000.0]
+    springs = tmp_path / "springs.toml"
+    springs.write_text(springs_file_text(Springs.create(6, 25000.0, 25000.0, np.array(k_zz))))
+    mapped = BatchSettings(read_springs_file(springs, 6).springs, "file", mapping=mapping)
+    assert mapped.fingerprint() != BatchSettings(mapped.springs).fingerprint()
     ok = run_batch(logs, tmp_path / "mapped", mapped, local_client)
     row = ok.rows[0]
     assert row["status"] == "ok", row["error"]
     assert row["samples"] == sim.truth.t.size and row["steps"] == 1
+    used = json.loads((tmp_path / "mapped" / "logs" / row["folder"] / "estimate" /
+                       "estimate.json").read_text())["springs"]
+    assert used["k_zz"] == k_zz and used["k_xx"] == [25000.0] * 6  # the file's, on the worker
