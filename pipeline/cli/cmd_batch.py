@@ -30,7 +30,9 @@ Quote globs so that swaylab expands them (then files that are not logs are skipp
 with the same settings skips logs whose results are complete and whose content is unchanged;
 logs that failed are tried again. With --scheduler, every worker must see the logs and DIR at
 the same paths (a shared file system). A worker that dies on a log is replaced and the log is
-retried once; if it dies again the log becomes an error row.
+retried once; if it dies again the log becomes an error row (on an existing cluster, its own
+allowed-failures setting applies). Exit status: 0 when every log is ok, 1 when some log is an
+error row (the tables are complete either way) or the batch cannot start.
 """
 
 
