@@ -114,12 +114,14 @@ def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
 
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
-             progress: ProgressFn | None = None, springs_source: str | None = None
-             ) -> Estimate:
+             progress: ProgressFn | None = None, springs_source: str | None = None,
+             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
     names where ``springs`` came from (default: "given" or DESIGN.md's default).
+    ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
+    (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -147,15 +149,21 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     q = smooth(t_rel, fill_gaps(t_rel, q_raw))
     effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
     identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    centres = leg_kinematics(robot, identity, q, jacobians=False, gravity=False).foot_world_m
+    body = leg_kinematics(robot, identity, q, jacobians=False, gravity=False)
+    centres, com_body = body.foot_world_m, body.com_world_m
     motion = foot_motion(t_rel, centres)
     has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
     coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
     off = swing_phases(coarse, motion) | ~resolvable
     sup = support_plane(centres, off, robot.wheel_radius_m)
-    kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+    if start_xy_yaw is None:
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+    else:
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
+                            np.array(start_xy_yaw[:2], dtype=float))
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
-                       sup.ok & resolvable.all(axis=1), sup.support, progress)
+                       sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
+                       progress)
     valid = st.converged
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)
@@ -202,6 +210,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
+    assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
     spans = find_moves(t, motion, off, sup.clearance_m)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
