@@ -55,7 +55,13 @@ def export_estimate(tel: Telemetry, est: Estimate, raw: RawLog, out: Path, *,
     """Write ``raw``'s topics and ``est``'s into ``out`` (already checked)."""
     log_ns = sample_times(tel, raw)
     mine = estimate_topics(est, tel.stamp_ns, log_ns)
-    topics = [*raw.topics, *mine]
+    names = {t.topic for t in mine}
+    kept = [t for t in raw.topics if t.topic not in names]
+    warnings = [*est.warnings, *raw.warnings]
+    if len(kept) < len(raw.topics):  # the log is itself an export: its estimate is replaced
+        warnings.append(f"{tel.metadata.source}: the log already holds swaylab estimate topics "
+                        f"({len(raw.topics) - len(kept)}); they are replaced by this estimate")
+    topics = [*kept, *mine]
     meta = {"swaylab": {
         "swaylab_version": __version__, "source_log": Path(tel.metadata.source).name,
         "springs_source": springs_source or est.springs_source,
@@ -64,9 +70,8 @@ def export_estimate(tel: Telemetry, est: Estimate, raw: RawLog, out: Path, *,
         "time_base": "estimate messages: header stamp = joint-state stamp, log time = that "
                      "joint-state message's log time"}}
     write_mcap(out, topics, schema_encoding=raw.schema_encoding, metadata=meta)
-    return ExportResult(out, [t.topic for t in raw.topics], [t.topic for t in mine],
-                        sum(len(t.payloads) for t in topics), len(est),
-                        [*est.warnings, *raw.warnings])
+    return ExportResult(out, [t.topic for t in kept], [t.topic for t in mine],
+                        sum(len(t.payloads) for t in topics), len(est), warnings)
 
 
 def export_mcap(log: str | Path, out: str | Path, *, mapping: TopicMapping | None = None,

@@ -175,6 +175,14 @@ def test_cli_refuses_bad_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     assert main(["export", str(log), "-o", str(tmp_path / "out.mcap")]) == 0
     assert main(["export", str(log), "-o", str(tmp_path / "out.mcap")]) == 1
     assert "exists" in capsys.readouterr().err
+    # an export of an export: the earlier estimate topics are replaced, not doubled
+    again = export_mcap(tmp_path / "out.mcap", tmp_path / "again.mcap")
+    assert not any(t.startswith("/swaylab/") for t in again.raw_topics)
+    with (tmp_path / "again.mcap").open("rb") as f:
+        summary = make_reader(f).get_summary()
+    assert summary is not None
+    topics = [c.topic for c in summary.channels.values()]
+    assert len(topics) == len(set(topics)) and "/swaylab/moves" in topics
 
 
 def test_batched_cdr_equals_rosbags_per_message(walk: tuple[Path, Path, Estimate]) -> None:
