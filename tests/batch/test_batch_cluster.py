@@ -198,6 +198,9 @@ def test_real_scheduler_and_worker_on_loopback(tmp_path: Path, sim_dir: Path,
                           .read_text())["springs"]
         assert used["k_zz"] == pytest.approx(fitted["k_zz"], rel=1e-12)
         assert "calibration" in (out / "index.html").read_text()
+        rc = main(["batch", str(log), "-o", str(out), "--scheduler", address,
+                   "--calibration", str(SAMPLES / "calibration.mcap")])
+        assert rc == 0 and "(0 processed, 1 reused" in capsys.readouterr().out
     finally:
         for p in reversed(procs):
             p.terminate()
