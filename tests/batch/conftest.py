@@ -12,22 +12,31 @@ from distributed import Client
 
 from pipeline.batch import dask_client
 from pipeline.robot.model import default_robot
-from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs, write_simulation
+from pipeline.simulate import (
+    SimulationConfig,
+    build_plan,
+    load_springs_file,
+    simulate,
+    true_springs,
+    write_simulation,
+)
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 
 
 @pytest.fixture(scope="session")
 def sim_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """Two 2-step reference walks: a ROS 1 bag at 100 Hz joint states / 200 Hz IMU, and a ROS 2
-    bag directory at 50 Hz with another seed and latency; truth sidecars beside them."""
+    """Two 2-step reference walks: a ROS 1 bag at 100 Hz joint states / 200 Hz IMU on the tires
+    of ``sample_logs/calibration.mcap`` (so that a fit to it applies), and a ROS 2 bag directory
+    at 50 Hz with other tires, seed and latency; truth sidecars beside them."""
     out = tmp_path_factory.mktemp("sim")
     robot = default_robot()
     plan = build_plan(robot, "reference", n_steps=2)
     for name, fmt, seed, cfg in (
             ("walk100.bag", "ros1", 5, {"joint_rate_hz": 100.0, "imu_rate_hz": 200.0}),
             ("walk_ros2", "ros2", 6, {"latency_s": 0.02})):
-        springs = true_springs(robot.n_legs, np.random.default_rng(seed))
+        springs = (load_springs_file(SAMPLES / "calibration.truth.json", robot.n_legs)
+                   if seed == 5 else true_springs(robot.n_legs, np.random.default_rng(seed)))
         sim = simulate(robot, plan, springs, SimulationConfig(seed=seed, **cfg))
         write_simulation(sim, out / name, fmt)
     return out

@@ -41,12 +41,25 @@ from pipeline.statics.springs import Springs
 from .conftest import SAMPLES, broken_log
 
 
+def _sidecar(log: Path) -> tuple[Any, dict[str, Any]]:
+    base = log.parent / (log.name.rsplit(".", 1)[0] if log.is_file() else log.name)
+    return np.load(f"{base}.truth.npz"), json.loads(Path(f"{base}.truth.json").read_text())
+
+
 def _truth(log: Path) -> tuple[int, int]:
     """(samples, steps) of a simulated log's truth sidecar."""
-    base = log.parent / (log.name.rsplit(".", 1)[0] if log.is_file() else log.name)
-    npz = np.load(f"{base}.truth.npz")
-    meta = json.loads(Path(f"{base}.truth.json").read_text())
+    npz, meta = _sidecar(log)
     return int(npz["t"].size), len({m["step"] for m in meta["moves"] if m["step"] > 0})
+
+
+def _truth_peak(log: Path) -> float:
+    """The truth's largest torque ratio over loaded-leg joints during any move."""
+    npz, meta = _sidecar(log)
+    loaded = np.repeat(npz["in_contact"], 6, axis=1)
+    per_sample = np.where(loaded, npz["tau_ratio"], -np.inf).max(axis=1)
+    t = npz["t"]
+    return max(float(per_sample[(t >= m["t_start"]) & (t <= m["t_end"])].max())
+               for m in meta["moves"])
 
 
 @pytest.fixture
@@ -189,6 +202,8 @@ def test_real_scheduler_and_worker_on_loopback(tmp_path: Path, sim_dir: Path,
         assert list(table["status"]) == ["ok"] and list(table["log"]) == [str(log)]
         assert list(table["samples"]) == [_truth(log)[0]]
         assert "1 logs: 1 ok, 0 error" in capsys.readouterr().out
+        # with springs calibrated from the calibration run, the peak is the truth's
+        assert table["peak_tau_ratio"][0] == pytest.approx(_truth_peak(log), abs=0.02)
         # --calibration fitted the springs once, near the simulator's truth, and the worker
         # estimated with exactly those
         truth = json.loads((SAMPLES / "calibration.truth.json").read_text())["springs"]["k_zz"]
