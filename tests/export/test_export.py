@@ -13,7 +13,6 @@ from typing import Any
 import numpy as np
 import pytest
 from mcap.reader import make_reader
-from mcap_ros2.reader import read_ros2_messages
 from rosbags.rosbag1 import Reader as Ros1Reader
 from rosbags.rosbag2 import Reader as Ros2Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
@@ -29,14 +28,16 @@ from pipeline.logio.serialize import typestore_for
 from pipeline.robot.model import default_robot
 from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs, write_simulation
 
+from .conftest import read_ros2
+
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 G = 9.80665
 
 
 def _by_topic(path: Path) -> dict[str, list[Any]]:
     out: dict[str, list[Any]] = defaultdict(list)
-    for m in read_ros2_messages(str(path)):
-        out[m.channel.topic].append(m)
+    for m in read_ros2(path):
+        out[m.topic].append(m)
     return out
 
 
@@ -141,11 +142,11 @@ def test_ros1_bag_is_converted_to_cdr(tmp_path: Path) -> None:
     with Ros1Reader(bag) as reader:
         conns = [c for c in reader.connections if c.topic == "/joint_states"]
         src = [ts1.deserialize_ros1(d, c.msgtype) for c, _t, d in reader.messages(conns)]
-    got = [m.ros_msg for m in read_ros2_messages(str(out), topics=["/joint_states"])]
+    got = [m.ros_msg for m in read_ros2(out, topics=["/joint_states"])]
     assert len(got) == len(src) == len(sim.truth.t)
     np.testing.assert_array_equal([g.position for g in got], [s.position for s in src])
     assert [g.header.stamp.nanosec for g in got] == [s.header.stamp.nanosec for s in src]
-    forces = list(read_ros2_messages(str(out), topics=["/swaylab/contact_force/leg1"]))
+    forces = list(read_ros2(out, topics=["/swaylab/contact_force/leg1"]))
     assert len(forces) == len(src)
     with Ros2Reader(out) as reader:  # rosbags too: one definition per type name, all Humble's
         defs = {c.msgtype: c.msgdef.data for c in reader.connections}

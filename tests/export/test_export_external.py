@@ -10,10 +10,11 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from mcap_ros1.decoder import DecoderFactory as Ros1DecoderFactory
-from mcap_ros2.reader import read_ros2_messages
 
 from pipeline.export.raw import read_raw
 from pipeline.export.write import write_mcap
+
+from .conftest import read_ros2
 
 EXTERNAL = Path(__file__).resolve().parents[3] / "shared" / "external_logs"
 pytestmark = pytest.mark.skipif(not EXTERNAL.is_dir(),
@@ -33,7 +34,7 @@ def test_ros1_profile_mcap_becomes_cdr_with_same_values(tmp_path: Path) -> None:
     with log.open("rb") as f:
         reader = make_reader(f, decoder_factories=[Ros1DecoderFactory()])
         src = [(m.log_time, msg) for _s, _c, m, msg in reader.iter_decoded_messages(["/tf"])]
-    got = [(m.log_time_ns, m.ros_msg) for m in read_ros2_messages(str(out), topics=["/tf"])]
+    got = [(m.log_time_ns, m.ros_msg) for m in read_ros2(out, topics=["/tf"])]
     assert [t for t, _ in got] == [t for t, _ in src]
     xs_src = [tr.transform.translation.x for _, m in src for tr in m.transforms]
     xs_got = [tr.transform.translation.x for _, m in got for tr in m.transforms]
@@ -46,8 +47,8 @@ def test_ros1_profile_mcap_becomes_cdr_with_same_values(tmp_path: Path) -> None:
 def test_rosbag2_directories_are_copied_whole(tmp_path: Path, name: str) -> None:
     out = tmp_path / "out.mcap"
     n = _export_raw(EXTERNAL / "rosbag2" / name, out)
-    decoded = list(read_ros2_messages(str(out)))
+    decoded = list(read_ros2(out))
     assert n > 0 and len(decoded) == n
     if name.startswith("cdr_test"):
-        arrays = [m.ros_msg for m in decoded if m.channel.topic == "/array_topic"]
+        arrays = [m.ros_msg for m in decoded if m.topic == "/array_topic"]
         assert len(arrays) == 4 and len(arrays[0].bool_values) == 3
