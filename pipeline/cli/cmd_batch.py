@@ -121,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
           f"({result.computed} processed, {result.reused} reused from an earlier run)")
     for row in result.rows:
         if row["status"] != "ok":
-            print(f"  error: {row['log']}: {row['error']}")
+            named = row["log"] in row["error"] or Path(row["log"]).name in row["error"]
+            print(f"  error: {row['error'] if named else row['log'] + ': ' + row['error']}")
     for path in result.files:
         print(f"wrote {path}")
     return 1 if result.n_error else 0
