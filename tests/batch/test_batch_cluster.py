@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -300,3 +301,35 @@ def test_topic_mapping_and_springs_reach_the_workers(tmp_path: Path,
     used = json.loads((tmp_path / "mapped" / "logs" / row["folder"] / "estimate" /
                        "estimate.json").read_text())["springs"]
     assert used["k_zz"] == k_zz and used["k_xx"] == [25000.0] * 6  # the file's, on the worker
+
+
+def test_interrupted_batch_leaves_no_tables_and_resumes(tmp_path: Path, sim_dir: Path,
+                                                        local_client: Client) -> None:
+    """Ctrl-C in the middle of `swaylab batch`: exit 130, finished logs' folders kept, no
+    results table (a partial batch is never presented as complete); the rerun reuses them."""
+    d = tmp_path / "logs"
+    d.mkdir()
+    n = 5
+    for k in range(n):
+        shutil.copytree(sim_dir / "walk_ros2", d / f"walk{k}")
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli.main", "batch",
+                             str(d / "walk*"), "-o", str(out), "--workers", "1"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("logs/*/row.json")) and time.monotonic() < deadline:
+            assert proc.poll() is None, proc.stderr.read() if proc.stderr else ""
+            time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        assert proc.wait(timeout=60) == 130
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(timeout=10)
+    done = len(list(out.glob("logs/*/row.json")))
+    assert 1 <= done < n
+    assert not (out / "results.csv").exists() and not (out / "results.parquet").exists()
+    result = run_batch(expand_logs([str(d / "walk*")]), out, BatchSettings(), local_client)
+    assert result.reused == done and result.computed == n - done
+    assert [r["status"] for r in result.rows] == ["ok"] * n
