@@ -1,7 +1,7 @@
 """Benchmark: ``swaylab batch`` wall time for 1, 2 and 4 copies of a 10-minute walk (not a test).
 
-In: nothing (a 10-minute simulated reference walk, 50 Hz joint states + 100 Hz IMU, MCAP, is
-made once with :mod:`pipeline.simulate` and cached in the temp dir). Out: tables on stdout:
+In: nothing (a 10-minute simulated reference walk, 100 Hz joint states and IMU, MCAP, made
+once by ``bench_estimate.py``'s log maker and cached in the temp dir). Out: tables on stdout:
 
 1. where the time of one log goes, in this process, without Dask: ingest, estimate, the log's
    folder (estimate files, figure, page), and the client-side content hash;
@@ -24,41 +24,14 @@ import time
 from pathlib import Path
 from typing import Any
 
-CACHE = Path(tempfile.gettempdir()) / "swaylab-bench"
-
 
 def make_walk(minutes: float) -> Path:
-    """The cached benchmark walk: the reference gait of the 5 m walk, moves slowed so that the
-    34 steps last about ``minutes`` (fewer steps for short logs), seed 3."""
-    import numpy as np
+    """The cached benchmark walk: ``bench_estimate.py``'s reference-gait log of ``minutes`` at
+    100 Hz joint states and IMU (MCAP + truth sidecar), made once."""
+    sys.path.insert(0, str(Path(__file__).resolve().parent))
+    from bench_estimate import make_walk_log
 
-    from pipeline.robot.model import default_robot
-    from pipeline.simulate import (
-        SimulationConfig,
-        build_plan,
-        simulate,
-        true_springs,
-        write_simulation,
-    )
-
-    CACHE.mkdir(exist_ok=True)
-    path = CACHE / f"batch_walk_{minutes:g}min.mcap"
-    if path.exists():
-        return path
-    t0 = time.perf_counter()
-    robot = default_robot()
-    steps = 34 if minutes >= 4 else max(1, int(34 * minutes / 4))
-    per_step_s = 60.0 * minutes / steps
-    scale = per_step_s / 7.2  # default step: shift 2 + lift 1 + swing 1.6 + plant 1 + holds
-    cfg = SimulationConfig(seed=3, shift_s=2.0 * scale, lift_s=1.0 * scale,
-                           swing_s=1.6 * scale, plant_s=1.0 * scale, hold_s=0.4 * scale)
-    sim = simulate(robot, build_plan(robot, "reference", n_steps=steps),
-                   true_springs(robot.n_legs, np.random.default_rng(3)), cfg)
-    write_simulation(sim, path, "mcap")
-    print(f"made {path.name}: {sim.truth.t.size} samples, "
-          f"{sim.truth.t[-1] - sim.truth.t[0]:.0f} s, {path.stat().st_size / 1e6:.1f} MB "
-          f"in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
-    return path
+    return make_walk_log(minutes)
 
 
 def one_log_breakdown(log: Path, tmp: Path) -> dict[str, float]:

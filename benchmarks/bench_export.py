@@ -1,8 +1,8 @@
 """Benchmark: ``swaylab export`` of a 10-minute walk, batched CDR vs rosbags per message (not a
 test).
 
-In: the cached 10-minute simulated walk of ``bench_batch.py``. Out: a table on stdout: seconds
-to serialise the estimate topics (about 14 messages per joint-state sample) with
+In: the cached 10-minute simulated walk (100 Hz) of ``bench_estimate.py``. Out: a table on
+stdout: seconds to serialise the estimate topics (about 14 messages per joint-state sample) with
 :func:`pipeline.export.topics.estimate_topics` (one rosbags template per topic, then numpy)
 and with one rosbags ``serialize_cdr`` call per message (the obvious way), their ratio, and the
 time of the rest of the export (reading the raw log, writing the MCAP).
@@ -69,7 +69,7 @@ def main() -> int:
     parser.add_argument("--minutes", type=float, default=10.0, help="log length (default 10)")
     parser.add_argument("--quick", action="store_true", help="a 1-minute log")
     args = parser.parse_args()
-    from bench_batch import make_walk
+    from bench_estimate import make_walk_log
 
     from pipeline.estimate import estimate
     from pipeline.export.api import sample_times
@@ -79,7 +79,7 @@ def main() -> int:
     from pipeline.ingest import ingest
     from pipeline.robot.model import default_robot
 
-    log = make_walk(1.0 if args.quick else args.minutes)
+    log = make_walk_log(1.0 if args.quick else args.minutes)
     tel = ingest(log)
     est = estimate(tel, default_robot())
     t0 = time.perf_counter()
