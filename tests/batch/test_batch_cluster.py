@@ -313,7 +313,11 @@ def test_interrupted_batch_leaves_no_tables_and_resumes(tmp_path: Path, sim_dir:
     for k in range(n):
         shutil.copytree(sim_dir / "walk_ros2", d / f"walk{k}")
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "pipeline.cli.main", "batch",
+    # Ctrl-C as in a terminal, even if this test runs where SIGINT is ignored (a background
+    # job inherits SIG_IGN, and Python then installs no KeyboardInterrupt handler)
+    code = ("import signal, sys; signal.signal(signal.SIGINT, signal.default_int_handler); "
+            "from pipeline.cli.main import main; raise SystemExit(main(sys.argv[1:]))")
+    proc = subprocess.Popen([sys.executable, "-c", code, "batch",
                              str(d / "walk*"), "-o", str(out), "--workers", "1"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
     try:
