@@ -17,6 +17,7 @@ Run: ``python benchmarks/bench_batch.py [--minutes 10] [--copies 1,2,4] [--quick
 from __future__ import annotations
 
 import argparse
+import math
 import shutil
 import sys
 import tempfile
@@ -148,15 +149,18 @@ def main() -> int:
           f"{runs[last]['rerun']:.2f} s")
     workers = int(runs[last]["workers"])
     warm_s = runs[last]["warm_wall"]
-    per_log = runs[last]["per_log"]
+    wall_per_log = runs[last]["wall"] / last  # throughput of this machine, contention included
+    alone = runs[copies[0]]["per_log"]  # one task with the machine to itself (as far as it is)
     hash_s = stages["hash (client)"]
-    here = 100 * per_log / workers + runs[last]["start"] + warm_s + 100 * hash_s
+    here = 100 * wall_per_log + runs[last]["start"] + warm_s + 100 * hash_s
     print(f"\n100 logs of {minutes:g} min: here ({workers} workers) about {here / 60:.1f} min "
-          f"(100 x {per_log:.1f} s / {workers} + start-up + client hashing {100 * hash_s:.1f} s)")
+          f"(100 x {wall_per_log:.1f} s wall per log at {last} copies + start-up + warm-up + "
+          f"client hashing {100 * hash_s:.1f} s)")
     for n in (8, 32, 100):
-        t = 100 * per_log / n if n < 100 else per_log
-        print(f"  on {n:>3} workers: about {(t + 100 * hash_s + warm_s) / 60:.1f} min "
-              f"(per-log time as measured here; shared file system assumed)")
+        rounds = math.ceil(100 / n)
+        t = rounds * alone + 100 * hash_s + warm_s
+        print(f"  on {n:>3} dedicated workers: about {t / 60:.1f} min ({rounds} rounds of "
+              f"{alone:.1f} s, one task per worker at a time; shared file system assumed)")
     print(f"(wall time per log for one copy: {base:.2f} s)")
     return 0
 
