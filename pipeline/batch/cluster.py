@@ -8,6 +8,10 @@ Local cluster: ``workers`` processes (default: the CPU count) with one thread ea
 estimate's Python parts hold the GIL, so processes, not threads, give parallelism; Dask's nanny
 already pins each worker's BLAS/OpenMP pools to one thread), on loopback, no dashboard (the
 scheduler's HTTP endpoint on a free port, so concurrent clusters do not collide), quiet logs.
+Dask's nanny also sets ``MALLOC_TRIM_THRESHOLD_=65536`` for its workers; the local cluster
+leaves glibc's default instead: with the forced trim, every large numpy temporary of the
+estimate is unmapped and faulted in again, and two workers estimating at once each ran at
+half speed here (12 s instead of 6 s per 10-minute log, measured with plain processes too).
 A task whose worker dies is rescheduled on another worker; after ``allowed_failures`` further
 deaths Dask gives up with ``KilledWorker`` and the batch reports the log as an error row.
 With ``--scheduler`` the cluster's own setting applies.
@@ -65,7 +69,8 @@ def dask_client(scheduler: str | None = None, workers: int | None = None, *,
     if workers is not None and workers < 1:
         raise UsageError(f"--workers {workers}: must be at least 1")
     if scheduler is None:
-        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+        with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+                              "distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None}):
             cluster = LocalCluster(n_workers=workers or default_workers(), threads_per_worker=1,
                                    processes=True, host="127.0.0.1", dashboard_address=None,
                                    scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
