@@ -21,7 +21,9 @@ Pipeline (one module each):
 5. ``statics_pass``: spring-mass forces and sag (eqs. 2.5-2.14), sagged pose, torques
    tau = tau_grav - J^T F (eq. 2.19), ratios, pseudo-inverse forces beside them;
 6. ``attitude``: IMU + gyro Kalman filter / RTS smoother (filterpy) -> tilt disagreement,
-   yaw drift; it carries the attitude where the kinematics cannot;
+   yaw drift; it carries the attitude where the kinematics cannot (no support plane, or
+   planted feet that are not coplanar: the statics are then solved again with the IMU's
+   tilt, the sag rotation taken off);
 7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
    for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
@@ -41,9 +43,14 @@ from pipeline.estimate.kinematic_pose import kinematic_pose
 from pipeline.estimate.motion import foot_motion
 from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
-from pipeline.estimate.statics_pass import solve_statics
+from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
-from pipeline.estimate.support import coarse_clearance, support_plane, swing_phases
+from pipeline.estimate.support import (
+    coarse_clearance,
+    hovering_feet,
+    support_plane,
+    swing_phases,
+)
 from pipeline.estimate.torque_sensors import check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
@@ -57,6 +64,8 @@ TILT_FLAG_FACTOR = 4.5
 """Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter
 (and of the smoother's own tilt sigma)."""
 TILT_FLOOR_RAD = float(np.radians(0.03))
+PLANE_TOL_M = 1e-3
+"""Planted wheel centres further than this from their plane: the ground is not flat there."""
 """...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class)."""
 
 ProgressFn = Callable[[int, int], None]
@@ -118,6 +127,24 @@ def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
     return ratio, np.where(ok, crit.max_ratio, np.nan), np.where(ok, crit.joint_index, -1)
 
 
+def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.ndarray,
+                      imu_quat: np.ndarray, rows: np.ndarray, q: np.ndarray, lift_m: np.ndarray,
+                      springs: Springs, support: np.ndarray, centres: np.ndarray,
+                      com_body: np.ndarray) -> StaticsPass:
+    """Statics of ``rows`` with the pre-sag tilt taken from the IMU: the smoothed IMU attitude
+    is of the sagged body, so the sag rotation S found with the kinematic tilt is taken off,
+    R_pre = S^-1 R_imu, keeping the odometry's heading and the body's x, y, z."""
+    pre = Rotation.from_quat(pose_presag[rows, 3:])
+    sag = Rotation.from_quat(pose_sagged[rows, 3:]) * pre.inv()
+    euler = (sag.inv() * Rotation.from_quat(imu_quat[rows])).as_euler("ZYX")
+    euler[:, 0] = pre.as_euler("ZYX")[:, 0]
+    pose = pose_presag[rows].copy()
+    pose[:, 3:] = Rotation.from_euler("ZYX", euler).as_quat()
+    return solve_statics(robot, pose, q[rows], lift_m[rows], springs,
+                         np.ones(rows.size, dtype=bool), support[rows], centres[rows],
+                         com_body[rows])
+
+
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
@@ -162,6 +189,11 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
     off = swing_phases(coarse, motion) | ~resolvable
     sup = support_plane(centres, off, robot.wheel_radius_m)
+    for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
+        warnings.append(
+            f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
+            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
+            "uneven ground there, its load (and the forces) are wrong")
     if start_xy_yaw is None:
         kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
     else:
@@ -174,6 +206,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)
     tilt_flag = np.zeros(n, dtype=bool)
+    from_imu = np.zeros(n, dtype=bool)
     yaw_drift = None
     if has_imu:
         kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
@@ -187,6 +220,21 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                 thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
                                  TILT_FLAG_FACTOR * att.tilt_sigma_rad)
                 tilt_flag = valid & (tilt_dis > thr)
+            uneven = np.flatnonzero(valid & (sup.residual_m > PLANE_TOL_M))
+            if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
+                imu_tilted = _imu_tilt_resolve(robot, kp.pose_presag, st.base_pose, imu_q,
+                                               uneven, q, kp.lift_m, springs, sup.support,
+                                               centres, com_body)
+                replace_rows(st, uneven, imu_tilted)
+                from_imu[uneven] = imu_tilted.converged
+                valid = st.converged
+                base_pose = st.base_pose.copy()
+                tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
+                tilt_flag &= valid & ~from_imu
+                warnings.append(
+                    f"the planted feet are not coplanar (by up to "
+                    f"{1000 * float(sup.residual_m[uneven].max()):.1f} mm) at {uneven.size} "
+                    "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
             base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
             yaw_drift = float(att.gyro_bias_rad_s[2])
             if tilt_flag.any():
@@ -218,7 +266,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                         "follow the model's torque within its noise; check the sensor")
     assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
-    spans = find_moves(t, motion, off, sup.clearance_m)
+    spans = find_moves(t, motion, off, sup.clearance_m, centres)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
@@ -237,5 +285,6 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         flagged_sensors=sensors.flagged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(),
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
+        attitude_from_imu=from_imu,
         yaw_drift_rad_s=yaw_drift,
     )

@@ -104,8 +104,11 @@ class Estimate:
     valid : (N,) bool; False where fewer than three feet could be resolved or the spring
         model has no statically stable solution (forces, tau, ratios are NaN there).
     tilt_disagreement_rad : (N,) angle between the kinematic and the IMU body z axes, rad
-        (NaN without IMU). tilt_flagged : (N,) bool, beyond its noise.
+        (NaN without IMU and on samples that are not valid). tilt_flagged : (N,) bool,
+        beyond its noise (4.5 sigma of its own scatter, at least 0.03 deg).
     still : (N,) bool, samples in still periods (used for the bias).
+    attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
+        were not coplanar: uneven ground), not the support plane's.
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
@@ -148,6 +151,7 @@ class Estimate:
     ingest: dict[str, Any] = field(default_factory=dict)
     attitude_source: str = "kinematics+imu"
     yaw_drift_rad_s: float | None = None
+    attitude_from_imu: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
 
     def __len__(self) -> int:
         return int(self.t.size)
