@@ -22,7 +22,7 @@ DEFAULT_TIMEOUT_S = 5.0
 EPILOG = """examples:
   swaylab batch 'field/*.mcap' -o out/campaign              local cluster, one worker per CPU
   swaylab batch day1/*.bag day2/ -o out/c --springs springs.toml --payload 120
-  swaylab batch 'logs/**/*.mcap' -o out/c --scheduler tcp://10.0.0.5:8786
+  swaylab batch 'logs/**/*.mcap' -o out/c --scheduler tcp://scheduler-host:8786
   swaylab batch 'logs/*.mcap' -o out/c --calibration cal.mcap --workers 4
   swaylab batch 'site/*.bag' -o out/c --mapping site.toml   topics named otherwise
 
