@@ -13,22 +13,8 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.fileio.jsonsafe import json_safe
 from pipeline.statics.springs import Springs
-
-
-def _clean(value: Any) -> Any:
-    """JSON-safe copy: arrays to lists, non-finite floats to None."""
-    if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
-    if isinstance(value, np.generic):
-        return _clean(value.item())
-    if isinstance(value, float):
-        return value if np.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    return value
 
 
 @dataclass(frozen=True, eq=False)
@@ -119,7 +105,7 @@ class Calibration:
 
     def fit_summary(self) -> dict[str, Any]:
         """The compact summary written as the springs file's ``[fit]`` table."""
-        return _clean({
+        return json_safe({
             "mode": self.mode, "model": self.model, "n_holds": len(self.holds),
             "rank": self.rank, "n_parameters": len(self.parameter_names),
             "condition_number": self.condition_number, "identifiable": self.identifiable,
@@ -146,7 +132,7 @@ class Calibration:
         if s.k_zz2_n_per_m is not None:
             springs["k_zz2"] = s.k_zz2_n_per_m
             springs["f_break_n"] = s.f_break_n
-        return _clean({
+        return json_safe({
             "springs": springs, "mode": self.mode, "model": self.model,
             "k_zz_sigma_n_per_m": self.k_zz_sigma_n_per_m, "k_xx_sigma": self.k_xx_sigma,
             "k_yy_sigma": self.k_yy_sigma, "k_zz2_sigma_n_per_m": self.k_zz2_sigma_n_per_m,

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.fileio.jsonsafe import json_safe
 from pipeline.statics.springs import Springs
 
 
@@ -44,7 +45,7 @@ class EstimatedMove:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict."""
-        return _clean(dict(self.__dict__))
+        return json_safe(dict(self.__dict__))
 
 
 @dataclass(frozen=True)
@@ -75,7 +76,7 @@ class EstimatedStep:
         d = dict(self.__dict__)
         for k in ("lift_contact_world_m", "plant_contact_world_m", "base_pose_at_lift"):
             d[k] = np.asarray(d[k], dtype=float).tolist()
-        return _clean(d)
+        return json_safe(d)
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +165,7 @@ class Estimate:
         valid = self.valid
         peak = np.where(valid, self.max_tau_ratio, -np.inf)
         i_peak = int(np.argmax(peak)) if valid.any() else -1
-        return _clean({
+        return json_safe({
             "swaylab_version": __version__,
             "n_samples": len(self),
             "t_start": float(self.t[0]) if len(self) else None,
@@ -219,18 +220,3 @@ def springs_from_dict(d: dict[str, Any]) -> Springs:
                           None if "f_break_n" not in d else np.asarray(d["f_break_n"], float))
 
 
-def _clean(value: Any) -> Any:
-    """Recursively JSON-safe: numpy scalars to Python, non-finite floats to None."""
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return _clean(value.tolist())
-    if isinstance(value, np.bool_ | bool):
-        return bool(value)
-    if isinstance(value, np.integer):
-        return int(value)
-    if isinstance(value, float | np.floating):
-        return float(value) if np.isfinite(value) else None
-    return value

@@ -33,8 +33,8 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SwaylabError
+from pipeline.fileio.jsonsafe import json_safe
 from pipeline.gait.evaluate import MoveCost
-from pipeline.gait.output import json_safe
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import APPROACHES, ApproachResult, Prediction, Scenario, predict_plan
 from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M

@@ -50,6 +50,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline import __version__
 from pipeline.errors import OutputError
+from pipeline.fileio.jsonsafe import json_safe
 from pipeline.fileio.outputs import atomic_file
 from pipeline.gait.evaluate import MoveCost
 from pipeline.gait.payload import Capacity
@@ -61,23 +62,6 @@ from pipeline.gait.predict import (
     Prediction,
 )
 from pipeline.gait.sway import StepOptimum
-
-
-def json_safe(x: Any) -> Any:
-    """JSON-safe copy: numpy -> lists/floats, non-finite -> None."""
-    if isinstance(x, dict):
-        return {str(k): json_safe(v) for k, v in x.items()}
-    if isinstance(x, list | tuple):
-        return [json_safe(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return json_safe(x.tolist())
-    if isinstance(x, np.bool_ | bool):
-        return bool(x)
-    if isinstance(x, np.integer):
-        return int(x)
-    if isinstance(x, float | np.floating):
-        return float(x) if math.isfinite(float(x)) else None
-    return x
 
 
 def _pose(p: np.ndarray) -> dict[str, float]:

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pipeline.fileio.jsonsafe import json_safe
 from pipeline.ingest.readers.base import TimeRange
 
 
@@ -90,17 +91,7 @@ class IngestMetadata:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict (inf/NaN become None)."""
-        return _clean(asdict(self))
-
-
-def _clean(value: Any) -> Any:
-    if isinstance(value, float):
-        return value if np.isfinite(value) else None
-    if isinstance(value, dict):
-        return {str(k): _clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_clean(v) for v in value]
-    return value
+        return json_safe(asdict(self))
 
 
 @dataclass
