@@ -33,7 +33,11 @@ from scipy.stats import t as student_t
 
 from pipeline.estimate.motion import runs
 
-GAIN_TOL = 0.05
+GAIN_TOL = 0.15
+"""Smallest gain error flagged. The modelled torque is computed from time-smoothed encoder
+angles, so it lags fast swings; a healthy sensor's gain over a walk scatters by up to ~10 %
+(0.91 +- 0.016 seen on a simulated walk with exact sensors), so a smaller tolerance names
+healthy sensors. A mis-scaled sensor (a wrong gear ratio, a wrong unit) is off by far more."""
 SCALE_RANGE_FRAC = 0.05
 """A joint's gain is judged only where its modelled torque spans 5 % of tau_max."""
 NOISE_FACTOR = 3.0

@@ -128,3 +128,10 @@ def test_a_foot_resting_above_the_support_is_reported(sample_reference: Case) ->
     said = [w for w in est.warnings if w.startswith("foot 6 rests")]
     assert said and "uneven ground" in said[0]
     assert not any(w.startswith("foot") for w in sample_reference.est.warnings)
+
+
+def test_healthy_sensors_of_the_sample_walks_are_not_flagged(sample_reference: Case,
+                                                             sample_sway: Case) -> None:
+    """The simulator's torque sensors are exact up to bias and noise: none may be named."""
+    for case in (sample_reference, sample_sway):
+        assert case.est.flagged_sensors == [], (case.name, case.est.flagged_sensors)
