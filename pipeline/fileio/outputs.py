@@ -223,28 +223,40 @@ atexit.register(cleanup_temps)
 
 
 _HANDLER_PID: list[int] = []
+_SIGNALS = tuple(s for s in (signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s is not None)
 
 
 def _on_sigterm(signum: int, frame: FrameType | None) -> None:
-    if _HANDLER_PID and os.getpid() != _HANDLER_PID[0]:
-        # a forked worker (e.g. a process pool being terminated): die as the default would,
-        # quietly; the temporaries belong to the parent, which cleans them up
+    if _HANDLER_PID and os.getpid() != _HANDLER_PID[0]:  # a child forked before the reset
         signal.signal(signum, signal.SIG_DFL)
         os.kill(os.getpid(), signum)
         return
     raise Terminated(f"terminated by signal {signum}")
 
 
+def _default_signals_in_child() -> None:
+    """After fork, in the child: the kernel's default action again.
+
+    A pool worker blocked in a semaphore would otherwise never run a Python-level handler when
+    the signal lands on another of its threads (BLAS), and ``Pool.terminate`` would hang.
+    """
+    for sig in _SIGNALS:
+        with contextlib.suppress(ValueError, OSError):
+            if signal.getsignal(sig) is _on_sigterm:
+                signal.signal(sig, signal.SIG_DFL)
+
+
 def install_signal_handlers() -> None:
     """Make SIGTERM (and SIGHUP) raise :class:`Terminated` so temporaries are cleaned up.
 
-    Only in this process: a forked child that inherits the handler dies quietly on SIGTERM.
+    Only in this process: forked children (process pools) get the default action back.
     """
+    if not _HANDLER_PID:
+        os.register_at_fork(after_in_child=_default_signals_in_child)
     _HANDLER_PID[:] = [os.getpid()]
-    for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
-        if sig is not None:
-            with contextlib.suppress(ValueError, OSError):  # not the main thread
-                signal.signal(sig, _on_sigterm)
+    for sig in _SIGNALS:
+        with contextlib.suppress(ValueError, OSError):  # not the main thread
+            signal.signal(sig, _on_sigterm)
 
 
 def finish_file(tmp: Path, path: Path, mode: int | None = None) -> None:

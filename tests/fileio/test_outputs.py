@@ -137,6 +137,9 @@ def test_forked_workers_die_quietly_and_leave_the_parents_temporaries(tmp_path: 
             tmp.write_text("half")
             pool = mp.get_context("fork").Pool(2)
             pool.map(abs, [1, 2, 3])
+            import signal
+            child = pool.apply(signal.getsignal, (signal.SIGTERM,))
+            assert child == signal.SIG_DFL, child  # a blocked worker must die on SIGTERM
             pool.terminate()  # SIGTERM to the workers, which inherited the handler
             pool.join()
             assert tmp.exists(), "a worker removed the parent's temporary"
