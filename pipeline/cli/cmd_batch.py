@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import add_payload_argument
 from pipeline.errors import UsageError
 
 DEFAULT_TIMEOUT_S = 5.0
@@ -53,8 +54,7 @@ def register(subparsers: Any) -> None:
                          help="springs file (TOML of `swaylab calibrate`, or JSON)")
     springs.add_argument("--calibration", type=Path, metavar="LOG",
                          help="fit the springs from this calibration log first")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                   help="payload on the chassis, kg (default 0)")
+    add_payload_argument(p, "payload on the chassis, kg (default 0)")
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on this Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
     p.add_argument("--workers", type=int, metavar="N",

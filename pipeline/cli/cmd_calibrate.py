@@ -13,8 +13,8 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import add_payload_argument
 from pipeline.cli.progress import Progress
-from pipeline.errors import UsageError
 
 EPILOG = """examples:
   swaylab calibrate cal.mcap -o springs.toml              laser mode if the log has lasers
@@ -50,8 +50,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--model", default="auto", choices=("auto", "linear", "two_stage"),
                    help="vertical spring model (auto: two-stage only when the linear one "
                         "fails the residual test)")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                   help="payload carried during the run, kg (default 0)")
+    add_payload_argument(p, "payload carried during the run, kg (default 0)")
     p.add_argument("--report", type=Path, default=None, metavar="DIR",
                    help="also write figures (SVG, PNG) and their data (CSV) to DIR")
     p.add_argument("--allow-unidentified", action="store_true",
@@ -77,8 +76,6 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.ingest import ingest
     from pipeline.robot.model import default_robot
 
-    if not args.payload >= 0:
-        raise UsageError(f"--payload must be >= 0 kg, got {args.payload:g}")
     install_signal_handlers()
     check_output_file(args.output, kind="toml", overwrite=args.overwrite, inputs=[args.log])
     if args.report is not None:

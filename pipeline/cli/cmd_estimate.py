@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import add_payload_argument
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -39,8 +40,7 @@ def register(subparsers: Any) -> None:
                         help="output directory (estimate.npz, .parquet, moves.csv, .json)")
     parser.add_argument("--springs", type=Path, metavar="FILE",
                         help="springs file (DESIGN.md TOML); default 4 kgf/mm on every foot")
-    parser.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                        help="payload mass at the chassis centre of mass, kg (default 0)")
+    add_payload_argument(parser, "payload mass at the chassis centre of mass, kg (default 0)")
     parser.add_argument("--payload-xyz", metavar="X,Y,Z",
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
     parser.add_argument("--overwrite", action="store_true",
@@ -68,8 +68,6 @@ def parse_xyz(text: str | None) -> tuple[float, float, float] | None:
 def run(args: argparse.Namespace) -> int:
     """Ingest, estimate, write, print; 0 on success."""
     xyz = parse_xyz(args.payload_xyz)
-    if not args.payload >= 0:
-        raise UsageError(f"--payload {args.payload:g}: must be a mass >= 0 kg")
     mapping = mapping_from_args(args)
     import numpy as np
 

@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import add_payload_argument
 from pipeline.errors import UsageError
 
 EPILOG = """examples:
@@ -40,8 +41,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--springs", type=Path, metavar="FILE",
                    help="springs file (TOML of `swaylab calibrate`, or JSON); default: the "
                         "estimate stage's default tires")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                   help="payload on the chassis, kg (default 0)")
+    add_payload_argument(p, "payload on the chassis, kg (default 0)")
     p.add_argument("--overwrite", action="store_true", help="replace an earlier export")
     add_mapping_arguments(p)
     p.set_defaults(func=run)
@@ -49,7 +49,6 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``swaylab export``; returns the exit code."""
-    import math
 
     from pipeline.cli.progress import Progress
     from pipeline.export import export_mcap
@@ -57,8 +56,6 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output.suffix.lower() != ".mcap":
         raise UsageError(f"-o {args.output}: the output must be an .mcap file")
-    if not (math.isfinite(args.payload) and args.payload >= 0):
-        raise UsageError(f"--payload {args.payload:g}: must be a finite mass >= 0 kg")
     robot = default_robot()
     springs, source = None, ""
     if args.springs is not None:

@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.options import add_payload_argument
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -54,8 +55,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--sway", type=Path, metavar="LOG", help="log of the sway gait")
     p.add_argument("--rig", type=Path, metavar="FILE",
                    help="rig file: where the calibration lasers sit (default: the simulator's)")
-    p.add_argument("--payload", type=float, default=0.0, metavar="KG",
-                   help="payload at the chassis centre of mass, kg (default 0)")
+    add_payload_argument(p, "payload at the chassis centre of mass, kg (default 0)")
     p.add_argument("--approaches", default=None, metavar="LIST",
                    help="comma-separated approaches to predict over each walk (default all "
                         "six: reference, sway, tangential_lp, full_lp, sway_tangential_lp, "
@@ -88,8 +88,6 @@ def _inputs(args: argparse.Namespace) -> Any:
     from reports.run import RunInputs
     from reports.samples import find_sample_logs
 
-    if not (args.payload >= 0.0) or args.payload != args.payload or args.payload > 1e5:
-        raise UsageError(f"--payload must be a mass >= 0 kg, got {args.payload}")
     given = [args.calibration, args.reference, args.sway]
     if all(g is None for g in given):
         logs = find_sample_logs()

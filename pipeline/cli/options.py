@@ -1,0 +1,32 @@
+"""Command-line options several commands share, validated in one place.
+
+In: an argparse parser. Out: the option added with its parse-time check, so a bad value is a
+usage error (one line, exit 2) before any work, the same in every command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+MAX_PAYLOAD_KG = 1.0e5
+"""Largest payload accepted, kg (far beyond any walking robot; keeps the statics finite)."""
+
+
+def payload_kg(text: str) -> float:
+    """argparse type of ``--payload``: a finite mass in 0 .. MAX_PAYLOAD_KG kg."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (kg)") from None
+    if not (math.isfinite(value) and 0.0 <= value <= MAX_PAYLOAD_KG):
+        raise argparse.ArgumentTypeError(
+            f"{text}: must be a finite mass in 0..{MAX_PAYLOAD_KG:g} kg")
+    return value
+
+
+def add_payload_argument(parser: argparse.ArgumentParser | argparse._ArgumentGroup,
+                         help_text: str = "payload at the chassis centre of mass, kg "
+                                          "(default 0)") -> None:
+    """Add ``--payload KG`` (default 0), checked by :func:`payload_kg`."""
+    parser.add_argument("--payload", type=payload_kg, default=0.0, metavar="KG", help=help_text)
