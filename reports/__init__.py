@@ -1,14 +1,9 @@
-"""Reports: the main job (``swaylab run``) and its HTML and PDF report.
+"""Reports: ``results.json`` in, the HTML and PDF report, tables and figures out.
 
-In: the stages' outputs (Telemetry metadata, Calibration, Estimate, the walk predictions).
-Out: ``results.json`` and, from it alone, the report directory. Modules, one concept each:
+This package reads one results document and renders it; it imports no stage (the main job
+that builds the document is :mod:`pipeline.job`). Modules, one concept each:
 
-* :mod:`reports.run` -- the orchestration above the stages (ingest -> calibrate -> estimate ->
-  predict), failures recorded per stage; :mod:`reports.footfalls` -- a walk's estimate as the
-  planner's footfalls (commanded, pre-sag body pose); :mod:`reports.samples` -- where the
-  shipped sample logs are;
-* :mod:`reports.build` -- the results document from the stage outputs;
-  :mod:`reports.schema` -- its schema, validation, reading;
+* :mod:`reports.schema` -- the document's schema, validation, reading;
 * :mod:`reports.compare` -- comparison tables (measured vs estimated vs predicted, sway's cut,
   thresholds, agreement); :mod:`reports.figures` -- matplotlib figures with their data;
 * :mod:`reports.html` -- Jinja2 rendering (templates in ``reports/templates``, package data);

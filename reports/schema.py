@@ -1,6 +1,6 @@
 """The ``results.json`` document: its schema, validation, reading and writing.
 
-In: a results document (a JSON-ready dict built by :mod:`reports.build`, or a file). Out: the
+In: a results document (a JSON-ready dict built by :mod:`pipeline.job.results`, or a file). Out: the
 same document validated (:func:`validate`), loaded (:func:`load_results`) or written
 (:func:`results_json_text`, the exact bytes every writer uses, so the same results give the
 same file). The report (:mod:`reports.html`, :mod:`reports.pdf`) reads nothing else.
@@ -35,6 +35,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pipeline.fileio.jsonsafe import json_safe
 from reports.errors import ResultsFileError
 
 SCHEMA = "swaylab-results"
@@ -116,27 +117,9 @@ def validate(doc: Any) -> dict[str, Any]:
     return dict(doc)
 
 
-def clean(value: Any) -> Any:
-    """JSON-safe copy: numpy scalars/arrays -> Python, tuples -> lists, non-finite -> None."""
-    if isinstance(value, Mapping):
-        return {str(k): clean(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [clean(v) for v in value]
-    tolist = getattr(value, "tolist", None)
-    if callable(tolist):  # numpy array or scalar
-        return clean(tolist())
-    if isinstance(value, bool) or value is None or isinstance(value, str | int):
-        return value
-    if isinstance(value, float):
-        return value if math.isfinite(value) else None
-    if isinstance(value, Path):
-        return str(value)
-    raise TypeError(f"results: cannot store {type(value).__name__} in JSON")
-
-
 def results_json_text(doc: Mapping[str, Any]) -> str:
     """The exact text of ``results.json`` (sorted keys kept in build order, 1-space indent)."""
-    return json.dumps(clean(doc), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
+    return json.dumps(json_safe(doc), indent=1, allow_nan=False, ensure_ascii=False) + "\n"
 
 
 def load_results(path: str | Path) -> dict[str, Any]:

@@ -3,7 +3,7 @@
 In: command-line arguments (logs, springs or calibration, rig, payload). Out: DIR with
 ``report.html``, ``report.pdf``, ``results.json``, the CSV tables, ``figures/`` and
 ``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr and a one-line
-summary per stage on stdout. The work is :class:`reports.run.MainJob`; DIR is built in a
+summary per stage on stdout. The work is :class:`pipeline.job.run.MainJob`; DIR is built in a
 temporary directory and swapped in only when every file is written.
 """
 
@@ -85,8 +85,8 @@ def _approaches(text: str | None) -> tuple[str, ...]:
 
 
 def _inputs(args: argparse.Namespace) -> Any:
-    from reports.run import RunInputs
-    from reports.samples import find_sample_logs
+    from pipeline.job.run import RunInputs
+    from pipeline.job.samples import find_sample_logs
 
     given = [args.calibration, args.reference, args.sway]
     if all(g is None for g in given):
@@ -111,9 +111,9 @@ def run(args: argparse.Namespace) -> int:
     """Check the output, run the stages, write the report, summarise."""
     from pipeline.cli.progress import Progress
     from pipeline.fileio.outputs import OutputDir, install_signal_handlers
+    from pipeline.job.errors import IncompleteRunError
+    from pipeline.job.run import MainJob, StageRecord
     from pipeline.robot.model import default_robot
-    from reports.errors import IncompleteRunError
-    from reports.run import MainJob, StageRecord
     from reports.write import write_report_dir
 
     inputs = _inputs(args)

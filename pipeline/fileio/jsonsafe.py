@@ -8,6 +8,8 @@ non-finite float (NaN, inf) as None, so ``json.dumps(..., allow_nan=False)`` acc
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
+from pathlib import PurePath
 from typing import Any
 
 import numpy as np
@@ -15,7 +17,7 @@ import numpy as np
 
 def json_safe(x: Any) -> Any:
     """JSON-safe copy of ``x`` (see module docstring)."""
-    if isinstance(x, dict):
+    if isinstance(x, Mapping):
         return {str(k): json_safe(v) for k, v in x.items()}
     if isinstance(x, list | tuple):
         return [json_safe(v) for v in x]
@@ -27,4 +29,6 @@ def json_safe(x: Any) -> Any:
         return int(x)
     if isinstance(x, float | np.floating):
         return float(x) if math.isfinite(float(x)) else None
+    if isinstance(x, PurePath):
+        return str(x)
     return x

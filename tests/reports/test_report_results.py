@@ -15,10 +15,11 @@ import numpy as np
 import pytest
 
 from pipeline.cli.main import main
+from pipeline.job.errors import SampleLogsNotFoundError
+from pipeline.job.results import interval_peaks, peak_series, step_peaks_from_moves
+from pipeline.job.samples import ENV, FILES, find_sample_logs
 from reports import compare
-from reports.build import interval_peaks, peak_series, step_peaks_from_moves
-from reports.errors import ResultsFileError, SampleLogsNotFoundError
-from reports.samples import ENV, FILES, find_sample_logs
+from reports.errors import ResultsFileError
 from reports.schema import load_results, results_json_text, validate
 from reports.write import write_report_dir
 from tests.reports._docs import REFERENCE_STEPS, SWAY_STEPS, make_doc
@@ -148,7 +149,7 @@ def test_sample_logs_found_from_a_non_editable_install(tmp_path: Path) -> None:
     assert not (target / "sample_logs").exists()
     assert (target / "reports" / "templates" / "report.html").is_file()  # package data
     code = ("import sys; sys.path[:0] = [sys.argv[1]]; "
-            "from reports.samples import find_sample_logs; print(find_sample_logs().folder)")
+            "from pipeline.job.samples import find_sample_logs; print(find_sample_logs().folder)")
     env = {k: v for k, v in os.environ.items() if k != ENV}
     out = subprocess.run([sys.executable, "-S", "-c", code, str(target)], cwd=tmp_path,
                          env=env, capture_output=True, text=True, check=True, timeout=60)

@@ -23,7 +23,7 @@ from importlib import metadata
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from reports.errors import SampleLogsNotFoundError
+from pipeline.job.errors import SampleLogsNotFoundError
 
 FILES = {"calibration": "calibration.mcap", "reference": "walk_reference.mcap",
          "sway": "walk_sway.mcap"}

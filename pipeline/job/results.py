@@ -26,7 +26,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline import __version__
-from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES, clean
+from pipeline.fileio.jsonsafe import json_safe as clean
+from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES
 
 SERIES_POINTS = 1500
 """At most this many points per time series in results.json (peak of each bin kept)."""

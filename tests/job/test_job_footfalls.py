@@ -13,10 +13,11 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.estimate import estimate
 from pipeline.ingest import ingest
+from pipeline.job.errors import RunInputError
+from pipeline.job.footfalls import footfalls_from_estimate
 from pipeline.robot.model import default_robot
+from pipeline.statics.sag import compression_m, presag_pose
 from pipeline.statics.springs import Springs
-from reports.errors import RunInputError
-from reports.footfalls import compression_m, footfalls_from_estimate, presag_pose
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
 

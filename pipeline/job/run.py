@@ -13,7 +13,7 @@ planner, which costs its reference gait and every optimised gait over those same
 Nothing here reads a plan or a truth sidecar.
 
 Failures: inputs that cannot form one run (logs of different robots) raise
-:class:`~reports.errors.RunInputError` before anything is computed. A stage that fails on
+:class:`~pipeline.job.errors.RunInputError` before anything is computed. A stage that fails on
 one item is recorded (``failures``, the stage table, the walk's section) and the others go
 on: a failed calibration falls back to the default springs (said in the springs section), a
 failed walk leaves the other walk. The document then has ``complete = false``.
@@ -30,9 +30,9 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SwaylabError
-from reports import build
-from reports.errors import RunInputError
-from reports.footfalls import footfalls_from_estimate
+from pipeline.job import results as build
+from pipeline.job.errors import RunInputError
+from pipeline.job.footfalls import footfalls_from_estimate
 
 AUTO_CAPACITY_STEPS = 50
 """``capacity="auto"`` computes the gaits' payload capacity on walks up to this many steps."""
