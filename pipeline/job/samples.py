@@ -70,7 +70,7 @@ def candidates() -> list[Path]:
     if env:
         return [Path(env)]  # an explicit choice: nothing else is searched
     out = []
-    out.append(Path(__file__).resolve().parents[1] / "sample_logs")
+    out.append(Path(__file__).resolve().parents[2] / "sample_logs")
     src = installed_source_tree()
     if src is not None:
         out.append(src / "sample_logs")
