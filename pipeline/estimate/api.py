@@ -32,6 +32,7 @@ Pipeline (one module each):
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -39,13 +40,14 @@ from scipy.spatial.transform import Rotation
 from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
 from pipeline.estimate.container import Estimate
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
-from pipeline.estimate.kinematic_pose import kinematic_pose
-from pipeline.estimate.motion import foot_motion
+from pipeline.estimate.kinematic_pose import KinematicPose, kinematic_pose
+from pipeline.estimate.motion import FootMotion, foot_motion
 from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.support import (
+    Support,
     coarse_clearance,
     hovering_feet,
     support_plane,
@@ -145,6 +147,150 @@ def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.nda
                          com_body[rows])
 
 
+@dataclass
+class _Geometry:
+    """The kinematic half of an estimate: smoothed joint angles q (N, J) rad, wheel centres
+    (N, L, 3) and CoM (N, 3) in {R} at the identity pose, foot motion, resolvable legs
+    (N, L), feet off the ground (N, L) and the support plane."""
+
+    q: np.ndarray
+    centres: np.ndarray
+    com_body: np.ndarray
+    motion: FootMotion
+    resolvable: np.ndarray
+    off: np.ndarray
+    sup: Support
+
+
+@dataclass
+class _Attitude:
+    """The estimate's attitude after the IMU cross-check: sagged base poses (N, 7), valid
+    samples (N,), tilt disagreement (N,) rad and its flag, rows whose tilt is the IMU's,
+    the gyro's yaw drift (rad/s) or None."""
+
+    base_pose: np.ndarray
+    valid: np.ndarray
+    tilt_dis: np.ndarray
+    tilt_flag: np.ndarray
+    from_imu: np.ndarray
+    yaw_drift: float | None
+
+
+def _check_telemetry(telemetry: Telemetry, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """(robot joint columns (J,), sample times (N,) s); TelemetryValueError when too short or
+    not increasing."""
+    cols = robot_joint_columns(telemetry, robot)
+    n = len(telemetry)
+    if n < MIN_SAMPLES:
+        raise TelemetryValueError(
+            f"the telemetry from {telemetry.metadata.source} has {n} joint-state samples; "
+            f"estimation needs at least {MIN_SAMPLES}")
+    t = np.asarray(telemetry.t, dtype=float)
+    if not np.all(np.diff(t) > 0):
+        raise TelemetryValueError(f"joint-state times of {telemetry.metadata.source} are not "
+                                  "strictly increasing; ingest the log with swaylab ingest")
+    return cols, t
+
+
+def _geometry(telemetry: Telemetry, robot: Robot, cols: np.ndarray, t: np.ndarray,
+              warnings: list[str]) -> _Geometry:
+    """Steps 1-3 of the module docstring: smoothed angles, foot motion, swing phases and the
+    support plane (a warning appended per foot hovering over the plane)."""
+    n = len(t)
+    t_rel = t - t[0]
+    q_raw = np.asarray(telemetry.q, dtype=float)[:, cols]
+    resolvable = np.isfinite(q_raw).reshape(n, robot.n_legs, -1).all(axis=2)
+    q = smooth(t_rel, fill_gaps(t_rel, q_raw))
+    identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    body = leg_kinematics(robot, identity, q, jacobians=False, gravity=False)
+    centres, com_body = body.foot_world_m, body.com_world_m
+    motion = foot_motion(t_rel, centres)
+    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
+    off = swing_phases(coarse, motion) | ~resolvable
+    sup = support_plane(centres, off, robot.wheel_radius_m)
+    for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
+        warnings.append(
+            f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
+            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
+            "uneven ground there, its load (and the forces) are wrong")
+    return _Geometry(q, centres, com_body, motion, resolvable, off, sup)
+
+
+def _imu_attitude(telemetry: Telemetry, robot: Robot, t_rel: np.ndarray, geo: _Geometry,
+                  kp: KinematicPose, st: StaticsPass, springs: Springs,
+                  warnings: list[str]) -> _Attitude:
+    """Step 6: the IMU smoothed with the gyro, the tilt cross-check, the statics solved again
+    with the IMU's tilt where the planted feet are not coplanar (``st`` updated in place), the
+    IMU's attitude where the kinematics gave none, and the yaw drift."""
+    n = len(t_rel)
+    valid = st.converged
+    base_pose = st.base_pose.copy()
+    out = _Attitude(base_pose, valid, np.full(n, np.nan), np.zeros(n, dtype=bool),
+                    np.zeros(n, dtype=bool), None)
+    kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
+    att = smooth_attitude(t_rel, telemetry.imu_quat_xyzw, telemetry.gyro,
+                          np.where(valid, kin_yaw, np.nan))
+    if att is None:
+        return out
+    imu_q = att.quaternions()
+    tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
+    tilt_flag = out.tilt_flag
+    if valid.any():
+        med = float(np.nanmedian(tilt_dis))
+        thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
+                         TILT_FLAG_FACTOR * att.tilt_sigma_rad)
+        tilt_flag = valid & (tilt_dis > thr)
+    sup = geo.sup
+    uneven = np.flatnonzero(valid & (sup.residual_m > PLANE_TOL_M))
+    if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
+        imu_tilted = _imu_tilt_resolve(robot, kp.pose_presag, st.base_pose, imu_q,
+                                       uneven, geo.q, kp.lift_m, springs, sup.support,
+                                       geo.centres, geo.com_body)
+        replace_rows(st, uneven, imu_tilted)
+        out.from_imu[uneven] = imu_tilted.converged
+        valid = st.converged
+        base_pose = st.base_pose.copy()
+        tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
+        tilt_flag &= valid & ~out.from_imu
+        warnings.append(
+            f"the planted feet are not coplanar (by up to "
+            f"{1000 * float(sup.residual_m[uneven].max()):.1f} mm) at {uneven.size} "
+            "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
+    base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
+    if tilt_flag.any():
+        warnings.append(
+            f"kinematic and IMU tilt disagree beyond their noise at {int(tilt_flag.sum())}"
+            f" samples (max {np.degrees(np.nanmax(tilt_dis)):.3f} deg): uneven ground, "
+            "a slipping foot or an IMU fault there")
+    return _Attitude(base_pose, valid, tilt_dis, tilt_flag, out.from_imu,
+                     float(att.gyro_bias_rad_s[2]))
+
+
+def _invalid_warning(valid: np.ndarray, geo: _Geometry, st: StaticsPass) -> str | None:
+    """The warning naming why samples are not valid, or None when all are."""
+    if valid.all():
+        return None
+    n = len(valid)
+    return (f"{int((~valid).sum())} of {n} samples are not valid ({int((~geo.sup.ok).sum())} "
+            f"with fewer than three feet resolved on a support plane, "
+            f"{int((~geo.resolvable.all(axis=1)).sum())} with a foot whose joint angles are "
+            f"unknown, {int(st.tipping.sum())} with "
+            "the centre of mass outside the support polygon: the robot would tip; others "
+            "without a statically stable spring-mass solution): forces and torques are NaN "
+            "there and `valid` is False")
+
+
+def _still_mask(telemetry: Telemetry, cols: np.ndarray, t_rel: np.ndarray, has_imu: bool,
+                valid: np.ndarray) -> np.ndarray:
+    """(N,) bool: valid samples in a still period (step 7)."""
+    periods = still_periods(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
+                            telemetry.gyro if has_imu else None)
+    still = np.zeros(len(t_rel), dtype=bool)
+    for p in periods:
+        still[p.start_index:p.end_index] = True
+    return still & valid
+
+
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
@@ -157,16 +303,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
-    cols = robot_joint_columns(telemetry, robot)
-    n = len(telemetry)
-    if n < MIN_SAMPLES:
-        raise TelemetryValueError(
-            f"the telemetry from {telemetry.metadata.source} has {n} joint-state samples; "
-            f"estimation needs at least {MIN_SAMPLES}")
-    t = np.asarray(telemetry.t, dtype=float)
-    if not np.all(np.diff(t) > 0):
-        raise TelemetryValueError(f"joint-state times of {telemetry.metadata.source} are not "
-                                  "strictly increasing; ingest the log with swaylab ingest")
+    cols, t = _check_telemetry(telemetry, robot)
+    n = len(t)
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
@@ -177,96 +315,37 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         source = springs_source or "given"
     warnings = list(telemetry.metadata.warnings)
     t_rel = t - t[0]
-    q_raw = np.asarray(telemetry.q, dtype=float)[:, cols]
-    resolvable = np.isfinite(q_raw).reshape(n, robot.n_legs, -1).all(axis=2)
-    q = smooth(t_rel, fill_gaps(t_rel, q_raw))
-    effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
-    identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    body = leg_kinematics(robot, identity, q, jacobians=False, gravity=False)
-    centres, com_body = body.foot_world_m, body.com_world_m
-    motion = foot_motion(t_rel, centres)
-    has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
-    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
-    off = swing_phases(coarse, motion) | ~resolvable
-    sup = support_plane(centres, off, robot.wheel_radius_m)
-    for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
-        warnings.append(
-            f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
-            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
-            "uneven ground there, its load (and the forces) are wrong")
+    geo = _geometry(telemetry, robot, cols, t, warnings)
+    q, sup = geo.q, geo.sup
     if start_xy_yaw is None:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+        kp = kinematic_pose(geo.centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
     else:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
+        kp = kinematic_pose(geo.centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
                             np.array(start_xy_yaw[:2], dtype=float))
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
-                       sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
-                       progress)
-    valid = st.converged
-    base_pose = st.base_pose.copy()
-    tilt_dis = np.full(n, np.nan)
-    tilt_flag = np.zeros(n, dtype=bool)
-    from_imu = np.zeros(n, dtype=bool)
-    yaw_drift = None
+                       sup.ok & geo.resolvable.all(axis=1), sup.support, geo.centres,
+                       geo.com_body, progress)
+    has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
     if has_imu:
-        kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
-        att = smooth_attitude(t_rel, telemetry.imu_quat_xyzw, telemetry.gyro,
-                              np.where(valid, kin_yaw, np.nan))
-        if att is not None:
-            imu_q = att.quaternions()
-            tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
-            if valid.any():
-                med = float(np.nanmedian(tilt_dis))
-                thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
-                                 TILT_FLAG_FACTOR * att.tilt_sigma_rad)
-                tilt_flag = valid & (tilt_dis > thr)
-            uneven = np.flatnonzero(valid & (sup.residual_m > PLANE_TOL_M))
-            if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
-                imu_tilted = _imu_tilt_resolve(robot, kp.pose_presag, st.base_pose, imu_q,
-                                               uneven, q, kp.lift_m, springs, sup.support,
-                                               centres, com_body)
-                replace_rows(st, uneven, imu_tilted)
-                from_imu[uneven] = imu_tilted.converged
-                valid = st.converged
-                base_pose = st.base_pose.copy()
-                tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
-                tilt_flag &= valid & ~from_imu
-                warnings.append(
-                    f"the planted feet are not coplanar (by up to "
-                    f"{1000 * float(sup.residual_m[uneven].max()):.1f} mm) at {uneven.size} "
-                    "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
-            base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
-            yaw_drift = float(att.gyro_bias_rad_s[2])
-            if tilt_flag.any():
-                warnings.append(
-                    f"kinematic and IMU tilt disagree beyond their noise at {int(tilt_flag.sum())}"
-                    f" samples (max {np.degrees(np.nanmax(tilt_dis)):.3f} deg): uneven ground, "
-                    "a slipping foot or an IMU fault there")
+        att = _imu_attitude(telemetry, robot, t_rel, geo, kp, st, springs, warnings)
     else:
+        att = _Attitude(st.base_pose.copy(), st.converged, np.full(n, np.nan),
+                        np.zeros(n, dtype=bool), np.zeros(n, dtype=bool), None)
         warnings.append("no IMU attitude in the log: pose from kinematics only "
                         "(no tilt cross-check, no yaw-drift estimate)")
-    if (~valid).any():
-        warnings.append(
-            f"{int((~valid).sum())} of {n} samples are not valid ({int((~sup.ok).sum())} with "
-            f"fewer than three feet resolved on a support plane, "
-            f"{int((~resolvable.all(axis=1)).sum())} with a foot whose joint angles are "
-            f"unknown, {int(st.tipping.sum())} with "
-            "the centre of mass outside the support polygon: the robot would tip; others "
-            "without a statically stable spring-mass solution): forces and torques are NaN "
-            "there and `valid` is False")
-    periods = still_periods(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
-                            telemetry.gyro if has_imu else None)
-    still = np.zeros(n, dtype=bool)
-    for p in periods:
-        still[p.start_index:p.end_index] = True
-    still &= valid
+    valid, base_pose = att.valid, att.base_pose
+    invalid = _invalid_warning(valid, geo, st)
+    if invalid is not None:
+        warnings.append(invalid)
+    still = _still_mask(telemetry, cols, t_rel, has_imu, valid)
+    effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
     sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names)
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
     assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
-    spans = find_moves(t, motion, off, sup.clearance_m, centres)
+    spans = find_moves(t, geo.motion, geo.off, sup.clearance_m, geo.centres)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
@@ -277,14 +356,14 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         max_tau_ratio=st.max_ratio, critical_joint=st.critical,
         tau_measured=sensors.tau_measured_nm, tau_ratio_measured=ratio_m,
         max_tau_ratio_measured=max_m, effort_bias=sensors.bias_nm,
-        effort_bias_sigma=sensors.sigma_nm, valid=valid, tilt_disagreement_rad=tilt_dis,
-        tilt_flagged=tilt_flag, still=still, joint_names=tuple(robot.joint_names),
+        effort_bias_sigma=sensors.sigma_nm, valid=valid, tilt_disagreement_rad=att.tilt_dis,
+        tilt_flagged=att.tilt_flag, still=still, joint_names=tuple(robot.joint_names),
         moves=moves, steps=steps, initial_contacts_world_m=st.contact_presag_m[first].copy(),
         springs=springs, springs_source=source, payload_kg=float(robot.payload_kg),
         payload_xyz_m=None if payload_xyz_m is None else np.asarray(payload_xyz_m, float),
         flagged_sensors=sensors.flagged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(),
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
-        attitude_from_imu=from_imu,
-        yaw_drift_rad_s=yaw_drift,
+        attitude_from_imu=att.from_imu,
+        yaw_drift_rad_s=att.yaw_drift,
     )
