@@ -42,20 +42,22 @@ class BatchSettings:
     springs_source: human-readable origin (``"default"``, ``"file springs.toml"``,
     ``"calibration cal.mcap"``); shown on the pages, not hashed. payload_kg: payload on the
     chassis, kg (>= 0). mapping: the topic mapping ingest reads every log with (default:
-    DESIGN.md's topics).
+    DESIGN.md's topics). window_s: the estimate's window, s.
     """
 
     springs: Springs | None = None
     springs_source: str = "default"
     payload_kg: float = 0.0
     mapping: TopicMapping = field(default_factory=TopicMapping)
+    window_s: float = 300.0
+    """The estimate's window, s (:func:`pipeline.estimate.estimate_log`)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
             raise UsageError(f"--payload {self.payload_kg:g}: must be a finite mass >= 0 kg")
 
     def values(self) -> dict[str, Any]:
-        """The hashed values: springs, payload, topic mapping and the swaylab version.
+        """The hashed values: springs, payload, window, topic mapping and the swaylab version.
 
         Raises:
             MappingError: a ``.msg`` file of the mapping cannot be read.
@@ -66,7 +68,8 @@ class BatchSettings:
     def _values(self) -> dict[str, Any]:
         """:meth:`values`, computed once (the ``.msg`` files are read here)."""
         return {"springs": None if self.springs is None else springs_values(self.springs),
-                "payload_kg": float(self.payload_kg), "topics": self.mapping.topics(),
+                "payload_kg": float(self.payload_kg), "window_s": float(self.window_s),
+                "topics": self.mapping.topics(),
                 "msg_files": [[name, _file_digest(path)] for name, path
                               in self.mapping.msg_files],
                 "swaylab_version": __version__}
@@ -84,7 +87,8 @@ class BatchSettings:
         """Which values differ from ``other`` (an earlier :meth:`to_dict`), in words."""
         mine = self.values()
         parts = []
-        for key, label in (("payload_kg", "payload"), ("springs", "springs"),
+        for key, label in (("payload_kg", "payload"), ("window_s", "window"),
+                           ("springs", "springs"),
                            ("topics", "topics"), ("msg_files", ".msg files"),
                            ("swaylab_version", "swaylab version")):
             if other.get(key) != mine[key]:

@@ -1,5 +1,9 @@
 """The work of one log, run on a Dask worker: ingest -> estimate -> the log's folder -> its row.
 
+The log is estimated by :func:`pipeline.estimate.estimate_log` (streamed ingest, windows of
+``settings.window_s``: the numbers of ``swaylab estimate``, in bounded memory) into a work
+folder beside the log's folder, whose estimate files are then moved into the folder.
+
 In: a :class:`LogJob` (the log's absolute path, its output folder, its content hash and the
 :class:`~pipeline.batch.settings.BatchSettings`). Out: the log's results row (a plain dict,
 :mod:`pipeline.batch.rows`), after its folder (:mod:`pipeline.batch.folder`) has been swapped in.
@@ -12,6 +16,7 @@ needs the log and the output directory at the same paths (a shared file system).
 
 from __future__ import annotations
 
+import shutil
 import time
 from dataclasses import dataclass
 from functools import cache
@@ -24,8 +29,7 @@ from pipeline.batch.pages import render_log_page
 from pipeline.batch.rows import error_row, ok_row
 from pipeline.batch.settings import BatchSettings
 from pipeline.errors import SwaylabError
-from pipeline.estimate import Estimate, estimate, write_estimate
-from pipeline.ingest import ingest
+from pipeline.estimate import Estimate, estimate_log
 from pipeline.robot.model import Robot, default_robot
 
 
@@ -61,8 +65,11 @@ def write_error_folder(job: LogJob, row: dict[str, Any]) -> None:
         pass  # the row still reaches the results table
 
 
-def _estimate_files(est: Estimate, tmp: Path) -> list[str]:
-    write_estimate(est, tmp / ESTIMATE_DIR)
+def _move_estimate_files(estimate_dir: Path, tmp: Path) -> list[str]:
+    """Move the written ``estimate_dir`` into the folder being built at ``tmp``; the files'
+    names relative to the folder."""
+    (tmp / ESTIMATE_DIR).unlink(missing_ok=True)
+    estimate_dir.rename(tmp / ESTIMATE_DIR)
     return sorted(p.relative_to(tmp).as_posix() for p in (tmp / ESTIMATE_DIR).rglob("*")
                   if p.is_file() and not p.name.startswith("."))
 
@@ -81,22 +88,28 @@ def process_log(job: LogJob) -> dict[str, Any]:
     start = time.perf_counter()
     folder = Path(job.folder).name
     s = job.settings
+    work = Path(job.folder).with_name(f".{folder}.estimate-work")
     try:
-        tel = ingest(job.log, s.mapping)
-        est = estimate(tel, worker_robot(), springs=s.springs, payload_kg=s.payload_kg)
-        meta = tel.metadata.to_dict()
-        del tel
+        shutil.rmtree(work, ignore_errors=True)  # a worker that died on this log left it
+        (work / ESTIMATE_DIR).mkdir(parents=True)
+        est = estimate_log(job.log, worker_robot(), out_dir=work / ESTIMATE_DIR,
+                           mapping=s.mapping, springs=s.springs, payload_kg=s.payload_kg,
+                           springs_source=None if s.springs is None else s.springs_source,
+                           window_s=s.window_s)
         settings = s.to_dict()
         ident = identity(job.log, job.content_hash, s.fingerprint())
-        row = ok_row(job.log, folder, job.content_hash, est, meta, time.perf_counter() - start)
+        row = ok_row(job.log, folder, job.content_hash, est, est.ingest,
+                     time.perf_counter() - start)
         write_folder(Path(job.folder), ident, row,
                      lambda files: _page(est, row, settings, files),
-                     lambda tmp: _estimate_files(est, tmp))
+                     lambda tmp: _move_estimate_files(work / ESTIMATE_DIR, tmp))
         return row
     except SwaylabError as err:
         row = error_row(job.log, folder, job.content_hash, err, time.perf_counter() - start)
     except Exception as err:  # a bug or a library failure: still one error row
         row = error_row(job.log, folder, job.content_hash, err, time.perf_counter() - start,
                         message=internal_message(err))
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
     write_error_folder(job, row)
     return row

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import add_payload_argument, add_window_argument
 from pipeline.errors import UsageError
 
 DEFAULT_TIMEOUT_S = 5.0
@@ -55,6 +55,7 @@ def register(subparsers: Any) -> None:
     springs.add_argument("--calibration", type=Path, metavar="LOG",
                          help="fit the springs from this calibration log first")
     add_payload_argument(p, "payload on the chassis, kg (default 0)")
+    add_window_argument(p)
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on this Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
     p.add_argument("--workers", type=int, metavar="N",
@@ -78,13 +79,15 @@ def _settings(args: argparse.Namespace) -> Any:
         from pipeline.fileio.springs_file import read_springs_file
 
         springs_file = read_springs_file(args.springs, default_robot().n_legs)
-        return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping)
+        return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping,
+                             args.window_s)
     if args.calibration is not None:
         from pipeline.batch.calibration import springs_from_calibration
 
         springs = springs_from_calibration(args.calibration, default_robot(), mapping)
-        return BatchSettings(springs, f"calibration {args.calibration}", args.payload, mapping)
-    return BatchSettings(None, "default", args.payload, mapping)
+        return BatchSettings(springs, f"calibration {args.calibration}", args.payload, mapping,
+                             args.window_s)
+    return BatchSettings(None, "default", args.payload, mapping, args.window_s)
 
 
 def run(args: argparse.Namespace) -> int:

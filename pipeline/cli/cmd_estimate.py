@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import add_payload_argument, add_window_argument
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -45,9 +45,7 @@ def register(subparsers: Any) -> None:
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier swaylab estimate output in DIR")
-    parser.add_argument("--window-s", type=float, default=300.0, metavar="S",
-                        help="estimate the log in windows of S seconds (default 300; memory "
-                             "grows with it; each window sees 30 s of context either side)")
+    add_window_argument(parser)
     add_mapping_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -77,8 +75,6 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.fileio.springs_file import read_springs_file
     from pipeline.robot.model import default_robot
 
-    if not args.window_s > 2 * 30.0:
-        raise UsageError(f"--window-s {args.window_s:g}: must exceed 60 s (two margins)")
     out = OutputDir(args.output, command="estimate", overwrite=args.overwrite,
                     inputs=[args.log], settings={"springs": str(args.springs),
                                                  "payload_kg": args.payload})
@@ -89,7 +85,7 @@ def run(args: argparse.Namespace) -> int:
         springs = read_springs_file(args.springs, robot.n_legs).springs
     with out, Progress(0, f"ingest {args.log.name}") as ing, \
             Progress(0, "estimate", unit="samples") as bar:
-        est = estimate_log(args.log, out.path, robot, mapping=mapping, springs=springs,
+        est = estimate_log(args.log, robot, out_dir=out.path, mapping=mapping, springs=springs,
                            springs_source=None if args.springs is None else str(args.springs),
                            payload_kg=args.payload,
                            payload_xyz_m=None if xyz is None else np.array(xyz),

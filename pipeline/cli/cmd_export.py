@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import add_payload_argument, add_window_argument
 from pipeline.errors import UsageError
 
 EPILOG = """examples:
@@ -42,6 +42,7 @@ def register(subparsers: Any) -> None:
                    help="springs file (TOML of `swaylab calibrate`, or JSON); default: the "
                         "estimate stage's default tires")
     add_payload_argument(p, "payload on the chassis, kg (default 0)")
+    add_window_argument(p)
     p.add_argument("--overwrite", action="store_true", help="replace an earlier export")
     add_mapping_arguments(p)
     p.set_defaults(func=run)
@@ -67,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
         result = export_mcap(args.log, args.output, mapping=mapping_from_args(args),
                              springs=springs, springs_source=source,
                              payload_kg=args.payload, overwrite=args.overwrite, robot=robot,
-                             progress=lambda done, total: bar.set(done, total))
+                             progress=lambda done, total: bar.set(done, total),
+                             window_s=args.window_s)
     print(f"{result.path}: {len(result.raw_topics)} log topics and "
           f"{len(result.estimate_topics)} estimate topics, {result.messages} messages, "
           f"{result.samples} samples")

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import add_payload_argument, add_window_argument
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -56,6 +56,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--rig", type=Path, metavar="FILE",
                    help="rig file: where the calibration lasers sit (default: the simulator's)")
     add_payload_argument(p, "payload at the chassis centre of mass, kg (default 0)")
+    add_window_argument(p)
     p.add_argument("--approaches", default=None, metavar="LIST",
                    help="comma-separated approaches to predict over each walk (default all "
                         "six: reference, sway, tangential_lp, full_lp, sway_tangential_lp, "
@@ -94,7 +95,8 @@ def _inputs(args: argparse.Namespace) -> Any:
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,
-                         capacity=args.capacity, approaches=_approaches(args.approaches))
+                         capacity=args.capacity, approaches=_approaches(args.approaches),
+                         window_s=args.window_s)
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -104,7 +106,7 @@ def _inputs(args: argparse.Namespace) -> Any:
     return RunInputs(calibration=args.calibration, springs=args.springs,
                      reference=args.reference, sway=args.sway, rig=args.rig,
                      payload_kg=args.payload, capacity=args.capacity,
-                     approaches=_approaches(args.approaches))
+                     approaches=_approaches(args.approaches), window_s=args.window_s)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -30,3 +30,26 @@ def add_payload_argument(parser: argparse.ArgumentParser | argparse._ArgumentGro
                                           "(default 0)") -> None:
     """Add ``--payload KG`` (default 0), checked by :func:`payload_kg`."""
     parser.add_argument("--payload", type=payload_kg, default=0.0, metavar="KG", help=help_text)
+
+
+MIN_WINDOW_S = 1.0
+"""Shortest estimate window, s (each window is estimated with 30 s of context either side)."""
+
+
+def window_s(text: str) -> float:
+    """argparse type of ``--window-s``: a finite length of at least MIN_WINDOW_S seconds."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number (s)") from None
+    if not (math.isfinite(value) and value >= MIN_WINDOW_S):
+        raise argparse.ArgumentTypeError(
+            f"{text}: must be a finite length of at least {MIN_WINDOW_S:g} s")
+    return value
+
+
+def add_window_argument(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """Add ``--window-s S`` (default 300), the estimate's window, checked by :func:`window_s`."""
+    parser.add_argument("--window-s", type=window_s, default=300.0, metavar="S",
+                        help="estimate the log in windows of S seconds (default 300; memory "
+                             "grows with it; each window sees 30 s of context either side)")

@@ -7,16 +7,20 @@ torque sensors' biases, flags and bias-corrected readings), written by :func:`wr
 to ``estimate.npz``, ``estimate.parquet``, ``moves.csv`` and ``estimate.json`` and read back
 by :func:`read_estimate`.
 
+Every command estimates a log through :func:`estimate_log` (``windowed``: window by window
+in bounded memory, from a log path or a Telemetry); :func:`estimate` is one window's work.
+
 Modules: ``api`` (:func:`estimate`), ``container``, ``smoothing``, ``motion``, ``support``,
 ``odometry``, ``kinematic_pose``, ``statics_pass``, ``attitude``, ``torque_sensors``,
-``moves``, ``still``, ``files``, ``windowed`` (long logs in bounded memory: what
-``swaylab estimate`` runs), ``errors``.
+``moves``, ``still``, ``files``, ``sources`` (rows of a log in memory or streamed to
+Parquet), ``windowed`` (:func:`estimate_log`), ``errors``.
 """
 
 from pipeline.estimate.api import estimate
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedStep
 from pipeline.estimate.errors import EstimateError
 from pipeline.estimate.files import read_estimate, write_estimate
+from pipeline.estimate.windowed import WINDOW_S, estimate_log, open_log
 
-__all__ = ["Estimate", "EstimateError", "EstimatedMove", "EstimatedStep", "estimate",
-           "read_estimate", "write_estimate"]
+__all__ = ["WINDOW_S", "Estimate", "EstimateError", "EstimatedMove", "EstimatedStep",
+           "estimate", "estimate_log", "open_log", "read_estimate", "write_estimate"]

@@ -1,39 +1,45 @@
-"""A log of any length -> the estimate files, window by window, in bounded memory.
+"""A log of any length -> its estimate, window by window, in bounded memory: the one
+estimate every command runs (``swaylab estimate``, ``run``, ``batch``, ``export``).
 
-In: a log path, a robot, the topic mapping, springs, payload, an output directory and a
-window length. Out: the files of :mod:`pipeline.estimate.files` (``estimate.npz``,
+In: a log path, a Telemetry in memory or the rows of an opened log
+(:mod:`pipeline.estimate.sources`), a robot, the topic mapping, springs, payload, a window
+length and optionally an output directory. Out: the summary
+:class:`~pipeline.estimate.container.Estimate` (its big arrays memory-mapped from the work
+files) and, with ``out_dir``, the files of :mod:`pipeline.estimate.files` (``estimate.npz``,
 ``estimate.parquet``, ``moves.csv``, ``estimate.json``), equal in layout to
-:func:`~pipeline.estimate.files.write_estimate` of one in-memory :func:`estimate`, and the
-summary :class:`~pipeline.estimate.container.Estimate` (its big arrays memory-mapped).
+:func:`~pipeline.estimate.files.write_estimate` of one in-memory :func:`estimate`.
 
-How: the log is ingested straight to a temporary Parquet file in bounded memory
-(:func:`pipeline.ingest.stream.stream_to_file`). Pass 1 reads it back in windows of
-``window_s`` with ``MARGIN_S`` of context on both sides, estimates each (the odometry of a
-window starts at the pose the previous window found for its first sample), keeps the core
-rows, appends them to ``.npy`` files and feeds the torque-sensor statistics
+How: a log path is ingested straight to a temporary Parquet file in bounded memory
+(:func:`open_log`, :func:`pipeline.ingest.stream.stream_to_file`). Pass 1 reads it back in
+windows of ``window_s`` with ``MARGIN_S`` of context on both sides, estimates each (the
+odometry of a window starts at the pose the previous window found for its first sample), keeps
+the core rows, appends them to ``.npy`` files and feeds the torque-sensor statistics
 (:class:`~pipeline.estimate.torque_sensors.SensorStats`); a move or step belongs to the
 window in whose core it starts (the margin holds all of it). Pass 2, once the whole log's
-bias is known, adds the measured torques and writes ``estimate.parquet`` row group by row
-group. Memory: about one window's arrays (300 s at 100 Hz: 30k samples + margins).
-Differences to one whole-log estimate: the IMU smoother and the still-period test run per
-window (with margins), and the odometry is re-anchored at every window start.
+bias is known, adds the measured torques (and writes ``estimate.parquet`` row group by row
+group). Memory: about one window's arrays (300 s at 100 Hz: 30k samples + margins).
+Differences to one whole-log :func:`estimate` (the same on a log shorter than one window):
+the IMU smoother and the still-period test run per window (with margins), and the odometry
+is re-anchored at every window start.
 """
 
 from __future__ import annotations
 
 import itertools
 import shutil
+import tempfile
 import zipfile
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.api import estimate
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedStep
+from pipeline.estimate.errors import TelemetryValueError
 from pipeline.estimate.files import (
     ARRAYS,
     NPZ,
@@ -43,9 +49,16 @@ from pipeline.estimate.files import (
     write_summary_files,
 )
 from pipeline.estimate.moves import renumbered, with_measured_peaks
+from pipeline.estimate.sources import (
+    NpyAppender,
+    TelemetryFile,
+    TelemetryInMemory,
+    TelemetryRows,
+    read_rows,
+)
 from pipeline.estimate.torque_sensors import SensorStats
 from pipeline.ingest.mapping import TopicMapping
-from pipeline.ingest.telemetry import IngestMetadata, Telemetry
+from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
 from pipeline.statics.torques import critical_joint, torque_ratios
@@ -56,84 +69,10 @@ MARGIN_S = 30.0
 plant with holds)."""
 MEASURED = ("tau_measured", "tau_ratio_measured", "max_tau_ratio_measured")
 GLOBAL = ("effort_bias", "effort_bias_sigma", "initial_contacts_world_m")
+TELEMETRY = "telemetry.parquet"
+"""The streamed ingest's file in the work directory (removed when the estimate is done)."""
 
 ProgressFn = Callable[[int, int], None]
-
-
-class NpyAppender:
-    """A ``.npy`` file of a known final shape, written row block by row block."""
-
-    def __init__(self, path: Path, shape: tuple[int, ...], dtype: np.dtype[Any]) -> None:
-        self.path, self.shape, self.dtype = path, shape, np.dtype(dtype)
-        self.fh: BinaryIO = path.open("wb")
-        header = {"descr": np.lib.format.dtype_to_descr(self.dtype), "fortran_order": False,
-                  "shape": shape}
-        np.lib.format.write_array_header_2_0(self.fh, header)
-        self.rows = 0
-
-    def append(self, block: np.ndarray) -> None:
-        """Append (k, ...) rows."""
-        self.fh.write(np.ascontiguousarray(block, dtype=self.dtype).tobytes())
-        self.rows += len(block)
-
-    def close(self) -> None:
-        """Close; the file must be complete."""
-        self.fh.close()
-        if self.rows != self.shape[0]:
-            raise RuntimeError(f"{self.path}: {self.rows} rows written, {self.shape[0]} expected")
-
-
-def read_rows(path: Path, a: int, b: int) -> np.ndarray:
-    """Rows [a, b) of a C-order ``.npy`` file, read (not memory-mapped: mapped pages would
-    count as resident memory for the rest of the run)."""
-    with path.open("rb") as fh:
-        version = np.lib.format.read_magic(fh)
-        read = (np.lib.format.read_array_header_1_0 if version == (1, 0)
-                else np.lib.format.read_array_header_2_0)
-        shape, fortran, dtype = read(fh)
-        if fortran:
-            raise RuntimeError(f"{path}: Fortran-ordered arrays are not written here")
-        row = int(np.prod(shape[1:], dtype=np.int64))
-        fh.seek(fh.tell() + a * row * dtype.itemsize)
-        data = np.fromfile(fh, dtype=dtype, count=(b - a) * row)
-    return data.reshape((b - a, *shape[1:]))
-
-
-class TelemetryFile:
-    """Rows of the streaming ingest's Parquet file as :class:`Telemetry` windows."""
-
-    def __init__(self, path: Path, names: tuple[str, ...], meta: IngestMetadata) -> None:
-        import pyarrow.parquet as pq
-
-        self.pf = pq.ParquetFile(path)
-        self.names, self.meta = names, meta
-        self.t = self.pf.read(columns=["t"]).column(0).to_numpy()
-        sizes = [self.pf.metadata.row_group(i).num_rows for i in range(self.pf.num_row_groups)]
-        self.starts = np.r_[0, np.cumsum(sizes)]
-
-    def read(self, a: int, b: int, columns: list[str] | None = None) -> dict[str, np.ndarray]:
-        """Columns of rows [a, b)."""
-        g0 = int(np.searchsorted(self.starts, a, "right") - 1)
-        g1 = int(np.searchsorted(self.starts, b, "left"))
-        table = self.pf.read_row_groups(list(range(g0, g1)), columns=columns)
-        off = int(self.starts[g0])
-        return {name: table.column(name).to_numpy()[a - off:b - off]
-                for name in table.column_names}
-
-    def telemetry(self, a: int, b: int) -> Telemetry:
-        """Rows [a, b) as Telemetry (no Range series)."""
-        c = self.read(a, b)
-
-        def block(prefix: str, keys: tuple[str, ...]) -> np.ndarray:
-            return np.stack([c[f"{prefix}.{k}"] for k in keys], axis=1).astype(float)
-
-        return Telemetry(t=c["t"], stamp_ns=c["stamp_ns"], joint_names=self.names,
-                         q=block("q", self.names), qd=block("qd", self.names),
-                         effort=block("effort", self.names),
-                         imu_quat_xyzw=block("imu", ("qx", "qy", "qz", "qw")),
-                         gyro=block("gyro", ("x", "y", "z")),
-                         accel=block("accel", ("x", "y", "z")), corner_heights={},
-                         tire_compressions={}, metadata=self.meta)
 
 
 def _windows(t: np.ndarray, window_s: float) -> list[tuple[int, int, int, int]]:
@@ -154,54 +93,127 @@ def _windows(t: np.ndarray, window_s: float) -> list[tuple[int, int, int, int]]:
     return out
 
 
-def estimate_log(log: Path, out_dir: Path, robot: Robot, *, mapping: TopicMapping | None = None,
-                 springs: Springs | None = None, springs_source: str | None = None,
-                 payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
-                 window_s: float = WINDOW_S, progress: ProgressFn | None = None,
-                 ingest_progress: ProgressFn | None = None) -> Estimate:
-    """Write the estimate files of ``log`` into the existing directory ``out_dir`` (module
-    docstring); returns the summary Estimate (arrays memory-mapped from the work files,
-    valid until ``out_dir`` is removed)."""
+def open_log(log: str | Path, work_dir: Path, robot: Robot, mapping: TopicMapping | None = None,
+             progress: ProgressFn | None = None) -> TelemetryFile:
+    """Ingest ``log`` in bounded memory into ``work_dir/telemetry.parquet``
+    (:func:`pipeline.ingest.stream.stream_to_file`, every log streamed, whatever its size, so
+    that every command sees the same rows) and open it for :func:`estimate_log`.
+
+    Raises the IngestError subclasses of :func:`pipeline.ingest.ingest`."""
     from pipeline.ingest.stream import stream_to_file
 
-    work = out_dir / ".work"
-    work.mkdir()
+    path = work_dir / TELEMETRY
+    res = stream_to_file(log, path, mapping, joint_names=robot.joint_names, progress=progress)
+    return TelemetryFile(path, robot.joint_names, res.metadata)
+
+
+def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *,
+                 out_dir: Path | None = None, work_dir: Path | None = None,
+                 mapping: TopicMapping | None = None, springs: Springs | None = None,
+                 springs_source: str | None = None, payload_kg: float = 0.0,
+                 payload_xyz_m: np.ndarray | None = None, window_s: float = WINDOW_S,
+                 progress: ProgressFn | None = None,
+                 ingest_progress: ProgressFn | None = None) -> Estimate:
+    """The estimate of a log of any length, window by window (module docstring): what every
+    command runs (``estimate``, ``run``, ``batch``, ``export``), so that they agree.
+
+    Args:
+        source: a log path (ingested by :func:`open_log`), a Telemetry in memory, or the
+            rows of an opened log (:class:`~pipeline.estimate.sources.TelemetryRows`).
+        out_dir: an existing directory that receives the estimate files (``estimate.npz``,
+            ``.parquet``, ``moves.csv``, ``.json``); None writes none.
+        work_dir: where the per-sample ``.npy`` arrays are built (NAME.npy for each name of
+            :data:`~pipeline.estimate.files.ARRAYS`); kept for the caller, who removes it
+            (:func:`discard_work`). None: a temporary directory removed before returning.
+        window_s: window length, s (> 0); each window sees :data:`MARGIN_S` either side.
+        mapping, springs, springs_source, payload_kg, payload_xyz_m: as
+            :func:`pipeline.estimate.estimate`. progress(done, total): samples estimated.
+            ingest_progress: the ingest's progress when ``source`` is a path.
+
+    Returns the summary Estimate: its (N, ...) arrays are memory-mapped from the work files
+    (valid after those are removed, on POSIX systems, until the Estimate is dropped); touch
+    only the (N,) ones or row ranges to keep the memory bounded.
+
+    Raises TelemetryValueError (a bad window length), and what ingest and
+    :func:`pipeline.estimate.estimate` raise.
+    """
+    if not (0.0 < window_s < float("inf")):
+        raise TelemetryValueError(f"window length {window_s:g} s: give a positive, finite "
+                                  "number of seconds (default 300)")
+    own = work_dir is None
+    work = (work_dir if work_dir is not None
+            else out_dir / ".work" if out_dir is not None
+            else Path(tempfile.mkdtemp(prefix="swaylab-estimate-")))
+    work.mkdir(parents=True, exist_ok=True)
     try:
-        res = stream_to_file(log, work / "telemetry.parquet", mapping,
-                             joint_names=robot.joint_names, progress=ingest_progress)
-        src = TelemetryFile(work / "telemetry.parquet", robot.joint_names, res.metadata)
-        est = _two_passes(src, work, out_dir, robot, springs, springs_source, payload_kg,
-                          payload_xyz_m, window_s, progress)
+        if isinstance(source, str | Path):
+            src: TelemetryRows = open_log(source, work, robot, mapping, ingest_progress)
+        elif isinstance(source, Telemetry):
+            src = TelemetryInMemory(source)
+        else:
+            src = source
+        settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m)
+        wins = _windows(src.t, window_s)
+        first = _first_pass(src, wins, work, settings, progress)
+        measured = _measured_pass(src, wins, work, out_dir, robot, first.stats, progress)
+        return _summary(src, work, out_dir, robot, first, measured)
     finally:
-        for f in work.glob("*.parquet"):
-            f.unlink()
-    return est
+        (work / TELEMETRY).unlink(missing_ok=True)
+        if own:
+            shutil.rmtree(work, ignore_errors=True)
 
 
-def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
-                springs: Springs | None, springs_source: str | None, payload_kg: float,
-                payload_xyz_m: np.ndarray | None, window_s: float,
-                progress: ProgressFn | None) -> Estimate:
-    import pyarrow as pa
-    import pyarrow.parquet as pq
+@dataclass(frozen=True)
+class _Settings:
+    """What every window is estimated with."""
 
-    t = src.t
-    n = len(t)
-    wins = _windows(t, window_s)
-    stats = SensorStats(robot.n_joints)
+    robot: Robot
+    springs: Springs | None
+    springs_source: str | None
+    payload_kg: float
+    payload_xyz_m: np.ndarray | None
+
+
+@dataclass
+class _FirstPass:
+    """Pass 1's result: the first window's Estimate (for the summary's scalars), the moves,
+    steps and warnings found, the yaw drift per window (rad/s, core samples) and the sensor
+    statistics."""
+
+    first: Estimate
+    moves: list[EstimatedMove]
+    steps: list[EstimatedStep]
+    warnings: list[str]
+    drift: list[tuple[float, int]]
+    stats: SensorStats
+
+
+@dataclass
+class _Measured:
+    """Pass 2's result: the sensor check (bias, sigma, flags) and the measured peak ratio
+    (N,) and its joint (N,) int (-1 where none)."""
+
+    check: Any
+    max_m: np.ndarray
+    crit_m: np.ndarray
+
+
+def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work: Path,
+                s: _Settings, progress: ProgressFn | None) -> _FirstPass:
+    """Estimate every window; append its core rows to ``work/NAME.npy``; keep its moves and
+    steps (those starting in its core), warnings and sensor statistics."""
+    t, n, robot = src.t, len(src.t), s.robot
     writers: dict[str, NpyAppender] = {}
-    moves: list[EstimatedMove] = []
-    steps: list[EstimatedStep] = []
-    warnings: list[str] = list(src.meta.warnings)
+    out = _FirstPass(first=None, moves=[], steps=[],  # type: ignore[arg-type]
+                     warnings=list(src.metadata.warnings), drift=[],
+                     stats=SensorStats(robot.n_joints))
     start: tuple[float, float, float] | None = None
-    first: Estimate | None = None
-    drift: list[tuple[float, int]] = []
     for k, (ra, ca, cb, rb) in enumerate(wins):
         tel = src.telemetry(ra, rb)
-        est = estimate(tel, robot, springs=springs, payload_kg=payload_kg,
-                       payload_xyz_m=payload_xyz_m, springs_source=springs_source,
+        est = estimate(tel, robot, springs=s.springs, payload_kg=s.payload_kg,
+                       payload_xyz_m=s.payload_xyz_m, springs_source=s.springs_source,
                        start_xy_yaw=start)
-        first = first or est
+        out.first = out.first or est
         core = slice(ca - ra, cb - ra)
         for name in ARRAYS:
             if name in MEASURED or name in GLOBAL:
@@ -210,14 +222,15 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
             if name not in writers:
                 writers[name] = NpyAppender(work / f"{name}.npy", (n, *arr.shape[1:]), arr.dtype)
             writers[name].append(arr)
-        stats.add(tel.effort[core], est.tau[core], est.still[core], est.valid[core])
+        out.stats.add(src.effort(ca, cb, robot.joint_names), est.tau[core], est.still[core],
+                      est.valid[core])
         t_a, t_b = t[ca], t[cb - 1]
-        moves += [m for m in est.moves if t_a <= m.t_start <= t_b]
-        steps += [s for s in est.steps if t_a <= _lift_start(s, est.moves) <= t_b]
+        out.moves += [m for m in est.moves if t_a <= m.t_start <= t_b]
+        out.steps += [st for st in est.steps if t_a <= _lift_start(st, est.moves) <= t_b]
         span = f"window {k + 1}/{len(wins)} ({t_a - t[0]:.0f}-{t_b - t[0]:.0f} s): "
-        warnings += [span + w for w in est.warnings if w not in src.meta.warnings]
+        out.warnings += [span + w for w in est.warnings if w not in src.metadata.warnings]
         if est.yaw_drift_rad_s is not None:
-            drift.append((est.yaw_drift_rad_s, cb - ca))
+            out.drift.append((est.yaw_drift_rad_s, cb - ca))
         if k + 1 < len(wins):
             pose = est.base_pose_presag[wins[k + 1][0] - ra]
             yaw = float(Rotation.from_quat(pose[3:]).as_euler("ZYX")[0])
@@ -227,39 +240,49 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
         del tel, est
     for w in writers.values():
         w.close()
-    assert first is not None
+    return out
+
+
+def _measured_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work: Path,
+                   out_dir: Path | None, robot: Robot, stats: SensorStats,
+                   progress: ProgressFn | None) -> _Measured:
+    """With the whole log's sensor bias: the measured torques, ratios and peaks per window,
+    appended to ``work/NAME.npy``; ``out_dir/estimate.parquet`` written row group by row
+    group when ``out_dir`` is given."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    n = len(src.t)
     check = stats.finish(robot.tau_max_nm, robot.joint_names)
     bias = np.where(np.isfinite(check.bias_nm), check.bias_nm, 0.0)
     meas = {name: NpyAppender(work / f"{name}.npy", shape, np.dtype(float)) for name, shape in
             (("tau_measured", (n, robot.n_joints)), ("tau_ratio_measured", (n, robot.n_joints)),
              ("max_tau_ratio_measured", (n,)))}
-    max_m = np.full(n, np.nan)
-    crit_m = np.full(n, -1, dtype=int)
+    out = _Measured(check, np.full(n, np.nan), np.full(n, -1, dtype=int))
     writer: pq.ParquetWriter | None = None
-    cols_e = [f"effort.{name}" for name in robot.joint_names]
+    names = [name for name in PER_SAMPLE if name not in MEASURED] if out_dir is not None \
+        else ["in_contact", "valid"]
     try:
         for _, ca, cb, _ in wins:
-            eff = src.read(ca, cb, cols_e)
-            effort = np.stack([eff[c] for c in cols_e], axis=1).astype(float)
-            tau_m = effort - bias
+            tau_m = src.effort(ca, cb, robot.joint_names) - bias
             ratio = torque_ratios(tau_m, robot.tau_max_nm)
-            rows = {name: read_rows(work / f"{name}.npy", ca, cb) for name in PER_SAMPLE
-                    if name in writers}
-            contact, valid = rows["in_contact"], rows["valid"]
-            crit = critical_joint(np.where(np.isfinite(ratio), ratio, -np.inf), contact,
-                                  robot.joints_per_leg)
-            ok = valid & np.isfinite(crit.max_ratio)
-            max_m[ca:cb] = np.where(ok, crit.max_ratio, np.nan)
-            crit_m[ca:cb] = np.where(ok, crit.joint_index, -1)
-            for name, block in (("tau_measured", tau_m), ("tau_ratio_measured", ratio),
-                                ("max_tau_ratio_measured", max_m[ca:cb])):
-                meas[name].append(block)
-            rows.update(tau_measured=tau_m, tau_ratio_measured=ratio,
-                        max_tau_ratio_measured=max_m[ca:cb])
-            table = pa.Table.from_pydict(sample_columns(rows, robot.joint_names))
-            if writer is None:
-                writer = pq.ParquetWriter(out_dir / PARQUET, table.schema, compression="zstd")
-            writer.write_table(table)
+            rows = {name: read_rows(work / f"{name}.npy", ca, cb) for name in names}
+            crit = critical_joint(np.where(np.isfinite(ratio), ratio, -np.inf),
+                                  rows["in_contact"], robot.joints_per_leg)
+            ok = rows["valid"] & np.isfinite(crit.max_ratio)
+            out.max_m[ca:cb] = np.where(ok, crit.max_ratio, np.nan)
+            out.crit_m[ca:cb] = np.where(ok, crit.joint_index, -1)
+            block = {"tau_measured": tau_m, "tau_ratio_measured": ratio,
+                     "max_tau_ratio_measured": out.max_m[ca:cb]}
+            for name, values in block.items():
+                meas[name].append(values)
+            if out_dir is not None:
+                table = pa.Table.from_pydict(sample_columns({**rows, **block},
+                                                            robot.joint_names))
+                if writer is None:
+                    writer = pq.ParquetWriter(out_dir / PARQUET, table.schema,
+                                              compression="zstd")
+                writer.write_table(table)
             if progress is not None:
                 progress((n + cb) // 2, n)
     finally:
@@ -269,28 +292,39 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
             w.fh.close()
     for w in meas.values():
         w.close()
+    return out
+
+
+def _summary(src: TelemetryRows, work: Path, out_dir: Path | None, robot: Robot,
+             p1: _FirstPass, p2: _Measured) -> Estimate:
+    """The whole log's Estimate (arrays memory-mapped from ``work``); with ``out_dir``, its
+    ``estimate.npz`` (the work arrays zipped), ``moves.csv`` and ``estimate.json``."""
+    check = p2.check
     np.save(work / "effort_bias.npy", check.bias_nm)
     np.save(work / "effort_bias_sigma.npy", check.sigma_nm)
-    np.save(work / "initial_contacts_world_m.npy", first.initial_contacts_world_m)
+    np.save(work / "initial_contacts_world_m.npy", p1.first.initial_contacts_world_m)
     np.save(work / "joint_names.npy", np.array(robot.joint_names))
-    with zipfile.ZipFile(out_dir / NPZ, "w", compression=zipfile.ZIP_STORED,
-                         allowZip64=True) as zf:
-        for name in (*ARRAYS, "joint_names"):
-            zf.write(work / f"{name}.npy", arcname=f"{name}.npy")
+    if out_dir is not None:
+        with zipfile.ZipFile(out_dir / NPZ, "w", compression=zipfile.ZIP_STORED,
+                             allowZip64=True) as zf:
+            for name in (*ARRAYS, "joint_names"):
+                zf.write(work / f"{name}.npy", arcname=f"{name}.npy")
     arrays = {name: np.load(work / f"{name}.npy", mmap_mode="r") for name in ARRAYS}
     # (memory-mapped for the summary: only its (N,) arrays are touched)
-    moves_m, steps_m = with_measured_peaks(*renumbered(moves, steps), t, max_m, crit_m,
-                                           robot.joint_names)
+    moves_m, steps_m = with_measured_peaks(*renumbered(p1.moves, p1.steps), src.t, p2.max_m,
+                                           p2.crit_m, robot.joint_names)
+    warnings = list(p1.warnings)
     for f in sorted(check.flagged, key=lambda f: str(f["joint"])):
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
-    total = sum(c for _, c in drift)
+    total = sum(c for _, c in p1.drift)
     summary = replace(
-        first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
-        flagged_sensors=check.flagged, ingest=src.meta.to_dict(),
+        p1.first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
+        flagged_sensors=check.flagged, ingest=src.metadata.to_dict(),
         warnings=[w for w in warnings if not (w.startswith("window") and "torque sensor" in w)],
-        yaw_drift_rad_s=(sum(d * c for d, c in drift) / total) if total else None)
-    write_summary_files(summary, out_dir)
+        yaw_drift_rad_s=(sum(d * c for d, c in p1.drift) / total) if total else None)
+    if out_dir is not None:
+        write_summary_files(summary, out_dir)
     return summary
 
 
@@ -301,5 +335,6 @@ def _lift_start(step: EstimatedStep, moves: tuple[EstimatedMove, ...]) -> float:
 
 
 def discard_work(out_dir: Path) -> None:
-    """Remove the work files of :func:`estimate_log` from ``out_dir``."""
+    """Remove ``out_dir/.work`` (what :func:`estimate_log` leaves in ``out_dir`` when it is
+    interrupted)."""
     shutil.rmtree(out_dir / ".work", ignore_errors=True)

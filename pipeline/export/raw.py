@@ -11,13 +11,13 @@ are converted to the ROS 2 type of the same name with rosbags' bag converter
 (``rosbags.convert.converter.generate_message_converter``: byte-level ``ros1_to_cdr`` when the
 wire formats agree, field migration otherwise, e.g. ``std_msgs/Header`` loses ``seq``), so the
 export holds standard ROS 2 Humble types; a type Humble lacks keeps the log's definition.
-A topic without any usable definition is left out with a warning. Memory: the whole log is
-held (about its uncompressed size).
+A topic without any usable definition is left out with a warning. Memory: :class:`RawReader`
+holds one batch at a time; :func:`read_raw` the whole log (about its uncompressed size).
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -96,53 +96,82 @@ def _schema(info: TopicInfo, path: Path, msg_files: tuple[tuple[str, Path], ...]
     return text, "ros2msg", None
 
 
+class RawReader:
+    """The log's topics ready to copy, read batch by batch (:meth:`batches`) in bounded
+    memory. ``topics``: the copyable topic names, sorted; ``msgtype``, ``msgdef``,
+    ``schema_encoding``, ``source_encoding``: per topic; ``warnings``: topics left out, and
+    (after a pass) messages dropped."""
+
+    def __init__(self, path: str | Path, msg_files: tuple[tuple[str, Path], ...] = ()) -> None:
+        self.path = p = Path(path)
+        self.source = open_source(detect(p))
+        infos = {t.topic: t for t in self.source.topics()}
+        self.warnings: list[str] = list(self.source.report.warnings)
+        self._schemas: dict[str, tuple[str, str, Callable[[bytes], bytes] | None]] = {}
+        for name, info in sorted(infos.items()):
+            if info.encoding not in ("cdr", "ros1"):
+                self.warnings.append(f"{p}: topic {name}: encoding {info.encoding!r} is not "
+                                     "ROS; left out of the export")
+                continue
+            try:
+                self._schemas[name] = _schema(info, p, msg_files, self.warnings)
+            except (SwaylabError, ValueError, KeyError) as err:
+                self.warnings.append(f"{p}: topic {name}: no usable message definition ({err});"
+                                     " left out of the export")
+        self.topics = list(self._schemas)
+        self.msgtype = {n: infos[n].msgtype for n in self.topics}
+        self.msgdef = {n: self._schemas[n][0] for n in self.topics}
+        self.schema_encoding = {n: self._schemas[n][1] for n in self.topics}
+        self.source_encoding = {n: infos[n].encoding for n in self.topics}
+        self.dropped: dict[str, int] = {}
+
+    def batches(self, topics: set[str] | None = None, progress: ProgressFn | None = None
+                ) -> Iterator[tuple[str, np.ndarray, list[bytes]]]:
+        """(topic, (K,) int64 log times, K CDR payloads) of ``topics`` (default all), in file
+        order; ROS 1 messages converted (a damaged one is dropped and counted in
+        ``dropped``)."""
+        want = set(self.topics) if topics is None else set(topics) & set(self.topics)
+        for batch in self.source.batches(want, progress):
+            conv = self._schemas[batch.topic][2]
+            if conv is None:
+                yield batch.topic, batch.log_time_ns, list(batch.payloads)
+                continue
+            kept, out = [], []
+            for k, raw in enumerate(batch.payloads):
+                try:
+                    out.append(conv(raw))
+                    kept.append(k)
+                except Exception:  # rosbags raises assorted errors on malformed bytes
+                    self.dropped[batch.topic] = self.dropped.get(batch.topic, 0) + 1
+            yield batch.topic, batch.log_time_ns[kept], out
+
+    def dropped_warnings(self) -> list[str]:
+        """One warning per topic with dropped messages."""
+        return [f"{self.path}: topic {name}: {n} message(s) do not match their ROS 1 "
+                "definition (damaged); left out of the export" for name, n in self.dropped.items()]
+
+
 def read_raw(path: str | Path, progress: ProgressFn | None = None, *,
              msg_files: tuple[tuple[str, Path], ...] = ()) -> RawLog:
-    """Every message of the log at ``path`` as CDR (see the module docstring); ``msg_files``
-    ((type, .msg path) pairs, as in a topic mapping) define types the log does not embed.
+    """Every message of the log at ``path`` as CDR, in memory (see the module docstring;
+    :class:`RawReader` reads them batch by batch); ``msg_files`` ((type, .msg path) pairs, as
+    in a topic mapping) define types the log does not embed.
 
     Raises:
         IngestError subclasses: the log cannot be opened (as ``swaylab ingest`` would say).
     """
-    p = Path(path)
-    source = open_source(detect(p))
-    infos = {t.topic: t for t in source.topics()}
-    out = RawLog(topics=[], warnings=list(source.report.warnings))
-    schemas: dict[str, tuple[str, str, Callable[[bytes], bytes] | None]] = {}
-    for name, info in sorted(infos.items()):
-        if info.encoding not in ("cdr", "ros1"):
-            out.warnings.append(f"{p}: topic {name}: encoding {info.encoding!r} is not ROS; "
-                                "left out of the export")
-            continue
-        try:
-            schemas[name] = _schema(info, p, msg_files, out.warnings)
-        except (SwaylabError, ValueError, KeyError) as err:
-            out.warnings.append(f"{p}: topic {name}: no usable message definition ({err}); "
-                                "left out of the export")
-    times: dict[str, list[np.ndarray]] = {n: [] for n in schemas}
-    payloads: dict[str, list[bytes]] = {n: [] for n in schemas}
-    dropped: dict[str, int] = {}
-    for batch in source.batches(set(schemas), progress):
-        conv = schemas[batch.topic][2]
-        times[batch.topic].append(batch.log_time_ns)
-        if conv is None:
-            payloads[batch.topic].extend(batch.payloads)
-            continue
-        kept = []
-        for k, raw in enumerate(batch.payloads):
-            try:
-                payloads[batch.topic].append(conv(raw))
-                kept.append(k)
-            except Exception:  # rosbags raises assorted errors on malformed bytes
-                dropped[batch.topic] = dropped.get(batch.topic, 0) + 1
-        times[batch.topic][-1] = batch.log_time_ns[kept]
-    for name, n in dropped.items():
-        out.warnings.append(f"{p}: topic {name}: {n} message(s) do not match their ROS 1 "
-                            "definition (damaged); left out of the export")
-    for name, (text, schema_encoding, _conv) in schemas.items():
+    reader = RawReader(path, msg_files)
+    times: dict[str, list[np.ndarray]] = {n: [] for n in reader.topics}
+    payloads: dict[str, list[bytes]] = {n: [] for n in reader.topics}
+    for topic, log_ns, data in reader.batches(None, progress):
+        times[topic].append(log_ns)
+        payloads[topic].extend(data)
+    out = RawLog(topics=[], warnings=[*reader.warnings, *reader.dropped_warnings()])
+    for name in reader.topics:
         log = (np.concatenate(times[name]).astype(np.int64) if times[name]
                else np.zeros(0, dtype=np.int64))
-        out.topics.append(OutTopic(name, infos[name].msgtype, text, "", log, payloads[name]))
-        out.schema_encoding[name] = schema_encoding
-        out.source_encoding[name] = infos[name].encoding
+        out.topics.append(OutTopic(name, reader.msgtype[name], reader.msgdef[name], "", log,
+                                   payloads[name]))
+        out.schema_encoding[name] = reader.schema_encoding[name]
+        out.source_encoding[name] = reader.source_encoding[name]
     return out

@@ -167,9 +167,10 @@ def _moves_topic(b: _Builder, est: Estimate) -> None:
     b.topic(MOVES, STRING_TYPE, payloads, times.astype(np.int64))
 
 
-def estimate_topics(est: Estimate, stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64]
-                    ) -> list[OutTopic]:
-    """The topics of the module table, in that order.
+def estimate_topics(est: Estimate, stamp_ns: NDArray[np.int64], log_ns: NDArray[np.int64],
+                    *, moves: bool = True) -> list[OutTopic]:
+    """The topics of the module table, in that order (``moves=False``: all but the last, for
+    a block of samples; :func:`moves_topic` then gives it once for the whole log).
 
     Args:
         est: the estimate (N samples). stamp_ns: (N,) int64 sample header stamps, ns.
@@ -181,5 +182,13 @@ def estimate_topics(est: Estimate, stamp_ns: NDArray[np.int64], log_ns: NDArray[
     _force_topics(b, est, stamps)
     _joint_topics(b, est, stamps)
     _summary_topics(b, est)
-    _moves_topic(b, est)
+    if moves:
+        _moves_topic(b, est)
     return b.topics
+
+
+def moves_topic(est: Estimate, log_ns: NDArray[np.int64]) -> OutTopic:
+    """The ``/swaylab/moves`` topic of the whole log (reads only ``est.t`` and the moves)."""
+    b = _Builder(log_ns)
+    _moves_topic(b, est)
+    return b.topics[0]

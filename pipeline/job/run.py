@@ -5,7 +5,8 @@ logs, a rig file, a payload) and a robot. Out: :class:`RunOutcome` -- the result
 (:mod:`reports.schema`) and the springs file text; :mod:`reports.write` turns them into the
 report directory. This module sits above the stages and calls each through its public API:
 :func:`pipeline.ingest.ingest`, :func:`calibration.calibrate`,
-:func:`pipeline.estimate.estimate`, :func:`pipeline.gait.footfalls.predict_walk`.
+:func:`pipeline.estimate.estimate_log` (the walks streamed and estimated window by window,
+as every command estimates), :func:`pipeline.gait.footfalls.predict_walk`.
 
 Prediction of a logged walk (issue item 2): the estimate's footfalls -- where each foot was at
 the start, and per step the leg, its plant position and the body pose at lift -- drive the
@@ -59,6 +60,9 @@ class RunInputs:
     steps, ``"none"`` on longer ones (the search re-plans the whole walk 4-8 times)."""
     approaches: tuple[str, ...] = ("reference", "sway", "tangential_lp", "full_lp",
                                    "sway_tangential_lp", "sway_full_lp")
+    window_s: float = 300.0
+    """The walks are estimated in windows of this many seconds
+    (:func:`pipeline.estimate.estimate_log`, as every command)."""
 
     def logs(self) -> list[tuple[str, Path]]:
         """``(role, path)`` of every log given, calibration first."""
@@ -115,6 +119,8 @@ class MainJob:
         self.on_stage = on_stage
         self.records: list[StageRecord] = []
         self.failures: list[dict[str, Any]] = []
+        self.work: Path | None = None
+        """While :meth:`run` runs: a temporary directory for the walks' streamed telemetry."""
 
     # -- bookkeeping ---------------------------------------------------------------------
     def _record(self, stage: str, item: str, status: str, t0: float, summary: str,
@@ -146,7 +152,10 @@ class MainJob:
 
     # -- stages --------------------------------------------------------------------------
     def ingest_all(self) -> dict[str, Any]:
-        """Ingest every log; raise RunInputError when the logs are of different robots."""
+        """Ingest every log (the calibration run in memory, the walks streamed to Parquet in
+        the work directory, in bounded memory, as ``swaylab estimate`` does); raise
+        RunInputError when the logs are of different robots."""
+        from pipeline.estimate import open_log
         from pipeline.ingest import ingest
         from pipeline.ingest.errors import MissingJointError
 
@@ -154,9 +163,13 @@ class MainJob:
         wrong_robot: dict[str, str] = {}
         for role, path in self.inputs.logs():
             t0 = time.perf_counter()
+            bar = self._bar(f"ingest {path.name}")
             try:
-                tele[role] = ingest(path, joint_names=self.robot.joint_names,
-                                    progress=self._bar(f"ingest {path.name}"))
+                if role == "calibration" or self.work is None:
+                    tele[role] = ingest(path, joint_names=self.robot.joint_names, progress=bar)
+                else:
+                    (self.work / role).mkdir()
+                    tele[role] = open_log(path, self.work / role, self.robot, progress=bar)
             except MissingJointError as err:
                 wrong_robot[role] = str(err)
                 continue
@@ -233,14 +246,15 @@ class MainJob:
     def walk(self, role: str, path: Path, tele: Any, springs: Any,
              springs_source: str) -> dict[str, Any]:
         """Estimate one walk and predict the planner's gaits over its footfalls."""
-        from pipeline.estimate import estimate
+        from pipeline.estimate import estimate_log
         from pipeline.gait.footfalls import predict_walk
 
         t0 = time.perf_counter()
         try:
-            est = estimate(tele, self.robot, springs=springs, payload_kg=self.inputs.payload_kg,
-                           progress=self._bar(f"estimate {path.name}"),
-                           springs_source=springs_source)
+            est = estimate_log(tele, self.robot, springs=springs,
+                               payload_kg=self.inputs.payload_kg,
+                               progress=self._bar(f"estimate {path.name}"),
+                               springs_source=springs_source, window_s=self.inputs.window_s)
         except SwaylabError as err:
             self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
             return build.failed_walk(path.name, f"estimate failed: {err}")
@@ -284,6 +298,17 @@ class MainJob:
 
     def run(self) -> RunOutcome:
         """Every stage in order; the results document and the springs file text."""
+        import shutil
+        import tempfile
+
+        self.work = Path(tempfile.mkdtemp(prefix="swaylab-run-"))
+        try:
+            return self._stages()
+        finally:
+            shutil.rmtree(self.work, ignore_errors=True)
+            self.work = None
+
+    def _stages(self) -> RunOutcome:
         tele = self.ingest_all()
         springs, springs_doc, cal_doc, springs_text = self.springs(tele)
         walks: dict[str, dict[str, Any] | None] = {}

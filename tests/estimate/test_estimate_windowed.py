@@ -15,7 +15,7 @@ from tests.estimate.conftest import SAMPLES, Case
 @pytest.fixture(scope="module")
 def windowed(sample_reference: Case, tmp_path_factory: pytest.TempPathFactory) -> Path:
     out = tmp_path_factory.mktemp("win")
-    estimate_log(SAMPLES / "walk_reference.mcap", out, sample_reference.robot,
+    estimate_log(SAMPLES / "walk_reference.mcap", sample_reference.robot, out_dir=out,
                  springs=sample_reference.springs, window_s=20.0)  # three windows
     discard_work(out)
     return out

@@ -18,7 +18,7 @@ from rosbags.rosbag2 import Reader as Ros2Reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from pipeline.cli.main import main
-from pipeline.estimate import Estimate, estimate
+from pipeline.estimate import Estimate, estimate_log
 from pipeline.export import export_mcap
 from pipeline.export.clock import cdr_header_stamps
 from pipeline.export.topics import estimate_topics
@@ -53,7 +53,7 @@ def walk(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, Path, Estimate
     out = tmp_path_factory.mktemp("export") / "walk.mcap"
     log = SAMPLES / "walk_reference.mcap"
     export_mcap(log, out)
-    return log, out, estimate(ingest(log), default_robot())
+    return log, out, estimate_log(log, default_robot())  # what every command estimates
 
 
 def test_mcap_reader_gets_raw_and_estimate_topics(walk: tuple[Path, Path, Estimate]) -> None:
