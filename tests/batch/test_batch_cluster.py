@@ -31,7 +31,7 @@ from pipeline.batch.rows import QUALITY_COUNTS
 from pipeline.batch.run import prepare_output_dir
 from pipeline.batch.task import LogJob, process_log
 from pipeline.cli.main import main
-from pipeline.estimate import estimate
+from pipeline.estimate import estimate_log
 from pipeline.fileio.springs_file import read_springs_file, springs_file_text
 from pipeline.ingest import TopicMapping, ingest
 from pipeline.logio import write_log
@@ -97,7 +97,7 @@ def test_local_cluster_rows_resume_and_settings(campaign: Path, tmp_path: Path, 
         samples, steps = _truth((SAMPLES if name.startswith("walk_ref") else sim_dir) / name)
         assert row["samples"] == samples and row["steps"] == steps
         tel = ingest(campaign / name)
-        est = estimate(tel, robot)
+        est = estimate_log(campaign / name, robot)  # the estimate every command runs
         peak_move = max(est.moves, key=lambda m: m.peak_tau_ratio)
         assert row["peak_tau_ratio"] == pytest.approx(peak_move.peak_tau_ratio, rel=1e-12)
         assert row["peak_joint"] == peak_move.critical_joint
@@ -110,9 +110,10 @@ def test_local_cluster_rows_resume_and_settings(campaign: Path, tmp_path: Path, 
             max(m.peak_tau_ratio_measured for m in est.moves), rel=1e-12)
         assert (out / "logs" / row["folder"] / "estimate" / "estimate.json").is_file()
     mcap, bag = rows["walk_reference.mcap"], rows["walk_reference_ros1.bag"]
-    for key in ("samples", "steps", "peak_tau_ratio", "peak_joint", "peak_tau_ratio_measured",
-                "peak_move_label"):
+    for key in ("samples", "steps", "peak_joint", "peak_move_label"):
         assert mcap[key] == bag[key]  # same streams, other container format
+    for key in ("peak_tau_ratio", "peak_tau_ratio_measured"):  # (streamed in other batches)
+        assert mcap[key] == pytest.approx(bag[key], rel=1e-12)
 
     table = pd.read_parquet(out / "results.parquet")
     csv = pd.read_csv(out / "results.csv", keep_default_na=False)
