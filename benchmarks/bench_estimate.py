@@ -224,15 +224,15 @@ def main() -> None:
     if args.quick:
         args.minutes, args.subset = 5.0, 60
     from pipeline.estimate import estimate
+    from pipeline.fileio.springs_file import springs_from_json
     from pipeline.ingest import ingest
     from pipeline.robot.model import default_robot
     from pipeline.simulate import read_truth
-    from pipeline.simulate.springs_truth import springs_from_dict
 
     log = make_tiled_log(args.minutes) if args.tiled else make_walk_log(args.minutes)
     robot = default_robot()
     truth, meta = read_truth(make_walk_log(5.0) if args.tiled else log)
-    springs = springs_from_dict(meta["springs"], robot.n_legs)
+    springs = springs_from_json(meta["springs"], robot.n_legs)
     t0 = time.perf_counter()
     tel = ingest(log)
     t_ingest = time.perf_counter() - t0

@@ -38,12 +38,12 @@ EPILOG = """examples:
   swaylab simulate --format ros1 -o walk.bag          the same walk as a ROS 1 bag
   swaylab simulate --format ros2 -o walk_ros2         ... as a ROS 2 bag directory (sqlite3)
   swaylab simulate --springs-model tweel --payload 200 --seed 3 -o heavy.mcap
-  swaylab simulate --springs springs.json --torque-bias-frac 0 -o clean.mcap
+  swaylab simulate --springs springs.toml --torque-bias-frac 0 -o clean.mcap
 
 The true springs are drawn per foot from the seed (pneumatic: 3-5 kgf/mm with the default
-spread 0.25) unless --springs gives them (JSON: k_xx, k_yy, k_zz per leg in N/m; a
-NAME.truth.json is accepted too). Rerunning a command with the same seed writes
-byte-identical files.
+spread 0.25) unless --springs gives them (the springs file swaylab calibrate writes; a JSON
+with k_xx, k_yy, k_zz per leg in N/m, or a NAME.truth.json, is accepted too). Rerunning a
+command with the same seed writes byte-identical files.
 """
 
 _NOISE_FLAGS: tuple[tuple[str, str, str, float], ...] = (
@@ -91,7 +91,8 @@ def register(subparsers: Any) -> None:
                    help="payload on the chassis, kg (default 0)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--springs", type=Path, default=None, metavar="FILE",
-                   help="true springs JSON (k_xx, k_yy, k_zz per leg, N/m); default: drawn")
+                   help="true springs: the springs file swaylab calibrate writes (TOML; a "
+                        "JSON with k_xx, k_yy, k_zz per leg in N/m accepted); default: drawn")
     p.add_argument("--springs-model", default="pneumatic", metavar="MODEL",
                    help=f"tire model of drawn springs: {', '.join(TIRE_MODELS)}")
     p.add_argument("--spring-spread", type=float, default=DEFAULT_SPREAD, metavar="FRAC",
@@ -180,11 +181,12 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from pipeline.cli.progress import Progress
+    from pipeline.fileio.springs_file import read_springs_file
     from pipeline.robot.model import default_robot
     from pipeline.simulate.output import check_outputs, write_simulation
     from pipeline.simulate.plans import build_plan
     from pipeline.simulate.run import simulate
-    from pipeline.simulate.springs_truth import load_springs_file, true_springs
+    from pipeline.simulate.springs_truth import true_springs
 
     out = Path(args.output)
     inputs = [args.springs] if args.springs is not None else []
@@ -192,7 +194,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = _config(args)
     robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
     if args.springs is not None:
-        springs = load_springs_file(args.springs, robot.n_legs)
+        springs = read_springs_file(args.springs, robot.n_legs).springs
     else:
         springs = true_springs(robot.n_legs, np.random.default_rng([args.seed, 0x5EED]),
                                model=args.springs_model, spread=args.spring_spread)

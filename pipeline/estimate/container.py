@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.fileio.jsonsafe import json_safe
+from pipeline.fileio.springs_file import springs_to_json
 from pipeline.statics.springs import Springs
 
 
@@ -171,7 +172,7 @@ class Estimate:
             "t_start": float(self.t[0]) if len(self) else None,
             "t_end": float(self.t[-1]) if len(self) else None,
             "joint_names": list(self.joint_names),
-            "springs": springs_dict(self.springs),
+            "springs": springs_to_json(self.springs),
             "springs_source": self.springs_source,
             "payload_kg": self.payload_kg,
             "payload_xyz_m": None if self.payload_xyz_m is None else
@@ -197,26 +198,3 @@ class Estimate:
             "warnings": list(self.warnings),
             "ingest": self.ingest,
         })
-
-
-def springs_dict(springs: Springs) -> dict[str, Any]:
-    """JSON-safe springs (N/m; ``f_break_n`` N) in DESIGN.md's key names."""
-    d: dict[str, Any] = {"model": "linear" if springs.model == "linear" else "two_stage",
-                         "k_xx": springs.k_xx_n_per_m.tolist(),
-                         "k_yy": springs.k_yy_n_per_m.tolist(),
-                         "k_zz": springs.k_zz_n_per_m.tolist()}
-    if springs.k_zz2_n_per_m is not None and springs.f_break_n is not None:
-        d["k_zz2"] = springs.k_zz2_n_per_m.tolist()
-        d["f_break_n"] = springs.f_break_n.tolist()
-    return d
-
-
-def springs_from_dict(d: dict[str, Any]) -> Springs:
-    """Inverse of :func:`springs_dict`."""
-    n = len(d["k_zz"])
-    return Springs.create(n, np.asarray(d["k_xx"], float), np.asarray(d["k_yy"], float),
-                          np.asarray(d["k_zz"], float),
-                          None if "k_zz2" not in d else np.asarray(d["k_zz2"], float),
-                          None if "f_break_n" not in d else np.asarray(d["f_break_n"], float))
-
-

@@ -33,10 +33,10 @@ from pipeline.estimate.container import (
     Estimate,
     EstimatedMove,
     EstimatedStep,
-    springs_from_dict,
 )
 from pipeline.estimate.errors import EstimateFileError
 from pipeline.fileio.outputs import OutputDir
+from pipeline.fileio.springs_file import springs_from_json
 
 NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
 FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
@@ -153,7 +153,8 @@ def read_estimate(out_dir: str | Path) -> Estimate:
     xyz = meta.get("payload_xyz_m")
     return Estimate(
         **arrays, joint_names=names, moves=moves, steps=steps,
-        springs=springs_from_dict(meta["springs"]), springs_source=meta["springs_source"],
+        springs=springs_from_json(meta["springs"], source=str(out / JSON)),
+        springs_source=meta["springs_source"],
         payload_kg=float(meta["payload_kg"]),
         payload_xyz_m=None if xyz is None else np.asarray(xyz, float),
         flagged_sensors=list(meta["flagged_sensors"]), warnings=list(meta["warnings"]),

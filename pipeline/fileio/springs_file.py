@@ -13,8 +13,12 @@ Format (N/m, N; unknown keys ignored, missing required ones an error)::
     k_zz_sigma = 310.0          # optional 1-sigma (likewise k_xx_sigma, k_yy_sigma, ...)
     [fit]                       # optional: mode, holds, correlation, residuals, ...
 
-A JSON springs file (the simulator's form, ``{"k_zz": [...], ...}``, or a whole
-``NAME.truth.json``) is accepted as an alias by :func:`read_springs_file`.
+A JSON springs file (the simulator's form, ``{"model": ..., "k_xx": [L], "k_yy": [L],
+"k_zz": [L], "k_zz2": [L], "f_break_n": [L]}``, scalars broadcast to every leg, or a whole
+``NAME.truth.json``, whose ``springs`` block it is) is accepted as an alias by
+:func:`read_springs_file`; :func:`springs_to_json` and :func:`springs_from_json` write and read
+that form (the truth sidecar's and ``estimate.json``'s springs). The model is spelled
+``two_stage``; ``two-stage`` (older files) is read as its alias.
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ from pipeline.fileio.errors import SpringsFileError
 from pipeline.statics.springs import Springs
 
 MODELS = ("linear", "two_stage")
+MODEL_ALIASES = {"two-stage": "two_stage"}
+"""Older spellings read as the model they name (never written)."""
 KEYS = ("k_xx", "k_yy", "k_zz", "k_zz2", "f_break_n")
 
 
@@ -62,7 +68,7 @@ def _number(value: Any, where: str) -> float:
 
 
 def _model(raw: Any, source: str) -> str:
-    model = "linear" if raw is None else str(raw).replace("-", "_")
+    model = "linear" if raw is None else MODEL_ALIASES.get(str(raw), str(raw))
     if model not in MODELS:
         raise SpringsFileError(f"{source}: model = {raw!r}; use one of {', '.join(MODELS)}")
     return model
@@ -110,23 +116,41 @@ def springs_from_toml(doc: dict[str, Any], n_legs: int, source: str) -> SpringsF
     return SpringsFile(springs=springs, sigma=sigma, fit=dict(fit or {}), source=source)
 
 
-def _springs_from_json(doc: Any, n_legs: int, source: str) -> SpringsFile:
+def springs_from_json(doc: Any, n_legs: int | None = None, source: str = "springs") -> Springs:
+    """Springs from the JSON form (module docstring; a dict with a ``springs`` block is read
+    through it). ``n_legs`` None: as many as ``k_zz`` lists. Raises SpringsFileError naming
+    ``source``."""
     if isinstance(doc, dict) and isinstance(doc.get("springs"), dict):
         doc = doc["springs"]  # a whole NAME.truth.json
     if not isinstance(doc, dict) or "k_zz" not in doc:
         raise SpringsFileError(f"{source}: a JSON springs file needs k_zz (per leg, N/m)")
-    model = _model(doc.get("model"), source)
+    model = _model(doc.get("model", "two_stage" if "k_zz2" in doc else None), source)
+    if model == "two_stage" and ("k_zz2" not in doc or "f_break_n" not in doc):
+        raise SpringsFileError(f"{source}: model two_stage needs k_zz2 and f_break_n")
     try:
         k_zz = doc["k_zz"]
-        springs = Springs.create(
-            n_legs, doc.get("k_xx") or k_zz, doc.get("k_yy") or k_zz, k_zz,
+        n = n_legs if n_legs is not None else len(k_zz)
+        return Springs.create(
+            n, doc.get("k_xx") or k_zz, doc.get("k_yy") or k_zz, k_zz,
             k_zz2=doc.get("k_zz2") if model == "two_stage" else None,
             f_break_n=doc.get("f_break_n") if model == "two_stage" else None)
     except SpringsError as err:
         raise SpringsFileError(f"{source}: {err}") from err
     except (TypeError, ValueError) as err:
         raise SpringsFileError(f"{source}: spring constants must be numbers ({err})") from err
-    return SpringsFile(springs=springs, source=source)
+
+
+def springs_to_json(springs: Springs) -> dict[str, Any]:
+    """The JSON form (N/m; ``f_break_n`` N) of ``springs``; :func:`springs_from_json` reads it
+    back."""
+    out: dict[str, Any] = {"model": springs.model,
+                           "k_xx": springs.k_xx_n_per_m.tolist(),
+                           "k_yy": springs.k_yy_n_per_m.tolist(),
+                           "k_zz": springs.k_zz_n_per_m.tolist()}
+    if springs.k_zz2_n_per_m is not None and springs.f_break_n is not None:
+        out["k_zz2"] = springs.k_zz2_n_per_m.tolist()
+        out["f_break_n"] = springs.f_break_n.tolist()
+    return out
 
 
 def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
@@ -141,9 +165,10 @@ def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
     text = raw.decode("utf-8", errors="replace")
     if p.suffix.lower() == ".json" or text.lstrip().startswith("{"):
         try:
-            return _springs_from_json(json.loads(text), n_legs, str(p))
+            doc = json.loads(text)
         except json.JSONDecodeError as err:
             raise SpringsFileError(f"springs file {p} is not valid JSON: {err}") from err
+        return SpringsFile(springs=springs_from_json(doc, n_legs, str(p)), source=str(p))
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
@@ -174,8 +199,7 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
     JSON-like dict, written as the ``[fit]`` table (None values dropped). ``comment``: lines
     written as TOML comments at the top.
     """
-    model = "linear" if springs.model == "linear" else "two_stage"
-    doc: dict[str, Any] = {"model": model}
+    doc: dict[str, Any] = {"model": springs.model}
     for i in range(springs.n_legs):
         table: dict[str, Any] = {
             "k_xx": float(springs.k_xx_n_per_m[i]),

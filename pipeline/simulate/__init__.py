@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from pipeline.simulate.output import write_simulation
     from pipeline.simulate.plans import build_plan, first_steps
     from pipeline.simulate.run import Simulation, simulate
-    from pipeline.simulate.springs_truth import load_springs_file, springs_to_dict, true_springs
+    from pipeline.simulate.springs_truth import true_springs
     from pipeline.simulate.truth import Truth, read_truth, sidecar_paths, write_truth
 
 _EXPORTS = {
@@ -38,8 +38,6 @@ _EXPORTS = {
     "first_steps": "plans",
     "Simulation": "run",
     "simulate": "run",
-    "load_springs_file": "springs_truth",
-    "springs_to_dict": "springs_truth",
     "true_springs": "springs_truth",
     "Truth": "truth",
     "read_truth": "truth",
@@ -55,11 +53,9 @@ __all__ = [
     "build_plan",
     "calibration_plan",
     "first_steps",
-    "load_springs_file",
     "read_truth",
     "sidecar_paths",
     "simulate",
-    "springs_to_dict",
     "true_springs",
     "write_simulation",
     "write_truth",

@@ -6,7 +6,7 @@ Log-writing failures keep :mod:`pipeline.logio`'s own errors (they are ``OutputE
 
 from __future__ import annotations
 
-from pipeline.errors import InputValueError, OutputError, SwaylabError, UsageError
+from pipeline.errors import OutputError, SwaylabError, UsageError
 
 
 class SimulateError(SwaylabError):
@@ -15,10 +15,6 @@ class SimulateError(SwaylabError):
 
 class SimulationConfigError(SimulateError, UsageError):
     """A simulation setting that cannot be used (negative noise, zero rate...): exit code 2."""
-
-
-class SpringsFileError(SimulateError, InputValueError):
-    """A true-springs JSON file that is missing, unreadable or malformed."""
 
 
 class PlanExecutionError(SimulateError):

@@ -28,6 +28,7 @@ import numpy as np
 
 from pipeline import __version__
 from pipeline.errors import StaticsError
+from pipeline.fileio.springs_file import springs_to_json
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.logio.streams import ImuStream, JointStateStream, RangeStream, SensorStreams
 from pipeline.logio.topics import CORNER_HEIGHTS_TOPIC, DEFAULT_TOPICS, TIRE_COMPRESSION_TOPIC
@@ -37,7 +38,6 @@ from pipeline.simulate import sensors, timing
 from pipeline.simulate.calibration_routine import CALIBRATION_KIND
 from pipeline.simulate.config import SimulationConfig
 from pipeline.simulate.errors import PlanExecutionError
-from pipeline.simulate.springs_truth import springs_to_dict
 from pipeline.simulate.trajectory import (
     Schedule,
     branch_switches,
@@ -224,7 +224,7 @@ def _meta(robot: Robot, plan: GaitPlan, springs: Springs, cfg: SimulationConfig,
         "payload_kg": float(robot.payload_kg),
         "seed": cfg.seed,
         "gait": plan.kind,
-        "springs": springs_to_dict(springs),
+        "springs": springs_to_json(springs),
         "moves": moves,
         "still_windows": [[t0 + a, t0 + b] for a, b in schedule.still_windows()],
         "t0_s": t0,

@@ -61,8 +61,8 @@ class Springs:
 
     @property
     def model(self) -> str:
-        """``"linear"`` or ``"two-stage"``."""
-        return "linear" if self.k_zz2_n_per_m is None else "two-stage"
+        """``"linear"`` or ``"two_stage"`` (the springs file's spelling)."""
+        return "linear" if self.k_zz2_n_per_m is None else "two_stage"
 
     @classmethod
     def create(cls, n_legs: int, k_xx: float | np.ndarray, k_yy: float | np.ndarray,

@@ -11,11 +11,11 @@ import pytest
 from distributed import Client
 
 from pipeline.batch import dask_client
+from pipeline.fileio.springs_file import read_springs_file
 from pipeline.robot.model import default_robot
 from pipeline.simulate import (
     SimulationConfig,
     build_plan,
-    load_springs_file,
     simulate,
     true_springs,
     write_simulation,
@@ -35,7 +35,7 @@ def sim_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
     for name, fmt, seed, cfg in (
             ("walk100.bag", "ros1", 5, {"joint_rate_hz": 100.0, "imu_rate_hz": 200.0}),
             ("walk_ros2", "ros2", 6, {"latency_s": 0.02})):
-        springs = (load_springs_file(SAMPLES / "calibration.truth.json", robot.n_legs)
+        springs = (read_springs_file(SAMPLES / "calibration.truth.json", robot.n_legs).springs
                    if seed == 5 else true_springs(robot.n_legs, np.random.default_rng(seed)))
         sim = simulate(robot, plan, springs, SimulationConfig(seed=seed, **cfg))
         write_simulation(sim, out / name, fmt)

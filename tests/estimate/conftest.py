@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 from pipeline.estimate import Estimate, estimate
+from pipeline.fileio.springs_file import springs_from_json
 from pipeline.gait import plan_reference_gait
 from pipeline.ingest import Telemetry, ingest
 from pipeline.logio import write_log
 from pipeline.robot.model import Robot, default_robot
 from pipeline.robot.poses import driving_pose
 from pipeline.simulate import SimulationConfig, first_steps, read_truth, simulate, true_springs
-from pipeline.simulate.springs_truth import springs_from_dict
 from pipeline.statics.springs import Springs
 
 SAMPLES = Path(__file__).resolve().parents[2] / "sample_logs"
@@ -47,7 +47,7 @@ class Case:
 def _sample_case(name: str, log: str) -> Case:
     truth, meta = read_truth(SAMPLES / f"{name}.truth.npz")
     robot = default_robot(payload_kg=float(meta["payload_kg"]))
-    springs = springs_from_dict(meta["springs"], robot.n_legs)
+    springs = springs_from_json(meta["springs"], robot.n_legs)
     tel = ingest(SAMPLES / log)
     est = estimate(tel, robot, springs=springs)
     return Case(name, est, tel, truth.arrays(), meta["moves"],

@@ -52,7 +52,7 @@ def test_round_trip_two_stage_with_sigma_and_fit(tmp_path: Path) -> None:
         np.testing.assert_array_equal(getattr(sf.springs, a), getattr(springs, a))
     np.testing.assert_array_equal(sf.sigma["k_zz"], sigma["k_zz"])
     assert sf.fit["correlation"] == [[1.0, 0.0], [0.0, 1.0]] and sf.fit["rank"] == 6
-    assert sf.springs.model == "two-stage"
+    assert sf.springs.model == "two_stage"
 
 
 @pytest.mark.parametrize(("text", "match"), [

@@ -10,16 +10,14 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from pipeline.fileio.errors import SpringsFileError
+from pipeline.fileio.springs_file import read_springs_file, springs_to_json
 from pipeline.robot.model import Robot
 from pipeline.simulate.config import SimulationConfig
-from pipeline.simulate.errors import SidecarError, SimulationConfigError, SpringsFileError
+from pipeline.simulate.errors import SidecarError, SimulationConfigError
 from pipeline.simulate.output import write_simulation
 from pipeline.simulate.run import Simulation, simulate
-from pipeline.simulate.springs_truth import (
-    load_springs_file,
-    springs_to_dict,
-    true_springs,
-)
+from pipeline.simulate.springs_truth import true_springs
 from pipeline.simulate.trajectory import min_jerk, schedule_plan, slerp
 from pipeline.simulate.truth import read_truth, sidecar_paths
 from pipeline.statics.springs import KGF_N, Springs
@@ -48,7 +46,7 @@ def test_true_springs_vary_per_foot_within_3_to_5_kgf_per_mm() -> None:
     flat = true_springs(6, np.random.default_rng(0), spread=0.0)
     np.testing.assert_allclose(flat.k_zz_n_per_m, 4 * KGF_N * 1000)
     tw = true_springs(6, np.random.default_rng(0), model="tweel", spread=0.1)
-    assert tw.model == "two-stage" and tw.f_break_n is not None
+    assert tw.model == "two_stage" and tw.f_break_n is not None
     assert np.all(tw.k_zz2_n_per_m > 4 * tw.k_zz_n_per_m)  # type: ignore[operator]
     with pytest.raises(SimulationConfigError):
         true_springs(6, np.random.default_rng(0), model="solid")
@@ -57,19 +55,22 @@ def test_true_springs_vary_per_foot_within_3_to_5_kgf_per_mm() -> None:
 def test_springs_file_round_trip_and_errors(tmp_path: Path) -> None:
     s = true_springs(6, np.random.default_rng(1), model="tweel")
     path = tmp_path / "s.json"
-    path.write_text(json.dumps(springs_to_dict(s)))
-    back = load_springs_file(path, 6)
+    path.write_text(json.dumps(springs_to_json(s)))
+    back = read_springs_file(path, 6).springs
     np.testing.assert_array_equal(back.k_zz2_n_per_m, s.k_zz2_n_per_m)  # type: ignore[arg-type]
-    # a truth.json is a springs file too
-    path.write_text(json.dumps({"springs": springs_to_dict(s), "seed": 0}))
-    np.testing.assert_array_equal(load_springs_file(path, 6).k_xx_n_per_m, s.k_xx_n_per_m)
-    for text, needle in (("{", "not valid JSON"), ('{"k_xx": 1}', "missing k_yy, k_zz"),
-                         ('{"k_xx": 1, "k_yy": 1, "k_zz": [1, 2]}', "one value per leg")):
+    # a truth.json is a springs file too, and its older spelling of the model an alias
+    old = {**springs_to_json(s), "model": "two-stage"}
+    path.write_text(json.dumps({"springs": old, "seed": 0}))
+    back = read_springs_file(path, 6).springs
+    np.testing.assert_array_equal(back.k_xx_n_per_m, s.k_xx_n_per_m)
+    assert back.model == "two_stage"
+    for text, needle in (("{", "not valid JSON"), ('{"k_xx": 1}', "needs k_zz"),
+                         ('{"k_xx": 1, "k_yy": 1, "k_zz": [1, 2]}', "per leg|6")):
         path.write_text(text)
         with pytest.raises(SpringsFileError, match=needle):
-            load_springs_file(path, 6)
+            read_springs_file(path, 6)
     with pytest.raises(SpringsFileError, match="cannot read"):
-        load_springs_file(tmp_path / "none.json", 6)
+        read_springs_file(tmp_path / "none.json", 6)
 
 
 def test_min_jerk_and_slerp() -> None:
@@ -136,7 +137,7 @@ def test_two_stage_tweels_and_payload(athlete: Robot) -> None:
     np.testing.assert_allclose(fz.sum(axis=1), heavy.weight_n, rtol=1e-8)
     np.testing.assert_allclose(tw.vertical_force(sim.physics.compliant.compression_m)[0], fz,
                                atol=1e-6)
-    assert sim.meta["payload_kg"] == 300.0 and sim.meta["springs"]["model"] == "two-stage"
+    assert sim.meta["payload_kg"] == 300.0 and sim.meta["springs"]["model"] == "two_stage"
     assert "k_zz2" in sim.meta["springs"] and "f_break_n" in sim.meta["springs"]
 
 
