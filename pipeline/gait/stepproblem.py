@@ -12,9 +12,9 @@ Body offset (eq. 4.9 with the world-fixed footfalls): p = p_ref + (dx, dy, dz),
 R = Rz(dpsi) Ry(dtheta) Rx(dphi) R_ref. Footfalls never change; the stepping leg's tire is
 ``lift_height_m`` above its old (lift) or new (drop) footfall. Loaded legs: all but the stepping
 leg. Everything is differentiated along the body twists of the DOFs: d q from the implicit IK
-(:mod:`pipeline.gait.legik`), the frame rates (:mod:`pipeline.robot.kinematics_rates`), the
-zero-interaction
-force rates (:mod:`pipeline.gait.zistatics`) and
+(:mod:`pipeline.robot.ik`, :mod:`pipeline.robot.ik_rates`), the frame rates
+(:mod:`pipeline.robot.kinematics_rates`), the zero-interaction force rates
+(:mod:`pipeline.gait.zistatics`) and
     d tau = d tau_grav - dJ^T f - J^T df     (tau = tau_grav - J^T f, eq. 2.19).
 """
 
@@ -26,9 +26,10 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.gait.errors import OptimisationError
-from pipeline.gait.legik import Branch, ankle_targets, branch_ik, find_branch, ik_rates, reach_rates
 from pipeline.gait.stability import convex_hull_ccw
 from pipeline.gait.zistatics import zero_interaction
+from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch
+from pipeline.robot.ik_rates import ik_rates, reach_rates
 from pipeline.robot.kinematics_rates import (
     LegFrames,
     contact_jacobian_rates,

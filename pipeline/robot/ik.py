@@ -1,10 +1,15 @@
-"""Closed-form leg inverse kinematics of the ATHLETE leg, batched over samples.
+"""Closed-form leg inverse kinematics of the ATHLETE leg, batched: the one IK of swaylab.
 
 In: a :class:`~pipeline.robot.model.Robot` with ATHLETE-type legs (hip yaw z; hip pitch y;
 knee pitch y; knee roll x about the shank; ankle pitch y; ankle roll x about the foot link,
 the roll joints coincident with the pitch joint before them), base poses (N, 7), contact-point
 targets (N, 3) in {W} (m) and reference joint angles (N, n) or (n,) rad.
-Out: joint angles (N, n) rad within limits, on the branch nearest the reference.
+Out: joint angles (N, n) rad within limits, on the branch nearest the reference
+(:func:`leg_ik`, :func:`solve_ik`); or, for K leg instances at one body pose, the angles on
+a fixed branch, unclipped, with the knee's reach measure (:func:`find_branch`,
+:func:`branch_ik`: what the sway optimiser follows, its derivative in
+:mod:`pipeline.robot.ik_rates`). Both evaluate the same closed form (:func:`knee_angles`,
+:func:`wrist_angles`).
 
 Foot-link orientation policy: the foot link (ankle roll -> wheel centre) points straight down
 along world -z, so the wheel centre sits one wheel radius above the contact point and the
@@ -14,11 +19,23 @@ centre nor the contact point, and is kept at its reference value (it steers the 
 Up to eight branches (hip yaw +-pi, knee up/down, ankle flip), plus hip yaw +-2pi where its
 limits allow, are evaluated; the one within limits nearest (Euclidean in rad) the reference
 is returned. A target no branch reaches raises :class:`~pipeline.errors.UnreachableError`.
+
+Closed form, per leg in its hip-yaw frame {L}: the ankle target a (the contact point raised by
+the wheel radius and the foot link) gives the hip yaw psi = atan2(a_y, a_x) (or + pi); in the
+leg's vertical plane, u = radial - hp_x, w = a_z - hp_z, the law of cosines
+c2 = (u^2 + w^2 - l1^2 - l2^2) / (2 l1 l2) (reachable iff |c2| <= 1) gives the knee
+phi2 = +-acos(c2) and phi1 = atan2(w, u) - atan2(l2 sin phi2, l1 + l2 cos phi2), so hip pitch
+-phi1 and knee pitch -phi2; the world down direction seen in the shank frame d gives knee roll
+atan2(f d_y, -f d_z) and ankle pitch atan2(f |d_yz|, d_x) (f = +-1, the ankle flip).
 """
 
 from __future__ import annotations
 
+import weakref
+from dataclasses import dataclass
+
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from pipeline.errors import RobotModelError, UnreachableError
 from pipeline.robot.model import Robot
@@ -70,92 +87,145 @@ def rot_z(theta: np.ndarray) -> np.ndarray:
                      np.stack([z, z, o], -1)], -2)
 
 
+_GEOMETRY_CACHE: weakref.WeakKeyDictionary[Robot, np.ndarray] = weakref.WeakKeyDictionary()
+
+
+def leg_geometry_table(robot: Robot) -> np.ndarray:
+    """(L, 5) hp_x, hp_z, thigh, shank, foot lengths (m) of every leg, validated once per robot
+    by :func:`leg_geometry` and cached for as long as the (immutable) robot lives (a weak
+    reference, so a new robot at a reused address never sees a stale entry)."""
+    table = _GEOMETRY_CACHE.get(robot)
+    if table is None:
+        rows = []
+        for li in range(robot.n_legs):
+            g = leg_geometry(robot, li)
+            rows.append([g["hp_x"], g["hp_z"], g["thigh"], g["shank"], g["foot"]])
+        table = np.array(rows)
+        _GEOMETRY_CACHE[robot] = table
+    return table
+
+
+def ankle_targets(robot: Robot, targets: np.ndarray, leg_index: np.ndarray) -> np.ndarray:
+    """(K, 3) ankle positions in {W} the foot-link policy puts above contact targets (K, 3)
+    of the 0-based legs ``leg_index`` (K,): raised by the wheel radius and the foot link."""
+    up = robot.wheel_radius_m + robot.foot_pos_m[leg_index, 0]
+    out = np.array(targets, dtype=float)
+    out[:, 2] += up
+    return out
+
+
+def ankle_in_hip_frame(robot: Robot, leg_index: np.ndarray, r_base: np.ndarray,
+                       p_base: np.ndarray, ankle_world_m: np.ndarray) -> np.ndarray:
+    """(K, 3) ankle targets in each leg's hip-yaw frame {L}: R_hip^T (R_b^T (a - p) - p_hip),
+    for base rotations (K, 3, 3) {R}->{W} and positions (K, 3) m."""
+    rel_b = np.einsum("kji,kj->ki", r_base, ankle_world_m - p_base)
+    return np.einsum("kji,kj->ki", robot.placement_rot[leg_index, 0],
+                     rel_b - robot.placement_pos_m[leg_index, 0])
+
+
+def knee_angles(ankle_l: np.ndarray, psi: np.ndarray, geo: np.ndarray, knee_sign: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Hip pitch, knee pitch (K,) rad and the reach measure c2 (K,) for hip yaws ``psi`` (K,),
+    ankles in {L} (K, 3), leg geometry rows (K, 5) of :func:`leg_geometry_table` and knee
+    signs (K,) +-1 (module docstring)."""
+    hp_x, hp_z, l1, l2 = geo[:, 0], geo[:, 1], geo[:, 2], geo[:, 3]
+    radial = np.cos(psi) * ankle_l[:, 0] + np.sin(psi) * ankle_l[:, 1]
+    u = radial - hp_x
+    w = ankle_l[:, 2] - hp_z
+    c2 = (u * u + w * w - l1 * l1 - l2 * l2) / (2 * l1 * l2)
+    phi2 = knee_sign * np.arccos(np.clip(c2, -1.0, 1.0))
+    phi1 = np.arctan2(w, u) - np.arctan2(l2 * np.sin(phi2), l1 + l2 * np.cos(phi2))
+    return -phi1, -phi2, c2
+
+
+def wrist_angles(r_base_hip: np.ndarray, psi: np.ndarray, pitch_sum: np.ndarray,
+                 flip: np.ndarray | float, kr_ref: np.ndarray
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Knee roll and ankle pitch (K,) rad that point the foot link down: ``r_base_hip``
+    (K, 3, 3) = R_b R_hip, hip yaw ``psi`` and hip + knee pitch ``pitch_sum`` (K,) rad, the
+    ankle flip +-1; where the shank is vertical (the wrist singularity) the knee roll is
+    ``kr_ref`` (K,)."""
+    r_k = r_base_hip @ rot_z(psi) @ rot_y(pitch_sum)
+    d = -r_k[:, 2, :]  # R_k^T (0, 0, -1): world down in the shank frame
+    s_ap = np.hypot(d[:, 1], d[:, 2])
+    kr = np.where(s_ap < 1e-9, kr_ref, np.arctan2(flip * d[:, 1], -flip * d[:, 2]))
+    return kr, np.arctan2(flip * s_ap, d[:, 0])
+
+
+def _within_limits(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """``q`` (N, 6) with the pitch and roll angles moved by 2 pi where that brings them inside
+    [lo, hi] (6,) (in place); returns the (N,) rows then entirely within limits."""
+    for j in (1, 2, 3, 4):
+        for shift in (-2 * np.pi, 2 * np.pi):
+            alt = q[:, j] + shift
+            move = ((q[:, j] < lo[j] - _LIMIT_TOL) | (q[:, j] > hi[j] + _LIMIT_TOL)
+                    ) & (alt >= lo[j] - _LIMIT_TOL) & (alt <= hi[j] + _LIMIT_TOL)
+            q[:, j] = np.where(move, alt, q[:, j])
+    return np.all((q >= lo - _LIMIT_TOL) & (q <= hi + _LIMIT_TOL), axis=1)
+
+
 def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.ndarray,
            q_ref_rad: np.ndarray | None = None) -> np.ndarray:
     """Joint angles (N, 6) rad placing 1-based leg ``leg``'s contact point at the targets.
 
     ``base_pose`` (N, 7) or (7,); ``contact_world_m`` (N, 3) or (3,) in {W}, m;
-    ``q_ref_rad`` (N, 6) or (6,) rad, default zeros. Raises UnreachableError naming the leg
-    and the first sample that no branch within the joint limits reaches.
+    ``q_ref_rad`` (N, 6) or (6,) rad, default zeros. Every branch (module docstring) is
+    evaluated; the nearest within limits is returned, clipped to them. Raises
+    UnreachableError naming the leg and the first sample that no branch reaches.
     """
     li = leg - 1
     sl = robot.leg_slice(leg)
-    geo = leg_geometry(robot, li)
+    leg_geometry(robot, li)  # RobotModelError for another topology
     target = np.atleast_2d(np.asarray(contact_world_m, dtype=float))
     pose = check_base_pose(base_pose)
     n_s = max(len(target), len(pose))
     target = np.broadcast_to(target, (n_s, 3))
-    pose = np.broadcast_to(pose, (n_s, 7))
+    pose = np.ascontiguousarray(np.broadcast_to(pose, (n_s, 7)))
     q_ref = np.zeros(6) if q_ref_rad is None else np.asarray(q_ref_rad, dtype=float)
     q_ref = np.broadcast_to(np.atleast_2d(q_ref), (n_s, 6))
     if not np.all(np.isfinite(target)):
         raise UnreachableError(f"leg {leg}: contact target contains NaN or inf")
-    r_b = base_rotation(np.ascontiguousarray(pose))
-    ankle_w = target.copy()
-    ankle_w[:, 2] += robot.wheel_radius_m + geo["foot"]
-    r_hip = robot.placement_rot[li, 0]
-    p_hip = robot.placement_pos_m[li, 0]
-    ankle_l = np.einsum("ji,nj->ni", r_hip, np.einsum("nji,nj->ni", r_b, ankle_w - pose[:, :3])
-                        - p_hip)
+    legs = np.full(n_s, li)
+    geo = leg_geometry_table(robot)[legs]
+    r_b = base_rotation(pose)
+    ankle_l = ankle_in_hip_frame(robot, legs, r_b, pose[:, :3],
+                                 ankle_targets(robot, target, legs))
+    r_bh = r_b @ robot.placement_rot[li, 0]
     lo, hi = robot.q_min_rad[sl], robot.q_max_rad[sl]
     psi0 = np.arctan2(ankle_l[:, 1], ankle_l[:, 0])
-    down_w = np.array([0.0, 0.0, -1.0])
     cands, ok = [], []
     for psi_base in (psi0, psi0 + np.pi):
         for wrap in (-2 * np.pi, 0.0, 2 * np.pi):
             psi = np.arctan2(np.sin(psi_base), np.cos(psi_base)) + wrap
-            radial = np.cos(psi) * ankle_l[:, 0] + np.sin(psi) * ankle_l[:, 1]
-            u = radial - geo["hp_x"]
-            w = ankle_l[:, 2] - geo["hp_z"]
-            l1, l2 = geo["thigh"], geo["shank"]
-            c2 = (u * u + w * w - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-            reach = np.abs(c2) <= 1.0 + 1e-12
-            c2 = np.clip(c2, -1.0, 1.0)
             for sign in (1.0, -1.0):
-                phi2 = sign * np.arccos(c2)
-                phi1 = np.arctan2(w, u) - np.arctan2(l2 * np.sin(phi2), l1 + l2 * np.cos(phi2))
-                th1, th2 = -phi1, -phi2
-                r_k = (r_b @ r_hip) @ rot_z(psi) @ rot_y(th1 + th2)
-                d = np.einsum("nji,j->ni", r_k, down_w)
-                s_ap = np.hypot(d[:, 1], d[:, 2])
-                degenerate = s_ap < 1e-9
+                th1, th2, c2 = knee_angles(ankle_l, psi, geo, np.full(n_s, sign))
+                reach = np.abs(c2) <= 1.0 + 1e-12
                 for flip in (1.0, -1.0):
-                    kr = np.where(degenerate, q_ref[:, 3],
-                                  np.arctan2(flip * d[:, 1], -flip * d[:, 2]))
-                    ap = np.arctan2(flip * s_ap, d[:, 0])
+                    kr, ap = wrist_angles(r_bh, psi, th1 + th2, flip, q_ref[:, 3])
                     q = np.stack([psi, th1, th2, kr, ap, q_ref[:, 5]], axis=1)
-                    # map the pitch angles to the representative within limits if one exists
-                    for j in (1, 2, 3, 4):
-                        for shift in (-2 * np.pi, 2 * np.pi):
-                            alt = q[:, j] + shift
-                            move = ((q[:, j] < lo[j] - _LIMIT_TOL) | (q[:, j] > hi[j] + _LIMIT_TOL)
-                                    ) & (alt >= lo[j] - _LIMIT_TOL) & (alt <= hi[j] + _LIMIT_TOL)
-                            q[:, j] = np.where(move, alt, q[:, j])
-                    within = np.all((q >= lo - _LIMIT_TOL) & (q <= hi + _LIMIT_TOL), axis=1)
+                    within = _within_limits(q, lo, hi)
                     cands.append(q)
                     ok.append(reach & within)
     cand = np.stack(cands, axis=1)  # (N, B, 6)
     valid = np.stack(ok, axis=1)  # (N, B)
-    dist = np.linalg.norm(cand - q_ref[:, None, :], axis=2)
-    dist = np.where(valid, dist, np.inf)
-    best = np.argmin(dist, axis=1)
+    dist = np.where(valid, np.linalg.norm(cand - q_ref[:, None, :], axis=2), np.inf)
     bad = ~valid.any(axis=1)
     if bad.any():
         i = int(np.flatnonzero(bad)[0])
-        span = float(np.hypot(*_planar_offset(ankle_l[i], geo)))
-        max_reach = geo["thigh"] + geo["shank"]
-        why = (f"hip-pitch-to-ankle distance {span:.4f} m exceeds the reach {max_reach:.4f} m"
-               if span > max_reach + 1e-9 else "every branch violates a joint limit")
-        raise UnreachableError(
-            f"leg {leg}: contact target {np.round(target[i], 4).tolist()} m (sample {i}) is "
-            f"unreachable: {why}; move the footfall or the body"
-        )
-    return np.clip(cand[np.arange(n_s), best], lo, hi)
+        raise UnreachableError(_unreachable(leg, target[i], i, ankle_l[i], geo[i]))
+    return np.clip(cand[np.arange(n_s), np.argmin(dist, axis=1)], lo, hi)
 
 
-def _planar_offset(ankle_leg_m: np.ndarray, geo: dict[str, float]) -> tuple[float, float]:
-    radial = float(np.hypot(ankle_leg_m[0], ankle_leg_m[1]))
-    return radial - geo["hp_x"], float(ankle_leg_m[2] - geo["hp_z"])
+def _unreachable(leg: int, target: np.ndarray, i: int, ankle_l: np.ndarray, geo: np.ndarray
+                 ) -> str:
+    """The message of a target (3,) no branch reaches (sample ``i``; ankle in {L}, geometry row)."""
+    radial = float(np.hypot(ankle_l[0], ankle_l[1]))
+    span = float(np.hypot(radial - geo[0], ankle_l[2] - geo[1]))
+    max_reach = float(geo[2] + geo[3])
+    why = (f"hip-pitch-to-ankle distance {span:.4f} m exceeds the reach {max_reach:.4f} m"
+           if span > max_reach + 1e-9 else "every branch violates a joint limit")
+    return (f"leg {leg}: contact target {np.round(target, 4).tolist()} m (sample {i}) is "
+            f"unreachable: {why}; move the footfall or the body")
 
 
 def solve_ik(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
@@ -173,3 +243,80 @@ def solve_ik(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
         sl = robot.leg_slice(leg)
         q[:, sl] = leg_ik(robot, leg, base_pose, contacts[:, leg - 1], q[:, sl])
     return q
+
+
+# -- a fixed branch, for K leg instances at one body pose (the sway optimiser) ----------------
+
+TWO_PI = 2.0 * np.pi
+
+
+def _wrap_near(angle: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    return angle + TWO_PI * np.round((ref - angle) / TWO_PI)
+
+
+@dataclass(frozen=True)
+class Branch:
+    """IK branch of K instances: hip yaw flipped (K,) bool, knee sign (K,), ankle flip (K,)."""
+
+    psi_flip: np.ndarray
+    knee_sign: np.ndarray
+    ankle_flip: np.ndarray
+
+
+def _on_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_index: np.ndarray,
+               q_ref: np.ndarray, psi_flip: np.ndarray, knee_sign: np.ndarray,
+               ankle_flip: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(K, 6) angles wrapped near ``q_ref`` (unclipped) and c2 (K,) on the given branch; of
+    the two ankle flips the one whose knee roll and ankle pitch are nearest the reference, so
+    they stay continuous through AP = 0 (the wrist singularity, where a fixed flip would jump
+    KR by pi)."""
+    k = len(leg_index)
+    r_b = np.broadcast_to(Rotation.from_quat(base_pose[3:]).as_matrix(), (k, 3, 3))
+    ankle_l = ankle_in_hip_frame(robot, leg_index, r_b, np.broadcast_to(base_pose[:3], (k, 3)),
+                                 ankle_targets(robot, targets, leg_index))
+    psi = np.arctan2(ankle_l[:, 1], ankle_l[:, 0]) + np.where(psi_flip, np.pi, 0.0)
+    psi = _wrap_near(psi, q_ref[:, 0])
+    th1, th2, c2 = knee_angles(ankle_l, psi, leg_geometry_table(robot)[leg_index], knee_sign)
+    r_bh = r_b @ robot.placement_rot[leg_index, 0]
+    best, best_d = None, None
+    for fl in (ankle_flip, -ankle_flip):
+        kr, ap = wrist_angles(r_bh, psi, th1 + th2, fl, q_ref[:, 3])
+        cand = np.stack([psi, th1, th2, kr, ap, q_ref[:, 5]], axis=1)
+        cand[:, 1:5] = _wrap_near(cand[:, 1:5], q_ref[:, 1:5])
+        dist = np.linalg.norm(cand[:, 3:5] - q_ref[:, 3:5], axis=1)
+        if best is None or best_d is None:
+            best, best_d = cand, dist
+        else:
+            best = np.where((dist < best_d)[:, None], cand, best)
+    assert best is not None
+    return best, c2
+
+
+def find_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_index: np.ndarray,
+                q_ref: np.ndarray) -> Branch:
+    """The branch (of 8) whose solution is nearest ``q_ref`` (K, 6) at ``base_pose`` (7,), for
+    contact targets (K, 3) {W} of the 0-based legs ``leg_index`` (K,)."""
+    k_count = len(leg_index)
+    best = np.full(k_count, np.inf)
+    out = [np.zeros(k_count, bool), np.ones(k_count), np.ones(k_count)]
+    for pf in (False, True):
+        for ks in (1.0, -1.0):
+            for af in (1.0, -1.0):
+                q, _ = _on_branch(robot, base_pose, targets, leg_index, q_ref,
+                                  np.full(k_count, pf), np.full(k_count, ks),
+                                  np.full(k_count, af))
+                dist = np.linalg.norm(q - q_ref, axis=1)
+                better = dist < best
+                best = np.where(better, dist, best)
+                out[0] = np.where(better, pf, out[0])
+                out[1] = np.where(better, ks, out[1])
+                out[2] = np.where(better, af, out[2])
+    return Branch(psi_flip=out[0].astype(bool), knee_sign=out[1], ankle_flip=out[2])
+
+
+def branch_ik(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_index: np.ndarray,
+              q_ref: np.ndarray, branch: Branch) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles (K, 6) rad (unclipped: joint-limit and reach constraints stay continuous
+    in the body pose) and reach measure c2 (K,) on a fixed branch."""
+    return _on_branch(robot, base_pose, targets, leg_index, q_ref, branch.psi_flip,
+                      branch.knee_sign, branch.ankle_flip)
