@@ -103,7 +103,8 @@ def main() -> None:
     if prev is not None:
         cases.append((f"previous ({args.previous})", prev, args.previous_minutes))
         cases.append(("this tree", ROOT, args.previous_minutes))
-    cases.append(("this tree", ROOT, args.minutes))
+    if prev is None or args.minutes != args.previous_minutes:
+        cases.append(("this tree", ROOT, args.minutes))
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"{'command':8s} {'tree':22s} {'log':>8s} {'wall s':>8s} {'peak RSS MB':>12s}  note")
     try:

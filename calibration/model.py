@@ -149,11 +149,13 @@ class CalibrationModel:
         legs = np.arange(n_legs)
         dfz_dk1 = f[..., 2]
         k1 = springs.k_zz_n_per_m
-        if lay.two_stage and springs.k_zz2_n_per_m is not None and springs.f_break_n is not None:
+        d_break = springs.break_compression_m
+        if lay.two_stage and springs.k_zz2_n_per_m is not None and springs.f_break_n is not None \
+                and d_break is not None:
             k2, fb = springs.k_zz2_n_per_m, springs.f_break_n
-            second = comp > fb / k1
-            dfz_dk1 = np.where(second, k2 * fb / k1, f[..., 2])
-            df[:, :, 2, -2] = np.where(second, k2 * (comp - fb / k1), 0.0)
+            second = comp > d_break
+            dfz_dk1 = np.where(second, k2 * d_break, f[..., 2])
+            df[:, :, 2, -2] = np.where(second, k2 * (comp - d_break), 0.0)
             df[:, :, 2, -1] = np.where(second, fb * (1.0 - k2 / k1), 0.0)
         df[:, legs, 2, legs] = dfz_dk1
         tang = legs + n_legs if lay.tangential else legs  # tied: k_xx = k_yy = k_zz

@@ -17,26 +17,28 @@ tilted back by its slope (small angles: the compressions are centimetres over me
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from pipeline.statics.springs import Springs
 
-def compression_m(fz_n: np.ndarray, springs: Any) -> np.ndarray:
-    """Vertical tire compression (L,) m of loads ``fz_n`` (L,) N (>= 0), per foot springs
-    (:mod:`pipeline.statics.springs`: linear, or two-stage with k_zz2 above f_break)."""
+
+def compression_m(fz_n: np.ndarray, springs: Springs) -> np.ndarray:
+    """Vertical tire compression (L,) m of loads ``fz_n`` (L,) N (>= 0), per foot springs:
+    the inverse of :meth:`~pipeline.statics.springs.Springs.vertical_force` (linear, or
+    two-stage with k_zz2 above f_break)."""
     f = np.maximum(np.asarray(fz_n, float), 0.0)
     k1 = np.asarray(springs.k_zz_n_per_m, float)
-    if springs.k_zz2_n_per_m is None:
+    d_break = springs.break_compression_m
+    if springs.k_zz2_n_per_m is None or springs.f_break_n is None or d_break is None:
         return f / k1
     fb = np.asarray(springs.f_break_n, float)
     k2 = np.asarray(springs.k_zz2_n_per_m, float)
-    return np.where(f <= fb, f / k1, fb / k1 + (f - fb) / k2)
+    return np.where(f <= fb, f / k1, d_break + (f - fb) / k2)
 
 
 def presag_pose(base_pose: np.ndarray, contacts_world_m: np.ndarray, forces_n: np.ndarray,
-                loaded: np.ndarray, springs: Any) -> np.ndarray:
+                loaded: np.ndarray, springs: Springs) -> np.ndarray:
     """The commanded (pre-sag) body pose (7,) of a sagged pose (7,) (module docstring).
 
     ``contacts_world_m`` (L, 3) {W} m, ``forces_n`` (L, 3) ground on robot {W} N, ``loaded``

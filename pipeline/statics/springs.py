@@ -92,16 +92,24 @@ class Springs:
         return cls.create(n_legs, k1, k1, k1, k_zz2=40.0 * KGF_N * 1000.0,
                           f_break_n=500.0 * KGF_N)
 
+    @property
+    def break_compression_m(self) -> np.ndarray | None:
+        """(L,) compression at which a two-stage tire's second stage takes over, m
+        (f_break / k_zz); None for linear tires."""
+        if self.k_zz2_n_per_m is None or self.f_break_n is None:
+            return None
+        return np.asarray(self.f_break_n / self.k_zz_n_per_m)
+
     def vertical_force(self, compression_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(f_z (..., L) N, tangent stiffness (..., L) N/m) at compression (..., L) m >= 0;
         zero force and zero stiffness where compression <= 0 (the foot is released)."""
         delta = np.maximum(compression_m, 0.0)
         k1 = self.k_zz_n_per_m
-        if self.k_zz2_n_per_m is None or self.f_break_n is None:
+        d_break = self.break_compression_m
+        if self.k_zz2_n_per_m is None or self.f_break_n is None or d_break is None:
             f = k1 * delta
             k = np.broadcast_to(k1, delta.shape)
         else:
-            d_break = self.f_break_n / k1
             second = delta > d_break
             f = np.where(second, self.f_break_n + self.k_zz2_n_per_m * (delta - d_break),
                          k1 * delta)
