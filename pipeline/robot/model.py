@@ -154,6 +154,115 @@ def _joint_axis(model: Any, jid: int, jname: str, urdf: Path) -> np.ndarray:
     )
 
 
+@dataclass
+class _LegChain:
+    """One leg read from the model: its name, joints (proximal to distal), foot frame, and per
+    joint the placement rotation (3, 3) and translation (3,) m in its parent, axis (3,),
+    link mass kg and CoM (3,) m; the foot frame's position (3,) m in the last joint."""
+
+    name: str
+    joints: list[str]
+    foot_frame: str
+    rot: list[np.ndarray] = field(default_factory=list)
+    pos: list[np.ndarray] = field(default_factory=list)
+    axes: list[np.ndarray] = field(default_factory=list)
+    masses: list[float] = field(default_factory=list)
+    coms: list[np.ndarray] = field(default_factory=list)
+    foot_pos: np.ndarray | None = None
+
+
+def _build_model(urdf: Path) -> Any:
+    """The Pinocchio model of ``urdf`` on a free-flyer root, gravity along -z of {W}."""
+    if not urdf.is_file():
+        raise RobotModelError(f"URDF {urdf} does not exist; pass the path of the robot's URDF")
+    try:
+        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+    except (RuntimeError, ValueError) as err:
+        raise RobotModelError(f"Pinocchio could not parse URDF {urdf}: {err}") from err
+    model.gravity.linear = GRAVITY_WORLD_M_S2.copy()
+    return model
+
+
+def _read_leg(model: Any, leg: dict[str, Any], k: int, urdf: Path, cfg_path: Path) -> _LegChain:
+    """Leg ``k`` (0-based) of the config: its joints must form one serial chain from the base
+    link, ending in the foot frame (RobotModelError naming what is wrong)."""
+    chain = _LegChain(name=str(leg.get("name", f"leg{k + 1}")),
+                      joints=[str(j) for j in leg.get("joints", [])],
+                      foot_frame=str(leg.get("foot_frame", "")))
+    lname = chain.name
+    if not chain.joints:
+        raise RobotModelError(f"leg {lname!r} in {cfg_path} names no joints")
+    parent = 1  # the free-flyer root joint carries the base link
+    for jname in chain.joints:
+        if not model.existJointName(jname):
+            raise RobotModelError(f"joint {jname!r} of leg {lname!r} is not in URDF {urdf}")
+        jid = model.getJointId(jname)
+        if model.parents[jid] != parent:
+            raise RobotModelError(
+                f"joint {jname!r} of leg {lname!r} does not follow "
+                f"{model.names[parent]!r} in {urdf}; list each leg's joints proximal to "
+                "distal as one serial chain from the base"
+            )
+        m_j = model.jointPlacements[jid]
+        chain.rot.append(np.array(m_j.rotation))
+        chain.pos.append(np.array(m_j.translation))
+        chain.axes.append(_joint_axis(model, jid, jname, urdf))
+        chain.masses.append(float(model.inertias[jid].mass))
+        chain.coms.append(np.array(model.inertias[jid].lever))
+        parent = jid
+    foot = chain.foot_frame
+    if not foot or not model.existFrame(foot):
+        raise RobotModelError(f"foot frame {foot!r} of leg {lname!r} is not in URDF {urdf}")
+    frame = model.frames[model.getFrameId(foot)]
+    if frame.parentJoint != parent:
+        raise RobotModelError(
+            f"foot frame {foot!r} of leg {lname!r} is not attached to its last joint "
+            f"{model.names[parent]!r} in {urdf}"
+        )
+    chain.foot_pos = np.array(frame.placement.translation)
+    return chain
+
+
+def _read_legs(model: Any, cfg: dict[str, Any], urdf: Path, cfg_path: Path) -> list[_LegChain]:
+    """Every leg of the config, of one joint count, claiming every joint of the URDF."""
+    legs_cfg = cfg.get("legs", [])
+    if not isinstance(legs_cfg, list) or len(legs_cfg) < 3:
+        raise RobotModelError(
+            f"robot config {cfg_path} must list at least three [[legs]] tables, found "
+            f"{len(legs_cfg) if isinstance(legs_cfg, list) else 0}"
+        )
+    legs: list[_LegChain] = []
+    for k, leg in enumerate(legs_cfg):
+        chain = _read_leg(model, leg, k, urdf, cfg_path)
+        if legs and len(chain.joints) != len(legs[0].joints):
+            raise RobotModelError(
+                f"leg {chain.name!r} in {cfg_path} has {len(chain.joints)} joints, the first "
+                f"leg {len(legs[0].joints)}; all legs must have the same number of joints"
+            )
+        legs.append(chain)
+    claimed = {j for leg in legs for j in leg.joints}
+    extra = [model.names[j] for j in range(2, model.njoints) if model.names[j] not in claimed]
+    if extra:
+        raise RobotModelError(
+            f"joints {extra} of {urdf} belong to no leg in {cfg_path}; "
+            "list them in a [[legs]] table"
+        )
+    return legs
+
+
+def _joint_limits(model: Any, joint_names: list[str], urdf: Path
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(J,) lower and upper position limits, rad, and effort limits, N m, of the joints."""
+    jids = [model.getJointId(n) for n in joint_names]
+    q_min = np.array([model.lowerPositionLimit[model.idx_qs[j]] for j in jids])
+    q_max = np.array([model.upperPositionLimit[model.idx_qs[j]] for j in jids])
+    tau_max = np.array([model.effortLimit[model.idx_vs[j]] for j in jids])
+    if np.any(tau_max <= 0) or not np.all(np.isfinite(tau_max)):
+        bad = [joint_names[i] for i in np.flatnonzero(~(tau_max > 0))]
+        raise RobotModelError(f"joints {bad} of {urdf} have no positive effort limit")
+    return q_min, q_max, tau_max
+
+
 def load_robot(urdf_path: str | Path, config_path: str | Path) -> Robot:
     """Load a legged robot from its URDF and leg config (see the module docstring).
 
@@ -162,110 +271,38 @@ def load_robot(urdf_path: str | Path, config_path: str | Path) -> Robot:
     urdf = Path(urdf_path)
     cfg_path = Path(config_path)
     cfg = _read_config(cfg_path)
-    if not urdf.is_file():
-        raise RobotModelError(f"URDF {urdf} does not exist; pass the path of the robot's URDF")
-    try:
-        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-    except (RuntimeError, ValueError) as err:
-        raise RobotModelError(f"Pinocchio could not parse URDF {urdf}: {err}") from err
-    model.gravity.linear = GRAVITY_WORLD_M_S2.copy()
-
+    model = _build_model(urdf)
     robot_cfg = cfg.get("robot", {})
-    legs_cfg = cfg.get("legs", [])
-    if not isinstance(legs_cfg, list) or len(legs_cfg) < 3:
-        raise RobotModelError(
-            f"robot config {cfg_path} must list at least three [[legs]] tables, found "
-            f"{len(legs_cfg) if isinstance(legs_cfg, list) else 0}"
-        )
     base_link = str(robot_cfg.get("base_link", ""))
     if base_link and not model.existFrame(base_link):
         raise RobotModelError(f"base_link {base_link!r} of {cfg_path} is not a link of {urdf}")
-
-    n_per_leg = None
-    rot, pos, axes, masses, coms, feet = [], [], [], [], [], []
-    joint_names: list[str] = []
-    leg_names: list[str] = []
-    foot_frames: list[str] = []
-    for k, leg in enumerate(legs_cfg):
-        lname = str(leg.get("name", f"leg{k + 1}"))
-        joints = [str(j) for j in leg.get("joints", [])]
-        foot = str(leg.get("foot_frame", ""))
-        if not joints:
-            raise RobotModelError(f"leg {lname!r} in {cfg_path} names no joints")
-        if n_per_leg is None:
-            n_per_leg = len(joints)
-        elif len(joints) != n_per_leg:
-            raise RobotModelError(
-                f"leg {lname!r} in {cfg_path} has {len(joints)} joints, the first leg "
-                f"{n_per_leg}; all legs must have the same number of joints"
-            )
-        parent = 1  # the free-flyer root joint carries the base link
-        for jname in joints:
-            if not model.existJointName(jname):
-                raise RobotModelError(f"joint {jname!r} of leg {lname!r} is not in URDF {urdf}")
-            jid = model.getJointId(jname)
-            if model.parents[jid] != parent:
-                raise RobotModelError(
-                    f"joint {jname!r} of leg {lname!r} does not follow "
-                    f"{model.names[parent]!r} in {urdf}; list each leg's joints proximal to "
-                    "distal as one serial chain from the base"
-                )
-            m_j = model.jointPlacements[jid]
-            rot.append(np.array(m_j.rotation))
-            pos.append(np.array(m_j.translation))
-            axes.append(_joint_axis(model, jid, jname, urdf))
-            masses.append(float(model.inertias[jid].mass))
-            coms.append(np.array(model.inertias[jid].lever))
-            joint_names.append(jname)
-            parent = jid
-        if not foot or not model.existFrame(foot):
-            raise RobotModelError(f"foot frame {foot!r} of leg {lname!r} is not in URDF {urdf}")
-        frame = model.frames[model.getFrameId(foot)]
-        if frame.parentJoint != parent:
-            raise RobotModelError(
-                f"foot frame {foot!r} of leg {lname!r} is not attached to its last joint "
-                f"{model.names[parent]!r} in {urdf}"
-            )
-        feet.append(np.array(frame.placement.translation))
-        leg_names.append(lname)
-        foot_frames.append(foot)
-
-    assert n_per_leg is not None
-    n_legs = len(leg_names)
-    claimed = set(joint_names)
-    extra = [model.names[j] for j in range(2, model.njoints) if model.names[j] not in claimed]
-    if extra:
-        raise RobotModelError(
-            f"joints {extra} of {urdf} belong to no leg in {cfg_path}; "
-            "list them in a [[legs]] table"
-        )
-    jids = [model.getJointId(n) for n in joint_names]
-    q_min = np.array([model.lowerPositionLimit[model.idx_qs[j]] for j in jids])
-    q_max = np.array([model.upperPositionLimit[model.idx_qs[j]] for j in jids])
-    tau_max = np.array([model.effortLimit[model.idx_vs[j]] for j in jids])
-    if np.any(tau_max <= 0) or not np.all(np.isfinite(tau_max)):
-        bad = [joint_names[i] for i in np.flatnonzero(~(tau_max > 0))]
-        raise RobotModelError(f"joints {bad} of {urdf} have no positive effort limit")
+    legs = _read_legs(model, cfg, urdf, cfg_path)
+    joint_names = [j for leg in legs for j in leg.joints]
+    q_min, q_max, tau_max = _joint_limits(model, joint_names, urdf)
     wheel = float(robot_cfg.get("wheel_radius_m", 0.0))
     if not np.isfinite(wheel) or wheel < 0:
         raise RobotModelError(f"wheel_radius_m in {cfg_path} must be >= 0 m, got {wheel}")
     base_inertia = model.inertias[1]
-    shape = (n_legs, n_per_leg)
+    shape = (len(legs), len(legs[0].joints))
+
+    def stacked(attr: str, *tail: int) -> np.ndarray:
+        return np.array([x for leg in legs for x in getattr(leg, attr)]).reshape(*shape, *tail)
+
     return Robot(
         name=str(robot_cfg.get("name", model.name)),
         joint_names=tuple(joint_names),
-        leg_names=tuple(leg_names),
-        foot_frames=tuple(foot_frames),
+        leg_names=tuple(leg.name for leg in legs),
+        foot_frames=tuple(leg.foot_frame for leg in legs),
         q_min_rad=q_min,
         q_max_rad=q_max,
         tau_max_nm=tau_max,
         wheel_radius_m=wheel,
-        placement_rot=np.array(rot).reshape(*shape, 3, 3),
-        placement_pos_m=np.array(pos).reshape(*shape, 3),
-        axis=np.array(axes).reshape(*shape, 3),
-        link_mass_kg=np.array(masses).reshape(shape),
-        link_com_m=np.array(coms).reshape(*shape, 3),
-        foot_pos_m=np.array(feet),
+        placement_rot=stacked("rot", 3, 3),
+        placement_pos_m=stacked("pos", 3),
+        axis=stacked("axes", 3),
+        link_mass_kg=stacked("masses"),
+        link_com_m=stacked("coms", 3),
+        foot_pos_m=np.array([leg.foot_pos for leg in legs]),
         base_mass_kg=float(base_inertia.mass),
         base_com_m=np.array(base_inertia.lever),
         model=model,
