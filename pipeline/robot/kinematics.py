@@ -101,25 +101,12 @@ def _joint_layout(robot: Robot) -> tuple[tuple[int | None, bool], ...]:
     return layout
 
 
-def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
-                 want_grav: bool, want_frames: bool, leg_index: np.ndarray | None = None
-                 ) -> dict[str, np.ndarray]:
-    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, K * n) checked.
-
-    ``leg_index`` (K,) 0-based: which robot leg each of the K *leg instances* is (default
-    ``arange(L)``: every leg once; a leg may appear several times, e.g. a stepping leg at its
-    lift and drop waypoints); the whole-robot CoM uses the first L instances, which must then
-    be the legs in order. The frame of each link is carried as its three world-frame column
-    vectors ``cols[k]`` (M, K, 3) (R e_x, R e_y, R e_z), so a joint rotation about a principal
-    axis mixes two columns with elementwise operations instead of a 3x3 matrix product.
-    Returns arrays keyed contact, foot, com and (if asked) jac, grav, origins, axes, link_com.
-    """
-    m = len(pose)
-    li = np.arange(robot.n_legs) if leg_index is None else np.asarray(leg_index, dtype=int)
-    n_legs, n = len(li), robot.joints_per_leg
-    q_leg = q.reshape(m, n_legs, n)
-    r_base = base_rotation(pose)  # (M, 3, 3)
-    p_base = pose[:, :3]
+def _walk_chains(robot: Robot, r_base: np.ndarray, p_base: np.ndarray, q_leg: np.ndarray,
+                 li: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Walk every leg instance's chain from the base out (:func:`chunk_kernel`): joint
+    origins, joint axes and link CoMs (M, K, n, 3) and the foot frames' origins (M, K, 3), all
+    in {W}, m, for base rotations (M, 3, 3), positions (M, 3) and joint angles (M, K, n)."""
+    m, n_legs, n = q_leg.shape
     cols = [np.broadcast_to(r_base[:, None, :, k], (m, n_legs, 3)) for k in range(3)]
     pos: np.ndarray = np.broadcast_to(p_base[:, None], (m, n_legs, 3))
     origins = np.empty((m, n_legs, n, 3))
@@ -154,7 +141,44 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
             cols = [cols[0] * rq[..., 0, j, None] + cols[1] * rq[..., 1, j, None]
                     + cols[2] * rq[..., 2, j, None] for j in range(3)]
         coms[:, :, k] = pos + apply(robot.link_com_m[li, k])
-    foot = pos + apply(robot.foot_pos_m[li])
+    return origins, axes, coms, pos + apply(robot.foot_pos_m[li])
+
+
+def _gravity_torques(masses: np.ndarray, coms: np.ndarray, origins: np.ndarray,
+                     axes: np.ndarray) -> np.ndarray:
+    """(M, K, n) gravity torques, N m: tau_k = -a_k . (lever_k x g), with lever_k the first
+    moment of the subtree distal to joint k about its origin (accumulated from the foot
+    inwards); ``masses`` (K, n) kg, the rest (M, K, n, 3) {W}."""
+    moments = masses[None, :, :, None] * coms  # (M, L, n, 3)
+    sub_moment = np.cumsum(moments[:, :, ::-1], axis=2)[:, :, ::-1]
+    sub_mass = np.cumsum(masses[:, ::-1], axis=1)[:, ::-1]  # (K, n)
+    lever = sub_moment - sub_mass[None, :, :, None] * origins
+    g = GRAVITY_WORLD_M_S2
+    lxg = np.stack([lever[..., 1] * g[2] - lever[..., 2] * g[1],
+                    lever[..., 2] * g[0] - lever[..., 0] * g[2],
+                    lever[..., 0] * g[1] - lever[..., 1] * g[0]], axis=-1)
+    return np.asarray(-(axes * lxg).sum(axis=-1))
+
+
+def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
+                 want_grav: bool, want_frames: bool, leg_index: np.ndarray | None = None
+                 ) -> dict[str, np.ndarray]:
+    """Kinematics of one chunk; ``pose`` (M, 7) checked, ``q`` (M, K * n) checked.
+
+    ``leg_index`` (K,) 0-based: which robot leg each of the K *leg instances* is (default
+    ``arange(L)``: every leg once; a leg may appear several times, e.g. a stepping leg at its
+    lift and drop waypoints); the whole-robot CoM uses the first L instances, which must then
+    be the legs in order. The frame of each link is carried as its three world-frame column
+    vectors ``cols[k]`` (M, K, 3) (R e_x, R e_y, R e_z), so a joint rotation about a principal
+    axis mixes two columns with elementwise operations instead of a 3x3 matrix product.
+    Returns arrays keyed contact, foot, com and (if asked) jac, grav, origins, axes, link_com.
+    """
+    m = len(pose)
+    li = np.arange(robot.n_legs) if leg_index is None else np.asarray(leg_index, dtype=int)
+    q_leg = q.reshape(m, len(li), robot.joints_per_leg)
+    r_base = base_rotation(pose)  # (M, 3, 3)
+    p_base = pose[:, :3]
+    origins, axes, coms, foot = _walk_chains(robot, r_base, p_base, q_leg, li)
     contact = foot.copy()
     contact[..., 2] -= robot.wheel_radius_m
 
@@ -169,17 +193,7 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
     if want_jac:
         out["jac"] = cross3(axes, contact[:, :, None, :] - origins).transpose(0, 1, 3, 2)
     if want_grav:
-        # first moments of the distal subtrees, accumulated from the foot inwards
-        moments = masses[None, :, :, None] * coms  # (M, L, n, 3)
-        sub_moment = np.cumsum(moments[:, :, ::-1], axis=2)[:, :, ::-1]
-        sub_mass = np.cumsum(masses[:, ::-1], axis=1)[:, ::-1]  # (K, n)
-        lever = sub_moment - sub_mass[None, :, :, None] * origins
-        g = GRAVITY_WORLD_M_S2
-        # tau = -a . (lever x g)
-        lxg = np.stack([lever[..., 1] * g[2] - lever[..., 2] * g[1],
-                        lever[..., 2] * g[0] - lever[..., 0] * g[2],
-                        lever[..., 0] * g[1] - lever[..., 1] * g[0]], axis=-1)
-        out["grav"] = -(axes * lxg).sum(axis=-1)
+        out["grav"] = _gravity_torques(masses, coms, origins, axes)
     if want_frames:
         out["origins"] = origins
         out["axes"] = axes
