@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.estimate import Estimate
+from pipeline.fileio.jsonsafe import json_safe
 
 OK = "ok"
 ERROR = "error"
@@ -153,9 +154,8 @@ def ok_row(log: str, folder: str, content_hash: str, est: Estimate, ingest_meta:
 
 
 def json_row(row: dict[str, Any]) -> dict[str, Any]:
-    """``row`` with NaN as None (for row.json)."""
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in row.items()}
+    """``row`` with NaN as None (for row.json): :func:`pipeline.fileio.jsonsafe.json_safe`."""
+    return dict(json_safe(row))
 
 
 def row_from_json(data: dict[str, Any]) -> dict[str, Any]:
