@@ -13,12 +13,17 @@ MAX_PAYLOAD_KG = 1.0e5
 """Largest payload accepted, kg (far beyond any walking robot; keeps the statics finite)."""
 
 
+def _number(text: str, unit: str) -> float:
+    """``text`` as a float; ArgumentTypeError when it is not a number (in ``unit``)."""
+    try:
+        return float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number ({unit})") from None
+
+
 def payload_kg(text: str) -> float:
     """argparse type of ``--payload``: a finite mass in 0 .. MAX_PAYLOAD_KG kg."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number (kg)") from None
+    value = _number(text, "kg")
     if not (math.isfinite(value) and 0.0 <= value <= MAX_PAYLOAD_KG):
         raise argparse.ArgumentTypeError(
             f"{text}: must be a finite mass in 0..{MAX_PAYLOAD_KG:g} kg")
@@ -38,10 +43,7 @@ MIN_WINDOW_S = 1.0
 
 def window_s(text: str) -> float:
     """argparse type of ``--window-s``: a finite length of at least MIN_WINDOW_S seconds."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number (s)") from None
+    value = _number(text, "s")
     if not (math.isfinite(value) and value >= MIN_WINDOW_S):
         raise argparse.ArgumentTypeError(
             f"{text}: must be a finite length of at least {MIN_WINDOW_S:g} s")

@@ -109,3 +109,16 @@ def test_the_window_reached_every_command(outputs: dict[str, Path]) -> None:
     assert not np.array_equal(np.asarray(one.base_pose), est["base_pose"])
     w6 = default_robot().weight_n / 6
     assert np.nanmax(np.abs(np.asarray(one.forces) - est["forces"])) < 0.002 * w6
+
+
+@pytest.mark.parametrize("command", ["estimate", "run", "batch", "export"])
+@pytest.mark.parametrize("value", ["0", "-5", "nan", "inf", "ten"])
+def test_a_bad_window_is_a_usage_error(command: str, value: str, tmp_path: Path,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    argv = {"estimate": ["estimate", str(LOG)], "run": ["run", "--reference", str(LOG)],
+            "batch": ["batch", str(LOG)], "export": ["export", str(LOG)]}[command]
+    out = tmp_path / ("o.mcap" if command == "export" else "o")
+    assert main([*argv, "-o", str(out), "--window-s", value]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--window-s" in err[0] and value in err[0]
+    assert not out.exists()
