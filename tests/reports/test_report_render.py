@@ -8,6 +8,7 @@ programs are missing; ``.ci/run`` installs them.
 from __future__ import annotations
 
 import html as htmlmod
+import os
 import re
 import shutil
 import subprocess
@@ -133,6 +134,19 @@ def test_pdf_is_deterministic_and_reads_as_the_results(report_dir: Path) -> None
     page = _png_rgb(next(report_dir.glob("page*.png")))
     assert page.shape[0] > page.shape[1]  # A4 portrait
     assert _red_fraction(page) > 0  # the FAIL cells of step 5 are visible on page 1
+
+
+def test_pdf_bytes_do_not_depend_on_the_clock(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A render a day later gives the same bytes (fontTools stamps font subsets with the time)."""
+    import time
+
+    html = "<html><body><h1>Torque sensors</h1><pre>leg2_knee_pitch 104.6 %</pre></body></html>"
+    monkeypatch.delenv("SOURCE_DATE_EPOCH", raising=False)
+    first = render_pdf(html)
+    now = time.time()
+    monkeypatch.setattr(time, "time", lambda: now + 86400.0)
+    assert render_pdf(html) == first
+    assert "SOURCE_DATE_EPOCH" not in os.environ  # the render leaves it unset
 
 
 def _png_rgb(path: Path) -> np.ndarray:
