@@ -115,7 +115,10 @@ def _summary(est: Any, np: Any) -> list[str]:
              f"{int(valid.sum())} valid; springs: {est.springs_source}; payload "
              f"{est.payload_kg:g} kg; attitude: {est.attitude_source}",
              f"moves: {len(est.moves)} ({lifts} steps); peak torque ratio {100 * peak:.1f} % "
-             f"modelled, {100 * peak_m:.1f} % measured"]
+             f"modelled, {100 * peak_m:.1f} % measured"
+             + ("" if est.sensors_judged else " (biases fitted on the default springs)")]
     lines += [f"  flagged sensor: {f['joint']} ({f['reason']})" for f in est.flagged_sensors]
+    if not est.sensors_judged:
+        lines.append("  torque sensors: not judged (default springs; pass --springs FILE)")
     lines += [f"  warning: {w}" for w in est.warnings]
     return lines

@@ -51,7 +51,7 @@ from pipeline.estimate.support import (
     support_plane,
     swing_phases,
 )
-from pipeline.estimate.torque_sensors import check_sensors
+from pipeline.estimate.torque_sensors import DEFAULT_SPRINGS_WARNING, check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
@@ -148,13 +148,18 @@ def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.nda
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
-             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
+             start_xy_yaw: tuple[float, float, float] | None = None,
+             judge_sensors: bool | None = None) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
     names where ``springs`` came from (default: "given" or DESIGN.md's default).
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
+    ``judge_sensors``: judge the torque sensors against the model (None: when ``springs`` are
+    given; pass False for springs that are themselves the default, as ``swaylab run`` does
+    without a calibration): on default springs only a stuck sensor is flagged and the
+    estimate says so (:mod:`pipeline.estimate.torque_sensors`).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -170,12 +175,15 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
+    judge = (springs is not None) if judge_sensors is None else judge_sensors
     if springs is None:
         springs = Springs.uniform(robot.n_legs)
         source = DEFAULT_SPRINGS_SOURCE
     else:
         source = springs_source or "given"
     warnings = list(telemetry.metadata.warnings)
+    if not judge:
+        warnings.append(DEFAULT_SPRINGS_WARNING)
     t_rel = t - t[0]
     q_raw = np.asarray(telemetry.q, dtype=float)[:, cols]
     resolvable = np.isfinite(q_raw).reshape(n, robot.n_legs, -1).all(axis=2)
@@ -260,7 +268,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     for p in periods:
         still[p.start_index:p.end_index] = True
     still &= valid
-    sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names)
+    sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names,
+                            judge=judge)
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
@@ -282,7 +291,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         moves=moves, steps=steps, initial_contacts_world_m=st.contact_presag_m[first].copy(),
         springs=springs, springs_source=source, payload_kg=float(robot.payload_kg),
         payload_xyz_m=None if payload_xyz_m is None else np.asarray(payload_xyz_m, float),
-        flagged_sensors=sensors.flagged, warnings=warnings,
+        flagged_sensors=sensors.flagged, sensors_judged=sensors.judged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(),
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
         attitude_from_imu=from_imu,

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.estimate.torque_sensors import NOT_JUDGED_DEFAULT_SPRINGS
 from pipeline.fileio.jsonsafe import json_safe
 from pipeline.statics.springs import Springs
 
@@ -113,7 +114,9 @@ class Estimate:
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
-    (list of {joint, reason, ...}), warnings (list of str, ingest's included), ingest
+    (list of {joint, reason, ...}), sensors_judged (False on default springs: only a stuck
+    sensor is flagged, :mod:`pipeline.estimate.torque_sensors`), warnings (list of str,
+    ingest's included), ingest
     (``IngestMetadata.to_dict()``), attitude_source ("kinematics+imu" or "kinematics only"),
     yaw_drift_rad_s (gyro z bias estimated by the Kalman smoother, or None).
     """
@@ -153,6 +156,7 @@ class Estimate:
     attitude_source: str = "kinematics+imu"
     yaw_drift_rad_s: float | None = None
     attitude_from_imu: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    sensors_judged: bool = True
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -183,6 +187,8 @@ class Estimate:
                 for name, b, s in zip(self.joint_names, self.effort_bias,
                                       self.effort_bias_sigma, strict=True)],
             "flagged_sensors": self.flagged_sensors,
+            "sensors_judged": self.sensors_judged,
+            "sensor_judgement": "judged" if self.sensors_judged else NOT_JUDGED_DEFAULT_SPRINGS,
             "valid_samples": int(valid.sum()),
             "invalid_samples": int((~valid).sum()),
             "still_samples": int(self.still.sum()),

@@ -20,6 +20,14 @@ Flags, on the bias-corrected residual over all valid samples, per joint:
   ``NOISE_FACTOR`` times the median over all joints and the floor ``NOISE_FLOOR_FRAC``;
 - ``stuck``: the effort does not change (range < 1e-9 N m) while the model's torque does.
 :class:`SensorStats` accumulates all of this window by window for long logs.
+
+Default springs: ``mis-scaled`` and ``noisy`` measure the sensor against the model, and a model
+with assumed tire springs (the default 4 kgf/mm, not a calibration or a springs file) puts its
+own error into the residual: wrong springs load the feet wrongly, so the residual follows the
+gait, not the sensor (5 of 36 healthy sensors looked noisy on a sample walk). Those two are then
+not judged (``judged=False``, :data:`NOT_JUDGED_DEFAULT_SPRINGS`); ``stuck`` needs no model and
+is judged always. The biases are still fitted, against the same model, so the measured
+(bias-corrected) torques carry that model's error at the still poses.
 """
 
 from __future__ import annotations
@@ -43,13 +51,22 @@ SCALE_RANGE_FRAC = 0.05
 NOISE_FACTOR = 3.0
 NOISE_FLOOR_FRAC = 0.002
 MIN_STILL_SAMPLES = 3
+NOT_JUDGED_DEFAULT_SPRINGS = "not judged: default springs"
+"""What the sensor check says when only ``stuck`` was judged (module docstring)."""
+DEFAULT_SPRINGS_WARNING = (
+    "default springs (4 kgf/mm, no calibration or springs file): the torque sensors are "
+    "not judged (only a stuck sensor is named) and their biases are fitted against a model "
+    "with assumed springs, so the measured (bias-corrected) torques and peaks carry the "
+    "model's error; pass --springs FILE or calibrate for measured peaks to trust")
+"""The warning an estimate on default springs carries (module docstring)."""
 
 
 @dataclass(frozen=True)
 class SensorCheck:
     """bias_nm (J,), sigma_nm (J,), tau_measured_nm (N, J) = effort - bias (None when the
     check was built from accumulated statistics), flagged: list of {joint, reason, detail
-    numbers}, residual_std_nm (J,), gain (J,)."""
+    numbers}, residual_std_nm (J,), gain (J,); judged: False when the model-based flags were
+    not judged (default springs, module docstring)."""
 
     bias_nm: np.ndarray
     sigma_nm: np.ndarray
@@ -57,6 +74,7 @@ class SensorCheck:
     residual_std_nm: np.ndarray
     gain: np.ndarray
     flagged: list[dict[str, Any]] = field(default_factory=list)
+    judged: bool = True
 
 
 class SensorStats:
@@ -129,8 +147,10 @@ class SensorStats:
             sigma = floor
         return bias, np.maximum(sigma, floor)
 
-    def finish(self, tau_max_nm: np.ndarray, joint_names: tuple[str, ...]) -> SensorCheck:
-        """Bias, sigma, gains and flags of everything added."""
+    def finish(self, tau_max_nm: np.ndarray, joint_names: tuple[str, ...],
+               judge: bool = True) -> SensorCheck:
+        """Bias, sigma, gains and flags of everything added; ``judge=False`` (default
+        springs): only ``stuck`` is flagged (module docstring)."""
         bias, sigma = self.bias()
         n_j = self.n_j
         gain = np.full(n_j, np.nan)
@@ -155,6 +175,8 @@ class SensorStats:
                     flagged.append({"joint": name, "reason": "stuck",
                                     "effort_nm": float(self.e_min[j] + self.shift_e[j])
                                     if self.shift_e is not None else None})
+                elif not judge:
+                    continue
                 elif (judged[j] and abs(gain[j] - 1.0) > GAIN_TOL
                       and abs(gain[j] - 1.0) > 5 * gain_se[j]):
                     flagged.append({"joint": name, "reason": "mis-scaled",
@@ -164,15 +186,16 @@ class SensorStats:
                                     "residual_std_nm": float(rstd[j]),
                                     "median_residual_frac": median})
         return SensorCheck(bias_nm=bias, sigma_nm=sigma, tau_measured_nm=None,
-                           residual_std_nm=rstd, gain=gain, flagged=flagged)
+                           residual_std_nm=rstd, gain=gain, flagged=flagged, judged=judge)
 
 
 def check_sensors(effort_nm: np.ndarray, tau_nm: np.ndarray, still: np.ndarray,
-                  valid: np.ndarray, tau_max_nm: np.ndarray, joint_names: tuple[str, ...]
-                  ) -> SensorCheck:
-    """Bias, corrected torque and flags of whole arrays (module docstring)."""
+                  valid: np.ndarray, tau_max_nm: np.ndarray, joint_names: tuple[str, ...],
+                  judge: bool = True) -> SensorCheck:
+    """Bias, corrected torque and flags of whole arrays (module docstring); ``judge=False``
+    on default springs."""
     stats = SensorStats(len(joint_names))
     stats.add(effort_nm, tau_nm, still, valid)
-    check = stats.finish(tau_max_nm, joint_names)
+    check = stats.finish(tau_max_nm, joint_names, judge=judge)
     measured = effort_nm - np.where(np.isfinite(check.bias_nm), check.bias_nm, 0.0)
     return dataclasses.replace(check, tau_measured_nm=measured)

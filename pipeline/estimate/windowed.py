@@ -43,7 +43,7 @@ from pipeline.estimate.files import (
     write_summary_files,
 )
 from pipeline.estimate.moves import renumbered, with_measured_peaks
-from pipeline.estimate.torque_sensors import SensorStats
+from pipeline.estimate.torque_sensors import DEFAULT_SPRINGS_WARNING, SensorStats
 from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.telemetry import IngestMetadata, Telemetry
 from pipeline.robot.model import Robot
@@ -228,7 +228,7 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
     for w in writers.values():
         w.close()
     assert first is not None
-    check = stats.finish(robot.tau_max_nm, robot.joint_names)
+    check = stats.finish(robot.tau_max_nm, robot.joint_names, judge=springs is not None)
     bias = np.where(np.isfinite(check.bias_nm), check.bias_nm, 0.0)
     meas = {name: NpyAppender(work / f"{name}.npy", shape, np.dtype(float)) for name, shape in
             (("tau_measured", (n, robot.n_joints)), ("tau_ratio_measured", (n, robot.n_joints)),
@@ -284,10 +284,12 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
     for f in sorted(check.flagged, key=lambda f: str(f["joint"])):
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
+    if not check.judged:
+        warnings.append(DEFAULT_SPRINGS_WARNING)  # once, not per window (filtered below)
     total = sum(c for _, c in drift)
     summary = replace(
         first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
-        flagged_sensors=check.flagged, ingest=src.meta.to_dict(),
+        flagged_sensors=check.flagged, sensors_judged=check.judged, ingest=src.meta.to_dict(),
         warnings=[w for w in warnings if not (w.startswith("window") and "torque sensor" in w)],
         yaw_drift_rad_s=(sum(d * c for d, c in drift) / total) if total else None)
     write_summary_files(summary, out_dir)

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline import __version__
+from pipeline.estimate.torque_sensors import NOT_JUDGED_DEFAULT_SPRINGS
 from pipeline.fileio.jsonsafe import json_safe as clean
 from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES
 
@@ -281,7 +282,10 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
                     "bias_sigma_nm": np.asarray(est.effort_bias_sigma, float),
                     "flagged": [str(f["joint"]) for f in est.flagged_sensors],
                     "flag_reasons": {str(f["joint"]): str(f.get("reason", "flagged"))
-                                     for f in est.flagged_sensors}},
+                                     for f in est.flagged_sensors},
+                    "judged": bool(est.sensors_judged),
+                    "judgement": ("judged" if est.sensors_judged
+                                  else NOT_JUDGED_DEFAULT_SPRINGS)},
         "series": {"t": series["t"], "estimated_max_ratio": series["values"][0],
                    "measured_max_ratio": series["values"][1]},
         "estimate": {"n_samples": int(valid.size),

@@ -231,8 +231,9 @@ class MainJob:
                 springs_file_text(springs, comment=f"springs: {src}"))
 
     def walk(self, role: str, path: Path, tele: Any, springs: Any,
-             springs_source: str) -> dict[str, Any]:
-        """Estimate one walk and predict the planner's gaits over its footfalls."""
+             springs_source: str, judge_sensors: bool = True) -> dict[str, Any]:
+        """Estimate one walk and predict the planner's gaits over its footfalls
+        (``judge_sensors`` False on the default springs: the sensors are not judged)."""
         from pipeline.estimate import estimate
         from pipeline.gait.footfalls import predict_walk
 
@@ -240,14 +241,15 @@ class MainJob:
         try:
             est = estimate(tele, self.robot, springs=springs, payload_kg=self.inputs.payload_kg,
                            progress=self._bar(f"estimate {path.name}"),
-                           springs_source=springs_source)
+                           springs_source=springs_source, judge_sensors=judge_sensors)
         except SwaylabError as err:
             self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
             return build.failed_walk(path.name, f"estimate failed: {err}")
         self._record("estimate", path.name, "ok", t0,
                      f"{len(est.steps)} steps, {len(est.moves)} moves, peak "
                      f"{100 * np.nanmax(est.max_tau_ratio):.1f} % estimated, "
-                     f"{len(est.flagged_sensors)} flagged sensor(s)")
+                     + (f"{len(est.flagged_sensors)} flagged sensor(s)" if est.sensors_judged
+                        else "sensors not judged (default springs)"))
         t0 = time.perf_counter()
         pred: dict[str, Any] | None = None
         error = None
@@ -292,7 +294,8 @@ class MainJob:
                 walks[role] = build.failed_walk(path.name, "ingest failed: "
                                                 + self._error_of("ingest", path.name))
                 continue
-            walks[role] = self.walk(role, path, tele[role], springs, springs_doc["source"])
+            walks[role] = self.walk(role, path, tele[role], springs, springs_doc["source"],
+                                    judge_sensors=springs_doc["mode"] != "default")
         logs = [build.log_section(r, p, tele[r].metadata) for r, p in self.inputs.logs()
                 if r in tele]
         for log, (_r, p) in zip(logs, [rp for rp in self.inputs.logs() if rp[0] in tele],

@@ -135,3 +135,23 @@ def test_healthy_sensors_of_the_sample_walks_are_not_flagged(sample_reference: C
     """The simulator's torque sensors are exact up to bias and noise: none may be named."""
     for case in (sample_reference, sample_sway):
         assert case.est.flagged_sensors == [], (case.name, case.est.flagged_sensors)
+
+
+def test_default_springs_judge_no_sensor_by_the_model_and_say_so(sample_reference: Case,
+                                                                  defective: Case) -> None:
+    """Without springs the model the sensors are held against is wrong (4 kgf/mm for tires
+    of 2.4-5.3 kgf/mm): on the healthy sample walk it named 5 of 36 sensors noisy. Only a
+    stuck sensor (no model needed) is named; the estimate says the rest was not judged."""
+    est = estimate(sample_reference.tel, sample_reference.robot)
+    assert est.flagged_sensors == [] and not est.sensors_judged
+    assert est.to_dict()["sensor_judgement"] == "not judged: default springs"
+    assert sum("default springs" in w and "not judged" in w for w in est.warnings) == 1
+    broken = estimate(defective.tel, defective.robot)
+    assert {f["joint"]: f["reason"] for f in broken.flagged_sensors} == {
+        "leg5_ankle_roll": "stuck"}
+    # springs that are themselves the default, as `swaylab run` passes without calibration
+    same = estimate(sample_reference.tel, sample_reference.robot,
+                    springs=est.springs, judge_sensors=False)
+    assert not same.sensors_judged and same.flagged_sensors == []
+    assert sample_reference.est.sensors_judged  # the true springs: judged
+    assert not any("default springs" in w for w in sample_reference.est.warnings)
