@@ -7,9 +7,9 @@ ratios are fractions of tau_max (0.83 = 83 %) and differences in percentage poin
 * :func:`step_rows` -- per walk and step: measured (bias-corrected torque sensors), estimated
   (the model at the logged pose), predicted reference and predicted sway (the planner over the
   walk's own footfalls), as thesis Figs. 7.3 and 7.6 compare them;
-* :func:`sway_cut_rows` -- per step, what sway brings (thesis §7.4: "step 5: 104.6 % ->
-  79.2 %"): predicted reference -> predicted sway over each walk's footfalls, and, when both
-  walks were logged, the reference walk's -> the sway walk's estimated and measured peaks;
+* :func:`sway_cut_rows` -- per step, what sway brings (thesis §7.4: "step 5: 104.6 % →
+  79.2 %"): predicted reference → predicted sway over each walk's footfalls, and, when both
+  walks were logged, the reference walk's → the sway walk's estimated and measured peaks;
 * :func:`threshold_rows` -- every move, per source, with pass/fail against
   ``run.thresholds.fail_ratio`` (a move above 100 % tau_max fails);
 * :func:`agreement_rows` / :func:`agreement_summary` -- per step the differences
@@ -29,6 +29,49 @@ SOURCES = ("measured", "estimated", "predicted_reference", "predicted_sway")
 
 OWN_PREDICTION = {"reference": "predicted_reference", "sway": "predicted_sway"}
 """The prediction of the gait a walk executed: the one its estimate should agree with."""
+
+ARROW_COMPARISON = "reference walk → sway walk"
+"""How the report and ``sway_cut.csv`` name the logged walks compared step by step."""
+
+
+def judged_sources(role: str) -> tuple[str, ...]:
+    """The sources that describe the ``role`` walk as walked: measured, estimated and the
+    prediction of its own gait. The other gait's prediction over the same footfalls is a
+    comparison (what that gait would have done), shown but not shaded as the walk's warning
+    or failure."""
+    return ("measured", "estimated", OWN_PREDICTION[role])
+
+
+def _says_the_same(a: Mapping[str, Any], b: Mapping[str, Any]) -> bool:
+    """Two cuts that read the same in the report (step, leg, peaks to 0.1 %)."""
+    def shown(x: Any) -> float:
+        return round(100.0 * _num(x), 1)
+    return (a["step"], a["leg"]) == (b["step"], b["leg"]) and all(
+        shown(a[k]) == shown(b[k]) for k in ("before", "after"))
+
+
+def highlights(rows: list[dict[str, Any]], doc: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """The largest cut of each comparison, for the report's summary: one line per walk's
+    predicted cut, merged into one (both walks named) when the walks share their footfalls
+    and the lines would say the same; then the logged walks' estimated and measured cuts."""
+    out: list[dict[str, Any]] = []
+    for role, _walk in walks(doc):
+        c = largest_cut(rows, f"predicted over the {role} walk's footfalls")
+        if c is None:
+            continue
+        same = next((o for o in out if o["comparison"].startswith("predicted")
+                     and _says_the_same(o, c)), None)
+        if same is not None:
+            same["comparison"] = (f"predicted over the {same['walks'][0]} walk's and the "
+                                  f"{role} walk's footfalls (both read the same)")
+            same["walks"].append(role)
+        else:
+            out.append({**c, "walks": [role]})
+    for kind in ("estimated", "measured"):
+        c = largest_cut(rows, f"{kind}: {ARROW_COMPARISON}")
+        if c is not None:
+            out.append({**c, "walks": ["reference", "sway"]})
+    return out
 
 
 def walks(doc: Mapping[str, Any]) -> list[tuple[str, dict[str, Any]]]:
@@ -87,7 +130,7 @@ def sway_cut_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
                 if other is None:
                     continue
                 c = _cut(s[f"{kind}_peak"], other[f"{kind}_peak"])
-                rows.append({"comparison": f"{kind}: reference walk -> sway walk",
+                rows.append({"comparison": f"{kind}: {ARROW_COMPARISON}",
                              "step": s["step"], "leg": s["leg"], **c})
     return rows
 

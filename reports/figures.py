@@ -15,40 +15,30 @@ the rows of data it plots (saved beside it as CSV by :mod:`reports.write`):
 * ``torque_bias_<walk>`` -- the per-joint torque-sensor bias with its 1-sigma interval,
   flagged sensors in red.
 
-SVG output is deterministic (fixed hash salt, no date), so the same results give the same
-HTML and PDF bytes; its text is SVG text (escaped by matplotlib), in DejaVu Sans.
+Colours, labels and the figure/SVG/PNG helpers are the rendering toolkit's
+(:mod:`reports.render.style`, shared with the batch pages): SVG output is deterministic (fixed
+hash salt, no date), so the same results give the same HTML and PDF bytes; its text is SVG text
+(escaped by matplotlib), in DejaVu Sans. Legends sit above the plot, where they cover no bar.
 """
 
 from __future__ import annotations
 
-import io
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
 from matplotlib.figure import Figure
 
 from reports.compare import SOURCES, walks
+from reports.render.formats import KGF_MM_N_PER_M
+from reports.render.style import COLOURS, LABELS, legend_above, new_figure, png_bytes, svg_text
 
-COLOURS = {"measured": "tab:red", "estimated": "k", "predicted_reference": "0.55",
-           "predicted_sway": "tab:blue"}
-LABELS = {"measured": "measured (torque sensors, bias-corrected)",
-          "estimated": "estimated (model at the logged pose)",
-          "predicted_reference": "predicted, reference gait", "predicted_sway":
-          "predicted, sway gait"}
+__all__ = ["ReportFigure", "build_figures", "close_all", "png_bytes", "svg_text"]
+
 BAR_STEPS = 40
 """Walks with more steps plot their per-step peaks as lines, not bars."""
 SPAN_COLOURS = {"lift": "#fde0c5", "swing": "#fcd0a1", "plant": "#fde0c5"}
-
-matplotlib.rcParams["svg.hashsalt"] = "swaylab-report"
-matplotlib.rcParams["svg.fonttype"] = "none"  # real (escaped) text: 2-3x faster PDF, searchable
-matplotlib.rcParams["font.family"] = ["DejaVu Sans"]
 
 
 @dataclass
@@ -75,13 +65,19 @@ def _pct(v: Any) -> float:
 
 
 def _limit_line(ax: Any, doc: Mapping[str, Any]) -> None:
-    ax.axhline(100.0 * doc["run"]["thresholds"]["fail_ratio"], color="r", lw=0.8, ls="--")
+    ax.axhline(100.0 * doc["run"]["thresholds"]["fail_ratio"], color=COLOURS["limit"], lw=0.8,
+               ls="--")
+
+
+def _axes(width_in: float, height_in: float) -> tuple[Figure, Any]:
+    fig = new_figure(width_in, height_in)
+    return fig, fig.add_subplot(1, 1, 1)
 
 
 def timeline(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> ReportFigure:
     """Max torque ratio vs time, estimated and measured (Figs. 7.3, 7.6)."""
     s = walk["series"] or {"t": [], "estimated_max_ratio": [], "measured_max_ratio": []}
-    fig, ax = plt.subplots(figsize=(10, 3.6))
+    fig, ax = _axes(10, 3.6)
     if len(walk["steps"]) <= BAR_STEPS:  # a long walk: spans and labels would be a blur
         for m in walk["moves"]:
             if m["kind"] in SPAN_COLOURS and m["t_start"] is not None \
@@ -99,8 +95,7 @@ def timeline(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Repo
     ax.set_ylabel("max torque ratio, % τmax")
     ax.set_ylim(bottom=0)
     ax.grid(alpha=0.3)
-    ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
+    legend_above(fig, ax, ncol=2)
     rows = [{"t_s": t, "estimated_max_ratio": e, "measured_max_ratio": m}
             for t, e, m in zip(s["t"], s["estimated_max_ratio"], s["measured_max_ratio"],
                                strict=True)]
@@ -118,7 +113,7 @@ def timeline(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Repo
 def step_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> ReportFigure:
     """Per-step peaks of the four sources as grouped bars."""
     steps = walk["steps"]
-    fig, ax = plt.subplots(figsize=(10, 3.6))
+    fig, ax = _axes(10, 3.6)
     width = 0.2
     for k, src in enumerate(SOURCES):
         ys = [_pct(st[f"{src}_peak"]) for st in steps]
@@ -135,8 +130,7 @@ def step_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Re
     ax.set_xlabel("step (leg lifted)")
     ax.set_ylabel("peak torque ratio, % τmax")
     ax.grid(alpha=0.3, axis="y")
-    ax.legend(fontsize=7, ncol=2, loc="lower right")
-    fig.tight_layout()
+    legend_above(fig, ax, ncol=4)
     rows = [{"step": st["step"], "leg": st["leg"], **{f"{s}_peak": st[f"{s}_peak"]
                                                        for s in SOURCES}} for st in steps]
     return ReportFigure(
@@ -152,13 +146,13 @@ def step_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> Re
 def approach_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -> ReportFigure:
     """Each approach's predicted peak (Fig. 6.18)."""
     apps = walk["approaches"]
-    fig, ax = plt.subplots(figsize=(7, 3.2))
+    fig, ax = _axes(7, 3.2)
     ax.barh([a["name"] for a in apps][::-1], [_pct(a["peak"]) for a in apps][::-1],
             color="tab:blue")
-    ax.axvline(100.0 * doc["run"]["thresholds"]["fail_ratio"], color="r", lw=0.8, ls="--")
+    ax.axvline(100.0 * doc["run"]["thresholds"]["fail_ratio"], color=COLOURS["limit"], lw=0.8,
+               ls="--")
     ax.set_xlabel("peak torque ratio over the walk, % τmax")
     ax.grid(alpha=0.3, axis="x")
-    fig.tight_layout()
     rows = [{k: a[k] for k in ("name", "peak", "peak_step", "critical_joint",
                                "friction_needed", "payload_capacity_kg")} for a in apps]
     return ReportFigure(
@@ -173,14 +167,13 @@ def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
     """k_zz per foot with 1-sigma error bars (kgf/mm)."""
     sp = doc["springs"]
     legs = list(range(1, len(sp["k_zz"]) + 1))
-    k = [v / 9806.65 for v in sp["k_zz"]]
-    sig = [0.0 if s is None else s / 9806.65 for s in (sp["k_zz_sigma"] or [None] * len(k))]
-    fig, ax = plt.subplots(figsize=(6, 3))
+    k = [v / KGF_MM_N_PER_M for v in sp["k_zz"]]
+    sig = [0.0 if s is None else s / KGF_MM_N_PER_M for s in (sp["k_zz_sigma"] or [None] * len(k))]
+    fig, ax = _axes(6, 3)
     ax.errorbar(legs, k, yerr=sig, fmt="o", capsize=4, color="k")
     ax.set_xticks(legs, [f"leg {i}" for i in legs])
     ax.set_ylabel("k_zz, kgf/mm")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     rows = [{"leg": i, "k_zz_n_per_m": sp["k_zz"][i - 1],
              "k_zz_sigma_n_per_m": (sp["k_zz_sigma"] or [None] * len(k))[i - 1]} for i in legs]
     return ReportFigure(
@@ -196,16 +189,15 @@ def residuals_figure(doc: Mapping[str, Any]) -> ReportFigure:
     res = doc["calibration"]["residuals"]
     holds = sorted({r["hold"] for r in res}, key=str)
     pos = {h: i for i, h in enumerate(holds)}
-    fig, ax = plt.subplots(figsize=(8, 3))
+    fig, ax = _axes(8, 3)
     ax.plot([pos[r["hold"]] for r in res], [r["normalised"] for r in res], "o", ms=3,
             color="k")
     for y in (-3, 3):
-        ax.axhline(y, color="r", lw=0.8, ls="--")
+        ax.axhline(y, color=COLOURS["limit"], lw=0.8, ls="--")
     ax.set_xticks(range(len(holds)), [str(h) for h in holds], fontsize=7)
     ax.set_xlabel("hold")
     ax.set_ylabel("residual / σ")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     return ReportFigure(
         "calibration_residuals", "calibration residuals",
         "For every still hold of the calibration run and every sensor, measured minus the "
@@ -219,20 +211,20 @@ def bias_figure(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     sens = walk["sensors"]
     names = sens["joint_names"]
     flagged = set(sens["flagged"])
-    fig, ax = plt.subplots(figsize=(10, 3.2))
+    fig, ax = _axes(10, 3.2)
     xs = list(range(len(names)))
     sig = [0.0 if s is None else s for s in sens["bias_sigma_nm"]]
     bias = [math.nan if b is None else b for b in sens["bias_nm"]]
     ax.errorbar(xs, bias, yerr=sig, fmt="o", ms=3, capsize=2, color="k")
     bad = [i for i, n in enumerate(names) if n in flagged]
     if bad:
-        ax.plot(bad, [bias[i] for i in bad], "o", ms=6, color="tab:red", label="flagged")
+        ax.plot(bad, [bias[i] for i in bad], "o", ms=6, color=COLOURS["measured"],
+                label="flagged")
         ax.legend(fontsize=7)
     ax.set_xticks(xs, [str(i + 1) for i in xs], fontsize=6)
     ax.set_xlabel("joint (index in the report's sensor table)")
     ax.set_ylabel("bias, N·m")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     rows = [{"joint": n, "bias_nm": b, "bias_sigma_nm": s, "flagged": n in flagged}
             for n, b, s in zip(names, sens["bias_nm"], sens["bias_sigma_nm"], strict=True)]
     return ReportFigure(
@@ -263,30 +255,7 @@ def build_figures(doc: Mapping[str, Any]) -> list[ReportFigure]:
     return figs
 
 
-_ID_REF = re.compile(r'(\sid="|url\(#|xlink:href="#)([^")]+)')
-
-
-def svg_text(fig: Figure, prefix: str = "") -> str:
-    """The figure as an SVG element (no XML prolog, no date: deterministic). With ``prefix``
-    every element id and reference to one is prefixed, so several figures inlined in one
-    HTML page cannot resolve each other's clip paths or glyphs."""
-    buf = io.StringIO()
-    fig.savefig(buf, format="svg", metadata={"Date": None})
-    text = buf.getvalue()
-    text = text[text.index("<svg"):]
-    if prefix:
-        text = _ID_REF.sub(lambda m: f"{m.group(1)}{prefix}-{m.group(2)}", text)
-    return text
-
-
-def png_bytes(fig: Figure, dpi: int = 110) -> bytes:
-    """The figure as PNG bytes (no software or date stamp)."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    return buf.getvalue()
-
-
 def close_all(figs: list[ReportFigure]) -> None:
-    """Release the matplotlib figures."""
+    """Release the figures' artists (they are not pyplot's: nothing else holds them)."""
     for f in figs:
-        plt.close(f.figure)
+        f.figure.clear()

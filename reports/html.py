@@ -5,7 +5,9 @@ built from it (:func:`reports.figures.build_figures`). Out: the HTML text -- inl
 SVG, no JavaScript, nothing fetched. Autoescaping is on for every value: topic names,
 frame_ids, joint names, warnings and file names come from logs and are shown as text.
 The template (``templates/report.html``, package data) lays out the sections after thesis
-Figs. 7.3-7.6 and 6.18; the tables come from :mod:`reports.compare`.
+Figs. 7.3-7.6 and 6.18; the tables come from :mod:`reports.compare`; the environment, number
+formatters and labels are the rendering toolkit's (:mod:`reports.render`), shared with the
+batch pages.
 """
 
 from __future__ import annotations
@@ -20,27 +22,7 @@ from markupsafe import Markup
 from reports import compare
 from reports.errors import RenderError
 from reports.figures import ReportFigure, build_figures, close_all
-
-DASH = "—"
-
-
-def pct(value: Any, digits: int = 1) -> str:
-    """A ratio as a percentage, ``0.8312 -> '83.1 %'``; missing -> an em dash."""
-    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
-        return DASH
-    return f"{100.0 * value:.{digits}f} %"
-
-
-def num(value: Any, fmt: str = ".1f") -> str:
-    """A number in ``fmt``; missing -> an em dash."""
-    if not isinstance(value, int | float) or isinstance(value, bool) or not math.isfinite(value):
-        return DASH
-    return format(value, fmt)
-
-
-def kgf_mm(value: Any) -> str:
-    """N/m as kgf/mm with 3 decimals."""
-    return num(value / 9806.65 if isinstance(value, int | float) else None, ".3f")
+from reports.render import DASH, environment, num
 
 
 def verdict(value: Any, limit: float) -> str:
@@ -102,28 +84,12 @@ def shown(rows: list[Any], *keys: str, limit: int = MAX_ROWS) -> dict[str, Any]:
     return {"rows": [rows[i] for i in keep], "omitted": len(rows) - limit}
 
 
-def environment() -> jinja2.Environment:
-    """The Jinja2 environment: package templates, autoescape always on, strict undefined."""
-    env = jinja2.Environment(loader=jinja2.PackageLoader("reports", "templates"),
-                             autoescape=True, undefined=jinja2.StrictUndefined,
-                             trim_blocks=True, lstrip_blocks=True)
-    env.filters.update(pct=pct, num=num, kgf_mm=kgf_mm)
-    env.globals.update(verdict=verdict, shown=shown)
-    return env
-
-
 def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, Any]:
     """Everything the template shows, derived from ``doc`` only."""
     cut = compare.sway_cut_rows(doc)
     agree = compare.agreement_rows(doc)
     thr = compare.threshold_rows(doc)
-    highlights = [c for c in (compare.largest_cut(cut, f"predicted over the {r} walk's "
-                                                  "footfalls") for r, _ in compare.walks(doc))
-                  if c is not None]
-    for kind in ("estimated", "measured"):
-        c = compare.largest_cut(cut, f"{kind}: reference walk -> sway walk")
-        if c is not None:
-            highlights.append(c)
+    highlights = compare.highlights(cut, doc)
     return {
         "doc": doc, "run": doc["run"], "springs": doc["springs"],
         "calibration": calibration_view(doc["calibration"]), "walks": compare.walks(doc),
@@ -136,7 +102,8 @@ def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, An
         "threshold_failures": [r for r in thr if r["status"] == "fail"],
         "figures": {f.name: {"title": f.title, "caption": f.caption,
                              "svg": Markup(f.svg())} for f in figures},
-        "sources": compare.SOURCES,
+        "sources": compare.SOURCES, "judged_sources": compare.judged_sources,
+        "verdict": verdict, "shown": shown,
     }
 
 

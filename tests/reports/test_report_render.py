@@ -196,3 +196,30 @@ def test_a_long_walk_shows_its_most_loaded_rows_and_says_where_the_rest_is() -> 
     body = text[text.index('id="walk-reference"'):text.index('id="walk-sway"')]
     per_step = body[body.index("<h3>Per step</h3>"):body.index("<h3>Per move</h3>")]
     assert per_step.count("<tr><td>") == 60
+
+
+def test_summary_shades_what_a_walk_did_and_says_each_cut_once() -> None:
+    """The sway walk's row leaves the reference gait's prediction (a comparison: what that
+    gait would have done over the same footfalls) unshaded; the reference walk's row shades
+    it. Both walks' predicted cuts read the same here, so they are one line, with one arrow."""
+    doc = make_doc()
+    apart = render_html(validate(doc))  # the sway walk's predicted sway differs: two lines
+    assert len(re.findall(r'<p class="highlight">predicted over the (reference|sway) walk',
+                          apart)) == 2
+    for ref, sway in zip(doc["reference"]["steps"], doc["sway"]["steps"], strict=True):
+        sway["predicted_sway_peak"] = ref["predicted_sway_peak"]  # the same footfalls
+    text = render_html(validate(doc))
+    summary = text[text.index('id="summary"'):text.index('id="run"')]
+    rows = dict(re.findall(r"<tr><td class=\"text\">(reference|sway)</td>(.*?)</tr>", summary,
+                           re.S))
+    ref_pred = max(s[3] for s in REFERENCE_STEPS)  # 106.2 %: above the fail ratio
+    assert f'<td class="fail">{_pct(ref_pred)}</td>' in rows["reference"]
+    assert f'<td class="other">{_pct(max(s[3] for s in SWAY_STEPS))}</td>' in rows["sway"]
+    assert f'<td class="other">{_pct(max(s[4] for s in REFERENCE_STEPS))}</td>' in \
+        rows["reference"]
+    lines = re.findall(r'<p class="highlight">(.*?)</p>', summary, re.S)
+    predicted = [ln for ln in lines if ln.startswith("predicted")]
+    assert len(predicted) == 1 and "reference walk" in predicted[0] and "sway walk" in \
+        predicted[0]
+    assert "-&gt;" not in summary and "->" not in summary
+    assert len(lines) == 3  # the predicted cut, then the logged walks' estimated and measured

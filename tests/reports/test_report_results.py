@@ -52,7 +52,7 @@ def test_sway_cut_and_thresholds_follow_the_chosen_numbers() -> None:
     assert [r["step"] for r in pred] == [1, 2, 3, 4, 5]
     for r, (_leg, _m, _e, pr, ps) in zip(pred, REFERENCE_STEPS, strict=True):
         assert r["cut_pp"] == pytest.approx(100 * (pr - ps))
-    top = compare.largest_cut(cut, "measured: reference walk -> sway walk")
+    top = compare.largest_cut(cut, "measured: reference walk → sway walk")
     assert top is not None and top["step"] == 5
     assert (top["before"], top["after"]) == (REFERENCE_STEPS[4][1], SWAY_STEPS[4][1])
     # moves are peak x (0.9, 1.0, 0.95, 0.7) in _docs: only swing (and, predicted, plant)
