@@ -10,8 +10,10 @@ Columns (ratios are |tau / tau_max|, dimensionless; times in s):
   ``error``; ``error`` the one-line message and ``error_type`` the error's class ("" when ok);
   ``duration_s`` wall time of ingest + estimate on the worker; ``format`` as ingest detected it;
   ``log_duration_s`` joint-state time span; ``samples`` / ``valid_samples`` joint-state samples
-  (all / estimated); ``steps`` / ``moves`` found in the data; ``flagged_sensors`` torque sensors
-  the estimate flagged.
+  (all / estimated); ``steps`` / ``moves`` found in the data; ``run_kind`` ``walk``,
+  ``calibration`` or ``stationary`` (:mod:`pipeline.batch.runkind`; "" for an error);
+  ``flagged_sensors`` torque sensors the estimate flagged (only stuck ones on the default
+  springs, ``sensors_judged`` False).
 - ``peak_tau_ratio``, ``peak_move`` (index, -1 if none), ``peak_move_label`` (``lift 6 (step
   5)``), ``peak_joint``: the estimated peak (statics), and the same ``*_measured`` from the
   bias-corrected torque sensors.
@@ -46,18 +48,19 @@ QUALITY_COUNTS: tuple[str, ...] = (
 
 COLUMNS: tuple[str, ...] = (
     "log", "folder", "status", "error", "error_type", "duration_s", "format", "log_duration_s",
-    "samples", "valid_samples", "steps", "moves",
+    "samples", "valid_samples", "steps", "moves", "run_kind",
     "peak_tau_ratio", "peak_move", "peak_move_label", "peak_joint",
     "peak_tau_ratio_measured", "peak_move_measured", "peak_move_label_measured",
-    "peak_joint_measured", "flagged_sensors",
+    "peak_joint_measured", "flagged_sensors", "sensors_judged",
     *QUALITY_COUNTS, "gaps", "lost_ranges", "salvaged_ranges", "imu_samples_outside",
     "warnings", "content_hash",
 )
 """Column order of ``results.parquet`` / ``results.csv``."""
 
 _FLOATS = ("duration_s", "log_duration_s", "peak_tau_ratio", "peak_tau_ratio_measured")
-_STRINGS = ("log", "folder", "status", "error", "error_type", "format", "peak_move_label",
-            "peak_joint", "peak_move_label_measured", "peak_joint_measured", "content_hash")
+_STRINGS = ("log", "folder", "status", "error", "error_type", "format", "run_kind",
+            "peak_move_label", "peak_joint", "peak_move_label_measured", "peak_joint_measured",
+            "content_hash")
 
 
 def empty_row(log: str, folder: str, content_hash: str) -> dict[str, Any]:
@@ -72,7 +75,7 @@ def empty_row(log: str, folder: str, content_hash: str) -> dict[str, Any]:
             row[col] = -1
         else:
             row[col] = 0
-    row.update(log=log, folder=folder, content_hash=content_hash)
+    row.update(log=log, folder=folder, content_hash=content_hash, sensors_judged=False)
     return row
 
 
@@ -138,15 +141,16 @@ def peaks(est: Estimate) -> dict[str, Any]:
 
 
 def ok_row(log: str, folder: str, content_hash: str, est: Estimate, ingest_meta: dict[str, Any],
-           duration_s: float) -> dict[str, Any]:
-    """The row of a log estimated successfully."""
+           duration_s: float, run_kind: str = "walk") -> dict[str, Any]:
+    """The row of a log estimated successfully (``run_kind``: :mod:`pipeline.batch.runkind`)."""
     row = empty_row(log, folder, content_hash)
     span = ingest_meta.get("duration_s")
     row.update(status=OK, duration_s=float(duration_s), format=str(ingest_meta.get("format", "")),
                log_duration_s=float(span) if isinstance(span, int | float) else math.nan,
                samples=len(est), valid_samples=int(np.count_nonzero(est.valid)),
                steps=len(est.steps), moves=len(est.moves),
-               flagged_sensors=len(est.flagged_sensors))
+               run_kind=run_kind, flagged_sensors=len(est.flagged_sensors),
+               sensors_judged=bool(est.sensors_judged))
     row.update(peaks(est))
     row.update(quality_counts(ingest_meta))
     return row

@@ -22,6 +22,7 @@ from pipeline.batch.figure import tau_ratio_svg
 from pipeline.batch.folder import ESTIMATE_DIR, identity, write_folder
 from pipeline.batch.pages import render_log_page
 from pipeline.batch.rows import error_row, ok_row
+from pipeline.batch.runkind import run_kind
 from pipeline.batch.settings import BatchSettings
 from pipeline.errors import SwaylabError
 from pipeline.estimate import Estimate, estimate, write_estimate
@@ -67,13 +68,14 @@ def _estimate_files(est: Estimate, tmp: Path) -> list[str]:
                   if p.is_file() and not p.name.startswith("."))
 
 
-def _page(est: Estimate, row: dict[str, Any], settings: dict[str, Any], files: list[str]
-          ) -> str:
+def _page(est: Estimate, row: dict[str, Any], settings: dict[str, Any], files: list[str],
+          kind_note: str = "") -> str:
     svg = tau_ratio_svg(est.t, est.max_tau_ratio, est.max_tau_ratio_measured,
                         [(m.t_start, m.t_end) for m in est.moves])
     return render_log_page(row, settings, moves=[m.to_dict() for m in est.moves],
                            warnings=est.warnings, flagged=est.flagged_sensors, files=files,
-                           figure_svg=svg, t0_s=float(est.t[0]) if len(est) else 0.0)
+                           figure_svg=svg, t0_s=float(est.t[0]) if len(est) else 0.0,
+                           kind_note=kind_note, sensors_judged=est.sensors_judged)
 
 
 def process_log(job: LogJob) -> dict[str, Any]:
@@ -85,12 +87,15 @@ def process_log(job: LogJob) -> dict[str, Any]:
         tel = ingest(job.log, s.mapping)
         est = estimate(tel, worker_robot(), springs=s.springs, payload_kg=s.payload_kg)
         meta = tel.metadata.to_dict()
+        kind, note = run_kind(bool(tel.corner_heights or tel.tire_compressions), est.base_pose,
+                              est.valid, worker_robot().wheel_radius_m)
         del tel
         settings = s.to_dict()
         ident = identity(job.log, job.content_hash, s.fingerprint())
-        row = ok_row(job.log, folder, job.content_hash, est, meta, time.perf_counter() - start)
+        row = ok_row(job.log, folder, job.content_hash, est, meta, time.perf_counter() - start,
+                     run_kind=kind)
         write_folder(Path(job.folder), ident, row,
-                     lambda files: _page(est, row, settings, files),
+                     lambda files: _page(est, row, settings, files, note),
                      lambda tmp: _estimate_files(est, tmp))
         return row
     except SwaylabError as err:

@@ -124,6 +124,7 @@ def run(args: argparse.Namespace) -> int:
                               "logs": [str(p) for p in files]})
     out.check()  # refuse before any work
     bars: dict[str, Progress] = {}
+    tty = sys.stderr.isatty()
 
     def progress(label: str, done: int, total: int) -> None:
         bar = bars.get(label)
@@ -136,6 +137,10 @@ def run(args: argparse.Namespace) -> int:
             bar.abandon()
         bars.clear()
         mark = "ok" if rec.status == "ok" else rec.status.upper()
+        if not tty:  # a pipe or a log file: one line per stage instead of the bars
+            sys.stderr.write(f"swaylab run: {rec.stage} {rec.item}: {mark} in "
+                             f"{rec.wall_s:.1f} s\n")
+            sys.stderr.flush()
         line = f"{rec.stage:9s} {rec.item:28s} {mark:7s} {rec.wall_s:6.1f} s  {rec.summary}"
         if rec.error:
             line += f": {rec.error}"
@@ -148,6 +153,10 @@ def run(args: argparse.Namespace) -> int:
             bar.abandon()
     install_signal_handlers()  # only now: the planner's forked workers must keep the default
     t0 = time.perf_counter()
+    if not tty:
+        sys.stderr.write("swaylab run: report: writing report.html, report.pdf, tables, "
+                         "figures\n")
+        sys.stderr.flush()
     with out:
         paths = write_report_dir(outcome.doc, out.path, outcome.springs_text)
     print(f"report    {'report.html, report.pdf':28s} ok      {time.perf_counter() - t0:6.1f} s  "

@@ -2,7 +2,8 @@
 
 In: ``sys.argv``. Out: an exit code. Known errors (:class:`pipeline.errors.SwaylabError`)
 become one line on stderr and exit 1 (2 for usage errors); anything else too, unless
-``--debug`` is given, in which case the traceback is shown. Ctrl-C exits 130; SIGTERM
+``--debug`` is given (before or after the command name: ``swaylab --debug run ...`` and
+``swaylab run --debug ...`` alike), in which case the traceback is shown. Ctrl-C exits 130; SIGTERM
 unwinds like it (temporaries removed, :mod:`pipeline.fileio.outputs`) and exits 143.
 
 Start-up: the command table below names every subcommand with its one-line summary (as pip's
@@ -114,6 +115,9 @@ def build_parser(command: str | None = None) -> argparse.ArgumentParser:
     for name in available_commands():
         if name == command:
             importlib.import_module(f"pipeline.cli.cmd_{name}").register(subparsers)
+            subparsers.choices[name].add_argument(  # also after the command name
+                "--debug", action="store_true", default=argparse.SUPPRESS,
+                help="show the full traceback of any error")
         else:
             subparsers.add_parser(name, help=COMMANDS[name], add_help=False)
     return parser
@@ -124,7 +128,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     from pipeline.fileio.outputs import Terminated, install_signal_handlers
 
     args_list = list(sys.argv[1:] if argv is None else argv)
-    debug = "--debug" in args_list
+    ends = args_list.index("--") if "--" in args_list else len(args_list)
+    debug = "--debug" in args_list[:ends]
     install_signal_handlers()  # SIGTERM unwinds: every temporary output is removed
     try:
         parser = build_parser(requested_command(args_list))

@@ -5,6 +5,11 @@ redrawn at most 10 times a second when the stream is a TTY; when it is not (a pi
 file, a test), nothing is printed until :meth:`Progress.close`, which prints one final line.
 Used as a context manager, a clean exit closes (final line) and an exception abandons the bar
 (no final line, so a failing command's error stays the one line on stderr).
+
+Rates are shown once there is something to measure (at least :data:`MIN_RATE_S` of work and
+one unit done): with k/M prefixes from 1000 units/s ("3.1 k msgs/s"), and below one unit per
+second as the time per unit ("12.4 s per log"), never as "0 /s" or as the absurd rate of
+work that took no time.
 """
 
 from __future__ import annotations
@@ -13,6 +18,23 @@ import sys
 import time
 from types import TracebackType
 from typing import TextIO
+
+MIN_RATE_S = 0.5
+"""Elapsed time below which no rate is shown (instant work has no meaningful rate)."""
+
+
+def rate_text(done: int, elapsed_s: float, unit: str) -> str:
+    """The rate of ``done`` units in ``elapsed_s`` (module docstring); "" when too early."""
+    if done <= 0 or elapsed_s < MIN_RATE_S:
+        return ""
+    rate = done / elapsed_s
+    if rate < 1.0:
+        one = (unit[:-1] if unit.endswith("s") else unit) or "item"
+        return f"{elapsed_s / done:.1f} s per {one}"
+    for factor, prefix in ((1e6, "M"), (1e3, "k")):
+        if rate >= factor:
+            return f"{rate / factor:.1f} {prefix} {unit}/s".replace("  ", " ")
+    return f"{rate:.0f} {unit}/s".replace("  ", " ")
 
 
 class Progress:
@@ -47,14 +69,14 @@ class Progress:
         self.update(int(done) - self.done)
 
     def _line(self, now: float) -> str:
-        elapsed = max(now - self.start, 1e-9)
-        rate = self.done / elapsed
+        rate = rate_text(self.done, now - self.start, self.unit)
+        unit = f" {self.unit}" if self.unit else ""
         if self.total:
             frac = min(self.done / self.total, 1.0)
             bar = "#" * int(frac * 30)
-            return (f"{self.desc}: [{bar:<30}] {self.done}/{self.total} {self.unit} "
-                    f"({100 * frac:3.0f}%, {rate:,.0f} {self.unit}/s)")
-        return f"{self.desc}: {self.done} {self.unit} ({rate:,.0f} {self.unit}/s)"
+            return (f"{self.desc}: [{bar:<30}] {self.done}/{self.total}{unit} "
+                    f"({100 * frac:3.0f}%{', ' + rate if rate else ''})")
+        return f"{self.desc}: {self.done}{unit}" + (f" ({rate})" if rate else "")
 
     def close(self) -> None:
         """Print the final line (always, TTY or not)."""

@@ -139,3 +139,26 @@ def test_output_directory_never_holds_or_sits_in_a_log(sim_dir: Path, tmp_path: 
     (tmp_path / "f").write_text("x")
     with pytest.raises(BatchOutputError, match="not a directory"):
         check_output_dir(tmp_path / "f", BatchSettings(), logs)
+
+
+def test_a_calibration_run_or_a_log_without_progress_is_not_called_a_walk() -> None:
+    from pipeline.batch.runkind import run_kind
+
+    n = 50
+    pose = np.zeros((n, 7))
+    pose[:, 6] = 1.0
+    pose[:, 0] = np.linspace(0.0, 0.6, n)  # 0.6 m forward
+    valid = np.ones(n, dtype=bool)
+    assert run_kind(False, pose, valid, 0.3) == ("walk", "")
+    kind, note = run_kind(True, pose, valid, 0.3)
+    assert kind == "calibration" and "calibration range readings" in note
+    pose[:, 0] = 0.15 * np.sin(np.linspace(0.0, 2 * np.pi, n))  # shifts and back
+    kind, note = run_kind(False, pose, valid, 0.3)
+    assert kind == "stationary" and "no forward progress" in note
+    settings = BatchSettings(None, "default").to_dict()
+    row = empty_row("/logs/cal.mcap", "cal.mcap", "h")
+    row.update(status="ok", run_kind="calibration", steps=6)
+    assert "calibration run, not a walk" in render_index([row], settings)
+    page = render_log_page(row, settings, kind_note=run_kind(True, pose, valid, 0.3)[1],
+                           sensors_judged=False)
+    assert "Not a walk" in page and "Not judged: default springs" in page

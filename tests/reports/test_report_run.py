@@ -90,6 +90,11 @@ def test_report_rebuild_gives_the_same_bytes(run_out: tuple[Path, int, str]) -> 
     assert (out / "report.pdf").read_bytes() == pdf
 
 
+def _error_lines(stderr: str) -> list[str]:
+    """The lines of stderr that are not ``swaylab run``'s per-stage lines."""
+    return [ln for ln in stderr.strip().splitlines() if not ln.startswith("swaylab run: ")]
+
+
 def test_logs_of_different_robots_are_refused(tmp_path: Path,
                                               capsys: pytest.CaptureFixture[str]) -> None:
     other = tmp_path / "quadruped.mcap"
@@ -98,7 +103,7 @@ def test_logs_of_different_robots_are_refused(tmp_path: Path,
     out = tmp_path / "out"
     assert main(["run", "--springs", str(_truth_springs_file(tmp_path)), "--reference", str(REF),
                  "--sway", str(other), "-o", str(out)]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
+    err = _error_lines(capsys.readouterr().err)
     assert len(err) == 1 and "logs of different robots" in err[0] and "quadruped.mcap" in err[0]
     assert not out.exists()  # nothing presented as a report
 
@@ -111,8 +116,16 @@ def test_a_calibration_that_identifies_nothing_leaves_the_walk_and_says_so(
     code = main(["run", "--calibration", str(SAMPLES / "walk_sway.mcap"), "--reference",
                  str(REF), "--approaches", "reference,sway", "-o", str(out)])
     assert code == 1
-    err = capsys.readouterr().err.strip().splitlines()
+    text = capsys.readouterr().err
+    err = _error_lines(text)
     assert len(err) == 1 and "calibrate walk_sway.mcap" in err[0] and "INCOMPLETE" in err[0]
+    # stderr is no terminal here: one line per stage instead of progress bars, error last
+    stages = re.findall(r"^swaylab run: (\w+) (\S+): (\w+) in [\d.]+ s$", text, re.M)
+    assert [(s, i) for s, i, _ in stages] == [
+        ("ingest", "walk_sway.mcap"), ("ingest", "walk_reference.mcap"),
+        ("calibrate", "walk_sway.mcap"), ("estimate", "walk_reference.mcap"),
+        ("predict", "walk_reference.mcap")]
+    assert stages[2][2] == "FAILED" and text.strip().splitlines()[-1] == err[0]
     doc = json.loads((out / "results.json").read_text())
     assert [f["stage"] for f in doc["failures"]] == ["calibrate"]
     assert "cannot separate the spring constants" in doc["failures"][0]["error"]
