@@ -2,7 +2,7 @@
 
 In: a calibration log's :class:`~pipeline.ingest.telemetry.Telemetry`, the robot, optionally a
 rig file. Out: a :class:`Calibration` (fitted :class:`~pipeline.statics.springs.Springs`, their
-uncertainty, identifiability, residuals) and DESIGN.md's springs file.
+uncertainty, identifiability, residuals) and the springs file (docs/formats.md).
 
     from calibration import calibrate, load_rig
     cal = calibrate(telemetry, robot, rig=load_rig("rig.toml", robot), mode="auto")

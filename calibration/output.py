@@ -1,4 +1,4 @@
-"""Writing a calibration: DESIGN.md's springs file and the ``--report`` directory.
+"""Writing a calibration: the springs file (docs/formats.md) and the ``--report`` directory.
 
 In: a :class:`~calibration.result.Calibration` and target paths. Out: ``springs.toml``
 (:func:`pipeline.fileio.springs_file.springs_file_text`, written atomically) and, for the

@@ -9,7 +9,7 @@ construction, and the Jacobian columns are relative sensitivities (d m / d ln k 
 which keeps the least-squares problem well scaled. Groups, in this order:
   k_zz  (L)  per-foot vertical stiffness (the first stage of a two-stage tire);
   k_t   (L)  per-foot tangential stiffness k_xx = k_yy (only when fitted; otherwise
-             k_xx = k_yy = k_zz, DESIGN.md's isotropic default);
+             k_xx = k_yy = k_zz, the springs file's isotropic default);
   k_zz2 (1)  second vertical stage, shared by every foot (two-stage model only);
   f_break (1) load at which the second stage takes over, N, shared (two-stage only);
   imu_mount (3) rotation vector (rad) of the IMU frame in {R}, which also absorbs the

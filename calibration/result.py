@@ -22,7 +22,7 @@ class Calibration:
     """Fitted tire springs of one calibration run (L feet, P fitted parameters).
 
     springs : the fitted springs (k_xx = k_yy = k_zz where the tangential springs are not
-        fitted: DESIGN.md's isotropic default).
+        fitted: the springs file's isotropic default).
     mode : ``"laser"`` (corner heights and/or tire compressions) or ``"imu"`` (body tilt).
     model : ``"linear"`` or ``"two_stage"``.
     k_zz_sigma_n_per_m : (L,) 1-sigma of k_zz, N/m (from the weighted Jacobian).

@@ -1,4 +1,4 @@
-"""Where the calibration sensors sit: the rig file (DESIGN.md ``[corners]``, ``[tires]``).
+"""Where the calibration sensors sit: the rig file (docs/formats.md: ``[corners]``, ``[tires]``).
 
 In: a TOML file read with :mod:`tomllib`::
 

@@ -9,7 +9,7 @@ In: a validated results document and a directory to fill (the temporary director
   ``thresholds.csv``, ``agreement.csv``, ``sensors.csv``, ``springs.csv`` and, with a
   calibration, ``calibration_residuals.csv`` (:mod:`reports.compare`);
 * ``figures/NAME.svg``, ``figures/NAME.png`` and ``figures/NAME.csv`` (its data) per figure;
-* ``springs.toml`` -- the springs every stage used (DESIGN.md's springs file), when given.
+* ``springs.toml`` -- the springs every stage used (docs/formats.md), when given.
 
 :func:`rebuild_report` re-renders ``report.html`` and ``report.pdf`` of an existing directory
 from its ``results.json`` alone, each file replaced atomically.

@@ -42,7 +42,7 @@ class BatchSettings:
     springs_source: human-readable origin (``"default"``, ``"file springs.toml"``,
     ``"calibration cal.mcap"``); shown on the pages, not hashed. payload_kg: payload on the
     chassis, kg (>= 0). mapping: the topic mapping ingest reads every log with (default:
-    DESIGN.md's topics).
+    the topics of docs/formats.md).
     """
 
     springs: Springs | None = None

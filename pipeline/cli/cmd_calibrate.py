@@ -1,8 +1,8 @@
 """``swaylab calibrate LOG -o springs.toml``: tire spring constants fitted from a calibration run.
 
 In: command-line arguments (the log, the rig file, mode, spring model, payload, report
-directory). Out: DESIGN.md's springs file at ``-o``, optionally a ``--report`` directory of
-figures (SVG + PNG) with their data (CSV), and a summary of the fit on stdout.
+directory). Out: the springs file (docs/formats.md) at ``-o``, optionally a ``--report``
+directory of figures (SVG + PNG) with their data (CSV), and a summary of the fit on stdout.
 The work is done by :mod:`calibration`; this module only parses, calls and prints.
 """
 
@@ -41,7 +41,7 @@ def register(subparsers: Any) -> None:
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="TOML",
-                   help="springs file to write (DESIGN.md format)")
+                   help="springs file to write (TOML, docs/formats.md)")
     p.add_argument("--rig", type=Path, default=None, metavar="FILE",
                    help="rig TOML: [corners] corner_k = [x, y, z] in {R}, m (default: the "
                         "simulator's corners)")

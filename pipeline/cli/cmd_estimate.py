@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                         help="output directory (estimate.npz, .parquet, moves.csv, .json)")
     parser.add_argument("--springs", type=Path, metavar="FILE",
-                        help="springs file (DESIGN.md TOML); default 4 kgf/mm on every foot")
+                        help="springs file (TOML, docs/formats.md); default 4 kgf/mm on every foot")
     add_payload_argument(parser, "payload mass at the chassis centre of mass, kg (default 0)")
     parser.add_argument("--payload-xyz", metavar="X,Y,Z",
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")

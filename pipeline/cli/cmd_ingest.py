@@ -33,7 +33,7 @@ buffered stamps) to a day (the log is then held in memory as a whole)."""
 
 def add_mapping_arguments(parser: argparse.ArgumentParser) -> None:
     """The topic-mapping options shared by ``inspect`` and ``ingest``."""
-    group = parser.add_argument_group("topic mapping (defaults: DESIGN.md; flags beat --mapping)")
+    group = parser.add_argument_group("topic mapping (docs/formats.md; flags beat --mapping)")
     group.add_argument("--mapping", metavar="TOML", type=Path,
                        help="mapping file with [topics] and [types] tables")
     group.add_argument("--joint-states", metavar="TOPIC", help="sensor_msgs/JointState topic")

@@ -37,9 +37,10 @@ payload: the default {DEFAULT_PAYLOAD_KG:g} kg is CALIBRATED: with it the refere
   payload, at step 4 rather than the thesis' step 5). The sample logs carry no payload: use
   --payload 0 to compare with them. The thesis column of the table is shown only for the
   thesis scenario (5 m out face 1, default stride and payload).
-springs: DESIGN.md's springs file (TOML, what `swaylab calibrate` writes; a JSON file with
-  k_xx, k_yy, k_zz is accepted too). With springs every approach is costed at the pose after
-  sag, the reference and sway costs with the spring-mass forces (--force-model overrides).
+springs: the springs file of docs/formats.md (TOML, what `swaylab calibrate` writes; a
+  JSON file with k_xx, k_yy, k_zz is accepted too). With springs every approach is costed
+  at the pose after sag, the reference and sway costs with the spring-mass forces
+  (--force-model overrides).
 approaches: {", ".join(APPROACH_NAMES)}
 """
 

@@ -153,7 +153,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
-    names where ``springs`` came from (default: "given" or DESIGN.md's default).
+    names where ``springs`` came from (default: "given" or the default 4 kgf/mm).
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     ``judge_sensors``: judge the torque sensors against the model (None: when ``springs`` are

@@ -4,9 +4,9 @@ In: arrays computed by :func:`pipeline.estimate.estimate`. Out: plain frozen con
 row per joint-state sample (the ingest ``Telemetry`` clock), read by calibration, the report
 and the exporters, written by :mod:`pipeline.estimate.files`.
 
-Frames and units (DESIGN.md): {W} world, z up, origin on the ground under the chassis centre
-at the first sample (before sag), x along the initial heading given by the IMU (or the
-initial body x without IMU); {R} the robot frame. SI units; quaternions x y z w.
+Frames and units (docs/conventions.md): {W} world, z up, origin on the ground under the
+chassis centre at the first sample (before sag), x along the initial heading given by the
+IMU (or the initial body x without IMU); {R} the robot frame. SI units; quaternions x y z w.
 """
 
 from __future__ import annotations
@@ -206,7 +206,7 @@ class Estimate:
 
 
 def springs_dict(springs: Springs) -> dict[str, Any]:
-    """JSON-safe springs (N/m; ``f_break_n`` N) in DESIGN.md's key names."""
+    """JSON-safe springs (N/m; ``f_break_n`` N), keys as in the springs file (docs)."""
     d: dict[str, Any] = {"model": "linear" if springs.model == "linear" else "two_stage",
                          "k_xx": springs.k_xx_n_per_m.tolist(),
                          "k_yy": springs.k_yy_n_per_m.tolist(),

@@ -1,4 +1,4 @@
-"""The springs file of DESIGN.md (TOML): what ``swaylab calibrate`` writes and every stage reads.
+"""The springs file (TOML, docs/formats.md): written by ``swaylab calibrate``, read by all.
 
 In: a path (read) or a :class:`~pipeline.statics.springs.Springs` with optional 1-sigma values
 and a fit summary (write). Out: a :class:`SpringsFile` (read) or the file's text (write).

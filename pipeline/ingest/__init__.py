@@ -1,7 +1,7 @@
 """Ingest: whatever log a field engineer hands over -> one time-aligned Telemetry.
 
 In: an MCAP file (ros1 or ros2 profile), a ROS 1 bag, or a ROS 2 bag directory (sqlite3 or
-mcap storage), and a topic mapping (DESIGN.md defaults, TOML file, flags). Out:
+mcap storage), and a topic mapping (default topics, TOML file, flags; docs/formats.md). Out:
 :class:`Telemetry` on the joint-state clock in the robot's joint order, with
 :class:`IngestMetadata` listing everything that was wrong with the file.
 

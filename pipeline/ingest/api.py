@@ -43,7 +43,7 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
 
     Args:
         path: MCAP file, ROS 1 bag, or ROS 2 bag directory (format detected from content).
-        mapping: topic roles and extra .msg files; default: DESIGN.md topics.
+        mapping: topic roles and extra .msg files; default: the topics of docs/formats.md.
         joint_names: robot joint order; default ``pipeline.robot.names.default_joint_names()``.
         progress: called as ``progress(done, total)`` in messages while reading.
         fast: use the vectorised JointState/Imu decoder (False: rosbags for every message).

@@ -1,6 +1,7 @@
 """Topic mapping: which topic plays which role, and which extra .msg definitions to register.
 
-In: the DESIGN.md defaults, optionally a TOML file, then command-line flags (later wins).
+In: the default topics (docs/formats.md), optionally a TOML file, then command-line flags
+(later wins).
 Out: a frozen :class:`TopicMapping`.
 
 TOML layout (every key optional; relative .msg paths are relative to the TOML file)::

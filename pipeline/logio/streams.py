@@ -3,7 +3,7 @@
 In: arrays from a simulator or a test (anything array-like). Out: validated, immutable
 containers that :func:`pipeline.logio.write.write_log` turns into MCAP / ROS 1 / ROS 2 logs.
 
-Every stream keeps two clocks, as a real recorder does (DESIGN.md, "Field logs"):
+Every stream keeps two clocks, as a real recorder does (docs/formats.md, "Field logs"):
 ``header_stamp_ns`` is the sensor's clock (``header.stamp``), ``log_time_ns`` the recorder's.
 Both are int64 nanoseconds, non-negative (ROS 1 time cannot be negative). Neither needs to be
 monotonic: out-of-order, duplicated and jumping stamps are legitimate content for testing

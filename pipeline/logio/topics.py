@@ -1,4 +1,4 @@
-"""Default topic names and message types of a swaylab field log (DESIGN.md, "Field logs").
+"""Default topic names and message types of a swaylab field log (docs/formats.md, "Field logs").
 
 In: nothing. Out: constants shared by the log writer (:mod:`pipeline.logio.write`) and the
 ingest topic mapping (:mod:`pipeline.ingest.mapping`).
@@ -28,4 +28,4 @@ DEFAULT_TOPICS: dict[str, str] = {
     "corner_heights": CORNER_HEIGHTS_TOPIC,
     "tire_compression": TIRE_COMPRESSION_TOPIC,
 }
-"""Role -> topic name, the DESIGN.md defaults."""
+"""Role -> topic name, the defaults of docs/formats.md."""

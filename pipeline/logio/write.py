@@ -175,7 +175,7 @@ def write_log(
         fmt: ``"mcap"``, ``"ros1"``, ``"ros2"`` or ``"ros2-mcap"`` (see the module docstring).
         topics: topic overrides keyed by role (``"joint_states"``, ``"imu"``,
             ``"corner_heights"``, ``"tire_compression"``) or by a Range stream's own topic;
-            defaults are DESIGN.md's.
+            defaults are those of docs/formats.md.
         compression: see the module docstring; ``"none"`` disables compression.
         overwrite: replace an existing ``path`` (only after the new log is complete).
         chunk_size: target uncompressed chunk size in bytes (MCAP and ROS 1).

@@ -9,7 +9,7 @@ for N = 1,000,000 (:func:`iter_leg_kinematics` streams the chunks).
 The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs
 (the Pinocchio model is the reference; ``tests/robot/test_kinematics_vs_pinocchio.py`` checks
 every output against Pinocchio's per-configuration frame placements, frame Jacobians and
-generalized gravity). Conventions (DESIGN.md):
+generalized gravity). Conventions (docs/conventions.md):
 
 * contact point = foot (wheel-centre) frame origin minus the wheel radius along world z;
 * Jacobian column k of leg l = a_k x (p_contact - p_k): the world-frame velocity, per unit

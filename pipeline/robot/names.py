@@ -1,4 +1,4 @@
-"""Naming conventions of the default hexapod (DESIGN.md, "Conventions").
+"""Naming conventions of the default hexapod (docs/conventions.md).
 
 In: a leg count. Out: joint names in leg-major order, leg numbers 1..n, the six joint kinds.
 Nothing here depends on a URDF: ingest and the log writers use these names to order columns.

@@ -3,7 +3,7 @@
 In: a :class:`~pipeline.robot.model.Robot` (ATHLETE-type legs). Out: base pose (7,) and joint
 angles (J,) of the standard driving pose.
 
-The standard driving pose (our choice; DESIGN.md's geometry is assumed, so the thesis' exact
+The standard driving pose (our choice; the link geometry is assumed, so the thesis' exact
 pose cannot be reproduced): chassis level, its reference plane (the hip-yaw plane) 2.0 m
 above flat ground, every hip yaw at 0 (legs radial), every contact point on the ground at
 1.60 m from the chassis centre along its leg's azimuth, foot links vertical (the IK policy),

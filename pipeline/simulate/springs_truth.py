@@ -4,7 +4,7 @@ In: a leg count, a tire model (``"pneumatic"`` or ``"tweel"``), a relative sprea
 Generator; or a springs JSON file. Out: a :class:`~pipeline.statics.springs.Springs` and its
 JSON-safe dict (the ``springs`` block of ``NAME.truth.json``).
 
-Pneumatic tires (DESIGN.md: 3-5 kgf/mm): each foot's k_xx, k_yy, k_zz are drawn independently
+Pneumatic tires (ATHLETE's: 3-5 kgf/mm): each foot's k_xx, k_yy, k_zz are drawn independently
 as 4 kgf/mm x (1 + spread x U(-1, 1)); the default spread 0.25 spans exactly 3-5 kgf/mm.
 Tweels (two-stage): k_zz = 7.5 kgf/mm and k_zz2 = 40 kgf/mm, each x (1 + spread x U(-1, 1)),
 break load 500 kgf, tangential stiffness equal to that foot's first stage.

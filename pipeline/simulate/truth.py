@@ -7,7 +7,7 @@ deterministically, with the mode the umask gives (:mod:`pipeline.fileio.outputs`
 are removed on failure and on SIGTERM); :func:`read_truth` loads them back.
 
 NAME is the log's file name without ``.mcap`` / ``.bag`` (a ROS 2 bag directory: its name).
-``NAME.truth.npz`` holds exactly DESIGN.md's arrays (float64 unless noted):
+``NAME.truth.npz`` holds exactly the arrays of docs/formats.md (float64 unless noted):
   t (N,) s, the joint-state header stamps; base_pose (N, 7) x y z qx qy qz qw of {R} in {W}
   after sag; q (N, 36) rad; forces (N, 6, 3) N, ground reaction in {W}; in_contact (N, 6)
   bool; tau (N, 36) N m, tau = tau_grav - J^T F at the truth pose; tau_ratio (N, 36) |tau| /

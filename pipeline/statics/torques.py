@@ -5,8 +5,8 @@ In: gravity torques (N, L, n) N m and contact Jacobians (N, L, 3, n) m/rad from
 Out: joint torques (N, J) N m, torque ratios (N, J), the critical joint of each sample.
 
 Sign convention, used everywhere in swaylab: tau is the torque the motor must apply to hold
-the pose, tau = tau_grav(q) - J^T(q) F, for ground reaction F on the foot (DESIGN.md). Hand
-check (tests/statics/test_torques.py): a leg stretched horizontally along +x with its
+the pose, tau = tau_grav(q) - J^T(q) F, for ground reaction F on the foot (docs/conventions.md).
+Hand check (tests/statics/test_torques.py): a leg stretched horizontally along +x with its
 pitch axis along +y and a foot force F_z up at distance L needs tau = +L F_z from that
 joint (the ground pushes the foot up, i.e. tries to turn the joint negatively), and its
 own link of mass m at distance l_c needs -m g l_c.
@@ -49,7 +49,7 @@ class CriticalJoint:
 
 def critical_joint(tau_ratio: np.ndarray, loaded: np.ndarray, joints_per_leg: int
                    ) -> CriticalJoint:
-    """Cost of each pose (DESIGN.md): max ratio over the joints of loaded legs.
+    """Cost of each pose (docs/conventions.md): max ratio over the joints of loaded legs.
 
     ``tau_ratio`` (N, J); ``loaded`` (N, L) bool. Samples with no loaded leg fall back to
     all joints.

@@ -40,7 +40,7 @@ def test_estimate_writes_the_four_files(tmp_path: Path, capsys: pytest.CaptureFi
     meta = json.loads((tmp_path / "est" / "estimate.json").read_text())
     assert meta["springs_source"] == str(springs) and meta["payload_kg"] == 120.0
     assert meta["payload_xyz_m"] == [0.1, 0.0, -0.15]
-    assert meta["springs"]["k_xx"] == [40000.0] * 6  # missing k_xx = k_zz (DESIGN.md)
+    assert meta["springs"]["k_xx"] == [40000.0] * 6  # missing k_xx = k_zz (docs/formats.md)
     assert "moves: 32 (8 steps)" in out
 
 

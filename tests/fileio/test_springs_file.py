@@ -1,4 +1,4 @@
-"""DESIGN.md's springs file: read, write, round trip, and errors naming the leg and key."""
+"""The springs file (docs/formats.md): read, write, round trip, errors naming leg and key."""
 
 from __future__ import annotations
 

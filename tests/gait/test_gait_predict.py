@@ -116,8 +116,9 @@ def _springs(kind: str) -> Springs:
 
 @pytest.mark.parametrize("kind", ["uniform", "per_foot", "two_stage"])
 def test_every_approach_with_a_springs_file(athlete: Robot, tmp_path: Path, kind: str) -> None:
-    """Through DESIGN.md's springs file: every approach feasible on every move, costed at the
-    pose after sag with balanced forces; the tangential LP keeps the springs' normal forces.
+    """Through the springs file (docs/formats.md): every approach feasible on every move,
+    costed at the pose after sag with balanced forces; the tangential LP keeps the springs'
+    normal forces.
     (The sway SQP does not use the springs: one sway approach stands for the three.)"""
     path = tmp_path / "springs.toml"
     path.write_text(springs_file_text(_springs(kind)))

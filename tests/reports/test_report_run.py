@@ -66,7 +66,7 @@ def test_run_reports_the_walk_as_the_truth_has_it(run_out: tuple[Path, int, str]
     names = [a["name"] for a in doc["reference"]["approaches"]]
     assert names == ["reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
                      "sway_full_lp"]
-    # the springs file is DESIGN.md's and holds what every stage used
+    # the springs file is that of docs/formats.md and holds what every stage used
     sf = read_springs_file(out / "springs.toml", 6)
     assert np.allclose(sf.springs.k_zz_n_per_m, truth["springs"]["k_zz"])
     html = (out / "report.html").read_text()

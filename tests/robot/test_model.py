@@ -1,4 +1,4 @@
-"""The shipped ATHLETE model carries DESIGN.md's facts; bad URDFs and inputs are refused."""
+"""The shipped ATHLETE model carries the facts of docs/conventions.md; bad input refused."""
 
 from __future__ import annotations
 

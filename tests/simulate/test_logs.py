@@ -1,5 +1,5 @@
 """Simulated logs read back with rosbags' AnyReader and with the mcap reader directly (no
-swaylab ingest), their sidecar follows DESIGN.md, and a rerun is byte-identical."""
+swaylab ingest), their sidecar follows docs/formats.md, and a rerun is byte-identical."""
 
 from __future__ import annotations
 

@@ -16,7 +16,8 @@ G = 9.81
 
 def test_horizontal_leg_holding_a_weight_by_hand(athlete: Robot) -> None:
     """Leg 1 stretched out horizontally (all joints 0), chassis level, the ground pushing the
-    contact point up with 1000 N. Lever arms from DESIGN.md's link table, by hand."""
+    contact point up with 1000 N. Lever arms from the assumed
+    link table (pipeline/robot/athlete.py), by hand."""
     base = np.array([0.0, 0.0, 2.0, 0, 0, 0, 1.0])
     q = np.zeros(36)
     kin = leg_kinematics(athlete, base, q)
