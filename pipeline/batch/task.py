@@ -27,6 +27,7 @@ from pipeline.batch.figure import tau_ratio_svg
 from pipeline.batch.folder import ESTIMATE_DIR, identity, write_folder
 from pipeline.batch.pages import render_log_page
 from pipeline.batch.rows import error_row, ok_row
+from pipeline.batch.runkind import run_kind
 from pipeline.batch.settings import BatchSettings
 from pipeline.errors import SwaylabError
 from pipeline.estimate import Estimate, estimate_log
@@ -74,13 +75,23 @@ def _move_estimate_files(estimate_dir: Path, tmp: Path) -> list[str]:
                   if p.is_file() and not p.name.startswith("."))
 
 
-def _page(est: Estimate, row: dict[str, Any], settings: dict[str, Any], files: list[str]
-          ) -> str:
+def _has_calibration_ranges(ingest_meta: dict[str, Any]) -> bool:
+    """Whether ingest read calibration Range readings (corner heights or tire compressions)
+    from the log: its metadata's topics by role and message counts."""
+    topics = ingest_meta.get("topics") or {}
+    counts = ingest_meta.get("message_counts") or {}
+    return any(int(counts.get(topic) or 0) > 0 for role, topic in topics.items()
+               if role in ("corner_heights", "tire_compression"))
+
+
+def _page(est: Estimate, row: dict[str, Any], settings: dict[str, Any], files: list[str],
+          kind_note: str = "") -> str:
     svg = tau_ratio_svg(est.t, est.max_tau_ratio, est.max_tau_ratio_measured,
                         [(m.t_start, m.t_end) for m in est.moves])
     return render_log_page(row, settings, moves=[m.to_dict() for m in est.moves],
                            warnings=est.warnings, flagged=est.flagged_sensors, files=files,
-                           figure_svg=svg, t0_s=float(est.t[0]) if len(est) else 0.0)
+                           figure_svg=svg, t0_s=float(est.t[0]) if len(est) else 0.0,
+                           kind_note=kind_note, sensors_judged=est.sensors_judged)
 
 
 def process_log(job: LogJob) -> dict[str, Any]:
@@ -96,12 +107,14 @@ def process_log(job: LogJob) -> dict[str, Any]:
                            mapping=s.mapping, springs=s.springs, payload_kg=s.payload_kg,
                            springs_source=None if s.springs is None else s.springs_source,
                            window_s=s.window_s)
+        kind, note = run_kind(_has_calibration_ranges(est.ingest), est.base_pose, est.valid,
+                              worker_robot().wheel_radius_m)
         settings = s.to_dict()
         ident = identity(job.log, job.content_hash, s.fingerprint())
         row = ok_row(job.log, folder, job.content_hash, est, est.ingest,
-                     time.perf_counter() - start)
+                     time.perf_counter() - start, run_kind=kind)
         write_folder(Path(job.folder), ident, row,
-                     lambda files: _page(est, row, settings, files),
+                     lambda files: _page(est, row, settings, files, note),
                      lambda tmp: _move_estimate_files(work / ESTIMATE_DIR, tmp))
         return row
     except SwaylabError as err:

@@ -39,7 +39,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                         help="output directory (estimate.npz, .parquet, moves.csv, .json)")
     parser.add_argument("--springs", type=Path, metavar="FILE",
-                        help="springs file (DESIGN.md TOML); default 4 kgf/mm on every foot")
+                        help="springs file (TOML, docs/formats.md); default 4 kgf/mm on every foot")
     add_payload_argument(parser, "payload mass at the chassis centre of mass, kg (default 0)")
     parser.add_argument("--payload-xyz", metavar="X,Y,Z",
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
@@ -111,7 +111,10 @@ def _summary(est: Any, np: Any) -> list[str]:
              f"{int(valid.sum())} valid; springs: {est.springs_source}; payload "
              f"{est.payload_kg:g} kg; attitude: {est.attitude_source}",
              f"moves: {len(est.moves)} ({lifts} steps); peak torque ratio {100 * peak:.1f} % "
-             f"modelled, {100 * peak_m:.1f} % measured"]
+             f"modelled, {100 * peak_m:.1f} % measured"
+             + ("" if est.sensors_judged else " (biases fitted on the default springs)")]
     lines += [f"  flagged sensor: {f['joint']} ({f['reason']})" for f in est.flagged_sensors]
+    if not est.sensors_judged:
+        lines.append("  torque sensors: not judged (default springs; pass --springs FILE)")
     lines += [f"  warning: {w}" for w in est.warnings]
     return lines

@@ -53,7 +53,7 @@ from pipeline.estimate.support import (
     support_plane,
     swing_phases,
 )
-from pipeline.estimate.torque_sensors import check_sensors
+from pipeline.estimate.torque_sensors import DEFAULT_SPRINGS_WARNING, check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
@@ -294,13 +294,18 @@ def _still_mask(telemetry: Telemetry, cols: np.ndarray, t_rel: np.ndarray, has_i
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
-             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
+             start_xy_yaw: tuple[float, float, float] | None = None,
+             judge_sensors: bool | None = None) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
-    names where ``springs`` came from (default: "given" or DESIGN.md's default).
+    names where ``springs`` came from (default: "given" or the default 4 kgf/mm).
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
+    ``judge_sensors``: judge the torque sensors against the model (None: when ``springs`` are
+    given; pass False for springs that are themselves the default, as ``swaylab run`` does
+    without a calibration): on default springs only a stuck sensor is flagged and the
+    estimate says so (:mod:`pipeline.estimate.torque_sensors`).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols, t = _check_telemetry(telemetry, robot)
@@ -308,12 +313,15 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
+    judge = (springs is not None) if judge_sensors is None else judge_sensors
     if springs is None:
         springs = Springs.uniform(robot.n_legs)
         source = DEFAULT_SPRINGS_SOURCE
     else:
         source = springs_source or "given"
     warnings = list(telemetry.metadata.warnings)
+    if not judge:
+        warnings.append(DEFAULT_SPRINGS_WARNING)
     t_rel = t - t[0]
     geo = _geometry(telemetry, robot, cols, t, warnings)
     q, sup = geo.q, geo.sup
@@ -339,7 +347,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         warnings.append(invalid)
     still = _still_mask(telemetry, cols, t_rel, has_imu, valid)
     effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
-    sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names)
+    sensors = check_sensors(effort, st.tau, still, valid, robot.tau_max_nm, robot.joint_names,
+                            judge=judge)
     for f in sensors.flagged:
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
@@ -361,7 +370,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         moves=moves, steps=steps, initial_contacts_world_m=st.contact_presag_m[first].copy(),
         springs=springs, springs_source=source, payload_kg=float(robot.payload_kg),
         payload_xyz_m=None if payload_xyz_m is None else np.asarray(payload_xyz_m, float),
-        flagged_sensors=sensors.flagged, warnings=warnings,
+        flagged_sensors=sensors.flagged, sensors_judged=sensors.judged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(),
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
         attitude_from_imu=att.from_imu,

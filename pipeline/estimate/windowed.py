@@ -56,7 +56,7 @@ from pipeline.estimate.sources import (
     TelemetryRows,
     read_rows,
 )
-from pipeline.estimate.torque_sensors import SensorStats
+from pipeline.estimate.torque_sensors import DEFAULT_SPRINGS_WARNING, SensorStats
 from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.model import Robot
@@ -113,7 +113,8 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
                  springs_source: str | None = None, payload_kg: float = 0.0,
                  payload_xyz_m: np.ndarray | None = None, window_s: float = WINDOW_S,
                  progress: ProgressFn | None = None,
-                 ingest_progress: ProgressFn | None = None) -> Estimate:
+                 ingest_progress: ProgressFn | None = None,
+                 judge_sensors: bool | None = None) -> Estimate:
     """The estimate of a log of any length, window by window (module docstring): what every
     command runs (``estimate``, ``run``, ``batch``, ``export``), so that they agree.
 
@@ -128,6 +129,8 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
         window_s: window length, s (> 0); each window sees :data:`MARGIN_S` either side.
         mapping, springs, springs_source, payload_kg, payload_xyz_m: as
             :func:`pipeline.estimate.estimate`. progress(done, total): samples estimated.
+        judge_sensors: judge the torque sensors against the model (None: when ``springs``
+            are given; as :func:`pipeline.estimate.estimate`).
             ingest_progress: the ingest's progress when ``source`` is a path.
 
     Returns the summary Estimate: its (N, ...) arrays are memory-mapped from the work files
@@ -152,10 +155,12 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
             src = TelemetryInMemory(source)
         else:
             src = source
-        settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m)
+        judge = (springs is not None) if judge_sensors is None else judge_sensors
+        settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m, judge)
         wins = _windows(src.t, window_s)
         first = _first_pass(src, wins, work, settings, progress)
-        measured = _measured_pass(src, wins, work, out_dir, robot, first.stats, progress)
+        measured = _measured_pass(src, wins, work, out_dir, robot, first.stats, judge,
+                                  progress)
         return _summary(src, work, out_dir, robot, first, measured)
     finally:
         (work / TELEMETRY).unlink(missing_ok=True)
@@ -172,6 +177,7 @@ class _Settings:
     springs_source: str | None
     payload_kg: float
     payload_xyz_m: np.ndarray | None
+    judge_sensors: bool
 
 
 @dataclass
@@ -212,7 +218,7 @@ def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work:
         tel = src.telemetry(ra, rb)
         est = estimate(tel, robot, springs=s.springs, payload_kg=s.payload_kg,
                        payload_xyz_m=s.payload_xyz_m, springs_source=s.springs_source,
-                       start_xy_yaw=start)
+                       start_xy_yaw=start, judge_sensors=s.judge_sensors)
         out.first = out.first or est
         core = slice(ca - ra, cb - ra)
         for name in ARRAYS:
@@ -245,7 +251,7 @@ def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work:
 
 def _measured_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work: Path,
                    out_dir: Path | None, robot: Robot, stats: SensorStats,
-                   progress: ProgressFn | None) -> _Measured:
+                   judge: bool, progress: ProgressFn | None) -> _Measured:
     """With the whole log's sensor bias: the measured torques, ratios and peaks per window,
     appended to ``work/NAME.npy``; ``out_dir/estimate.parquet`` written row group by row
     group when ``out_dir`` is given."""
@@ -253,7 +259,7 @@ def _measured_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], wo
     import pyarrow.parquet as pq
 
     n = len(src.t)
-    check = stats.finish(robot.tau_max_nm, robot.joint_names)
+    check = stats.finish(robot.tau_max_nm, robot.joint_names, judge=judge)
     bias = np.where(np.isfinite(check.bias_nm), check.bias_nm, 0.0)
     meas = {name: NpyAppender(work / f"{name}.npy", shape, np.dtype(float)) for name, shape in
             (("tau_measured", (n, robot.n_joints)), ("tau_ratio_measured", (n, robot.n_joints)),
@@ -317,10 +323,13 @@ def _summary(src: TelemetryRows, work: Path, out_dir: Path | None, robot: Robot,
     for f in sorted(check.flagged, key=lambda f: str(f["joint"])):
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
+    if not check.judged:
+        warnings.append(DEFAULT_SPRINGS_WARNING)  # once, not per window (filtered below)
     total = sum(c for _, c in p1.drift)
     summary = replace(
         p1.first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
-        flagged_sensors=check.flagged, ingest=src.metadata.to_dict(),
+        flagged_sensors=check.flagged, sensors_judged=check.judged,
+        ingest=src.metadata.to_dict(),
         warnings=[w for w in warnings if not (w.startswith("window") and "torque sensor" in w)],
         yaw_drift_rad_s=(sum(d * c for d, c in p1.drift) / total) if total else None)
     if out_dir is not None:

@@ -5,7 +5,7 @@ Generator. Out: a :class:`~pipeline.statics.springs.Springs`. Springs files (the
 ``swaylab calibrate`` writes, or the JSON of a truth sidecar) are read and written by
 :mod:`pipeline.fileio.springs_file`, the one springs reader and writer.
 
-Pneumatic tires (DESIGN.md: 3-5 kgf/mm): each foot's k_xx, k_yy, k_zz are drawn independently
+Pneumatic tires (ATHLETE's: 3-5 kgf/mm): each foot's k_xx, k_yy, k_zz are drawn independently
 as 4 kgf/mm x (1 + spread x U(-1, 1)); the default spread 0.25 spans exactly 3-5 kgf/mm.
 Tweels (two-stage): k_zz = 7.5 kgf/mm and k_zz2 = 40 kgf/mm, each x (1 + spread x U(-1, 1)),
 break load 500 kgf, tangential stiffness equal to that foot's first stage.
