@@ -3,8 +3,8 @@
 In: the springs (from ``--springs FILE``, from ``--calibration LOG``, or None for the estimate
 stage's default), where they came from, the payload and the topic mapping. Out: a frozen
 :class:`BatchSettings` whose :meth:`~BatchSettings.fingerprint` (SHA-256 of the canonical JSON
-of the values, not of file names: the mapping's topics and the bytes of its ``.msg`` files)
-decides whether an earlier result in the output directory can be kept.
+of the values, not of file names: the mapping's topics, its joint renames and the bytes of its
+``.msg`` files) decides whether an earlier result in the output directory can be kept.
 """
 
 from __future__ import annotations
@@ -55,7 +55,8 @@ class BatchSettings:
             raise UsageError(f"--payload {self.payload_kg:g}: must be a finite mass >= 0 kg")
 
     def values(self) -> dict[str, Any]:
-        """The hashed values: springs, payload, topic mapping and the swaylab version.
+        """The hashed values: springs, payload, topic mapping (topics, joint renames, .msg
+        files) and the swaylab version.
 
         Raises:
             MappingError: a ``.msg`` file of the mapping cannot be read.
@@ -67,6 +68,7 @@ class BatchSettings:
         """:meth:`values`, computed once (the ``.msg`` files are read here)."""
         return {"springs": None if self.springs is None else springs_values(self.springs),
                 "payload_kg": float(self.payload_kg), "topics": self.mapping.topics(),
+                "joint_names": dict(self.mapping.joint_names),
                 "msg_files": [[name, _file_digest(path)] for name, path
                               in self.mapping.msg_files],
                 "swaylab_version": __version__}
@@ -85,7 +87,8 @@ class BatchSettings:
         mine = self.values()
         parts = []
         for key, label in (("payload_kg", "payload"), ("springs", "springs"),
-                           ("topics", "topics"), ("msg_files", ".msg files"),
+                           ("topics", "topics"), ("joint_names", "joint names"),
+                           ("msg_files", ".msg files"),
                            ("swaylab_version", "swaylab version")):
             if other.get(key) != mine[key]:
                 if key == "springs":

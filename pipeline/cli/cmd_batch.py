@@ -13,8 +13,12 @@ import contextlib
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    mapping_from_args,
+)
 from pipeline.errors import UsageError
 
 DEFAULT_TIMEOUT_S = 5.0
@@ -44,7 +48,8 @@ def register(subparsers: Any) -> None:
         description="Run every log through ingest and estimate on Dask (a local cluster of "
                     "processes by default, or an existing scheduler), and write a results "
                     "table (Parquet and CSV), an index page and one folder per log.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("logs", nargs="+", metavar="LOG_OR_GLOB",
                    help="MCAP file, ROS 1 bag, ROS 2 bag directory, or a quoted glob")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
@@ -80,9 +85,15 @@ def _settings(args: argparse.Namespace) -> Any:
         springs_file = read_springs_file(args.springs, default_robot().n_legs)
         return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping)
     if args.calibration is not None:
+        from calibration.errors import UnidentifiedError
         from pipeline.batch.calibration import springs_from_calibration
+        from pipeline.job.run import unidentified_message
 
-        springs = springs_from_calibration(args.calibration, default_robot(), mapping)
+        try:
+            springs = springs_from_calibration(args.calibration, default_robot(), mapping)
+        except UnidentifiedError as err:  # its hint names an option batch does not take
+            raise UnidentifiedError(unidentified_message(err, str(args.calibration)),
+                                    err.calibration) from err
         return BatchSettings(springs, f"calibration {args.calibration}", args.payload, mapping)
     return BatchSettings(None, "default", args.payload, mapping)
 

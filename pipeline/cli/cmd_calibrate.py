@@ -12,8 +12,12 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    mapping_from_args,
+)
 from pipeline.cli.progress import Progress
 
 EPILOG = """examples:
@@ -38,7 +42,8 @@ def register(subparsers: Any) -> None:
                     "each, and fit per-foot tire stiffness of the spring-mass model by "
                     "weighted least squares against the laser corner heights / tire "
                     "compressions (laser mode) or the body tilt from the IMU (imu mode).",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="TOML",
                    help="springs file to write (DESIGN.md format)")

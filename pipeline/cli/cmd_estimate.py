@@ -14,8 +14,12 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    mapping_from_args,
+)
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -34,7 +38,8 @@ def register(subparsers: Any) -> None:
                     "loaded feet, the spring-mass and zero-interaction contact forces, the "
                     "joint torques and torque ratios at every sample, the moves and steps, "
                     "and the torque sensors' biases (thesis ch. 7).",
-        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EXAMPLES + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                         help="output directory (estimate.npz, .parquet, moves.csv, .json)")

@@ -11,8 +11,12 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    mapping_from_args,
+)
 from pipeline.errors import UsageError
 
 EPILOG = """examples:
@@ -34,7 +38,8 @@ def register(subparsers: Any) -> None:
         description="Estimate a log and write one MCAP holding the log's own messages and the "
                     "estimate as ROS 2 topics (standard message types, definitions embedded), "
                     "one message per joint-state sample.",
-        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EPILOG + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("log", type=Path, help="MCAP file, ROS 1 bag or ROS 2 bag directory")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="OUT.mcap",
                    help="the MCAP to write")

@@ -16,8 +16,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.options import MAPPING_EPILOG, add_mapping_arguments, mapping_from_args
 from pipeline.errors import UsageError
-from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.outputs import EXTENSIONS
 
 EXAMPLES = """examples:
@@ -29,52 +29,6 @@ EXAMPLES = """examples:
 WINDOW_RANGE_S = (0.1, 86_400.0)
 """Accepted ``--window-s``: from a tenth of a second (each window costs a pass over the
 buffered stamps) to a day (the log is then held in memory as a whole)."""
-
-
-def add_mapping_arguments(parser: argparse.ArgumentParser) -> None:
-    """The topic-mapping options shared by ``inspect`` and ``ingest``."""
-    group = parser.add_argument_group("topic mapping (defaults: DESIGN.md; flags beat --mapping)")
-    group.add_argument("--mapping", metavar="TOML", type=Path,
-                       help="mapping file with [topics] and [types] tables")
-    group.add_argument("--joint-states", metavar="TOPIC", help="sensor_msgs/JointState topic")
-    group.add_argument("--imu", metavar="TOPIC", help="sensor_msgs/Imu topic ('' = none)")
-    group.add_argument("--corner-heights", metavar="TOPIC", help="sensor_msgs/Range topic")
-    group.add_argument("--tire-compression", metavar="TOPIC", help="sensor_msgs/Range topic")
-    group.add_argument("--msg", metavar="TYPE=FILE", action="append", default=[],
-                       help="register a .msg definition, e.g. my_msgs/msg/Foo=Foo.msg "
-                            "(repeatable)")
-
-
-def mapping_from_args(args: argparse.Namespace) -> TopicMapping:
-    """Defaults, then ``--mapping``, then the flags (each .msg file must exist)."""
-    mapping = TopicMapping()
-    if args.mapping is not None:
-        mapping = TopicMapping.from_toml(args.mapping, mapping)
-    files: list[tuple[str, Path]] = []
-    for item in args.msg:
-        name, sep, file = item.partition("=")
-        if not sep or name.count("/") != 2 or not file:
-            raise UsageError(f"--msg {item!r}: expected TYPE=FILE, e.g. my_msgs/msg/Foo=Foo.msg")
-        files.append((name, Path(file)))
-    topics: dict[str, str | None] = {
-        "joint_states": args.joint_states, "imu": args.imu,
-        "corner_heights": args.corner_heights, "tire_compression": args.tire_compression}
-    return mapping.with_overrides(topics=topics, msg_files=files)
-
-
-def parse_joint_names(text: str | None) -> list[str] | None:
-    """``--joint-names A,B,...`` -> the names (None when not given); empty or repeated names
-    are a usage error."""
-    if text is None:
-        return None
-    names = [n.strip() for n in text.split(",")]
-    if not any(names) or "" in names:
-        raise UsageError(f"--joint-names {text!r}: give the robot's joint names separated by "
-                         "commas, none empty, e.g. leg1_hip_yaw,leg1_hip_pitch,...")
-    repeated = sorted({n for n in names if names.count(n) > 1})
-    if repeated:
-        raise UsageError(f"--joint-names: {', '.join(repeated)} given more than once")
-    return names
 
 
 def check_window(window_s: float) -> float:
@@ -94,14 +48,13 @@ def register(subparsers: Any) -> None:
                     "on the joint-state clock in the robot's joint order, and write it as "
                     "Parquet, CSV or NPZ (chosen by the extension of -o; CSV also writes "
                     "OUT.csv.meta.json).",
-        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EXAMPLES + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help=f"output file ({', '.join(EXTENSIONS)})")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an existing output of the same kind (never the log)")
-    parser.add_argument("--joint-names", metavar="A,B,...",
-                        help="robot joint order (default: the 36 ATHLETE joints)")
     parser.add_argument("--window-s", metavar="S", type=float, default=30.0,
                         help="recorder seconds per streamed window for Parquet/CSV of logs "
                              "over 128 MB (default 30, "
@@ -122,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
 
     if table_format(args.output) is None:
         raise UsageError(f"-o {args.output}: the extension must be one of {', '.join(EXTENSIONS)}")
-    names = parse_joint_names(args.joint_names)
     check_window(args.window_s)
     mapping = mapping_from_args(args)
     detect(args.log)  # the log's own problems first (missing, a FIFO, not a log)
@@ -130,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     check_outputs(args.output, inputs=inputs, overwrite=args.overwrite)
     bar = Progress(0, f"ingest {args.log.name}")
     with bar:  # NPZ and logs up to IN_MEMORY_LOG_BYTES in memory, larger ones streamed
-        res = stream_to_file(args.log, args.output, mapping, joint_names=names,
+        res = stream_to_file(args.log, args.output, mapping,
                              window_s=args.window_s, progress=lambda d, t: bar.set(d, t),
                              overwrite=args.overwrite, fast=not args.no_fast,
                              in_memory_max_bytes=IN_MEMORY_LOG_BYTES)

@@ -12,7 +12,7 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.cmd_ingest import add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import add_mapping_arguments, mapping_from_args
 
 EXAMPLES = """examples:
   swaylab inspect walk.mcap
@@ -27,10 +27,11 @@ def register(subparsers: Any) -> None:
         "inspect", help="list a log's topics and what the topic mapping finds",
         description="Show the topics, message types, counts, rates, time span and gaps of a "
                     "log, which mapped roles were found and which are missing.",
-        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    add_mapping_arguments(parser)
+    add_mapping_arguments(parser, joints=False)
     parser.set_defaults(func=run)
 
 
@@ -54,6 +55,8 @@ def render(info: dict[str, Any]) -> str:
         if m.get("type_problem"):
             state = f"WRONG TYPE ({m['type_problem']})"
         lines.append(f"  {role:<17} {m['topic'] or '(disabled)':<40} {state}")
+    for note in info.get("notes", []):
+        lines.append(f"note: {note}")
     for problem in info["problems"]:
         lines.append(f"problem: {problem}")
     return "\n".join(lines)

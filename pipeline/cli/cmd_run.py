@@ -1,6 +1,7 @@
 """``swaylab run -o DIR``: the main job, field logs -> HTML and PDF report.
 
-In: command-line arguments (logs, springs or calibration, rig, payload). Out: DIR with
+In: command-line arguments (logs, springs or calibration, rig, payload, the topic and
+joint-name mapping every log is read with). Out: DIR with
 ``report.html``, ``report.pdf``, ``results.json``, the CSV tables, ``figures/`` and
 ``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr and a one-line
 summary per stage on stdout. The work is :class:`pipeline.job.run.MainJob`; DIR is built in a
@@ -15,7 +16,12 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import add_payload_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    mapping_from_args,
+)
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -42,7 +48,8 @@ def register(subparsers: Any) -> None:
         description="Ingest the calibration run and the walks, fit the tire springs, estimate "
         "every joint's torque along each walk, predict the reference and sway gaits over the "
         "walks' own footfalls, and write an HTML and PDF report of measured vs predicted "
-        "torque ratios.", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "torque ratios.", epilog=EXAMPLES + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR",
                    help="output directory (refused if it exists, unless --overwrite and it "
                         "holds an earlier swaylab run)")
@@ -68,6 +75,7 @@ def register(subparsers: Any) -> None:
                         "(default): the gaits' on walks of up to 50 steps, none on longer ones")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab run output")
+    add_mapping_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -89,12 +97,14 @@ def _inputs(args: argparse.Namespace) -> Any:
     from pipeline.job.samples import find_sample_logs
 
     given = [args.calibration, args.reference, args.sway]
+    mapping = mapping_from_args(args)
     if all(g is None for g in given):
         logs = find_sample_logs()
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,
-                         capacity=args.capacity, approaches=_approaches(args.approaches))
+                         capacity=args.capacity, approaches=_approaches(args.approaches),
+                         mapping=mapping)
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -104,7 +114,7 @@ def _inputs(args: argparse.Namespace) -> Any:
     return RunInputs(calibration=args.calibration, springs=args.springs,
                      reference=args.reference, sway=args.sway, rig=args.rig,
                      payload_kg=args.payload, capacity=args.capacity,
-                     approaches=_approaches(args.approaches))
+                     approaches=_approaches(args.approaches), mapping=mapping)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -119,7 +129,10 @@ def run(args: argparse.Namespace) -> int:
     inputs = _inputs(args)
     files = [p for p in (inputs.calibration, inputs.springs, inputs.reference, inputs.sway,
                          inputs.rig) if p is not None]
-    out = OutputDir(args.output, command="run", overwrite=args.overwrite, inputs=files,
+    mapping_files = [*([args.mapping] if args.mapping else []),
+                     *(inputs.mapping.msg_paths() if inputs.mapping else [])]
+    out = OutputDir(args.output, command="run", overwrite=args.overwrite,
+                    inputs=files + mapping_files,
                     settings={"payload_kg": inputs.payload_kg,
                               "logs": [str(p) for p in files]})
     out.check()  # refuse before any work

@@ -1,13 +1,22 @@
 """Command-line options several commands share, validated in one place.
 
 In: an argparse parser. Out: the option added with its parse-time check, so a bad value is a
-usage error (one line, exit 2) before any work, the same in every command.
+usage error (one line, exit 2) before any work, the same in every command: ``--payload``, and
+the options for logs whose names differ (``--mapping``, ``--joint-states``, ``--imu``, the
+Range topics, ``--msg``, ``--joint-names``), which every command that reads a log takes, so a
+hint such as "pass --joint-states TOPIC" is valid wherever it is printed.
 """
 
 from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Sequence
+from pathlib import Path
+
+from pipeline.errors import UsageError
+from pipeline.ingest.errors import MappingError
+from pipeline.ingest.mapping import TopicMapping
 
 MAX_PAYLOAD_KG = 1.0e5
 """Largest payload accepted, kg (far beyond any walking robot; keeps the statics finite)."""
@@ -30,3 +39,98 @@ def add_payload_argument(parser: argparse.ArgumentParser | argparse._ArgumentGro
                                           "(default 0)") -> None:
     """Add ``--payload KG`` (default 0), checked by :func:`payload_kg`."""
     parser.add_argument("--payload", type=payload_kg, default=0.0, metavar="KG", help=help_text)
+
+
+MAPPING_EPILOG = """logs whose names differ (every log-reading command takes these options):
+  --mapping site.toml                  [topics], [types] and [joint_names] tables
+  --joint-states /athlete/joint_states --imu /xsens/imu
+  --joint-names L1_HY=leg1_hip_yaw,L1_HP=leg1_hip_pitch,...   or the log's 36 names in the
+                                       robot's joint order (leg1_hip_yaw, ..., leg6_ankle_roll)
+A default topic the log lacks is replaced by the log's only topic of the same type (said in
+the output); flags beat the --mapping file.
+"""
+
+
+def add_mapping_arguments(parser: argparse.ArgumentParser, *, joints: bool = True) -> None:
+    """The topic-mapping options: ``--mapping``, one flag per role, ``--msg`` and (with
+    ``joints``, every command that reads a log's joint states) ``--joint-names``."""
+    group = parser.add_argument_group(
+        "logs whose names differ (defaults: the README's topics; flags beat --mapping)")
+    group.add_argument("--mapping", metavar="TOML", type=Path,
+                       help="mapping file with [topics], [types] and [joint_names] tables")
+    group.add_argument("--joint-states", metavar="TOPIC", help="sensor_msgs/JointState topic")
+    group.add_argument("--imu", metavar="TOPIC", help="sensor_msgs/Imu topic ('' = none)")
+    group.add_argument("--corner-heights", metavar="TOPIC", help="sensor_msgs/Range topic")
+    group.add_argument("--tire-compression", metavar="TOPIC", help="sensor_msgs/Range topic")
+    group.add_argument("--msg", metavar="TYPE=FILE", action="append", default=[],
+                       help="register a .msg definition, e.g. my_msgs/msg/Foo=Foo.msg "
+                            "(repeatable)")
+    if joints:
+        group.add_argument("--joint-names", metavar="NAMES",
+                           help="the log's joint names: LOG_NAME=ROBOT_JOINT pairs separated "
+                                "by commas (where they differ), or all the log's names in "
+                                "the robot's joint order")
+
+
+def mapping_from_args(args: argparse.Namespace, robot_joints: Sequence[str] | None = None
+                      ) -> TopicMapping:
+    """Defaults, then ``--mapping``, then the flags (each .msg file must exist); the joint
+    renames are checked against ``robot_joints`` (default: the default robot's joints)."""
+    from pipeline.robot.names import default_joint_names
+
+    names = tuple(robot_joints) if robot_joints is not None else default_joint_names()
+    mapping = TopicMapping()
+    if args.mapping is not None:
+        mapping = TopicMapping.from_toml(args.mapping, mapping)
+    files: list[tuple[str, Path]] = []
+    for item in args.msg:
+        name, sep, file = item.partition("=")
+        if not sep or name.count("/") != 2 or not file:
+            raise UsageError(f"--msg {item!r}: expected TYPE=FILE, e.g. my_msgs/msg/Foo=Foo.msg")
+        files.append((name, Path(file)))
+    topics: dict[str, str | None] = {
+        "joint_states": args.joint_states, "imu": args.imu,
+        "corner_heights": args.corner_heights, "tire_compression": args.tire_compression}
+    renames = parse_joint_names(getattr(args, "joint_names", None), names)
+    mapping = mapping.with_overrides(topics=topics, msg_files=files, joint_names=renames)
+    if renames is not None:
+        try:
+            mapping.log_joint_names(names)
+        except MappingError as err:
+            raise UsageError(str(err)) from err
+    else:
+        mapping.log_joint_names(names)  # a bad [joint_names] table: before any work
+    return mapping
+
+
+def parse_joint_names(text: str | None, robot_joints: Sequence[str]
+                      ) -> list[tuple[str, str]] | None:
+    """``--joint-names`` -> (name in the log, robot joint) pairs (None when not given).
+
+    Two forms: ``LOG=ROBOT,...`` pairs, or the log's names of every robot joint in
+    ``robot_joints`` order. Empty or repeated names, a list of the wrong length: usage error.
+    """
+    if text is None:
+        return None
+    items = [n.strip() for n in text.split(",")]
+    example = "e.g. L1_HY=leg1_hip_yaw,L1_HP=leg1_hip_pitch"
+    if not any(items) or "" in items:
+        raise UsageError(f"--joint-names {text!r}: give the log's joint names separated by "
+                         f"commas, none empty, {example}")
+    repeated = sorted({n for n in items if items.count(n) > 1})
+    if repeated:
+        raise UsageError(f"--joint-names: {', '.join(repeated)} given more than once")
+    if any("=" in n for n in items):
+        pairs = [tuple(p.strip() for p in n.split("=", 1)) for n in items]
+        bad = [n for n, p in zip(items, pairs, strict=True) if len(p) != 2 or not all(p)]
+        if bad:
+            raise UsageError(f"--joint-names: {bad[0]!r} is not LOG_NAME=ROBOT_JOINT; give "
+                             f"every item so, {example}")
+        return [(p[0], p[1]) for p in pairs]
+    if len(items) != len(robot_joints):
+        raise UsageError(f"--joint-names: {len(items)} names given, the robot has "
+                         f"{len(robot_joints)} joints ({robot_joints[0]}, ...); give the log's "
+                         f"name of each, in that order, or LOG_NAME=ROBOT_JOINT pairs, "
+                         f"{example}")
+    return [(log_name, robot) for log_name, robot in zip(items, robot_joints, strict=True)
+            if log_name != robot]

@@ -9,7 +9,7 @@ cannot be repaired (no joint topic, a joint never logged, positions in degrees, 
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -64,14 +64,25 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
         raise
     except read_errors() as err:  # damage the readers did not anticipate: still one clear line
         raise unreadable(p, log.fmt, err) from err
-    meta = IngestMetadata(source=str(p), format=source.fmt, topics=mapping.topics(),
+    meta = IngestMetadata(source=str(p), format=source.fmt, topics=data.mapping.topics(),
                           joint_names=names, fast_decoded=data.fast, dropped=dict(data.dropped))
+    describe_mapping(meta, mapping, data.mapping, names)
     meta.lost = list(source.report.lost)
     meta.salvaged = list(source.report.salvaged)
     warnings[:0] = source.report.warnings
-    tel = _assemble(p, mapping, names, data, meta, warnings)
+    tel = _assemble(p, data.mapping, names, data, meta, warnings)
     meta.warnings = warnings
     return tel
+
+
+def describe_mapping(meta: IngestMetadata, asked: TopicMapping, used: TopicMapping,
+                     names: Sequence[str]) -> None:
+    """Record in ``meta`` the roles resolved to another topic than ``asked`` and the joints
+    read under another name than the robot's."""
+    meta.resolved_topics = {r: t for r, t in used.topics().items()
+                            if t != asked.topics().get(r)}
+    meta.joint_log_names = {n: ln for n, ln in zip(names, used.log_joint_names(names),
+                                                   strict=True) if n != ln}
 
 
 def unreadable(p: Path, fmt: str, err: BaseException) -> UnreadableLogError:
@@ -90,14 +101,28 @@ def degrees_error(p: Path, js_topic: str, deg: list[tuple[str, float]]) -> Posit
         "positions are rad)", path=p, topic=js_topic)
 
 
-def missing_joint_error(p: Path, js_topic: str, never: list[str], absent: bool
-                        ) -> MissingJointError:
-    """The error for joints without any finite position (``absent``: never named at all)."""
+JOINT_NAMES_HINT = ("map the log's names to the robot's with --joint-names "
+                    "LOG_NAME=ROBOT_JOINT,... or a [joint_names] table in a --mapping file")
+"""What to do about a robot joint the log does not name: every log-reading command takes
+both options (:mod:`pipeline.cli.options`)."""
+
+
+def missing_joint_error(p: Path, js_topic: str, never: list[str], absent: bool,
+                        log_names: dict[str, str] | None = None,
+                        others: Collection[str] = ()) -> MissingJointError:
+    """The error for joints without any finite position (``absent``: never named at all);
+    ``log_names``: robot joint -> the name it was looked up under, where renamed; ``others``:
+    the names the log has that are no robot joint's."""
     what = "is never in" if absent else "has no finite position in"
+    renamed = log_names or {}
+    shown = [f"{n} (as {renamed[n]})" if n in renamed else n for n in never]
+    theirs = sorted(others)
+    has = (f"; the log names {len(theirs)} other joint(s): {', '.join(theirs[:6])}"
+           f"{'...' if len(theirs) > 6 else ''}" if theirs else "")
     return MissingJointError(
-        f"{p}: joint {never[0]} {what} topic {js_topic} ({len(never)} joint(s): "
-        f"{', '.join(never[:6])}{'...' if len(never) > 6 else ''}); pass the log's joint "
-        "names with --joint-names or fix the mapping", path=p, topic=js_topic)
+        f"{p}: joint {shown[0]} {what} topic {js_topic} ({len(never)} joint(s): "
+        f"{', '.join(shown[:6])}{'...' if len(never) > 6 else ''}){has}; {JOINT_NAMES_HINT}",
+        path=p, topic=js_topic)
 
 
 def stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, count: int,
@@ -170,7 +195,8 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
     never = [n for j, n in enumerate(names) if not np.isfinite(q[:, j]).any()]
     if never:
         absent = [n for n in never if jb.missing[names.index(n)] == jb.stamp_ns.size]
-        raise missing_joint_error(p, js_topic, never, bool(absent))
+        raise missing_joint_error(p, js_topic, never, bool(absent), meta.joint_log_names,
+                                  jb.extra_names)
     if jb.extra_names:
         warnings.append(f"{p}: {js_topic}: ignored {len(jb.extra_names)} names that are not "
                         f"robot joints: {', '.join(sorted(jb.extra_names)[:6])}")

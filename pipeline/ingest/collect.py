@@ -21,6 +21,7 @@ from pipeline.ingest.errors import MissingTopicError, TopicTypeError
 from pipeline.ingest.fastpath import ImuBatch, JointBatch, JointStateDecoder, decode_imu
 from pipeline.ingest.mapping import TopicMapping, role_type_problem
 from pipeline.ingest.readers.base import LogSource, ProgressFn, RawBatch, TopicInfo
+from pipeline.ingest.resolve import resolve_topics
 
 
 @dataclass
@@ -42,6 +43,8 @@ class Collected:
     ranges: dict[str, RangeRaw]
     dropped: dict[str, int] = field(default_factory=dict)
     fast: int = 0
+    mapping: TopicMapping = field(default_factory=TopicMapping)
+    """The mapping read with: the one asked for, absent default topics resolved."""
 
 
 def _topic_list(infos: dict[str, TopicInfo]) -> str:
@@ -64,7 +67,8 @@ def require_joint_topic(path: Path, infos: dict[str, TopicInfo], topic: str,
             path=path, topic=topic)
     likely = [t for t, i in infos.items() if i.msgtype.endswith("/JointState")]
     hint = (f"; it has JointState topic(s) {likely}: pass --joint-states {likely[0]}" if likely
-            else "; pass --joint-states TOPIC or set [topics] joint_states in a mapping TOML")
+            else "; pass --joint-states TOPIC (or set [topics] joint_states in a --mapping "
+                 "file)")
     raise MissingTopicError(
         f"{path}: no joint-state topic {topic}; topics found: {_topic_list(infos)}{hint}",
         path=path, topic=topic)
@@ -169,7 +173,12 @@ class BatchDecoder:
     def __init__(self, source: LogSource, infos: dict[str, TopicInfo], mapping: TopicMapping,
                  joint_names: tuple[str, ...], path: Path, warnings: list[str],
                  *, fast: bool = True) -> None:
+        mapping, self.notes = resolve_topics(mapping, {t: i.msgtype for t, i in infos.items()},
+                                             path)
+        warnings.extend(f"{path}: {note}" for note in self.notes)
+        self.mapping = mapping
         self.roles = mapping.topics()
+        self.log_joint_names = mapping.log_joint_names(joint_names)
         self.path = path
         self.infos = infos
         self.fast = fast
@@ -192,7 +201,8 @@ class BatchDecoder:
             store = build_typestore(info, mapping.msg_files, path, warnings)
             self.decoders[topic] = (role, GeneralDecoder(store, info.msgtype, info.encoding))
         js = self.js_info
-        self.jdec = JointStateDecoder(js.encoding, joint_names, self.decoders[js.topic][1],
+        self.jdec = JointStateDecoder(js.encoding, self.log_joint_names,
+                                      self.decoders[js.topic][1],
                                       fast=fast and js.msgtype == "sensor_msgs/msg/JointState")
         self.ranges: dict[str, RangeRaw] = {}
         self.dropped: dict[str, int] = {}
@@ -262,4 +272,5 @@ def collect(source: LogSource, infos: dict[str, TopicInfo], mapping: TopicMappin
                        sum(b.fast for b in imus), sum(b.malformed for b in imus))
         if imu.malformed:
             dropped[dec.roles["imu"]] = imu.malformed
-    return Collected(jb, imu, dec.ranges, dropped, jb.fast + (imu.fast if imu else 0))
+    return Collected(jb, imu, dec.ranges, dropped, jb.fast + (imu.fast if imu else 0),
+                     dec.mapping)

@@ -13,10 +13,17 @@ TOML layout (every key optional; relative .msg paths are relative to the TOML fi
 
     [types]                      # message type -> .msg file, for logs without definitions
     "my_msgs/msg/JointTelemetry" = "msg/JointTelemetry.msg"
+
+    [joint_names]                # name in the log = the robot's joint name, where they differ
+    L1_HY = "leg1_hip_yaw"
+
+A role left at its default topic that the log lacks may be resolved to the log's only topic of
+the role's type (:mod:`pipeline.ingest.resolve`); a role set in the file or by a flag never is.
 """
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -57,6 +64,10 @@ class TopicMapping:
     Attributes:
         joint_states, imu, corner_heights, tire_compression: topic names.
         msg_files: (type name, .msg path) pairs registered in the typestore before decoding.
+        joint_names: (name in the log, robot joint name) pairs, where the log names a joint
+            otherwise than the robot; ``joint_names_source`` says where they were given
+            (``"site.toml: [joint_names]"``, ``"--joint-names"``), for error messages.
+        explicit: the roles whose topic a file or flag set (never resolved automatically).
     """
 
     joint_states: str = DEFAULT_TOPICS["joint_states"]
@@ -64,11 +75,42 @@ class TopicMapping:
     corner_heights: str = DEFAULT_TOPICS["corner_heights"]
     tire_compression: str = DEFAULT_TOPICS["tire_compression"]
     msg_files: tuple[tuple[str, Path], ...] = field(default=())
+    joint_names: tuple[tuple[str, str], ...] = field(default=())
+    joint_names_source: str = "the joint-name mapping"
+    explicit: frozenset[str] = field(default=frozenset())
 
     def __post_init__(self) -> None:
         clash = shared_topic(self.topics())
         if clash is not None:
             raise MappingError(f"topic mapping: {clash}")
+        check_renames(self.joint_names, self.joint_names_source)
+
+    def log_joint_names(self, robot_names: Sequence[str]) -> tuple[str, ...]:
+        """The name in the log of each robot joint (``robot_names`` order, (J,)).
+
+        Raises:
+            MappingError: a renamed joint is not one of ``robot_names``, or two robot joints
+                would read the same name of the log; the message names the source and key.
+        """
+        known = set(robot_names)
+        for log_name, robot in self.joint_names:
+            if robot not in known:
+                shown = ", ".join(list(robot_names)[:4])
+                raise MappingError(
+                    f"{self.joint_names_source}: {log_name} = {robot!r} is not a joint of the "
+                    f"robot (its joints are {shown}, ...); give the robot's joint name",
+                    path=self.joint_names_source)
+        to_log = {robot: log_name for log_name, robot in self.joint_names}
+        out = tuple(to_log.get(n, n) for n in robot_names)
+        seen: dict[str, str] = {}
+        for robot, log_name in zip(robot_names, out, strict=True):
+            if log_name in seen:
+                raise MappingError(
+                    f"{self.joint_names_source}: the log's {log_name} would be read as both "
+                    f"{seen[log_name]} and {robot}; map {log_name} to one robot joint and give "
+                    f"the other its own name in the log", path=self.joint_names_source)
+            seen[log_name] = robot
+        return out
 
     def msg_paths(self) -> list[Path]:
         """The .msg files this mapping reads (inputs that no output may replace)."""
@@ -81,15 +123,27 @@ class TopicMapping:
     def with_overrides(
         self, *, topics: dict[str, str | None] | None = None,
         msg_files: list[tuple[str, Path]] | None = None,
+        joint_names: Sequence[tuple[str, str]] | None = None,
+        joint_names_source: str = "--joint-names",
     ) -> TopicMapping:
-        """A copy with the given roles replaced (None values ignored) and .msg files added."""
+        """A copy with the given roles replaced (None values ignored), .msg files added and,
+        when ``joint_names`` (log name, robot name) pairs are given, the joint renames
+        replaced by them."""
         changes: dict[str, object] = {}
+        set_roles = set(self.explicit)
         for role, value in (topics or {}).items():
             if role not in ROLES:
                 raise MappingFlagError(f"unknown mapping role {role!r}; roles are {ROLES}")
             if value is not None:
                 changes[role] = _check_topic(role, value, f"--{role.replace('_', '-')}",
                                              MappingFlagError)
+                set_roles.add(role)
+        changes["explicit"] = frozenset(set_roles)
+        if joint_names is not None:
+            pairs = tuple(joint_names)
+            check_renames(pairs, joint_names_source, MappingFlagError)
+            changes["joint_names"] = pairs
+            changes["joint_names_source"] = joint_names_source
         for name, file in msg_files or ():
             _check_msg_file(name, file, f"--msg {name}={file}", MappingFlagError)
         if msg_files:
@@ -113,14 +167,21 @@ class TopicMapping:
         except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as err:
             raise MappingError(f"{p}: cannot read the mapping TOML ({brief(err)}); fix the file",
                                path=p) from err
-        unknown = set(data) - {"topics", "types"}
+        unknown = set(data) - {"topics", "types", "joint_names"}
         if unknown:
-            raise MappingError(f"{p}: unknown table(s) {sorted(unknown)}; use [topics], [types]",
-                               path=p)
+            raise MappingError(f"{p}: unknown table(s) {sorted(unknown)}; use [topics], "
+                               "[types], [joint_names]", path=p)
         topics = data.get("topics", {})
         types = data.get("types", {})
-        if not isinstance(topics, dict) or not isinstance(types, dict):
-            raise MappingError(f"{p}: [topics] and [types] must be tables", path=p)
+        joints = data.get("joint_names", {})
+        if not all(isinstance(t, dict) for t in (topics, types, joints)):
+            raise MappingError(f"{p}: [topics], [types] and [joint_names] must be tables",
+                               path=p)
+        for log_name, robot in joints.items():
+            if not isinstance(robot, str) or not robot:
+                raise MappingError(f"{p}: [joint_names] {log_name} must be the robot's joint "
+                                   f"name as a string, e.g. {log_name} = \"leg1_hip_yaw\"",
+                                   path=p)
         for role, value in topics.items():
             if role not in ROLES:
                 raise MappingError(f"{p}: [topics] {role!r} is not a role; roles are {ROLES}",
@@ -140,7 +201,29 @@ class TopicMapping:
         clash = shared_topic(_enabled(mapping, topics))
         if clash is not None:
             raise MappingError(f"{p}: [topics] {clash}; give each role its own topic", path=p)
-        return replace(mapping, **topics, msg_files=mapping.msg_files + tuple(files))
+        pairs = tuple(joints.items())
+        where = f"{p}: [joint_names]"
+        check_renames(pairs, where)
+        out = replace(mapping, **topics, msg_files=mapping.msg_files + tuple(files),
+                      explicit=mapping.explicit | set(topics))
+        return replace(out, joint_names=pairs, joint_names_source=where) if pairs else out
+
+
+def check_renames(pairs: Sequence[tuple[str, str]], where: str,
+                  error: type[MappingError] = MappingError) -> None:
+    """(log name, robot name) pairs: no empty name, no log name or robot joint given twice."""
+    logs: set[str] = set()
+    robots: dict[str, str] = {}
+    for log_name, robot in pairs:
+        if not log_name or not robot:
+            raise error(f"{where}: an empty joint name ({log_name!r} = {robot!r})", path=where)
+        if log_name in logs:
+            raise error(f"{where}: {log_name} is given more than once", path=where)
+        if robot in robots:
+            raise error(f"{where}: {robots[robot]} and {log_name} are both mapped to {robot}; "
+                        "map each robot joint from one name of the log", path=where)
+        logs.add(log_name)
+        robots[robot] = log_name
 
 
 def _enabled(mapping: TopicMapping, changes: dict[str, object]) -> dict[str, str]:

@@ -48,6 +48,7 @@ import numpy as np
 
 from pipeline.fileio.outputs import atomic_file
 from pipeline.ingest.api import (
+    describe_mapping,
     ingest,
     range_series,
     report_filled_joints,
@@ -117,8 +118,9 @@ def _stream(p: Path, mapping: TopicMapping, names: tuple[str, ...], window_s: fl
     except read_errors() as err:
         raise unreadable(p, log.fmt, err) from err
     sink.min_rows = -(-(dec.js_info.count or 0) // MAX_ROW_GROUPS)
-    roles = mapping.topics()
+    roles = dec.mapping.topics()
     meta = IngestMetadata(source=str(p), format=source.fmt, topics=roles, joint_names=names)
+    describe_mapping(meta, mapping, dec.mapping, names)
     js_topic, imu_topic = roles["joint_states"], roles.get("imu")
     st = RowStreamer(p, js_topic, names, imu_topic in dec.decoders, sink, meta)
     step = max(int(window_s * 1e9), 1)

@@ -61,6 +61,9 @@ class IngestMetadata:
             missing_joint_samples: joint -> messages lacking the joint (interpolated).
             imu_samples_outside: joint samples left NaN outside the IMU's span.
             salvaged / lost: recorder time ranges. fast_decoded: messages decoded vectorised.
+            resolved_topics: role -> topic read in place of an absent default topic (the
+            log's only topic of the role's type; said in ``warnings`` too).
+            joint_log_names: robot joint -> its name in the log, for the renamed joints.
             warnings: human-readable list, one line per problem.
     """
 
@@ -87,6 +90,8 @@ class IngestMetadata:
     salvaged: list[TimeRange] = field(default_factory=list)
     lost: list[TimeRange] = field(default_factory=list)
     fast_decoded: int = 0
+    resolved_topics: dict[str, str] = field(default_factory=dict)
+    joint_log_names: dict[str, str] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:

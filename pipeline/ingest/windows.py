@@ -202,7 +202,8 @@ class RowStreamer:
                 if never:
                     absent = any(self.missing[j] == self.js.raw_stamp.n for j in never)
                     raise missing_joint_error(self.p, self.js_topic,
-                                              [self.names[j] for j in never], absent)
+                                              [self.names[j] for j in never], absent,
+                                              self.meta.joint_log_names, self.extra)
         self._final = upto is None and role == "joint_states"
         self._write(self._writable(self._final))
 
@@ -245,7 +246,8 @@ class RowStreamer:
             never = ~(self.seen | has) & ~self.absent
             if never[: self.nj].any():
                 names = [self.names[j] for j in np.flatnonzero(never[: self.nj])]
-                raise missing_joint_error(self.p, self.js_topic, names, False)
+                raise missing_joint_error(self.p, self.js_topic, names, False,
+                                          self.meta.joint_log_names, self.extra)
             self.absent |= never
             # the IMU hold is kept unless the IMU lags far behind (or stopped)
             ready = max(ready, min(n - self.cap // 2, n_imu if n < 4 * self.cap else n))

@@ -1,7 +1,8 @@
 """The main job: ingest -> calibrate -> estimate -> predict -> results document.
 
 In: :class:`RunInputs` (the calibration log or a springs file, the reference and sway walk
-logs, a rig file, a payload) and a robot. Out: :class:`RunOutcome` -- the results document
+logs, a rig file, a payload, the topic and joint-name mapping every log is read with) and a
+robot. Out: :class:`RunOutcome` -- the results document
 (:mod:`reports.schema`) and the springs file text; :mod:`reports.write` turns them into the
 report directory. This module sits above the stages and calls each through its public API:
 :func:`pipeline.ingest.ingest`, :func:`calibration.calibrate`,
@@ -30,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SwaylabError
+from pipeline.ingest.mapping import TopicMapping
 from pipeline.job import results as build
 from pipeline.job.errors import RunInputError
 from pipeline.job.footfalls import footfalls_from_estimate
@@ -59,6 +61,9 @@ class RunInputs:
     steps, ``"none"`` on longer ones (the search re-plans the whole walk 4-8 times)."""
     approaches: tuple[str, ...] = ("reference", "sway", "tangential_lp", "full_lp",
                                    "sway_tangential_lp", "sway_full_lp")
+    mapping: TopicMapping | None = None
+    """How every log names its topics and joints (``--mapping``, ``--joint-states``, ...);
+    None: the default topics and the robot's own joint names."""
 
     def logs(self) -> list[tuple[str, Path]]:
         """``(role, path)`` of every log given, calibration first."""
@@ -96,6 +101,18 @@ class RunOutcome:
     def failures(self) -> list[dict[str, Any]]:
         """The stages that failed (``doc['failures']``)."""
         return list(self.doc["failures"])
+
+
+def unidentified_message(err: Any, log_name: str) -> str:
+    """An :class:`~calibration.errors.UnidentifiedError` in words that fit ``swaylab run``
+    and ``swaylab batch`` (which use identified springs only, and take no
+    ``--allow-unidentified``)."""
+    cal = getattr(err, "calibration", None)
+    what = "; ".join(getattr(cal, "unidentified", None) or []) or "rank deficient"
+    return (f"{log_name}: the holds cannot separate the spring constants ({what}); add "
+            "asymmetric poses or single-foot lifts to the run, or fit them anyway with "
+            f"`swaylab calibrate {log_name} -o springs.toml --allow-unidentified` and pass "
+            "--springs springs.toml")
 
 
 class MainJob:
@@ -155,7 +172,8 @@ class MainJob:
         for role, path in self.inputs.logs():
             t0 = time.perf_counter()
             try:
-                tele[role] = ingest(path, joint_names=self.robot.joint_names,
+                tele[role] = ingest(path, self.inputs.mapping,
+                                    joint_names=self.robot.joint_names,
                                     progress=self._bar(f"ingest {path.name}"))
             except MissingJointError as err:
                 wrong_robot[role] = str(err)
@@ -164,9 +182,11 @@ class MainJob:
                 self._record("ingest", path.name, "failed", t0, "unreadable", str(err))
                 continue
             m = tele[role].metadata
+            resolved = "".join(f"; {t} read as the {r} topic"
+                               for r, t in m.resolved_topics.items())
             self._record("ingest", path.name, "ok", t0,
                          f"{len(tele[role])} samples, {m.duration_s:.1f} s, "
-                         f"{len(m.warnings)} warning(s)")
+                         f"{len(m.warnings)} warning(s){resolved}")
         if wrong_robot:
             names = {r: p.name for r, p in self.inputs.logs()}
             bad = ", ".join(names[r] for r in wrong_robot)
@@ -200,11 +220,15 @@ class MainJob:
         if cal_path is not None and "calibration" in tele:
             try:
                 from calibration import calibrate, load_rig
+                from calibration.errors import UnidentifiedError
 
                 rig = (None if self.inputs.rig is None
                        else load_rig(self.inputs.rig, self.robot))
                 cal = calibrate(tele["calibration"], self.robot, rig=rig,
                                 payload_kg=self.inputs.payload_kg)
+            except UnidentifiedError as err:
+                self._record("calibrate", cal_path.name, "failed", t0, "no springs fitted",
+                             unidentified_message(err, cal_path.name))
             except SwaylabError as err:
                 self._record("calibrate", cal_path.name, "failed", t0, "no springs fitted",
                              str(err))
