@@ -10,8 +10,8 @@ ratios are fractions of tau_max (0.83 = 83 %) and differences in percentage poin
 * :func:`sway_cut_rows` -- per step, what sway brings (thesis §7.4: "step 5: 104.6 % ->
   79.2 %"): predicted reference -> predicted sway over each walk's footfalls, and, when both
   walks were logged, the reference walk's -> the sway walk's estimated and measured peaks;
-* :func:`threshold_rows` -- every move, per source, with pass/fail against
-  ``run.thresholds.fail_ratio`` (a move above 100 % tau_max fails);
+* :func:`threshold_rows` -- every move, per source, with pass/warn/fail against
+  ``run.thresholds`` (a move above 100 % tau_max fails, one above 90 % warns);
 * :func:`agreement_rows` / :func:`agreement_summary` -- per step the differences
   measured - estimated and predicted - estimated (the prediction of the walk's own gait).
 """
@@ -99,15 +99,24 @@ def largest_cut(rows: list[dict[str, Any]], comparison: str) -> dict[str, Any] |
     return max(cand, key=lambda r: _num(r["before"])) if cand else None
 
 
+def threshold_status(peak: Any, warn: float, fail: float) -> str:
+    """``fail`` above the fail ratio, ``warn`` above the warn ratio, ``pass``, or ``n/a``
+    (no finite peak)."""
+    v = _num(peak)
+    if not math.isfinite(v):
+        return "n/a"
+    return "fail" if v > fail else ("warn" if v > warn else "pass")
+
+
 def threshold_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
     """Every move of every walk, per source (measured, estimated, each predicted approach
-    shown), with ``status`` pass|fail|n/a against the fail ratio."""
+    shown), with ``status`` pass|warn|fail|n/a against the warn and fail ratios."""
     limit = float(doc["run"]["thresholds"]["fail_ratio"])
+    warn = float(doc["run"]["thresholds"]["warn_ratio"])
     rows = []
 
     def add(role: str, source: str, m: Mapping[str, Any], peak: Any, joint: Any) -> None:
-        v = _num(peak)
-        status = "n/a" if not math.isfinite(v) else ("fail" if v > limit else "pass")
+        status = threshold_status(peak, warn, limit)
         rows.append({"walk": role, "source": source, "index": m["index"], "step": m["step"],
                      "kind": m["kind"], "leg": m["leg"], "peak": peak,
                      "critical_joint": joint, "status": status})
@@ -123,13 +132,19 @@ def threshold_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def threshold_summary(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Per walk and source: moves checked, moves failed, the highest peak and verdict."""
+    """Per walk and source: moves checked, moves above the warn ratio (``warned``, the failed
+    ones included) and above the fail ratio (``failed``), the highest peak and the status
+    (fail if a move failed, else warn if one warned, else pass; n/a without a peak)."""
     out: dict[tuple[str, str], dict[str, Any]] = {}
     for r in rows:
         key = (r["walk"], r["source"])
         s = out.setdefault(key, {"walk": r["walk"], "source": r["source"], "moves": 0,
-                                 "failed": 0, "peak": None, "status": "pass"})
+                                 "warned": 0, "failed": 0, "peak": None, "status": "pass"})
         s["moves"] += 1
+        if r["status"] in ("warn", "fail"):
+            s["warned"] += 1
+            if s["status"] == "pass":
+                s["status"] = "warn"
         if r["status"] == "fail":
             s["failed"] += 1
             s["status"] = "fail"

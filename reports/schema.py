@@ -11,6 +11,8 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
 "results.json" section documents every field):
 
 * ``schema`` (``"swaylab-results"``), ``schema_version`` (int), ``swaylab_version``;
+* ``verdict``: the run's {level PASS|WARN|NO DATA|FAIL (its worst walk's), walks (role ->
+  level), reason, basis (the rule, in words)};
 * ``complete`` (bool: every stage ran), ``failures`` (list of ``{stage, item, error}``);
 * ``run``: ``robot`` {name, n_legs, n_joints, mass_kg}, ``payload_kg``, ``logs`` (per log
   ``role``, ``name``, ``format``, ``duration_s``, ``n_samples``, ``rates_hz``, ``warnings``),
@@ -24,7 +26,9 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
   loho_error, warnings);
 * ``reference`` and ``sway``: null or one walk each (:data:`WALK_KEYS`), whose ``steps`` are
   ``{step, leg, t_start, t_end, measured_peak, estimated_peak, predicted_reference_peak,
-  predicted_sway_peak, critical_joint, ...}``.
+  predicted_sway_peak, critical_joint, ...}``, and whose ``verdict`` is {level, reason,
+  basis, measured, estimated}, each of the last two null or the walk's highest move peak
+  {peak, step, joint, kind, move}.
 """
 
 from __future__ import annotations
@@ -39,16 +43,21 @@ from pipeline.fileio.jsonsafe import json_safe
 from reports.errors import ResultsFileError
 
 SCHEMA = "swaylab-results"
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
+"""2: the run's and each walk's ``verdict`` (required)."""
+VERDICT_LEVELS = ("PASS", "WARN", "NO DATA", "FAIL")
+"""The verdict levels, best first (:mod:`pipeline.job.verdict` says the rule)."""
 WALK_ROLES = ("reference", "sway")
 """The walks a run reports, in order: the reference-gait log and the sway-gait log."""
 
-TOP_KEYS = ("schema", "schema_version", "swaylab_version", "complete", "failures", "run",
-            "springs", "calibration", *WALK_ROLES)
+TOP_KEYS = ("schema", "schema_version", "swaylab_version", "verdict", "complete", "failures",
+            "run", "springs", "calibration", *WALK_ROLES)
 RUN_KEYS = ("robot", "payload_kg", "logs", "springs_input", "stages", "thresholds")
 SPRINGS_KEYS = ("model", "mode", "source", "k_zz", "k_zz_sigma", "k_xx", "k_yy")
 WALK_KEYS = ("log", "status", "error", "steps", "moves", "predicted_moves", "approaches",
-             "peaks", "sensors", "series", "estimate", "prediction")
+             "peaks", "sensors", "series", "estimate", "prediction", "verdict")
+VERDICT_KEYS = ("level", "reason", "basis", "measured", "estimated")
+PEAK_KEYS = ("peak", "step", "joint")
 STEP_KEYS = ("step", "leg", "t_start", "t_end", "measured_peak", "estimated_peak",
              "predicted_reference_peak", "predicted_sway_peak", "critical_joint")
 MOVE_KEYS = ("index", "kind", "leg", "step", "t_start", "t_end", "measured_peak",
@@ -80,9 +89,25 @@ def _ratio(value: Any, where: str) -> None:
         raise ResultsFileError(f"{where} is {value}; torque ratios are >= 0")
 
 
+def _level(value: Any, where: str) -> None:
+    if value not in VERDICT_LEVELS:
+        raise ResultsFileError(f"{where} is {value!r}; expected one of "
+                               f"{', '.join(VERDICT_LEVELS)}")
+
+
+def _verdict(verdict: Any, where: str) -> None:
+    _need(verdict, VERDICT_KEYS, where)
+    _level(verdict["level"], f"{where}.level")
+    for source in ("measured", "estimated"):
+        if verdict[source] is not None:
+            _need(verdict[source], PEAK_KEYS, f"{where}.{source}")
+            _ratio(verdict[source]["peak"], f"{where}.{source}.peak")
+
+
 def _walk(walk: Any, role: str) -> None:
     where = f"results {role}"
     _need(walk, WALK_KEYS, where)
+    _verdict(walk["verdict"], f"{where}.verdict")
     for i, step in enumerate(_list(walk["steps"], f"{where}.steps")):
         _need(step, STEP_KEYS, f"{where}.steps[{i}]")
         for key in ("measured_peak", "estimated_peak", "predicted_reference_peak",
@@ -105,6 +130,8 @@ def validate(doc: Any) -> dict[str, Any]:
         raise ResultsFileError(f"results.schema_version is {doc['schema_version']!r}; this "
                                f"swaylab reads version {SCHEMA_VERSION}: rerun swaylab run")
     _need(doc["run"], RUN_KEYS, "results.run")
+    _need(doc["verdict"], ("level", "walks", "reason", "basis"), "results.verdict")
+    _level(doc["verdict"]["level"], "results.verdict.level")
     _list(doc["failures"], "results.failures")
     if not isinstance(doc["complete"], bool):
         raise ResultsFileError("results.complete must be true or false")

@@ -3,8 +3,9 @@
 In: command-line arguments (logs, springs or calibration, rig, payload, the topic and
 joint-name mapping every log is read with). Out: DIR with
 ``report.html``, ``report.pdf``, ``results.json``, the CSV tables, ``figures/`` and
-``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr and a one-line
-summary per stage on stdout. The work is :class:`pipeline.job.run.MainJob`; DIR is built in a
+``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr, a one-line
+summary per stage on stdout and, last, the verdict (:func:`pipeline.job.verdict.verdict_line`).
+The work is :class:`pipeline.job.run.MainJob`; DIR is built in a
 temporary directory and swapped in only when every file is written.
 """
 
@@ -123,7 +124,9 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.fileio.outputs import OutputDir, install_signal_handlers
     from pipeline.job.errors import IncompleteRunError
     from pipeline.job.run import MainJob, StageRecord
+    from pipeline.job.verdict import verdict_line
     from pipeline.robot.model import default_robot
+    from reports.schema import WALK_ROLES
     from reports.write import write_report_dir
 
     inputs = _inputs(args)
@@ -165,6 +168,7 @@ def run(args: argparse.Namespace) -> int:
         paths = write_report_dir(outcome.doc, out.path, outcome.springs_text)
     print(f"report    {'report.html, report.pdf':28s} ok      {time.perf_counter() - t0:6.1f} s  "
           f"{len(paths)} files in {args.output}")
+    print(verdict_line(outcome.doc, WALK_ROLES), flush=True)
     failures = outcome.failures
     if failures:
         what = "; ".join(f"{f['stage']} {f['item']}" for f in failures)

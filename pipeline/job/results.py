@@ -12,7 +12,9 @@ steps over the same footfalls): ``measured_peak`` = bias-corrected torque sensor
 ``estimated_peak`` = the model at the logged pose, ``predicted_reference_peak`` and
 ``predicted_sway_peak`` = the planner's reference and sway gaits over those footfalls.
 Times of a walk (steps, moves, series) are seconds from its first joint-state sample, whose
-header stamp is the walk's ``t0_s``.
+header stamp is the walk's ``t0_s``. Each walk carries its ``verdict`` and the document the
+run's (:mod:`pipeline.job.verdict`: PASS / WARN / FAIL against :data:`WARN_RATIO` and
+:data:`FAIL_RATIO`).
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from numpy.typing import NDArray
 
 from pipeline import __version__
 from pipeline.fileio.jsonsafe import json_safe as clean
+from pipeline.job.verdict import run_verdict, walk_verdict
 from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES
 
 SERIES_POINTS = 1500
@@ -267,7 +270,7 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
         return max(vals) if vals else None
 
     valid = np.asarray(est.valid, bool)
-    return clean({
+    section = clean({
         "log": log_name, "t0_s": t0,
         "status": "ok" if pred is not None else "prediction failed",
         "error": pred_error, "steps": steps, "moves": moves,
@@ -292,16 +295,21 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
                                   for w in est.warnings
                                   if w not in set(est.ingest.get("warnings", []))]},
         "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error}})
+    section["verdict"] = walk_verdict(section, warn_ratio=WARN_RATIO, fail_ratio=FAIL_RATIO)
+    return section
 
 
 def failed_walk(log_name: str, error: str) -> dict[str, Any]:
-    """A walk whose ingest or estimate failed: no numbers, the error said."""
-    return {"log": log_name, "t0_s": None, "status": "failed", "error": error, "steps": [],
-            "moves": [], "predicted_moves": {}, "approaches": [],
-            "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
-                      "predicted_sway": None},
-            "sensors": None, "series": None, "estimate": None,
-            "prediction": {"status": "skipped", "error": error}}
+    """A walk whose ingest or estimate failed: no numbers, the error said (verdict NO DATA)."""
+    walk: dict[str, Any] = {
+        "log": log_name, "t0_s": None, "status": "failed", "error": error, "steps": [],
+        "moves": [], "predicted_moves": {}, "approaches": [],
+        "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
+                  "predicted_sway": None},
+        "sensors": None, "series": None, "estimate": None,
+        "prediction": {"status": "skipped", "error": error}}
+    walk["verdict"] = walk_verdict(walk, warn_ratio=WARN_RATIO, fail_ratio=FAIL_RATIO)
+    return walk
 
 
 def assemble(*, robot: Mapping[str, Any], payload_kg: float, logs: list[dict[str, Any]],
@@ -312,6 +320,8 @@ def assemble(*, robot: Mapping[str, Any], payload_kg: float, logs: list[dict[str
     """The whole results document (:mod:`reports.schema`)."""
     doc: dict[str, Any] = {
         "schema": SCHEMA, "schema_version": SCHEMA_VERSION, "swaylab_version": __version__,
+        "verdict": run_verdict({r: (w or {}).get("verdict") for r, w in walks.items()
+                                if r in WALK_ROLES}),
         "complete": not failures, "failures": failures,
         "run": {"robot": robot, "payload_kg": float(payload_kg), "logs": logs,
                 "springs_input": springs_input, "rig": rig, "stages": stages,

@@ -74,11 +74,34 @@ def _walk(name: str, steps: list[tuple[int, float, float, float, float]],
             "prediction": {"status": "ok", "error": None}}
 
 
+BASIS = "every logged move's peak (the rule of the test)"
+
+
+def verdict_of(level: str, reason: str, measured: tuple[float, int, str] | None,
+               estimated: tuple[float, int, str] | None) -> dict[str, Any]:
+    """A walk's verdict as results.json holds it; peaks (peak, step, joint) of swing moves."""
+    def peak(p: tuple[float, int, str] | None) -> dict[str, Any] | None:
+        return None if p is None else {"peak": p[0], "step": p[1], "joint": p[2],
+                                       "kind": "swing", "move": 4 * (p[1] - 1) + 1}
+    return {"level": level, "reason": reason, "basis": BASIS, "measured": peak(measured),
+            "estimated": peak(estimated)}
+
+
+REFERENCE_VERDICT = verdict_of("FAIL", "measured peak 104.6 % > 100.0 % (fail)",
+                               (1.046, 5, "leg3_knee_pitch"), (1.031, 5, "leg3_knee_pitch"))
+"""Step 5's swing: the steps' largest (frac 1.0), measured 104.6 %, estimated 103.1 %."""
+SWAY_VERDICT = verdict_of("PASS", "measured peak 80.1 % <= 90.0 % (warn)",
+                          (0.801, 5, "leg3_knee_pitch"), (0.795, 5, "leg3_knee_pitch"))
+
+
 def make_doc() -> dict[str, Any]:
     """A complete results document with two walks and a calibration."""
     k = [38000.0, 39500.0, 41000.0, 36500.0, 40200.0, 37700.0]
     return copy.deepcopy({
-        "schema": "swaylab-results", "schema_version": 1, "swaylab_version": "0.1.0",
+        "schema": "swaylab-results", "schema_version": 2, "swaylab_version": "0.1.0",
+        "verdict": {"level": "FAIL", "walks": {"reference": "FAIL", "sway": "PASS"},
+                    "reason": "reference: measured peak 104.6 % > 100.0 % (fail)",
+                    "basis": BASIS},
         "complete": True, "failures": [],
         "run": {"robot": {"name": "athlete", "n_legs": 6, "n_joints": 36, "mass_kg": 895.0},
                 "payload_kg": 0.0,
@@ -116,7 +139,8 @@ def make_doc() -> dict[str, Any]:
                                        "sigma": 0.001, "normalised": 0.4 * c - 1.2 + h}
                                       for h in range(3) for c in range(1, 7)],
                         "loho_error": 0.0021, "warnings": []},
-        "reference": _walk("walk_reference.mcap", REFERENCE_STEPS, [], f"dropped {EVIL}"),
-        "sway": _walk("walk_sway.mcap", SWAY_STEPS, ["leg3_knee_roll", EVIL],
-                      "no issue"),
+        "reference": {**_walk("walk_reference.mcap", REFERENCE_STEPS, [], f"dropped {EVIL}"),
+                      "verdict": REFERENCE_VERDICT},
+        "sway": {**_walk("walk_sway.mcap", SWAY_STEPS, ["leg3_knee_roll", EVIL], "no issue"),
+                 "verdict": SWAY_VERDICT},
     })
