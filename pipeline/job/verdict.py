@@ -1,14 +1,15 @@
 """The verdict of a run: PASS / WARN / FAIL per walk and overall, from its torque ratios.
 
 In: a walk section of the results document (:func:`pipeline.job.results.walk_section`: its
-``moves`` with measured and estimated peaks, fractions of tau_max) and the warn and fail
-ratios. Out: ``{"level", "reason", "basis", "measured", "estimated"}`` per walk, the run's
+``moves`` and ``steps`` with measured and estimated peaks, fractions of tau_max) and the warn
+and fail ratios. Out: ``{"level", "reason", "basis", "measured", "estimated"}`` per walk, the run's
 ``{"level", "walks", "reason", "basis"}`` (the worst walk), and the one line that
 ``swaylab run`` ends with.
 
 The rule (thesis §7.3-7.4: a joint saturates at 100 % of tau_max; steady-state peaks above
-90 % are the ones sway exists to cut): over every logged move of the walk, the measured peak
-(bias-corrected torque sensors) and the estimated peak (the model at the logged pose):
+90 % are the ones sway exists to cut): over every logged move and step of the walk (the
+numbers the report's tables show), the measured peak (bias-corrected torque sensors) and the
+estimated peak (the model at the logged pose):
 
 * FAIL if either exceeds the fail ratio (1.0), WARN if either exceeds the warn ratio (0.9),
   else PASS;
@@ -33,9 +34,9 @@ SOURCES = {"measured": ("measured_peak", "critical_joint_measured"),
            "estimated": ("estimated_peak", "critical_joint")}
 """Verdict source -> (peak key, critical-joint key) of a move."""
 
-BASIS = ("every logged move's peak torque ratio, measured (bias-corrected torque sensors) and "
-         "estimated (the model at the logged pose): FAIL above the fail ratio, WARN above the "
-         "warn ratio, else PASS; NO DATA without an estimate")
+BASIS = ("the highest torque ratio of every logged move and step, measured (bias-corrected "
+         "torque sensors) and estimated (the model at the logged pose): FAIL above the fail "
+         "ratio, WARN above the warn ratio, else PASS; NO DATA without an estimate")
 
 
 def _finite(x: Any) -> float | None:
@@ -44,17 +45,21 @@ def _finite(x: Any) -> float | None:
     return float(x)
 
 
-def source_peak(moves: list[Mapping[str, Any]], source: str) -> dict[str, Any] | None:
-    """The highest finite peak of ``source`` over ``moves``: ``{peak, step, joint, kind,
-    move}`` (fraction of tau_max, step number or None for a shift outside any step, the
-    critical joint, the move kind and index), or None when no move has one."""
+def source_peak(moves: list[Mapping[str, Any]], steps: list[Mapping[str, Any]], source: str
+                ) -> dict[str, Any] | None:
+    """The highest finite peak of ``source`` over ``moves`` and ``steps``: ``{peak, step,
+    joint, kind, move}`` (fraction of tau_max, step number or None for a shift outside any
+    step, the critical joint, the move kind and index; kind ``"step"`` and move None when a
+    step's window holds a higher peak than its moves), or None when none has one."""
     key, joint = SOURCES[source]
     best: dict[str, Any] | None = None
-    for m in moves:
-        v = _finite(m.get(key))
+    rows = [(m, m.get("kind"), m.get("index")) for m in moves] + [(s, "step", None)
+                                                                    for s in steps]
+    for row, kind, index in rows:
+        v = _finite(row.get(key))
         if v is not None and (best is None or v > best["peak"]):
-            best = {"peak": v, "step": m.get("step"), "joint": m.get(joint),
-                    "kind": m.get("kind"), "move": m.get("index")}
+            best = {"peak": v, "step": row.get("step"), "joint": row.get(joint),
+                    "kind": kind, "move": index}
     return best
 
 
@@ -70,9 +75,9 @@ def walk_verdict(walk: Mapping[str, Any], *, warn_ratio: float, fail_ratio: floa
     if walk.get("status") == "failed":
         out["reason"] = f"no estimate: {walk.get('error') or 'the walk failed'}"
         return out
-    moves = list(walk.get("moves") or [])
+    moves, steps = list(walk.get("moves") or []), list(walk.get("steps") or [])
     for source in SOURCES:
-        out[source] = source_peak(moves, source)
+        out[source] = source_peak(moves, steps, source)
     found = {s: p for s in SOURCES if (p := out[s]) is not None}
     if not found:
         out["reason"] = "no move has a finite torque ratio"

@@ -22,6 +22,11 @@ def site_joint_name(robot_name: str) -> str:
     return f"L{leg.removeprefix('leg')}_{KINDS[kind]}"
 
 
+ONE_CHUNK_BYTES = 1 << 30
+"""Every message in one chunk: the renamed copy and the unrenamed one (whose messages differ
+in size) are then read in the same batches, as the streaming ingest's clock model is refitted
+batch by batch."""
+
 SITE_NAMES = {n: site_joint_name(n) for n in default_joint_names()}
 """Robot joint -> the site's name for it."""
 
@@ -38,7 +43,7 @@ def rewrite_mcap(src: Path, dst: Path, *, topics: Mapping[str, str] | None = Non
     with open(src, "rb") as fin, open(dst, "wb") as fout:
         reader = make_reader(fin)
         header = reader.get_header()
-        writer = Writer(fout)
+        writer = Writer(fout, chunk_size=ONE_CHUNK_BYTES)
         writer.start(profile=header.profile, library="swaylab tests")
         schema_ids: dict[int, int] = {}
         channel_ids: dict[int, int] = {}
