@@ -3,6 +3,8 @@ reads the truth; the stages never do), with a damaged second walk and another ro
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 from pathlib import Path
@@ -35,9 +37,11 @@ def run_out(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, int, str]:
     broken = tmp / "walk_sway.mcap"
     broken.write_bytes(b"\x89MCAP0\r\n" + bytes(range(256)) * 8)  # a truncated, damaged log
     out = tmp / "out"
-    code = main(["run", "--springs", str(_truth_springs_file(tmp)), "--reference", str(REF),
-                 "--sway", str(broken), "-o", str(out)])
-    return out, code, ""
+    stdout = io.StringIO()
+    with contextlib.redirect_stdout(stdout):
+        code = main(["run", "--springs", str(_truth_springs_file(tmp)), "--reference",
+                     str(REF), "--sway", str(broken), "-o", str(out)])
+    return out, code, stdout.getvalue()
 
 
 def test_run_reports_the_walk_as_the_truth_has_it(run_out: tuple[Path, int, str]) -> None:
@@ -80,6 +84,35 @@ def test_run_reports_the_walk_as_the_truth_has_it(run_out: tuple[Path, int, str]
     for name in ("timeline_reference", "steps_reference", "approaches_reference"):
         for ext in ("svg", "png", "csv"):
             assert (out / "figures" / f"{name}.{ext}").stat().st_size > 0
+
+
+def test_the_verdict_of_the_walk_is_its_truth_s_and_a_failed_walk_has_none(
+        run_out: tuple[Path, int, str]) -> None:
+    out, _, stdout = run_out
+    doc = json.loads((out / "results.json").read_text())
+    npz = np.load(SAMPLES / "walk_reference.truth.npz")
+    tr = npz["tau_ratio"].reshape(len(npz["t"]), 6, 6)
+    loaded = np.where(npz["in_contact"][:, :, None], tr, 0.0).reshape(len(npz["t"]), 36)
+    i, j = np.unravel_index(int(np.argmax(loaded)), loaded.shape)
+    t0 = doc["reference"]["t0_s"]
+    true_step = next(s["step"] for s in doc["reference"]["steps"]
+                     if t0 + s["t_start"] <= npz["t"][i] <= t0 + s["t_end"])
+    v = doc["reference"]["verdict"]
+    assert v["estimated"]["peak"] == pytest.approx(float(loaded[i, j]), abs=0.02)
+    assert v["measured"]["peak"] == pytest.approx(float(loaded[i, j]), abs=0.04)
+    assert v["estimated"]["step"] == true_step
+    peak = max(v["measured"]["peak"], v["estimated"]["peak"])
+    assert v["level"] == ("FAIL" if peak > 1.0 else "WARN" if peak > 0.9 else "PASS")
+    assert doc["sway"]["verdict"]["level"] == "NO DATA"
+    assert "ingest failed" in doc["sway"]["verdict"]["reason"]
+    assert doc["verdict"]["level"] == "NO DATA"  # the walk is below 100 %: the failed one rules
+    assert doc["verdict"]["walks"] == {"reference": v["level"], "sway": "NO DATA"}
+    last = stdout.strip().splitlines()[-1]
+    m = v["measured"]
+    assert last.startswith(f"verdict: NO DATA — reference: {v['level']}, measured "
+                           f"{100 * m['peak']:.1f} % at step {m['step']} ({m['joint']})")
+    html = (out / "report.html").read_text()
+    assert html.index("VERDICT: NO DATA") < html.index("INCOMPLETE REPORT")
 
 
 def test_report_rebuild_gives_the_same_bytes(run_out: tuple[Path, int, str]) -> None:
