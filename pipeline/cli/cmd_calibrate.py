@@ -106,6 +106,8 @@ def run(args: argparse.Namespace) -> int:
                        f"({'; '.join(cal.warnings[-1:])})")
     for line in summary_lines(cal):
         print(line)
+    for role, topic in tel.metadata.resolved_topics.items():
+        print(f"  note: {topic} read as the {role} topic (the default is absent from the log)")
     if args.report is not None:
         write_calibration_report(cal, args.report, overwrite=args.overwrite)
         print(f"wrote {args.report}")

@@ -276,8 +276,9 @@ def test_third_party_logs_are_error_rows_naming_the_file(tmp_path: Path,
 
 def test_topic_mapping_and_springs_reach_the_workers(tmp_path: Path,
                                                      local_client: Client) -> None:
-    """A log whose joint states are on another topic: an error row with the default mapping,
-    an ok row with the mapping, estimated with the springs file's values."""
+    """A log whose joint states and IMU are on other topics: read with the default mapping
+    (each the log's only topic of its type, said in its warnings); the mapping reaches the
+    workers (no IMU read when it says so), and so do the springs file's values."""
     robot = default_robot()
     sim = simulate(robot, build_plan(robot, "reference", n_steps=1),
                    true_springs(6, np.random.default_rng(4)), SimulationConfig(seed=4))
@@ -287,8 +288,13 @@ def test_topic_mapping_and_springs_reach_the_workers(tmp_path: Path,
               topics={"joint_states": "/athlete/joints", "imu": "/athlete/imu"})
     logs = expand_logs([str(d / "renamed.mcap")])
     plain = run_batch(logs, tmp_path / "plain", BatchSettings(), local_client)
-    assert plain.rows[0]["status"] == "error" and "/joint_states" in plain.rows[0]["error"]
-    mapping = TopicMapping(joint_states="/athlete/joints", imu="/athlete/imu")
+    assert plain.rows[0]["status"] == "ok", plain.rows[0]["error"]
+    est = json.loads((tmp_path / "plain" / "logs" / plain.rows[0]["folder"] / "estimate" /
+                      "estimate.json").read_text())
+    assert est["attitude_source"] == "kinematics+imu"
+    assert any("/athlete/imu (sensor_msgs/Imu): used as the IMU" in w
+               for w in est["ingest"]["warnings"])
+    mapping = TopicMapping(joint_states="/athlete/joints", imu="")
     k_zz = [30000.0, 32000.0, 34000.0, 36000.0, 38000.0, 40000.0]
     springs = tmp_path / "springs.toml"
     springs.write_text(springs_file_text(Springs.create(6, 25000.0, 25000.0, np.array(k_zz))))
@@ -301,6 +307,8 @@ def test_topic_mapping_and_springs_reach_the_workers(tmp_path: Path,
     used = json.loads((tmp_path / "mapped" / "logs" / row["folder"] / "estimate" /
                        "estimate.json").read_text())["springs"]
     assert used["k_zz"] == k_zz and used["k_xx"] == [25000.0] * 6  # the file's, on the worker
+    assert json.loads((tmp_path / "mapped" / "logs" / row["folder"] / "estimate" /
+                       "estimate.json").read_text())["attitude_source"] == "kinematics only"
 
 
 def test_interrupted_batch_leaves_no_tables_and_resumes(tmp_path: Path, sim_dir: Path,
