@@ -163,3 +163,39 @@ def test_export_refuses_and_confines(tmp_path: Path, streams: SensorStreams) -> 
         write_telemetry(tel, tmp_path / "o.npz")
     before = {p.name for p in tmp_path.iterdir()}
     assert not any(n.endswith(".tmp") for n in before)
+
+
+@pytest.mark.parametrize(("table", "error"), [
+    ('L1_HY = "leg9_hip_yaw"', r"\[joint_names\]: L1_HY = 'leg9_hip_yaw' is not a joint"),
+    ('L1_HY = "leg1_hip_yaw"\nL1_HX = "leg1_hip_yaw"',
+     r"\[joint_names\]: L1_HY and L1_HX are both mapped to leg1_hip_yaw"),
+    ('leg1_hip_pitch = "leg1_hip_yaw"',
+     r"\[joint_names\]: the log's leg1_hip_pitch would be read as both leg1_hip_yaw and "
+     "leg1_hip_pitch"),
+    ("L1_HY = 3", r"\[joint_names\] L1_HY must be the robot's joint name")])
+def test_a_bad_joint_names_table_names_the_file_and_key(tmp_path: Path, streams: SensorStreams,
+                                                        table: str, error: str) -> None:
+    toml = tmp_path / "site.toml"
+    toml.write_text(f"[joint_names]\n{table}\n")
+    log = write_log(streams, tmp_path / "walk.mcap", "mcap")
+    with pytest.raises(MappingError, match=rf"site\.toml: {error}"):
+        ingest(log, TopicMapping.from_toml(toml))
+
+
+def test_joint_names_table_relabels_the_log_s_names(tmp_path: Path,
+                                                    streams: SensorStreams) -> None:
+    """A log naming two joints otherwise: read under the robot's names, the same values."""
+    from dataclasses import replace
+
+    names = list(streams.joint_states.names)
+    site = ["L1_HY", "L1_HP", *names[2:]]
+    renamed = replace(streams, joint_states=replace(streams.joint_states, names=tuple(site)))
+    log = write_log(renamed, tmp_path / "site.mcap", "mcap")
+    toml = tmp_path / "site.toml"
+    toml.write_text(f'[joint_names]\nL1_HY = "{names[0]}"\nL1_HP = "{names[1]}"\n')
+    mapping = TopicMapping.from_toml(toml)
+    tel = ingest(log, mapping)
+    plain = ingest(write_log(streams, tmp_path / "walk.mcap", "mcap"))
+    assert tel.joint_names == plain.joint_names
+    assert np.array_equal(tel.q, plain.q) and np.array_equal(tel.effort, plain.effort)
+    assert tel.metadata.joint_log_names == {names[0]: "L1_HY", names[1]: "L1_HP"}
