@@ -238,9 +238,17 @@ def test_cli_mapping_for_other_topic_names(tmp_path: Path,
     log = write_log(sim.streams, tmp_path / "renamed.mcap", "mcap",
                     topics={"joint_states": "/athlete/joints"})
     out = tmp_path / "out.mcap"
-    assert main(["export", str(log), "-o", str(out)]) == 1
-    assert "/joint_states" in capsys.readouterr().err
-    assert main(["export", str(log), "-o", str(out), "--joint-states", "/athlete/joints"]) == 0
+    assert main(["export", str(log), "-o", str(out), "--joint-states", "/joint_states"]) == 1
+    assert "/joint_states" in capsys.readouterr().err  # a topic asked for is never replaced
+    assert main(["export", str(log), "-o", str(out)]) == 0  # the log's only JointState topic
+    assert ("/athlete/joints (sensor_msgs/JointState): used as the joint states topic"
+            in capsys.readouterr().out)
+    auto = tmp_path / "auto.mcap"
+    auto.write_bytes(out.read_bytes())
+    assert main(["export", str(log), "-o", str(out), "--joint-states", "/athlete/joints",
+                 "--overwrite"]) == 0
+    ratios = _raw(out, "/swaylab/max_torque_ratio")
+    assert ratios and ratios == _raw(auto, "/swaylab/max_torque_ratio")
     joints = [t for t, _d in _raw(out, "/athlete/joints")]
     forces = [t for t, _d in _raw(out, "/swaylab/contact_force/leg2")]
     assert len(joints) == sim.truth.t.size and forces == joints  # same log times, one each
