@@ -1,9 +1,11 @@
 """``swaylab run -o DIR``: the main job, field logs -> HTML and PDF report.
 
-In: command-line arguments (logs, springs or calibration, rig, payload). Out: DIR with
+In: command-line arguments (logs, springs or calibration, rig, payload, the topic and
+joint-name mapping every log is read with). Out: DIR with
 ``report.html``, ``report.pdf``, ``results.json``, the CSV tables, ``figures/`` and
-``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr and a one-line
-summary per stage on stdout. The work is :class:`pipeline.job.run.MainJob`; DIR is built in a
+``springs.toml`` (:mod:`reports.write`); a progress bar per stage on stderr, a one-line
+summary per stage on stdout and, last, the verdict (:func:`pipeline.job.verdict.verdict_line`).
+The work is :class:`pipeline.job.run.MainJob`; DIR is built in a
 temporary directory and swapped in only when every file is written.
 """
 
@@ -15,7 +17,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import add_payload_argument, add_window_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    add_window_argument,
+    mapping_from_args,
+)
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -42,7 +50,8 @@ def register(subparsers: Any) -> None:
         description="Ingest the calibration run and the walks, fit the tire springs, estimate "
         "every joint's torque along each walk, predict the reference and sway gaits over the "
         "walks' own footfalls, and write an HTML and PDF report of measured vs predicted "
-        "torque ratios.", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+        "torque ratios.", epilog=EXAMPLES + "\n" + MAPPING_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("-o", "--output", required=True, type=Path, metavar="DIR",
                    help="output directory (refused if it exists, unless --overwrite and it "
                         "holds an earlier swaylab run)")
@@ -69,6 +78,7 @@ def register(subparsers: Any) -> None:
                         "(default): the gaits' on walks of up to 50 steps, none on longer ones")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab run output")
+    add_mapping_arguments(p)
     p.set_defaults(func=run)
 
 
@@ -90,13 +100,14 @@ def _inputs(args: argparse.Namespace) -> Any:
     from pipeline.job.samples import find_sample_logs
 
     given = [args.calibration, args.reference, args.sway]
+    mapping = mapping_from_args(args)
     if all(g is None for g in given):
         logs = find_sample_logs()
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,
                          capacity=args.capacity, approaches=_approaches(args.approaches),
-                         window_s=args.window_s)
+                         window_s=args.window_s, mapping=mapping)
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -106,7 +117,8 @@ def _inputs(args: argparse.Namespace) -> Any:
     return RunInputs(calibration=args.calibration, springs=args.springs,
                      reference=args.reference, sway=args.sway, rig=args.rig,
                      payload_kg=args.payload, capacity=args.capacity,
-                     approaches=_approaches(args.approaches), window_s=args.window_s)
+                     approaches=_approaches(args.approaches), window_s=args.window_s,
+                     mapping=mapping)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -115,13 +127,18 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.fileio.outputs import OutputDir, install_signal_handlers
     from pipeline.job.errors import IncompleteRunError
     from pipeline.job.run import MainJob, StageRecord
+    from pipeline.job.verdict import verdict_line
     from pipeline.robot.model import default_robot
+    from reports.schema import WALK_ROLES
     from reports.write import write_report_dir
 
     inputs = _inputs(args)
     files = [p for p in (inputs.calibration, inputs.springs, inputs.reference, inputs.sway,
                          inputs.rig) if p is not None]
-    out = OutputDir(args.output, command="run", overwrite=args.overwrite, inputs=files,
+    mapping_files = [*([args.mapping] if args.mapping else []),
+                     *(inputs.mapping.msg_paths() if inputs.mapping else [])]
+    out = OutputDir(args.output, command="run", overwrite=args.overwrite,
+                    inputs=files + mapping_files,
                     settings={"payload_kg": inputs.payload_kg,
                               "logs": [str(p) for p in files]})
     out.check()  # refuse before any work
@@ -163,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
         paths = write_report_dir(outcome.doc, out.path, outcome.springs_text)
     print(f"report    {'report.html, report.pdf':28s} ok      {time.perf_counter() - t0:6.1f} s  "
           f"{len(paths)} files in {args.output}")
+    print(verdict_line(outcome.doc, WALK_ROLES), flush=True)
     failures = outcome.failures
     if failures:
         what = "; ".join(f"{f['stage']} {f['item']}" for f in failures)
