@@ -45,6 +45,7 @@ _EXPECTED_AXES = np.array(
     [[0, 0, 1], [0, 1, 0], [0, 1, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0]], dtype=float
 )
 _LIMIT_TOL = 1e-9
+_DOWN_W = np.array([0.0, 0.0, -1.0])
 
 
 def leg_geometry(robot: Robot, leg_index: int) -> dict[str, float]:
@@ -114,13 +115,12 @@ def ankle_targets(robot: Robot, targets: np.ndarray, leg_index: np.ndarray) -> n
     return out
 
 
-def ankle_in_hip_frame(robot: Robot, leg_index: np.ndarray, r_base: np.ndarray,
-                       p_base: np.ndarray, ankle_world_m: np.ndarray) -> np.ndarray:
-    """(K, 3) ankle targets in each leg's hip-yaw frame {L}: R_hip^T (R_b^T (a - p) - p_hip),
-    for base rotations (K, 3, 3) {R}->{W} and positions (K, 3) m."""
-    rel_b = np.einsum("kji,kj->ki", r_base, ankle_world_m - p_base)
+def ankle_in_hip_frame(robot: Robot, leg_index: np.ndarray, ankle_base_m: np.ndarray
+                       ) -> np.ndarray:
+    """(K, 3) ankle targets in each leg's hip-yaw frame {L}: R_hip^T (b - p_hip), for the
+    ankles b = R_b^T (a - p) (K, 3) m in {R}."""
     return np.einsum("kji,kj->ki", robot.placement_rot[leg_index, 0],
-                     rel_b - robot.placement_pos_m[leg_index, 0])
+                     ankle_base_m - robot.placement_pos_m[leg_index, 0])
 
 
 def knee_angles(ankle_l: np.ndarray, psi: np.ndarray, geo: np.ndarray, knee_sign: np.ndarray
@@ -146,7 +146,7 @@ def wrist_angles(r_base_hip: np.ndarray, psi: np.ndarray, pitch_sum: np.ndarray,
     ankle flip +-1; where the shank is vertical (the wrist singularity) the knee roll is
     ``kr_ref`` (K,)."""
     r_k = r_base_hip @ rot_z(psi) @ rot_y(pitch_sum)
-    d = -r_k[:, 2, :]  # R_k^T (0, 0, -1): world down in the shank frame
+    d = np.einsum("kji,j->ki", r_k, _DOWN_W)  # R_k^T (0, 0, -1): world down in the shank frame
     s_ap = np.hypot(d[:, 1], d[:, 2])
     kr = np.where(s_ap < 1e-9, kr_ref, np.arctan2(flip * d[:, 1], -flip * d[:, 2]))
     return kr, np.arctan2(flip * s_ap, d[:, 0])
@@ -188,8 +188,8 @@ def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.nd
     legs = np.full(n_s, li)
     geo = leg_geometry_table(robot)[legs]
     r_b = base_rotation(pose)
-    ankle_l = ankle_in_hip_frame(robot, legs, r_b, pose[:, :3],
-                                 ankle_targets(robot, target, legs))
+    ankle_b = np.einsum("nji,nj->ni", r_b, ankle_targets(robot, target, legs) - pose[:, :3])
+    ankle_l = ankle_in_hip_frame(robot, legs, ankle_b)
     r_bh = r_b @ robot.placement_rot[li, 0]
     lo, hi = robot.q_min_rad[sl], robot.q_max_rad[sl]
     psi0 = np.arctan2(ankle_l[:, 1], ankle_l[:, 0])
@@ -270,14 +270,13 @@ def _on_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_ind
     the two ankle flips the one whose knee roll and ankle pitch are nearest the reference, so
     they stay continuous through AP = 0 (the wrist singularity, where a fixed flip would jump
     KR by pi)."""
-    k = len(leg_index)
-    r_b = np.broadcast_to(Rotation.from_quat(base_pose[3:]).as_matrix(), (k, 3, 3))
-    ankle_l = ankle_in_hip_frame(robot, leg_index, r_b, np.broadcast_to(base_pose[:3], (k, 3)),
-                                 ankle_targets(robot, targets, leg_index))
+    r_b = Rotation.from_quat(base_pose[3:]).as_matrix()
+    ankle_b = (ankle_targets(robot, targets, leg_index) - base_pose[:3]) @ r_b  # R_b^T (a - p)
+    ankle_l = ankle_in_hip_frame(robot, leg_index, ankle_b)
     psi = np.arctan2(ankle_l[:, 1], ankle_l[:, 0]) + np.where(psi_flip, np.pi, 0.0)
     psi = _wrap_near(psi, q_ref[:, 0])
     th1, th2, c2 = knee_angles(ankle_l, psi, leg_geometry_table(robot)[leg_index], knee_sign)
-    r_bh = r_b @ robot.placement_rot[leg_index, 0]
+    r_bh = r_b[None] @ robot.placement_rot[leg_index, 0]
     best, best_d = None, None
     for fl in (ankle_flip, -ankle_flip):
         kr, ap = wrist_angles(r_bh, psi, th1 + th2, fl, q_ref[:, 3])
