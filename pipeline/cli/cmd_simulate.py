@@ -39,6 +39,8 @@ EPILOG = """examples:
   swaylab simulate --format ros2 -o walk_ros2         ... as a ROS 2 bag directory (sqlite3)
   swaylab simulate --springs-model tweel --payload 200 --seed 3 -o heavy.mcap
   swaylab simulate --springs springs.json --torque-bias-frac 0 -o clean.mcap
+  swaylab simulate --steps 3 --encoder-bits 12 --noise-scale 5 -o rough.mcap
+  swaylab simulate --steps 3 --imu-mount-deg 2,0,0 --joint-gap 14:1 --imu-gap 20:1 -o gaps.mcap
 
 The true springs are drawn per foot from the seed (pneumatic: 3-5 kgf/mm with the default
 spread 0.25) unless --springs gives them (JSON: k_xx, k_yy, k_zz per leg in N/m; a
@@ -58,7 +60,14 @@ _NOISE_FLAGS: tuple[tuple[str, str, str, float], ...] = (
     ("--laser-noise-mm", "laser_noise_m", "corner-height laser noise std, mm", 1e-3),
     ("--compression-noise-mm", "compression_noise_m", "tire-compression noise std, mm", 1e-3),
     ("--imu-offset-s", "imu_offset_s", "IMU clock minus joint-state clock, s", 1.0),
+    ("--joint-rate-hz", "joint_rate_hz", "joint-state rate, Hz", 1.0),
+    ("--imu-rate-hz", "imu_rate_hz", "IMU rate, Hz", 1.0),
+    ("--encoder-offset-deg", "encoder_offset_deg",
+     "constant zero offset of every encoder, +-X deg with a random sign per joint", 1.0),
 )
+_SCALED = ("encoder_noise_deg", "velocity_noise_deg_s", "imu_noise_deg", "gyro_noise_deg_s",
+           "accel_noise_m_s2")
+"""The noise levels ``--noise-scale`` multiplies (those not given explicitly)."""
 
 
 def register(subparsers: Any) -> None:
@@ -104,7 +113,33 @@ def register(subparsers: Any) -> None:
     for flag, field, text, _scale in _NOISE_FLAGS:
         p.add_argument(flag, type=float, default=None, metavar="X", dest=field,
                        help=f"{text} (default {_default_text(field)})")
+    p.add_argument("--noise-scale", type=float, default=None, metavar="X",
+                   help="multiply the encoder, velocity, IMU attitude, gyro and accelerometer "
+                        "noise (those not given explicitly) by X (default 1)")
+    p.add_argument("--encoder-bits", type=int, default=None, metavar="N",
+                   help="encoder resolution: N-bit absolute encoders, quantum 2 pi / 2^N "
+                        "(default: 2^-16 rad, far below the noise)")
+    p.add_argument("--imu-mount-deg", default=None, metavar="R,P,Y",
+                   help="IMU mounting rotation in the robot frame, deg (extrinsic x-y-z; "
+                        "default 0,0,0)")
+    p.add_argument("--joint-gap", action="append", default=[], metavar="START:DURATION",
+                   help="no joint states from START for DURATION s (since the run start); "
+                        "repeatable")
+    p.add_argument("--imu-gap", action="append", default=[], metavar="START:DURATION",
+                   help="no IMU messages from START for DURATION s; repeatable")
     p.set_defaults(func=run)
+
+
+def _numbers(flag: str, text: str, count: int, sep: str) -> list[float]:
+    """``count`` finite numbers separated by ``sep`` in an option value (UsageError if not)."""
+    parts = text.split(sep)
+    try:
+        values = [float(v) for v in parts]
+    except ValueError:
+        values = []
+    if len(values) != count or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"{flag} {text!r}: give {count} numbers separated by {sep!r}")
+    return values
 
 
 def _default_text(field: str) -> str:
@@ -121,6 +156,22 @@ def _config(args: argparse.Namespace) -> SimulationConfig:
         value = getattr(args, field)
         if value is not None:
             kwargs[field] = value * scale
+    if args.noise_scale is not None:
+        if not (math.isfinite(args.noise_scale) and args.noise_scale >= 0):
+            raise UsageError(f"--noise-scale {args.noise_scale:g}: a finite factor >= 0")
+        for field in _SCALED:
+            kwargs.setdefault(field, getattr(SimulationConfig, field) * args.noise_scale)
+    if args.encoder_bits is not None:
+        if not 4 <= args.encoder_bits <= 32:
+            raise UsageError(f"--encoder-bits {args.encoder_bits}: give 4..32 bits")
+        kwargs["encoder_resolution_rad"] = 2 * math.pi / 2 ** args.encoder_bits
+    if args.imu_mount_deg is not None:
+        r, p_, y = _numbers("--imu-mount-deg", args.imu_mount_deg, 3, ",")
+        kwargs.update(imu_mount_roll_deg=r, imu_mount_pitch_deg=p_, imu_mount_yaw_deg=y)
+    for flag, field, values in (("--joint-gap", "joint_gaps_s", args.joint_gap),
+                                ("--imu-gap", "imu_gaps_s", args.imu_gap)):
+        if values:
+            kwargs[field] = tuple(tuple(_numbers(flag, v, 2, ":")) for v in values)
     if args.no_ranges:
         kwargs["ranges"] = False
     if args.strict_continuity:

@@ -16,6 +16,8 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
+import numpy as np
+
 from pipeline.simulate.errors import SimulationConfigError
 
 T0_NS_DEFAULT = 1_700_000_000_000_000_000
@@ -23,7 +25,7 @@ T0_NS_DEFAULT = 1_700_000_000_000_000_000
 
 _SIGNED = ("yaw_drift_deg_s", "imu_mount_roll_deg", "imu_mount_pitch_deg", "imu_mount_yaw_deg")
 _LATER_OPTIONS = ("range_shared_stamp", "imu_mount_roll_deg", "imu_mount_pitch_deg",
-                  "imu_mount_yaw_deg")
+                  "imu_mount_yaw_deg", "encoder_offset_deg", "joint_gaps_s", "imu_gaps_s")
 """Options added after the sample logs were made: written to the sidecar only when set, so
 the shipped logs' truth.json stays byte-identical."""
 _POSITIVE = ("joint_rate_hz", "imu_rate_hz", "range_rate_hz", "lift_s", "swing_s", "plant_s",
@@ -59,10 +61,15 @@ class SimulationConfig:
         imu_mount_roll_deg, imu_mount_pitch_deg, imu_mount_yaw_deg: the IMU's mounting
         rotation in {R} (extrinsic x-y-z angles): the attitude reported is that of the IMU
         frame, R M (default 0: aligned with {R}).
+        encoder_offset_deg: every encoder's constant zero offset, +-this with a random sign
+        per joint (a joint calibrated off by that much; default 0).
         ranges: write corner-height and tire-compression topics (None: only for calibration).
         *_resolution: quantisation step of each reading (encoder ticks, ADC steps; 0 = none).
         The defaults are powers of two, far below the noise (they add < 0.1 % to its std),
         so the logged float64 values carry few significant bits and compress well.
+    Gaps (``pipeline.simulate.timing``): joint_gaps_s, imu_gaps_s: (start, duration) pairs,
+        s since the run start, in which the joint states / the IMU publish nothing (a
+        dropped link, a recorder stall); the truth keeps only the logged joint-state samples.
     strict_continuity: refuse a plan whose executed joint path jumps (an IK branch switch)
         instead of recording the jumps in ``truth.json["ik_branch_switches"]``.
     seed: seeds every random draw (numpy SeedSequence, one child stream per component).
@@ -109,6 +116,9 @@ class SimulationConfig:
     imu_mount_roll_deg: float = 0.0
     imu_mount_pitch_deg: float = 0.0
     imu_mount_yaw_deg: float = 0.0
+    encoder_offset_deg: float = 0.0
+    joint_gaps_s: tuple[tuple[float, float], ...] = ()
+    imu_gaps_s: tuple[tuple[float, float], ...] = ()
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -124,6 +134,9 @@ class SimulationConfig:
             if f.name in ("strict_continuity", "range_shared_stamp"):
                 if not isinstance(value, bool):
                     raise SimulationConfigError(f"{f.name} must be True or False")
+                continue
+            if f.name in ("joint_gaps_s", "imu_gaps_s"):
+                object.__setattr__(self, f.name, _gaps(f.name, value))
                 continue
             if isinstance(value, bool) or not isinstance(value, int | float):
                 raise SimulationConfigError(f"{f.name} must be a number, got {value!r}")
@@ -147,6 +160,10 @@ class SimulationConfig:
                 "non-negative stamps (use t0_ns > 2 |imu_offset_s| + 3 IMU periods)"
             )
 
+    def joint_gap_mask(self, t_s: np.ndarray) -> np.ndarray:
+        """(N,) bool: instants ``t_s`` (s since the run start) inside a joint-state gap."""
+        return in_gaps(t_s, self.joint_gaps_s)
+
     def move_duration_s(self, kind: str) -> float:
         """Duration of one move of ``kind`` (lift, swing, plant, shift), s."""
         try:
@@ -160,4 +177,29 @@ class SimulationConfig:
         for name in _LATER_OPTIONS:
             if out[name] == getattr(SimulationConfig, name):
                 del out[name]
+            elif name.endswith("_gaps_s"):
+                out[name] = [list(g) for g in out[name]]
         return out
+
+
+def _gaps(name: str, value: Any) -> tuple[tuple[float, float], ...]:
+    """Validated (start, duration) pairs, s: start >= 0, duration > 0, finite."""
+    try:
+        pairs = tuple((float(a), float(d)) for a, d in value)
+    except (TypeError, ValueError) as err:
+        raise SimulationConfigError(f"{name} must be (start_s, duration_s) pairs, got "
+                                    f"{value!r}") from err
+    for a, d in pairs:
+        if not (math.isfinite(a) and math.isfinite(d) and a >= 0 and d > 0):
+            raise SimulationConfigError(f"{name}: a gap needs start >= 0 and duration > 0 s, "
+                                        f"got ({a:g}, {d:g})")
+    return pairs
+
+
+def in_gaps(t_s: np.ndarray, gaps: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """(N,) bool: instants ``t_s`` inside one of the (start, duration) ``gaps``."""
+    t = np.asarray(t_s, dtype=float)
+    out = np.zeros(t.shape, dtype=bool)
+    for a, d in gaps:
+        out |= (t >= a) & (t < a + d)
+    return out

@@ -52,7 +52,7 @@ from pipeline.statics.torques import joint_torques, torque_ratios
 
 _GROUND_EPS_M = 1e-9
 _STREAMS = ("timing_joint", "timing_imu", "timing_range", "encoders", "torque", "imu",
-            "lasers", "tires")
+            "lasers", "tires", "offsets")
 
 
 @dataclass(frozen=True)
@@ -171,7 +171,9 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
             f"interpolated path is not continuous within the joint limits; {len(switches)} "
             "such jumps in all); fix the plan's waypoints"
         )
-    position, velocity = sensors.measure_joints(state.q_rad, js_clock.t_s, cfg, rng["encoders"])
+    offsets = sensors.encoder_offsets(robot.n_joints, cfg, rng["offsets"])
+    position, velocity = sensors.measure_joints(state.q_rad, js_clock.t_s, cfg, rng["encoders"],
+                                                offsets)
     bias = sensors.torque_bias(robot.tau_max_nm, cfg, rng["torque"])
     effort = sensors.measure_torques(state.tau_nm, robot.tau_max_nm, bias, cfg, rng["torque"])
     joints = JointStateStream(js_clock.header_stamp_ns, js_clock.log_time_ns,
@@ -197,6 +199,8 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
         "max_overrun_deg": float(np.rad2deg(state.limit_overrun_rad.max(initial=0.0))),
     }
     meta["ik_branch_switches"] = switches
+    if cfg.encoder_offset_deg:
+        meta["encoder_offset_rad"] = offsets.tolist()
     if switches:
         say(f"warning: {len(switches)} IK branch switches (joint jumps between two samples), "
             f"first: {describe_switch(switches[0])}; they are listed in the truth sidecar")

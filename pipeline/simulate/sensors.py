@@ -6,7 +6,8 @@ x y z w, positions m, compressions m), sample times (s), the noise levels of a
 per sensor. Out: the measured arrays (same shapes), plus the drawn per-joint torque bias.
 
 Models (sigma = configured standard deviation; all noise white Gaussian, independent):
-  encoders      q_meas = q + N(0, encoder_noise) ; qdot_meas = dq/dt (finite differences of
+  encoders      q_meas = q + o_j + N(0, encoder_noise), o_j = +-encoder_offset (random sign,
+                constant per joint: a zero offset); qdot_meas = dq/dt (finite differences of
                 the true angles at the true sample times) + N(0, velocity_noise)
   torque        tau_meas = tau + b_j + N(0, torque_noise_frac tau_max_j),
                 b_j ~ U(-torque_bias_frac, +torque_bias_frac) x tau_max_j, constant per joint
@@ -43,11 +44,24 @@ def quantise(x: np.ndarray, step: float) -> np.ndarray:
     return np.round(x / step) * step if step > 0 else x
 
 
+def encoder_offsets(n_joints: int, cfg: SimulationConfig, rng: np.random.Generator
+                    ) -> np.ndarray:
+    """(J,) constant zero offset of every encoder, rad: +-encoder_offset_deg, random sign
+    (zeros, and no draw, when the offset is 0)."""
+    if cfg.encoder_offset_deg == 0:
+        return np.zeros(n_joints)
+    return rng.choice([-1.0, 1.0], n_joints) * np.deg2rad(cfg.encoder_offset_deg)
+
+
 def measure_joints(q_rad: np.ndarray, t_s: np.ndarray, cfg: SimulationConfig,
-                   rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
-    """Encoder positions (N, J) rad and velocities (N, J) rad/s from true angles (N, J)."""
+                   rng: np.random.Generator, offset_rad: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Encoder positions (N, J) rad and velocities (N, J) rad/s from true angles (N, J);
+    ``offset_rad`` (J,) the encoders' zero offsets (:func:`encoder_offsets`, default 0)."""
     sigma = np.deg2rad(cfg.encoder_noise_deg)
     pos = q_rad + rng.normal(0.0, 1.0, q_rad.shape) * sigma
+    if offset_rad is not None:
+        pos = pos + offset_rad
     vel_true = np.gradient(q_rad, t_s, axis=0) if len(t_s) > 1 else np.zeros_like(q_rad)
     vel = vel_true + rng.normal(0.0, 1.0, q_rad.shape) * np.deg2rad(cfg.velocity_noise_deg_s)
     return (quantise(pos, cfg.encoder_resolution_rad),

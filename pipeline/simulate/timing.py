@@ -14,6 +14,8 @@ with a random phase; it is stamped on the IMU clock,
 header_j = t0 + imu_offset_s + (1 + imu_skew_ppm 1e-6) t_j + N(0, imu_jitter_s).
 The IMU runs from a little before the first joint state to a little after the last (by
 |imu_offset_s| + 2 periods), so its header stamps cover the joint-state span.
+Gaps: samples whose nominal instant falls in one of ``joint_gaps_s`` / ``imu_gaps_s`` are
+not published (every random draw is made first, so a gap changes no other sample).
 Log time (both): the true instant plus latency_s + Exponential(latency_jitter_s), i.e. the
 recorder's clock is the joint-state clock and messages arrive a little late.
 """
@@ -24,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.simulate.config import SimulationConfig
+from pipeline.simulate.config import SimulationConfig, in_gaps
 
 
 @dataclass(frozen=True)
@@ -58,8 +60,10 @@ def joint_state_clock(duration_s: float, cfg: SimulationConfig,
     jit[0] = 0.0
     header = _to_ns(cfg.t0_ns, nominal + jit)
     t_s = (header - cfg.t0_ns) * 1e-9  # the truth time base is the stamp itself
-    return Clock(t_s=t_s, header_stamp_ns=header,
-                 log_time_ns=header + _latency_ns(cfg, n, rng))
+    log = header + _latency_ns(cfg, n, rng)
+    keep = ~in_gaps(nominal, cfg.joint_gaps_s)  # drawn before, so gaps change no other sample
+    keep[0] = True
+    return Clock(t_s=t_s[keep], header_stamp_ns=header[keep], log_time_ns=log[keep])
 
 
 def imu_clock(duration_s: float, cfg: SimulationConfig, rng: np.random.Generator) -> Clock:
@@ -73,7 +77,8 @@ def imu_clock(duration_s: float, cfg: SimulationConfig, rng: np.random.Generator
     imu_time = cfg.imu_offset_s + (1.0 + cfg.imu_skew_ppm * 1e-6) * t_true + jit
     header = _to_ns(cfg.t0_ns, imu_time)
     log = _to_ns(cfg.t0_ns, t_true) + _latency_ns(cfg, n, rng)
-    return Clock(t_s=t_true, header_stamp_ns=header, log_time_ns=log)
+    keep = ~in_gaps(t_true, cfg.imu_gaps_s)
+    return Clock(t_s=t_true[keep], header_stamp_ns=header[keep], log_time_ns=log[keep])
 
 
 def range_clock(windows_s: list[tuple[float, float]], cfg: SimulationConfig, n_sensors: int,
