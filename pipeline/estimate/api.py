@@ -36,17 +36,24 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
+from pipeline.estimate.attitude import (
+    body_imu,
+    smooth_attitude,
+    tilt_angle_between,
+    tilt_mounting,
+)
 from pipeline.estimate.container import Estimate
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
 from pipeline.estimate.kinematic_pose import kinematic_pose
 from pipeline.estimate.motion import foot_motion
 from pipeline.estimate.moves import find_moves, summarise
+from pipeline.estimate.noise import gap_mask, measure_noise
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.support import (
     coarse_clearance,
+    fit_plane,
     hovering_feet,
     support_plane,
     swing_phases,
@@ -64,9 +71,11 @@ TILT_FLAG_FACTOR = 4.5
 """Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter
 (and of the smoother's own tilt sigma)."""
 TILT_FLOOR_RAD = float(np.radians(0.03))
-PLANE_TOL_M = 1e-3
-"""Planted wheel centres further than this from their plane: the ground is not flat there."""
-"""...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class)."""
+"""...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class).
+Planted wheel centres further than the log's ``Thresholds.plane_tol_m`` from their plane:
+the ground is not flat there (:mod:`pipeline.estimate.noise`)."""
+MOUNT_MIN_ROWS = 25
+"""Samples of a coplanar, resting support needed to measure the IMU's tilt mounting."""
 
 ProgressFn = Callable[[int, int], None]
 
@@ -87,9 +96,8 @@ def robot_joint_columns(telemetry: Telemetry, robot: Robot) -> np.ndarray:
     return np.array([where[n] for n in robot.joint_names])
 
 
-def _yaw0(telemetry: Telemetry, t_rel: np.ndarray) -> float:
-    """Initial heading from the IMU (median over the first 0.5 s), else 0."""
-    quat = telemetry.imu_quat_xyzw
+def _yaw0(quat: np.ndarray, t_rel: np.ndarray) -> float:
+    """Initial heading from the IMU attitude (N, 4) (median over the first 0.5 s), else 0."""
     have = np.isfinite(quat).all(axis=1) & (t_rel <= t_rel[0] + 0.5)
     if not have.any():
         return 0.0
@@ -108,14 +116,28 @@ def fill_gaps(t_s: np.ndarray, x: np.ndarray) -> np.ndarray:
     return out
 
 
-def _imu_up_body(telemetry: Telemetry) -> np.ndarray:
-    """(N, 3) world up in {R} from the logged IMU attitude (NaN where there is none)."""
-    quat = telemetry.imu_quat_xyzw
+def _imu_up_body(quat: np.ndarray) -> np.ndarray:
+    """(N, 3) world up in {R} from the IMU attitude (N, 4) (NaN where there is none)."""
     out = np.full((len(quat), 3), np.nan)
     have = np.isfinite(quat).all(axis=1)
     if have.any():
         out[have] = Rotation.from_quat(quat[have]).inv().apply([0.0, 0.0, 1.0])
     return out
+
+
+def _imu_readings(telemetry: Telemetry, t: np.ndarray
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """The IMU attitude (N, 4) and gyro (N, 3) on the joint clock with NaN inside the IMU's
+    stamp gaps (ingest interpolates across them: no reading)."""
+    quat = np.array(telemetry.imu_quat_xyzw, dtype=float)
+    gyro = np.array(telemetry.gyro, dtype=float)
+    meta = telemetry.metadata
+    topic = meta.topics.get("imu")
+    gaps = [(g.start_s, g.end_s) for g in meta.gaps if g.topic == topic]
+    inside = gap_mask(t, gaps, meta.imu_clock_offset_s or 0.0)
+    quat[inside] = np.nan
+    gyro[inside] = np.nan
+    return quat, gyro
 
 
 def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
@@ -148,13 +170,17 @@ def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.nda
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
-             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
+             start_xy_yaw: tuple[float, float, float] | None = None,
+             imu_mounting_rotvec_rad: np.ndarray | None = None) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
     names where ``springs`` came from (default: "given" or DESIGN.md's default).
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
+    ``imu_mounting_rotvec_rad`` (3,): the IMU's mounting in {R} (the springs file's ``[imu]``
+    table, what calibration's imu mode fits); without it the tilt part is measured from the
+    log's coplanar resting stances (a constant slope of the whole walk goes into it too).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -179,23 +205,42 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     t_rel = t - t[0]
     q_raw = np.asarray(telemetry.q, dtype=float)[:, cols]
     resolvable = np.isfinite(q_raw).reshape(n, robot.n_legs, -1).all(axis=2)
+    imu_quat, gyro = _imu_readings(telemetry, t)
+    noise = measure_noise(t_rel, q_raw, robot, gyro)
+    lim = noise.thresholds
     q = smooth(t_rel, fill_gaps(t_rel, q_raw))
     effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
     identity = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
     body = leg_kinematics(robot, identity, q, jacobians=False, gravity=False)
     centres, com_body = body.foot_world_m, body.com_world_m
-    motion = foot_motion(t_rel, centres)
-    has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
-    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
-    off = swing_phases(coarse, motion) | ~resolvable
+    motion = foot_motion(t_rel, centres, lim)
+    has_imu = bool(np.isfinite(imu_quat).all(axis=1).sum() >= 10)
+    mounting: dict[str, object] = {"rotvec_rad": None, "source": "none"}
+    if has_imu and imu_mounting_rotvec_rad is not None:
+        mount = np.asarray(imu_mounting_rotvec_rad, dtype=float)
+        imu_quat, gyro = body_imu(imu_quat, gyro, mount)
+        mounting = {"rotvec_rad": mount.tolist(), "source": "given"}
+    elif has_imu:  # first guess from resting six-foot stances (refined after the statics)
+        coef, ok6 = fit_plane(centres, np.ones(centres.shape[:2], dtype=bool))
+        a6, b6 = coef[:, 0], coef[:, 1]
+        normal6 = np.stack([-a6, -b6, np.ones(n)], axis=1)
+        flat6 = np.abs(centres[..., 2] - a6[:, None] * centres[..., 0] - b6[:, None]
+                       * centres[..., 1] - coef[:, 2:3]).max(axis=1) <= lim.plane_tol_m
+        rows6 = ok6 & flat6 & ~motion.moving.any(axis=1) & np.isfinite(imu_quat).all(axis=1)
+        if rows6.sum() >= MOUNT_MIN_ROWS:
+            mount, _ = tilt_mounting(_imu_up_body(imu_quat[rows6]), normal6[rows6])
+            imu_quat, gyro = body_imu(imu_quat, gyro, mount)
+            mounting = {"rotvec_rad": mount.tolist(), "source": "log"}
+    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(imu_quat), limits=lim)
+    off = swing_phases(coarse, motion, lim) | ~resolvable
     sup = support_plane(centres, off, robot.wheel_radius_m)
-    for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
+    for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving, lim):
         warnings.append(
             f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
             f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
             "uneven ground there, its load (and the forces) are wrong")
     if start_xy_yaw is None:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(imu_quat, t_rel))
     else:
         kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
                             np.array(start_xy_yaw[:2], dtype=float))
@@ -208,10 +253,20 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     tilt_flag = np.zeros(n, dtype=bool)
     from_imu = np.zeros(n, dtype=bool)
     yaw_drift = None
+    if has_imu and mounting["source"] == "log":  # refine on the sagged, coplanar stances
+        rest = (valid & (sup.residual_m <= lim.plane_tol_m) & (sup.support.sum(axis=1) >= 4)
+                & ~motion.moving.any(axis=1) & np.isfinite(imu_quat).all(axis=1))
+        if rest.sum() >= MOUNT_MIN_ROWS:
+            up_sag = Rotation.from_quat(base_pose[rest, 3:]).inv().apply([0.0, 0.0, 1.0])
+            extra, sigma = tilt_mounting(_imu_up_body(imu_quat[rest]), up_sag)
+            imu_quat, gyro = body_imu(imu_quat, gyro, extra)
+            total = Rotation.from_rotvec(extra) * Rotation.from_rotvec(
+                np.asarray(mounting["rotvec_rad"], dtype=float))
+            mounting = {"rotvec_rad": total.as_rotvec().tolist(), "source": "log",
+                        "sigma_rad": sigma, "samples": int(rest.sum())}
     if has_imu:
         kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
-        att = smooth_attitude(t_rel, telemetry.imu_quat_xyzw, telemetry.gyro,
-                              np.where(valid, kin_yaw, np.nan))
+        att = smooth_attitude(t_rel, imu_quat, gyro, np.where(valid, kin_yaw, np.nan))
         if att is not None:
             imu_q = att.quaternions()
             tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
@@ -220,7 +275,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                 thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
                                  TILT_FLAG_FACTOR * att.tilt_sigma_rad)
                 tilt_flag = valid & (tilt_dis > thr)
-            uneven = np.flatnonzero(valid & (sup.residual_m > PLANE_TOL_M))
+            uneven = np.flatnonzero(valid & (sup.residual_m > lim.plane_tol_m))
             if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
                 imu_tilted = _imu_tilt_resolve(robot, kp.pose_presag, st.base_pose, imu_q,
                                                uneven, q, kp.lift_m, springs, sup.support,
@@ -255,7 +310,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             "without a statically stable spring-mass solution): forces and torques are NaN "
             "there and `valid` is False")
     periods = still_periods(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
-                            telemetry.gyro if has_imu else None)
+                            gyro if has_imu else None, q_span_rad=lim.still_span_rad)
     still = np.zeros(n, dtype=bool)
     for p in periods:
         still[p.start_index:p.end_index] = True
@@ -266,7 +321,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                         "follow the model's torque within its noise; check the sensor")
     assert sensors.tau_measured_nm is not None
     ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot, st.in_contact, valid)
-    spans = find_moves(t, motion, off, sup.clearance_m, centres)
+    spans = find_moves(t, motion, off, sup.clearance_m, centres, lim)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
@@ -287,4 +342,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
         attitude_from_imu=from_imu,
         yaw_drift_rad_s=yaw_drift,
+        noise={**noise.to_dict(tuple(robot.joint_names)),
+               "gaps": [{"topic": g.topic, "start_s": g.start_s, "end_s": g.end_s}
+                        for g in telemetry.metadata.gaps]},
+        imu_mounting=mounting,
     )

@@ -166,3 +166,44 @@ def tilt_angle_between(quat_a_xyzw: np.ndarray, quat_b_xyzw: np.ndarray) -> np.n
     za = Rotation.from_quat(quat_a_xyzw).apply([0.0, 0.0, 1.0])
     zb = Rotation.from_quat(quat_b_xyzw).apply([0.0, 0.0, 1.0])
     return np.arccos(np.clip((za * zb).sum(axis=1), -1.0, 1.0))
+
+
+def body_imu(quat_imu_xyzw: np.ndarray, gyro_imu_rad_s: np.ndarray,
+             mounting_rotvec_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The IMU's attitude (N, 4) and rates (N, 3) moved from its own frame to {R}.
+
+    The IMU frame sits in {R} at the mounting rotation M = exp([m]x) (``mounting_rotvec_rad``
+    (3,), what ``swaylab calibrate --mode imu`` fits, or :func:`tilt_mounting`): it reports
+    R_imu = R_body M, so R_body = R_imu M^-1 and omega_body = M omega_imu. NaN rows stay NaN.
+    """
+    m = Rotation.from_rotvec(np.asarray(mounting_rotvec_rad, dtype=float))
+    quat = np.array(quat_imu_xyzw, dtype=float)
+    gyro = np.array(gyro_imu_rad_s, dtype=float)
+    have = np.isfinite(quat).all(axis=1)
+    if have.any():
+        quat[have] = (Rotation.from_quat(quat[have]) * m.inv()).as_quat()
+    ok = np.isfinite(gyro).all(axis=1)
+    if ok.any():
+        gyro[ok] = m.apply(gyro[ok])
+    return quat, gyro
+
+
+def tilt_mounting(up_imu: np.ndarray, up_body: np.ndarray) -> tuple[np.ndarray, float]:
+    """The tilt part of the IMU mounting from samples where the body's up direction is
+    known: ``up_imu`` (M, 3) world up in the IMU frame (from its attitude), ``up_body``
+    (M, 3) world up in {R} (the support plane's normal, or the sagged pose's). With
+    u_imu = M^T n_body, the mean directions give M as the smallest rotation taking the mean
+    u_imu to the mean n_body (its yaw about the up axis is not observable from the tilt: it
+    goes into the heading). Returns the rotation vector (3,) rad and its 1-sigma (rad) from
+    the scatter of the per-sample angles."""
+    u = up_imu / np.linalg.norm(up_imu, axis=1, keepdims=True)
+    n = up_body / np.linalg.norm(up_body, axis=1, keepdims=True)
+    ub, nb = u.mean(axis=0), n.mean(axis=0)
+    ub, nb = ub / np.linalg.norm(ub), nb / np.linalg.norm(nb)
+    axis = np.cross(ub, nb)
+    s = float(np.linalg.norm(axis))
+    angle = float(np.arctan2(s, float(ub @ nb)))
+    rotvec = axis / s * angle if s > 1e-15 else np.zeros(3)
+    d = np.cross(u, n)  # per-sample small tilt differences
+    sigma = float(np.sqrt(np.mean(np.sum((d - d.mean(axis=0)) ** 2, axis=1)) / max(len(u), 1)))
+    return rotvec, sigma

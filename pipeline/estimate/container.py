@@ -115,7 +115,10 @@ class Estimate:
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
     (list of {joint, reason, ...}), warnings (list of str, ingest's included), ingest
     (``IngestMetadata.to_dict()``), attitude_source ("kinematics+imu" or "kinematics only"),
-    yaw_drift_rad_s (gyro z bias estimated by the Kalman smoother, or None).
+    yaw_drift_rad_s (gyro z bias estimated by the Kalman smoother, or None), noise (the
+    log's measured sensor noise, resolution, rate, gaps and the thresholds derived from them:
+    ``pipeline.estimate.noise.LogNoise.to_dict``), imu_mounting ({rotvec_rad, source: given
+    / log / none, ...}: the IMU's mounting in {R} that was applied).
     """
 
     t: np.ndarray
@@ -153,6 +156,8 @@ class Estimate:
     attitude_source: str = "kinematics+imu"
     yaw_drift_rad_s: float | None = None
     attitude_from_imu: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    noise: dict[str, Any] = field(default_factory=dict)
+    imu_mounting: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -196,6 +201,8 @@ class Estimate:
             "steps": [s.to_dict() for s in self.steps],
             "warnings": list(self.warnings),
             "ingest": self.ingest,
+            "noise": self.noise,
+            "imu_mounting": self.imu_mounting,
         })
 
 

@@ -158,7 +158,8 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         payload_xyz_m=None if xyz is None else np.asarray(xyz, float),
         flagged_sensors=list(meta["flagged_sensors"]), warnings=list(meta["warnings"]),
         ingest=dict(meta["ingest"]), attitude_source=meta["attitude_source"],
-        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"))
+        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"), noise=dict(meta.get("noise") or {}),
+        imu_mounting=dict(meta.get("imu_mounting") or {}))
 
 
 def _nan(d: dict[str, Any]) -> dict[str, Any]:

@@ -9,9 +9,12 @@ that leg's contact point moves in {R}) or the body (shift: every planted foot mo
 by the same rigid motion). So "foot k moves alone" marks its own moves and "at least three
 feet move" a body shift; nothing here reads a plan.
 
-Hysteresis: a foot is moving from where its speed first exceeds ``SPEED_ON_M_S`` back to
-where it last was below ``SPEED_OFF_M_S``, and forward to where it next drops below it (the
-two-threshold rule run forwards and backwards in time).
+Hysteresis: a foot is moving from where its speed first exceeds ``speed_on_m_s`` back to
+where it last was below ``speed_off_m_s``, and forward to where it next drops below it (the
+two-threshold rule run forwards and backwards in time). A shift is tested on the slope over
+``shift_window_s`` (longer than the own moves' window when the log is noisy: a shift is slow
+and moves every foot). The thresholds come from the log's own noise
+(:mod:`pipeline.estimate.noise`); without them, :data:`~pipeline.estimate.noise.DEFAULT_THRESHOLDS`.
 """
 
 from __future__ import annotations
@@ -20,18 +23,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.estimate.noise import DEFAULT_THRESHOLDS, SPEED_WINDOW_S, Thresholds
 from pipeline.estimate.smoothing import smooth
 
-SPEED_WINDOW_S = 0.3
-"""Window of the local cubic fit whose slope is the foot speed, s."""
-SPEED_ON_M_S = 0.015
-"""A foot faster than this in {R} is moving (encoder noise gives < 8 mm/s at 0.01 deg)."""
-SPEED_OFF_M_S = 0.005
-"""...and keeps moving until slower than this."""
+__all__ = ["SPEED_WINDOW_S", "FootMotion", "foot_motion", "hysteresis", "runs",
+           "two_sided_hysteresis"]
+
 MIN_SHIFT_FEET = 3
 """At least this many feet moving together in {R}: the body is moving (a shift)."""
-SHIFT_OFF_M_S = 0.002
-"""A shift lasts while the mean speed of all feet exceeds this (averaging lowers the noise)."""
 
 
 @dataclass(frozen=True)
@@ -70,18 +69,28 @@ def two_sided_hysteresis(x: np.ndarray, on: float, off: float) -> np.ndarray:
     return fwd | bwd
 
 
-def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray) -> FootMotion:
-    """Foot speeds and motion flags (module docstring)."""
+def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
+                limits: Thresholds | None = None) -> FootMotion:
+    """Foot speeds and motion flags (module docstring); ``limits`` the log's thresholds."""
+    lim = DEFAULT_THRESHOLDS if limits is None else limits
     vel = smooth(t_s, centres_body_m, SPEED_WINDOW_S, deriv=1)
     speed = np.linalg.norm(vel, axis=2)
-    moving = two_sided_hysteresis(speed, SPEED_ON_M_S, SPEED_OFF_M_S)
-    core = moving.sum(axis=1) >= min(MIN_SHIFT_FEET, moving.shape[1])
-    around = speed.mean(axis=1) > SHIFT_OFF_M_S
+    moving = two_sided_hysteresis(speed, lim.speed_on_m_s, lim.speed_off_m_s)
+    if lim.shift_window_s == SPEED_WINDOW_S and lim.shift_on_m_s == lim.speed_on_m_s:
+        speed_s, moving_s = speed, moving
+    else:
+        speed_s = np.linalg.norm(smooth(t_s, centres_body_m, lim.shift_window_s, deriv=1),
+                                 axis=2)
+        moving_s = two_sided_hysteresis(speed_s, lim.shift_on_m_s,
+                                        lim.shift_on_m_s * lim.speed_off_m_s
+                                        / lim.speed_on_m_s)
+    core = moving_s.sum(axis=1) >= min(MIN_SHIFT_FEET, moving.shape[1])
+    around = speed_s.mean(axis=1) > lim.shift_off_m_s
     shift = np.zeros_like(core)
     for a, b in runs(around):
         if core[a:b + 1].any():
             shift[a:b + 1] = True
-    shift &= moving.sum(axis=1) >= 1
+    shift &= moving_s.sum(axis=1) >= 1
     solo = moving & ~shift[:, None]
     return FootMotion(speed_m_s=speed, moving=moving, shift=shift, solo=solo)
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from pipeline.estimate.container import EstimatedMove, EstimatedStep
 from pipeline.estimate.motion import FootMotion, runs
-from pipeline.estimate.support import CLEAR_UP_M
+from pipeline.estimate.noise import DEFAULT_THRESHOLDS, Thresholds
 
 AIR_FRACTION = 0.9
 SWING_MIN_M = 0.02
@@ -83,14 +83,16 @@ def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray,
 
 
 def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m: np.ndarray,
-               centres_body_m: np.ndarray) -> list[MoveSpan]:
+               centres_body_m: np.ndarray, limits: Thresholds | None = None
+               ) -> list[MoveSpan]:
     """Every move in the log, in time order (module docstring); ``centres_body_m`` (N, L, 3)
     the wheel centres in {R}, m (a swing carries its foot sideways)."""
+    clear_up_m = (DEFAULT_THRESHOLDS if limits is None else limits).clear_up_m  # i17c
     spans: list[MoveSpan] = []
     for k in range(off.shape[1]):
         for lo, hi in runs(off[:, k]):
             h = clearance_m[lo:hi + 1, k]
-            if not (np.isfinite(h).all() and h.max() > CLEAR_UP_M):
+            if not (np.isfinite(h).all() and h.max() > clear_up_m):
                 continue  # not a swing of this foot (e.g. no ground plane found there)
             spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k],
                                  centres_body_m[:, k, :2])

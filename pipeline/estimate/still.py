@@ -14,7 +14,10 @@ Test, per sample, over a centred window of ``window_s``:
   * the body rate, averaged over the window with the log's median rate (the gyro bias) removed,
     is below ``k_sigma`` times its noise over the window (at least ``gyro_floor_rad_s``).
 Noise levels come from the data: sigma = 1.4826 median|d2x| / sqrt(6) (second differences of
-a slowly varying signal are white-noise dominated), so no threshold is tuned to one simulator.
+a slowly varying signal are white-noise dominated), so no threshold is tuned to one simulator;
+the range threshold is at least two encoder quanta (a still joint near a tick boundary toggles
+by one tick) and, in :func:`pipeline.estimate.estimate`, the log's
+:class:`~pipeline.estimate.noise.Thresholds` ``still_span_rad``.
 The centred window trims half a window off each end of a hold, where the robot settles.
 """
 
@@ -26,6 +29,9 @@ import numpy as np
 from scipy.ndimage import maximum_filter1d, minimum_filter1d, uniform_filter1d
 
 from pipeline.errors import InputValueError
+from pipeline.estimate.noise import noise_sigma, quantum
+
+__all__ = ["StillPeriod", "noise_sigma", "periods_from_mask", "still_mask", "still_periods"]
 
 WINDOW_S = 0.5
 """Width of the centred test window, s."""
@@ -54,17 +60,6 @@ class StillPeriod:
         return self.t_end - self.t_start
 
 
-def noise_sigma(x: np.ndarray) -> np.ndarray:
-    """Robust white-noise std of each column of ``x`` (N, K) from its second differences.
-
-    NaN samples are ignored; a column with fewer than 3 finite samples gives NaN.
-    """
-    d2 = np.diff(np.asarray(x, dtype=float), n=2, axis=0)
-    with np.errstate(all="ignore"):
-        med = np.nanmedian(np.abs(d2), axis=0) if len(d2) else np.full(x.shape[1], np.nan)
-    return np.asarray(1.4826 * med / np.sqrt(6.0), dtype=float)
-
-
 def _window_samples(t: np.ndarray, window_s: float) -> int:
     dt = float(np.median(np.diff(t))) if t.size > 1 else 1.0
     if not np.isfinite(dt) or dt <= 0:
@@ -74,9 +69,10 @@ def _window_samples(t: np.ndarray, window_s: float) -> int:
 
 def still_mask(t: np.ndarray, q_rad: np.ndarray, gyro_rad_s: np.ndarray | None = None, *,
                window_s: float = WINDOW_S, k_sigma: float = K_SIGMA,
-               q_floor_rad: float = Q_FLOOR_RAD, gyro_floor_rad_s: float = GYRO_FLOOR_RAD_S
-               ) -> np.ndarray:
-    """(N,) bool: samples at which joints and body are still (see module docstring)."""
+               q_floor_rad: float = Q_FLOOR_RAD, gyro_floor_rad_s: float = GYRO_FLOOR_RAD_S,
+               q_span_rad: np.ndarray | None = None) -> np.ndarray:
+    """(N,) bool: samples at which joints and body are still (see module docstring);
+    ``q_span_rad`` (J,) the joints' range thresholds when the caller derived them."""
     t = np.asarray(t, dtype=float)
     q = np.asarray(q_rad, dtype=float)
     if q.ndim != 2 or q.shape[0] != t.shape[0]:
@@ -87,7 +83,11 @@ def still_mask(t: np.ndarray, q_rad: np.ndarray, gyro_rad_s: np.ndarray | None =
     finite_q = np.where(np.isfinite(q), q, np.nanmedian(q, axis=0))
     span = (maximum_filter1d(finite_q, w, axis=0, mode="nearest")
             - minimum_filter1d(finite_q, w, axis=0, mode="nearest"))
-    q_thr = np.maximum(k_sigma * np.nan_to_num(noise_sigma(q), nan=0.0), q_floor_rad)
+    if q_span_rad is None:
+        q_thr = np.maximum(np.maximum(k_sigma * np.nan_to_num(noise_sigma(q), nan=0.0),
+                                      2.0 * quantum(q)), q_floor_rad)
+    else:
+        q_thr = np.asarray(q_span_rad, dtype=float)
     still = (span <= q_thr).all(axis=1)
     if gyro_rad_s is not None:
         g = np.asarray(gyro_rad_s, dtype=float)
@@ -98,8 +98,9 @@ def still_mask(t: np.ndarray, q_rad: np.ndarray, gyro_rad_s: np.ndarray | None =
             bias = np.median(g[have], axis=0)
             gz = np.where(have[:, None], g - bias, 0.0)
             mean = uniform_filter1d(gz, w, axis=0, mode="nearest")
-            g_thr = np.maximum(k_sigma * np.nan_to_num(noise_sigma(g[have]), nan=0.0)
-                               / np.sqrt(w), gyro_floor_rad_s)
+            g_thr = np.maximum(np.maximum(k_sigma * np.nan_to_num(noise_sigma(g[have]), nan=0.0)
+                                          / np.sqrt(w), 2.0 * quantum(g[have])),
+                               gyro_floor_rad_s)
             still &= ~have | (np.abs(mean) <= g_thr).all(axis=1)
     return np.asarray(still, dtype=bool)
 
@@ -120,7 +121,9 @@ def periods_from_mask(t: np.ndarray, mask: np.ndarray, min_duration_s: float = M
 
 def still_periods(t: np.ndarray, q_rad: np.ndarray, gyro_rad_s: np.ndarray | None = None, *,
                   min_duration_s: float = MIN_DURATION_S, window_s: float = WINDOW_S,
-                  k_sigma: float = K_SIGMA) -> tuple[StillPeriod, ...]:
+                  k_sigma: float = K_SIGMA, q_span_rad: np.ndarray | None = None
+                  ) -> tuple[StillPeriod, ...]:
     """Still periods of at least ``min_duration_s`` (see :func:`still_mask`)."""
-    mask = still_mask(t, q_rad, gyro_rad_s, window_s=window_s, k_sigma=k_sigma)
+    mask = still_mask(t, q_rad, gyro_rad_s, window_s=window_s, k_sigma=k_sigma,
+                      q_span_rad=q_span_rad)
     return periods_from_mask(np.asarray(t, dtype=float), mask, min_duration_s)

@@ -13,8 +13,9 @@ clearance of foot i is its wheel centre's distance above that plane,
 h_i = (z_i - a x_i - b y_i - c) / sqrt(1 + a^2 + b^2).
 
 Which feet are planted, never from a plan: a foot leaves the support set when its clearance
-over the plane of the others exceeds ``CLEAR_UP_M`` and rejoins it when below
-``CLEAR_DOWN_M`` (hysteresis); the interval is then widened to the whole of the foot's own
+over the plane of the others exceeds ``clear_up_m`` and rejoins it when below
+``clear_down_m`` (hysteresis; thresholds from the log's noise, :mod:`pipeline.estimate.noise`);
+the interval is then widened to the whole of the foot's own
 motion around those crossings (its lift begins before it is measurably off the ground, its
 plant ends after it touches), so the plane is never pulled by a foot that is leaving or
 arriving -- a partly loaded foot's load follows from its clearance to a fraction of a mm.
@@ -28,16 +29,14 @@ from itertools import combinations
 import numpy as np
 
 from pipeline.estimate.motion import FootMotion, hysteresis, runs
+from pipeline.estimate.noise import DEFAULT_THRESHOLDS, Thresholds
 from pipeline.statics.pseudoinverse import MIN_LOADED_FEET
 
-CLEAR_UP_M = 0.003
-"""Clearance over the plane of the other feet beyond which a foot has left the support."""
-CLEAR_DOWN_M = 0.001
-"""...and below which it is back (encoder noise on clearance is ~0.03 mm at 0.01 deg)."""
-COARSE_EXCLUDE_M = 0.010
-"""First pass: feet this far above the plane of the others do not define it."""
-LOWEST_TOL_M = 0.002
-"""A foot within this of a candidate ground plane is on it; none may be further below."""
+# i17c: the noise thresholds come from the log (pipeline.estimate.noise.Thresholds, passed
+# as ``limits``; DEFAULT_THRESHOLDS without one): clear_up_m / clear_down_m (a foot off /
+# back on the support), coarse_exclude_m (first pass: feet this far above the plane of the
+# others do not define it), lowest_tol_m (a foot within this of a candidate ground plane is
+# on it; none may be further below).
 MAX_TILT_RAD = float(np.radians(30.0))
 """Candidate ground planes tilted more than this in {R} are not the ground."""
 HOVER_MAX_M = 0.03
@@ -129,19 +128,20 @@ def leave_one_out_clearance(centres_m: np.ndarray, support: np.ndarray) -> np.nd
 
 
 def lowest_plane_clearance(centres_m: np.ndarray, usable: np.ndarray,
-                           up_body: np.ndarray | None = None, chunk: int = 32768
-                           ) -> np.ndarray:
+                           up_body: np.ndarray | None = None, chunk: int = 32768,
+                           limits: Thresholds | None = None) -> np.ndarray:
     """(N, L) clearance over the ground plane that carries the most feet with none below it.
 
     Every plane through three usable wheel centres (tilted less than ``MAX_TILT_RAD``) is a
-    candidate; it must have no usable foot more than ``LOWEST_TOL_M`` below it and, where the
+    candidate; it must have no usable foot more than ``lowest_tol_m`` below it and, where the
     IMU's up direction in {R} ``up_body`` (N, 3) is known (finite), lie within
     ``IMU_GATE_RAD`` of it (the IMU decides between kinematically possible supports: a body
     tilted on three feet or level on two); the one with the most feet within
-    ``LOWEST_TOL_M`` wins (ties: the smaller spread). NaN rows: no candidate (fewer than three
+    ``lowest_tol_m`` wins (ties: the smaller spread). NaN rows: no candidate (fewer than three
     usable feet, or none that the IMU accepts). Independent of how many feet are in the air.
     """
     n, n_legs, _ = centres_m.shape
+    tol = (DEFAULT_THRESHOLDS if limits is None else limits).lowest_tol_m  # i17c
     out = np.full((n, n_legs), np.nan)
     cos_max = np.cos(MAX_TILT_RAD)
     for start in range(0, n, chunk):
@@ -159,21 +159,21 @@ def lowest_plane_clearance(centres_m: np.ndarray, usable: np.ndarray,
             unit = nrm / np.maximum(size, 1e-12)[:, None]
             h = np.einsum("mlk,mk->ml", p - p[:, i:i + 1], unit)
             hu = np.where(use, h, np.inf)
-            on = use & (np.abs(h) < LOWEST_TOL_M)
+            on = use & (np.abs(h) < tol)
             spread = np.where(on, np.abs(h), 0.0).sum(axis=1)
-            score = on.sum(axis=1) - spread / (n_legs * LOWEST_TOL_M + 1e-300) * 0.5
+            score = on.sum(axis=1) - spread / (n_legs * tol + 1e-300) * 0.5
             ok = (use[:, i] & use[:, j] & use[:, k] & (size > 1e-6) & (unit[:, 2] > cos_max)
-                  & (hu.min(axis=1) >= -LOWEST_TOL_M) & (score > best)
+                  & (hu.min(axis=1) >= -tol) & (score > best)
                   & (~gated | ((unit * up).sum(axis=1) > np.cos(IMU_GATE_RAD))))
             best = np.where(ok, score, best)
             out[start:start + m][ok] = h[ok]
     return out
 
 
-def _quick_ground(centres_m: np.ndarray, use: np.ndarray, up_body: np.ndarray | None
-                  ) -> np.ndarray:
+def _quick_ground(centres_m: np.ndarray, use: np.ndarray, up_body: np.ndarray | None,
+                  tol: float = DEFAULT_THRESHOLDS.lowest_tol_m) -> np.ndarray:
     """The common case in one fit: all usable feet but the highest lie on a plane (within
-    ``LOWEST_TOL_M``, the highest not below it, the plane within the IMU gate). (N, L)
+    ``lowest_tol_m``, the highest not below it, the plane within the IMU gate). (N, L)
     clearances over it; NaN rows where that does not hold (the general search decides)."""
     n = centres_m.shape[0]
     h_loo = leave_one_out_clearance(centres_m, use)
@@ -182,8 +182,8 @@ def _quick_ground(centres_m: np.ndarray, use: np.ndarray, up_body: np.ndarray | 
     rest[np.arange(n), top] = False
     coef, ok = fit_plane(centres_m, rest)
     h = clearance(centres_m, coef)
-    on = np.where(rest, np.abs(h) < LOWEST_TOL_M, True).all(axis=1)
-    ok &= on & (h[np.arange(n), top] > -LOWEST_TOL_M) & use.all(axis=1)
+    on = np.where(rest, np.abs(h) < tol, True).all(axis=1)
+    ok &= on & (h[np.arange(n), top] > -tol) & use.all(axis=1)
     if up_body is not None:
         a, b = coef[:, 0], coef[:, 1]
         normal = np.stack([-a, -b, np.ones(n)], axis=1) / np.sqrt(1 + a * a + b * b)[:, None]
@@ -194,35 +194,39 @@ def _quick_ground(centres_m: np.ndarray, use: np.ndarray, up_body: np.ndarray | 
 
 
 def coarse_clearance(centres_m: np.ndarray, motion: FootMotion,
-                     usable: np.ndarray | None = None, up_body: np.ndarray | None = None
-                     ) -> np.ndarray:
+                     usable: np.ndarray | None = None, up_body: np.ndarray | None = None,
+                     limits: Thresholds | None = None) -> np.ndarray:
     """(N, L) clearance of each foot over the plane of the other planted feet: the feet on
     the lowest supporting plane (:func:`lowest_plane_clearance`), minus those moving alone,
     refined twice by leave-one-out fits; robust to any number of feet in the air. NaN
     where no ground plane is found (those feet count as off the support)."""
+    lim = DEFAULT_THRESHOLDS if limits is None else limits  # i17c
     use = np.ones(centres_m.shape[:2], dtype=bool) if usable is None else usable
-    h0 = _quick_ground(centres_m, use, up_body)
+    h0 = _quick_ground(centres_m, use, up_body, lim.lowest_tol_m)
     hard = ~np.isfinite(h0).all(axis=1)
     if hard.any():
         h0[hard] = lowest_plane_clearance(centres_m[hard], use[hard],
-                                          None if up_body is None else up_body[hard])
-    support = use & (np.nan_to_num(h0, nan=np.inf) < COARSE_EXCLUDE_M) & ~motion.solo
+                                          None if up_body is None else up_body[hard],
+                                          limits=lim)
+    support = use & (np.nan_to_num(h0, nan=np.inf) < lim.coarse_exclude_m) & ~motion.solo
     h = leave_one_out_clearance(centres_m, support)
     for _ in range(2):
-        support = use & ~(h > COARSE_EXCLUDE_M) & ~motion.solo
+        support = use & ~(h > lim.coarse_exclude_m) & ~motion.solo
         h = leave_one_out_clearance(centres_m, support)
     return np.where(np.isfinite(h0).all(axis=1, keepdims=True), np.where(np.isfinite(h), h, h0),
                     np.nan)
 
 
-def swing_phases(coarse_m: np.ndarray, motion: FootMotion) -> np.ndarray:
+def swing_phases(coarse_m: np.ndarray, motion: FootMotion,
+                 limits: Thresholds | None = None) -> np.ndarray:
     """(N, L) bool: the foot is away from the support set (module docstring).
 
     Off from the start of the foot's own motion run containing the up-crossing of the
     clearance hysteresis, to the end of the run containing the down-crossing."""
     unknown = ~np.isfinite(coarse_m)
     h = np.where(unknown, 0.0, coarse_m)
-    up = hysteresis(h, CLEAR_UP_M, CLEAR_DOWN_M)
+    lim = DEFAULT_THRESHOLDS if limits is None else limits  # i17c
+    up = hysteresis(h, lim.clear_up_m, lim.clear_down_m)
     off = up.copy()
     for k in range(h.shape[1]):
         own = motion.solo[:, k]
@@ -256,14 +260,16 @@ def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float)
 
 
 def hovering_feet(t_s: np.ndarray, off: np.ndarray, clearance_m: np.ndarray,
-                  moving: np.ndarray) -> list[tuple[int, float, float, float]]:
+                  moving: np.ndarray, limits: Thresholds | None = None
+                  ) -> list[tuple[int, float, float, float]]:
     """Feet at rest off the support but close above it: (leg 1-based, t_start, t_end, median
     clearance m) for every stretch of at least ``HOVER_MIN_S`` with the foot not moving and
-    CLEAR_UP_M < clearance < ``HOVER_MAX_M``. On flat ground a foot does not wait a few mm
+    clear_up_m < clearance < ``HOVER_MAX_M``. On flat ground a foot does not wait a few mm
     above it; such a foot more likely stands on a bump (uneven ground, which the support
     plane does not model: it is then taken as unloaded)."""
     out = []
-    near = off & ~moving & (clearance_m > CLEAR_UP_M) & (clearance_m < HOVER_MAX_M)
+    up_m = (DEFAULT_THRESHOLDS if limits is None else limits).clear_up_m  # i17c
+    near = off & ~moving & (clearance_m > up_m) & (clearance_m < HOVER_MAX_M)
     for k in range(off.shape[1]):
         for a, b in runs(near[:, k]):
             if t_s[b] - t_s[a] >= HOVER_MIN_S:
