@@ -291,6 +291,9 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                     f"{1000 * float(sup.residual_m[uneven].max()):.1f} mm) at {uneven.size} "
                     "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
             base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
+            no_reading = ~np.isfinite(imu_quat).all(axis=1)  # an IMU gap: nothing to compare
+            tilt_dis[no_reading] = np.nan
+            tilt_flag &= ~no_reading
             yaw_drift = float(att.gyro_bias_rad_s[2])
             if tilt_flag.any():
                 warnings.append(

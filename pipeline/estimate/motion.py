@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.estimate.noise import DEFAULT_THRESHOLDS, SPEED_WINDOW_S, Thresholds
-from pipeline.estimate.smoothing import smooth
+from pipeline.estimate.smoothing import segments, smooth, window_samples
 
 __all__ = ["SPEED_WINDOW_S", "FootMotion", "foot_motion", "hysteresis", "runs",
            "two_sided_hysteresis"]
@@ -73,14 +73,17 @@ def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
                 limits: Thresholds | None = None) -> FootMotion:
     """Foot speeds and motion flags (module docstring); ``limits`` the log's thresholds."""
     lim = DEFAULT_THRESHOLDS if limits is None else limits
+    seg = segments(np.asarray(t_s, dtype=float))
     vel = smooth(t_s, centres_body_m, SPEED_WINDOW_S, deriv=1)
-    speed = np.linalg.norm(vel, axis=2)
+    speed = _hold_gap_edges(np.linalg.norm(vel, axis=2), seg,
+                            window_samples(t_s, SPEED_WINDOW_S) // 2)
     moving = two_sided_hysteresis(speed, lim.speed_on_m_s, lim.speed_off_m_s)
     if lim.shift_window_s == SPEED_WINDOW_S and lim.shift_on_m_s == lim.speed_on_m_s:
         speed_s, moving_s = speed, moving
     else:
-        speed_s = np.linalg.norm(smooth(t_s, centres_body_m, lim.shift_window_s, deriv=1),
-                                 axis=2)
+        speed_s = _hold_gap_edges(
+            np.linalg.norm(smooth(t_s, centres_body_m, lim.shift_window_s, deriv=1), axis=2),
+            seg, window_samples(t_s, lim.shift_window_s) // 2)
         moving_s = two_sided_hysteresis(speed_s, lim.shift_on_m_s,
                                         lim.shift_on_m_s * lim.speed_off_m_s
                                         / lim.speed_on_m_s)
@@ -91,8 +94,37 @@ def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
         if core[a:b + 1].any():
             shift[a:b + 1] = True
     shift &= moving_s.sum(axis=1) >= 1
+    shift = _join_across_gaps(shift, seg, window_samples(t_s, lim.shift_window_s))
     solo = moving & ~shift[:, None]
     return FootMotion(speed_m_s=speed, moving=moving, shift=shift, solo=solo)
+
+
+def _hold_gap_edges(speed: np.ndarray, seg: np.ndarray, half: int) -> np.ndarray:
+    """``speed`` (N, L) with the ``half`` samples next to each joint-state gap held at the
+    value half a window inside: a local fit's slope at a segment's end extrapolates and
+    amplifies the noise (the log does not say what happened in the gap)."""
+    out = np.array(speed, dtype=float)
+    for a, b in seg:  # one pass per gap-free segment
+        if len(seg) == 1 or b - a <= 2 * half + 1 or half < 1:
+            continue
+        if a > 0:
+            out[a:a + half] = out[a + half]
+        if b < len(out):
+            out[b - half:b] = out[b - half - 1]
+    return out
+
+
+def _join_across_gaps(mask: np.ndarray, seg: np.ndarray, k: int) -> np.ndarray:
+    """``mask`` (N,) with the samples between a True run ending within ``k`` samples before
+    a joint-state gap and one starting within ``k`` after it set True: one move the gap cut
+    (the filters near a segment edge see less of it)."""
+    out = np.array(mask, dtype=bool)
+    for edge in seg[1:, 0]:  # one pass per gap
+        before = np.flatnonzero(out[max(edge - k, 0):edge])
+        after = np.flatnonzero(out[edge:edge + k])
+        if before.size and after.size:
+            out[max(edge - k, 0) + before[-1]:edge + after[0] + 1] = True
+    return out
 
 
 def runs(mask: np.ndarray) -> np.ndarray:
