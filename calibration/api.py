@@ -334,6 +334,7 @@ def _assemble(cm: CalibrationModel, obs: Observations, result: FitResult, hd: Ho
         sigma_scale=float(np.sqrt(result.birge)), k_zz2_sigma_n_per_m=k2_sigma,
         f_break_sigma_n=f_sigma,
         imu_mount_rad=layout.mount_rotvec(result.theta) if layout.imu_mount else None,
+        imu_mount_sigma_rad=np.asarray(sig[-3:], float) if layout.imu_mount else None,
         tangential="fitted" if layout.tangential else "k_zz", payload_kg=robot.payload_kg,
         rig=rig.source,
         extra={"nfev": result.nfev, "singular_values": result.singular,

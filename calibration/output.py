@@ -19,11 +19,13 @@ from pipeline.fileio.springs_file import springs_file_text
 
 
 def springs_text(cal: Calibration) -> str:
-    """The springs file text of ``cal`` (values, 1-sigma, the ``[fit]`` summary)."""
+    """The springs file text of ``cal`` (values, 1-sigma, the ``[fit]`` summary and, in imu
+    mode, the ``[imu]`` table with the fitted mounting)."""
     comment = (f"tire springs fitted by swaylab calibrate ({cal.mode} mode, {cal.model} model, "
                f"{len(cal.holds)} holds)")
     return springs_file_text(cal.springs, sigma=cal.sigma_dict(), fit=cal.fit_summary(),
-                             comment=comment)
+                             comment=comment, imu_mounting_rotvec_rad=cal.imu_mount_rad,
+                             imu_mounting_sigma_rad=cal.imu_mount_sigma_rad)
 
 
 def write_springs(cal: Calibration, path: str | Path, *, overwrite: bool = False,

@@ -43,7 +43,8 @@ class Calibration:
         (each hold's residuals flipped in sign at random: :mod:`calibration.diagnostics`).
     chi2, dof : weighted residual sum of squares and its degrees of freedom; sigma_scale :
         the factor (>= 1) applied to the sigmas because chi2/dof exceeded 1.
-    imu_mount_rad : (3,) fitted IMU mounting rotation vector (IMU mode), else None.
+    imu_mount_rad : (3,) fitted IMU mounting rotation vector (IMU mode), else None;
+        imu_mount_sigma_rad (3,) its 1-sigma. Both go into the springs file's ``[imu]`` table.
     tangential : ``"fitted"`` or ``"k_zz"`` (tied, not identified by the holds).
     payload_kg, rig : what the fit assumed. warnings : one line per problem found.
     converged : the least-squares fit converged and every hold has a stable solution.
@@ -73,6 +74,7 @@ class Calibration:
     k_zz2_sigma_n_per_m: float | None = None
     f_break_sigma_n: float | None = None
     imu_mount_rad: np.ndarray | None = None
+    imu_mount_sigma_rad: np.ndarray | None = None
     tangential: str = "k_zz"
     payload_kg: float = 0.0
     rig: str = "default"

@@ -11,6 +11,7 @@ parses, calls and prints.
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -23,6 +24,7 @@ EXAMPLES = """examples:
   swaylab estimate walk.mcap -o out/walk --springs springs.toml --payload 300
   swaylab estimate walk.bag -o out/walk --payload 150 --payload-xyz 0.2,0,-0.1 --overwrite
   swaylab estimate walk_bag/ -o out/walk --imu ''        kinematics only (no IMU topic)
+  swaylab estimate walk.mcap -o out/walk --imu-mounting-deg 2,0,0   IMU mounted 2 deg rolled
 """
 
 
@@ -43,6 +45,9 @@ def register(subparsers: Any) -> None:
     add_payload_argument(parser, "payload mass at the chassis centre of mass, kg (default 0)")
     parser.add_argument("--payload-xyz", metavar="X,Y,Z",
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
+    parser.add_argument("--imu-mounting-deg", metavar="R,P,Y",
+                        help="the IMU's mounting in {R}, deg (extrinsic x-y-z; default: the "
+                             "springs file's [imu] table, else measured from the log)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier swaylab estimate output in DIR")
     parser.add_argument("--window-s", type=float, default=300.0, metavar="S",
@@ -52,16 +57,19 @@ def register(subparsers: Any) -> None:
     parser.set_defaults(func=run)
 
 
-def parse_xyz(text: str | None) -> tuple[float, float, float] | None:
-    """``X,Y,Z`` -> three floats (UsageError otherwise); None stays None."""
+def parse_xyz(text: str | None, flag: str = "--payload-xyz", what: str = "X,Y,Z in m",
+              example: str = "0.2,0,-0.1") -> tuple[float, float, float] | None:
+    """``X,Y,Z`` -> three finite floats (UsageError otherwise); None stays None."""
     if text is None:
         return None
     parts = text.split(",")
     try:
         x, y, z = (float(p) for p in parts)
     except ValueError as err:
-        raise UsageError(f"--payload-xyz {text!r}: expected three numbers X,Y,Z in m, "
-                         "e.g. 0.2,0,-0.1") from err
+        raise UsageError(f"{flag} {text!r}: expected three numbers {what}, "
+                         f"e.g. {example}") from err
+    if not all(math.isfinite(v) for v in (x, y, z)):
+        raise UsageError(f"{flag} {text!r}: the numbers must be finite")
     return x, y, z
 
 
@@ -85,15 +93,22 @@ def run(args: argparse.Namespace) -> int:
     out.check()  # refuse a bad target before any work
     robot = default_robot()
     springs = None
+    mount = None
     if args.springs is not None:
-        springs = read_springs_file(args.springs, robot.n_legs).springs
+        sf = read_springs_file(args.springs, robot.n_legs)
+        springs, mount = sf.springs, sf.imu_mounting_rotvec_rad
+    if args.imu_mounting_deg is not None:
+        from scipy.spatial.transform import Rotation
+
+        rpy = parse_xyz(args.imu_mounting_deg, "--imu-mounting-deg", "degrees R,P,Y", "2,0,0")
+        mount = Rotation.from_euler("xyz", rpy, degrees=True).as_rotvec()
     with out, Progress(0, f"ingest {args.log.name}") as ing, \
             Progress(0, "estimate", unit="samples") as bar:
         est = estimate_log(args.log, out.path, robot, mapping=mapping, springs=springs,
                            springs_source=None if args.springs is None else str(args.springs),
                            payload_kg=args.payload,
                            payload_xyz_m=None if xyz is None else np.array(xyz),
-                           window_s=args.window_s,
+                           window_s=args.window_s, imu_mounting_rotvec_rad=mount,
                            progress=lambda done, total: bar.set(done, total),
                            ingest_progress=lambda done, total: ing.set(done, total))
         lines = _summary(est, np)

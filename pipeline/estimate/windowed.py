@@ -158,10 +158,12 @@ def estimate_log(log: Path, out_dir: Path, robot: Robot, *, mapping: TopicMappin
                  springs: Springs | None = None, springs_source: str | None = None,
                  payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
                  window_s: float = WINDOW_S, progress: ProgressFn | None = None,
-                 ingest_progress: ProgressFn | None = None) -> Estimate:
+                 ingest_progress: ProgressFn | None = None,
+                 imu_mounting_rotvec_rad: np.ndarray | None = None) -> Estimate:
     """Write the estimate files of ``log`` into the existing directory ``out_dir`` (module
     docstring); returns the summary Estimate (arrays memory-mapped from the work files,
-    valid until ``out_dir`` is removed)."""
+    valid until ``out_dir`` is removed). ``imu_mounting_rotvec_rad``: as for
+    :func:`~pipeline.estimate.api.estimate`."""
     from pipeline.ingest.stream import stream_to_file
 
     work = out_dir / ".work"
@@ -171,7 +173,7 @@ def estimate_log(log: Path, out_dir: Path, robot: Robot, *, mapping: TopicMappin
                              joint_names=robot.joint_names, progress=ingest_progress)
         src = TelemetryFile(work / "telemetry.parquet", robot.joint_names, res.metadata)
         est = _two_passes(src, work, out_dir, robot, springs, springs_source, payload_kg,
-                          payload_xyz_m, window_s, progress)
+                          payload_xyz_m, window_s, progress, imu_mounting_rotvec_rad)
     finally:
         for f in work.glob("*.parquet"):
             f.unlink()
@@ -181,7 +183,8 @@ def estimate_log(log: Path, out_dir: Path, robot: Robot, *, mapping: TopicMappin
 def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
                 springs: Springs | None, springs_source: str | None, payload_kg: float,
                 payload_xyz_m: np.ndarray | None, window_s: float,
-                progress: ProgressFn | None) -> Estimate:
+                progress: ProgressFn | None,
+                imu_mounting_rotvec_rad: np.ndarray | None = None) -> Estimate:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
@@ -200,7 +203,7 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
         tel = src.telemetry(ra, rb)
         est = estimate(tel, robot, springs=springs, payload_kg=payload_kg,
                        payload_xyz_m=payload_xyz_m, springs_source=springs_source,
-                       start_xy_yaw=start)
+                       start_xy_yaw=start, imu_mounting_rotvec_rad=imu_mounting_rotvec_rad)
         first = first or est
         core = slice(ca - ra, cb - ra)
         for name in ARRAYS:

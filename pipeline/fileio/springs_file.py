@@ -12,6 +12,14 @@ Format (N/m, N; unknown keys ignored, missing required ones an error)::
     k_zz = 39200.0              # required
     k_zz_sigma = 310.0          # optional 1-sigma (likewise k_xx_sigma, k_yy_sigma, ...)
     [fit]                       # optional: mode, holds, correlation, residuals, ...
+    [imu]                       # optional: the IMU's mounting in {R} (calibration's imu mode)
+    mounting_rotvec_rad = [0.0349, 0.0, 0.0]   # rotation vector m: R_imu = R_body exp([m]x)
+    mounting_sigma_rad = [1e-4, 1e-4, 1e-4]    # optional 1-sigma per component
+
+The ``[imu]`` table is read by ``swaylab estimate --springs`` and ``swaylab run``: the
+estimator takes the IMU's attitude and rates into {R} with it. In imu mode the mounting also
+absorbs the calibration site's absolute tilt (DESIGN.md: unknown keys are ignored, so older
+readers skip the table).
 
 A JSON springs file (the simulator's form, ``{"k_zz": [...], ...}``, or a whole
 ``NAME.truth.json``) is accepted as an alias by :func:`read_springs_file`.
@@ -43,13 +51,15 @@ class SpringsFile:
 
     springs: the validated per-foot stiffness. sigma: key (``k_zz``, ...) -> (L,) 1-sigma N/m
     (only the keys the file gives for every leg). fit: the ``[fit]`` table as read (may be
-    empty). source: the file path as given.
+    empty). source: the file path as given. imu_mounting_rotvec_rad: (3,) the ``[imu]``
+    table's ``mounting_rotvec_rad``, rad (None without one).
     """
 
     springs: Springs
     sigma: dict[str, np.ndarray] = field(default_factory=dict)
     fit: dict[str, Any] = field(default_factory=dict)
     source: str = ""
+    imu_mounting_rotvec_rad: np.ndarray | None = None
 
 
 def _number(value: Any, where: str) -> float:
@@ -107,7 +117,21 @@ def springs_from_toml(doc: dict[str, Any], n_legs: int, source: str) -> SpringsF
         raise SpringsFileError(f"{source}: {err}") from err
     sigma = {k: np.array(v) for k, v in sig.items() if len(v) == n_legs}
     fit = doc.get("fit") if isinstance(doc.get("fit"), dict) else {}
-    return SpringsFile(springs=springs, sigma=sigma, fit=dict(fit or {}), source=source)
+    return SpringsFile(springs=springs, sigma=sigma, fit=dict(fit or {}), source=source,
+                       imu_mounting_rotvec_rad=_imu_mounting(doc.get("imu"), source))
+
+
+def _imu_mounting(table: Any, source: str) -> np.ndarray | None:
+    """The ``[imu]`` table's mounting rotation vector (3,) rad, or None without one."""
+    if not isinstance(table, dict) or "mounting_rotvec_rad" not in table:
+        return None
+    value = table["mounting_rotvec_rad"]
+    ok = (isinstance(value, list) and len(value) == 3
+          and all(isinstance(v, int | float) and not isinstance(v, bool) for v in value))
+    if not ok or not all(math.isfinite(float(v)) for v in value):
+        raise SpringsFileError(f"{source}: [imu] mounting_rotvec_rad must be three finite "
+                               f"numbers (a rotation vector, rad), got {value!r}")
+    return np.array(value, dtype=float)
 
 
 def _springs_from_json(doc: Any, n_legs: int, source: str) -> SpringsFile:
@@ -167,12 +191,15 @@ def _toml_safe(value: Any) -> Any:
 
 
 def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None = None,
-                      fit: dict[str, Any] | None = None, comment: str = "") -> str:
+                      fit: dict[str, Any] | None = None, comment: str = "",
+                      imu_mounting_rotvec_rad: np.ndarray | None = None,
+                      imu_mounting_sigma_rad: np.ndarray | None = None) -> str:
     """The springs file for ``springs`` (see module docstring) as TOML text.
 
     ``sigma``: key -> (L,) 1-sigma in N/m (written as ``KEY_sigma`` per leg). ``fit``: any
     JSON-like dict, written as the ``[fit]`` table (None values dropped). ``comment``: lines
-    written as TOML comments at the top.
+    written as TOML comments at the top. ``imu_mounting_rotvec_rad`` (3,) and its sigma:
+    written as the ``[imu]`` table (module docstring).
     """
     model = "linear" if springs.model == "linear" else "two_stage"
     doc: dict[str, Any] = {"model": model}
@@ -190,5 +217,12 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
         doc[f"leg{i + 1}"] = table
     if fit:
         doc["fit"] = _toml_safe(fit)
+    if imu_mounting_rotvec_rad is not None:
+        imu: dict[str, Any] = {"mounting_rotvec_rad": [
+            float(v) for v in np.asarray(imu_mounting_rotvec_rad, dtype=float)]}
+        if imu_mounting_sigma_rad is not None:
+            imu["mounting_sigma_rad"] = [float(v) for v in
+                                         np.asarray(imu_mounting_sigma_rad, dtype=float)]
+        doc["imu"] = imu
     head = "".join(f"# {line}\n" for line in comment.splitlines())
     return head + tomli_w.dumps(doc)

@@ -115,6 +115,8 @@ class MainJob:
         self.on_stage = on_stage
         self.records: list[StageRecord] = []
         self.failures: list[dict[str, Any]] = []
+        self.imu_mounting: Any = None
+        """(3,) IMU mounting rotation vector from the springs file or the calibration."""
 
     # -- bookkeeping ---------------------------------------------------------------------
     def _record(self, stage: str, item: str, status: str, t0: float, summary: str,
@@ -189,13 +191,15 @@ class MainJob:
         n = self.robot.n_legs
         if self.inputs.springs is not None:
             sf = read_springs_file(self.inputs.springs, n)  # bad file: the run cannot start
+            self.imu_mounting = sf.imu_mounting_rotvec_rad  # the [imu] table, if any
             sig = sf.sigma.get("k_zz")
             src = f"from the file {self.inputs.springs.name}"
             self._record("springs", self.inputs.springs.name, "ok", t0, f"read, {sf.springs.model}")
             return (sf.springs, build.springs_section(sf.springs, mode="file", source=src,
                                                       k_zz_sigma=sig), None,
                     springs_file_text(sf.springs, sigma=sf.sigma, fit=sf.fit or None,
-                                      comment=f"springs {src}"))
+                                      comment=f"springs {src}",
+                                      imu_mounting_rotvec_rad=sf.imu_mounting_rotvec_rad))
         cal_path = self.inputs.calibration
         if cal_path is not None and "calibration" in tele:
             try:
@@ -216,12 +220,15 @@ class MainJob:
                              f"{np.max(cal.springs.k_zz_n_per_m):.0f} N/m, "
                              f"{'identifiable' if cal.identifiable else 'NOT identifiable'}")
                 src = f"calibrated from {cal_path.name}"
+                self.imu_mounting = cal.imu_mount_rad  # imu mode: the fitted mounting
                 return (cal.springs, build.springs_section(cal.springs, mode=cal.mode,
                                                            source=src, k_zz_sigma=sig),
                         build.calibration_section(cal, cal_path.name),
                         springs_file_text(cal.springs, sigma={"k_zz": sig},
                                           fit={"mode": cal.mode, "log": cal_path.name},
-                                          comment=f"springs {src} by swaylab run"))
+                                          comment=f"springs {src} by swaylab run",
+                                          imu_mounting_rotvec_rad=cal.imu_mount_rad,
+                                          imu_mounting_sigma_rad=cal.imu_mount_sigma_rad))
         k = ATHLETE_PNEUMATIC_K_N_PER_M
         springs = Springs.create(n, k, k, k)
         why = ("the calibration failed" if cal_path is not None
@@ -240,7 +247,8 @@ class MainJob:
         try:
             est = estimate(tele, self.robot, springs=springs, payload_kg=self.inputs.payload_kg,
                            progress=self._bar(f"estimate {path.name}"),
-                           springs_source=springs_source)
+                           springs_source=springs_source,
+                           imu_mounting_rotvec_rad=self.imu_mounting)
         except SwaylabError as err:
             self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
             return build.failed_walk(path.name, f"estimate failed: {err}")

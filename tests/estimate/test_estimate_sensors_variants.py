@@ -9,13 +9,17 @@ noise the estimator measured is checked against what the simulator injected."""
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from pipeline.cli.main import main
 from pipeline.estimate import estimate
+from pipeline.fileio.springs_file import springs_file_text
 from pipeline.gait import plan_reference_gait
 from pipeline.robot.model import default_robot
 from pipeline.simulate import SimulationConfig, first_steps, true_springs
@@ -125,3 +129,29 @@ def test_imu_mounting_measured_and_given(variant_logs: dict[str, Case]) -> None:
     assert not given.tilt_flagged.any()
 
 
+
+
+def test_cli_reads_the_mounting_from_the_springs_file(variant_logs: dict[str, Case],
+                                                      tmp_path: Path) -> None:
+    """``swaylab estimate --springs`` with an ``[imu]`` table applies that mounting (and
+    ``--imu-mounting-deg`` overrides it): the tilt cross-check is back at its noise."""
+    case = variant_logs["imu2"]
+    true_m = Rotation.from_euler("xyz", [2.0, 0.0, 0.0], degrees=True).as_rotvec()
+    springs = tmp_path / "springs.toml"
+    springs.write_text(springs_file_text(case.springs, imu_mounting_rotvec_rad=true_m),
+                       encoding="utf-8")
+    log = case.tel.metadata.source
+    assert main(["estimate", log, "-o", str(tmp_path / "a"), "--springs", str(springs)]) == 0
+    meta = json.loads((tmp_path / "a" / "estimate.json").read_text(encoding="utf-8"))
+    assert meta["imu_mounting"]["source"] == "given"
+    np.testing.assert_allclose(meta["imu_mounting"]["rotvec_rad"], true_m, rtol=1e-12)
+    assert meta["tilt_flagged_samples"] == 0
+    with np.load(tmp_path / "a" / "estimate.npz") as z:
+        assert np.degrees(np.nanmedian(z["tilt_disagreement_rad"])) < 0.1
+    assert meta["noise"]["thresholds"]["clear_up_m"] > 0
+    assert main(["estimate", log, "-o", str(tmp_path / "b"), "--springs", str(springs),
+                 "--imu-mounting-deg", "0,0,0"]) == 0
+    meta_b = json.loads((tmp_path / "b" / "estimate.json").read_text(encoding="utf-8"))
+    assert meta_b["imu_mounting"]["rotvec_rad"] == [0.0, 0.0, 0.0]
+    with np.load(tmp_path / "b" / "estimate.npz") as z:  # a 2 deg mounting taken as none
+        assert abs(np.degrees(np.nanmedian(z["tilt_disagreement_rad"])) - 2.0) < 0.2
