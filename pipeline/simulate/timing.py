@@ -15,7 +15,7 @@ header_j = t0 + imu_offset_s + (1 + imu_skew_ppm 1e-6) t_j + N(0, imu_jitter_s).
 The IMU runs from a little before the first joint state to a little after the last (by
 |imu_offset_s| + 2 periods), so its header stamps cover the joint-state span.
 Gaps: samples whose nominal instant falls in one of ``joint_gaps_s`` / ``imu_gaps_s`` are
-not published (every random draw is made first, so a gap changes no other sample).
+not published (the clocks' random draws are made first, so a gap moves no other instant).
 Log time (both): the true instant plus latency_s + Exponential(latency_jitter_s), i.e. the
 recorder's clock is the joint-state clock and messages arrive a little late.
 """
@@ -61,7 +61,7 @@ def joint_state_clock(duration_s: float, cfg: SimulationConfig,
     header = _to_ns(cfg.t0_ns, nominal + jit)
     t_s = (header - cfg.t0_ns) * 1e-9  # the truth time base is the stamp itself
     log = header + _latency_ns(cfg, n, rng)
-    keep = ~in_gaps(nominal, cfg.joint_gaps_s)  # drawn before, so gaps change no other sample
+    keep = ~in_gaps(nominal, cfg.joint_gaps_s)  # drawn before: a gap moves no other instant
     keep[0] = True
     return Clock(t_s=t_s[keep], header_stamp_ns=header[keep], log_time_ns=log[keep])
 
