@@ -16,8 +16,6 @@ import math
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
-import numpy as np
-
 from pipeline.simulate.errors import SimulationConfigError
 
 T0_NS_DEFAULT = 1_700_000_000_000_000_000
@@ -160,10 +158,6 @@ class SimulationConfig:
                 "non-negative stamps (use t0_ns > 2 |imu_offset_s| + 3 IMU periods)"
             )
 
-    def joint_gap_mask(self, t_s: np.ndarray) -> np.ndarray:
-        """(N,) bool: instants ``t_s`` (s since the run start) inside a joint-state gap."""
-        return in_gaps(t_s, self.joint_gaps_s)
-
     def move_duration_s(self, kind: str) -> float:
         """Duration of one move of ``kind`` (lift, swing, plant, shift), s."""
         try:
@@ -194,12 +188,3 @@ def _gaps(name: str, value: Any) -> tuple[tuple[float, float], ...]:
             raise SimulationConfigError(f"{name}: a gap needs start >= 0 and duration > 0 s, "
                                         f"got ({a:g}, {d:g})")
     return pairs
-
-
-def in_gaps(t_s: np.ndarray, gaps: tuple[tuple[float, float], ...]) -> np.ndarray:
-    """(N,) bool: instants ``t_s`` inside one of the (start, duration) ``gaps``."""
-    t = np.asarray(t_s, dtype=float)
-    out = np.zeros(t.shape, dtype=bool)
-    for a, d in gaps:
-        out |= (t >= a) & (t < a + d)
-    return out

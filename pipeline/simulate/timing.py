@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pipeline.simulate.config import SimulationConfig, in_gaps
+from pipeline.simulate.config import SimulationConfig
 
 
 @dataclass(frozen=True)
@@ -40,6 +40,16 @@ class Clock:
 
     def __len__(self) -> int:
         return int(self.t_s.size)
+
+
+def in_gaps(t_s: np.ndarray, gaps: tuple[tuple[float, float], ...]) -> np.ndarray:
+    """(N,) bool: instants ``t_s`` (s since the run start) inside one of the (start,
+    duration) ``gaps``."""
+    t = np.asarray(t_s, dtype=float)
+    out = np.zeros(t.shape, dtype=bool)
+    for a, d in gaps:
+        out |= (t >= a) & (t < a + d)
+    return out
 
 
 def _to_ns(t0_ns: int, t_s: np.ndarray) -> np.ndarray:
