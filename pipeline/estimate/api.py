@@ -275,7 +275,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                 thr = np.maximum(max(TILT_FLAG_FACTOR * med / 1.1774, TILT_FLOOR_RAD),
                                  TILT_FLAG_FACTOR * att.tilt_sigma_rad)
                 tilt_flag = valid & (tilt_dis > thr)
-            uneven = np.flatnonzero(valid & (sup.residual_m > lim.plane_tol_m))
+            read = np.isfinite(imu_quat).all(axis=1)  # no IMU tilt from inside an IMU gap
+            uneven = np.flatnonzero(valid & read & (sup.residual_m > lim.plane_tol_m))
             if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
                 imu_tilted = _imu_tilt_resolve(robot, kp.pose_presag, st.base_pose, imu_q,
                                                uneven, q, kp.lift_m, springs, sup.support,
