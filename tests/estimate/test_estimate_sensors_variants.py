@@ -19,6 +19,8 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.cli.main import main
 from pipeline.estimate import estimate
+from pipeline.estimate.noise import SPEED_WINDOW_S
+from pipeline.estimate.smoothing import smooth
 from pipeline.fileio.springs_file import springs_file_text
 from pipeline.gait import plan_reference_gait
 from pipeline.robot.kinematics import leg_kinematics
@@ -177,3 +179,21 @@ def test_cli_reads_the_mounting_from_the_springs_file(variant_logs: dict[str, Ca
     assert meta_b["imu_mounting"]["rotvec_rad"] == [0.0, 0.0, 0.0]
     with np.load(tmp_path / "b" / "estimate.npz") as z:  # a 2 deg mounting taken as none
         assert abs(np.degrees(np.nanmedian(z["tilt_disagreement_rad"])) - 2.0) < 0.2
+
+
+@pytest.mark.parametrize("name", ["noise5", "imu2"])
+def test_propagated_noise_predicts_the_foot_speed_scatter(variant_logs: dict[str, Case],
+                                                          name: str) -> None:
+    """The encoder noise carried through the leg Jacobian and the smoothing filters
+    (``derived.speed_sigma_m_s``, the noisiest foot) is the scatter of the feet's speeds the
+    estimator sees while the robot stands still: within 20 % on the noisiest foot."""
+    case = variant_logs[name]
+    est = case.est
+    ident = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    centres = leg_kinematics(case.robot, ident, est.q, jacobians=False,
+                             gravity=False).foot_world_m
+    vel = smooth(est.t - est.t[0], centres, SPEED_WINDOW_S, deriv=1)
+    rms = np.sqrt((vel[est.still] ** 2).sum(axis=-1).mean(axis=0))
+    assert est.still.sum() > 150  # the initial and final holds
+    predicted = est.noise["derived"]["speed_sigma_m_s"]
+    assert abs(rms.max() / predicted - 1.0) < 0.2, (rms, predicted)
