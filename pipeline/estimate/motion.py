@@ -89,6 +89,7 @@ def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
                                         / lim.speed_on_m_s)
     core = moving_s.sum(axis=1) >= min(MIN_SHIFT_FEET, moving.shape[1])
     around = speed_s.mean(axis=1) > lim.shift_off_m_s
+    around[seg[1:, 0]] = False  # a run of body motion does not bridge a joint-state gap
     shift = np.zeros_like(core)
     for a, b in runs(around):
         if core[a:b + 1].any():

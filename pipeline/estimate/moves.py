@@ -27,6 +27,7 @@ import numpy as np
 from pipeline.estimate.container import EstimatedMove, EstimatedStep
 from pipeline.estimate.motion import FootMotion, runs
 from pipeline.estimate.noise import DEFAULT_THRESHOLDS, Thresholds
+from pipeline.estimate.smoothing import GAP_FACTOR
 
 AIR_FRACTION = 0.9
 SWING_MIN_M = 0.02
@@ -94,7 +95,10 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
             h = clearance_m[lo:hi + 1, k]
             if not (np.isfinite(h).all() and h.max() > clear_up_m):
                 continue  # not a swing of this foot (e.g. no ground plane found there)
-            spans += _foot_moves(k + 1, int(lo), int(hi), motion.solo[:, k], clearance_m[:, k],
+            own = _across_gaps(t_s, motion.solo[:, k], h, int(lo), int(hi), clear_up_m)
+            lo = lo - 1 if own[lo - 1] and lo > 0 else lo  # i17c: a lift hidden by a gap
+            hi = hi + 1 if hi + 1 < own.size and own[hi + 1] else hi
+            spans += _foot_moves(k + 1, int(lo), int(hi), own, clearance_m[:, k],
                                  centres_body_m[:, k, :2])
     for a, b in runs(motion.shift):
         if t_s[b] - t_s[a] >= MIN_SHIFT_S:
@@ -161,11 +165,38 @@ def summarise(spans: list[MoveSpan], t_s: np.ndarray, names: tuple[str, ...],
             step=number, leg=lift.leg, t_start=float(t_s[a]), t_end=float(t_s[b]),
             peak_tau_ratio=p, critical_joint=c, peak_tau_ratio_measured=pm,
             critical_joint_measured=cm,
-            lift_contact_world_m=contact_presag_m[lift.start, leg].copy(),
+            lift_contact_world_m=contact_presag_m[_before_gap(t_s, lift.start), leg].copy(),
             plant_contact_world_m=(contact_presag_m[plant.end, leg].copy() if plant is not None
                                    else np.full(3, np.nan)),
-            base_pose_at_lift=base_pose[lift.start].copy()))
+            base_pose_at_lift=base_pose[_before_gap(t_s, lift.start)].copy()))
     return tuple(moves), tuple(steps)
+
+
+def _across_gaps(t_s: np.ndarray, own: np.ndarray, h: np.ndarray, lo: int, hi: int,
+                 clear_up_m: float) -> np.ndarray:
+    """The foot's own-motion flags (N,) with a lift (plant) that a joint-state gap hid made
+    visible: a swing phase [lo, hi] (clearance ``h`` over it) that begins (ends) right at a
+    gap with the foot already in the air moved across the gap, so the samples either side
+    of it are marked as its own motion (i17c)."""
+    out = np.array(own, dtype=bool)
+    if t_s.size < 3:
+        return out
+    big = GAP_FACTOR * float(np.median(np.diff(t_s)))
+    if lo > 0 and t_s[lo] - t_s[lo - 1] > big and h[0] > clear_up_m:
+        out[lo - 1:lo + 1] = True
+    if hi + 1 < t_s.size and t_s[hi + 1] - t_s[hi] > big and h[-1] > clear_up_m:
+        out[hi:hi + 2] = True
+    return out
+
+
+def _before_gap(t_s: np.ndarray, i: int) -> int:
+    """``i``, or the sample before it when a joint-state gap ends at ``i`` (a lift that began
+    in the gap: the foot was last seen on the ground, and the body in its lift pose, there)."""
+    if i > 0 and t_s.size > 2:
+        dt = float(np.median(np.diff(t_s)))
+        if t_s[i] - t_s[i - 1] > GAP_FACTOR * dt:
+            return i - 1
+    return i
 
 
 def with_measured_peaks(moves: tuple[EstimatedMove, ...], steps: tuple[EstimatedStep, ...],

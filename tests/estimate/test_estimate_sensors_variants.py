@@ -38,6 +38,10 @@ VARIANTS: dict[str, dict[str, object]] = {
                "gyro_noise_deg_s": 0.1, "accel_noise_m_s2": 0.1},
     "imu2": {"imu_mount_roll_deg": 2.0},
     "gaps": {"joint_gaps_s": ((9.0, 1.0),), "imu_gaps_s": ((15.0, 1.0),)},
+    "all": {"encoder_resolution_rad": 2 * math.pi / 4096, "encoder_offset_deg": 0.1,
+            "encoder_noise_deg": 0.05, "velocity_noise_deg_s": 0.25, "imu_noise_deg": 0.25,
+            "gyro_noise_deg_s": 0.1, "accel_noise_m_s2": 0.1, "imu_mount_roll_deg": 2.0,
+            "joint_gaps_s": ((9.0, 1.0),), "imu_gaps_s": ((15.0, 1.0),)},
 }
 
 
@@ -72,16 +76,18 @@ def unavoidable_ratio_error(case: Case) -> np.ndarray:
 def test_forces_and_torque_ratios_outside_transitions(variant: Case) -> None:
     """Forces <= 1 % of W/L RMS, ratios within 1.5 points; with 0.1 deg encoder zero offsets
     the ratios cannot beat what the offsets alone cost (1.3 points here, with the true pose
-    and forces): there the estimate may add 0.25 points to that."""
+    and forces): there the estimate may add 0.25 points to that (1 point with every variant
+    at once: the 5x noise on top)."""
     est, truth = variant.est, variant.truth
     np.testing.assert_allclose(est.t, truth["t"], rtol=0, atol=1e-9)
     rows = ~transitions(variant) & est.valid
     assert rows.sum() > 0.3 * rows.size
     assert force_rms_frac(variant, rows) <= 0.01
     err = np.abs(est.tau_ratio[rows] - truth["tau_ratio"][rows]).max()
-    if variant.name == "offsets":
+    if variant.name in ("offsets", "all"):
         floor = unavoidable_ratio_error(variant)[rows].max()
-        assert 0.01 < floor < 0.015 and err <= floor + 0.0025, (err, floor)
+        extra = 0.0025 if variant.name == "offsets" else 0.01
+        assert 0.01 < floor < 0.015 and err <= floor + extra, (err, floor)
     else:
         assert err <= 0.015
 
