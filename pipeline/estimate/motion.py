@@ -95,7 +95,8 @@ def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
         if core[a:b + 1].any():
             shift[a:b + 1] = True
     shift &= moving_s.sum(axis=1) >= 1
-    shift = _join_across_gaps(shift, seg, window_samples(t_s, lim.shift_window_s))
+    shift = _join_across_gaps(shift, seg, window_samples(t_s, lim.shift_window_s),
+                              _rigid_across_gaps(centres_body_m, seg, lim.clear_up_m))
     solo = moving & ~shift[:, None]
     return FootMotion(speed_m_s=speed, moving=moving, shift=shift, solo=solo)
 
@@ -115,12 +116,31 @@ def _hold_gap_edges(speed: np.ndarray, seg: np.ndarray, half: int) -> np.ndarray
     return out
 
 
-def _join_across_gaps(mask: np.ndarray, seg: np.ndarray, k: int) -> np.ndarray:
+def _rigid_across_gaps(centres_body_m: np.ndarray, seg: np.ndarray, step_m: float
+                       ) -> np.ndarray:
+    """(G,) bool per joint-state gap: at least ``MIN_SHIFT_FEET`` feet moved in {R} by more
+    than ``step_m`` between the samples either side of it, all by about the same vector
+    (within ``step_m`` of their median): the body shifted while the log said nothing."""
+    out = np.zeros(max(len(seg) - 1, 0), dtype=bool)
+    for g, edge in enumerate(seg[1:, 0]):  # one pass per gap
+        d = centres_body_m[edge] - centres_body_m[edge - 1]
+        moved = np.linalg.norm(d, axis=1) > step_m
+        same = np.linalg.norm(d - np.median(d[moved], axis=0), axis=1) < step_m \
+            if moved.any() else moved
+        out[g] = bool((moved & same).sum() >= min(MIN_SHIFT_FEET, len(d)))
+    return out
+
+
+def _join_across_gaps(mask: np.ndarray, seg: np.ndarray, k: int,
+                      bridge: np.ndarray | None = None) -> np.ndarray:
     """``mask`` (N,) with the samples between a True run ending within ``k`` samples before
     a joint-state gap and one starting within ``k`` after it set True: one move the gap cut
-    (the filters near a segment edge see less of it)."""
+    (the filters near a segment edge see less of it). Where ``bridge`` (G,) says the move
+    went on in the gap, the samples either side of it are set first."""
     out = np.array(mask, dtype=bool)
-    for edge in seg[1:, 0]:  # one pass per gap
+    for g, edge in enumerate(seg[1:, 0]):  # one pass per gap
+        if bridge is not None and bridge[g]:
+            out[edge - 1:edge + 1] = True
         before = np.flatnonzero(out[max(edge - k, 0):edge])
         after = np.flatnonzero(out[edge:edge + k])
         if before.size and after.size:
