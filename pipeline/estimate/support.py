@@ -226,7 +226,10 @@ def swing_phases(coarse_m: np.ndarray, motion: FootMotion,
     unknown = ~np.isfinite(coarse_m)
     h = np.where(unknown, 0.0, coarse_m)
     lim = DEFAULT_THRESHOLDS if limits is None else limits  # i17c
-    up = hysteresis(h, lim.clear_up_m, lim.clear_down_m)
+    # i17c: a foot at rest below clear_up_m is down (it does not hover in the hysteresis
+    # band: encoder zero offsets make a planted foot look a few mm off the others' plane)
+    resting = (h < lim.clear_up_m) & ~motion.moving
+    up = hysteresis(np.where(resting, -np.inf, h), lim.clear_up_m, lim.clear_down_m)
     off = up.copy()
     for k in range(h.shape[1]):
         own = motion.solo[:, k]
