@@ -18,6 +18,11 @@ Measurements: the IMU's roll, pitch and yaw (= psi + delta) and the odometry's y
 the two yaws together make the drift observable. Noise levels come from the data (the
 sample-to-sample scatter of the attitude and of the gyro). Updates use filterpy's Joseph
 form; covariances are symmetrised and checked positive definite (eigenvalues > 0).
+
+The IMU's own frame: :func:`body_imu` takes its attitude and rates into {R} with its mounting
+rotation M (R_imu = R_body M; the springs file's ``[imu]`` table, what calibration's imu mode
+fits), and :func:`tilt_mounting` measures M's tilt from samples where the body's up direction
+is known from the kinematics (the estimator's resting, coplanar stances).
 """
 
 from __future__ import annotations
