@@ -160,7 +160,9 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         flagged_sensors=list(meta["flagged_sensors"]), warnings=list(meta["warnings"]),
         ingest=dict(meta["ingest"]), attitude_source=meta["attitude_source"],
         yaw_drift_rad_s=meta.get("yaw_drift_rad_s"),
-        sensors_judged=bool(meta.get("sensors_judged", True)))
+        sensors_judged=bool(meta.get("sensors_judged", True)),
+        noise=dict(meta.get("noise") or {}),
+        imu_mounting=dict(meta.get("imu_mounting") or {}))
 
 
 def _nan(d: dict[str, Any]) -> dict[str, Any]:

@@ -114,7 +114,8 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
                  payload_xyz_m: np.ndarray | None = None, window_s: float = WINDOW_S,
                  progress: ProgressFn | None = None,
                  ingest_progress: ProgressFn | None = None,
-                 judge_sensors: bool | None = None) -> Estimate:
+                 judge_sensors: bool | None = None,
+                 imu_mounting_rotvec_rad: np.ndarray | None = None) -> Estimate:
     """The estimate of a log of any length, window by window (module docstring): what every
     command runs (``estimate``, ``run``, ``batch``, ``export``), so that they agree.
 
@@ -131,6 +132,8 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
             :func:`pipeline.estimate.estimate`. progress(done, total): samples estimated.
         judge_sensors: judge the torque sensors against the model (None: when ``springs``
             are given; as :func:`pipeline.estimate.estimate`).
+        imu_mounting_rotvec_rad: (3,) the IMU's mounting in {R}, rad (the springs file's
+            ``[imu]`` table); as :func:`pipeline.estimate.estimate`.
             ingest_progress: the ingest's progress when ``source`` is a path.
 
     Returns the summary Estimate: its (N, ...) arrays are memory-mapped from the work files
@@ -156,7 +159,8 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
         else:
             src = source
         judge = (springs is not None) if judge_sensors is None else judge_sensors
-        settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m, judge)
+        settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m, judge,
+                             imu_mounting_rotvec_rad)
         wins = _windows(src.t, window_s)
         first = _first_pass(src, wins, work, settings, progress)
         measured = _measured_pass(src, wins, work, out_dir, robot, first.stats, judge,
@@ -178,6 +182,7 @@ class _Settings:
     payload_kg: float
     payload_xyz_m: np.ndarray | None
     judge_sensors: bool
+    imu_mounting_rotvec_rad: np.ndarray | None = None
 
 
 @dataclass
@@ -218,7 +223,8 @@ def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work:
         tel = src.telemetry(ra, rb)
         est = estimate(tel, robot, springs=s.springs, payload_kg=s.payload_kg,
                        payload_xyz_m=s.payload_xyz_m, springs_source=s.springs_source,
-                       start_xy_yaw=start, judge_sensors=s.judge_sensors)
+                       start_xy_yaw=start, judge_sensors=s.judge_sensors,
+                       imu_mounting_rotvec_rad=s.imu_mounting_rotvec_rad)
         out.first = out.first or est
         core = slice(ca - ra, cb - ra)
         for name in ARRAYS:
