@@ -80,7 +80,8 @@ def add_mapping_arguments(parser: argparse.ArgumentParser, *, joints: bool = Tru
     """The topic-mapping options: ``--mapping``, one flag per role, ``--msg`` and (with
     ``joints``, every command that reads a log's joint states) ``--joint-names``."""
     group = parser.add_argument_group(
-        "logs whose names differ (defaults: the README's topics; flags beat --mapping)")
+        "logs whose names differ (defaults and the mapping file: docs/formats.md; flags beat "
+        "--mapping)")
     group.add_argument("--mapping", metavar="TOML", type=Path,
                        help="mapping file with [topics], [types] and [joint_names] tables")
     group.add_argument("--joint-states", metavar="TOPIC", help="sensor_msgs/JointState topic")

@@ -18,7 +18,7 @@ Format (N/m, N; unknown keys ignored, missing required ones an error)::
 
 The ``[imu]`` table is read by ``swaylab estimate --springs`` and ``swaylab run``: the
 estimator takes the IMU's attitude and rates into {R} with it. In imu mode the mounting also
-absorbs the calibration site's absolute tilt (DESIGN.md: unknown keys are ignored, so older
+absorbs the calibration site's absolute tilt (docs/formats.md: unknown keys are ignored, so older
 readers skip the table).
 
 A JSON springs file (the simulator's form, ``{"model": ..., "k_xx": [L], "k_yy": [L],

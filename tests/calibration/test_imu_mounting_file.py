@@ -1,5 +1,5 @@
 """The IMU mounting that calibration's imu mode fits travels in the springs file's ``[imu]``
-table (DESIGN.md: unknown keys are ignored by older readers) and is read back exactly."""
+table (docs/formats.md: unknown keys are ignored by older readers) and is read back exactly."""
 
 from __future__ import annotations
 
