@@ -15,7 +15,7 @@ from pathlib import Path
 from calibration.errors import UnidentifiedError
 from calibration.result import Calibration
 from pipeline.fileio.outputs import OutputDir, check_output_file, write_text_atomic
-from pipeline.fileio.springs_file import springs_file_text
+from pipeline.fileio.springs_file import SPRINGS, springs_file_text
 
 
 def springs_text(cal: Calibration) -> str:
@@ -34,7 +34,7 @@ def write_springs(cal: Calibration, path: str | Path, *, overwrite: bool = False
         raise UnidentifiedError("not writing per-foot springs the holds do not identify ("
                                 + "; ".join(cal.unidentified) + "); pass --allow-unidentified "
                                 "to write them anyway", calibration=cal)
-    p = check_output_file(path, kind="toml", overwrite=overwrite)
+    p = check_output_file(path, kind="toml", what=SPRINGS, overwrite=overwrite)
     return write_text_atomic(p, springs_text(cal))
 
 

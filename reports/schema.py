@@ -33,7 +33,7 @@ import json
 import math
 from collections.abc import Mapping
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from pipeline.fileio.jsonsafe import json_safe
 from reports.errors import ResultsFileError
@@ -43,77 +43,272 @@ SCHEMA_VERSION = 1
 WALK_ROLES = ("reference", "sway")
 """The walks a run reports, in order: the reference-gait log and the sway-gait log."""
 
-TOP_KEYS = ("schema", "schema_version", "swaylab_version", "complete", "failures", "run",
-            "springs", "calibration", *WALK_ROLES)
-RUN_KEYS = ("robot", "payload_kg", "logs", "springs_input", "stages", "thresholds")
-SPRINGS_KEYS = ("model", "mode", "source", "k_zz", "k_zz_sigma", "k_xx", "k_yy")
-WALK_KEYS = ("log", "status", "error", "steps", "moves", "predicted_moves", "approaches",
-             "peaks", "sensors", "series", "estimate", "prediction")
-STEP_KEYS = ("step", "leg", "t_start", "t_end", "measured_peak", "estimated_peak",
-             "predicted_reference_peak", "predicted_sway_peak", "critical_joint")
-MOVE_KEYS = ("index", "kind", "leg", "step", "t_start", "t_end", "measured_peak",
-             "estimated_peak", "critical_joint")
-APPROACH_KEYS = ("name", "peak", "peak_step", "critical_joint", "friction_needed",
-                 "n_infeasible", "payload_capacity_kg", "tolerances")
 
+# ---- a compact typed validator: each spec checks a value at a key path ----------------------
 
-def _need(obj: Any, keys: tuple[str, ...], where: str) -> None:
-    if not isinstance(obj, Mapping):
-        raise ResultsFileError(f"{where} must be an object, got {type(obj).__name__}")
-    missing = [k for k in keys if k not in obj]
-    if missing:
-        raise ResultsFileError(f"{where} lacks {', '.join(missing)}")
-
-
-def _list(obj: Any, where: str) -> list[Any]:
-    if not isinstance(obj, list):
-        raise ResultsFileError(f"{where} must be a list, got {type(obj).__name__}")
-    return obj
-
-
-def _ratio(value: Any, where: str) -> None:
+def _got(value: Any) -> str:
+    """What a wrong value is, for the message (short: log strings may be long)."""
     if value is None:
-        return
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise ResultsFileError(f"{where} must be a number (a fraction of tau_max) or null")
-    if value < 0:
-        raise ResultsFileError(f"{where} is {value}; torque ratios are >= 0")
+        return "null"
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return f"the text {value[:40]!r}"
+    if isinstance(value, list):
+        return f"a list of {len(value)}"
+    if isinstance(value, Mapping):
+        return "an object"
+    if isinstance(value, int | float):
+        return repr(value)
+    return type(value).__name__
 
 
-def _walk(walk: Any, role: str) -> None:
-    where = f"results {role}"
-    _need(walk, WALK_KEYS, where)
-    for i, step in enumerate(_list(walk["steps"], f"{where}.steps")):
-        _need(step, STEP_KEYS, f"{where}.steps[{i}]")
-        for key in ("measured_peak", "estimated_peak", "predicted_reference_peak",
-                    "predicted_sway_peak"):
-            _ratio(step[key], f"{where}.steps[{i}].{key}")
-    for i, move in enumerate(_list(walk["moves"], f"{where}.moves")):
-        _need(move, MOVE_KEYS, f"{where}.moves[{i}]")
-    for i, app in enumerate(_list(walk["approaches"], f"{where}.approaches")):
-        _need(app, APPROACH_KEYS, f"{where}.approaches[{i}]")
-        _ratio(app["peak"], f"{where}.approaches[{i}].peak")
+def _fail(path: str, expected: str, value: Any) -> NoReturn:
+    raise ResultsFileError(f"{path or 'the document'} must be {expected}, got {_got(value)}")
+
+
+class Spec:
+    """What one value of the document must be; :meth:`check` raises naming its key path."""
+
+    expected = "a value"
+    null = False
+
+    def check(self, value: Any, path: str) -> None:
+        if value is None:
+            if not self.null:
+                _fail(path, self.expected, value)
+            return
+        self.check_value(value, path)
+
+    def check_value(self, value: Any, path: str) -> None:
+        """Check a value that is not null."""
+
+
+class Opt(Spec):
+    """``spec`` or null."""
+
+    def __init__(self, spec: Spec) -> None:
+        self.spec, self.null, self.expected = spec, True, f"{spec.expected} or null"
+
+    def check_value(self, value: Any, path: str) -> None:
+        self.spec.check(value, path)
+
+
+class AnyValue(Spec):
+    """Anything JSON (shown as text by the report)."""
+
+    null = True
+
+
+class Str(Spec):
+    expected = "a text"
+
+    def check_value(self, value: Any, path: str) -> None:
+        if not isinstance(value, str):
+            _fail(path, self.expected, value)
+
+
+class Bool(Spec):
+    expected = "true or false"
+
+    def check_value(self, value: Any, path: str) -> None:
+        if not isinstance(value, bool):
+            _fail(path, self.expected, value)
+
+
+class Num(Spec):
+    """A finite number (JSON has no inf/NaN: swaylab writes null), optionally >= ``low``;
+    ``integer``: a whole number."""
+
+    def __init__(self, low: float | None = None, *, integer: bool = False,
+                 above: bool = False) -> None:
+        self.low, self.integer, self.above = low, integer, above
+        what = "an integer" if integer else "a number"
+        bound = "" if low is None else f" {'>' if above else '>='} {low:g}"
+        self.expected = what + bound
+
+    def check_value(self, value: Any, path: str) -> None:
+        kind = int if self.integer else int | float
+        if isinstance(value, bool) or not isinstance(value, kind) \
+                or not math.isfinite(value):
+            _fail(path, self.expected, value)
+        if self.low is not None and (value <= self.low if self.above else value < self.low):
+            _fail(path, self.expected, value)
+
+
+class Either(Spec):
+    """One of ``specs`` (none null)."""
+
+    def __init__(self, *specs: Spec) -> None:
+        self.specs = specs
+        self.expected = " or ".join(s.expected for s in specs)
+
+    def check_value(self, value: Any, path: str) -> None:
+        for spec in self.specs:
+            try:
+                spec.check(value, path)
+            except ResultsFileError:
+                continue
+            return
+        _fail(path, self.expected, value)
+
+
+class ListOf(Spec):
+    """A list whose every item is ``item``; at least ``min_len`` items."""
+
+    def __init__(self, item: Spec, min_len: int = 0) -> None:
+        self.item, self.min_len = item, min_len
+        self.expected = "a list" + (f" of at least {min_len}" if min_len else "")
+
+    def check_value(self, value: Any, path: str) -> None:
+        if not isinstance(value, list) or len(value) < self.min_len:
+            _fail(path, self.expected, value)
+        for i, v in enumerate(value):
+            self.item.check(v, f"{path}[{i}]")
+
+
+class MapOf(Spec):
+    """An object whose every value is ``value`` (any keys)."""
+
+    expected = "an object"
+
+    def __init__(self, value: Spec) -> None:
+        self.value = value
+
+    def check_value(self, value: Any, path: str) -> None:
+        if not isinstance(value, Mapping):
+            _fail(path, self.expected, value)
+        for k, v in value.items():
+            self.value.check(v, f"{path}.{k}")
+
+
+class Obj(Spec):
+    """An object with the ``required`` keys (each value checked), the ``optional`` ones when
+    present, and lists under the ``same_length`` keys of equal length; other keys are ignored.
+    Adding a key to the document is one line in one of these dicts."""
+
+    expected = "an object"
+
+    def __init__(self, required: Mapping[str, Spec], optional: Mapping[str, Spec] | None = None,
+                 same_length: tuple[str, ...] = ()) -> None:
+        self.required, self.optional = dict(required), dict(optional or {})
+        self.same_length = same_length
+
+    def check_value(self, value: Any, path: str) -> None:
+        if not isinstance(value, Mapping):
+            _fail(path, self.expected, value)
+        for key, spec in self.required.items():
+            where = f"{path}.{key}" if path else key
+            if key not in value:
+                raise ResultsFileError(f"{where} is missing ({spec.expected} expected)")
+            spec.check(value[key], where)
+        for key, spec in self.optional.items():
+            if key in value:
+                spec.check(value[key], f"{path}.{key}" if path else key)
+        lists = [(k, value[k]) for k in self.same_length if isinstance(value.get(k), list)]
+        for key, items in lists[1:]:
+            if len(items) != len(lists[0][1]):
+                raise ResultsFileError(
+                    f"{path}.{key} has {len(items)} values, {path}.{lists[0][0]} has "
+                    f"{len(lists[0][1])}; they must match one to one")
+
+
+# ---- the schema: every key the report, its tables and figures read --------------------------
+
+TEXT, FLAG, NUMBER, TEXT_OR_NULL = Str(), Bool(), Opt(Num()), Opt(Str())
+RATIO = Opt(Num(0.0))
+"""A torque ratio: a fraction of tau_max >= 0, or null (not computed)."""
+INT, COUNT = Num(integer=True), Num(0, integer=True)
+LEG = Num(1, integer=True)
+TEXTS = ListOf(TEXT)
+
+ROBOT = Obj({"name": TEXT, "n_legs": Num(1, integer=True), "n_joints": Num(1, integer=True),
+             "mass_kg": NUMBER})
+LOG = Obj({"role": TEXT, "name": TEXT, "format": TEXT_OR_NULL, "duration_s": NUMBER,
+           "n_samples": COUNT, "rates_hz": Opt(MapOf(NUMBER)), "warnings": TEXTS})
+STAGE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "status": TEXT, "wall_s": NUMBER,
+             "summary": TEXT_OR_NULL})
+RUN = Obj({
+    "robot": ROBOT, "payload_kg": Num(0.0), "logs": ListOf(LOG),
+    "springs_input": Obj({"kind": TEXT, "name": TEXT_OR_NULL}), "rig": TEXT_OR_NULL,
+    "stages": ListOf(STAGE),
+    "thresholds": Obj({"fail_ratio": Num(0.0, above=True), "warn_ratio": Num(0.0, above=True)}),
+})
+STIFFNESS = Num(0.0, above=True)
+SPRINGS = Obj({"model": TEXT, "mode": TEXT, "source": TEXT, "k_zz": ListOf(STIFFNESS, 1),
+               "k_zz_sigma": Opt(ListOf(NUMBER)), "k_xx": ListOf(STIFFNESS),
+               "k_yy": ListOf(STIFFNESS)},
+              {"k_zz2": ListOf(STIFFNESS), "f_break_n": ListOf(STIFFNESS)},
+              same_length=("k_zz", "k_xx", "k_yy", "k_zz_sigma", "k_zz2", "f_break_n"))
+RESIDUAL = Obj({"hold": Either(INT, TEXT), "sensor": TEXT, "measured": NUMBER,
+                "predicted": NUMBER, "sigma": NUMBER, "normalised": NUMBER})
+CALIBRATION = Obj({
+    "mode": TEXT, "model": TEXT, "converged": FLAG, "identifiable": FLAG, "rank": COUNT,
+    "condition_number": NUMBER, "parameter_names": TEXTS, "unidentified": TEXTS,
+    "n_holds": COUNT, "residuals": ListOf(RESIDUAL), "loho_error": AnyValue(),
+    "warnings": TEXTS})
+STEP = Obj({
+    "step": INT, "leg": LEG, "t_start": NUMBER, "t_end": NUMBER, "measured_peak": RATIO,
+    "estimated_peak": RATIO, "predicted_reference_peak": RATIO, "predicted_sway_peak": RATIO,
+    "critical_joint": TEXT_OR_NULL, "critical_joint_measured": TEXT_OR_NULL,
+    "critical_joint_predicted_reference": TEXT_OR_NULL,
+    "critical_joint_predicted_sway": TEXT_OR_NULL})
+MOVE = Obj({
+    "index": INT, "kind": TEXT, "leg": Opt(LEG), "step": Opt(INT), "t_start": NUMBER,
+    "t_end": NUMBER, "measured_peak": RATIO, "estimated_peak": RATIO,
+    "critical_joint": TEXT_OR_NULL},
+    {"critical_joint_measured": TEXT_OR_NULL})
+PREDICTED_MOVE = Obj({"index": INT, "kind": TEXT, "leg": Opt(LEG), "step": Opt(INT),
+                      "peak": RATIO, "critical_joint": TEXT_OR_NULL})
+APPROACH = Obj({
+    "name": TEXT, "peak": RATIO, "peak_step": Opt(INT), "critical_joint": TEXT_OR_NULL,
+    "friction_needed": NUMBER, "n_infeasible": COUNT, "payload_capacity_kg": NUMBER,
+    "tolerances": Opt(MapOf(NUMBER))})
+SENSORS = Obj({"joint_names": TEXTS, "bias_nm": ListOf(NUMBER), "bias_sigma_nm": ListOf(NUMBER),
+               "flagged": TEXTS},
+              {"flag_reasons": MapOf(TEXT)},
+              same_length=("joint_names", "bias_nm", "bias_sigma_nm"))
+SERIES = Obj({"t": ListOf(Num()), "estimated_max_ratio": ListOf(RATIO),
+              "measured_max_ratio": ListOf(RATIO)},
+             same_length=("t", "estimated_max_ratio", "measured_max_ratio"))
+SOURCES = ("measured", "estimated", "predicted_reference", "predicted_sway")
+WALK = Obj({
+    "log": TEXT, "status": TEXT, "error": TEXT_OR_NULL, "steps": ListOf(STEP),
+    "moves": ListOf(MOVE), "predicted_moves": MapOf(ListOf(PREDICTED_MOVE)),
+    "approaches": ListOf(APPROACH), "peaks": Obj({s: RATIO for s in SOURCES}),
+    "sensors": Opt(SENSORS), "series": Opt(SERIES),
+    "estimate": Opt(Obj({"n_samples": COUNT, "valid_fraction": RATIO,
+                         "springs_source": TEXT, "payload_kg": NUMBER, "warnings": TEXTS})),
+    "prediction": Opt(Obj({"status": TEXT, "error": TEXT_OR_NULL}))},
+    {"t0_s": NUMBER})
+FAILURE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "error": TEXT})
+RESULTS = Obj({
+    "schema": TEXT, "schema_version": INT, "swaylab_version": TEXT, "complete": FLAG,
+    "failures": ListOf(FAILURE), "run": RUN, "springs": Opt(SPRINGS),
+    "calibration": Opt(CALIBRATION), **{role: Opt(WALK) for role in WALK_ROLES}})
+"""The whole document (module docstring): the keys every renderer reads, with their types."""
+
+TOP_KEYS = tuple(RESULTS.required)
+WALK_KEYS = tuple(WALK.required)
+STEP_KEYS = tuple(STEP.required)
 
 
 def validate(doc: Any) -> dict[str, Any]:
-    """Check ``doc`` against the schema (module docstring); return it. Raises
-    :class:`~reports.errors.ResultsFileError` naming the first offending field."""
-    _need(doc, TOP_KEYS, "results")
-    if doc["schema"] != SCHEMA:
-        raise ResultsFileError(f"results.schema is {doc['schema']!r}, expected {SCHEMA!r}")
-    if doc["schema_version"] != SCHEMA_VERSION:
-        raise ResultsFileError(f"results.schema_version is {doc['schema_version']!r}; this "
+    """Check ``doc`` against the schema (:data:`RESULTS`), field by field and recursively;
+    return it. Raises :class:`~reports.errors.ResultsFileError` naming the first offending
+    key path (``reference.steps[3].leg must be ...``)."""
+    if isinstance(doc, Mapping) and doc.get("schema") != SCHEMA:
+        raise ResultsFileError(f"schema is {doc.get('schema')!r}, expected {SCHEMA!r} (not a "
+                               "swaylab results document)")
+    if isinstance(doc, Mapping) and doc.get("schema_version") != SCHEMA_VERSION:
+        raise ResultsFileError(f"schema_version is {doc.get('schema_version')!r}; this "
                                f"swaylab reads version {SCHEMA_VERSION}: rerun swaylab run")
-    _need(doc["run"], RUN_KEYS, "results.run")
-    _list(doc["failures"], "results.failures")
-    if not isinstance(doc["complete"], bool):
-        raise ResultsFileError("results.complete must be true or false")
-    if doc["springs"] is not None:
-        _need(doc["springs"], SPRINGS_KEYS, "results.springs")
-        _list(doc["springs"]["k_zz"], "results.springs.k_zz")
-    for role in WALK_ROLES:
-        if doc[role] is not None:
-            _walk(doc[role], role)
+    RESULTS.check(doc, "")
+    n_legs = doc["run"]["robot"]["n_legs"]
+    springs = doc["springs"]
+    if springs is not None and len(springs["k_zz"]) != n_legs:
+        raise ResultsFileError(f"springs.k_zz has {len(springs['k_zz'])} values; the robot "
+                               f"(run.robot.n_legs) has {n_legs} legs")
     return dict(doc)
 
 

@@ -11,8 +11,10 @@ In: a validated results document and a directory to fill (the temporary director
 * ``figures/NAME.svg``, ``figures/NAME.png`` and ``figures/NAME.csv`` (its data) per figure;
 * ``springs.toml`` -- the springs every stage used (DESIGN.md's springs file), when given.
 
-:func:`rebuild_report` re-renders ``report.html`` and ``report.pdf`` of an existing directory
-from its ``results.json`` alone, each file replaced atomically.
+:func:`rebuild_report` re-renders ``report.html`` and ``report.pdf`` of an existing output of
+``swaylab run`` (its marker says so; nothing else is replaced) from its ``results.json`` alone,
+each file replaced atomically. The renderers (matplotlib, WeasyPrint) are imported only when
+rendering, so a bad ``results.json`` is refused in a fraction of a second.
 """
 
 from __future__ import annotations
@@ -23,11 +25,10 @@ from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
-from pipeline.fileio.outputs import atomic_file, write_text_atomic
+from pipeline.fileio.markers import listed
+from pipeline.fileio.outputs import atomic_file, read_marker, write_text_atomic
 from reports import compare
-from reports.figures import build_figures, close_all, png_bytes
-from reports.html import render_html
-from reports.pdf import render_pdf
+from reports.errors import ResultsFileError
 from reports.schema import load_results, results_json_text, validate
 
 
@@ -90,6 +91,10 @@ def tables(doc: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
 def write_report_dir(doc: Mapping[str, Any], out_dir: Path,
                      springs_text: str | None = None) -> list[Path]:
     """Fill ``out_dir`` (existing, empty) with every file of the report; return the paths."""
+    from reports.figures import build_figures, close_all, png_bytes
+    from reports.html import render_html
+    from reports.pdf import render_pdf
+
     doc = validate(dict(doc))
     paths: list[Path] = []
 
@@ -122,10 +127,41 @@ def write_report_dir(doc: Mapping[str, Any], out_dir: Path,
     return paths
 
 
-def rebuild_report(directory: str | Path) -> list[Path]:
-    """Re-render ``report.html`` and ``report.pdf`` in ``directory`` from its results.json."""
+RUN_COMMAND = "run"
+"""The command whose output directories :func:`rebuild_report` re-renders."""
+
+
+def check_report_dir(directory: str | Path) -> Path:
+    """``directory`` as a Path if it is an output of ``swaylab run`` (its marker says so and
+    lists ``report.html`` and ``report.pdf``), so that rebuilding replaces only swaylab's files.
+
+    Raises:
+        ResultsFileError: no such directory, or one that swaylab run did not write.
+    """
     d = Path(directory)
-    doc = load_results(d)
+    if not d.is_dir():
+        raise ResultsFileError(f"{d}: no such directory; give the -o directory of swaylab run")
+    marker = read_marker(d)
+    if marker is None or marker.get("command") != RUN_COMMAND:
+        raise ResultsFileError(f"{d} is not an output directory of swaylab run (no swaylab "
+                               "run marker in it); swaylab report rebuilds only what swaylab "
+                               "run wrote")
+    own = listed(marker) or set()
+    missing = [n for n in ("report.html", "report.pdf") if n not in own]
+    if missing:
+        raise ResultsFileError(f"{d}: its marker does not list {', '.join(missing)} as "
+                               "swaylab's; rerun swaylab run instead")
+    return d
+
+
+def rebuild_report(directory: str | Path, doc: Mapping[str, Any] | None = None) -> list[Path]:
+    """Re-render ``report.html`` and ``report.pdf`` in ``directory`` (an output of swaylab run,
+    :func:`check_report_dir`) from its results.json (``doc``: already loaded from it)."""
+    from reports.html import render_html
+    from reports.pdf import render_pdf
+
+    d = check_report_dir(directory)
+    doc = load_results(d) if doc is None else doc
     html = render_html(doc)
     pdf = render_pdf(html)
     out = [write_text_atomic(d / "report.html", html)]

@@ -4,7 +4,9 @@ In: command-line patterns (a log path, or a glob with ``*``, ``?``, ``[...]``; `
 Out: :class:`BatchLog` entries, sorted by absolute path (the row order of the results table),
 each with the name of its folder in the output directory.
 
-A plain path is kept whatever it is (a damaged or foreign file becomes an ``error`` row). A glob
+A plain path is kept whatever file it is (a damaged or foreign file becomes an ``error`` row);
+a named pipe or a device is refused at once (:func:`pipeline.fileio.inputs.check_input_path`:
+reading it would never end). A glob
 keeps only what looks like a log (MCAP magic, ROS 1 bag magic, a ROS 2 bag directory), so that
 ``logs/*`` skips truth sidecars and notes; a glob that keeps nothing is a :class:`NoLogsError`.
 Folder names are the log's file name reduced to ``[A-Za-z0-9._-]`` (nothing can escape the
@@ -21,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from pipeline.batch.errors import NoLogsError
+from pipeline.fileio.inputs import check_input_path
 from pipeline.ingest.errors import IngestError
 from pipeline.ingest.formats import detect
 
@@ -50,6 +53,7 @@ def _expand_one(pattern: str) -> list[Path]:
         path = Path(pattern)
         if not (path.exists() or path.is_symlink()):
             raise NoLogsError(f"{pattern}: no such log file or directory; check the path")
+        check_input_path(path, "log")  # a FIFO or a device would block the hash forever
         return [path]
     matches = sorted(Path(m) for m in glob.glob(pattern, recursive=True))
     logs = [m for m in matches if looks_like_log(m)]
@@ -77,6 +81,7 @@ def expand_logs(patterns: Sequence[str]) -> list[BatchLog]:
 
     Raises:
         NoLogsError: no pattern given, a path that does not exist, a glob that keeps nothing.
+        InputFileError: a path that is a FIFO, a device or a socket.
     """
     if not patterns:
         raise NoLogsError("no log given; name log files, ROS 2 bag directories or globs")

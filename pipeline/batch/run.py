@@ -7,7 +7,9 @@ In: the logs (:func:`pipeline.batch.logs.expand_logs`), the output directory, th
 
 Order of work: (1) the output directory is checked before anything runs: it must be new, empty,
 or an earlier batch (its marker ``.swaylab-output.json`` says ``batch``) made with the same
-settings (else :class:`SettingsMismatchError`, unless ``overwrite``); no log may lie inside it.
+settings (else :class:`SettingsMismatchError`, unless ``overwrite``) and holding nothing
+swaylab did not write (:func:`check_batch_files`; a rerun replaces log folders); no log may
+lie inside it.
 (2) Each log's content is hashed here, on the client; a log whose folder holds a complete ``ok``
 result for the same content and settings is reused, not recomputed. (3) The others are submitted
 to the cluster, one task per log (:func:`pipeline.batch.task.process_log`, which turns every
@@ -35,14 +37,16 @@ from pipeline.batch.errors import BatchOutputError, SettingsMismatchError
 from pipeline.batch.folder import identity, is_log_folder, reusable_row
 from pipeline.batch.logs import BatchLog
 from pipeline.batch.pages import render_index
-from pipeline.batch.results import write_results
+from pipeline.batch.results import CSV, PARQUET, write_results
 from pipeline.batch.rows import OK, error_row
 from pipeline.batch.settings import BatchSettings
 from pipeline.batch.task import LogJob, process_log, write_error_folder
+from pipeline.fileio.markers import foreign_entries, listed, named
 from pipeline.fileio.outputs import MARKER_NAME, check_parent, read_marker, write_text_atomic
 
 BATCH_COMMAND = "batch"
 LOGS_DIR = "logs"
+INDEX = "index.html"
 
 ProgressFn = Callable[[int, int], None]
 WorkFn = Callable[[LogJob], dict[str, Any]]
@@ -81,8 +85,8 @@ def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Batc
     ``overwrite`` allows).
 
     Raises:
-        BatchOutputError: a file, a non-empty directory that is not a batch output, a log
-            inside it, or it inside a bag directory.
+        BatchOutputError: a file, a non-empty directory that is not a batch output or that
+            holds files swaylab did not write, a log inside it, or it inside a bag directory.
         OutputError: a missing or unwritable parent.
         SettingsMismatchError: an earlier batch with other settings, without ``overwrite``.
     """
@@ -104,6 +108,7 @@ def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Batc
     if marker is None or marker.get("command") != BATCH_COMMAND:
         raise BatchOutputError(f"-o {out_dir} is a non-empty directory that swaylab batch "
                                "did not make; choose a new or empty output directory")
+    check_batch_files(out_dir, marker)
     earlier = marker.get("settings")
     earlier = earlier if isinstance(earlier, dict) else {}
     if earlier.get("fingerprint") == settings.fingerprint():
@@ -116,6 +121,39 @@ def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Batc
     return True
 
 
+TOP_FILES = (PARQUET, CSV, INDEX)
+"""What a batch writes at the top of its directory, beside ``logs/`` and its marker."""
+
+
+def check_batch_files(out_dir: Path, marker: dict[str, Any]) -> None:
+    """Refuse an earlier batch directory that holds files swaylab did not write, naming them:
+    anything at the top beyond the marker's list, anything in ``logs/`` that is not a log
+    folder, anything in a log folder beyond its own marker's list. A rerun would replace the
+    log folders (and ``--overwrite`` remove those of other logs), so nothing else may be there.
+
+    Raises:
+        BatchOutputError: such files exist, or a marker of an older swaylab lists no files.
+    """
+    known = listed(marker)
+    if known is None:
+        raise BatchOutputError(f"-o {out_dir} was made by an older swaylab batch that did not "
+                               "list the files it wrote; move what you want to keep out of it "
+                               "and remove it, or choose another output directory")
+    foreign = foreign_entries(out_dir, known, own=is_log_folder)
+    logs_dir = out_dir / LOGS_DIR
+    for folder in sorted(logs_dir.iterdir()) if logs_dir.is_dir() else []:
+        if folder.is_symlink() or not is_log_folder(folder):
+            continue
+        inner = listed(read_marker(folder) or {})
+        rel = f"{LOGS_DIR}/{folder.name}"
+        foreign += ([f"{rel}/ (made by an older swaylab)"] if inner is None else
+                    [f"{rel}/{e}" for e in foreign_entries(folder, inner)])
+    if foreign:
+        raise BatchOutputError(f"-o {out_dir} holds files swaylab batch did not write "
+                               f"({named(foreign)}); move them out of it or choose another "
+                               "output directory")
+
+
 def prepare_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[BatchLog],
                        overwrite: bool = False) -> None:
     """:func:`check_output_dir`, then create ``out_dir``, drop folders made with other settings
@@ -123,7 +161,8 @@ def prepare_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Ba
     if check_output_dir(out_dir, settings, logs, overwrite):
         _remove_stale_folders(out_dir, logs)
     (out_dir / LOGS_DIR).mkdir(parents=True, exist_ok=True)
-    marker_text = json.dumps({"command": BATCH_COMMAND, "settings": settings.to_dict()},
+    marker_text = json.dumps({"command": BATCH_COMMAND, "settings": settings.to_dict(),
+                              "files": list(TOP_FILES), "dirs": [LOGS_DIR]},
                              indent=1, sort_keys=True) + "\n"
     write_text_atomic(out_dir / MARKER_NAME, marker_text)
 
@@ -226,7 +265,7 @@ def finish_batch(plan: BatchPlan) -> BatchResult:
                                "the tables are written only when every log has one")
     ordered = [plan.rows[i] for i in range(plan.total)]
     files = write_results(plan.out_dir, ordered)
-    index = write_text_atomic(plan.out_dir / "index.html",
+    index = write_text_atomic(plan.out_dir / INDEX,
                               render_index(ordered, plan.settings.to_dict()))
     return BatchResult(plan.out_dir, ordered, computed=len(plan.jobs), reused=plan.reused,
                        files=[*files, index])

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -58,8 +59,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on this Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
     p.add_argument("--workers", type=int, metavar="N",
-                   help="local worker processes (default: CPU count); with --scheduler, wait "
-                        "for N workers")
+                   help="local worker processes (default: CPU count; never more than the CPUs "
+                        "or the available memory allow); with --scheduler, wait for N workers")
     p.add_argument("--connect-timeout", type=float, default=DEFAULT_TIMEOUT_S, metavar="S",
                    help="seconds to wait for the scheduler and its workers (default "
                         f"{DEFAULT_TIMEOUT_S:g})")
@@ -90,7 +91,7 @@ def _settings(args: argparse.Namespace) -> Any:
 def run(args: argparse.Namespace) -> int:
     """Execute ``swaylab batch``; returns the exit code."""
     from pipeline.batch import dask_client, expand_logs
-    from pipeline.batch.cluster import check_address
+    from pipeline.batch.cluster import check_address, local_workers
     from pipeline.batch.run import check_output_dir, finish_batch, plan_batch, run_jobs
     from pipeline.cli.progress import Progress
 
@@ -102,9 +103,15 @@ def run(args: argparse.Namespace) -> int:
     settings = _settings(args)
     check_output_dir(args.output, settings, logs, args.overwrite)  # before starting a cluster
     bar = Progress(len(logs), "swaylab batch", unit="logs")
+    workers = args.workers
+    if args.scheduler is None:  # local workers: no more than the machine can run
+        count = local_workers(args.workers)
+        if count.note is not None:
+            sys.stderr.write(f"swaylab batch: {count.note}\n")
+        workers = count.n
     with bar, contextlib.ExitStack() as stack:
         def connect() -> Any:
-            return stack.enter_context(dask_client(args.scheduler, args.workers,
+            return stack.enter_context(dask_client(args.scheduler, workers,
                                                    timeout_s=args.connect_timeout))
 
         # an existing cluster is contacted first (an unreachable one fails before any output);

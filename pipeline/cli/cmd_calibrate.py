@@ -73,14 +73,17 @@ def run(args: argparse.Namespace) -> int:
     from calibration.errors import FitError
     from calibration.summary import summary_lines
     from pipeline.fileio.outputs import OutputDir, check_output_file, install_signal_handlers
+    from pipeline.fileio.springs_file import SPRINGS
     from pipeline.ingest import ingest
     from pipeline.robot.model import default_robot
 
     install_signal_handlers()
-    check_output_file(args.output, kind="toml", overwrite=args.overwrite, inputs=[args.log])
+    inputs = [args.log, *([args.rig] if args.rig is not None else [])]
+    check_output_file(args.output, kind="toml", what=SPRINGS, overwrite=args.overwrite,
+                      inputs=inputs)
     if args.report is not None:
         OutputDir(args.report, command="calibrate", overwrite=args.overwrite,
-                  inputs=[args.log]).check()
+                  inputs=inputs).check()
     robot = default_robot()
     rig = load_rig(args.rig, robot) if args.rig is not None else None
     mapping = mapping_from_args(args)

@@ -28,8 +28,10 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Rebuild and say what was written."""
-    from reports.write import rebuild_report
+    from reports.schema import load_results
+    from reports.write import check_report_dir, rebuild_report
 
-    paths = rebuild_report(args.directory)
+    directory = check_report_dir(args.directory)  # both before the renderers are imported
+    paths = rebuild_report(directory, load_results(directory))
     print(f"wrote {', '.join(str(p) for p in paths)}")
     return 0

@@ -136,6 +136,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         if getattr(args, "func", None) is None:
             parser.print_help(sys.stderr)
             return 2
+        from pipeline.cli.options import check_command_paths
+
+        check_command_paths(args)  # inputs are files and never outputs, before any work
         code = int(args.func(args))
         sys.stdout.flush()
         return code

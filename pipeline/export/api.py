@@ -21,7 +21,7 @@ from pipeline.estimate import Estimate, estimate
 from pipeline.export.clock import cdr_header_stamps, sample_log_times
 from pipeline.export.raw import RawLog, read_raw
 from pipeline.export.topics import estimate_topics
-from pipeline.export.write import write_mcap
+from pipeline.export.write import EXPORT, write_mcap
 from pipeline.fileio.outputs import check_output_file
 from pipeline.ingest import Telemetry, TopicMapping, ingest
 from pipeline.ingest.readers.base import ProgressFn
@@ -87,7 +87,8 @@ def export_mcap(log: str | Path, out: str | Path, *, mapping: TopicMapping | Non
         IngestError / EstimateError subclasses: the log cannot be read or estimated.
         ExportWriteError: the MCAP cannot be written.
     """
-    target = check_output_file(out, kind="mcap", overwrite=overwrite, inputs=[log])
+    target = check_output_file(out, kind="mcap", what=EXPORT, overwrite=overwrite,
+                               inputs=[log, *(mapping.msg_paths() if mapping else [])])
     mapping = mapping or TopicMapping()
     tel = ingest(log, mapping, progress=progress)
     est = estimate(tel, robot or default_robot(), springs=springs, payload_kg=payload_kg)

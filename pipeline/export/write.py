@@ -4,7 +4,8 @@ In: the topics (:class:`~pipeline.logio.serialize.OutTopic`, CDR payloads), each
 encoding (``ros2msg`` default, ``ros2idl``), MCAP metadata records and the output path.
 Out: one MCAP file, profile ``ros2``, zstd chunks with CRCs, message and chunk indexes,
 statistics and summary (``mcap.writer.Writer``), written under a temporary name and renamed
-when complete (:func:`pipeline.fileio.outputs.atomic_file`). Ties in log time keep the topic
+when complete (:func:`pipeline.fileio.outputs.atomic_file`), with the metadata record
+``swaylab_output`` that marks it as an export (:data:`EXPORT`). Ties in log time keep the topic
 order given, then message order, so identical input gives byte-identical output.
 """
 
@@ -18,10 +19,14 @@ from mcap.writer import CompressionType, Writer
 
 from pipeline import __version__
 from pipeline.export.errors import ExportWriteError
+from pipeline.fileio.markers import mcap_marker
 from pipeline.fileio.outputs import atomic_file
 from pipeline.logio.serialize import OutTopic, write_order
 
 LIBRARY = f"swaylab {__version__} export"
+EXPORT = "export"
+"""The output marker of an export (a metadata record ``swaylab_output``, :mod:`pipeline.fileio.
+markers`): ``--overwrite`` replaces only an MCAP carrying it, never a field log."""
 
 
 def write_mcap(path: Path, topics: Sequence[OutTopic], *,
@@ -61,6 +66,7 @@ def write_mcap(path: Path, topics: Sequence[OutTopic], *,
                                    publish_time=log, sequence=i)
             for name, values in (metadata or {}).items():
                 writer.add_metadata(name, dict(values))
+            writer.add_metadata(*mcap_marker(EXPORT))
             writer.finish()
     except McapError as err:
         raise ExportWriteError(f"{path}: writing the MCAP failed ({err})") from err

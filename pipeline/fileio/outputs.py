@@ -9,9 +9,11 @@ The policy every swaylab command follows:
 * Everything is checked before the first byte is written (:func:`check_output_file`,
   :meth:`OutputDir.check`): the parent is an existing directory, the name is not too long, the
   target is not one of the inputs, and an existing target is replaced only with ``overwrite``
-  and only when it is a previous output of the same kind (a file whose content sniffs as that
-  kind; a directory holding swaylab's marker file of the same command). A directory tree or a
-  file the command did not make is never replaced.
+  and only when it is an earlier output of the same kind: a file carrying swaylab's marker of
+  the same output (:mod:`pipeline.fileio.markers`), a directory whose marker file names the
+  same command and lists every file and folder in it. A directory tree, a file the command did
+  not make, or a directory holding anything the user added is never replaced (the refusal names
+  what is in the way).
 * Files are written to ``.NAME.XXXX.tmp`` beside the target and renamed over it when complete
   (:func:`atomic_file`); a directory output is built in ``.NAME.XXXX.tmp/`` and swapped in at the
   end (:class:`OutputDir`), so a partial result is never presented as complete.
@@ -24,7 +26,6 @@ from __future__ import annotations
 
 import atexit
 import contextlib
-import json
 import os
 import shutil
 import signal
@@ -34,14 +35,19 @@ from pathlib import Path
 from types import FrameType
 
 from pipeline.errors import OutputError
-
-MARKER_NAME = ".swaylab-output.json"
-"""File inside every directory a swaylab command writes; names the command that made it."""
+from pipeline.fileio.markers import (
+    MARKER_NAME,
+    dir_marker_text,
+    file_marker,
+    foreign_entries,
+    listed,
+    named,
+    read_dir_marker,
+)
 
 NAME_MAX = 255
 """Longest file name most file systems accept (bytes)."""
 
-_SNIFFERS: dict[str, Callable[[Path], bool]] = {}
 _TEMPS: dict[Path, int] = {}
 """Tracked temporaries -> the pid of the process that made them (only it removes them)."""
 
@@ -51,54 +57,6 @@ class Terminated(BaseException):
 
     exit_code = 143
 
-
-def _sniff_prefix(*prefixes: bytes) -> Callable[[Path], bool]:
-    def sniff(path: Path) -> bool:
-        try:
-            with path.open("rb") as f:
-                head = f.read(max(len(p) for p in prefixes))
-        except OSError:
-            return False
-        return any(head.startswith(p) for p in prefixes)
-    return sniff
-
-
-def _sniff_text(path: Path) -> bool:
-    try:
-        with path.open("rb") as f:
-            head = f.read(4096)
-    except OSError:
-        return False
-    if b"\0" in head:
-        return False
-    try:
-        head.decode("utf-8")
-    except UnicodeDecodeError as err:  # a multi-byte character cut at 4096 bytes is fine
-        return err.start > len(head) - 4
-    return True
-
-
-def _sniff_ros2_bag(path: Path) -> bool:
-    return path.is_dir() and (path / "metadata.yaml").is_file()
-
-
-def register_kind(kind: str, sniff: Callable[[Path], bool]) -> None:
-    """Add an output kind: ``sniff(path)`` says whether an existing path is such an output."""
-    _SNIFFERS[kind] = sniff
-
-
-for _kind, _sniff in (
-    ("mcap", _sniff_prefix(b"\x89MCAP")),
-    ("ros1", _sniff_prefix(b"#ROSBAG V2.0")),
-    ("parquet", _sniff_prefix(b"PAR1")),
-    ("npz", _sniff_prefix(b"PK\x03\x04", b"PK\x05\x06")),
-    ("pdf", _sniff_prefix(b"%PDF-")),
-    ("png", _sniff_prefix(b"\x89PNG")),
-    ("csv", _sniff_text), ("json", _sniff_text), ("toml", _sniff_text),
-    ("html", _sniff_text), ("svg", _sniff_text), ("text", _sniff_text),
-    ("ros2", _sniff_ros2_bag),
-):
-    register_kind(_kind, _sniff)
 
 KIND_BY_SUFFIX: dict[str, str] = {
     ".mcap": "mcap", ".bag": "ros1", ".parquet": "parquet", ".npz": "npz", ".pdf": "pdf",
@@ -161,14 +119,20 @@ def check_parent(path: Path) -> None:
         raise OutputError(f"{path}: directory {parent} is not writable")
 
 
-def check_output_file(path: str | Path, *, kind: str | None = None, overwrite: bool = False,
-                      inputs: Iterable[str | Path] = ()) -> Path:
-    """Check that ``path`` may be written as an output of ``kind``; return it as a Path.
+def check_output_file(path: str | Path, *, kind: str | None = None, what: str | None = None,
+                      overwrite: bool = False, inputs: Iterable[str | Path] = (),
+                      earlier: Callable[[Path], bool] | None = None) -> Path:
+    """Check that ``path`` may be written as an output of format ``kind``; return it as a Path.
+
+    An existing file is replaced only with ``overwrite`` and only when it is an earlier output:
+    it carries swaylab's marker of format ``kind`` naming ``what`` (any ``what`` if None;
+    :mod:`pipeline.fileio.markers`), or ``earlier(path)`` says so where the caller knows better
+    (a log whose truth sidecar names it).
 
     Raises :class:`~pipeline.errors.OutputError` when the parent is missing or a file, the
     name is too long, the target is an input, or it exists and ``overwrite`` is false, or it
-    exists and is not a previous output of the same kind (a directory, a symlink to elsewhere,
-    a file whose content is of another kind).
+    exists and is not an earlier output (a directory, a symlink to elsewhere, a file without
+    the marker).
     """
     p = Path(path)
     kind = kind or kind_of(p)
@@ -183,18 +147,25 @@ def check_output_file(path: str | Path, *, kind: str | None = None, overwrite: b
         return p
     if not overwrite:
         raise OutputError(f"{p} exists; pass --overwrite or choose another output")
-    sniff = _SNIFFERS.get(kind, _sniff_text)
+    label = what or kind
     if kind == "ros2":
-        if not sniff(p):
-            raise OutputError(f"{p} exists and is not a ROS 2 bag directory; --overwrite "
-                              "replaces only a previous output; choose another output")
+        if earlier is None or not earlier(p):
+            raise OutputError(f"{p} exists and is not a ROS 2 bag directory swaylab wrote; "
+                              "--overwrite replaces only an earlier output; choose another "
+                              "output")
         return p
     if p.is_dir():
-        raise OutputError(f"{p} is a directory; --overwrite replaces only a previous output "
+        raise OutputError(f"{p} is a directory; --overwrite replaces only an earlier output "
                           "file; choose another output")
-    if not p.is_file() or not sniff(p):
-        raise OutputError(f"{p} exists and is not a {kind} file this command writes; "
-                          "--overwrite replaces only a previous output; choose another output")
+    if earlier is not None:
+        ours = p.is_file() and earlier(p)
+    else:
+        found = file_marker(p, kind)
+        ours = found is not None and (what is None or found == what)
+    if not ours:
+        raise OutputError(f"{p} exists and is not an earlier swaylab {label} output (it "
+                          "carries no swaylab marker); --overwrite replaces only swaylab's own "
+                          "outputs; choose another output")
     return p
 
 
@@ -299,13 +270,25 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
     return p
 
 
-def read_marker(directory: Path) -> dict[str, object] | None:
-    """The marker of a swaylab output directory, or None if it has none (or it is unreadable)."""
-    try:
-        data = json.loads((directory / MARKER_NAME).read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return None
-    return data if isinstance(data, dict) else None
+read_marker = read_dir_marker
+"""The marker of a swaylab output directory, or None (:func:`markers.read_dir_marker`)."""
+
+
+def check_own_files(directory: Path, marker: dict[str, object], command: str,
+                    own: Callable[[Path], bool] | None = None) -> None:
+    """Refuse ``directory`` (an earlier ``command`` output with ``marker``) when it holds files
+    or folders swaylab did not write, naming them; ``own`` vouches for sub-directories that
+    carry markers of their own."""
+    known = listed(marker)
+    if known is None:
+        raise OutputError(f"{directory} was made by an older swaylab {command} that did not list "
+                          "the files it wrote; move what you want to keep out of it and remove "
+                          "it, or choose another output directory")
+    foreign = foreign_entries(directory, known, own=own)
+    if foreign:
+        raise OutputError(f"{directory} holds files swaylab {command} did not write "
+                          f"({named(foreign)}); move them out of it or choose another output "
+                          "directory")
 
 
 class OutputDir:
@@ -330,8 +313,9 @@ class OutputDir:
         self._tmp: Path | None = None
 
     def check(self) -> None:
-        """Refuse an input, a file, a non-empty directory without overwrite, or one that no
-        ``command`` run of swaylab made (even with overwrite)."""
+        """Refuse an input, a file, a directory that no ``command`` run of swaylab made, one that
+        holds files swaylab did not write (even with overwrite, naming them), and an earlier
+        output without overwrite."""
         p = self.target
         for src in self.inputs:
             if _same_file(p, src) or _inside(src, p) or (src.is_dir() and _inside(p, src)):
@@ -349,6 +333,7 @@ class OutputDir:
             made = "" if marker is None else f" (made by swaylab {marker.get('command')})"
             raise OutputError(f"{p} is a non-empty directory that swaylab {self.command} did not "
                               f"make{made}; choose another output directory")
+        check_own_files(p, marker, self.command)
         if not self.overwrite:
             raise OutputError(f"{p} holds an earlier swaylab {self.command} output; pass "
                               "--overwrite to replace it or choose another output directory")
@@ -392,8 +377,7 @@ class OutputDir:
             self._tmp = None
 
     def _commit(self, tmp: Path) -> None:
-        marker = {"command": self.command, "settings": self.settings}
-        (tmp / MARKER_NAME).write_text(json.dumps(marker, indent=1, sort_keys=True) + "\n",
+        (tmp / MARKER_NAME).write_text(dir_marker_text(self.command, self.settings, tmp),
                                        encoding="utf-8")
         dmode, fmode = dir_mode(), file_mode()
         for root, dirs, files in os.walk(tmp):

@@ -30,8 +30,14 @@ import numpy as np
 import tomli_w
 
 from pipeline.errors import SpringsError
-from pipeline.fileio.errors import SpringsFileError
+from pipeline.fileio.errors import InputFileError, SpringsFileError
+from pipeline.fileio.inputs import check_input_path
+from pipeline.fileio.markers import marker_line
 from pipeline.statics.springs import Springs
+
+SPRINGS = "springs"
+"""The output marker of a springs file: its first line, ``# swaylab-output: springs ...``
+(a TOML comment, which every reader skips; :mod:`pipeline.fileio.markers`)."""
 
 MODELS = ("linear", "two_stage")
 KEYS = ("k_xx", "k_yy", "k_zz", "k_zz2", "f_break_n")
@@ -133,6 +139,10 @@ def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
     """Read a springs file (TOML; JSON accepted as an alias) for a robot of ``n_legs`` legs."""
     p = Path(path)
     try:
+        check_input_path(p, "springs file")
+    except InputFileError as err:
+        raise SpringsFileError(str(err)) from err
+    try:
         raw = p.read_bytes()
     except IsADirectoryError as err:
         raise SpringsFileError(f"springs file {p} is a directory; give a .toml file") from err
@@ -172,7 +182,7 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
 
     ``sigma``: key -> (L,) 1-sigma in N/m (written as ``KEY_sigma`` per leg). ``fit``: any
     JSON-like dict, written as the ``[fit]`` table (None values dropped). ``comment``: lines
-    written as TOML comments at the top.
+    written as TOML comments at the top, after the output marker (the first line).
     """
     model = "linear" if springs.model == "linear" else "two_stage"
     doc: dict[str, Any] = {"model": model}
@@ -190,5 +200,5 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
         doc[f"leg{i + 1}"] = table
     if fit:
         doc["fit"] = _toml_safe(fit)
-    head = "".join(f"# {line}\n" for line in comment.splitlines())
+    head = marker_line(SPRINGS) + "".join(f"# {line}\n" for line in comment.splitlines())
     return head + tomli_w.dumps(doc)

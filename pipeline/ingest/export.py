@@ -10,7 +10,10 @@ metadata (keys ``swaylab.metadata``, ``swaylab.ranges``); NPZ stores arrays by n
 (``q``, ``qd``, ... ``corner_<k>_t``, ``corner_<k>_range_m``, ``metadata_json``), no pickles, stored
 uncompressed (``np.savez``: deflating 100+ float64 columns costs seconds and saves little on
 noisy sensor data; use Parquet for compact files). Parquet tables are built with pyarrow
-directly; pandas is imported only for CSV.
+directly; pandas is imported only for CSV. Each file carries swaylab's output marker
+(Parquet key ``swaylab_output``, NPZ entry ``swaylab_output``, the CSV sidecar's key
+``swaylab_output`` with the CSV's size and modification time), by which ``--overwrite`` knows
+an earlier output (:mod:`pipeline.fileio.markers`).
 
 Writes are atomic (temporary file in the same directory, then rename, with the mode the umask
 gives; removed on failure and on SIGTERM) and checked first: nothing is written outside the
@@ -27,8 +30,9 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from pipeline.fileio.markers import MARKER_KEY, json_marker, npz_marker, parquet_marker
 from pipeline.fileio.outputs import atomic_file
-from pipeline.ingest.outputs import EXTENSIONS, check_outputs
+from pipeline.ingest.outputs import EXTENSIONS, TELEMETRY, check_outputs, csv_identity
 from pipeline.ingest.telemetry import RangeSeries, Telemetry
 
 if TYPE_CHECKING:
@@ -104,10 +108,12 @@ def series_dict(corners: dict[int, RangeSeries], tires: dict[int, RangeSeries]
     }
 
 
-def sidecar_text(meta_json: str, ranges_json: str) -> str:
-    """The CSV sidecar's JSON: ``{"metadata": ..., "ranges": ...}`` (sorted keys)."""
-    return json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json)},
-                      indent=1, sort_keys=True)
+def sidecar_text(meta_json: str, ranges_json: str, table: dict[str, object]) -> str:
+    """The CSV sidecar's JSON: ``{"metadata": ..., "ranges": ..., "swaylab_output":
+    "telemetry", "table": {name, bytes, mtime_ns}}`` (sorted keys; ``table``: the finished
+    CSV, :func:`~pipeline.ingest.outputs.csv_identity`, by which ``--overwrite`` knows it)."""
+    return json.dumps({"metadata": json.loads(meta_json), "ranges": json.loads(ranges_json),
+                       **json_marker(TELEMETRY), "table": table}, indent=1, sort_keys=True)
 
 
 def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False,
@@ -134,7 +140,8 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False,
         table = telemetry_table(tel)
         table = table.replace_schema_metadata({
             **(table.schema.metadata or {}),
-            b"swaylab.metadata": meta_json.encode(), b"swaylab.ranges": ranges_json.encode()})
+            b"swaylab.metadata": meta_json.encode(), b"swaylab.ranges": ranges_json.encode(),
+            **parquet_marker(TELEMETRY)})
         with atomic_file(path) as tmp:
             pq.write_table(table, tmp, **PARQUET_OPTIONS)
         return files
@@ -142,12 +149,14 @@ def write_telemetry(tel: Telemetry, out: str | Path, *, overwrite: bool = False,
         frame = telemetry_frame(tel)
         with atomic_file(files[1]) as side, atomic_file(path) as tmp:  # CSV renamed first
             frame.to_csv(tmp, index=False, float_format="%.17g")
-            side.write_text(sidecar_text(meta_json, ranges_json), encoding="utf-8")
+            side.write_text(sidecar_text(meta_json, ranges_json, csv_identity(tmp, path.name)),
+                            encoding="utf-8")
         return files
     arrays: dict[str, np.ndarray] = {
         "t": tel.t, "stamp_ns": tel.stamp_ns, "joint_names": np.array(tel.joint_names),
         "q": tel.q, "qd": tel.qd, "effort": tel.effort, "imu_quat_xyzw": tel.imu_quat_xyzw,
-        "gyro": tel.gyro, "accel": tel.accel, "metadata_json": np.array(meta_json)}
+        "gyro": tel.gyro, "accel": tel.accel, "metadata_json": np.array(meta_json),
+        **npz_marker(TELEMETRY)}
     for kind, series in (("corner", tel.corner_heights), ("tire", tel.tire_compressions)):
         for k, s in series.items():
             arrays[f"{kind}_{k}_t"] = s.t
@@ -212,7 +221,8 @@ class ChunkWriter:
             schema_meta = self.schema.metadata if self.schema is not None else None
             keys = {k.decode(): v.decode() for k, v in (schema_meta or {}).items()}
             self.parquet.add_key_value_metadata({**keys, "swaylab.metadata": meta_json,
-                                                 "swaylab.ranges": ranges_json})
+                                                 "swaylab.ranges": ranges_json,
+                                                 MARKER_KEY: TELEMETRY})
             self.parquet.close()
 
     def abort(self) -> None:

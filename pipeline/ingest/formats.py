@@ -14,11 +14,11 @@ from __future__ import annotations
 
 import errno
 import os
-import stat
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from pipeline.fileio.inputs import special_file_kind
 from pipeline.ingest.errors import LogNotFoundError, UnknownFormatError, UnreadableLogError, brief
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
@@ -95,12 +95,9 @@ def _check_node(p: Path) -> None:
             raise LogNotFoundError(f"{p}: no such file or directory; check the log path",
                                    path=p) from err
         raise UnreadableLogError(f"{p}: cannot open ({err.strerror})", path=p) from err
-    if stat.S_ISREG(mode) or stat.S_ISDIR(mode):
+    what = special_file_kind(mode)
+    if what is None:
         return
-    what = ("a named pipe (FIFO)" if stat.S_ISFIFO(mode) else
-            "a character device" if stat.S_ISCHR(mode) else
-            "a block device" if stat.S_ISBLK(mode) else
-            "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
     raise UnknownFormatError(f"{p}: {what}, not a log file; give an MCAP file, ROS 1 bag or "
                              "ROS 2 bag directory", path=p)
 

@@ -4,16 +4,19 @@ In: the output path a user gives (``-o OUT``). Out: its table format (by extensi
 file the export will create: the table itself and, for CSV only, the JSON sidecar
 ``OUT.csv.meta.json`` (metadata and Range series, which CSV cannot hold), and
 :func:`check_outputs`, which checks all of them before any work starts with the shared policy
-of :mod:`pipeline.fileio.outputs` (two output kinds of ingest's own are registered there).
+of :mod:`pipeline.fileio.outputs` (an earlier output is recognised by the :data:`TELEMETRY`
+marker).
 """
 
 from __future__ import annotations
 
+import json
 from collections.abc import Iterable
 from pathlib import Path
 
 from pipeline.errors import OutputError
-from pipeline.fileio.outputs import check_output_file, register_kind
+from pipeline.fileio.markers import MARKER_KEY
+from pipeline.fileio.outputs import check_output_file
 
 EXTENSIONS: tuple[str, ...] = (".parquet", ".csv", ".npz")
 """Table formats, chosen by the output's extension (case-insensitive)."""
@@ -38,37 +41,34 @@ def output_files(path: Path) -> list[Path]:
     return [path, csv_sidecar(path)] if table_format(path) == "csv" else [path]
 
 
-TABLE_KINDS: dict[str, str] = {"parquet": "parquet", "csv": "telemetry-csv", "npz": "npz"}
-"""Table format -> output kind of :mod:`pipeline.fileio.outputs` (what ``--overwrite`` may
-replace: a Parquet file, a CSV that starts with ingest's header, a zip/NPZ file)."""
+TELEMETRY = "telemetry"
+"""The marker every ingest output carries (:mod:`pipeline.fileio.markers`): the Parquet
+key-value metadata, the NPZ entry, the CSV sidecar's key. The CSV itself carries none (a
+spreadsheet would show it as a row): its sidecar names it with its size and modification time."""
 
-SIDECAR_KIND = "telemetry-meta"
-"""Output kind of the CSV sidecar: a JSON object whose first key is ``metadata``."""
+TABLE_KINDS: dict[str, str] = {"parquet": "parquet", "csv": "csv", "npz": "npz"}
+"""Table format -> output kind of :mod:`pipeline.fileio.outputs`."""
 
-CSV_HEADER = b"t,stamp_ns,"
-"""How every CSV ingest writes begins."""
+SIDECAR_KIND = "json"
+"""Output kind of the CSV sidecar."""
 
 
-def _head(path: Path, n: int) -> bytes:
-    """The first ``n`` bytes of ``path`` (b"" when it cannot be read)."""
+def csv_identity(path: Path, name: str) -> dict[str, object]:
+    """What the sidecar records of the finished CSV ``path`` (to be renamed to ``name``): its
+    name, size and modification time, which the rename keeps."""
+    st = path.stat()
+    return {"name": name, "bytes": st.st_size, "mtime_ns": st.st_mtime_ns}
+
+
+def csv_is_earlier(path: Path) -> bool:
+    """True when ``path`` is the CSV of an earlier ingest: its sidecar carries the marker and
+    names it with its present size and modification time (an edited or replaced CSV is not)."""
     try:
-        with path.open("rb") as f:
-            return f.read(n)
-    except OSError:
-        return b""
-
-
-def _sniff_csv(path: Path) -> bool:
-    return _head(path, len(CSV_HEADER)) == CSV_HEADER
-
-
-def _sniff_sidecar(path: Path) -> bool:
-    head = _head(path, 64)
-    return head.startswith(b"{") and head[1:].lstrip().startswith(b'"metadata"')
-
-
-register_kind("telemetry-csv", _sniff_csv)
-register_kind(SIDECAR_KIND, _sniff_sidecar)
+        side = json.loads(csv_sidecar(path).read_text(encoding="utf-8"))
+        return (isinstance(side, dict) and side.get(MARKER_KEY) == TELEMETRY
+                and side.get("table") == csv_identity(path, path.name))
+    except (OSError, ValueError):
+        return False
 
 
 def check_outputs(path: Path, *, inputs: Iterable[Path], overwrite: bool) -> list[Path]:
@@ -78,8 +78,8 @@ def check_outputs(path: Path, *, inputs: Iterable[Path], overwrite: bool) -> lis
     refused (:class:`~pipeline.ingest.errors.ExportError`) are an unknown extension, an
     output that is one of ``inputs`` (the log, the mapping files) or lies inside a log
     directory, a missing or non-directory parent, a name too long, an existing file without
-    ``overwrite``, and, even with ``overwrite``, anything that is not a previous output of
-    the same kind (a directory, a file of another content).
+    ``overwrite``, and, even with ``overwrite``, anything that is not an earlier ingest output
+    (a directory, a file without the :data:`TELEMETRY` marker).
     """
     from pipeline.ingest.errors import ExportError
 
@@ -91,7 +91,8 @@ def check_outputs(path: Path, *, inputs: Iterable[Path], overwrite: bool) -> lis
     srcs = list(inputs)
     for out, kind in zip(output_files(path), kinds, strict=True):
         try:
-            check_output_file(out, kind=kind, overwrite=overwrite, inputs=srcs)
+            check_output_file(out, kind=kind, what=TELEMETRY, overwrite=overwrite, inputs=srcs,
+                              earlier=csv_is_earlier if kind == "csv" else None)
         except OutputError as err:
             raise ExportError(str(err), path=out) from err
     return output_files(path)

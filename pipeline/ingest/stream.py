@@ -65,7 +65,7 @@ from pipeline.ingest.export import ChunkWriter, series_dict, sidecar_text, write
 from pipeline.ingest.fastpath import JointBatch
 from pipeline.ingest.formats import detect
 from pipeline.ingest.mapping import TopicMapping
-from pipeline.ingest.outputs import check_outputs
+from pipeline.ingest.outputs import check_outputs, csv_identity
 from pipeline.ingest.readers import open_source
 from pipeline.ingest.readers.base import LogSource, ProgressFn
 from pipeline.ingest.telemetry import IngestMetadata
@@ -295,6 +295,7 @@ def stream_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping
         meta_json = json.dumps(meta.to_dict(), sort_keys=True)
         sink.close(meta_json, ranges_json)
         if side is not None:
-            side.write_text(sidecar_text(meta_json, ranges_json), encoding="utf-8")
+            side.write_text(sidecar_text(meta_json, ranges_json, csv_identity(tmp, out.name)),
+                            encoding="utf-8")
     return StreamResult(meta, rows, files)
 

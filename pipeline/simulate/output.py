@@ -6,8 +6,9 @@ In: a :class:`~pipeline.simulate.run.Simulation`, an output path and a log forma
 
 Order: check all three outputs before any work (:func:`check_outputs`, the shared policy of
 :mod:`pipeline.fileio.outputs`: an existing path is replaced only with ``overwrite`` and only
-when it is a previous output of the same kind; a ROS 2 bag directory only when its truth
-sidecar says this simulator wrote it, never another directory); stage both sidecar files under
+when it is an earlier output of this simulator: the log, its ``.truth.npz`` and its
+``.truth.json`` only when that truth sidecar names the log (any log format; never a field log
+that happens to share the name, never another directory); stage both sidecar files under
 temporary names in the target directory; write the log (atomic in logio); rename the sidecar
 into place. Any failure (SIGTERM too) removes the staged files (and a newly written log whose
 sidecar cannot be installed), so nothing half-written is left behind.
@@ -35,7 +36,9 @@ LOG_KINDS = {"mcap": "mcap", "ros1": "ros1", "ros2": "ros2", "ros2-mcap": "ros2"
 
 
 def simulated_here(log: Path) -> bool:
-    """Whether ``log`` is a log this simulator wrote: its ``NAME.truth.json`` names it."""
+    """Whether ``log`` is a log this simulator wrote: its ``NAME.truth.json`` names it (the
+    sidecar's ``log_name`` is simulate's output marker; the shipped sample logs and their
+    sidecars stay byte for byte what the simulator writes)."""
     try:
         meta = json.loads(sidecar_paths(log)[1].read_text(encoding="utf-8"))
     except (OSError, ValueError):
@@ -53,13 +56,18 @@ def check_outputs(path: str | os.PathLike[str], fmt: str, *, overwrite: bool = F
         raise SimulationConfigError(f"unknown log format {fmt!r}; use one of {FORMATS}")
     target = Path(path)
     srcs = [Path(p) for p in inputs]
-    check_output_file(target, kind=LOG_KINDS[fmt], overwrite=overwrite, inputs=srcs)
-    if target.is_dir() and not simulated_here(target):
+
+    def earlier(_p: Path) -> bool:  # the log and both sidecar files are one output
+        return simulated_here(target)
+
+    if overwrite and target.is_dir() and not simulated_here(target):
         raise OutputError(f"{target} is a directory that swaylab simulate did not write (no "
                           f"{sidecar_paths(target)[1].name} naming it); choose another output")
+    check_output_file(target, kind=LOG_KINDS[fmt], overwrite=overwrite, inputs=srcs,
+                      earlier=earlier)
     npz, js = sidecar_paths(target)
-    check_output_file(npz, kind="npz", overwrite=overwrite, inputs=srcs)
-    check_output_file(js, kind="json", overwrite=overwrite, inputs=srcs)
+    check_output_file(npz, kind="npz", overwrite=overwrite, inputs=srcs, earlier=earlier)
+    check_output_file(js, kind="json", overwrite=overwrite, inputs=srcs, earlier=earlier)
     probe_writable(target)
     return target, npz, js
 

@@ -50,7 +50,7 @@ def test_simulate_force_never_replaces_a_file_of_another_kind(tmp_path: Path,
     out = tmp_path / "walk.mcap"
     out.write_text("my notes, not an MCAP log")
     rc, lines = run("simulate", "--steps", "1", "-o", out, "--force")
-    assert rc == 1 and "is not a mcap file" in lines[0]
+    assert rc == 1 and "is not an earlier swaylab mcap output" in lines[0]
     assert out.read_text() == "my notes, not an MCAP log"
     assert listing(tmp_path) == ["walk.mcap"]
 
@@ -91,22 +91,28 @@ def test_ingest_checks_the_csv_sidecar_before_any_work(tmp_path: Path, run: Run,
     assert side.read_text() == '{"mine": true}'
     assert listing(tmp_path) == ["side.csv.meta.json", "walk.mcap"]
     rc, lines = run("ingest", log, "-o", tmp_path / "side.csv", "--overwrite")
-    assert rc == 1 and "is not a telemetry-meta file" in lines[0]
+    assert rc == 1 and "is not an earlier swaylab telemetry output" in lines[0]
     assert side.read_text() == '{"mine": true}'
     assert listing(tmp_path) == ["side.csv.meta.json", "walk.mcap"]
 
 
 def test_ingest_overwrite_replaces_its_own_previous_csv_and_sidecar(tmp_path: Path, run: Run,
                                                                     log: Path) -> None:
+    """The sidecar names the CSV it describes (size, modification time): an earlier CSV is
+    replaced, the same CSV once edited by hand is the user's and stays."""
     out = tmp_path / "t.csv"
     assert run("ingest", log, "-o", out)[0] == 0
     side = tmp_path / "t.csv.meta.json"
     meta = json.loads(side.read_text())
-    assert set(meta) == {"metadata", "ranges"}
-    out.write_text("t,stamp_ns,stale\n")
+    assert set(meta) == {"metadata", "ranges", "swaylab_output", "table"}
+    assert meta["table"]["name"] == "t.csv" and meta["table"]["bytes"] == out.stat().st_size
     assert run("ingest", log, "-o", out, "--overwrite")[0] == 0
-    assert out.read_text().startswith("t,stamp_ns,q.leg1_hip_yaw")
+    assert out.read_text().startswith("t,stamp_ns,q.leg1_hip_yaw")  # no comment line
     assert listing(tmp_path) == ["t.csv", "t.csv.meta.json", "walk.mcap"]
+    out.write_text("t,stamp_ns,my own column\n")
+    rc, lines = run("ingest", log, "-o", out, "--overwrite")
+    assert rc == 1 and len(lines) == 1 and "t.csv exists and is not an earlier swaylab" in lines[0]
+    assert out.read_text() == "t,stamp_ns,my own column\n"
 
 
 def test_ingest_overwrite_never_replaces_a_directory(tmp_path: Path, run: Run,

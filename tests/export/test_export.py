@@ -171,7 +171,7 @@ def test_cli_refuses_bad_outputs(tmp_path: Path, capsys: pytest.CaptureFixture[s
     other.write_text("my notes")
     assert main(["export", str(log), "-o", str(other), "--overwrite"]) == 1
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "not a mcap file" in err
+    assert err.count("\n") == 1 and "not an earlier swaylab export output" in err
     assert other.read_text() == "my notes"
     assert main(["export", str(log), "-o", str(tmp_path / "out.mcap")]) == 0
     assert main(["export", str(log), "-o", str(tmp_path / "out.mcap")]) == 1

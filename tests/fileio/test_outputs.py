@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import OutputError
+from pipeline.fileio.markers import parquet_marker
 from pipeline.fileio.outputs import (
     MARKER_NAME,
     OutputDir,
@@ -21,16 +22,27 @@ from pipeline.fileio.outputs import (
 )
 
 
-def test_existing_file_needs_overwrite_and_same_kind(tmp_path: Path) -> None:
-    out = tmp_path / "t.parquet"
-    out.write_bytes(b"PAR1....PAR1")
+def test_existing_file_needs_overwrite_and_the_same_marker(tmp_path: Path) -> None:
+    """A valid Parquet file is not an earlier output; one carrying the marker of the same
+    output is, one carrying another output's marker is not."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    table = pa.table({"a": [1.0, 2.0]})
+    mine = tmp_path / "mine.parquet"
+    pq.write_table(table, mine)
+    ours = tmp_path / "t.parquet"
+    pq.write_table(table.replace_schema_metadata(parquet_marker("telemetry")), ours)
     with pytest.raises(OutputError, match="exists; pass --overwrite"):
-        check_output_file(out)
-    assert check_output_file(out, overwrite=True) == out
-    other = tmp_path / "notes.parquet"
-    other.write_text("my notes, not a table")
-    with pytest.raises(OutputError, match="not a parquet file"):
-        check_output_file(other, overwrite=True)
+        check_output_file(ours, what="telemetry")
+    assert check_output_file(ours, what="telemetry", overwrite=True) == ours
+    for path, what in ((mine, "telemetry"), (ours, "results")):
+        with pytest.raises(OutputError, match="not an earlier swaylab"):
+            check_output_file(path, what=what, overwrite=True)
+    notes = tmp_path / "notes.parquet"
+    notes.write_text("my notes, not a table")
+    with pytest.raises(OutputError, match="not an earlier swaylab telemetry output"):
+        check_output_file(notes, what="telemetry", overwrite=True)
     with pytest.raises(OutputError, match="is a directory"):
         check_output_file(tmp_path, kind="csv", overwrite=True)
 

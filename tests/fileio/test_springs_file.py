@@ -46,7 +46,9 @@ def test_round_trip_two_stage_with_sigma_and_fit(tmp_path: Path) -> None:
     fit = {"mode": "laser", "correlation": np.eye(2), "note": None, "rank": np.int64(6)}
     p = tmp_path / "s.toml"
     p.write_text(springs_file_text(springs, sigma=sigma, fit=fit, comment="fitted\nby test"))
-    assert p.read_text().startswith("# fitted\n# by test\n")
+    first, *rest = p.read_text().splitlines(keepends=True)
+    assert first.startswith("# swaylab-output: springs ") and "".join(rest).startswith(
+        "# fitted\n# by test\n")  # the output marker, then the comment
     sf = read_springs_file(p, 6)
     for a in ("k_xx_n_per_m", "k_yy_n_per_m", "k_zz_n_per_m", "k_zz2_n_per_m", "f_break_n"):
         np.testing.assert_array_equal(getattr(sf.springs, a), getattr(springs, a))

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 from pipeline.cli.main import main
+from pipeline.fileio.outputs import OutputDir
 from pipeline.job.errors import SampleLogsNotFoundError
 from pipeline.job.results import interval_peaks, peak_series, step_peaks_from_moves
 from pipeline.job.samples import ENV, FILES, find_sample_logs
@@ -30,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def test_schema_errors_name_the_field(tmp_path: Path) -> None:
     doc = make_doc()
     del doc["sway"]["steps"][2]["predicted_sway_peak"]
-    with pytest.raises(ResultsFileError, match=r"sway\.steps\[2\] lacks predicted_sway_peak"):
+    with pytest.raises(ResultsFileError, match=r"sway\.steps\[2\]\.predicted_sway_peak is missing"):
         validate(doc)
     doc = make_doc()
     doc["reference"]["steps"][0]["measured_peak"] = -0.2
@@ -93,8 +94,8 @@ def test_peak_series_keeps_every_peak() -> None:
 def test_report_command_rebuilds_from_results_json(tmp_path: Path,
                                                    capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "out"
-    out.mkdir()
-    write_report_dir(make_doc(), out)
+    with OutputDir(out, command="run") as od:  # as swaylab run writes it, with its marker
+        write_report_dir(make_doc(), od.path)
     doc = json.loads((out / "results.json").read_text())
     doc["reference"]["steps"][0]["measured_peak"] = 0.4321
     (out / "results.json").write_text(json.dumps(doc))
