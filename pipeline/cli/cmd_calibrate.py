@@ -63,6 +63,16 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``swaylab calibrate``; returns the exit code."""
+    from pipeline.fileio.outputs import OutputDir, check_output_file, install_signal_handlers
+    from pipeline.fileio.springs_file import SPRINGS
+
+    install_signal_handlers()
+    inputs = [args.log, *([args.rig] if args.rig is not None else [])]
+    check_output_file(args.output, kind="toml", what=SPRINGS, overwrite=args.overwrite,
+                      inputs=inputs)  # before the fitting stack is imported
+    if args.report is not None:
+        OutputDir(args.report, command="calibrate", overwrite=args.overwrite,
+                  inputs=inputs).check()
     from calibration import (
         UnidentifiedError,
         calibrate,
@@ -72,18 +82,9 @@ def run(args: argparse.Namespace) -> int:
     )
     from calibration.errors import FitError
     from calibration.summary import summary_lines
-    from pipeline.fileio.outputs import OutputDir, check_output_file, install_signal_handlers
-    from pipeline.fileio.springs_file import SPRINGS
     from pipeline.ingest import ingest
     from pipeline.robot.model import default_robot
 
-    install_signal_handlers()
-    inputs = [args.log, *([args.rig] if args.rig is not None else [])]
-    check_output_file(args.output, kind="toml", what=SPRINGS, overwrite=args.overwrite,
-                      inputs=inputs)
-    if args.report is not None:
-        OutputDir(args.report, command="calibrate", overwrite=args.overwrite,
-                  inputs=inputs).check()
     robot = default_robot()
     rig = load_rig(args.rig, robot) if args.rig is not None else None
     mapping = mapping_from_args(args)

@@ -49,13 +49,18 @@ def register(subparsers: Any) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``swaylab export``; returns the exit code."""
+    from pipeline.export.write import EXPORT
+    from pipeline.fileio.outputs import check_output_file
+
+    if args.output.suffix.lower() != ".mcap":
+        raise UsageError(f"-o {args.output}: the output must be an .mcap file")
+    check_output_file(args.output, kind="mcap", what=EXPORT, overwrite=args.overwrite,
+                      inputs=[args.log])  # before the estimate stack is imported
 
     from pipeline.cli.progress import Progress
     from pipeline.export import export_mcap
     from pipeline.robot.model import default_robot
 
-    if args.output.suffix.lower() != ".mcap":
-        raise UsageError(f"-o {args.output}: the output must be an .mcap file")
     robot = default_robot()
     springs, source = None, ""
     if args.springs is not None:
