@@ -62,8 +62,8 @@ def default_workers() -> int:
 
 
 WORKER_MEMORY_BYTES = 1536 * 1024 * 1024
-"""Memory one local worker may need, bytes: the process with the stack imported (~0.3 GB)
-and the estimate of one log (issue 18's target for a 1-hour log: <= 1 GB)."""
+"""Memory one local worker may need, bytes (1.5 GiB): the process with the stack imported
+(~0.4 GB resident) and the estimate of one log (issue 18's target for a 1-hour log: <= 1 GB)."""
 
 
 @dataclass(frozen=True)
@@ -104,8 +104,8 @@ def local_workers(requested: int | None, *, cpus: int | None = None,
         return WorkerCount(n)
     why = [f"{cpus} CPU(s)"]
     if memory is not None:
-        why.append(f"{memory / 1e9:.1f} GB memory available at "
-                   f"{WORKER_MEMORY_BYTES / 1e9:.1f} GB per worker")
+        why.append(f"{memory / 2**30:.1f} GiB of memory available at "
+                   f"{WORKER_MEMORY_BYTES / 2**30:.1f} GiB per worker")
     asked = f"--workers {requested}" if requested is not None else f"{want} workers"
     return WorkerCount(n, f"{asked} bounded to {n} local worker(s): this machine has "
                           f"{' and '.join(why)}")

@@ -41,8 +41,15 @@ from pipeline.batch.results import CSV, PARQUET, write_results
 from pipeline.batch.rows import OK, error_row
 from pipeline.batch.settings import BatchSettings
 from pipeline.batch.task import LogJob, process_log, write_error_folder
-from pipeline.fileio.markers import foreign_entries, listed, named
-from pipeline.fileio.outputs import MARKER_NAME, check_parent, read_marker, write_text_atomic
+from pipeline.fileio.markers import named
+from pipeline.fileio.outputs import (
+    MARKER_NAME,
+    check_parent,
+    foreign_files,
+    inside,
+    read_marker,
+    write_text_atomic,
+)
 
 BATCH_COMMAND = "batch"
 LOGS_DIR = "logs"
@@ -69,14 +76,6 @@ class BatchResult:
         return sum(1 for r in self.rows if r["status"] != OK)
 
 
-def _inside(path: Path, parent: Path) -> bool:
-    try:
-        path.resolve().relative_to(parent.resolve())
-    except ValueError:
-        return False
-    return True
-
-
 def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[BatchLog],
                      overwrite: bool = False) -> bool:
     """Check ``out_dir`` (see the module docstring) without changing anything.
@@ -91,10 +90,10 @@ def check_output_dir(out_dir: Path, settings: BatchSettings, logs: Sequence[Batc
         SettingsMismatchError: an earlier batch with other settings, without ``overwrite``.
     """
     for log in logs:
-        if _inside(log.path, out_dir):
+        if inside(log.path, out_dir):
             raise BatchOutputError(f"{log.path} lies inside the output directory {out_dir}; "
                                    "choose an output directory outside the logs")
-        if log.path.is_dir() and _inside(out_dir, log.path):
+        if log.path.is_dir() and inside(out_dir, log.path):
             raise BatchOutputError(f"-o {out_dir} lies inside the ROS 2 bag directory "
                                    f"{log.path}; choose an output directory outside the logs")
     if out_dir.exists() and not out_dir.is_dir():
@@ -132,22 +131,15 @@ def check_batch_files(out_dir: Path, marker: dict[str, Any]) -> None:
     log folders (and ``--overwrite`` remove those of other logs), so nothing else may be there.
 
     Raises:
-        BatchOutputError: such files exist, or a marker of an older swaylab lists no files.
+        BatchOutputError: such files exist.
+        OutputError: a marker of an older swaylab lists no files.
     """
-    known = listed(marker)
-    if known is None:
-        raise BatchOutputError(f"-o {out_dir} was made by an older swaylab batch that did not "
-                               "list the files it wrote; move what you want to keep out of it "
-                               "and remove it, or choose another output directory")
-    foreign = foreign_entries(out_dir, known, own=is_log_folder)
+    foreign = foreign_files(out_dir, marker, BATCH_COMMAND, own=is_log_folder)
     logs_dir = out_dir / LOGS_DIR
     for folder in sorted(logs_dir.iterdir()) if logs_dir.is_dir() else []:
-        if folder.is_symlink() or not is_log_folder(folder):
-            continue
-        inner = listed(read_marker(folder) or {})
-        rel = f"{LOGS_DIR}/{folder.name}"
-        foreign += ([f"{rel}/ (made by an older swaylab)"] if inner is None else
-                    [f"{rel}/{e}" for e in foreign_entries(folder, inner)])
+        if not folder.is_symlink() and is_log_folder(folder):
+            inner = foreign_files(folder, read_marker(folder) or {}, BATCH_COMMAND)
+            foreign += [f"{LOGS_DIR}/{folder.name}/{e}" for e in inner]
     if foreign:
         raise BatchOutputError(f"-o {out_dir} holds files swaylab batch did not write "
                                f"({named(foreign)}); move them out of it or choose another "

@@ -8,9 +8,7 @@ arguments of any command, :func:`check_command_paths`: its inputs are files, nev
 from __future__ import annotations
 
 import argparse
-import contextlib
 import math
-import os
 from pathlib import Path
 
 MAX_PAYLOAD_KG = 1.0e5
@@ -72,20 +70,6 @@ def command_inputs(args: argparse.Namespace) -> list[tuple[str, Path]]:
             for p in _paths(getattr(args, attr, None), attr)]
 
 
-def _same(a: Path, b: Path) -> bool:
-    with contextlib.suppress(OSError):
-        return os.path.samefile(a, b)
-    return os.path.abspath(a) == os.path.abspath(b)
-
-
-def _within(child: Path, parent: Path) -> bool:
-    try:
-        child.resolve().relative_to(parent.resolve())
-    except (ValueError, OSError):
-        return False
-    return True
-
-
 def _is_dir(p: Path) -> bool:
     try:
         return p.is_dir()
@@ -104,6 +88,7 @@ def check_command_paths(args: argparse.Namespace) -> None:
     """
     from pipeline.errors import OutputError
     from pipeline.fileio.inputs import check_input_path
+    from pipeline.fileio.outputs import inside, same_file
 
     inputs = command_inputs(args)
     for flag, path in inputs:
@@ -114,11 +99,11 @@ def check_command_paths(args: argparse.Namespace) -> None:
             continue
         out = Path(str(value))
         for flag, path in inputs:
-            if _same(out, path):
+            if same_file(out, path):
                 why = "is an input of this command"
-            elif flag in LOG_OPTIONS and _is_dir(path) and _within(out, path):
+            elif flag in LOG_OPTIONS and _is_dir(path) and inside(out, path):
                 why = "is an input of this command: it lies inside the log directory"
-            elif _is_dir(out) and _within(path, out):
+            elif _is_dir(out) and inside(path, out):
                 why = "holds an input of this command"
             else:
                 continue

@@ -87,14 +87,16 @@ def dir_mode() -> int:
     return 0o777 & ~current_umask()
 
 
-def _same_file(a: Path, b: Path) -> bool:
+def same_file(a: Path, b: Path) -> bool:
+    """``a`` and ``b`` name the same file (by inode when both exist, else by absolute path)."""
     with contextlib.suppress(OSError):
         if a.exists() and b.exists():
             return os.path.samefile(a, b)
     return os.path.abspath(a) == os.path.abspath(b)
 
 
-def _inside(child: Path, parent: Path) -> bool:
+def inside(child: Path, parent: Path) -> bool:
+    """``child`` is ``parent`` or lies below it (symbolic links resolved)."""
     try:
         child.resolve().relative_to(parent.resolve())
     except (ValueError, OSError):
@@ -138,7 +140,7 @@ def check_output_file(path: str | Path, *, kind: str | None = None, what: str | 
     kind = kind or kind_of(p)
     for src in inputs:
         s = Path(src)
-        if _same_file(p, s) or (s.is_dir() and _inside(p, s)):
+        if same_file(p, s) or (s.is_dir() and inside(p, s)):
             raise OutputError(f"{p} is an input of this command; choose another output")
     check_parent(p)
     if p.is_symlink() and not p.exists():
@@ -274,17 +276,27 @@ read_marker = read_dir_marker
 """The marker of a swaylab output directory, or None (:func:`markers.read_dir_marker`)."""
 
 
-def check_own_files(directory: Path, marker: dict[str, object], command: str,
-                    own: Callable[[Path], bool] | None = None) -> None:
-    """Refuse ``directory`` (an earlier ``command`` output with ``marker``) when it holds files
-    or folders swaylab did not write, naming them; ``own`` vouches for sub-directories that
-    carry markers of their own."""
+def foreign_files(directory: Path, marker: dict[str, object], command: str,
+                  own: Callable[[Path], bool] | None = None) -> list[str]:
+    """What ``directory`` (an earlier ``command`` output with ``marker``) holds that swaylab
+    did not write (relative paths, folders once with a slash); ``own`` vouches for
+    sub-directories that carry markers of their own.
+
+    Raises:
+        OutputError: a marker of an older swaylab that lists no files (nothing can be told).
+    """
     known = listed(marker)
     if known is None:
         raise OutputError(f"{directory} was made by an older swaylab {command} that did not list "
                           "the files it wrote; move what you want to keep out of it and remove "
                           "it, or choose another output directory")
-    foreign = foreign_entries(directory, known, own=own)
+    return foreign_entries(directory, known, own=own)
+
+
+def check_own_files(directory: Path, marker: dict[str, object], command: str) -> None:
+    """Refuse ``directory`` when it holds files or folders swaylab did not write, naming them
+    (:func:`foreign_files`)."""
+    foreign = foreign_files(directory, marker, command)
     if foreign:
         raise OutputError(f"{directory} holds files swaylab {command} did not write "
                           f"({named(foreign)}); move them out of it or choose another output "
@@ -318,7 +330,7 @@ class OutputDir:
         output without overwrite."""
         p = self.target
         for src in self.inputs:
-            if _same_file(p, src) or _inside(src, p) or (src.is_dir() and _inside(p, src)):
+            if same_file(p, src) or inside(src, p) or (src.is_dir() and inside(p, src)):
                 raise OutputError(f"{p}: the output directory would hold or replace an input "
                                   f"({src}); choose another output directory")
         check_parent(p)
