@@ -99,7 +99,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help=f"output file ({', '.join(EXTENSIONS)})")
     parser.add_argument("--overwrite", action="store_true",
-                        help="replace an existing output of the same kind (never the log)")
+                        help="replace an earlier ingest output (never the log, never a file "
+                             "swaylab did not write)")
     parser.add_argument("--joint-names", metavar="A,B,...",
                         help="robot joint order (default: the 36 ATHLETE joints)")
     parser.add_argument("--window-s", metavar="S", type=float, default=30.0,

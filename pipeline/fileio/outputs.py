@@ -309,9 +309,10 @@ class OutputDir:
     ``with OutputDir(path, command="estimate", overwrite=False, inputs=[log]) as out:`` checks
     the target (see :meth:`check`), creates ``.NAME.XXXX.tmp/`` beside it and yields it as
     ``out.path``; write every file under ``out.path`` (``out.file("a.csv")`` confines names to
-    the directory). On success the marker file is written and the temporary directory replaces
-    ``path`` (a previous output of the same command is removed only then); on failure the
-    temporary directory is removed and ``path`` is untouched.
+    the directory). On success the marker file is written (the command, its settings and every
+    file and folder now in the directory) and the temporary directory replaces ``path`` (an
+    earlier output of the same command, holding nothing else, is removed only then); on failure
+    the temporary directory is removed and ``path`` is untouched.
     """
 
     def __init__(self, path: str | Path, *, command: str, overwrite: bool = False,

@@ -18,7 +18,7 @@ an earlier output (:mod:`pipeline.fileio.markers`).
 Writes are atomic (temporary file in the same directory, then rename, with the mode the umask
 gives; removed on failure and on SIGTERM) and checked first: nothing is written outside the
 output's directory, an input is never replaced, an existing file only with ``overwrite`` and
-only when it is a previous output of the same kind (:mod:`pipeline.ingest.outputs`).
+only when it is an earlier ingest output, by its marker (:mod:`pipeline.ingest.outputs`).
 """
 
 from __future__ import annotations
