@@ -79,8 +79,8 @@ def test_cli_says_when_it_bounds_the_workers(tmp_path: Path) -> None:
     log = broken_log(tmp_path / "walk.mcap")
     rc, lines, _ = _swaylab("batch", log, "-o", tmp_path / "D", "--workers", "1000",
                             cwd=tmp_path)
-    cpus = len(os.sched_getaffinity(0))
-    assert any(f"--workers 1000 bounded to {min(cpus, 1000)}" in ln or "bounded to" in ln
-               for ln in lines), lines
+    cpus = len(os.sched_getaffinity(0))  # the bound: the CPUs, or fewer where memory is short
+    note = [ln for ln in lines if "--workers 1000 bounded to" in ln]
+    assert len(note) == 1 and f"this machine has {cpus} CPU(s)" in note[0], lines
     assert rc == 1 and not any("internal error" in ln for ln in lines), lines
     assert (tmp_path / "D" / "results.csv").is_file()  # the broken log is an error row
