@@ -54,7 +54,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True,
                         help=f"output file ({', '.join(EXTENSIONS)})")
     parser.add_argument("--overwrite", action="store_true",
-                        help="replace an existing output of the same kind (never the log)")
+                        help="replace an earlier ingest output (never the log, never a file "
+                             "swaylab did not write)")
     parser.add_argument("--window-s", metavar="S", type=float, default=30.0,
                         help="recorder seconds per streamed window for Parquet/CSV of logs "
                              "over 128 MB (default 30, "

@@ -29,7 +29,7 @@ from pipeline.estimate.sources import TelemetryRows, read_rows
 from pipeline.export.clock import cdr_header_stamps, sample_log_times
 from pipeline.export.raw import RawLog, RawReader
 from pipeline.export.topics import estimate_topics, moves_topic
-from pipeline.export.write import Block, write_mcap, write_mcap_blocks
+from pipeline.export.write import EXPORT, Block, write_mcap, write_mcap_blocks
 from pipeline.fileio.outputs import check_output_file
 from pipeline.ingest import Telemetry, TopicMapping
 from pipeline.ingest.readers.base import ProgressFn
@@ -99,7 +99,8 @@ def export_mcap(log: str | Path, out: str | Path, *, mapping: TopicMapping | Non
         IngestError / EstimateError subclasses: the log cannot be read or estimated.
         ExportWriteError: the MCAP cannot be written.
     """
-    target = check_output_file(out, kind="mcap", overwrite=overwrite, inputs=[log])
+    target = check_output_file(out, kind="mcap", what=EXPORT, overwrite=overwrite,
+                               inputs=[log, *(mapping.msg_paths() if mapping else [])])
     mapping = mapping or TopicMapping()
     robot = robot or default_robot()
     work = Path(tempfile.mkdtemp(prefix="swaylab-export-"))

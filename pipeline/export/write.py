@@ -6,7 +6,8 @@ In: the channels (topic, type, definition) and their messages as blocks of CDR p
 encoding (``ros2msg`` default, ``ros2idl``), MCAP metadata records and the output path.
 Out: one MCAP file, profile ``ros2``, zstd chunks with CRCs, message and chunk indexes,
 statistics and summary (``mcap.writer.Writer``), written under a temporary name and renamed
-when complete (:func:`pipeline.fileio.outputs.atomic_file`). Within a block, ties in log time
+when complete (:func:`pipeline.fileio.outputs.atomic_file`), with the metadata record
+``swaylab_output`` that marks it as an export (:data:`EXPORT`). Within a block, ties in log time
 keep the channel order given, then message order, so identical input gives byte-identical
 output.
 """
@@ -23,10 +24,14 @@ from numpy.typing import NDArray
 
 from pipeline import __version__
 from pipeline.export.errors import ExportWriteError
+from pipeline.fileio.markers import mcap_marker
 from pipeline.fileio.outputs import atomic_file
 from pipeline.logio.serialize import OutTopic
 
 LIBRARY = f"swaylab {__version__} export"
+EXPORT = "export"
+"""The output marker of an export (a metadata record ``swaylab_output``, :mod:`pipeline.fileio.
+markers`): ``--overwrite`` replaces only an MCAP carrying it, never a field log."""
 
 
 Channel = tuple[str, str, str]
@@ -74,6 +79,7 @@ def write_mcap_blocks(path: Path, channels: Sequence[Channel], blocks: Iterable[
                 total += _write_block(writer, ids, sequence, block)
             for name, values in (metadata or {}).items():
                 writer.add_metadata(name, dict(values))
+            writer.add_metadata(*mcap_marker(EXPORT))
             writer.finish()
     except McapError as err:
         raise ExportWriteError(f"{path}: writing the MCAP failed ({err})") from err

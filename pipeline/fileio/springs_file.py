@@ -42,8 +42,14 @@ import numpy as np
 import tomli_w
 
 from pipeline.errors import SpringsError
-from pipeline.fileio.errors import SpringsFileError
+from pipeline.fileio.errors import InputFileError, SpringsFileError
+from pipeline.fileio.inputs import check_input_path
+from pipeline.fileio.markers import marker_line
 from pipeline.statics.springs import Springs
+
+SPRINGS = "springs"
+"""The output marker of a springs file: its first line, ``# swaylab-output: springs ...``
+(a TOML comment, which every reader skips; :mod:`pipeline.fileio.markers`)."""
 
 MODELS = ("linear", "two_stage")
 MODEL_ALIASES = {"two-stage": "two_stage"}
@@ -181,6 +187,10 @@ def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
     """Read a springs file (TOML; JSON accepted as an alias) for a robot of ``n_legs`` legs."""
     p = Path(path)
     try:
+        check_input_path(p, "springs file")
+    except InputFileError as err:
+        raise SpringsFileError(str(err)) from err
+    try:
         raw = p.read_bytes()
     except IsADirectoryError as err:
         raise SpringsFileError(f"springs file {p} is a directory; give a .toml file") from err
@@ -223,8 +233,9 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
 
     ``sigma``: key -> (L,) 1-sigma in N/m (written as ``KEY_sigma`` per leg). ``fit``: any
     JSON-like dict, written as the ``[fit]`` table (None values dropped). ``comment``: lines
-    written as TOML comments at the top. ``imu_mounting_rotvec_rad`` (3,) and its sigma:
-    written as the ``[imu]`` table (module docstring).
+    written as TOML comments at the top, after the output marker (the first line).
+    ``imu_mounting_rotvec_rad`` (3,) and its sigma: written as the ``[imu]`` table (module
+    docstring).
     """
     doc: dict[str, Any] = {"model": springs.model}
     for i in range(springs.n_legs):
@@ -248,5 +259,5 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
             imu["mounting_sigma_rad"] = [float(v) for v in
                                          np.asarray(imu_mounting_sigma_rad, dtype=float)]
         doc["imu"] = imu
-    head = "".join(f"# {line}\n" for line in comment.splitlines())
+    head = marker_line(SPRINGS) + "".join(f"# {line}\n" for line in comment.splitlines())
     return head + tomli_w.dumps(doc)
