@@ -47,7 +47,8 @@ def _pp(a: Any, b: Any) -> float | None:
 
 
 def step_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
-    """One row per walk and step with the four peaks and the critical joints."""
+    """One row per walk and step with the four peaks, the critical joints and the body
+    schedule the prediction used (``rule`` / ``logged`` / ``unreachable``) with its reason."""
     rows = []
     for role, walk in walks(doc):
         for s in walk["steps"]:
@@ -58,7 +59,9 @@ def step_rows(doc: Mapping[str, Any]) -> list[dict[str, Any]]:
                          "critical_joint_measured": s.get("critical_joint_measured"),
                          "critical_joint_predicted_reference":
                              s.get("critical_joint_predicted_reference"),
-                         "critical_joint_predicted_sway": s.get("critical_joint_predicted_sway")})
+                         "critical_joint_predicted_sway": s.get("critical_joint_predicted_sway"),
+                         "body_schedule": s.get("body_schedule"),
+                         "body_schedule_reason": s.get("body_schedule_reason")})
     return rows
 
 

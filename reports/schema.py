@@ -24,7 +24,9 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
   loho_error, warnings);
 * ``reference`` and ``sway``: null or one walk each (:data:`WALK_KEYS`), whose ``steps`` are
   ``{step, leg, t_start, t_end, measured_peak, estimated_peak, predicted_reference_peak,
-  predicted_sway_peak, critical_joint, ...}``.
+  predicted_sway_peak, critical_joint, ...}``, optionally with ``body_schedule`` (one of
+  :data:`BODY_SCHEDULES` or null: how the prediction placed the body during the step) and
+  ``body_schedule_reason`` (a string or null).
 """
 
 from __future__ import annotations
@@ -51,6 +53,9 @@ WALK_KEYS = ("log", "status", "error", "steps", "moves", "predicted_moves", "app
              "peaks", "sensors", "series", "estimate", "prediction")
 STEP_KEYS = ("step", "leg", "t_start", "t_end", "measured_peak", "estimated_peak",
              "predicted_reference_peak", "predicted_sway_peak", "critical_joint")
+BODY_SCHEDULES = ("rule", "logged", "unreachable")
+"""Per step, the body schedule of the prediction: the thesis' reference rule, the commanded
+pose the log shows (where the rule cannot reach), or none (the step is not predicted)."""
 MOVE_KEYS = ("index", "kind", "leg", "step", "t_start", "t_end", "measured_peak",
              "estimated_peak", "critical_joint")
 APPROACH_KEYS = ("name", "peak", "peak_step", "critical_joint", "friction_needed",
@@ -88,6 +93,14 @@ def _walk(walk: Any, role: str) -> None:
         for key in ("measured_peak", "estimated_peak", "predicted_reference_peak",
                     "predicted_sway_peak"):
             _ratio(step[key], f"{where}.steps[{i}].{key}")
+        if step.get("body_schedule") not in (None, *BODY_SCHEDULES):
+            raise ResultsFileError(f"{where}.steps[{i}].body_schedule is "
+                                   f"{step['body_schedule']!r}; expected one of "
+                                   f"{', '.join(BODY_SCHEDULES)} or null")
+        reason = step.get("body_schedule_reason")
+        if reason is not None and not isinstance(reason, str):
+            raise ResultsFileError(f"{where}.steps[{i}].body_schedule_reason must be a string "
+                                   "or null")
     for i, move in enumerate(_list(walk["moves"], f"{where}.moves")):
         _need(move, MOVE_KEYS, f"{where}.moves[{i}]")
     for i, app in enumerate(_list(walk["approaches"], f"{where}.approaches")):

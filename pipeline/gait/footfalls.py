@@ -10,17 +10,25 @@ footfalls of a log, swaylab's or not), the approaches, springs (a calibrated spr
 :class:`WalkPrediction`, JSON-safe through ``to_dict()``.
 
 The reference gait keeps the logged footfalls and moves the body by the reference planner's
-rule at the logged standing height (:func:`~pipeline.gait.walkref.reference_plan_for_walk`);
-the sway approaches optimise the body pose of each step over the same footfalls (SQP, ch. 4 and
+rule at the logged standing height (:func:`~pipeline.gait.walkref.rule_body_poses`) on every
+step the rule can walk; where it cannot (a leg out of reach, the centre of mass outside the
+support), at the commanded body pose the log shows for that step
+(:mod:`pipeline.gait.walkschedule`: per step the schedule ``rule`` / ``logged`` and why). A
+step neither makes walkable is left out alone (``unreachable``, with its reason); the others
+are predicted in runs (:mod:`pipeline.gait.walkmerge`). The sway approaches optimise the body
+pose of each step over the same footfalls from the reference's pose (SQP, ch. 4 and
 §6.4.3-6.4.4); every approach is then costed by :func:`pipeline.gait.predict.predict_plan` (with
-springs: the spring-mass forces at the pose after sag, :mod:`pipeline.gait.evaluate`).
+springs: the spring-mass forces at the pose after sag, :mod:`pipeline.gait.evaluate`), and the
+sway gait is kept no worse than the reference on every step
+(:func:`pipeline.gait.steppeaks.sway_no_worse`).
 Per approach: the peak torque ratio (fraction, 1.0 = saturation), per step and per move the max
 ratio and its critical joint, the friction the forces need (eq. 6.7), infeasible-move flags;
 for the reference and sway gaits the chapter-5 tolerances at each step's lift waypoint (the
 pose where the stepping leg is off the ground) and their minima; optionally (slow) the payload
-capacity (:func:`~pipeline.gait.payload.capacity_search`). When every step carries its logged
-body pose, also each step's cost at that logged pose (:func:`logged_lift_costs`), to set beside
-the measured torques.
+capacity (:func:`~pipeline.gait.payload.capacity_search`). When every step carries a body
+pose from the log, also each step's cost at that pose (:func:`logged_lift_costs`), to set
+beside the measured torques. Body poses are named as in :mod:`pipeline.gait.walkfootfalls`
+(logged = as measured, commanded = before sag, sagged = the model's pose after sag).
 """
 
 from __future__ import annotations
@@ -34,16 +42,29 @@ import numpy as np
 
 from pipeline.errors import SwaylabError
 from pipeline.fileio.jsonsafe import json_safe
-from pipeline.gait.evaluate import MoveCost
+from pipeline.gait.errors import FootfallsError
+from pipeline.gait.evaluate import MoveCost, evaluate_plan
 from pipeline.gait.payload import Capacity, capacity_search
-from pipeline.gait.predict import APPROACHES, ApproachResult, Prediction, Scenario, predict_plan
+from pipeline.gait.predict import (
+    APPROACHES,
+    ApproachResult,
+    Prediction,
+    Scenario,
+    approach_warnings,
+    predict_plan,
+)
 from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
 from pipeline.gait.skeleton import GaitPlan
+from pipeline.gait.steppeaks import sway_no_worse
 from pipeline.gait.sway import DEFAULT_DOFS
+from pipeline.gait.unsag import unsagged_pose
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfalls_from_plan
-from pipeline.gait.walkref import BodySchedule, reference_plan_for_walk
+from pipeline.gait.walkmerge import merge_predictions
+from pipeline.gait.walkref import BodySchedule, rule_body_poses
+from pipeline.gait.walkschedule import StepSchedule, WalkSegment, choose_schedules, segment_plans
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
 
@@ -85,11 +106,12 @@ class WalkApproach:
 
 @dataclass(frozen=True)
 class WalkPrediction:
-    """All approaches over one walk; ``schedule`` the reference body schedule fitted to the
-    footfalls; ``prediction`` the full :class:`~pipeline.gait.predict.Prediction` (plans,
-    forces, poses); ``warnings`` approaches with infeasible moves; ``logged_lifts`` each
-    step's cost at its logged lift pose (:func:`logged_lift_costs`; None without logged
-    poses)."""
+    """All approaches over one walk; ``schedule`` the reference rule's body schedule fitted
+    to the footfalls; ``step_schedules`` per step which body schedule the reference gait used
+    and why (:class:`~pipeline.gait.walkschedule.StepSchedule`); ``prediction`` the full
+    :class:`~pipeline.gait.predict.Prediction` (plans, forces, poses; the steps not predicted
+    have no moves); ``warnings`` approaches with infeasible moves; ``logged_lifts`` each
+    step's cost at its pose from the log (:func:`logged_lift_costs`; None without)."""
 
     approaches: dict[str, WalkApproach]
     schedule: BodySchedule
@@ -98,6 +120,12 @@ class WalkPrediction:
     prediction: Prediction = field(repr=False)
     warnings: tuple[str, ...] = ()
     logged_lifts: tuple[dict[str, Any], ...] | None = None
+    step_schedules: tuple[StepSchedule, ...] = ()
+
+    @property
+    def n_predicted(self) -> int:
+        """How many steps were predicted (not ``unreachable``)."""
+        return sum(s.schedule != "unreachable" for s in self.step_schedules)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict of every approach plus the walk's schedule."""
@@ -110,6 +138,7 @@ class WalkPrediction:
                                    "body_displacement_m": s.displacement_m,
                                    "residual_m": s.residual_m},
             "warnings": list(self.warnings),
+            "step_schedules": [st.to_dict() for st in self.step_schedules],
             "logged_lifts": None if self.logged_lifts is None else list(self.logged_lifts),
             "approaches": {n: a.to_dict() for n, a in self.approaches.items()}})
 
@@ -160,68 +189,52 @@ def summarise(a: ApproachResult) -> WalkApproach:
                         infeasible=tuple(m.infeasible for m in a.cost.moves))
 
 
-UNSAG_ITERATIONS = 8
-UNSAG_TOL_M = 1e-9
-
-
-def unsagged_pose(robot: Robot, logged_pose: np.ndarray, contacts_world_m: np.ndarray,
-                  lift_m: np.ndarray, q_ref: np.ndarray, springs: Springs
-                  ) -> tuple[np.ndarray, np.ndarray, float]:
-    """The commanded pose (7,) whose pose after sag is ``logged_pose`` (7,), its joint angles
-    (J,) and the remaining mismatch (m, rad): fixed-point iteration p <- p + (logged -
-    sagged(p)) on position and attitude (the sag changes little between iterates), each
-    iterate's joint angles by IK to the footfalls ``contacts_world_m`` (L, 3) with tire
-    heights ``lift_m`` (L,) (inf: in the air)."""
-    from scipy.spatial.transform import Rotation
-
-    target = np.asarray(logged_pose, dtype=float)
-    rot_t = Rotation.from_quat(target[3:])
-    pose = target.copy()
-    err = float("inf")
-    q = np.asarray(q_ref, dtype=float)
-    for _ in range(UNSAG_ITERATIONS):
-        q = solve_ik(robot, pose, contacts_world_m[None], q)[0]
-        st = pose_statics(robot, pose, q[None], springs=springs, lift_m=lift_m[None])
-        used = st.base_pose_used[0]
-        d_rot = rot_t * Rotation.from_quat(used[3:]).inv()
-        err = max(float(np.abs(target[:3] - used[:3]).max()), float(d_rot.magnitude()))
-        if err < UNSAG_TOL_M:
-            break
-        pose = np.concatenate([pose[:3] + target[:3] - used[:3],
-                               (d_rot * Rotation.from_quat(pose[3:])).as_quat()])
-    return pose, q, err
-
-
 def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
                       springs: Springs | None) -> tuple[dict[str, Any], ...] | None:
-    """The cost of every step at its *logged* body pose (``base_pose_before``) with the
-    stepping foot at the reference plan's lift waypoint (``lift_height_m`` above its old
-    footfall): per step {step, leg, max_tau_ratio, critical_joint, infeasible, reason}.
-    Without springs: zero-interaction forces at the logged pose, joint angles by IK to the
-    footfalls. With springs a logged pose is a pose *after* sag: the commanded pose that sags
-    onto it is found first (:func:`unsagged_pose`), then costed like the reference approach
-    (spring-mass forces and torques after sag). None unless every step has a logged pose.
-    ``robot`` with payload."""
-    if not walk.steps or any(st.base_pose_before is None for st in walk.steps):
+    """The cost of every step at its body pose from the log with the stepping foot at the
+    reference plan's lift waypoint (``lift_height_m`` above its old footfall): per step
+    {step, leg, max_tau_ratio, critical_joint, infeasible, reason}. The pose: the step's
+    ``base_pose_commanded`` if given, else the commanded pose whose pose after sag is its
+    ``base_pose_logged`` (:func:`~pipeline.gait.unsag.unsagged_pose`; row key
+    ``unsag_mismatch``). Without springs: zero-interaction forces at that pose, joint angles
+    by IK to the footfalls; with springs, costed like the reference approach (spring-mass
+    forces and torques after sag; the model's pose after sag as ``base_pose_sagged``). A step
+    the reference plan does not hold (not predicted) is infeasible with that reason. None
+    unless every step has a pose from the log. ``robot`` with payload."""
+    if not walk.steps or any(st.base_pose_commanded is None and st.base_pose_logged is None
+                             for st in walk.steps):
         return None
-    lifts = [m for m in ref.moves if m.kind == "lift"]
+    lifts = {m.step: m for m in ref.moves if m.kind == "lift"}
     out: list[dict[str, Any]] = []
-    for st, lift in zip(walk.steps, lifts, strict=True):
-        row: dict[str, Any] = {"step": lift.step, "leg": lift.leg, "max_tau_ratio": float("nan"),
+    for k, st in enumerate(walk.steps, start=1):
+        row: dict[str, Any] = {"step": k, "leg": st.leg, "max_tau_ratio": float("nan"),
                                "critical_joint": None, "infeasible": True, "reason": ""}
-        pose = np.asarray(st.base_pose_before, dtype=float)
+        lift = lifts.get(k)
+        if lift is None:
+            row["reason"] = "step not predicted"
+            out.append(row)
+            continue
         loaded = lift.goal.lift_m <= 0
         lift_m = np.where(loaded, 0.0, np.inf)
+        contacts = lift.goal.contacts_world_m
         try:
+            if st.base_pose_commanded is not None:
+                pose = np.asarray(st.base_pose_commanded, dtype=float)
+                q = solve_ik(robot, pose, contacts[None], lift.goal.q_rad)
+            elif springs is not None:
+                pose, q1, err = unsagged_pose(robot, np.asarray(st.base_pose_logged, float),
+                                              contacts, lift_m, lift.goal.q_rad, springs)
+                q = q1[None]
+                row["unsag_mismatch"] = err
+            else:
+                pose = np.asarray(st.base_pose_logged, dtype=float)
+                q = solve_ik(robot, pose, contacts[None], lift.goal.q_rad)
             if springs is None:
-                q = solve_ik(robot, pose, lift.goal.contacts_world_m[None], lift.goal.q_rad)
                 ps = pose_statics(robot, pose, q, loaded=loaded[None])
             else:
-                pose, q1, err = unsagged_pose(robot, pose, lift.goal.contacts_world_m, lift_m,
-                                              lift.goal.q_rad, springs)
-                ps = pose_statics(robot, pose, q1[None], springs=springs, loaded=loaded[None],
+                ps = pose_statics(robot, pose, q, springs=springs, loaded=loaded[None],
                                   lift_m=lift_m[None], on_failure="flag")
-                row["unsag_mismatch"] = err
+                row["base_pose_sagged"] = ps.base_pose_used[0]
         except SwaylabError as err:
             row["reason"] = str(err)
             out.append(row)
@@ -233,6 +246,42 @@ def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
             row["reason"] = "the spring-mass solution tips or loads the lifted foot"
         out.append(row)
     return tuple(out)
+
+
+def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | None,
+                  lift_height_m: float
+                  ) -> tuple[BodySchedule, tuple[StepSchedule, ...], list[WalkSegment]]:
+    """The rule's fitted schedule, each step's body schedule and the reference plans of the
+    runs of predictable steps (:mod:`pipeline.gait.walkschedule`). ``robot`` with payload.
+    Raises FootfallsError for a malformed walk or one with no predictable step."""
+    rule, sched = rule_body_poses(robot, footfalls)
+    hint = driving_pose(robot)[1]
+    schedules = choose_schedules(robot, footfalls, rule, lift_height_m, hint, springs)
+    heading = float(np.arctan2(sched.direction[1], sched.direction[0]))
+    segments = segment_plans(robot, footfalls, schedules, rule, lift_height_m, hint,
+                             step_length_m=robot.n_legs * sched.sigma_m, heading_rad=heading)
+    if not segments:
+        raise FootfallsError("no step of the walk can be predicted: " + "; ".join(
+            f"step {s.step} (leg {s.leg}): {s.reason}" for s in schedules))
+    return sched, schedules, segments
+
+
+def predict_segment(robot: Robot, plan: GaitPlan, scenario: Scenario,
+                    progress: Callable[[str, int, int], None] | None) -> Prediction:
+    """Every approach over one segment's reference plan, the sway gait kept no worse than the
+    reference on every step (:func:`~pipeline.gait.steppeaks.sway_no_worse`)."""
+    pred = predict_plan(robot, plan, scenario, progress)
+    sway = pred.approaches.get("sway")
+    if sway is None:
+        return pred
+    ref = pred.approaches.get("reference")
+    ref_cost = ref.cost if ref is not None else evaluate_plan(
+        robot, plan, scenario.cost_force_model, mu_s=scenario.mu_s, springs=scenario.springs,
+        with_tolerances=False)
+    fixed = sway_no_worse(robot, plan, ref_cost, sway, scenario)
+    approaches = {**pred.approaches, "sway": fixed}
+    return dataclasses.replace(pred, approaches=approaches,
+                               warnings=approach_warnings(approaches))
 
 
 def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
@@ -248,18 +297,22 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
     ``progress(stage, done, total)`` as :func:`~pipeline.gait.predict.predict`.
     ``with_capacity`` also finds each approach's payload capacity (re-optimising at several
     payloads: about 5-8 times the cost of the prediction). Raises
-    :class:`~pipeline.gait.errors.FootfallsError` for a malformed or unwalkable walk and
+    :class:`~pipeline.gait.errors.FootfallsError` for a malformed walk or one of which no step
+    can be predicted (a step alone is marked, ``step_schedules``), and
     :class:`~pipeline.gait.errors.OptimisationError` for bad options.
     """
     heavy = robot.with_payload(payload_kg)
-    ref, sched = reference_plan_for_walk(heavy, footfalls, lift_height_m=lift_height_m)
+    sched, schedules, segments = walk_segments(heavy, footfalls, springs, lift_height_m)
     scenario = Scenario(payload_kg=payload_kg, mu_s=mu_s, springs=springs, dofs=tuple(dofs),
                         approaches=tuple(approaches), workers=workers,
                         with_tolerances=with_tolerances)
-    pred = predict_plan(heavy, ref, scenario, progress)
+    pred = merge_predictions([predict_segment(heavy, seg.plan, scenario, progress)
+                              for seg in segments], [seg.first_step for seg in segments])
+    ref = pred.reference
+    plans = [seg.plan for seg in segments]
     out: dict[str, WalkApproach] = {}
     for name, a in pred.approaches.items():
-        summary = summarise(a)
+        summary = with_every_step(summarise(a), schedules)
         tol = step_tolerances(a.cost.moves) if name in TOLERANCE_APPROACHES else None
         pm = a.cost.peak_move
         if tol is not None and pm is not None:  # the thesis quotes them at the critical step
@@ -267,22 +320,38 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
                                        None)
         cap = None
         if with_capacity:
-            cap = capacity_search(name, _peak_at(robot, ref, scenario, name), robot.weight_n)
+            cap = capacity_search(name, _peak_at(robot, plans, scenario, name), robot.weight_n)
         out[name] = dataclasses.replace(summary, tolerances=tol, capacity=cap)
     return WalkPrediction(approaches=out, schedule=sched, payload_kg=payload_kg,
                           springs_model="default" if springs is None else springs.model,
                           prediction=pred, warnings=pred.warnings,
-                          logged_lifts=logged_lift_costs(heavy, ref, footfalls, springs))
+                          logged_lifts=logged_lift_costs(heavy, ref, footfalls, springs),
+                          step_schedules=schedules)
 
 
-def _peak_at(robot: Robot, ref: Any, scenario: Scenario, name: str
+def with_every_step(a: WalkApproach, schedules: tuple[StepSchedule, ...]) -> WalkApproach:
+    """``a`` with one ``steps`` row per step of the walk, each with its body ``schedule``;
+    a step not predicted gets a NaN peak, no critical joint and the reason."""
+    have = {int(r["step"]): r for r in a.steps}
+    rows = []
+    for s in schedules:
+        row = dict(have.get(s.step, {"step": s.step, "leg": s.leg,
+                                     "peak_tau_ratio": float("nan"), "critical_joint": None}))
+        row.update(schedule=s.schedule, schedule_reason=s.reason)
+        rows.append(row)
+    return dataclasses.replace(a, steps=tuple(rows))
+
+
+def _peak_at(robot: Robot, plans: list[GaitPlan], scenario: Scenario, name: str
              ) -> Callable[[float], float]:
-    """peak(payload kg) of approach ``name`` over the footfalls of ``ref`` (body schedule and
-    footfalls do not depend on the payload; the costs and the sway optima do)."""
+    """peak(payload kg) of approach ``name`` over the segment plans ``plans`` (body schedule
+    and footfalls do not depend on the payload; the costs and the sway optima do)."""
     def peak(m: float) -> float:
         sc = dataclasses.replace(scenario, payload_kg=m, approaches=(name,),
                                  with_tolerances=False)
-        plan = dataclasses.replace(ref, payload_kg=m)
-        return predict_plan(robot.with_payload(m), plan, sc).approaches[name].peak
+        peaks = [predict_plan(robot.with_payload(m), dataclasses.replace(p, payload_kg=m),
+                              sc).approaches[name].peak for p in plans]
+        finite = [v for v in peaks if np.isfinite(v)]
+        return float(max(finite)) if finite else float("nan")
 
     return peak

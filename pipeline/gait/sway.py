@@ -203,8 +203,16 @@ def finish_step(prob: StepProblem, step: int, waypoint: str, cache: EvalCache,
                 cost_ref: float, success: bool, message: str, nit: int, t0: float
                 ) -> StepOptimum:
     """Pick the final offset: the SLSQP optimum if it converged feasibly, else the best
-    feasible point evaluated (status ``"improved"``), else the reference pose."""
-    assert cache.x is not None and cache.best is not None
+    feasible point evaluated (status ``"improved"``), else the reference pose. Never a pose
+    that costs more than the reference (the initial guess, §4.4); a reference pose outside
+    the SQP's constraints with no feasible point found keeps the reference pose too."""
+    assert cache.x is not None
+    if cache.best is None:
+        return StepOptimum(step=step, leg=prob.leg, waypoint=waypoint, offset=np.zeros(6),
+                           cost_ref=cost_ref, cost_opt=cost_ref, status="reference",
+                           reason=f"SLSQP: {message}; no feasible point found (the reference "
+                           "pose is outside the optimisation's margins); reference pose kept",
+                           nit=nit, nfev=cache.nfev, wall_s=time.perf_counter() - t0)
     final = cache.get(cache.x)
     status, reason = "optimal", ""
     theta, cost = cache.x, cache.cost_fn(final)

@@ -5,6 +5,16 @@ In: nothing (plain containers) or a :class:`~pipeline.gait.skeleton.GaitPlan`
 foot's contact point at the start, then per step the stepping leg and where its foot is planted
 (:class:`StepFootfall`), validated by :meth:`WalkFootfalls.check`. Poses are x y z qx qy qz qw
 of {R} in {W} (m, unit quaternion); points in {W}, m.
+
+Three body poses, one name each (thesis §2.2.2):
+
+- ``base_pose_logged``: the pose as measured, what the log shows (the estimate's
+  ``base_pose``): with compliant tires the body *after* sag.
+- ``base_pose_commanded``: the pose the robot was commanded to, before sag (rigid tires);
+  the planner's waypoints are commanded poses and its spring-mass evaluation sags them.
+- ``base_pose_sagged``: the planner's model of the pose after sag of a commanded pose
+  (:func:`pipeline.statics.pose.pose_statics`' ``base_pose_used``); set beside a logged pose
+  it tells how well the model explains the log.
 """
 
 from __future__ import annotations
@@ -20,12 +30,17 @@ from pipeline.gait.skeleton import GaitPlan
 @dataclass(frozen=True, eq=False)
 class StepFootfall:
     """One step: 1-based ``leg``; ``contact_world_m`` (3,) m in {W} where its foot is planted
-    at the end of the step; ``base_pose_before`` (7,) x y z qx qy qz qw, the logged body pose
-    during the lift (optional; kept for the caller, not used by the reference rule)."""
+    at the end of the step (NaN: the log never shows it planted; the step is then not
+    predicted). Optional body poses at the step's lift (7,) x y z qx qy qz qw in {W}
+    (module docstring): ``base_pose_logged`` as measured (after sag) and
+    ``base_pose_commanded`` before sag. The planner uses the commanded one where the thesis'
+    body rule cannot reach the footfalls (:mod:`pipeline.gait.walkschedule`); without it,
+    the commanded pose that sags onto the logged one."""
 
     leg: int
     contact_world_m: np.ndarray
-    base_pose_before: np.ndarray | None = None
+    base_pose_logged: np.ndarray | None = None
+    base_pose_commanded: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,17 +72,22 @@ class WalkFootfalls:
             if not 1 <= int(st.leg) <= n_legs:
                 raise FootfallsError(f"step {k}: leg {st.leg} does not exist (legs 1..{n_legs})")
             c = np.asarray(st.contact_world_m, dtype=float)
-            if c.shape != (3,) or not np.isfinite(c).all():
+            if c.shape != (3,) or np.isinf(c).any():
                 raise FootfallsError(f"step {k} (leg {st.leg}): contact_world_m must be 3 "
-                                     f"finite numbers, got shape {c.shape}")
+                                     f"numbers (NaN: not planted), got shape {c.shape}")
+            for name in ("base_pose_logged", "base_pose_commanded"):
+                p = getattr(st, name)
+                if p is not None and (np.shape(p) != (7,) or np.isinf(p).any()):
+                    raise FootfallsError(f"step {k} (leg {st.leg}): {name} must be 7 numbers "
+                                         f"(x y z qx qy qz qw), got shape {np.shape(p)}")
         if self.heading_world_rad is not None and not np.isfinite(self.heading_world_rad):
             raise FootfallsError(f"heading_world_rad must be finite, got "
                                  f"{self.heading_world_rad!r}")
 
 
 def walk_footfalls_from_plan(plan: GaitPlan) -> WalkFootfalls:
-    """The footfalls of a swaylab plan (its start, and each plant's footfall) with the body
-    pose at each lift as ``base_pose_before``."""
+    """The footfalls of a swaylab plan (its start, and each plant's footfall) with the
+    plan's (commanded) body pose at each lift as ``base_pose_commanded``."""
     lifts = [m for m in plan.moves if m.kind == "lift"]
     plants = [m for m in plan.moves if m.kind == "plant"]
     steps = []
@@ -75,7 +95,7 @@ def walk_footfalls_from_plan(plan: GaitPlan) -> WalkFootfalls:
         assert lift.leg is not None
         steps.append(StepFootfall(leg=lift.leg,
                                   contact_world_m=plant.goal.contacts_world_m[lift.leg - 1],
-                                  base_pose_before=lift.goal.base_pose))
+                                  base_pose_commanded=lift.goal.base_pose))
     first = plan.moves[0].start
     return WalkFootfalls(initial_base_pose=first.base_pose,
                          initial_contacts_world_m=first.contacts_world_m, steps=tuple(steps))

@@ -85,8 +85,10 @@ def candidate_directions(walk: WalkFootfalls, n_legs: int) -> list[np.ndarray]:
     foot = np.array(walk.initial_contacts_world_m, dtype=float)
     total = np.zeros(3)
     for st in walk.steps:
-        total += np.asarray(st.contact_world_m, float) - foot[st.leg - 1]
-        foot[st.leg - 1] = st.contact_world_m
+        c = np.asarray(st.contact_world_m, float)
+        if np.isfinite(c).all():  # a foot never planted moves nothing
+            total += c - foot[st.leg - 1]
+            foot[st.leg - 1] = c
     if np.hypot(total[0], total[1]) < 1e-6:
         return [np.array([np.cos(yaw), np.sin(yaw), 0.0])]
     heading = float(np.arctan2(total[1], total[0]))
@@ -103,16 +105,20 @@ def fit_body_schedule(walk: WalkFootfalls, n_legs: int, direction: np.ndarray) -
                   for st in walk.steps])
     j = np.arange(n)[:, None] + np.arange(n_legs + 1)[None, :]  # (n, L+1) window indices
     r = _ramp(j, n_legs)
+    ok = np.isfinite(s)  # steps never planted carry no footfall to fit
     best: tuple[float, int, float, float] | None = None
     for end in range(n + n_legs, n - 1, -1):  # ties: the simplest (the walk goes on)
         tail = j >= end
         a = np.where(tail, 0.0, r).mean(axis=1)
         b = tail.mean(axis=1)
-        cols = np.stack([a, b], 1) if b.any() else a[:, None]
-        coef, *_ = np.linalg.lstsq(cols, s, rcond=None)
-        res = float(np.sqrt(np.mean((cols @ coef - s) ** 2)))
+        cols = np.stack([a, b], 1) if b[ok].any() else a[:, None]
+        if not ok.any():
+            best = best or (0.0, end, 0.0, float("nan"))
+            continue
+        coef, *_ = np.linalg.lstsq(cols[ok], s[ok], rcond=None)
+        res = float(np.sqrt(np.mean((cols[ok] @ coef - s[ok]) ** 2)))
         if best is None or res < best[0] - 1e-9:
-            best = (res, end, float(coef[0]), float(coef[1]) if b.any() else float("nan"))
+            best = (res, end, float(coef[0]), float(coef[1]) if len(coef) > 1 else float("nan"))
     assert best is not None
     res, end, sigma, dist = best
     jj = np.arange(n + 1)
@@ -121,21 +127,34 @@ def fit_body_schedule(walk: WalkFootfalls, n_legs: int, direction: np.ndarray) -
                         displacement_m=disp, residual_m=res)
 
 
-def reference_plan_for_walk(robot: Robot, walk: WalkFootfalls, *,
-                            lift_height_m: float = DEFAULT_LIFT_HEIGHT_M,
-                            q_hint: np.ndarray | None = None) -> tuple[GaitPlan, BodySchedule]:
-    """The reference gait over the footfalls of ``walk`` (module docstring) and its fitted
-    schedule. ``q_hint`` (J,) picks the IK branches (default: the driving pose's).
-    Raises FootfallsError if the walk is malformed, unreachable or statically unstable."""
+def rule_body_poses(robot: Robot, walk: WalkFootfalls) -> tuple[np.ndarray, BodySchedule]:
+    """The reference rule's body poses (n+1, 7) over the footfalls of ``walk`` -- row k the
+    pose during step k+1, the last row the pose after the final shift -- and the fitted
+    schedule (module docstring). Raises FootfallsError if the walk is malformed."""
     walk.check(robot.n_legs)
     n_legs = robot.n_legs
     fits = [fit_body_schedule(walk, n_legs, d) for d in candidate_directions(walk, n_legs)]
     sched = min(fits, key=lambda f: f.residual_m - 1e-9 * (f is fits[0]))
-    direction = sched.direction
     base0 = np.array(walk.initial_base_pose, dtype=float)
     base0[3:] /= np.linalg.norm(base0[3:])
     bases = np.tile(base0, (len(walk.steps) + 1, 1))
-    bases[:, :3] += sched.displacement_m[:, None] * direction
+    disp = np.nan_to_num(sched.displacement_m, nan=0.0)
+    bases[:, :3] += disp[:, None] * sched.direction
+    return bases, sched
+
+
+def reference_plan_for_walk(robot: Robot, walk: WalkFootfalls, *,
+                            lift_height_m: float = DEFAULT_LIFT_HEIGHT_M,
+                            q_hint: np.ndarray | None = None) -> tuple[GaitPlan, BodySchedule]:
+    """The reference gait over the footfalls of ``walk`` with the rule's body pose at every
+    step (module docstring) and its fitted schedule. ``q_hint`` (J,) picks the IK branches
+    (default: the driving pose's). Raises FootfallsError if the walk is malformed,
+    unreachable or statically unstable (:mod:`pipeline.gait.walkschedule` predicts the
+    steps the rule cannot reach at the poses the log shows instead)."""
+    bases, sched = rule_body_poses(robot, walk)
+    n_legs = robot.n_legs
+    direction = sched.direction
+    base0 = bases[0]
     hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
     c0 = np.asarray(walk.initial_contacts_world_m, float)
     try:

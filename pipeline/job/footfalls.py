@@ -2,11 +2,17 @@
 
 In: an :class:`~pipeline.estimate.Estimate` of a logged walk. Out: the
 :class:`~pipeline.gait.footfalls.WalkFootfalls` the planner costs its gaits over -- where
-every foot stood at the start, then per step the leg and where its foot was planted, and the
-body pose the robot was *commanded* to (before sag) at the start and at each lift.
+every foot stood at the start, then per step the leg, where its foot was planted, and the
+body pose at the step's lift in two of the three names of :mod:`pipeline.gait.walkfootfalls`:
+``base_pose_logged``, as measured (the estimate's ``base_pose``: the body after sag; the
+estimate's ``EstimatedStep.base_pose_at_lift``), and ``base_pose_commanded``, the pose the
+robot was commanded to, before sag.
 
-The commanded pose is recovered from the sagged one by
-:func:`pipeline.statics.sag.presag_pose` (thesis §2.2.2, eqs. 2.1-2.14).
+The commanded pose is recovered from the logged one and the estimated forces of the same
+sample by :func:`pipeline.statics.sag.presag_pose` (thesis §2.2.2, eqs. 2.1-2.14): at the start
+from the first sample with every foot loaded, at each lift from the sample where the lift
+begins (its forces, its loaded feet). A lift sample without a valid estimate is raised by the
+start's sag instead.
 """
 
 from __future__ import annotations
@@ -20,13 +26,12 @@ from pipeline.statics.sag import presag_pose
 
 
 def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
-    """The planner's :class:`WalkFootfalls` of a logged walk, from its estimate only.
-
-    Initial pose: the commanded pose of the first valid sample with every foot loaded (else
-    the first valid one); initial contacts: the estimate's (L, 3) world contact points at
-    the start; per step the leg, the world plant point (3,) and the body pose at lift,
-    raised by the same sag. Raises RunInputError when the walk has no step.
-    """
+    """The planner's :class:`WalkFootfalls` of a logged walk, from its estimate only
+    (module docstring). Initial pose: the commanded pose of the first valid sample with every
+    foot loaded (else the first valid one); initial contacts: the estimate's (L, 3) world
+    contact points at the start; per step the leg, the world plant point (3,) (NaN if the
+    log never shows it planted) and the logged and commanded body poses (7,) at its lift.
+    Raises RunInputError when the walk has no step."""
     from pipeline.gait.footfalls import StepFootfall, WalkFootfalls
 
     if not est.steps:
@@ -38,16 +43,35 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     if cand.size == 0:
         raise RunInputError(f"{walk}: no valid sample to start the prediction from")
     i = int(cand[0])
-    sagged = np.asarray(est.base_pose[i], float)
+    logged0 = np.asarray(est.base_pose[i], float)
     contacts = np.asarray(est.initial_contacts_world_m, float)
-    start = presag_pose(sagged, contacts, est.forces[i], est.in_contact[i], est.springs)
-    lift_dz = start[2] - sagged[2]
+    start = presag_pose(logged0, contacts, est.forces[i], est.in_contact[i], est.springs)
+    start_dz = start[2] - logged0[2]
+    t = np.asarray(est.t, float)
+    lift_t = {int(m.step): float(m.t_start) for m in est.moves if m.kind == "lift"}
     steps = []
     for s in est.steps:
-        pose = np.asarray(s.base_pose_at_lift, float).copy()
-        pose[2] += lift_dz
+        logged = np.asarray(s.base_pose_at_lift, float)
+        commanded = logged.copy()
+        commanded[2] += start_dz
+        j = int(np.searchsorted(t, lift_t.get(int(s.step), np.nan)))
+        if j < t.size and valid[j]:
+            commanded = presag_pose(np.asarray(est.base_pose[j], float),
+                                    _contacts_at(est, j), est.forces[j], est.in_contact[j],
+                                    est.springs)
         steps.append(StepFootfall(leg=int(s.leg),
                                   contact_world_m=np.asarray(s.plant_contact_world_m, float),
-                                  base_pose_before=pose))
+                                  base_pose_logged=logged, base_pose_commanded=commanded))
     return WalkFootfalls(initial_base_pose=start, initial_contacts_world_m=contacts,
                          steps=tuple(steps))
+
+
+def _contacts_at(est: Any, j: int) -> np.ndarray:
+    """The (L, 3) {W} contact points of sample ``j``: each loaded foot's footfall, from the
+    estimate's steps (the start's contacts moved by every plant before ``j``)."""
+    feet = np.asarray(est.initial_contacts_world_m, float).copy()
+    t_j = float(est.t[j])
+    for s in est.steps:
+        if s.t_end <= t_j and np.isfinite(s.plant_contact_world_m).all():
+            feet[s.leg - 1] = s.plant_contact_world_m
+    return feet

@@ -10,7 +10,12 @@ document described in :mod:`reports.schema`, JSON-ready (fractions of tau_max, S
 Per step (an :class:`EstimatedStep` of the estimate, matched by step number to the planner's
 steps over the same footfalls): ``measured_peak`` = bias-corrected torque sensors,
 ``estimated_peak`` = the model at the logged pose, ``predicted_reference_peak`` and
-``predicted_sway_peak`` = the planner's reference and sway gaits over those footfalls.
+``predicted_sway_peak`` = the planner's reference and sway gaits over those footfalls,
+counted as the estimate counts a step (:func:`pipeline.gait.steppeaks.step_peaks_from_moves`);
+``body_schedule`` = how the planner placed the body during the step (``rule``: the thesis'
+reference rule; ``logged``: the commanded pose the log shows, where the rule cannot reach;
+``unreachable``: not predicted) and ``body_schedule_reason`` why. A step not predicted is an
+honest result of the walk, not a failure of the run.
 Times of a walk (steps, moves, series) are seconds from its first joint-state sample, whose
 header stamp is the walk's ``t0_s``.
 """
@@ -27,6 +32,7 @@ from numpy.typing import NDArray
 
 from pipeline import __version__
 from pipeline.fileio.jsonsafe import json_safe as clean
+from pipeline.gait.steppeaks import interval_peaks, step_peaks_from_moves
 from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES
 
 SERIES_POINTS = 1500
@@ -157,27 +163,6 @@ def approach_rows(pred: Mapping[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def _cost(m: Mapping[str, Any]) -> float | None:
-    """The planner's cost of a move (at its end pose), None if infeasible or missing."""
-    return None if m.get("infeasible") else _f(_first(m, "max_tau_ratio", "peak_tau_ratio",
-                                                       "peak"))
-
-
-def interval_peaks(moves: Sequence[Mapping[str, Any]]) -> list[tuple[float | None, Any]]:
-    """Per planner move, ``(peak, critical joint)`` over the whole move as the estimate
-    measures it: the planner costs a move at its end pose, the robot passes its start pose too
-    (the previous move's end), so the peak is the larger of the two costs. The walk's first
-    move has no costed start (the planner does not cost the initial stance)."""
-    out: list[tuple[float | None, Any]] = []
-    prev: tuple[float | None, Any] = (None, None)
-    for m in moves:
-        own = (_cost(m), m.get("critical_joint"))
-        cands = [(v, j) for v, j in (prev, own) if v is not None]
-        out.append(max(cands, key=lambda c: c[0]) if cands else (None, None))
-        prev = own
-    return out
-
-
 def predicted_moves(pred: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
     """The planner's moves of the reference and sway approaches: index, kind, leg, step, peak
     over the move (:func:`interval_peaks`), critical joint."""
@@ -192,28 +177,11 @@ def predicted_moves(pred: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
-def step_peaks_from_moves(moves: Sequence[Mapping[str, Any]]) -> dict[int, dict[str, Any]]:
-    """Per step, the peak and critical joint over the planner's moves of that step *as the
-    estimate counts them*: the body shift just before the step's lift, then its lift, swing
-    and plant, each move's peak taken over the whole move (:func:`interval_peaks`). (The
-    planner's own per-step lists end each step with the shift after it, so its last step
-    would carry the walk's final shift, which the log does not hold.)"""
-    peaks = interval_peaks(moves)
-    out: dict[int, dict[str, Any]] = {}
-    for i, m in enumerate(moves):
-        if m.get("kind") not in ("lift", "swing", "plant") or m.get("step") is None:
-            continue
-        group = [i]
-        if m["kind"] == "lift" and i > 0 and moves[i - 1].get("kind") == "shift":
-            group.append(i - 1)
-        for g in group:
-            v, joint = peaks[g]
-            if v is None:
-                continue
-            best = out.get(int(m["step"]))
-            if best is None or v > best["peak"]:
-                out[int(m["step"])] = {"peak": v, "critical_joint": joint}
-    return out
+def step_schedules(pred: Mapping[str, Any] | None) -> dict[int, dict[str, Any]]:
+    """Per step number, the planner's ``{schedule, reason}`` (empty without a prediction)."""
+    if pred is None:
+        return {}
+    return {int(r["step"]): r for r in pred.get("step_schedules") or []}
 
 
 def _pred_steps(pred: Mapping[str, Any] | None, name: str) -> dict[int, dict[str, Any]]:
@@ -231,6 +199,7 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
     prediction failed (``pred_error`` says why).
     """
     pref, psway = _pred_steps(pred, "reference"), _pred_steps(pred, "sway")
+    scheds = step_schedules(pred)
     t_all = np.asarray(est.t, float)
     t0 = float(t_all[0]) if t_all.size else 0.0
 
@@ -241,6 +210,7 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
     steps = []
     for s in est.steps:
         r, w = pref.get(int(s.step), {}), psway.get(int(s.step), {})
+        sc = scheds.get(int(s.step), {})
         steps.append({
             "step": int(s.step), "leg": int(s.leg), "t_start": rel(s.t_start),
             "t_end": rel(s.t_end), "measured_peak": _f(s.peak_tau_ratio_measured),
@@ -250,7 +220,8 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
             "critical_joint": s.critical_joint,
             "critical_joint_measured": s.critical_joint_measured,
             "critical_joint_predicted_reference": r.get("critical_joint"),
-            "critical_joint_predicted_sway": w.get("critical_joint")})
+            "critical_joint_predicted_sway": w.get("critical_joint"),
+            "body_schedule": sc.get("schedule"), "body_schedule_reason": sc.get("reason")})
     moves = [{"index": int(m.index), "kind": m.kind,
               "leg": None if m.kind == "shift" or not m.leg else int(m.leg),
               "step": None if m.step is None else int(m.step), "t_start": rel(m.t_start),
@@ -291,7 +262,13 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
                      "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
                                   for w in est.warnings
                                   if w not in set(est.ingest.get("warnings", []))]},
-        "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error}})
+        "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error,
+                       "n_steps": len(steps),
+                       "n_steps_predicted": sum(1 for s in steps
+                                                if s["body_schedule"] in ("rule", "logged")),
+                       "not_predicted": [{"step": s["step"], "leg": s["leg"],
+                                          "reason": s["body_schedule_reason"]}
+                                         for s in steps if s["body_schedule"] == "unreachable"]}})
 
 
 def failed_walk(log_name: str, error: str) -> dict[str, Any]:
@@ -301,7 +278,8 @@ def failed_walk(log_name: str, error: str) -> dict[str, Any]:
             "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
                       "predicted_sway": None},
             "sensors": None, "series": None, "estimate": None,
-            "prediction": {"status": "skipped", "error": error}}
+            "prediction": {"status": "skipped", "error": error, "n_steps": 0,
+                           "n_steps_predicted": 0, "not_predicted": []}}
 
 
 def assemble(*, robot: Mapping[str, Any], payload_kg: float, logs: list[dict[str, Any]],

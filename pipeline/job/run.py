@@ -10,6 +10,9 @@ report directory. This module sits above the stages and calls each through its p
 Prediction of a logged walk (issue item 2): the estimate's footfalls -- where each foot was at
 the start, and per step the leg, its plant position and the body pose at lift -- drive the
 planner, which costs its reference gait and every optimised gait over those same footfalls.
+Each step's body follows the thesis' reference rule, or, where the rule cannot reach the
+footfalls, the commanded pose the log shows; a step neither reaches is marked (with its
+reason) and the others are still predicted: that is the walk's result, not a failed stage.
 Nothing here reads a plan or a truth sidecar.
 
 Failures: inputs that cannot form one run (logs of different robots) raise
@@ -96,6 +99,14 @@ class RunOutcome:
     def failures(self) -> list[dict[str, Any]]:
         """The stages that failed (``doc['failures']``)."""
         return list(self.doc["failures"])
+
+
+def schedule_summary(schedules: Any) -> str:
+    """``"2 by the rule, 1 at the logged pose, 0 not predicted"`` of a walk's step schedules."""
+    n = {k: sum(1 for s in schedules if s.schedule == k)
+         for k in ("rule", "logged", "unreachable")}
+    return (f"{n['rule']} by the rule, {n['logged']} at the logged pose, "
+            f"{n['unreachable']} not predicted")
 
 
 class MainJob:
@@ -277,7 +288,8 @@ class MainJob:
             best = min((a for a in apps if a["peak"] is not None), key=lambda a: a["peak"],
                        default=None)
             self._record("predict", path.name, "ok", t0,
-                         f"{len(apps)} approaches over {len(est.steps)} footfalls"
+                         f"{len(apps)} approaches over {len(est.steps)} footfalls ("
+                         f"{schedule_summary(wp.step_schedules)})"
                          + ("" if best is None else f", best {best['name']} "
                             f"{100 * best['peak']:.1f} %"))
         return build.walk_section(path.name, est, pred, error)

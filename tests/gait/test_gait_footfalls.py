@@ -186,7 +186,7 @@ def test_costs_at_logged_poses_match_the_simulators_truth(athlete: Robot, name: 
             if m["kind"] == "lift"]  # the first still sample with the foot lifted
     walk = walk_footfalls_from_plan(plan)
     walk = dataclasses.replace(walk, steps=tuple(
-        dataclasses.replace(st, base_pose_before=truth.base_pose[i])
+        dataclasses.replace(st, base_pose_logged=truth.base_pose[i], base_pose_commanded=None)
         for st, i in zip(walk.steps, rows, strict=True)))
     got = predict_walk(athlete, walk, springs=springs, approaches=("reference",), workers=1,
                        with_tolerances=False)
