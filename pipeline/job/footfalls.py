@@ -8,11 +8,14 @@ body pose at the step's lift in two of the three names of :mod:`pipeline.gait.wa
 estimate's ``EstimatedStep.base_pose_at_lift``), and ``base_pose_commanded``, the pose the
 robot was commanded to, before sag.
 
-The commanded pose is recovered from the logged one and the estimated forces of the same
-sample by :func:`pipeline.statics.sag.presag_pose` (thesis §2.2.2, eqs. 2.1-2.14): at the start
-from the first sample with every foot loaded, at each lift from the sample where the lift
-begins (its forces, its loaded feet). A lift sample without a valid estimate is raised by the
-start's sag instead.
+The commanded pose is the estimate's kinematic pose before sag (``base_pose_presag``: the
+body placed by the joint angles with rigid tires on the ground) at the sample: at the start
+the first sample with every foot loaded, at each lift the sample where the lift begins. The
+joints are rigid and all compliance is in the tires (thesis §2.2.2), so that is the pose the
+joint angles command. Where it is not finite the commanded pose is recovered from the logged
+one and the estimated forces by :func:`pipeline.statics.sag.presag_pose` (eqs. 2.1-2.14),
+which raises and levels the body but leaves the tires' tangential give: on simulated walks
+that leaves the body 3-4 % of each body shift (7 mm on a 0.2 m shift) off the commanded pose.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     (module docstring). Initial pose: the commanded pose of the first valid sample with every
     foot loaded (else the first valid one); initial contacts: the estimate's (L, 3) world
     contact points at the start; per step the leg, the world plant point (3,) (NaN if the
-    log never shows it planted) and the logged and commanded body poses (7,) at its lift.
+    log never shows it planted) and the logged and commanded body poses (7,) at its lift
+    (the commanded one None where the lift sample has no valid estimate).
     Raises RunInputError when the walk has no step."""
     from pipeline.gait.footfalls import StepFootfall, WalkFootfalls
 
@@ -43,27 +47,33 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     if cand.size == 0:
         raise RunInputError(f"{walk}: no valid sample to start the prediction from")
     i = int(cand[0])
-    logged0 = np.asarray(est.base_pose[i], float)
     contacts = np.asarray(est.initial_contacts_world_m, float)
-    start = presag_pose(logged0, contacts, est.forces[i], est.in_contact[i], est.springs)
-    start_dz = start[2] - logged0[2]
+    start = commanded_pose(est, i, contacts)
     t = np.asarray(est.t, float)
     lift_t = {int(m.step): float(m.t_start) for m in est.moves if m.kind == "lift"}
     steps = []
     for s in est.steps:
         logged = np.asarray(s.base_pose_at_lift, float)
-        commanded = logged.copy()
-        commanded[2] += start_dz
         j = int(np.searchsorted(t, lift_t.get(int(s.step), np.nan)))
+        commanded = None
         if j < t.size and valid[j]:
-            commanded = presag_pose(np.asarray(est.base_pose[j], float),
-                                    _contacts_at(est, j), est.forces[j], est.in_contact[j],
-                                    est.springs)
+            commanded = commanded_pose(est, j, _contacts_at(est, j))
         steps.append(StepFootfall(leg=int(s.leg),
                                   contact_world_m=np.asarray(s.plant_contact_world_m, float),
                                   base_pose_logged=logged, base_pose_commanded=commanded))
     return WalkFootfalls(initial_base_pose=start, initial_contacts_world_m=contacts,
                          steps=tuple(steps))
+
+
+def commanded_pose(est: Any, j: int, contacts_world_m: np.ndarray) -> np.ndarray:
+    """The commanded body pose (7,) at valid sample ``j`` (module docstring): the kinematic
+    pose before sag, else the logged pose un-sagged by :func:`presag_pose` with that
+    sample's forces on ``contacts_world_m`` (L, 3) {W} m."""
+    kin = np.asarray(est.base_pose_presag[j], float)
+    if np.isfinite(kin).all():
+        return kin
+    return presag_pose(np.asarray(est.base_pose[j], float), contacts_world_m, est.forces[j],
+                       est.in_contact[j], est.springs)
 
 
 def _contacts_at(est: Any, j: int) -> np.ndarray:
