@@ -207,20 +207,15 @@ def finish_step(prob: StepProblem, step: int, waypoint: str, cache: EvalCache,
     that costs more than the reference (the initial guess, §4.4); a reference pose outside
     the SQP's constraints with no feasible point found keeps the reference pose too."""
     assert cache.x is not None
-    if cache.best is None:
-        return StepOptimum(step=step, leg=prob.leg, waypoint=waypoint, offset=np.zeros(6),
-                           cost_ref=cost_ref, cost_opt=cost_ref, status="reference",
-                           reason=f"SLSQP: {message}; no feasible point found (the reference "
-                           "pose is outside the optimisation's margins); reference pose kept",
-                           nit=nit, nfev=cache.nfev, wall_s=time.perf_counter() - t0)
     final = cache.get(cache.x)
     status, reason = "optimal", ""
     theta, cost = cache.x, cache.cost_fn(final)
-    if not success or cost > cache.best[0] + 1e-9:
-        cost, theta = cache.best
+    best = cache.best or (float("inf"), np.zeros(prob.n_dof))  # none: keep the reference
+    if not success or cost > best[0] + 1e-9:
+        cost, theta = best
         status = "improved" if cost < cost_ref - 1e-9 else "reference"
         reason = f"SLSQP: {message}; best feasible point evaluated kept"
-    if cost > cost_ref:
+    if not cost <= cost_ref:
         theta, cost, status = np.zeros(prob.n_dof), cost_ref, "reference"
     return StepOptimum(step=step, leg=prob.leg, waypoint=waypoint,
                        offset=prob.full_offset(np.asarray(theta, float)), cost_ref=cost_ref,

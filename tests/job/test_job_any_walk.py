@@ -33,8 +33,9 @@ from pipeline.simulate import true_springs
 from pipeline.statics.springs import Springs
 from tests._walks import WalkSpec, simulated_walk
 
-POINT = 0.01
-"""One point of tau_max: the agreement asked of the cost at a logged pose."""
+POINT = 0.005
+"""Half a point of tau_max: the agreement asked of the cost at a logged pose (the issue asks
+about a point; measured: at most 0.16 points on these walks)."""
 
 VARIANTS = {
     "issue_pitch45_shift_before": WalkSpec(stance="pitch45"),
