@@ -6,6 +6,8 @@ and its refinements. Messages name the step, move or leg and say what to change.
 
 from __future__ import annotations
 
+from typing import Any
+
 from pipeline.errors import SwaylabError
 
 
@@ -23,5 +25,17 @@ class OptimisationError(GaitError):
 
 
 class FootfallsError(GaitError):
-    """Logged footfalls that cannot be a walk (wrong shapes, a leg that does not exist, NaN,
-    a zero quaternion) or that no reference body schedule makes reachable and stable."""
+    """Logged footfalls that cannot be a walk (wrong shapes, a leg that does not exist,
+    infinities, a zero quaternion) or that no reference body schedule makes reachable and
+    stable."""
+
+
+class NoPredictableStepError(FootfallsError):
+    """A walk of which no step can be predicted: every step's body schedule is
+    ``unreachable``. ``schedules``: the per-step
+    :class:`~pipeline.gait.walkschedule.StepSchedule` with each reason (a result of the walk,
+    which the main job reports step by step, not a failure)."""
+
+    def __init__(self, message: str, schedules: tuple[Any, ...]) -> None:
+        super().__init__(message)
+        self.schedules = schedules

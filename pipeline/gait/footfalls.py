@@ -42,7 +42,7 @@ import numpy as np
 
 from pipeline.errors import SwaylabError
 from pipeline.fileio.jsonsafe import json_safe
-from pipeline.gait.errors import FootfallsError
+from pipeline.gait.errors import NoPredictableStepError
 from pipeline.gait.evaluate import MoveCost, evaluate_plan
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import (
@@ -253,7 +253,8 @@ def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | Non
                   ) -> tuple[BodySchedule, tuple[StepSchedule, ...], list[WalkSegment]]:
     """The rule's fitted schedule, each step's body schedule and the reference plans of the
     runs of predictable steps (:mod:`pipeline.gait.walkschedule`). ``robot`` with payload.
-    Raises FootfallsError for a malformed walk or one with no predictable step."""
+    Raises FootfallsError for a malformed walk, NoPredictableStepError (one) for a walk with
+    no predictable step."""
     rule, sched = rule_body_poses(robot, footfalls)
     hint = driving_pose(robot)[1]
     schedules = choose_schedules(robot, footfalls, rule, lift_height_m, hint, springs)
@@ -261,8 +262,8 @@ def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | Non
     segments = segment_plans(robot, footfalls, schedules, rule, lift_height_m, hint,
                              step_length_m=robot.n_legs * sched.sigma_m, heading_rad=heading)
     if not segments:
-        raise FootfallsError("no step of the walk can be predicted: " + "; ".join(
-            f"step {s.step} (leg {s.leg}): {s.reason}" for s in schedules))
+        raise NoPredictableStepError("no step of the walk can be predicted: " + "; ".join(
+            f"step {s.step} (leg {s.leg}): {s.reason}" for s in schedules), schedules)
     return sched, schedules, segments
 
 

@@ -245,6 +245,7 @@ class MainJob:
              springs_source: str) -> dict[str, Any]:
         """Estimate one walk and predict the planner's gaits over its footfalls."""
         from pipeline.estimate import estimate
+        from pipeline.gait.errors import NoPredictableStepError
         from pipeline.gait.footfalls import predict_walk
 
         t0 = time.perf_counter()
@@ -280,6 +281,12 @@ class MainJob:
                                    with_capacity=True).to_dict()
                 for name in gaits:
                     pred["approaches"][name]["capacity"] = cap["approaches"][name]["capacity"]
+        except NoPredictableStepError as err:  # the walk's result, said step by step
+            pred = {"approaches": {}, "warnings": [],
+                    "step_schedules": [s.to_dict() for s in err.schedules]}
+            self._record("predict", path.name, "ok", t0,
+                         f"no step of {len(err.schedules)} can be predicted: no body pose "
+                         "reaches their footfalls (reasons per step in the report)")
         except SwaylabError as err:
             error = f"prediction failed: {err}"
             self._record("predict", path.name, "failed", t0, "no prediction", str(err))

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from pipeline.gait.errors import FootfallsError
+from pipeline.gait.errors import FootfallsError, NoPredictableStepError
 from pipeline.gait.evaluate import evaluate_plan
 from pipeline.gait.footfalls import predict_walk, walk_footfalls_from_plan
 from pipeline.gait.predict import Scenario, predict_plan
@@ -90,9 +90,11 @@ def test_a_walk_with_no_predictable_step_says_why(athlete: Robot,
                                                   order_walk: WalkFootfalls) -> None:
     never = dataclasses.replace(order_walk.steps[1], contact_world_m=np.full(3, np.nan))
     walk1 = dataclasses.replace(order_walk, steps=(never,))  # leg 1 lifted, never planted
-    with pytest.raises(FootfallsError, match=r"no step .* predicted: step 1 \(leg 1\).*never "
-                                             "shows the foot planted"):
+    with pytest.raises(NoPredictableStepError, match=r"no step .* predicted: step 1 \(leg 1\)"
+                                                     ".*never shows the foot planted") as exc:
         predict_walk(athlete, walk1, approaches=("reference",), workers=1)
+    assert isinstance(exc.value, FootfallsError)
+    assert [s.schedule for s in exc.value.schedules] == ["unreachable"]
 
 
 def test_sway_is_kept_no_worse_than_the_reference_per_step(athlete: Robot) -> None:
