@@ -193,10 +193,13 @@ def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M,
 def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contacts0: np.ndarray,
                         legs: list[int], targets: np.ndarray, lift_height_m: float, *,
                         sequence: tuple[int, ...], step_length_m: float, distance_m: float,
-                        heading_rad: float, kind: str = "reference") -> GaitPlan:
+                        heading_rad: float, kind: str = "reference",
+                        plant_bases: np.ndarray | None = None) -> GaitPlan:
     """The skeleton of a one-leg-at-a-time walk with given body poses and footfalls.
 
     ``bases`` (n+1, 7): body pose during step k (row k) and after its shift (row k+1);
+    ``plant_bases`` (n, 7), optional: the body pose of step k from its drop waypoint on (the
+    body moves during the swing; default ``bases[:n]``);
     ``q0`` (J,) rad start joint angles (IK branch reference); ``contacts0`` (L, 3) m start
     footfalls; ``legs`` (n,) 1-based stepping legs; ``targets`` (n, 3) m their new footfalls
     in {W}. Per step: lift (foot ``lift_height_m`` above its old footfall), swing (the same
@@ -208,6 +211,7 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
     foot = np.array(contacts0, dtype=float)
     wp_base, wp_contacts, wp_lift = [], [], []
     up = np.array([0.0, 0.0, lift_height_m])
+    at_plant = bases[:n] if plant_bases is None else plant_bases
     for k, leg in enumerate(legs):
         li = leg - 1
         lifted = np.zeros(n_legs)
@@ -221,7 +225,7 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
         foot[li] = targets[k]
         c_g = foot.copy()
         zero = np.zeros(n_legs)
-        wp_base += [bases[k], bases[k], bases[k], bases[k], bases[k + 1]]
+        wp_base += [bases[k], bases[k], at_plant[k], at_plant[k], bases[k + 1]]
         wp_contacts += [c_i, c_l, c_d, c_g, c_g]
         wp_lift += [zero, lifted, lifted, zero, zero]
     try:

@@ -29,6 +29,7 @@ from typing import Literal
 
 import numpy as np
 from scipy.optimize import minimize
+from scipy.spatial.transform import Rotation
 
 from pipeline.errors import UnreachableError
 from pipeline.gait.errors import GaitPlanningError
@@ -85,7 +86,10 @@ class SwayResult:
 
 def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
                   granularity: Granularity, min_ssm_m: float) -> list[StepProblem]:
-    """The offset problem(s) of 1-based ``step`` of ``ref`` (see module docstring)."""
+    """The offset problem(s) of 1-based ``step`` of ``ref`` (see module docstring). Where the
+    reference body moves during the swing (a logged walk), the drop and goal targets of the
+    stepping leg are carried with the body to the lift pose (exact for a translation), and
+    the drop problem is posed about the drop's own pose."""
     lift, swing, plant = (m for m in ref.moves if m.step == step and m.kind != "shift")
     leg = lift.leg
     assert leg is not None
@@ -95,16 +99,22 @@ def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
     def leg_q(w: Waypoint) -> np.ndarray:
         return w.q_rad.reshape(robot.n_legs, -1)[li]
 
+    def seen_from(w: Waypoint, base_pose: np.ndarray) -> np.ndarray:
+        """The stepping foot's target at ``w`` moved with the body from ``w``'s pose to
+        ``base_pose`` (the same where the body does not move during the swing)."""
+        rot = Rotation.from_quat(base_pose[3:]) * Rotation.from_quat(w.base_pose[3:]).inv()
+        return base_pose[:3] + rot.apply(w.contacts_world_m[li] - w.base_pose[:3])
+
     base = w_i.base_pose
     if granularity == "lift":
         return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
-                            np.stack([w_d.contacts_world_m[li], w_i.contacts_world_m[li],
-                                      w_g.contacts_world_m[li]]),
+                            np.stack([seen_from(w_d, base), w_i.contacts_world_m[li],
+                                      seen_from(w_g, base)]),
                             np.stack([leg_q(w_d), leg_q(w_i), leg_q(w_g)]), min_ssm_m)]
     return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
                         w_i.contacts_world_m[li][None], leg_q(w_i)[None], min_ssm_m),
-            StepProblem(robot, base, w_d.contacts_world_m, w_d.q_rad, leg, dofs,
-                        w_g.contacts_world_m[li][None], leg_q(w_g)[None], min_ssm_m)]
+            StepProblem(robot, w_d.base_pose, w_d.contacts_world_m, w_d.q_rad, leg, dofs,
+                        seen_from(w_g, w_d.base_pose)[None], leg_q(w_g)[None], min_ssm_m)]
 
 
 class EvalCache:
@@ -255,18 +265,22 @@ def assemble_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
                        granularity: Granularity, kind: str = "sway") -> GaitPlan:
     """Join the optimal poses by straight body shifts (§4.2, Fig. 4.2); footfalls from ``ref``.
 
-    Moves: for each step a shift to its (lift) pose, lift, swing (to the drop pose with
-    ``lift_drop``), plant; then a final shift to the reference's final pose. Steps without an
-    optimum keep their reference pose.
+    Moves: for each step a shift to its (lift) pose, lift, swing (to the drop pose: the
+    reference's drop pose plus the drop offset with ``lift_drop``, else plus the lift offset;
+    where the reference body moves during the swing, as on a logged walk, the reference's
+    drop pose unless a drop offset was optimised), plant; then a final shift to the
+    reference's final pose. Steps without an optimum keep their reference pose.
     """
     per_step: dict[tuple[int, str], np.ndarray] = {(o.step, o.waypoint): o.offset for o in optima}
     poses, likes, labels = [], [], []
     for step in range(1, ref.n_steps + 1):
         lift, swing, plant = (m for m in ref.moves if m.step == step and m.kind != "shift")
-        base = lift.start.base_pose
         off_l = per_step.get((step, "lift"), np.zeros(6))
-        off_d = per_step.get((step, "drop"), off_l) if granularity == "lift_drop" else off_l
-        pose_l, pose_d = offset_pose(base, off_l), offset_pose(base, off_d)
+        moving = not np.allclose(swing.goal.base_pose, lift.start.base_pose, atol=1e-12)
+        carry = np.zeros(6) if moving else off_l  # a logged body move: the reference's drop
+        off_d = per_step.get((step, "drop"), carry) if granularity == "lift_drop" else carry
+        pose_l = offset_pose(lift.start.base_pose, off_l)
+        pose_d = offset_pose(swing.goal.base_pose, off_d)
         poses += [pose_l, pose_l, pose_d, pose_d]
         likes += [lift.start, lift.goal, swing.goal, plant.goal]
         labels.append(lift.leg)

@@ -33,14 +33,17 @@ class StepFootfall:
     at the end of the step (NaN: the log never shows it planted; the step is then not
     predicted). Optional body poses at the step's lift (7,) x y z qx qy qz qw in {W}
     (module docstring): ``base_pose_logged`` as measured (after sag) and
-    ``base_pose_commanded`` before sag. The planner uses the commanded one where the thesis'
-    body rule cannot reach the footfalls (:mod:`pipeline.gait.walkschedule`); without it,
-    the commanded pose that sags onto the logged one."""
+    ``base_pose_commanded`` before sag; ``base_pose_commanded_at_plant`` the commanded pose
+    when the foot is set down (differs where the body moves during the swing; None: the
+    same). The planner uses the commanded ones where the thesis' body rule cannot reach the
+    footfalls (:mod:`pipeline.gait.walkschedule`); without them, the commanded pose that
+    sags onto the logged one."""
 
     leg: int
     contact_world_m: np.ndarray
     base_pose_logged: np.ndarray | None = None
     base_pose_commanded: np.ndarray | None = None
+    base_pose_commanded_at_plant: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -75,7 +78,8 @@ class WalkFootfalls:
             if c.shape != (3,) or np.isinf(c).any():
                 raise FootfallsError(f"step {k} (leg {st.leg}): contact_world_m must be 3 "
                                      f"numbers (NaN: not planted), got shape {c.shape}")
-            for name in ("base_pose_logged", "base_pose_commanded"):
+            for name in ("base_pose_logged", "base_pose_commanded",
+                         "base_pose_commanded_at_plant"):
                 p = getattr(st, name)
                 if p is not None and (np.shape(p) != (7,) or np.isinf(p).any()):
                     raise FootfallsError(f"step {k} (leg {st.leg}): {name} must be 7 numbers "
@@ -87,7 +91,8 @@ class WalkFootfalls:
 
 def walk_footfalls_from_plan(plan: GaitPlan) -> WalkFootfalls:
     """The footfalls of a swaylab plan (its start, and each plant's footfall) with the
-    plan's (commanded) body pose at each lift as ``base_pose_commanded``."""
+    plan's (commanded) body pose at each lift as ``base_pose_commanded`` and at each plant
+    as ``base_pose_commanded_at_plant``."""
     lifts = [m for m in plan.moves if m.kind == "lift"]
     plants = [m for m in plan.moves if m.kind == "plant"]
     steps = []
@@ -95,7 +100,8 @@ def walk_footfalls_from_plan(plan: GaitPlan) -> WalkFootfalls:
         assert lift.leg is not None
         steps.append(StepFootfall(leg=lift.leg,
                                   contact_world_m=plant.goal.contacts_world_m[lift.leg - 1],
-                                  base_pose_commanded=lift.goal.base_pose))
+                                  base_pose_commanded=lift.goal.base_pose,
+                                  base_pose_commanded_at_plant=plant.goal.base_pose))
     first = plan.moves[0].start
     return WalkFootfalls(initial_base_pose=first.base_pose,
                          initial_contacts_world_m=first.contacts_world_m, steps=tuple(steps))

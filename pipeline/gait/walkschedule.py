@@ -9,8 +9,10 @@ steps that can be predicted (:func:`segment_plans`): one :class:`WalkSegment` pe
 consecutive predictable steps.
 
 Per step k (legs lift one at a time, footfalls fixed): the candidates are the rule's pose
-b_k, then the logged commanded pose (:class:`~pipeline.gait.walkfootfalls.StepFootfall`;
-without springs the logged pose itself, with springs the commanded pose that sags onto it).
+b_k, then the logged commanded poses (:class:`~pipeline.gait.walkfootfalls.StepFootfall`: at
+the lift and at the plant, the body moving between them during the swing where the log shows
+it; without a commanded pose, without springs the logged pose itself, with springs the
+commanded pose that sags onto it).
 A candidate is taken if every move of the step is executable at it: the body shift into it
 from the previous step's pose, then lift, swing and plant, each sampled at
 :data:`~pipeline.gait.reference.CHECK_FRACTIONS` along the simulator's interpolation, by leg IK
@@ -48,13 +50,21 @@ SAME_POSE_M = 1e-9
 class StepSchedule:
     """How step ``step`` (1-based, leg ``leg``) is predicted: ``schedule`` one of
     :data:`SCHEDULES`; ``reason`` why (empty for the rule); ``base_pose_commanded`` (7,) the
-    body pose used during the step (None if unreachable)."""
+    body pose used at the lift and ``base_pose_commanded_at_plant`` (7,) at the plant (the
+    body moves between them during the swing; both None if unreachable)."""
 
     step: int
     leg: int
     schedule: str
     reason: str
     base_pose_commanded: np.ndarray | None
+    base_pose_commanded_at_plant: np.ndarray | None = None
+
+    @property
+    def plant_pose(self) -> np.ndarray | None:
+        """The pose at the plant (the lift's if not given)."""
+        return (self.base_pose_commanded if self.base_pose_commanded_at_plant is None
+                else self.base_pose_commanded_at_plant)
 
     def to_dict(self) -> dict[str, object]:
         """JSON-ready row: step, leg, schedule, reason."""
@@ -80,11 +90,14 @@ def _interp(a: np.ndarray, b: np.ndarray, f: np.ndarray) -> np.ndarray:
 
 
 def step_samples(prev_pose: np.ndarray | None, pose: np.ndarray, feet: np.ndarray, leg: int,
-                 target: np.ndarray, lift_height_m: float
+                 target: np.ndarray, lift_height_m: float,
+                 plant_pose: np.ndarray | None = None
                  ) -> list[tuple[str, np.ndarray, np.ndarray, np.ndarray]]:
     """Per move of the step (shift into ``pose`` if ``prev_pose`` is given and differs, lift,
-    swing, plant): (kind, body poses (K, 7), contacts (K, L, 3), loaded (K, L)) at
-    ``CHECK_FRACTIONS``. ``feet`` (L, 3) the footfalls before the step."""
+    swing -- the body moving to ``plant_pose`` if given --, plant): (kind, body poses (K, 7),
+    contacts (K, L, 3), loaded (K, L)) at ``CHECK_FRACTIONS``. ``feet`` (L, 3) the footfalls
+    before the step."""
+    at_plant = pose if plant_pose is None else plant_pose
     f = CHECK_FRACTIONS
     li = leg - 1
     up = np.array([0.0, 0.0, lift_height_m])
@@ -99,29 +112,31 @@ def step_samples(prev_pose: np.ndarray | None, pose: np.ndarray, feet: np.ndarra
     if prev_pose is not None and not np.allclose(prev_pose, pose, atol=SAME_POSE_M):
         out.append(("shift", _interp(prev_pose, pose, f), np.repeat(feet[None], len(f), 0),
                     np.tile(all_down, (len(f), 1))))
-    for kind, a, b, ld in (("lift", feet, c_l, lifted), ("swing", c_l, c_d, lifted),
-                           ("plant", c_d, c_g, lifted)):
+    for kind, a, b, p0, p1 in (("lift", feet, c_l, pose, pose),
+                               ("swing", c_l, c_d, pose, at_plant),
+                               ("plant", c_d, c_g, at_plant, at_plant)):
         cont = a[None] + f[:, None, None] * (b - a)[None]
-        loaded = np.tile(ld, (len(f), 1))
+        loaded = np.tile(lifted, (len(f), 1))
         if kind == "plant":
             loaded[-1] = True  # planted at the end
-        out.append((kind, np.tile(pose, (len(f), 1)), cont, loaded))
+        out.append((kind, _interp(p0, p1, f), cont, loaded))
     return out
 
 
 def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarray,
                      feet: np.ndarray, leg: int, target: np.ndarray, lift_height_m: float,
-                     q_hint: np.ndarray) -> str:
-    """Why the step cannot be walked at body pose ``pose`` (7,) (module docstring), or "" if
-    it can."""
-    if not np.isfinite(pose).all():
+                     q_hint: np.ndarray, plant_pose: np.ndarray | None = None) -> str:
+    """Why the step cannot be walked at body pose ``pose`` (7,) (and ``plant_pose`` at the
+    plant, if given) (module docstring), or "" if it can."""
+    if not np.isfinite(pose).all() or (plant_pose is not None
+                                       and not np.isfinite(plant_pose).all()):
         return "without a body pose"
     if not np.isfinite(target).all():
         return "without a footfall: the log never shows the foot planted"
     if not np.isfinite(feet).all():
         return "without a supporting foot's footfall (an earlier step was never planted)"
     for kind, base, cont, loaded in step_samples(prev_pose, pose, feet, leg, target,
-                                                 lift_height_m):
+                                                 lift_height_m, plant_pose):
         try:
             q = solve_ik(robot, base, cont, q_hint)
         except UnreachableError as err:
@@ -171,6 +186,7 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
     (n+1, 7): the rule's body pose during each step and after the last shift."""
     feet = np.asarray(walk.initial_contacts_world_m, float).copy()
     start = np.asarray(walk.initial_base_pose, float)
+    start = np.concatenate([start[:3], start[3:] / np.linalg.norm(start[3:])])
     prev: np.ndarray | None = start
     try:
         solve_ik(robot, start, feet[None], q_hint)
@@ -187,16 +203,19 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
             choice = StepSchedule(k, st.leg, "rule", "", rule)
         else:
             logged = logged_commanded_pose(robot, st, feet, lift_height_m, q_hint, springs)
+            at_plant = (None if st.base_pose_commanded_at_plant is None or logged is None
+                        else np.asarray(st.base_pose_commanded_at_plant, float))
             why_log = ("not in the log" if logged is None else
                        step_unreachable(robot, prev, logged, feet, st.leg, target,
-                                        lift_height_m, q_hint))
+                                        lift_height_m, q_hint, at_plant))
             if logged is not None and not why_log:
-                choice = StepSchedule(k, st.leg, "logged", f"rule {why_rule}", logged)
+                choice = StepSchedule(k, st.leg, "logged", f"rule {why_rule}", logged,
+                                      at_plant)
             else:
                 choice = StepSchedule(k, st.leg, "unreachable",
                                       f"rule {why_rule}; logged pose {why_log}", None)
         out.append(choice)
-        prev = choice.base_pose_commanded
+        prev = choice.plant_pose
         feet = feet.copy()
         feet[st.leg - 1] = target
     return tuple(out)
@@ -229,7 +248,7 @@ def segment_plans(robot: Robot, walk: WalkFootfalls, schedules: tuple[StepSchedu
         k0 = run[0].step
         poses = [np.asarray(s.base_pose_commanded, float) for s in run]
         last = run[-1]
-        final = poses[-1]
+        final = np.asarray(last.plant_pose, float)
         if last.step == n and last.schedule == "rule":
             final_rule = np.asarray(rule_poses[n], float)
             end_feet = feet
@@ -246,13 +265,18 @@ def segment_plans(robot: Robot, walk: WalkFootfalls, schedules: tuple[StepSchedu
         plan = plan_from_footfalls(
             robot, np.array([*poses, final]), q0, c0, legs,
             np.array([np.asarray(st.contact_world_m, float) for st in steps]), lift_height_m,
+            plant_bases=np.array([np.asarray(s.plant_pose, float) for s in run]),
             sequence=tuple(dict.fromkeys(int(s.leg) for s in walk.steps)),
             step_length_m=step_length_m,
             distance_m=float(np.linalg.norm(final[:2] - walk.initial_base_pose[:2])),
             heading_rad=heading_rad)
         start = np.asarray(walk.initial_base_pose, float)
+        start = np.concatenate([start[:3], start[3:] / np.linalg.norm(start[3:])])
         if k0 == 1 and not np.allclose(start, poses[0], atol=SAME_POSE_M):
-            plan = with_leading_shift(robot, plan, start, q0)
+            try:
+                plan = with_leading_shift(robot, plan, start, q0)
+            except UnreachableError:  # the start pose cannot reach its footfalls: none
+                pass
         segments.append(WalkSegment(first_step=k0, plan=plan))
     return segments
 
@@ -268,3 +292,4 @@ def with_leading_shift(robot: Robot, plan: GaitPlan, start_pose: np.ndarray,
     shift = Move(index=0, step=1, kind="shift", leg=None, start=w0, goal=first)
     moves = (shift, *(dataclasses.replace(m, index=m.index + 1) for m in plan.moves))
     return dataclasses.replace(plan, moves=moves)
+

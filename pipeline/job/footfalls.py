@@ -10,7 +10,8 @@ robot was commanded to, before sag.
 
 The commanded pose is the estimate's kinematic pose before sag (``base_pose_presag``: the
 body placed by the joint angles with rigid tires on the ground) at the sample: at the start
-the first sample with every foot loaded, at each lift the sample where the lift begins. The
+the first sample with every foot loaded, at each lift the sample where the lift begins, and
+where its plant ends (``base_pose_commanded_at_plant``: the body may move during the swing). The
 joints are rigid and all compliance is in the tires (thesis §2.2.2), so that is the pose the
 joint angles command. Where it is not finite the commanded pose is recovered from the logged
 one and the estimated forces by :func:`pipeline.statics.sag.presag_pose` (eqs. 2.1-2.14),
@@ -33,8 +34,9 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     (module docstring). Initial pose: the commanded pose of the first valid sample with every
     foot loaded (else the first valid one); initial contacts: the estimate's (L, 3) world
     contact points at the start; per step the leg, the world plant point (3,) (NaN if the
-    log never shows it planted) and the logged and commanded body poses (7,) at its lift
-    (the commanded one None where the lift sample has no valid estimate).
+    log never shows it planted), the logged and commanded body poses (7,) at its lift (the
+    commanded one None where the lift sample has no valid estimate) and the commanded pose
+    where the plant ends (the body may move during the swing).
     Raises RunInputError when the walk has no step."""
     from pipeline.gait.footfalls import StepFootfall, WalkFootfalls
 
@@ -55,12 +57,16 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     for s in est.steps:
         logged = np.asarray(s.base_pose_at_lift, float)
         j = int(np.searchsorted(t, lift_t.get(int(s.step), np.nan)))
-        commanded = None
+        commanded = at_plant = None
         if j < t.size and valid[j]:
             commanded = commanded_pose(est, j, _contacts_at(est, j))
+        k = int(np.searchsorted(t, float(s.t_end), side="right")) - 1  # the plant's end
+        if commanded is not None and 0 <= k < t.size and valid[k]:
+            at_plant = commanded_pose(est, k, _contacts_at(est, k))
         steps.append(StepFootfall(leg=int(s.leg),
                                   contact_world_m=np.asarray(s.plant_contact_world_m, float),
-                                  base_pose_logged=logged, base_pose_commanded=commanded))
+                                  base_pose_logged=logged, base_pose_commanded=commanded,
+                                  base_pose_commanded_at_plant=at_plant))
     return WalkFootfalls(initial_base_pose=start, initial_contacts_world_m=contacts,
                          steps=tuple(steps))
 

@@ -44,11 +44,14 @@ VARIANTS = {
     "diagonal_shifts": WalkSpec(shift_angle_rad=np.radians(40.0), shift_fraction=0.3),
     "long_steps_two": WalkSpec(legs=(5, 4), step_m=0.5, shift_fraction=0.4),
     "face2_leg_order": WalkSpec(legs=(4, 3, 5), heading_rad=np.radians(60.0)),
-    "turn_in_place": WalkSpec(legs=(1, 3, 5), step_m=0.0, yaw_step_rad=np.radians(6.0)),
+    "pitch45_shift_during_swing": WalkSpec(stance="pitch45", schedule="during"),
+    "pitch45_turn_in_place": WalkSpec(legs=(2, 4, 6), step_m=0.0, yaw_step_rad=np.radians(4.6),
+                                      stance="pitch45"),
     "one_step": WalkSpec(legs=(2,), step_m=0.4, shift_fraction=0.5),
     "pitch45_leg_order": WalkSpec(legs=(3, 1, 5), step_m=0.25, stance="pitch45"),
 }
-NEEDS_LOG = {"issue_pitch45_shift_before", "pitch45_leg_order"}
+NEEDS_LOG = {"issue_pitch45_shift_before", "pitch45_leg_order", "pitch45_shift_during_swing",
+             "pitch45_turn_in_place"}
 """Walks the thesis' body rule cannot walk whole (a leg out of reach): the log's poses must
 be used on some step."""
 
@@ -130,12 +133,15 @@ def test_costs_at_the_logged_poses_are_the_truth(walked: Callable[[str], Walked]
     cost."""
     w = walked(name)
     true_peak = _true_lift_peaks(w)
-    plan_lifts = [m for m in w.meta["plan"]["moves"] if m["kind"] == "lift"]
-    for st, lift in zip(w.feet.steps, plan_lifts, strict=True):
-        want = np.array(lift["start"]["base_pose"])
-        assert np.abs(st.base_pose_commanded[:3] - want[:3]).max() < 1e-3
-        rot = Rotation.from_quat(st.base_pose_commanded[3:]) * Rotation.from_quat(want[3:]).inv()
-        assert np.degrees(rot.magnitude()) < 0.05
+    moves = w.meta["plan"]["moves"]
+    plan_lifts = [m for m in moves if m["kind"] == "lift"]
+    plan_plants = [m for m in moves if m["kind"] == "plant"]
+    for st, lift, plant in zip(w.feet.steps, plan_lifts, plan_plants, strict=True):
+        for got, want in ((st.base_pose_commanded, lift["start"]["base_pose"]),
+                          (st.base_pose_commanded_at_plant, plant["goal"]["base_pose"])):
+            assert np.abs(got[:3] - np.array(want[:3])).max() < 1e-3
+            rot = Rotation.from_quat(got[3:]) * Rotation.from_quat(want[3:]).inv()
+            assert np.degrees(rot.magnitude()) < 0.05
     logged = w.pred.logged_lifts
     assert logged is not None
     got = np.array([r["max_tau_ratio"] for r in logged])
