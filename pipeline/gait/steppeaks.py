@@ -19,10 +19,10 @@ Why the check: the SQP minimises the rigid, zero-interaction cost (§4.3) at the
 pose and keeps its optimum only if no worse there (:func:`pipeline.gait.sway.finish_step`);
 the gaits are then costed with the spring-mass forces after sag, and the straight body shift
 into an optimum is a move of its own. Either can make a sway step cost more than the
-reference's. Such a step keeps the reference pose (status ``"reference"``); if it already does,
-the step before it does too (the shift into the step starts at that step's pose); the plan is
-repaired and re-costed until no step is worse. With every step at its reference pose the two
-gaits cost the same, so the loop ends.
+reference's. Such steps keep the reference pose (status ``"reference"``, all at once); one
+that already does has the step before it do so too (the shift into the step starts at that
+step's pose); the plan is repaired and re-costed until no step is worse. With every step at
+its reference pose the two gaits cost the same, so the loop ends.
 """
 
 from __future__ import annotations
@@ -133,12 +133,15 @@ def sway_no_worse(robot: Robot, ref_plan: GaitPlan, ref_cost: PlanCost, sway: Ap
         worse = worse_steps(ref_cost, result.cost)
         if not worse:
             return result
-        step = worse[0]
-        while step in kept and step > 1:
-            step -= 1
-        if step in kept:
+        more: set[int] = set()
+        for step in worse:  # every worse step at once (a long walk needs few rounds)
+            while step in kept and step > 1:
+                step -= 1
+            if step not in kept:
+                more.add(step)
+        if not more:
             return result  # every step before is at its reference pose already
-        kept.add(step)
+        kept |= more
         optima = [o if o.step not in kept or np.allclose(o.offset, 0.0) else
                   dataclasses.replace(o, offset=np.zeros(6), cost_opt=o.cost_ref,
                                       status="reference",
