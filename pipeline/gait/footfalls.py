@@ -298,8 +298,9 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
     ``progress(stage, done, total)`` as :func:`~pipeline.gait.predict.predict`.
     ``with_capacity`` also finds each approach's payload capacity (re-optimising at several
     payloads: about 5-8 times the cost of the prediction). Raises
-    :class:`~pipeline.gait.errors.FootfallsError` for a malformed walk or one of which no step
-    can be predicted (a step alone is marked, ``step_schedules``), and
+    :class:`~pipeline.gait.errors.FootfallsError` for a malformed walk,
+    :class:`~pipeline.gait.errors.NoPredictableStepError` for one of which no step can be
+    predicted (a step alone is only marked, ``step_schedules``), and
     :class:`~pipeline.gait.errors.OptimisationError` for bad options.
     """
     heavy = robot.with_payload(payload_kg)
