@@ -102,6 +102,8 @@ def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
     def seen_from(w: Waypoint, base_pose: np.ndarray) -> np.ndarray:
         """The stepping foot's target at ``w`` moved with the body from ``w``'s pose to
         ``base_pose`` (the same where the body does not move during the swing)."""
+        if np.array_equal(w.base_pose, base_pose):
+            return np.asarray(w.contacts_world_m[li], float)
         rot = Rotation.from_quat(base_pose[3:]) * Rotation.from_quat(w.base_pose[3:]).inv()
         return base_pose[:3] + rot.apply(w.contacts_world_m[li] - w.base_pose[:3])
 
