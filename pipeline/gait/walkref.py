@@ -1,10 +1,12 @@
 """The reference gait over given footfalls (thesis §3.5, §4.5.3).
 
 In: a robot and a :class:`~pipeline.gait.walkfootfalls.WalkFootfalls` (any walk: planned by
-swaylab or not, any number of steps, any leg order, any standing height). Out: the reference
-:class:`~pipeline.gait.skeleton.GaitPlan` over exactly those footfalls and the fitted
-:class:`BodySchedule` (:func:`reference_plan_for_walk`), which
-:func:`pipeline.gait.footfalls.predict_walk` costs with every approach.
+swaylab or not, any number of steps, any leg order, any standing height). Out: the rule's
+body pose at every step and the fitted :class:`BodySchedule` (:func:`rule_body_poses`, which
+:func:`pipeline.gait.footfalls.predict_walk` uses on every step the rule can walk,
+:mod:`pipeline.gait.walkschedule`), or the reference
+:class:`~pipeline.gait.skeleton.GaitPlan` with the rule on every step
+(:func:`reference_plan_for_walk`).
 
 Reference body rule over given footfalls. The reference planner
 (:func:`~pipeline.gait.reference.plan_reference_gait`) keeps the start height and attitude and
