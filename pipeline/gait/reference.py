@@ -191,7 +191,8 @@ def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M,
 
 
 def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contacts0: np.ndarray,
-                        legs: list[int], targets: np.ndarray, lift_height_m: float, *,
+                        legs: list[int], targets: np.ndarray,
+                        lift_height_m: float | np.ndarray, *,
                         sequence: tuple[int, ...], step_length_m: float, distance_m: float,
                         heading_rad: float, kind: str = "reference",
                         plant_bases: np.ndarray | None = None) -> GaitPlan:
@@ -202,7 +203,8 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
     body moves during the swing; default ``bases[:n]``);
     ``q0`` (J,) rad start joint angles (IK branch reference); ``contacts0`` (L, 3) m start
     footfalls; ``legs`` (n,) 1-based stepping legs; ``targets`` (n, 3) m their new footfalls
-    in {W}. Per step: lift (foot ``lift_height_m`` above its old footfall), swing (the same
+    in {W}; ``lift_height_m`` m, one for every step or (n,) one each. Per step: lift (foot
+    ``lift_height_m`` above its old footfall), swing (the same
     height above the new one), plant, body shift. Joint angles by one batched IK call;
     an unreachable waypoint raises GaitPlanningError.
     """
@@ -210,12 +212,13 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
     n = len(legs)
     foot = np.array(contacts0, dtype=float)
     wp_base, wp_contacts, wp_lift = [], [], []
-    up = np.array([0.0, 0.0, lift_height_m])
+    heights = np.broadcast_to(np.asarray(lift_height_m, float), (n,))
     at_plant = bases[:n] if plant_bases is None else plant_bases
     for k, leg in enumerate(legs):
         li = leg - 1
+        up = np.array([0.0, 0.0, heights[k]])
         lifted = np.zeros(n_legs)
-        lifted[li] = lift_height_m
+        lifted[li] = heights[k]
         c_i = foot.copy()
         c_l = foot.copy()
         c_l[li] = foot[li] + up
@@ -253,7 +256,8 @@ def plan_from_footfalls(robot: Robot, bases: np.ndarray, q0: np.ndarray, contact
                               goal=w[j + 1]))
     return GaitPlan(kind=kind, robot_name=robot.name, payload_kg=robot.payload_kg,
                     sequence=tuple(sequence), step_length_m=float(step_length_m),
-                    lift_height_m=float(lift_height_m), moves=tuple(moves),
+                    lift_height_m=float(np.max(heights)) if n else float(np.max(lift_height_m)),
+                    moves=tuple(moves),
                     distance_m=float(distance_m), heading_rad=float(heading_rad))
 
 

@@ -37,13 +37,16 @@ class StepFootfall:
     when the foot is set down (differs where the body moves during the swing; None: the
     same). The planner uses the commanded ones where the thesis' body rule cannot reach the
     footfalls (:mod:`pipeline.gait.walkschedule`); without them, the commanded pose that
-    sags onto the logged one."""
+    sags onto the logged one. ``lift_height_m`` (optional, m): the stepping tire's clearance
+    over its footfalls during the swing as the log shows it; such a step is then walked at
+    that clearance (default: the planner's)."""
 
     leg: int
     contact_world_m: np.ndarray
     base_pose_logged: np.ndarray | None = None
     base_pose_commanded: np.ndarray | None = None
     base_pose_commanded_at_plant: np.ndarray | None = None
+    lift_height_m: float | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -78,6 +81,10 @@ class WalkFootfalls:
             if c.shape != (3,) or np.isinf(c).any():
                 raise FootfallsError(f"step {k} (leg {st.leg}): contact_world_m must be 3 "
                                      f"numbers (NaN: not planted), got shape {c.shape}")
+            h = st.lift_height_m
+            if h is not None and not (np.isfinite(h) and h > 0):
+                raise FootfallsError(f"step {k} (leg {st.leg}): lift_height_m must be > 0 m, "
+                                     f"got {h!r}")
             for name in ("base_pose_logged", "base_pose_commanded",
                          "base_pose_commanded_at_plant"):
                 p = getattr(st, name)

@@ -12,7 +12,8 @@ Per step k (legs lift one at a time, footfalls fixed): the candidates are the ru
 b_k, then the logged commanded poses (:class:`~pipeline.gait.walkfootfalls.StepFootfall`: at
 the lift and at the plant, the body moving between them during the swing where the log shows
 it; without a commanded pose, without springs the logged pose itself, with springs the
-commanded pose that sags onto it).
+commanded pose that sags onto it), with the stepping tire at the clearance the log shows
+(``StepFootfall.lift_height_m``; the rule's candidate keeps the planner's).
 A candidate is taken if every move of the step is executable at it: the body shift into it
 from the previous step's pose, then lift, swing and plant, each sampled at
 :data:`~pipeline.gait.reference.CHECK_FRACTIONS` along the simulator's interpolation, by leg IK
@@ -59,6 +60,8 @@ class StepSchedule:
     reason: str
     base_pose_commanded: np.ndarray | None
     base_pose_commanded_at_plant: np.ndarray | None = None
+    lift_height_m: float | None = None
+    """The stepping tire's clearance (m) during the swing (None: the planner's)."""
 
     @property
     def plant_pose(self) -> np.ndarray | None:
@@ -205,12 +208,13 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
             logged = logged_commanded_pose(robot, st, feet, lift_height_m, q_hint, springs)
             at_plant = (None if st.base_pose_commanded_at_plant is None or logged is None
                         else np.asarray(st.base_pose_commanded_at_plant, float))
+            h = lift_height_m if st.lift_height_m is None else float(st.lift_height_m)
             why_log = ("not in the log" if logged is None else
-                       step_unreachable(robot, prev, logged, feet, st.leg, target,
-                                        lift_height_m, q_hint, at_plant))
+                       step_unreachable(robot, prev, logged, feet, st.leg, target, h, q_hint,
+                                        at_plant))
             if logged is not None and not why_log:
                 choice = StepSchedule(k, st.leg, "logged", f"rule {why_rule}", logged,
-                                      at_plant)
+                                      at_plant, st.lift_height_m)
             else:
                 choice = StepSchedule(k, st.leg, "unreachable",
                                       f"rule {why_rule}; logged pose {why_log}", None)
@@ -264,7 +268,9 @@ def segment_plans(robot: Robot, walk: WalkFootfalls, schedules: tuple[StepSchedu
         legs = [int(st.leg) for st in steps]
         plan = plan_from_footfalls(
             robot, np.array([*poses, final]), q0, c0, legs,
-            np.array([np.asarray(st.contact_world_m, float) for st in steps]), lift_height_m,
+            np.array([np.asarray(st.contact_world_m, float) for st in steps]),
+            np.array([lift_height_m if s.lift_height_m is None else s.lift_height_m
+                      for s in run]),
             plant_bases=np.array([np.asarray(s.plant_pose, float) for s in run]),
             sequence=tuple(dict.fromkeys(int(s.leg) for s in walk.steps)),
             step_length_m=step_length_m,

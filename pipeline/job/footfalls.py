@@ -35,8 +35,9 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     foot loaded (else the first valid one); initial contacts: the estimate's (L, 3) world
     contact points at the start; per step the leg, the world plant point (3,) (NaN if the
     log never shows it planted), the logged and commanded body poses (7,) at its lift (the
-    commanded one None where the lift sample has no valid estimate) and the commanded pose
-    where the plant ends (the body may move during the swing).
+    commanded one None where the lift sample has no valid estimate), the commanded pose where
+    the plant ends (the body may move during the swing) and the stepping tire's largest
+    clearance from the lift's start to the plant's (the estimate's ``lift_m``).
     Raises RunInputError when the walk has no step."""
     from pipeline.gait.footfalls import StepFootfall, WalkFootfalls
 
@@ -53,6 +54,8 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
     start = commanded_pose(est, i, contacts)
     t = np.asarray(est.t, float)
     lift_t = {int(m.step): float(m.t_start) for m in est.moves if m.kind == "lift"}
+    plant_t = {int(m.step): float(m.t_start) for m in est.moves if m.kind == "plant"}
+    clearance = np.asarray(est.lift_m, float)
     steps = []
     for s in est.steps:
         logged = np.asarray(s.base_pose_at_lift, float)
@@ -63,10 +66,14 @@ def footfalls_from_estimate(est: Any, *, walk: str) -> Any:
         k = int(np.searchsorted(t, float(s.t_end), side="right")) - 1  # the plant's end
         if commanded is not None and 0 <= k < t.size and valid[k]:
             at_plant = commanded_pose(est, k, _contacts_at(est, k))
+        d = int(np.searchsorted(t, plant_t.get(int(s.step), np.nan)))  # the plant's start
+        swing = clearance[j:d + 1, s.leg - 1] if j < d < t.size else np.empty(0)
+        h = float(np.nanmax(swing)) if np.isfinite(swing).any() else float("nan")
         steps.append(StepFootfall(leg=int(s.leg),
                                   contact_world_m=np.asarray(s.plant_contact_world_m, float),
                                   base_pose_logged=logged, base_pose_commanded=commanded,
-                                  base_pose_commanded_at_plant=at_plant))
+                                  base_pose_commanded_at_plant=at_plant,
+                                  lift_height_m=h if h > 0 else None))
     return WalkFootfalls(initial_base_pose=start, initial_contacts_world_m=contacts,
                          steps=tuple(steps))
 

@@ -148,9 +148,14 @@ def test_costs_at_the_logged_poses_are_the_truth(walked: Callable[[str], Walked]
     np.testing.assert_allclose(got, true_peak, atol=POINT)
     lift_cost = {m["step"]: m["max_tau_ratio"] for m in w.pred.approaches["reference"].moves
                  if m["kind"] == "lift"}
+    plan = w.pred.prediction.approaches["reference"].plan
+    clearance = {m.step: float(m.goal.lift_m.max()) for m in plan.moves if m.kind == "lift"}
+    for st in w.feet.steps:  # the swing clearance the log shows is the plan's
+        assert st.lift_height_m == pytest.approx(w.spec.lift_m, abs=2e-3)
     for s in w.pred.step_schedules:
-        if s.schedule == "logged":
+        if s.schedule == "logged":  # walked as logged: its poses and its clearance
             assert lift_cost[s.step] == pytest.approx(true_peak[s.step - 1], abs=POINT)
+            assert clearance[s.step] == w.feet.steps[s.step - 1].lift_height_m
 
 
 def test_swaylab_run_on_the_issue_walk_is_complete(walked: Callable[[str], Walked],
