@@ -24,7 +24,9 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
   loho_error, warnings);
 * ``reference`` and ``sway``: null or one walk each (:data:`WALK_KEYS`), whose ``steps`` are
   ``{step, leg, t_start, t_end, measured_peak, estimated_peak, predicted_reference_peak,
-  predicted_sway_peak, critical_joint, ...}``.
+  predicted_sway_peak, critical_joint, ...}``, optionally with ``body_schedule`` (one of
+  :data:`BODY_SCHEDULES` or null: how the prediction placed the body during the step) and
+  ``body_schedule_reason`` (a string or null).
 """
 
 from __future__ import annotations
@@ -46,6 +48,9 @@ VERDICT_LEVELS = ("PASS", "WARN", "NO DATA", "FAIL")
 WALK_ROLES = ("reference", "sway")
 """The walks a run reports, in order: the reference-gait log and the sway-gait log."""
 
+BODY_SCHEDULES = ("rule", "logged", "unreachable")
+"""Per step, the body schedule of the prediction: the thesis' reference rule, the commanded
+pose the log shows (where the rule cannot reach), or none (the step is not predicted)."""
 
 # ---- a compact typed validator: each spec checks a value at a key path ----------------------
 
@@ -267,7 +272,8 @@ STEP = Obj({
     "estimated_peak": RATIO, "predicted_reference_peak": RATIO, "predicted_sway_peak": RATIO,
     "critical_joint": TEXT_OR_NULL, "critical_joint_measured": TEXT_OR_NULL,
     "critical_joint_predicted_reference": TEXT_OR_NULL,
-    "critical_joint_predicted_sway": TEXT_OR_NULL})
+    "critical_joint_predicted_sway": TEXT_OR_NULL},
+    {"body_schedule": Opt(Choice(BODY_SCHEDULES)), "body_schedule_reason": TEXT_OR_NULL})
 MOVE = Obj({
     "index": INT, "kind": TEXT, "leg": Opt(LEG), "step": Opt(INT), "t_start": NUMBER,
     "t_end": NUMBER, "measured_peak": RATIO, "estimated_peak": RATIO,
@@ -300,7 +306,10 @@ WALK = Obj({
     "sensors": Opt(SENSORS), "series": Opt(SERIES),
     "estimate": Opt(Obj({"n_samples": COUNT, "valid_fraction": RATIO,
                          "springs_source": TEXT, "payload_kg": NUMBER, "warnings": TEXTS})),
-    "prediction": Opt(Obj({"status": TEXT, "error": TEXT_OR_NULL})),
+    "prediction": Opt(Obj({"status": TEXT, "error": TEXT_OR_NULL},
+                          {"n_steps": COUNT, "n_steps_predicted": COUNT,
+                           "not_predicted": ListOf(Obj({"step": INT, "leg": LEG,
+                                                        "reason": TEXT_OR_NULL}))})),
     "verdict": WALK_VERDICT},
     {"t0_s": NUMBER})
 FAILURE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "error": TEXT})

@@ -29,6 +29,7 @@ from typing import Literal
 
 import numpy as np
 from scipy.optimize import minimize
+from scipy.spatial.transform import Rotation
 
 from pipeline.errors import UnreachableError
 from pipeline.gait.errors import GaitPlanningError
@@ -85,7 +86,10 @@ class SwayResult:
 
 def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
                   granularity: Granularity, min_ssm_m: float) -> list[StepProblem]:
-    """The offset problem(s) of 1-based ``step`` of ``ref`` (see module docstring)."""
+    """The offset problem(s) of 1-based ``step`` of ``ref`` (see module docstring). Where the
+    reference body moves during the swing (a logged walk), the drop and goal targets of the
+    stepping leg are carried with the body to the lift pose (exact for a translation), and
+    the drop problem is posed about the drop's own pose."""
     lift, swing, plant = (m for m in ref.moves if m.step == step and m.kind != "shift")
     leg = lift.leg
     assert leg is not None
@@ -95,16 +99,24 @@ def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
     def leg_q(w: Waypoint) -> np.ndarray:
         return w.q_rad.reshape(robot.n_legs, -1)[li]
 
+    def seen_from(w: Waypoint, base_pose: np.ndarray) -> np.ndarray:
+        """The stepping foot's target at ``w`` moved with the body from ``w``'s pose to
+        ``base_pose`` (the same where the body does not move during the swing)."""
+        if np.array_equal(w.base_pose, base_pose):
+            return np.asarray(w.contacts_world_m[li], float)
+        rot = Rotation.from_quat(base_pose[3:]) * Rotation.from_quat(w.base_pose[3:]).inv()
+        return base_pose[:3] + rot.apply(w.contacts_world_m[li] - w.base_pose[:3])
+
     base = w_i.base_pose
     if granularity == "lift":
         return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
-                            np.stack([w_d.contacts_world_m[li], w_i.contacts_world_m[li],
-                                      w_g.contacts_world_m[li]]),
+                            np.stack([seen_from(w_d, base), w_i.contacts_world_m[li],
+                                      seen_from(w_g, base)]),
                             np.stack([leg_q(w_d), leg_q(w_i), leg_q(w_g)]), min_ssm_m)]
     return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
                         w_i.contacts_world_m[li][None], leg_q(w_i)[None], min_ssm_m),
-            StepProblem(robot, base, w_d.contacts_world_m, w_d.q_rad, leg, dofs,
-                        w_g.contacts_world_m[li][None], leg_q(w_g)[None], min_ssm_m)]
+            StepProblem(robot, w_d.base_pose, w_d.contacts_world_m, w_d.q_rad, leg, dofs,
+                        seen_from(w_g, w_d.base_pose)[None], leg_q(w_g)[None], min_ssm_m)]
 
 
 class EvalCache:
@@ -203,16 +215,19 @@ def finish_step(prob: StepProblem, step: int, waypoint: str, cache: EvalCache,
                 cost_ref: float, success: bool, message: str, nit: int, t0: float
                 ) -> StepOptimum:
     """Pick the final offset: the SLSQP optimum if it converged feasibly, else the best
-    feasible point evaluated (status ``"improved"``), else the reference pose."""
-    assert cache.x is not None and cache.best is not None
+    feasible point evaluated (status ``"improved"``), else the reference pose. Never a pose
+    that costs more than the reference (the initial guess, §4.4); a reference pose outside
+    the SQP's constraints with no feasible point found keeps the reference pose too."""
+    assert cache.x is not None
     final = cache.get(cache.x)
     status, reason = "optimal", ""
     theta, cost = cache.x, cache.cost_fn(final)
-    if not success or cost > cache.best[0] + 1e-9:
-        cost, theta = cache.best
+    best = cache.best or (float("inf"), np.zeros(prob.n_dof))  # none: keep the reference
+    if not success or cost > best[0] + 1e-9:
+        cost, theta = best
         status = "improved" if cost < cost_ref - 1e-9 else "reference"
         reason = f"SLSQP: {message}; best feasible point evaluated kept"
-    if cost > cost_ref:
+    if not cost <= cost_ref:
         theta, cost, status = np.zeros(prob.n_dof), cost_ref, "reference"
     return StepOptimum(step=step, leg=prob.leg, waypoint=waypoint,
                        offset=prob.full_offset(np.asarray(theta, float)), cost_ref=cost_ref,
@@ -252,18 +267,22 @@ def assemble_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
                        granularity: Granularity, kind: str = "sway") -> GaitPlan:
     """Join the optimal poses by straight body shifts (§4.2, Fig. 4.2); footfalls from ``ref``.
 
-    Moves: for each step a shift to its (lift) pose, lift, swing (to the drop pose with
-    ``lift_drop``), plant; then a final shift to the reference's final pose. Steps without an
-    optimum keep their reference pose.
+    Moves: for each step a shift to its (lift) pose, lift, swing (to the drop pose: the
+    reference's drop pose plus the drop offset with ``lift_drop``, else plus the lift offset;
+    where the reference body moves during the swing, as on a logged walk, the reference's
+    drop pose unless a drop offset was optimised), plant; then a final shift to the
+    reference's final pose. Steps without an optimum keep their reference pose.
     """
     per_step: dict[tuple[int, str], np.ndarray] = {(o.step, o.waypoint): o.offset for o in optima}
     poses, likes, labels = [], [], []
     for step in range(1, ref.n_steps + 1):
         lift, swing, plant = (m for m in ref.moves if m.step == step and m.kind != "shift")
-        base = lift.start.base_pose
         off_l = per_step.get((step, "lift"), np.zeros(6))
-        off_d = per_step.get((step, "drop"), off_l) if granularity == "lift_drop" else off_l
-        pose_l, pose_d = offset_pose(base, off_l), offset_pose(base, off_d)
+        moving = not np.allclose(swing.goal.base_pose, lift.start.base_pose, atol=1e-12)
+        carry = np.zeros(6) if moving else off_l  # a logged body move: the reference's drop
+        off_d = per_step.get((step, "drop"), carry) if granularity == "lift_drop" else carry
+        pose_l = offset_pose(lift.start.base_pose, off_l)
+        pose_d = offset_pose(swing.goal.base_pose, off_d)
         poses += [pose_l, pose_l, pose_d, pose_d]
         likes += [lift.start, lift.goal, swing.goal, plant.goal]
         labels.append(lift.leg)

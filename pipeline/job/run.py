@@ -12,6 +12,9 @@ as every command estimates), :func:`pipeline.gait.footfalls.predict_walk`.
 Prediction of a logged walk (issue item 2): the estimate's footfalls -- where each foot was at
 the start, and per step the leg, its plant position and the body pose at lift -- drive the
 planner, which costs its reference gait and every optimised gait over those same footfalls.
+Each step's body follows the thesis' reference rule, or, where the rule cannot reach the
+footfalls, the commanded pose the log shows; a step neither reaches is marked (with its
+reason) and the others are still predicted: that is the walk's result, not a failed stage.
 Nothing here reads a plan or a truth sidecar.
 
 Failures: inputs that cannot form one run (logs of different robots) raise
@@ -117,6 +120,14 @@ def unidentified_message(err: Any, log_name: str) -> str:
             "asymmetric poses or single-foot lifts to the run, or fit them anyway with "
             f"`swaylab calibrate {log_name} -o springs.toml --allow-unidentified` and pass "
             "--springs springs.toml")
+
+
+def schedule_summary(schedules: Any) -> str:
+    """``"2 by the rule, 1 at the logged pose, 0 not predicted"`` of a walk's step schedules."""
+    n = {k: sum(1 for s in schedules if s.schedule == k)
+         for k in ("rule", "logged", "unreachable")}
+    return (f"{n['rule']} by the rule, {n['logged']} at the logged pose, "
+            f"{n['unreachable']} not predicted")
 
 
 class MainJob:
@@ -280,6 +291,7 @@ class MainJob:
         """Estimate one walk and predict the planner's gaits over its footfalls
         (``judge_sensors`` False on the default springs: the sensors are not judged)."""
         from pipeline.estimate import estimate_log
+        from pipeline.gait.errors import NoPredictableStepError
         from pipeline.gait.footfalls import predict_walk
 
         t0 = time.perf_counter()
@@ -319,6 +331,12 @@ class MainJob:
                                    with_capacity=True).to_dict()
                 for name in gaits:
                     pred["approaches"][name]["capacity"] = cap["approaches"][name]["capacity"]
+        except NoPredictableStepError as err:  # the walk's result, said step by step
+            pred = {"approaches": {}, "warnings": [],
+                    "step_schedules": [s.to_dict() for s in err.schedules]}
+            self._record("predict", path.name, "ok", t0,
+                         f"no step of {len(err.schedules)} can be predicted: no body pose "
+                         "reaches their footfalls (reasons per step in the report)")
         except SwaylabError as err:
             error = f"prediction failed: {err}"
             self._record("predict", path.name, "failed", t0, "no prediction", str(err))
@@ -327,7 +345,8 @@ class MainJob:
             best = min((a for a in apps if a["peak"] is not None), key=lambda a: a["peak"],
                        default=None)
             self._record("predict", path.name, "ok", t0,
-                         f"{len(apps)} approaches over {len(est.steps)} footfalls"
+                         f"{len(apps)} approaches over {len(est.steps)} footfalls ("
+                         f"{schedule_summary(wp.step_schedules)})"
                          + ("" if best is None else f", best {best['name']} "
                             f"{100 * best['peak']:.1f} %"))
         return build.walk_section(path.name, est, pred, error)
