@@ -111,11 +111,11 @@ def test_thresholds_csv_carries_the_warn_level() -> None:
 def test_the_schema_requires_the_verdicts() -> None:
     doc = make_doc()
     del doc["verdict"]
-    with pytest.raises(ResultsFileError, match="results lacks verdict"):
+    with pytest.raises(ResultsFileError, match=r"^verdict is missing"):
         validate(doc)
     doc = make_doc()
     doc["sway"]["verdict"]["level"] = "OK"
-    with pytest.raises(ResultsFileError, match=r"results sway\.verdict\.level is 'OK'"):
+    with pytest.raises(ResultsFileError, match=r"sway\.verdict\.level must be one of PASS, WARN, NO DATA, FAIL, got the text 'OK'"):
         validate(doc)
     doc = make_doc()
     doc["reference"]["verdict"]["measured"]["peak"] = -1.0
