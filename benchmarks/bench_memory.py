@@ -22,6 +22,10 @@ shorter log (``--previous-minutes``, default 10) on a shared machine; it needs a
 Targets (issue 18): the 1-hour log through ``run`` and through ``batch`` in <= 1 GB peak RSS;
 ``export`` streamed to disk in bounded memory (independent of the log's length).
 
+Measured (1-hour walk, 78 MB MCAP, load average 11 on 2 cores), before -> after: run
+1173 -> 570 MB (1139 -> 709 s), batch 1286 -> 598 MB (266 -> 132 s), export 2347 -> 497 MB
+(333 -> 160 s); on a 3-minute walk export peaks at 418 MB.
+
 Run: ``python benchmarks/bench_memory.py [--minutes 60] [--previous REV]
 [--previous-minutes 10] [--commands run,batch,export]``.
 """
