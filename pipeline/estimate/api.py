@@ -39,18 +39,22 @@ from scipy.spatial.transform import Rotation
 from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
 from pipeline.estimate.container import Estimate
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
+from pipeline.estimate.ground import (
+    SMOOTH_S,
+    Ground,
+    first_stance_heights,
+    first_stance_rows,
+    flattened,
+    footfall_records,
+    track_footfalls,
+)
 from pipeline.estimate.kinematic_pose import kinematic_pose
-from pipeline.estimate.motion import foot_motion
+from pipeline.estimate.motion import FootMotion, foot_motion
 from pipeline.estimate.moves import find_moves, summarise
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
-from pipeline.estimate.support import (
-    coarse_clearance,
-    hovering_feet,
-    support_plane,
-    swing_phases,
-)
+from pipeline.estimate.support import Support, hovering_feet, support_plane
 from pipeline.estimate.torque_sensors import check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
@@ -145,6 +149,61 @@ def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.nda
                          com_body[rows])
 
 
+def _ground_and_support(t: np.ndarray, centres: np.ndarray, com_body: np.ndarray,
+                        motion: FootMotion, resolvable: np.ndarray, telemetry: Telemetry,
+                        robot: Robot, q: np.ndarray, springs: Springs, yaw0: float
+                        ) -> tuple[Ground, Support]:
+    """Footfalls with their ground heights and the support plane of the planted feet (each
+    lowered by its ground height: :mod:`pipeline.estimate.ground`). The first stance's
+    heights are measured along the pre-sag vertical: the IMU's attitude over the first
+    stance with the sag rotation found by the spring-mass statics taken off (without an
+    IMU, or when the first stance's feet are coplanar within ``PLANE_TOL_M``, the first
+    stance is taken as flat ground: the plane of its feet)."""
+    rows = first_stance_rows(motion, resolvable)
+    c0 = np.median(centres[rows], axis=0)
+    r = robot.wheel_radius_m
+    grd = track_footfalls(t, centres, motion, resolvable, first_stance_heights(c0))
+    if grd.in_air_at_start.any():  # a log begun mid-move: those feet define no ground
+        grd = track_footfalls(t, centres, motion, resolvable,
+                              first_stance_heights(c0, planted=~grd.in_air_at_start))
+    sup = _support(centres, grd, r)
+    quat = telemetry.imu_quat_xyzw[rows]
+    have = np.isfinite(quat).all(axis=1)
+    coplanar = float(np.abs(first_stance_heights(c0, planted=~grd.in_air_at_start)
+                            [~grd.in_air_at_start]).max()) <= PLANE_TOL_M
+    if have.sum() >= 3 and sup.ok[rows].all() and not coplanar:
+        kp = kinematic_pose(flattened(centres[rows], grd.ground_m[rows], sup.normal_body[rows]),
+                            _sub(sup, rows), r, yaw0)
+        st = solve_statics(robot, kp.pose_presag, q[rows], kp.lift_m, springs,
+                           np.ones(int(rows.sum()), dtype=bool), sup.support[rows],
+                           centres[rows], com_body[rows])
+        if st.converged[have].any():
+            ok = have & st.converged
+            sag = Rotation.from_quat(st.base_pose[ok, 3:]) * Rotation.from_quat(
+                kp.pose_presag[ok, 3:]).inv()
+            up_w = (sag.inv() * Rotation.from_quat(quat[ok])).inv().apply([0.0, 0.0, 1.0])
+            planted = ~grd.in_air_at_start
+            heights = first_stance_heights(c0, up_w.mean(axis=0), planted)
+            each = np.array([first_stance_heights(c0, u, planted) for u in up_w])
+            n_eff = max(1.0, len(up_w) * float(np.median(np.diff(t))) / SMOOTH_S)
+            sigma = each.std(axis=0) / np.sqrt(n_eff) if len(up_w) > 1 else 0.0
+            grd = track_footfalls(t, centres, motion, resolvable, heights, sigma)
+            sup = _support(centres, grd, r)
+    return grd, sup
+
+
+def _support(centres: np.ndarray, grd: Ground, wheel_radius_m: float) -> Support:
+    """The support plane of the lowered planted wheel centres (lowered along {R} z, then
+    along the plane's own normal)."""
+    sup = support_plane(flattened(centres, grd.ground_m), grd.off, wheel_radius_m)
+    return support_plane(flattened(centres, grd.ground_m, sup.normal_body), grd.off,
+                         wheel_radius_m)
+
+
+def _sub(sup: Support, rows: np.ndarray) -> Support:
+    return Support(**{k: getattr(sup, k)[rows] for k in sup.__dataclass_fields__})
+
+
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
@@ -186,18 +245,19 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     centres, com_body = body.foot_world_m, body.com_world_m
     motion = foot_motion(t_rel, centres)
     has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
-    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(telemetry))
-    off = swing_phases(coarse, motion) | ~resolvable
-    sup = support_plane(centres, off, robot.wheel_radius_m)
+    yaw0 = _yaw0(telemetry, t_rel) if start_xy_yaw is None else float(start_xy_yaw[2])
+    grd, sup = _ground_and_support(t, centres, com_body, motion, resolvable, telemetry, robot,
+                                   q, springs, yaw0)
+    flat = flattened(centres, grd.ground_m, sup.normal_body)
+    off = grd.off
     for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
         warnings.append(
-            f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
-            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
-            "uneven ground there, its load (and the forces) are wrong")
+            f"foot {leg} rests {1000 * h:.1f} mm above its ground from "
+            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air")
     if start_xy_yaw is None:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
+        kp = kinematic_pose(flat, sup, robot.wheel_radius_m, _yaw0(telemetry, t_rel))
     else:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
+        kp = kinematic_pose(flat, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
                             np.array(start_xy_yaw[:2], dtype=float))
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
                        sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
@@ -270,6 +330,10 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
+    plants: dict[int, list[tuple[float, int]]] = {}
+    for m in moves:
+        if m.kind == "plant":
+            plants.setdefault(m.leg, []).append((m.t_end, m.step))
     return Estimate(
         t=t, base_pose=base_pose, base_pose_presag=kp.pose_presag, q=q, forces=st.forces,
         forces_pinv=st.forces_pinv,
@@ -287,4 +351,5 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         attitude_source="kinematics+imu" if has_imu else "kinematics only",
         attitude_from_imu=from_imu,
         yaw_drift_rad_s=yaw_drift,
+        footfalls=footfall_records(grd, t, plants),
     )

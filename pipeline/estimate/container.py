@@ -79,6 +79,30 @@ class EstimatedStep:
         return json_safe(d)
 
 
+@dataclass(frozen=True)
+class EstimatedFootfall:
+    """One footfall: a stance of one foot, from touchdown to lift-off.
+
+    leg: 1-based. step: the step whose plant made it (0: the first stance, on the ground
+    when the log began). t_down, t_up: s on the ``t`` clock (the first and last sample of the
+    stance). ground_z_m: height of the ground under the tire in {W}, m (z = 0 on the level
+    plane through the first stance), measured when the foot took load; ground_z_sigma_m its
+    1-sigma, m. Columns of ``footfalls.csv`` are these fields in order: a field added here
+    (a per-footfall stiffness, say) becomes a column and a JSON key with no other change.
+    """
+
+    leg: int
+    step: int
+    t_down: float
+    t_up: float
+    ground_z_m: float
+    ground_z_sigma_m: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return json_safe(dict(self.__dict__))
+
+
 @dataclass(frozen=True, eq=False)
 class Estimate:
     """What every joint carried at every sample, and what its torque sensor said.
@@ -110,6 +134,7 @@ class Estimate:
     still : (N,) bool, samples in still periods (used for the bias).
     attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
         were not coplanar: uneven ground), not the support plane's.
+    footfalls: every stance of every foot with its ground height (:class:`EstimatedFootfall`).
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
@@ -153,6 +178,7 @@ class Estimate:
     attitude_source: str = "kinematics+imu"
     yaw_drift_rad_s: float | None = None
     attitude_from_imu: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
+    footfalls: tuple[EstimatedFootfall, ...] = ()
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -194,6 +220,7 @@ class Estimate:
             "initial_contacts_world_m": np.asarray(self.initial_contacts_world_m).tolist(),
             "moves": [m.to_dict() for m in self.moves],
             "steps": [s.to_dict() for s in self.steps],
+            "footfalls": [f.to_dict() for f in self.footfalls],
             "warnings": list(self.warnings),
             "ingest": self.ingest,
         })

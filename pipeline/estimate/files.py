@@ -1,4 +1,4 @@
-"""Writing and reading an :class:`~pipeline.estimate.container.Estimate` as four files.
+"""Writing and reading an :class:`~pipeline.estimate.container.Estimate` as five files.
 
 In: an Estimate and an output directory. Out (the directory is built in a temporary
 sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.OutputDir`):
@@ -13,8 +13,10 @@ sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.Outp
   ``tau_ratio_measured__{joint}``);
 - ``moves.csv``: ``index,kind,leg,step,t_start,t_end,peak_tau_ratio,critical_joint,
   peak_tau_ratio_measured`` (times on the ``t`` clock, ratios as fractions);
+- ``footfalls.csv``: ``leg,step,t_down,t_up,ground_z_m,ground_z_sigma_m`` (one row per
+  stance of a foot: :class:`~pipeline.estimate.container.EstimatedFootfall`'s fields);
 - ``estimate.json``: :meth:`Estimate.to_dict` (springs, payload, bias table with sigma,
-  flags, warnings, ingest metadata, moves, steps, version).
+  flags, warnings, ingest metadata, moves, steps, footfalls, version).
 
 :func:`read_estimate` reads the npz and the json back into an equal Estimate.
 """
@@ -22,6 +24,7 @@ sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.Outp
 from __future__ import annotations
 
 import csv
+import dataclasses
 import json
 from collections.abc import Iterable, Mapping
 from pathlib import Path
@@ -31,6 +34,7 @@ import numpy as np
 
 from pipeline.estimate.container import (
     Estimate,
+    EstimatedFootfall,
     EstimatedMove,
     EstimatedStep,
     springs_from_dict,
@@ -39,7 +43,9 @@ from pipeline.estimate.errors import EstimateFileError
 from pipeline.fileio.outputs import OutputDir
 
 NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
-FILES = (NPZ, PARQUET, MOVES_CSV, JSON)
+FOOTFALLS_CSV = "footfalls.csv"
+FILES = (NPZ, PARQUET, MOVES_CSV, FOOTFALLS_CSV, JSON)
+FOOTFALL_COLUMNS = tuple(f.name for f in dataclasses.fields(EstimatedFootfall))
 PER_SAMPLE = ("t", "valid", "still", "base_pose", "critical_joint", "max_tau_ratio",
               "max_tau_ratio_measured", "tilt_disagreement_rad", "forces", "in_contact",
               "lift_m", "q", "tau", "tau_ratio", "tau_measured", "tau_ratio_measured")
@@ -91,7 +97,7 @@ def sample_table(est: Estimate, rows: slice | None = None) -> Any:
 
 
 def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
-    """Write the four files into an existing ``directory`` (for a caller that builds its
+    """Write the five files into an existing ``directory`` (for a caller that builds its
     own output directory, e.g. ``swaylab run``); returns their paths. No atomicity here:
     :func:`write_estimate` builds them in a temporary directory swapped in at the end."""
     d = Path(directory)
@@ -105,7 +111,7 @@ def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
 
 
 def write_summary_files(est: Estimate, directory: Path) -> None:
-    """``moves.csv`` and ``estimate.json`` of ``est`` into ``directory``."""
+    """``moves.csv``, ``footfalls.csv`` and ``estimate.json`` of ``est`` into ``directory``."""
     with (directory / MOVES_CSV).open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(MOVES_COLUMNS)
@@ -113,13 +119,19 @@ def write_summary_files(est: Estimate, directory: Path) -> None:
             w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
                         repr(m.peak_tau_ratio), m.critical_joint,
                         repr(m.peak_tau_ratio_measured)])
+    with (directory / FOOTFALLS_CSV).open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(FOOTFALL_COLUMNS)
+        for f in est.footfalls:
+            w.writerow([repr(v) if isinstance(v, float) else v
+                        for v in (getattr(f, c) for c in FOOTFALL_COLUMNS)])
     (directory / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
                                   encoding="utf-8")
 
 
 def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False,
                    inputs: Iterable[str | Path] = ()) -> list[Path]:
-    """Write the four files as the directory ``out_dir`` (module docstring), atomically: it
+    """Write the five files as the directory ``out_dir`` (module docstring), atomically: it
     is built beside the target and swapped in when complete (:class:`OutputDir`); an
     existing estimate directory is replaced only with ``overwrite``, and never one that holds
     an input or that ``swaylab estimate`` did not make. Returns the final paths."""
@@ -150,6 +162,7 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         k: np.asarray(_nan_list(s[k]), float)
         for k in ("lift_contact_world_m", "plant_contact_world_m", "base_pose_at_lift")}})
         for s in meta["steps"])
+    footfalls = tuple(_footfall(f) for f in meta.get("footfalls", []))
     xyz = meta.get("payload_xyz_m")
     return Estimate(
         **arrays, joint_names=names, moves=moves, steps=steps,
@@ -158,7 +171,7 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         payload_xyz_m=None if xyz is None else np.asarray(xyz, float),
         flagged_sensors=list(meta["flagged_sensors"]), warnings=list(meta["warnings"]),
         ingest=dict(meta["ingest"]), attitude_source=meta["attitude_source"],
-        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"))
+        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"), footfalls=footfalls)
 
 
 def _nan(d: dict[str, Any]) -> dict[str, Any]:
@@ -168,6 +181,15 @@ def _nan(d: dict[str, Any]) -> dict[str, Any]:
         if k in out and out[k] is None:
             out[k] = float("nan")
     return out
+
+
+def _footfall(d: dict[str, Any]) -> EstimatedFootfall:
+    """A footfall of ``estimate.json`` (JSON None back to NaN; unknown keys ignored)."""
+    kinds = {f.name: f.type for f in dataclasses.fields(EstimatedFootfall)}
+    values: dict[str, Any] = {k: (int(v) if kinds[k] in ("int", int) else
+                                  float("nan") if v is None else float(v))
+                              for k, v in d.items() if k in kinds}
+    return EstimatedFootfall(**values)
 
 
 def _nan_list(v: list[Any]) -> list[float]:

@@ -12,7 +12,8 @@ Per sample (quasi-static; thesis ch. 2): the commanded body pose and contact tar
 executed plan -> joint angles q by IK (:mod:`pipeline.simulate.trajectory`) -> commanded
 contact points p and centre of mass c (forward kinematics) -> the spring-mass solution
 (:func:`pipeline.statics.compliant.solve_compliant`, lift heights h = contact height above the
-flat ground z = 0) -> the truth pose after sag (``apply_sag``) -> truth torques
+ground under the foot: z = 0, or the footfall's own height on uneven ground, see
+:mod:`pipeline.simulate.trajectory`) -> the truth pose after sag (``apply_sag``) -> truth torques
 tau = tau_grav - J^T F evaluated at the truth pose with the solution's forces -> sensors
 (:mod:`pipeline.simulate.sensors`) on their clocks (:mod:`pipeline.simulate.timing`).
 The joints are rigid (q is the same before and after sag); all compliance is in the tires.
@@ -81,8 +82,8 @@ def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray)
     """The spring-mass truth at times ``t_s`` (N,) s since the run start."""
     cmd = commanded_state(robot, schedule, t_s)
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
-    contact_z = kin.contact_world_m[..., 2]
-    lift = np.where(contact_z > _GROUND_EPS_M, contact_z, 0.0)
+    above = kin.contact_world_m[..., 2] - cmd.ground_world_m
+    lift = np.where(above > _GROUND_EPS_M, above, 0.0)
     try:
         sol = solve_compliant(kin.contact_world_m, kin.com_world_m, robot.weight_n, springs, lift)
     except StaticsError as err:

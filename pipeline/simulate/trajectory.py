@@ -15,6 +15,9 @@ waypoint). So a body shift moves the body with the feet fixed and a lift,
 swing or plant moves one foot (planted feet have equal start and goal). The robot holds still
 for ``hold_s`` after every move and for ``initial_hold_s`` / ``final_hold_s`` around the run.
 Joint angles come from :func:`pipeline.robot.ik.solve_ik` at every sample (batched).
+Uneven ground: the ground under foot i at a waypoint is its contact target's height minus its
+lift height (``contacts_world_m[i, 2] - lift_m[i]``, 0 on the flat ground of our planners),
+interpolated like the contacts; a planted foot on a footfall 20 mm up has lift 0 there.
 Joint limits are hard, as on the robot: where a plan's interpolated path pushes a joint past
 its limit by at most ``MAX_LIMIT_OVERRUN_RAD`` (an optimiser that keeps a joint exactly at its
 bound at two waypoints bulges past it in between), the joint stops at the limit and the foot
@@ -38,6 +41,8 @@ from pipeline.simulate.errors import PlanExecutionError
 
 MAX_LIMIT_OVERRUN_RAD = float(np.deg2rad(1.0))
 """Largest joint-limit overrun of a plan's path that is saturated rather than refused."""
+GROUND_EPS_M = 1e-9
+"""Ground heights within this of 0 are the flat ground z = 0 (float rounding of a plan)."""
 MAX_JOINT_SPEED_RAD_S = 10.0
 """A commanded joint faster than this (0.2 rad between two 50 Hz samples) is an IK branch
 switch, not a motion: a switch jumps by tens of degrees, while with the default move timing
@@ -98,13 +103,15 @@ def schedule_plan(plan: GaitPlan, cfg: SimulationConfig, hold_s: float | None = 
 class Commanded:
     """Commanded state of N samples. base_pose (N, 7); contacts_world_m (N, L, 3) IK targets;
     q_rad (N, J) within the joint limits; move_index (N,) index into Schedule.moves (-1 while
-    still); limit_overrun_rad (N,) how far the IK solution passed a limit before saturation."""
+    still); limit_overrun_rad (N,) how far the IK solution passed a limit before saturation;
+    ground_world_m (N, L) height of the ground under every foot in {W}, m (module docstring)."""
 
     base_pose: np.ndarray
     contacts_world_m: np.ndarray
     q_rad: np.ndarray
     move_index: np.ndarray
     limit_overrun_rad: np.ndarray
+    ground_world_m: np.ndarray
 
 
 def min_jerk(u: np.ndarray) -> np.ndarray:
@@ -130,17 +137,22 @@ def slerp(q0: np.ndarray, q1: np.ndarray, s: np.ndarray) -> np.ndarray:
 
 
 def _stack(waypoints: list[Waypoint]) -> dict[str, np.ndarray]:
+    contacts = np.stack([w.contacts_world_m for w in waypoints])
+    ground = contacts[..., 2] - np.stack([w.lift_m for w in waypoints])
     return {
         "pose": np.stack([w.base_pose for w in waypoints]),
         "q": np.stack([w.q_rad for w in waypoints]),
-        "contacts": np.stack([w.contacts_world_m for w in waypoints]),
+        "contacts": contacts,
+        # rounding of flat plans (1e-16) is flat ground, exactly (bit-identical logs)
+        "ground": np.where(np.abs(ground) <= GROUND_EPS_M, 0.0, ground),
     }
 
 
 def _interpolate(schedule: Schedule, t: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Base pose (N, 7), contact targets (N, L, 3), linear IK reference (N, J) and move index
-    (N,) (-1 while still) at times ``t`` (N,) s (module docstring)."""
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Base pose (N, 7), contact targets (N, L, 3), linear IK reference (N, J), move index
+    (N,) (-1 while still) and ground height under every foot (N, L) m at times ``t`` (N,) s
+    (module docstring)."""
     starts = np.array([tm.t_start for tm in schedule.moves])
     ends = np.array([tm.t_end for tm in schedule.moves])
     # index of the last move started at or before t (-1 before the first move)
@@ -160,16 +172,17 @@ def _interpolate(schedule: Schedule, t: np.ndarray
     pose[:, 3:] = slerp(wp["pose"][a, 3:], wp["pose"][b, 3:], s)
     contacts = wp["contacts"][a] + s[:, None, None] * (wp["contacts"][b] - wp["contacts"][a])
     q_ref = wp["q"][a] + s[:, None] * (wp["q"][b] - wp["q"][a])
-    return pose, contacts, q_ref, np.where(moving, k, -1)
+    ground = wp["ground"][a] + s[:, None] * (wp["ground"][b] - wp["ground"][a])
+    return pose, contacts, q_ref, np.where(moving, k, -1), ground
 
 
 def commanded_state(robot: Robot, schedule: Schedule, t_s: np.ndarray) -> Commanded:
     """Commanded pose, contact targets and IK joint angles at times ``t_s`` (N,) s."""
     t = np.asarray(t_s, dtype=float)
-    pose, contacts, q_ref, move_index = _interpolate(schedule, t)
+    pose, contacts, q_ref, move_index, ground = _interpolate(schedule, t)
     q, overrun = _saturating_ik(robot, pose, contacts, q_ref)
     return Commanded(base_pose=pose, contacts_world_m=contacts, q_rad=q,
-                     move_index=move_index, limit_overrun_rad=overrun)
+                     move_index=move_index, limit_overrun_rad=overrun, ground_world_m=ground)
 
 
 def _saturating_ik(robot: Robot, pose: np.ndarray, contacts: np.ndarray, q_ref: np.ndarray

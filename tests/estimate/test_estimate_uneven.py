@@ -1,8 +1,9 @@
 """Uneven ground: the planted feet are not coplanar, so the support plane cannot give the
-tilt; the IMU carries it. A robot standing still with bumps and dips of up to 12 mm under
-three feet, telemetry built directly (encoders with 0.01 deg noise, IMU attitude of the
-sagged body with 0.05 deg noise), truth from the spring-mass model with every foot on its
-own ground."""
+tilt; the IMU measures the first stance's ground heights (sag taken off) and the feet, each
+lowered by its own height, give it. A robot standing still with bumps and dips of up to
+12 mm under three feet, telemetry built directly (encoders with 0.01 deg noise, IMU attitude
+of the sagged body with 0.05 deg noise), truth from the spring-mass model with every foot on
+its own ground."""
 
 from __future__ import annotations
 
@@ -53,8 +54,10 @@ def test_imu_carries_the_tilt_on_uneven_ground(standing: tuple[Telemetry, dict])
     robot = default_robot()
     est = estimate(tel, robot)
     w6 = robot.weight_n / 6
-    assert est.valid.all() and est.attitude_from_imu.all()
-    assert any("not coplanar" in w for w in est.warnings)
+    assert est.valid.all()
+    heights = np.array([f.ground_z_m for f in sorted(est.footfalls, key=lambda f: f.leg)])
+    assert len(est.footfalls) == 6 and all(f.step == 0 for f in est.footfalls)
+    np.testing.assert_allclose(heights, BUMPS_M - BUMPS_M.mean(), atol=0.002)
     err = est.forces - truth["forces"]
     rms = float(np.sqrt(np.mean((err ** 2).sum(axis=-1))))
     assert rms <= 0.01 * w6
@@ -64,6 +67,5 @@ def test_imu_carries_the_tilt_on_uneven_ground(standing: tuple[Telemetry, dict])
     blind = estimate(Telemetry(**{**tel.__dict__,
                                   "imu_quat_xyzw": np.full_like(tel.imu_quat_xyzw, np.nan),
                                   "gyro": np.full_like(tel.gyro, np.nan)}), robot)
-    assert not blind.attitude_from_imu.any()
     err_blind = blind.forces - truth["forces"]
     assert np.sqrt(np.mean((err_blind ** 2).sum(axis=-1))) > 2 * rms
