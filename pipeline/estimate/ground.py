@@ -12,10 +12,12 @@ A foot that lands above or below the plane of the others is planted, not in the 
 footfall's state is decided from the foot's own motion, never from its clearance over the
 plane of the others, and its height is measured once, when it touches down:
 
-- a planted foot leaves the ground in the first of its motion runs (it moves in {R}) that
-  raises it more than ``CLEAR_UP_M`` above its footfall or carries it
-  more than ``SWING_MIN_M`` sideways relative to the other planted feet (a planted foot does
-  not slide; a body shift moves every foot in {R} and none relative to the others);
+- a planted foot (thresholds: :mod:`pipeline.estimate.support`'s ``CLEAR_UP_M`` and
+  :mod:`pipeline.estimate.moves`' ``SWING_MIN_M``) leaves the ground in the first of its
+  motion runs (it moves in {R}) that raises it more than ``CLEAR_UP_M`` above its footfall
+  or carries it more than ``SWING_MIN_M`` sideways relative to the other planted feet (a
+  planted foot does not slide; a body shift moves every foot in {R} and none relative to
+  the others);
 - a foot in the air touches down at the end of the first run that ends going down: some
   sample of the run lies more than ``CLEAR_UP_M`` above the run's end and higher above it
   than ``PLANT_SLOPE`` times its horizontal distance from it (a plant comes down steeply at
@@ -41,12 +43,9 @@ import numpy as np
 
 from pipeline.estimate.container import EstimatedFootfall
 from pipeline.estimate.motion import FootMotion, runs
-from pipeline.estimate.support import clearance, fit_plane
+from pipeline.estimate.moves import SWING_MIN_M
+from pipeline.estimate.support import CLEAR_UP_M, clearance, fit_plane
 
-CLEAR_UP_M = 0.003
-"""A planted foot raised more than this above its footfall has left the ground."""
-SWING_MIN_M = 0.02
-"""A planted foot carried more than this sideways has left the ground (it does not slide)."""
 PLANT_SLOPE = 0.5
 """A run ends going down when the foot came down at least this steeply to its end (dz over
 horizontal distance: a plant, even a diagonal one; a swing to a footfall 60 mm lower over a

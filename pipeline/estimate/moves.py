@@ -1,10 +1,10 @@
 """Moves and steps from the data: lift, swing and plant of each foot, body shifts.
 
 In: sample times t (N,) s, the :class:`~pipeline.estimate.motion.FootMotion` flags, the
-swing phases (N, L) bool of :func:`pipeline.estimate.support.swing_phases` and every foot's
-clearance (N, L) m. Out: :class:`MoveSpan` intervals (sample indices), turned into
-:class:`~pipeline.estimate.container.EstimatedMove` / ``EstimatedStep`` by :func:`summarise`
-with the per-sample torque ratios.
+swing phases (N, L) bool of :func:`pipeline.estimate.ground.track_footfalls` and every
+foot's clearance over its own ground (N, L) m. Out: :class:`MoveSpan` intervals (sample
+indices), turned into :class:`~pipeline.estimate.container.EstimatedMove` /
+``EstimatedStep`` by :func:`summarise` with the per-sample torque ratios.
 
 A swing phase of foot k (off the support) is cut along foot k's own motion runs inside it:
 the first run is the lift and the last the plant when they only raise or lower the foot

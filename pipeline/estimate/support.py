@@ -1,50 +1,34 @@
 """The support plane of the planted feet and every foot's clearance over it, from encoders.
 
 In: wheel centres of every foot in {R}, (N, L, 3) m (forward kinematics at the identity base
-pose), the :class:`~pipeline.estimate.motion.FootMotion` flags and the wheel radius r (m).
-Out: :class:`Support`: which feet define the plane, the plane in {R}, the pre-sag body tilt
-and height, and every foot's clearance (N, L) m -- the lift height h_i of thesis eq. 2.10.
+pose; on uneven ground each planted foot's centre lowered by its footfall's ground height,
+:func:`pipeline.estimate.ground.flattened`), which feet are off the support (N, L) bool
+(:mod:`pipeline.estimate.ground`) and the wheel radius r (m). Out: :class:`Support`: which
+feet define the plane, the plane in {R}, the pre-sag body tilt and height, and every foot's
+clearance (N, L) m -- the lift height h_i of thesis eq. 2.10.
 
 On flat ground the tire bottoms of the planted feet lie on the ground before sag, so their
 wheel centres lie on a plane at height r above it (the contact point is the wheel centre
-minus r along world z). The plane z = a x + b y + c fitted in {R} through the planted wheel
-centres fixes the body's roll, pitch and height above the ground from kinematics alone; the
-clearance of foot i is its wheel centre's distance above that plane,
-h_i = (z_i - a x_i - b y_i - c) / sqrt(1 + a^2 + b^2).
-
-Which feet are planted, never from a plan: a foot leaves the support set when its clearance
-over the plane of the others exceeds ``CLEAR_UP_M`` and rejoins it when below
-``CLEAR_DOWN_M`` (hysteresis); the interval is then widened to the whole of the foot's own
-motion around those crossings (its lift begins before it is measurably off the ground, its
-plant ends after it touches), so the plane is never pulled by a foot that is leaving or
-arriving -- a partly loaded foot's load follows from its clearance to a fraction of a mm.
+minus r along world z); lowered by their ground heights, the planted feet of uneven ground do
+too. The plane z = a x + b y + c fitted in {R} through them fixes the body's roll, pitch and
+height above the ground from kinematics alone; the clearance of foot i is its wheel centre's
+distance above that plane, h_i = (z_i - a x_i - b y_i - c) / sqrt(1 + a^2 + b^2).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from itertools import combinations
 
 import numpy as np
 
-from pipeline.estimate.motion import FootMotion, hysteresis, runs
+from pipeline.estimate.motion import runs
 from pipeline.statics.pseudoinverse import MIN_LOADED_FEET
 
 CLEAR_UP_M = 0.003
-"""Clearance over the plane of the other feet beyond which a foot has left the support."""
-CLEAR_DOWN_M = 0.001
-"""...and below which it is back (encoder noise on clearance is ~0.03 mm at 0.01 deg)."""
-COARSE_EXCLUDE_M = 0.010
-"""First pass: feet this far above the plane of the others do not define it."""
-LOWEST_TOL_M = 0.002
-"""A foot within this of a candidate ground plane is on it; none may be further below."""
-MAX_TILT_RAD = float(np.radians(30.0))
-"""Candidate ground planes tilted more than this in {R} are not the ground."""
+"""A foot raised more than this above its ground has left it (encoder noise on clearance is
+~0.03 mm at 0.01 deg)."""
 HOVER_MAX_M = 0.03
 HOVER_MIN_S = 0.5
-IMU_GATE_RAD = float(np.radians(3.0))
-"""Candidate ground planes further than this from the IMU's up direction are refused (the
-IMU sees the sagged body: soft tires tilt it by up to ~1.5 deg when a foot lifts)."""
 
 
 @dataclass(frozen=True)
@@ -113,135 +97,6 @@ def clearance(centres_m: np.ndarray, plane: np.ndarray) -> np.ndarray:
     return (centres_m[..., 2] - a * centres_m[..., 0] - b * centres_m[..., 1] - c) / s
 
 
-def leave_one_out_clearance(centres_m: np.ndarray, support: np.ndarray) -> np.ndarray:
-    """(N, L): clearance of each foot over the plane of the *other* support feet (NaN where
-    those do not define a plane)."""
-    n, n_legs, _ = centres_m.shape
-    w = support.astype(float)
-    terms = [w * term for term in _plane_terms(centres_m)]
-    totals = [t.sum(axis=1) for t in terms]
-    out = np.full((n, n_legs), np.nan)
-    for i in range(n_legs):
-        coef, ok = _plane_from_sums(tuple(tot - t[:, i] for tot, t in zip(totals, terms,
-                                                                          strict=True)))
-        out[:, i] = np.where(ok, clearance(centres_m[:, i:i + 1], coef)[:, 0], np.nan)
-    return out
-
-
-def lowest_plane_clearance(centres_m: np.ndarray, usable: np.ndarray,
-                           up_body: np.ndarray | None = None, chunk: int = 32768
-                           ) -> np.ndarray:
-    """(N, L) clearance over the ground plane that carries the most feet with none below it.
-
-    Every plane through three usable wheel centres (tilted less than ``MAX_TILT_RAD``) is a
-    candidate; it must have no usable foot more than ``LOWEST_TOL_M`` below it and, where the
-    IMU's up direction in {R} ``up_body`` (N, 3) is known (finite), lie within
-    ``IMU_GATE_RAD`` of it (the IMU decides between kinematically possible supports: a body
-    tilted on three feet or level on two); the one with the most feet within
-    ``LOWEST_TOL_M`` wins (ties: the smaller spread). NaN rows: no candidate (fewer than three
-    usable feet, or none that the IMU accepts). Independent of how many feet are in the air.
-    """
-    n, n_legs, _ = centres_m.shape
-    out = np.full((n, n_legs), np.nan)
-    cos_max = np.cos(MAX_TILT_RAD)
-    for start in range(0, n, chunk):
-        p = centres_m[start:start + chunk]
-        use = usable[start:start + chunk]
-        m = len(p)
-        up = (np.full((m, 3), np.nan) if up_body is None else up_body[start:start + chunk])
-        gated = np.isfinite(up).all(axis=1)
-        up = np.where(gated[:, None], up, 0.0)
-        best = np.full(m, -np.inf)
-        for i, j, k in combinations(range(n_legs), 3):
-            nrm = np.cross(p[:, j] - p[:, i], p[:, k] - p[:, i])
-            nrm *= np.where(nrm[:, 2:3] < 0, -1.0, 1.0)
-            size = np.linalg.norm(nrm, axis=1)
-            unit = nrm / np.maximum(size, 1e-12)[:, None]
-            h = np.einsum("mlk,mk->ml", p - p[:, i:i + 1], unit)
-            hu = np.where(use, h, np.inf)
-            on = use & (np.abs(h) < LOWEST_TOL_M)
-            spread = np.where(on, np.abs(h), 0.0).sum(axis=1)
-            score = on.sum(axis=1) - spread / (n_legs * LOWEST_TOL_M + 1e-300) * 0.5
-            ok = (use[:, i] & use[:, j] & use[:, k] & (size > 1e-6) & (unit[:, 2] > cos_max)
-                  & (hu.min(axis=1) >= -LOWEST_TOL_M) & (score > best)
-                  & (~gated | ((unit * up).sum(axis=1) > np.cos(IMU_GATE_RAD))))
-            best = np.where(ok, score, best)
-            out[start:start + m][ok] = h[ok]
-    return out
-
-
-def _quick_ground(centres_m: np.ndarray, use: np.ndarray, up_body: np.ndarray | None
-                  ) -> np.ndarray:
-    """The common case in one fit: all usable feet but the highest lie on a plane (within
-    ``LOWEST_TOL_M``, the highest not below it, the plane within the IMU gate). (N, L)
-    clearances over it; NaN rows where that does not hold (the general search decides)."""
-    n = centres_m.shape[0]
-    h_loo = leave_one_out_clearance(centres_m, use)
-    top = np.argmax(np.where(use, np.nan_to_num(h_loo, nan=-np.inf), -np.inf), axis=1)
-    rest = use.copy()
-    rest[np.arange(n), top] = False
-    coef, ok = fit_plane(centres_m, rest)
-    h = clearance(centres_m, coef)
-    on = np.where(rest, np.abs(h) < LOWEST_TOL_M, True).all(axis=1)
-    ok &= on & (h[np.arange(n), top] > -LOWEST_TOL_M) & use.all(axis=1)
-    if up_body is not None:
-        a, b = coef[:, 0], coef[:, 1]
-        normal = np.stack([-a, -b, np.ones(n)], axis=1) / np.sqrt(1 + a * a + b * b)[:, None]
-        gated = np.isfinite(up_body).all(axis=1)
-        cos = (normal * np.where(gated[:, None], up_body, 0.0)).sum(axis=1)
-        ok &= ~gated | (cos > np.cos(IMU_GATE_RAD))
-    return np.where(ok[:, None], h, np.nan)
-
-
-def coarse_clearance(centres_m: np.ndarray, motion: FootMotion,
-                     usable: np.ndarray | None = None, up_body: np.ndarray | None = None
-                     ) -> np.ndarray:
-    """(N, L) clearance of each foot over the plane of the other planted feet: the feet on
-    the lowest supporting plane (:func:`lowest_plane_clearance`), minus those moving alone,
-    refined twice by leave-one-out fits; robust to any number of feet in the air. NaN
-    where no ground plane is found (those feet count as off the support)."""
-    use = np.ones(centres_m.shape[:2], dtype=bool) if usable is None else usable
-    h0 = _quick_ground(centres_m, use, up_body)
-    hard = ~np.isfinite(h0).all(axis=1)
-    if hard.any():
-        h0[hard] = lowest_plane_clearance(centres_m[hard], use[hard],
-                                          None if up_body is None else up_body[hard])
-    support = use & (np.nan_to_num(h0, nan=np.inf) < COARSE_EXCLUDE_M) & ~motion.solo
-    h = leave_one_out_clearance(centres_m, support)
-    for _ in range(2):
-        support = use & ~(h > COARSE_EXCLUDE_M) & ~motion.solo
-        h = leave_one_out_clearance(centres_m, support)
-    return np.where(np.isfinite(h0).all(axis=1, keepdims=True), np.where(np.isfinite(h), h, h0),
-                    np.nan)
-
-
-def swing_phases(coarse_m: np.ndarray, motion: FootMotion) -> np.ndarray:
-    """(N, L) bool: the foot is away from the support set (module docstring).
-
-    Off from the start of the foot's own motion run containing the up-crossing of the
-    clearance hysteresis, to the end of the run containing the down-crossing."""
-    unknown = ~np.isfinite(coarse_m)
-    h = np.where(unknown, 0.0, coarse_m)
-    up = hysteresis(h, CLEAR_UP_M, CLEAR_DOWN_M)
-    off = up.copy()
-    for k in range(h.shape[1]):
-        own = motion.solo[:, k]
-        own_runs = runs(own)
-        for a, b in runs(up[:, k]):
-            if not motion.moving[a:b + 1, k].any():  # a foot cannot leave without moving
-                off[a:b + 1, k] = False
-                continue
-            lo, hi = a, b
-            if own[a]:
-                lo = int(own_runs[(own_runs[:, 0] <= a) & (own_runs[:, 1] >= a)][0, 0])
-            if own[b]:
-                hi = int(own_runs[(own_runs[:, 0] <= b) & (own_runs[:, 1] >= b)][0, 1])
-            elif b + 1 < len(own) and own[b + 1]:
-                hi = int(own_runs[(own_runs[:, 0] == b + 1)][0, 1])
-            off[lo:hi + 1, k] = True
-    return off | unknown
-
-
 def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float) -> Support:
     """The support of the feet not in a swing phase (``off`` (N, L) bool)."""
     support = ~off
@@ -257,11 +112,10 @@ def support_plane(centres_m: np.ndarray, off: np.ndarray, wheel_radius_m: float)
 
 def hovering_feet(t_s: np.ndarray, off: np.ndarray, clearance_m: np.ndarray,
                   moving: np.ndarray) -> list[tuple[int, float, float, float]]:
-    """Feet at rest off the support but close above it: (leg 1-based, t_start, t_end, median
-    clearance m) for every stretch of at least ``HOVER_MIN_S`` with the foot not moving and
-    CLEAR_UP_M < clearance < ``HOVER_MAX_M``. On flat ground a foot does not wait a few mm
-    above it; such a foot more likely stands on a bump (uneven ground, which the support
-    plane does not model: it is then taken as unloaded)."""
+    """Feet at rest off the support but close above their ground: (leg 1-based, t_start,
+    t_end, median clearance m) for every stretch of at least ``HOVER_MIN_S`` with the foot
+    not moving and CLEAR_UP_M < clearance < ``HOVER_MAX_M``: a foot raised a few mm and held
+    there (it never came down: in the air, unloaded), worth a word in the warnings."""
     out = []
     near = off & ~moving & (clearance_m > CLEAR_UP_M) & (clearance_m < HOVER_MAX_M)
     for k in range(off.shape[1]):

@@ -14,7 +14,7 @@ from pipeline.estimate.attitude import smooth_attitude
 from pipeline.estimate.motion import hysteresis, runs
 from pipeline.estimate.odometry import procrustes_2d
 from pipeline.estimate.statics_pass import com_inside_support
-from pipeline.estimate.support import fit_plane, lowest_plane_clearance
+from pipeline.estimate.support import fit_plane
 from pipeline.robot.kinematics import leg_kinematics
 from tests.estimate.conftest import Case
 
@@ -51,18 +51,6 @@ def test_plane_fit_matches_lstsq_and_refuses_collinear() -> None:
     line = np.zeros((1, 4, 3))
     line[0, :, 0] = np.arange(4.0)
     assert not fit_plane(line, np.ones((1, 4), bool))[1][0]
-
-
-def test_lowest_plane_ignores_feet_in_the_air() -> None:
-    rng = np.random.default_rng(3)
-    pts = np.zeros((100, 6, 3))
-    az = np.radians(30 + 60 * np.arange(6))
-    pts[:, :, 0], pts[:, :, 1] = 1.6 * np.cos(az), 1.6 * np.sin(az)
-    up = rng.random((100, 6)) < 0.4
-    up[:, :3] = False  # at least three feet down
-    pts[:, :, 2] = np.where(up, rng.uniform(0.05, 0.3, (100, 6)), 0.0)
-    h = lowest_plane_clearance(pts, np.ones((100, 6), bool))
-    np.testing.assert_allclose(h, pts[:, :, 2], atol=1e-12)
 
 
 def test_support_polygon_test_matches_scipy_delaunay() -> None:
