@@ -31,13 +31,16 @@ Pipeline (one module each):
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
-from pipeline.estimate.container import Estimate
+from pipeline.estimate.container import Estimate, EstimatedSegment
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
 from pipeline.estimate.ground import (
     SMOOTH_S,
@@ -50,7 +53,8 @@ from pipeline.estimate.ground import (
 )
 from pipeline.estimate.kinematic_pose import kinematic_pose
 from pipeline.estimate.motion import FootMotion, foot_motion
-from pipeline.estimate.moves import find_moves, summarise
+from pipeline.estimate.moves import find_moves, renumbered, summarise, with_measured_peaks
+from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
 from pipeline.estimate.smoothing import smooth
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
@@ -207,13 +211,17 @@ def _sub(sup: Support, rows: np.ndarray) -> Support:
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
-             start_xy_yaw: tuple[float, float, float] | None = None) -> Estimate:
+             start_xy_yaw: tuple[float, float, float] | None = None,
+             split: bool = True) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
     names where ``springs`` came from (default: "given" or DESIGN.md's default).
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
+    A log that holds several walks with the robot moved between them
+    (:mod:`pipeline.estimate.segments`) is estimated walk by walk (``split``; each with its
+    own {W}) and the results joined; ``Estimate.segments`` lists them.
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -226,6 +234,12 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     if not np.all(np.diff(t) > 0):
         raise TelemetryValueError(f"joint-state times of {telemetry.metadata.source} are not "
                                   "strictly increasing; ingest the log with swaylab ingest")
+    bounds = find_boundaries(t, np.asarray(telemetry.q, dtype=float)[:, cols],
+                             telemetry.imu_quat_xyzw) if split else []
+    if bounds:
+        return _by_segments(telemetry, robot, bounds, progress, springs=springs,
+                            payload_kg=payload_kg, payload_xyz_m=payload_xyz_m,
+                            springs_source=springs_source)
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
@@ -329,6 +343,10 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     spans = find_moves(t, motion, off, sup.clearance_m, centres)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
+    whole = EstimatedSegment(index=0, t_start=float(t[0]), t_end=float(t[-1]),
+                             reason="start of the log", first_step=1, n_steps=len(steps))
+    if not steps:
+        warnings.append(describe((whole,)))
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
     plants: dict[int, list[tuple[float, int]]] = {}
     for m in moves:
@@ -352,4 +370,64 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         attitude_from_imu=from_imu,
         yaw_drift_rad_s=yaw_drift,
         footfalls=footfall_records(grd, t, plants),
+        segments=(whole,),
     )
+
+
+def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
+                 progress: ProgressFn | None, **kw: Any) -> Estimate:
+    """Each walk of the log estimated on its own, joined: per-sample arrays end to end,
+    moves and steps renumbered, one torque-sensor bias over all (the sensors are the same),
+    footfalls' steps offset, every walk's warnings prefixed with its number."""
+    n = len(telemetry)
+    edges = [0, *(b.index for b in bounds), n]
+    parts: list[Estimate] = []
+    segs: list[EstimatedSegment] = []
+    warnings = list(telemetry.metadata.warnings)
+    offset = 0
+    for k, (a, b) in enumerate(itertools.pairwise(edges)):
+        est = estimate(telemetry_rows(telemetry, a, b), robot, split=False, **kw)
+        parts.append(est)
+        bd = bounds[k - 1] if k else None
+        segs.append(EstimatedSegment(
+            index=k, t_start=float(est.t[0]), t_end=float(est.t[-1]),
+            reason="start of the log" if bd is None else bd.reason, first_step=offset + 1,
+            n_steps=len(est.steps), joint_jump_deg=None if bd is None else bd.joint_jump_deg,
+            heading_jump_deg=None if bd is None else bd.heading_jump_deg,
+            gap_s=None if bd is None else bd.gap_s))
+        warnings += [f"walk {k + 1}: {w}" for w in est.warnings
+                     if w not in telemetry.metadata.warnings]
+        offset += len(est.steps)
+        if progress is not None:
+            progress(b, n)
+    cat: dict[str, Any] = {name: np.concatenate([getattr(e, name) for e in parts])
+           for name in ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv",
+                        "in_contact", "lift_m", "tau", "tau_ratio", "max_tau_ratio",
+                        "critical_joint", "valid", "tilt_disagreement_rad", "tilt_flagged",
+                        "still", "attitude_from_imu")}
+    cols = robot_joint_columns(telemetry, robot)
+    effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
+    sensors = check_sensors(effort, cat["tau"], cat["still"], cat["valid"], robot.tau_max_nm,
+                            robot.joint_names)
+    assert sensors.tau_measured_nm is not None
+    ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot,
+                                              cat["in_contact"], cat["valid"])
+    moves, steps = renumbered([m for e in parts for m in e.moves],
+                              [s for e in parts for s in e.steps])
+    moves, steps = with_measured_peaks(moves, steps, cat["t"], max_m, crit_m,
+                                       tuple(robot.joint_names))
+    footfalls = tuple(dataclasses.replace(f, step=f.step + g.first_step - 1 if f.step else 0)
+                      for e, g in zip(parts, segs, strict=True) for f in e.footfalls)
+    for f in sensors.flagged:
+        warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
+                        "follow the model's torque within its noise; check the sensor")
+    warnings.append(describe(segs) + "; each walk is estimated on its own")
+    first = parts[0]
+    drifts = [e.yaw_drift_rad_s for e in parts if e.yaw_drift_rad_s is not None]
+    return dataclasses.replace(
+        first, **cat, tau_measured=sensors.tau_measured_nm, tau_ratio_measured=ratio_m,
+        max_tau_ratio_measured=max_m, effort_bias=sensors.bias_nm,
+        effort_bias_sigma=sensors.sigma_nm, moves=moves, steps=steps,
+        flagged_sensors=sensors.flagged, warnings=warnings,
+        ingest=telemetry.metadata.to_dict(), footfalls=footfalls, segments=tuple(segs),
+        yaw_drift_rad_s=float(np.mean(drifts)) if drifts else None)

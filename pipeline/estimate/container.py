@@ -103,6 +103,32 @@ class EstimatedFootfall:
         return json_safe(dict(self.__dict__))
 
 
+@dataclass(frozen=True)
+class EstimatedSegment:
+    """One continuous walk of a log (a log may hold several, with the robot moved between
+    them): index 0.., t_start, t_end (s on the ``t`` clock, first and last sample), why it
+    began (``reason``: "start of the log", or what showed the robot was moved), its steps
+    (``first_step`` .. ``first_step + n_steps - 1`` of the log's numbering; n_steps 0: the
+    walk holds a stance only) and, for a segment after the first, ``joint_jump_deg`` /
+    ``heading_jump_deg``: how far the joints and the IMU heading jumped across its start,
+    and ``gap_s``: the time without data before it. Each segment has its own {W} (origin
+    under the chassis centre at its first sample)."""
+
+    index: int
+    t_start: float
+    t_end: float
+    reason: str
+    first_step: int
+    n_steps: int
+    joint_jump_deg: float | None = None
+    heading_jump_deg: float | None = None
+    gap_s: float | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return json_safe(dict(self.__dict__))
+
+
 @dataclass(frozen=True, eq=False)
 class Estimate:
     """What every joint carried at every sample, and what its torque sensor said.
@@ -135,6 +161,8 @@ class Estimate:
     attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
         were not coplanar: uneven ground), not the support plane's.
     footfalls: every stance of every foot with its ground height (:class:`EstimatedFootfall`).
+    segments: the continuous walks of the log (:class:`EstimatedSegment`; one for a whole
+    log), each estimated on its own.
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
@@ -179,6 +207,7 @@ class Estimate:
     yaw_drift_rad_s: float | None = None
     attitude_from_imu: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=bool))
     footfalls: tuple[EstimatedFootfall, ...] = ()
+    segments: tuple[EstimatedSegment, ...] = ()
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -221,6 +250,7 @@ class Estimate:
             "moves": [m.to_dict() for m in self.moves],
             "steps": [s.to_dict() for s in self.steps],
             "footfalls": [f.to_dict() for f in self.footfalls],
+            "segments": [g.to_dict() for g in self.segments],
             "warnings": list(self.warnings),
             "ingest": self.ingest,
         })

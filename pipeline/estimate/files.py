@@ -16,7 +16,8 @@ sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.Outp
 - ``footfalls.csv``: ``leg,step,t_down,t_up,ground_z_m,ground_z_sigma_m`` (one row per
   stance of a foot: :class:`~pipeline.estimate.container.EstimatedFootfall`'s fields);
 - ``estimate.json``: :meth:`Estimate.to_dict` (springs, payload, bias table with sigma,
-  flags, warnings, ingest metadata, moves, steps, footfalls, version).
+  flags, warnings, ingest metadata, moves, steps, footfalls, segments (the continuous walks
+  of the log), version).
 
 :func:`read_estimate` reads the npz and the json back into an equal Estimate.
 """
@@ -36,6 +37,7 @@ from pipeline.estimate.container import (
     Estimate,
     EstimatedFootfall,
     EstimatedMove,
+    EstimatedSegment,
     EstimatedStep,
     springs_from_dict,
 )
@@ -46,6 +48,7 @@ NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv",
 FOOTFALLS_CSV = "footfalls.csv"
 FILES = (NPZ, PARQUET, MOVES_CSV, FOOTFALLS_CSV, JSON)
 FOOTFALL_COLUMNS = tuple(f.name for f in dataclasses.fields(EstimatedFootfall))
+SEGMENT_FIELDS = tuple(f.name for f in dataclasses.fields(EstimatedSegment))
 PER_SAMPLE = ("t", "valid", "still", "base_pose", "critical_joint", "max_tau_ratio",
               "max_tau_ratio_measured", "tilt_disagreement_rad", "forces", "in_contact",
               "lift_m", "q", "tau", "tau_ratio", "tau_measured", "tau_ratio_measured")
@@ -163,6 +166,8 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         for k in ("lift_contact_world_m", "plant_contact_world_m", "base_pose_at_lift")}})
         for s in meta["steps"])
     footfalls = tuple(_footfall(f) for f in meta.get("footfalls", []))
+    segments = tuple(EstimatedSegment(**{k: v for k, v in g.items() if k in SEGMENT_FIELDS})
+                     for g in meta.get("segments", []))
     xyz = meta.get("payload_xyz_m")
     return Estimate(
         **arrays, joint_names=names, moves=moves, steps=steps,
@@ -171,7 +176,7 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         payload_xyz_m=None if xyz is None else np.asarray(xyz, float),
         flagged_sensors=list(meta["flagged_sensors"]), warnings=list(meta["warnings"]),
         ingest=dict(meta["ingest"]), attitude_source=meta["attitude_source"],
-        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"), footfalls=footfalls)
+        yaw_drift_rad_s=meta.get("yaw_drift_rad_s"), footfalls=footfalls, segments=segments)
 
 
 def _nan(d: dict[str, Any]) -> dict[str, Any]:

@@ -72,13 +72,19 @@ def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray,
     plant_start = int(last[0])
     if len(inner) == 1 or _horizontal(xy, plant_start, down) >= SWING_MIN_M:
         plant_start = max(down, plant_start)
-    out = [MoveSpan("lift", leg, int(first[0]), lift_end)]
+    # a log that begins (ends) with the foot in the air holds no lift (plant) of it
+    up_at_start = lo == 0 and seg[0] > CLEAR_UP_M
+    up_at_end = hi == len(h) - 1 and seg[-1] > CLEAR_UP_M
+    out = [] if up_at_start else [MoveSpan("lift", leg, int(first[0]), lift_end)]
     moving = inner[(inner[:, 1] > lift_end) & (inner[:, 0] < plant_start)]
     if plant_start > lift_end and _horizontal(xy, lift_end, plant_start) >= SWING_MIN_M:
         a = max(lift_end, int(moving[0, 0])) if len(moving) else lift_end
         b = min(plant_start, int(moving[-1, 1])) if len(moving) else plant_start
         out.append(MoveSpan("swing", leg, a, b))
-    out.append(MoveSpan("plant", leg, plant_start, int(last[1])))
+    elif up_at_end and len(moving):  # carried sideways when the log ends: a swing begun
+        out.append(MoveSpan("swing", leg, max(lift_end, int(moving[0, 0])), int(moving[-1, 1])))
+    if not up_at_end:
+        out.append(MoveSpan("plant", leg, plant_start, int(last[1])))
     return out
 
 

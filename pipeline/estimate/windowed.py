@@ -33,7 +33,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.api import estimate
-from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedStep
+from pipeline.estimate.container import (
+    Estimate,
+    EstimatedFootfall,
+    EstimatedMove,
+    EstimatedSegment,
+    EstimatedStep,
+)
 from pipeline.estimate.files import (
     ARRAYS,
     NPZ,
@@ -43,6 +49,7 @@ from pipeline.estimate.files import (
     write_summary_files,
 )
 from pipeline.estimate.moves import renumbered, with_measured_peaks
+from pipeline.estimate.segments import renumber
 from pipeline.estimate.torque_sensors import SensorStats
 from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.telemetry import IngestMetadata, Telemetry
@@ -192,6 +199,8 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
     writers: dict[str, NpyAppender] = {}
     moves: list[EstimatedMove] = []
     steps: list[EstimatedStep] = []
+    feet: list[EstimatedFootfall] = []
+    segs: list[EstimatedSegment] = []
     warnings: list[str] = list(src.meta.warnings)
     start: tuple[float, float, float] | None = None
     first: Estimate | None = None
@@ -214,6 +223,8 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
         t_a, t_b = t[ca], t[cb - 1]
         moves += [m for m in est.moves if t_a <= m.t_start <= t_b]
         steps += [s for s in est.steps if t_a <= _lift_start(s, est.moves) <= t_b]
+        feet += [f for f in est.footfalls if t_a <= f.t_down <= t_b]
+        segs += [g for g in est.segments if t_a <= g.t_start <= t_b]
         span = f"window {k + 1}/{len(wins)} ({t_a - t[0]:.0f}-{t_b - t[0]:.0f} s): "
         warnings += [span + w for w in est.warnings if w not in src.meta.warnings]
         if est.yaw_drift_rad_s is not None:
@@ -285,9 +296,11 @@ def _two_passes(src: TelemetryFile, work: Path, out_dir: Path, robot: Robot,
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
     total = sum(c for _, c in drift)
+    segments, footfalls = renumber(segs, feet, moves_m)
     summary = replace(
         first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
-        flagged_sensors=check.flagged, ingest=src.meta.to_dict(),
+        flagged_sensors=check.flagged, ingest=src.meta.to_dict(), segments=segments,
+        footfalls=footfalls,
         warnings=[w for w in warnings if not (w.startswith("window") and "torque sensor" in w)],
         yaw_drift_rad_s=(sum(d * c for d, c in drift) / total) if total else None)
     write_summary_files(summary, out_dir)

@@ -33,6 +33,10 @@ def test_windows_agree_with_one_estimate(windowed: Path, sample_reference: Case)
     assert [(m.kind, m.leg, m.step) for m in win.moves] == [
         (m.kind, m.leg, m.step) for m in whole.moves]
     assert [(s.step, s.leg) for s in win.steps] == [(s.step, s.leg) for s in whole.steps]
+    assert [(f.leg, f.step) for f in win.footfalls] == [(f.leg, f.step) for f in whole.footfalls]
+    for a, b in zip(win.footfalls, whole.footfalls, strict=True):
+        assert abs(a.t_down - b.t_down) < 0.05 and abs(a.ground_z_m - b.ground_z_m) < 5e-4
+    assert [(g.index, g.first_step, g.n_steps) for g in win.segments] == [(0, 1, 8)]
     z = (win.effort_bias - sample_reference.bias) / win.effort_bias_sigma
     assert np.abs(z).max() <= 3.0
     np.testing.assert_allclose(win.tau_measured, sample_reference.tel.effort - win.effort_bias,

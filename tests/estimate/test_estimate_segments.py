@@ -1,0 +1,163 @@
+"""Walks that are not whole: logs cut mid-move (copies holding only the messages before or
+after a time), a stance with no step, and two walks in one log with the robot carried and
+turned between them. Each continuous walk is found, estimated on its own and described in
+plain words; nothing crashes, nothing is a silent zero, and no move is reported that did not
+happen."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from pipeline.estimate import estimate
+from pipeline.estimate.segments import describe
+from pipeline.gait import plan_reference_gait
+from pipeline.ingest import ingest
+from pipeline.logio import write_log
+from pipeline.logio.streams import ImuStream, JointStateStream, SensorStreams
+from pipeline.robot.model import default_robot
+from pipeline.simulate import SimulationConfig, first_steps, simulate, true_springs
+
+SPRINGS = true_springs(6, np.random.default_rng(9))
+
+
+def _sim(n_steps: int, seed: int) -> Any:
+    robot = default_robot()
+    return simulate(robot, first_steps(plan_reference_gait(robot), n_steps), SPRINGS,
+                    SimulationConfig(seed=seed))
+
+
+def _cut(streams: SensorStreams, lo_ns: int, hi_ns: int) -> SensorStreams:
+    """Only the messages stamped in [lo_ns, hi_ns)."""
+    js = streams.joint_states
+    k = (js.header_stamp_ns >= lo_ns) & (js.header_stamp_ns < hi_ns)
+    imu = streams.imu
+    assert imu is not None
+    m = (imu.header_stamp_ns >= lo_ns) & (imu.header_stamp_ns < hi_ns)
+    return SensorStreams(
+        JointStateStream(js.header_stamp_ns[k], js.log_time_ns[k], js.names, js.position[k],
+                         js.velocity[k], js.effort[k]),
+        ImuStream(imu.header_stamp_ns[m], imu.log_time_ns[m], imu.orientation_xyzw[m],
+                  imu.angular_velocity[m], imu.linear_acceleration[m]))
+
+
+def _estimate(streams: SensorStreams, path: Path) -> Any:
+    return estimate(ingest(write_log(streams, path, "mcap")), default_robot(), springs=SPRINGS)
+
+
+def _truth_moves(sim: Any, lo_s: float, hi_s: float) -> list[tuple[str, int, float, float]]:
+    return [(m["kind"], m["leg"] or 0, m["t_start"], m["t_end"]) for m in sim.meta["moves"]
+            if m["t_end"] > lo_s and m["t_start"] < hi_s]
+
+
+def _only_real_moves(est: Any, truth: list[tuple[str, int, float, float]]) -> None:
+    """Every move found overlaps a move of the truth of the same kind and leg."""
+    for m in est.moves:
+        assert any(k == m.kind and leg == m.leg and m.t_start < b + 0.3 and m.t_end > a - 0.3
+                   for k, leg, a, b in truth), m
+
+
+@pytest.fixture(scope="module")
+def walk3() -> Any:
+    return _sim(3, seed=11)
+
+
+def test_log_cut_mid_swing_and_begun_mid_move(walk3: Any, tmp_path: Path) -> None:
+    sim = walk3
+    t0 = sim.meta["t0_s"]
+    moves = sim.meta["moves"]
+    swing2 = next(m for m in moves if m["kind"] == "swing" and m["step"] == 2)
+    lift2 = next(m for m in moves if m["kind"] == "lift" and m["step"] == 2)
+    # the end: cut in the middle of step 2's swing
+    end = 0.5 * (swing2["t_start"] + swing2["t_end"])
+    est = _estimate(_cut(sim.streams, 0, int(end * 1e9)), tmp_path / "end.mcap")
+    assert len(est.segments) == 1 and est.valid.mean() > 0.95
+    assert [(m.kind, m.leg) for m in est.moves][:4] == [
+        (k, leg) for k, leg, *_ in _truth_moves(sim, t0, end)][:4]
+    _only_real_moves(est, _truth_moves(sim, t0, end))
+    assert len(est.steps) == 2  # step 1 whole, step 2 lifted and in the air at the end
+    # the start: begin in the middle of step 2's lift (foot going up)
+    start = 0.5 * (lift2["t_start"] + lift2["t_end"])
+    late = _estimate(_cut(sim.streams, int(start * 1e9), 2 ** 62), tmp_path / "start.mcap")
+    truth = sim.truth.arrays()
+    rows = truth["t"] >= late.t[0] - 1e-9
+    w6 = default_robot().weight_n / 6
+    err = np.linalg.norm(late.forces - truth["forces"][rows], axis=-1)
+    assert late.valid.mean() > 0.95
+    assert np.sqrt(np.nanmean(err[late.valid] ** 2)) < 0.01 * w6
+    _only_real_moves(late, _truth_moves(sim, start, 1e12))
+    assert [f.step for f in late.footfalls if f.leg == lift2["leg"]] != []
+
+
+def test_a_stance_only_log_says_so(walk3: Any, tmp_path: Path) -> None:
+    sim = walk3
+    first = sim.meta["moves"][0]["t_start"]
+    est = _estimate(_cut(sim.streams, 0, int((first - 0.3) * 1e9)), tmp_path / "stand.mcap")
+    assert est.moves == () and est.steps == ()
+    assert len(est.segments) == 1 and est.segments[0].n_steps == 0
+    assert est.valid.all()
+    assert describe(est.segments) == "no step: the log holds a stance only"
+    assert "no step: the log holds a stance only" in est.warnings
+
+
+@pytest.fixture(scope="module")
+def two_walks(walk3: Any, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any, Any]:
+    """Walk A (3 steps), a 5 s pause, then walk B (2 steps) with the robot set down again
+    in the driving pose, turned 90 deg (its IMU heading jumps): one log."""
+    a = walk3
+    b = _sim(2, seed=12)
+    shift = int(a.streams.joint_states.header_stamp_ns[-1] + 5e9
+                - b.streams.joint_states.header_stamp_ns[0])
+    turn = Rotation.from_euler("z", 90, degrees=True)
+    jb, ib = b.streams.joint_states, b.streams.imu
+    ja, ia = a.streams.joint_states, a.streams.imu
+    assert ib is not None and ia is not None
+    joints = JointStateStream(
+        np.concatenate([ja.header_stamp_ns, jb.header_stamp_ns + shift]),
+        np.concatenate([ja.log_time_ns, jb.log_time_ns + shift]), ja.names,
+        np.concatenate([ja.position, jb.position]), np.concatenate([ja.velocity, jb.velocity]),
+        np.concatenate([ja.effort, jb.effort]))
+    imu = ImuStream(
+        np.concatenate([ia.header_stamp_ns, ib.header_stamp_ns + shift]),
+        np.concatenate([ia.log_time_ns, ib.log_time_ns + shift]),
+        np.concatenate([ia.orientation_xyzw,
+                        (turn * Rotation.from_quat(ib.orientation_xyzw)).as_quat()]),
+        np.concatenate([ia.angular_velocity, ib.angular_velocity]),
+        np.concatenate([ia.linear_acceleration, ib.linear_acceleration]))
+    path = tmp_path_factory.mktemp("two") / "two.mcap"
+    est = _estimate(SensorStreams(joints, imu), path)
+    return a, b, est
+
+
+def test_two_walks_with_a_teleport_are_found_and_estimated_apart(
+        two_walks: tuple[Any, Any, Any]) -> None:
+    a, b, est = two_walks
+    assert [g.n_steps for g in est.segments] == [3, 2]
+    g = est.segments[1]
+    assert "moved" in g.reason and g.heading_jump_deg == pytest.approx(90.0, abs=1.0)
+    said = [w for w in est.warnings if w.startswith("the log holds 2 walks, 3 and 2 steps")]
+    assert said and "moved while at rest" in said[0]
+    # every move of both walks, and the forces of both against their truths
+    truth_moves = [(m["kind"], m["leg"] or 0) for sim in (a, b) for m in sim.meta["moves"]]
+    assert [(m.kind, m.leg) for m in est.moves] == truth_moves
+    forces = np.concatenate([a.truth.forces, b.truth.forces])
+    assert len(est) == len(forces) and est.valid.all()
+    w6 = default_robot().weight_n / 6
+    err = np.linalg.norm(est.forces - forces, axis=-1)
+    assert np.sqrt(np.mean(err ** 2)) < 0.005 * w6
+    assert [s.step for s in est.steps] == [1, 2, 3, 4, 5]
+    assert est.to_dict()["segments"][1]["first_step"] == 4
+
+
+def test_one_walk_is_one_segment(walk3: Any, tmp_path: Path) -> None:
+    est = _estimate(walk3.streams, tmp_path / "whole.mcap")
+    assert len(est.segments) == 1 and est.segments[0].reason == "start of the log"
+    assert est.segments[0].n_steps == 3
+    tel = ingest(tmp_path / "whole.mcap")
+    gap = replace(tel, t=np.r_[tel.t[:300], tel.t[300:] + 1.0])  # a 1 s gap is not a new walk
+    assert len(estimate(gap, default_robot(), springs=SPRINGS).segments) == 1
