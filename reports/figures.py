@@ -12,6 +12,7 @@ the rows of data it plots (saved beside it as CSV by :mod:`reports.write`):
   (Fig. 6.18);
 * ``springs`` -- the per-foot vertical stiffness with its 1-sigma interval;
 * ``calibration_residuals`` -- the normalised residual of every sensor in every hold;
+* ``terrain_<walk>`` -- plan view of the walk's footfalls coloured by their ground height;
 * ``torque_bias_<walk>`` -- the per-joint torque-sensor bias with its 1-sigma interval,
   flagged sensors in red.
 
@@ -169,6 +170,34 @@ def approach_peaks(doc: Mapping[str, Any], role: str, walk: Mapping[str, Any]) -
         "the dashed line is saturation.", fig, rows)
 
 
+def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Plan view of every footfall coloured by its ground height (mm), labelled leg/step."""
+    feet = [f for f in walk["footfalls"] if f["x_m"] is not None and f["y_m"] is not None]
+    fig, ax = plt.subplots(figsize=(7, 4.2))
+    mm = [1000.0 * f["ground_z_m"] if f["ground_z_m"] is not None else math.nan for f in feet]
+    lim = max([abs(v) for v in mm if math.isfinite(v)] + [1.0])
+    sc = ax.scatter([f["x_m"] for f in feet], [f["y_m"] for f in feet], c=mm, cmap="coolwarm",
+                    vmin=-lim, vmax=lim, s=60, edgecolors="k", linewidths=0.5)
+    for f, v in zip(feet, mm, strict=True):
+        ax.annotate(f"{f['leg']}/{f['step']}\n{v:+.1f}", (f["x_m"], f["y_m"]), fontsize=6,
+                    xytext=(5, 3), textcoords="offset points")
+    fig.colorbar(sc, ax=ax, label="ground height, mm")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x, m ({W})")
+    ax.set_ylabel("y, m ({W})")
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    rows = [{k: f[k] for k in ("leg", "step", "t_down", "t_up", "x_m", "y_m", "ground_z_m",
+                               "ground_z_sigma_m")} for f in walk["footfalls"]]
+    return ReportFigure(
+        f"terrain_{role}", f"{role} walk: ground height under every footfall",
+        f"Plan view of the {role} walk's footfalls (label: leg/step, step 0 the first stance; "
+        "height in mm), each coloured by the height of the ground under the tire, measured when "
+        "the foot took load; z = 0 is the level plane through the first stance (of each walk, "
+        "in its own frame, when the log holds several). Thesis §5.3.5 tolerates bumps of "
+        "10-15 mm at the sway gait's critical step.", fig, rows)
+
+
 def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
     """k_zz per foot with 1-sigma error bars (kgf/mm)."""
     sp = doc["springs"]
@@ -258,6 +287,8 @@ def build_figures(doc: Mapping[str, Any]) -> list[ReportFigure]:
             figs.append(step_peaks(doc, role, walk))
         if walk["approaches"]:
             figs.append(approach_peaks(doc, role, walk))
+        if walk.get("footfalls"):
+            figs.append(terrain(role, walk))
         if walk["sensors"] and walk["sensors"]["joint_names"]:
             figs.append(bias_figure(role, walk))
     return figs

@@ -24,7 +24,10 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
   loho_error, warnings);
 * ``reference`` and ``sway``: null or one walk each (:data:`WALK_KEYS`), whose ``steps`` are
   ``{step, leg, t_start, t_end, measured_peak, estimated_peak, predicted_reference_peak,
-  predicted_sway_peak, critical_joint, ...}``.
+  predicted_sway_peak, critical_joint, ...}``; ``summary`` (one sentence: how many walks the
+  log holds and what lay between them), ``segments`` (:data:`SEGMENT_KEYS`: the continuous
+  walks of the log, each estimated and predicted on its own) and ``footfalls``
+  (:data:`FOOTFALL_KEYS`: every stance of every foot with its ground height) when present.
 """
 
 from __future__ import annotations
@@ -53,6 +56,9 @@ STEP_KEYS = ("step", "leg", "t_start", "t_end", "measured_peak", "estimated_peak
              "predicted_reference_peak", "predicted_sway_peak", "critical_joint")
 MOVE_KEYS = ("index", "kind", "leg", "step", "t_start", "t_end", "measured_peak",
              "estimated_peak", "critical_joint")
+FOOTFALL_KEYS = ("leg", "step", "t_down", "t_up", "ground_z_m", "ground_z_sigma_m", "x_m",
+                 "y_m")
+SEGMENT_KEYS = ("index", "t_start", "t_end", "reason", "first_step", "n_steps", "prediction")
 APPROACH_KEYS = ("name", "peak", "peak_step", "critical_joint", "friction_needed",
                  "n_infeasible", "payload_capacity_kg", "tolerances")
 
@@ -90,6 +96,9 @@ def _walk(walk: Any, role: str) -> None:
             _ratio(step[key], f"{where}.steps[{i}].{key}")
     for i, move in enumerate(_list(walk["moves"], f"{where}.moves")):
         _need(move, MOVE_KEYS, f"{where}.moves[{i}]")
+    for key, keys in (("footfalls", FOOTFALL_KEYS), ("segments", SEGMENT_KEYS)):
+        for i, row in enumerate(_list(walk.get(key, []), f"{where}.{key}")):
+            _need(row, keys, f"{where}.{key}[{i}]")
     for i, app in enumerate(_list(walk["approaches"], f"{where}.approaches")):
         _need(app, APPROACH_KEYS, f"{where}.approaches[{i}]")
         _ratio(app["peak"], f"{where}.approaches[{i}].peak")

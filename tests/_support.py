@@ -36,3 +36,49 @@ def pinocchio_q(robot: Robot, pose: np.ndarray, q: np.ndarray) -> np.ndarray:
 def with_joint_states(streams: SensorStreams, **changes: object) -> SensorStreams:
     """``streams`` with fields of its JointStateStream replaced (validated again)."""
     return replace(streams, joint_states=replace(streams.joint_states, **changes))  # type: ignore[arg-type]
+
+
+def cut_streams(streams: SensorStreams, lo_ns: int, hi_ns: int) -> SensorStreams:
+    """A copy of a log's joint-state and IMU streams holding only the messages stamped in
+    [lo_ns, hi_ns) (a log begun or cut mid-move)."""
+    from pipeline.logio.streams import ImuStream, JointStateStream
+
+    js, imu = streams.joint_states, streams.imu
+    assert imu is not None
+    k = (js.header_stamp_ns >= lo_ns) & (js.header_stamp_ns < hi_ns)
+    m = (imu.header_stamp_ns >= lo_ns) & (imu.header_stamp_ns < hi_ns)
+    return SensorStreams(
+        JointStateStream(js.header_stamp_ns[k], js.log_time_ns[k], js.names, js.position[k],
+                         js.velocity[k], js.effort[k]),
+        ImuStream(imu.header_stamp_ns[m], imu.log_time_ns[m], imu.orientation_xyzw[m],
+                  imu.angular_velocity[m], imu.linear_acceleration[m]))
+
+
+def two_walks_streams(a: SensorStreams, b: SensorStreams, pause_s: float,
+                      turn_deg: float) -> SensorStreams:
+    """Walk ``a``, ``pause_s`` without data, then walk ``b`` with the robot set down again
+    turned by ``turn_deg`` about the vertical (its IMU attitude turned): one log, a teleport
+    between its two walks."""
+    from scipy.spatial.transform import Rotation
+
+    from pipeline.logio.streams import ImuStream, JointStateStream
+
+    ja, jb, ia, ib = a.joint_states, b.joint_states, a.imu, b.imu
+    assert ia is not None and ib is not None
+    shift = int(ja.header_stamp_ns[-1] + pause_s * 1e9 - jb.header_stamp_ns[0])
+    turn = Rotation.from_euler("z", turn_deg, degrees=True)
+
+    def cat(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        return np.concatenate([x, y])
+
+    joints = JointStateStream(cat(ja.header_stamp_ns, jb.header_stamp_ns + shift),
+                              cat(ja.log_time_ns, jb.log_time_ns + shift), ja.names,
+                              cat(ja.position, jb.position), cat(ja.velocity, jb.velocity),
+                              cat(ja.effort, jb.effort))
+    imu = ImuStream(cat(ia.header_stamp_ns, ib.header_stamp_ns + shift),
+                    cat(ia.log_time_ns, ib.log_time_ns + shift),
+                    cat(ia.orientation_xyzw, (turn * Rotation.from_quat(ib.orientation_xyzw))
+                        .as_quat()),
+                    cat(ia.angular_velocity, ib.angular_velocity),
+                    cat(ia.linear_acceleration, ib.linear_acceleration))
+    return SensorStreams(joints, imu)

@@ -343,11 +343,12 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     spans = find_moves(t, motion, off, sup.clearance_m, centres)
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
+    first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
     whole = EstimatedSegment(index=0, t_start=float(t[0]), t_end=float(t[-1]),
-                             reason="start of the log", first_step=1, n_steps=len(steps))
+                             reason="start of the log", first_step=1, n_steps=len(steps),
+                             initial_contacts_world_m=st.contact_presag_m[first].tolist())
     if not steps:
         warnings.append(describe((whole,)))
-    first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
     plants: dict[int, list[tuple[float, int]]] = {}
     for m in moves:
         if m.kind == "plant":
@@ -394,7 +395,8 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
             reason="start of the log" if bd is None else bd.reason, first_step=offset + 1,
             n_steps=len(est.steps), joint_jump_deg=None if bd is None else bd.joint_jump_deg,
             heading_jump_deg=None if bd is None else bd.heading_jump_deg,
-            gap_s=None if bd is None else bd.gap_s))
+            gap_s=None if bd is None else bd.gap_s,
+            initial_contacts_world_m=est.segments[0].initial_contacts_world_m))
         warnings += [f"walk {k + 1}: {w}" for w in est.warnings
                      if w not in telemetry.metadata.warnings]
         offset += len(est.steps)

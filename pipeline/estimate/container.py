@@ -111,8 +111,9 @@ class EstimatedSegment:
     (``first_step`` .. ``first_step + n_steps - 1`` of the log's numbering; n_steps 0: the
     walk holds a stance only) and, for a segment after the first, ``joint_jump_deg`` /
     ``heading_jump_deg``: how far the joints and the IMU heading jumped across its start,
-    and ``gap_s``: the time without data before it. Each segment has its own {W} (origin
-    under the chassis centre at its first sample)."""
+    and ``gap_s``: the time without data before it; ``initial_contacts_world_m`` (L lists of
+    3) its first stance's contact points, {W}, m. Each segment has its own {W} (origin under
+    the chassis centre at its first sample)."""
 
     index: int
     t_start: float
@@ -123,6 +124,7 @@ class EstimatedSegment:
     joint_jump_deg: float | None = None
     heading_jump_deg: float | None = None
     gap_s: float | None = None
+    initial_contacts_world_m: list[list[float]] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict."""

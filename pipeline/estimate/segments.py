@@ -27,6 +27,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.container import (
+    Estimate,
     EstimatedFootfall,
     EstimatedMove,
     EstimatedSegment,
@@ -167,3 +168,30 @@ def renumber(segments: Sequence[EstimatedSegment], footfalls: Sequence[Estimated
                 else f.step)
         out_f.append(dataclasses.replace(f, step=step))
     return tuple(out_s), tuple(out_f)
+
+
+def segment_estimate(est: Estimate, seg: EstimatedSegment) -> Estimate:
+    """The part of ``est`` that is one walk: its samples, moves, steps (renumbered from 1)
+    and footfalls, its own first stance (``initial_contacts_world_m``) and the segment
+    itself as its only segment (for the planner, which costs one continuous walk)."""
+    t = np.asarray(est.t)
+    rows = (t >= seg.t_start) & (t <= seg.t_end)
+    per_sample = {f.name: getattr(est, f.name)[rows] for f in dataclasses.fields(est)
+                  if isinstance(getattr(est, f.name), np.ndarray)
+                  and getattr(est, f.name).shape[:1] == t.shape}
+    off = seg.first_step - 1
+
+    def inside(a: float) -> bool:
+        return seg.t_start <= a <= seg.t_end
+
+    moves = tuple(dataclasses.replace(m, step=m.step - off) for m in est.moves
+                  if inside(m.t_start))
+    steps = tuple(dataclasses.replace(s, step=s.step - off) for s in est.steps
+                  if inside(s.t_start) and off < s.step <= off + seg.n_steps)
+    feet = tuple(dataclasses.replace(f, step=f.step - off if f.step else 0)
+                 for f in est.footfalls if inside(f.t_down))
+    contacts = (est.initial_contacts_world_m if seg.initial_contacts_world_m is None
+                else np.asarray(seg.initial_contacts_world_m, dtype=float))
+    return dataclasses.replace(est, **per_sample, moves=moves, steps=steps, footfalls=feet,
+                               initial_contacts_world_m=contacts,
+                               segments=(dataclasses.replace(seg, index=0, first_step=1),))

@@ -26,7 +26,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pipeline import __version__
+from pipeline.estimate.segments import describe
 from pipeline.fileio.jsonsafe import json_safe as clean
+from pipeline.job.segments import segment_rows
 from reports.schema import SCHEMA, SCHEMA_VERSION, WALK_ROLES
 
 SERIES_POINTS = 1500
@@ -224,11 +226,16 @@ def _pred_steps(pred: Mapping[str, Any] | None, name: str) -> dict[int, dict[str
 
 
 def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
-                 pred_error: str | None) -> dict[str, Any]:
-    """One walk: steps, moves, peaks, sensors, series and the prediction over its footfalls.
+                 pred_error: str | None,
+                 segment_status: Mapping[int, tuple[str, str | None]] | None = None
+                 ) -> dict[str, Any]:
+    """One walk: steps, moves, peaks, sensors, series and the prediction over its footfalls,
+    its footfalls with their ground heights and the continuous walks (segments) its log holds.
 
-    ``est``: the walk's Estimate; ``pred``: ``WalkPrediction.to_dict()`` or None when the
-    prediction failed (``pred_error`` says why).
+    ``est``: the walk's Estimate; ``pred``: ``WalkPrediction.to_dict()`` (joined over the
+    segments: :func:`pipeline.job.segments.joined_prediction`) or None when the prediction
+    failed (``pred_error`` says why); ``segment_status``: per segment index (status, error)
+    of its prediction.
     """
     pref, psway = _pred_steps(pred, "reference"), _pred_steps(pred, "sway")
     t_all = np.asarray(est.t, float)
@@ -267,9 +274,14 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
         return max(vals) if vals else None
 
     valid = np.asarray(est.valid, bool)
+    segs = tuple(getattr(est, "segments", ()) or ())
+    stance_only = not est.steps and pred is None and pred_error is None
     return clean({
         "log": log_name, "t0_s": t0,
-        "status": "ok" if pred is not None else "prediction failed",
+        "summary": describe(segs) if segs else None,
+        "segments": segment_rows(est, t0, segment_status or {}),
+        "footfalls": footfall_rows(est, t0),
+        "status": "ok" if pred is not None or stance_only else "prediction failed",
         "error": pred_error, "steps": steps, "moves": moves,
         "predicted_moves": {} if pred is None else predicted_moves(pred),
         "approaches": apps,
@@ -291,12 +303,37 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
                      "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
                                   for w in est.warnings
                                   if w not in set(est.ingest.get("warnings", []))]},
-        "prediction": {"status": "ok" if pred is not None else "failed", "error": pred_error}})
+        "prediction": ({"status": "skipped", "error": describe(segs)} if stance_only else
+                       {"status": "ok" if pred is not None else "failed",
+                        "error": pred_error})})
+
+
+def footfall_rows(est: Any, t0_s: float) -> list[dict[str, Any]]:
+    """The ``footfalls`` of a walk: leg, step, t_down, t_up (s from t0), ground_z_m and its
+    sigma, and where the tire stood (x_m, y_m in {W}: the step's plant point, or the first
+    stance's contact point of its walk)."""
+    plant = {int(s.step): np.asarray(s.plant_contact_world_m, float) for s in est.steps}
+    segs = list(getattr(est, "segments", ()) or ())
+    rows = []
+    for f in getattr(est, "footfalls", ()):
+        if f.step:
+            xy = plant.get(int(f.step), np.full(3, np.nan))[:2]
+        else:
+            seg = next((g for g in reversed(segs) if g.t_start <= f.t_down), None)
+            first = (est.initial_contacts_world_m if seg is None or
+                     seg.initial_contacts_world_m is None else seg.initial_contacts_world_m)
+            xy = np.asarray(first, float)[int(f.leg) - 1, :2]
+        rows.append({"leg": int(f.leg), "step": int(f.step), "t_down": f.t_down - t0_s,
+                     "t_up": f.t_up - t0_s, "ground_z_m": _f(f.ground_z_m),
+                     "ground_z_sigma_m": _f(f.ground_z_sigma_m), "x_m": _f(xy[0]),
+                     "y_m": _f(xy[1])})
+    return rows
 
 
 def failed_walk(log_name: str, error: str) -> dict[str, Any]:
     """A walk whose ingest or estimate failed: no numbers, the error said."""
-    return {"log": log_name, "t0_s": None, "status": "failed", "error": error, "steps": [],
+    return {"log": log_name, "t0_s": None, "status": "failed", "error": error,
+            "summary": None, "segments": [], "footfalls": [], "steps": [],
             "moves": [], "predicted_moves": {}, "approaches": [],
             "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
                       "predicted_sway": None},

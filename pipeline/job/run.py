@@ -30,9 +30,11 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SwaylabError
+from pipeline.estimate.segments import describe
 from pipeline.job import results as build
 from pipeline.job.errors import RunInputError
 from pipeline.job.footfalls import footfalls_from_estimate
+from pipeline.job.segments import joined_prediction, walk_parts
 
 AUTO_CAPACITY_STEPS = 50
 """``capacity="auto"`` computes the gaits' payload capacity on walks up to this many steps."""
@@ -251,36 +253,51 @@ class MainJob:
         t0 = time.perf_counter()
         pred: dict[str, Any] | None = None
         error = None
-        try:
-            feet = footfalls_from_estimate(est, walk=path.name)
-            wp = predict_walk(self.robot, feet, approaches=self.inputs.approaches,
-                              springs=springs,
-                              payload_kg=self.inputs.payload_kg,
-                              progress=self._stage_bar(f"predict {path.name}"),
-                              with_capacity=self.inputs.capacity == "all")
-            pred = wp.to_dict()
-            gaits = tuple(a for a in ("reference", "sway") if a in self.inputs.approaches)
-            mode = self.inputs.capacity
-            if mode == "auto":
-                mode = "gaits" if len(est.steps) <= AUTO_CAPACITY_STEPS else "none"
-            if mode == "gaits" and gaits:
-                cap = predict_walk(self.robot, feet, approaches=gaits, springs=springs,
-                                   payload_kg=self.inputs.payload_kg, with_tolerances=False,
-                                   with_capacity=True).to_dict()
-                for name in gaits:
-                    pred["approaches"][name]["capacity"] = cap["approaches"][name]["capacity"]
-        except SwaylabError as err:
-            error = f"prediction failed: {err}"
-            self._record("predict", path.name, "failed", t0, "no prediction", str(err))
-        else:
+        parts: list[tuple[int, dict[str, Any]]] = []
+        status: dict[int, tuple[str, str | None]] = {}
+        walks = walk_parts(est)  # a log of several walks: each predicted on its own
+        for k, (offset, part) in enumerate(walks):
+            name = path.name if len(walks) == 1 else f"{path.name} (walk {k + 1})"
+            if not part.steps:  # said in the results: "no step: ... a stance only"
+                status[k] = ("no step", "this walk holds a stance only")
+                continue
+            try:
+                feet = footfalls_from_estimate(part, walk=name)
+                wp = predict_walk(self.robot, feet, approaches=self.inputs.approaches,
+                                  springs=springs,
+                                  payload_kg=self.inputs.payload_kg,
+                                  progress=self._stage_bar(f"predict {name}"),
+                                  with_capacity=self.inputs.capacity == "all")
+                one = wp.to_dict()
+                gaits = tuple(a for a in ("reference", "sway") if a in self.inputs.approaches)
+                mode = self.inputs.capacity
+                if mode == "auto":
+                    mode = "gaits" if len(est.steps) <= AUTO_CAPACITY_STEPS else "none"
+                if mode == "gaits" and gaits:
+                    cap = predict_walk(self.robot, feet, approaches=gaits, springs=springs,
+                                       payload_kg=self.inputs.payload_kg,
+                                       with_tolerances=False, with_capacity=True).to_dict()
+                    for gait in gaits:
+                        one["approaches"][gait]["capacity"] = cap["approaches"][gait][
+                            "capacity"]
+                parts.append((offset, one))
+                status[k] = ("ok", None)
+            except SwaylabError as err:
+                status[k] = ("failed", str(err))
+                error = f"prediction failed: {err}" if len(walks) == 1 else (
+                    f"prediction of walk {k + 1} failed: {err}")
+                self._record("predict", name, "failed", t0, "no prediction", str(err))
+        pred = joined_prediction(parts)
+        if pred is not None:
             apps = build.approach_rows(pred)
             best = min((a for a in apps if a["peak"] is not None), key=lambda a: a["peak"],
                        default=None)
             self._record("predict", path.name, "ok", t0,
                          f"{len(apps)} approaches over {len(est.steps)} footfalls"
                          + ("" if best is None else f", best {best['name']} "
-                            f"{100 * best['peak']:.1f} %"))
-        return build.walk_section(path.name, est, pred, error)
+                            f"{100 * best['peak']:.1f} %")
+                         + ("" if len(walks) == 1 else f"; {describe(est.segments)}"))
+        return build.walk_section(path.name, est, pred, error, status)
 
     def run(self) -> RunOutcome:
         """Every stage in order; the results document and the springs file text."""

@@ -12,16 +12,16 @@ from typing import Any
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 from pipeline.estimate import estimate
 from pipeline.estimate.segments import describe
 from pipeline.gait import plan_reference_gait
 from pipeline.ingest import ingest
 from pipeline.logio import write_log
-from pipeline.logio.streams import ImuStream, JointStateStream, SensorStreams
+from pipeline.logio.streams import SensorStreams
 from pipeline.robot.model import default_robot
 from pipeline.simulate import SimulationConfig, first_steps, simulate, true_springs
+from tests._support import cut_streams, two_walks_streams
 
 SPRINGS = true_springs(6, np.random.default_rng(9))
 
@@ -30,20 +30,6 @@ def _sim(n_steps: int, seed: int) -> Any:
     robot = default_robot()
     return simulate(robot, first_steps(plan_reference_gait(robot), n_steps), SPRINGS,
                     SimulationConfig(seed=seed))
-
-
-def _cut(streams: SensorStreams, lo_ns: int, hi_ns: int) -> SensorStreams:
-    """Only the messages stamped in [lo_ns, hi_ns)."""
-    js = streams.joint_states
-    k = (js.header_stamp_ns >= lo_ns) & (js.header_stamp_ns < hi_ns)
-    imu = streams.imu
-    assert imu is not None
-    m = (imu.header_stamp_ns >= lo_ns) & (imu.header_stamp_ns < hi_ns)
-    return SensorStreams(
-        JointStateStream(js.header_stamp_ns[k], js.log_time_ns[k], js.names, js.position[k],
-                         js.velocity[k], js.effort[k]),
-        ImuStream(imu.header_stamp_ns[m], imu.log_time_ns[m], imu.orientation_xyzw[m],
-                  imu.angular_velocity[m], imu.linear_acceleration[m]))
 
 
 def _estimate(streams: SensorStreams, path: Path) -> Any:
@@ -75,7 +61,7 @@ def test_log_cut_mid_swing_and_begun_mid_move(walk3: Any, tmp_path: Path) -> Non
     lift2 = next(m for m in moves if m["kind"] == "lift" and m["step"] == 2)
     # the end: cut in the middle of step 2's swing
     end = 0.5 * (swing2["t_start"] + swing2["t_end"])
-    est = _estimate(_cut(sim.streams, 0, int(end * 1e9)), tmp_path / "end.mcap")
+    est = _estimate(cut_streams(sim.streams, 0, int(end * 1e9)), tmp_path / "end.mcap")
     assert len(est.segments) == 1 and est.valid.mean() > 0.95
     assert [(m.kind, m.leg) for m in est.moves][:4] == [
         (k, leg) for k, leg, *_ in _truth_moves(sim, t0, end)][:4]
@@ -83,7 +69,7 @@ def test_log_cut_mid_swing_and_begun_mid_move(walk3: Any, tmp_path: Path) -> Non
     assert len(est.steps) == 2  # step 1 whole, step 2 lifted and in the air at the end
     # the start: begin in the middle of step 2's lift (foot going up)
     start = 0.5 * (lift2["t_start"] + lift2["t_end"])
-    late = _estimate(_cut(sim.streams, int(start * 1e9), 2 ** 62), tmp_path / "start.mcap")
+    late = _estimate(cut_streams(sim.streams, int(start * 1e9), 2 ** 62), tmp_path / "start.mcap")
     truth = sim.truth.arrays()
     rows = truth["t"] >= late.t[0] - 1e-9
     w6 = default_robot().weight_n / 6
@@ -97,7 +83,7 @@ def test_log_cut_mid_swing_and_begun_mid_move(walk3: Any, tmp_path: Path) -> Non
 def test_a_stance_only_log_says_so(walk3: Any, tmp_path: Path) -> None:
     sim = walk3
     first = sim.meta["moves"][0]["t_start"]
-    est = _estimate(_cut(sim.streams, 0, int((first - 0.3) * 1e9)), tmp_path / "stand.mcap")
+    est = _estimate(cut_streams(sim.streams, 0, int((first - 0.3) * 1e9)), tmp_path / "stand.mcap")
     assert est.moves == () and est.steps == ()
     assert len(est.segments) == 1 and est.segments[0].n_steps == 0
     assert est.valid.all()
@@ -111,26 +97,9 @@ def two_walks(walk3: Any, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any
     in the driving pose, turned 90 deg (its IMU heading jumps): one log."""
     a = walk3
     b = _sim(2, seed=12)
-    shift = int(a.streams.joint_states.header_stamp_ns[-1] + 5e9
-                - b.streams.joint_states.header_stamp_ns[0])
-    turn = Rotation.from_euler("z", 90, degrees=True)
-    jb, ib = b.streams.joint_states, b.streams.imu
-    ja, ia = a.streams.joint_states, a.streams.imu
-    assert ib is not None and ia is not None
-    joints = JointStateStream(
-        np.concatenate([ja.header_stamp_ns, jb.header_stamp_ns + shift]),
-        np.concatenate([ja.log_time_ns, jb.log_time_ns + shift]), ja.names,
-        np.concatenate([ja.position, jb.position]), np.concatenate([ja.velocity, jb.velocity]),
-        np.concatenate([ja.effort, jb.effort]))
-    imu = ImuStream(
-        np.concatenate([ia.header_stamp_ns, ib.header_stamp_ns + shift]),
-        np.concatenate([ia.log_time_ns, ib.log_time_ns + shift]),
-        np.concatenate([ia.orientation_xyzw,
-                        (turn * Rotation.from_quat(ib.orientation_xyzw)).as_quat()]),
-        np.concatenate([ia.angular_velocity, ib.angular_velocity]),
-        np.concatenate([ia.linear_acceleration, ib.linear_acceleration]))
+    streams = two_walks_streams(a.streams, b.streams, pause_s=5.0, turn_deg=90.0)
     path = tmp_path_factory.mktemp("two") / "two.mcap"
-    est = _estimate(SensorStreams(joints, imu), path)
+    est = _estimate(streams, path)
     return a, b, est
 
 
