@@ -166,10 +166,19 @@ def _ground_and_support(t: np.ndarray, centres: np.ndarray, com_body: np.ndarray
     rows = first_stance_rows(motion, resolvable)
     c0 = np.median(centres[rows], axis=0)
     r = robot.wheel_radius_m
-    grd = track_footfalls(t, centres, motion, resolvable, first_stance_heights(c0))
+    n_eff = max(1.0, float(rows.sum()) * float(np.median(np.diff(t))) / SMOOTH_S)
+
+    def flat_sigma(planted: np.ndarray | None = None) -> np.ndarray:
+        """Scatter of the first stance's heights over its samples, as a standard error."""
+        each = np.array([first_stance_heights(c, planted=planted) for c in centres[rows]])
+        return np.asarray(each.std(axis=0) / np.sqrt(n_eff))
+
+    grd = track_footfalls(t, centres, motion, resolvable, first_stance_heights(c0),
+                          flat_sigma())
     if grd.in_air_at_start.any():  # a log begun mid-move: those feet define no ground
         grd = track_footfalls(t, centres, motion, resolvable,
-                              first_stance_heights(c0, planted=~grd.in_air_at_start))
+                              first_stance_heights(c0, planted=~grd.in_air_at_start),
+                              flat_sigma(~grd.in_air_at_start))
     sup = _support(centres, grd, r)
     quat = telemetry.imu_quat_xyzw[rows]
     have = np.isfinite(quat).all(axis=1)
@@ -189,7 +198,6 @@ def _ground_and_support(t: np.ndarray, centres: np.ndarray, com_body: np.ndarray
             planted = ~grd.in_air_at_start
             heights = first_stance_heights(c0, up_w.mean(axis=0), planted)
             each = np.array([first_stance_heights(c0, u, planted) for u in up_w])
-            n_eff = max(1.0, len(up_w) * float(np.median(np.diff(t))) / SMOOTH_S)
             sigma = each.std(axis=0) / np.sqrt(n_eff) if len(up_w) > 1 else 0.0
             grd = track_footfalls(t, centres, motion, resolvable, heights, sigma)
             sup = _support(centres, grd, r)

@@ -26,7 +26,8 @@ plane of the others, and its height is measured once, when it touches down:
   by the other planted feet on their own footfalls: with every planted foot's wheel centre
   lowered by its ground height along the vertical, c'_i = c_i - g_i n, the planted feet are
   coplanar again and that plane is the level ground z = 0 plus the wheel radius; the new
-  foot's height over it, averaged from touchdown until any foot moves again, is g_new. Its
+  foot's height over it, averaged from touchdown until a foot next moves on its own (body
+shifts do not count), is g_new. Its
   sigma combines the scatter of that average with the other feet's sigmas through the plane
   fit (the heights of a long walk accumulate like a random walk).
 
@@ -158,7 +159,9 @@ def track_footfalls(t_s: np.ndarray, centres_m: np.ndarray, motion: FootMotion,
     phase_start = np.full(n_legs, -1)
     footfalls: list[Footfall] = []
     dt = float(np.median(np.diff(t_s))) if n > 1 else 1.0
-    starts = np.array([e[0] for e in events], dtype=int)
+    # a footfall's height is averaged until a foot next moves on its own (body shifts move
+    # every foot alike and leave the heights over the others as they are)
+    starts = np.array([e[0] for e in events if not motion.shift[e[0]]], dtype=int)
     last_plane: np.ndarray | None = None
     for a, b, k in events:
         h, ok = _heights(centres_m[a:b + 1], np.tile(planted_now, (b - a + 1, 1)),

@@ -9,7 +9,7 @@ holds (:func:`describe`).
 A robot of the thesis' kind moves slowly and continuously (ch. 3: statically stable, every
 move from rest to rest); its joints cannot jump. So a new walk begins where, with the robot
 at rest on both sides (no joint moving by more than ``JUMP_FACTOR`` times the log's own
-sample-to-sample scatter within ``REST_S`` before and after), either the joint angles or the
+sample-to-sample scatter over ``REST_S`` before and after), either the joint angles or the
 IMU attitude jump by more than that between two joint-state samples (the robot was carried or
 set up again: a "teleport" of a concatenated log), or no joint state came for longer than
 ``LONG_GAP_S`` (a pause across which nothing of the robot is known). A gap of a second or
@@ -63,6 +63,12 @@ def _max_change(q: np.ndarray) -> np.ndarray:
     return np.asarray(d.max(axis=1)) if d.size else np.zeros(max(len(q) - 1, 0))
 
 
+def _spread(dq: np.ndarray) -> float:
+    """Largest |joint change| (rad) over a window of samples (M, J), NaN ignored."""
+    d = np.abs(dq)
+    return float(np.max(np.where(np.isfinite(d), d, 0.0), initial=0.0))
+
+
 def find_boundaries(t_s: np.ndarray, q_rad: np.ndarray, imu_quat_xyzw: np.ndarray
                     ) -> list[Boundary]:
     """The starts of the second and later walks (module docstring), in time order."""
@@ -90,8 +96,7 @@ def find_boundaries(t_s: np.ndarray, q_rad: np.ndarray, imu_quat_xyzw: np.ndarra
     for i in cand:  # boundary between samples i and i + 1
         before = q_rad[max(0, i - rest):i + 1]
         after = q_rad[i + 1:i + 2 + rest]
-        still = (_max_change(before).max(initial=0.0) <= tol
-                 and _max_change(after).max(initial=0.0) <= tol)
+        still = (_spread(before - before[-1]) <= tol and _spread(after - after[0]) <= tol)
         jumped = step[i] > tol or att_jump[i] > tol
         if dt[i] > LONG_GAP_S:
             why = f"no joint state for {dt[i]:.1f} s"

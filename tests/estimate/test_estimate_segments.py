@@ -130,3 +130,11 @@ def test_one_walk_is_one_segment(walk3: Any, tmp_path: Path) -> None:
     tel = ingest(tmp_path / "whole.mcap")
     gap = replace(tel, t=np.r_[tel.t[:300], tel.t[300:] + 1.0])  # a 1 s gap is not a new walk
     assert len(estimate(gap, default_robot(), springs=SPRINGS).segments) == 1
+
+
+def test_the_sample_logs_are_one_walk_each(sample_reference: Any, sample_calibration: Any
+                                           ) -> None:
+    """Fast joint motion (the calibration routine's body shifts) is not a teleport."""
+    for case in (sample_reference, sample_calibration):
+        assert len(case.est.segments) == 1
+        assert case.est.segments[0].n_steps == len(case.est.steps)
