@@ -14,8 +14,10 @@ cross-check that takes over where the kinematics cannot decide.
 Pipeline (one module each):
 1. ``smoothing``: encoder angles smoothed (cubic Savitzky-Golay over 0.25 s);
 2. ``motion``: which feet move in {R} (own moves vs body shifts);
-3. ``support``: the plane of the planted wheel centres, swing phases with hysteresis,
-   clearances (eq. 2.10's lift heights);
+3. ``ground`` + ``support``: the footfalls from each foot's own motion (a foot that lands
+   above or below the others is planted) with the ground height of each from its
+   touchdown, then the plane of the planted wheel centres lowered by their ground heights
+   and every foot's clearance over its own ground (eq. 2.10's lift heights);
 4. ``kinematic_pose``/``odometry``: pre-sag roll, pitch, height from the plane; x, y, yaw by
    leg odometry anchored on the planted feet;
 5. ``statics_pass``: spring-mass forces and sag (eqs. 2.5-2.14), sagged pose, torques
@@ -27,6 +29,7 @@ Pipeline (one module each):
 7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
    for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
+A log holding several walks (``segments``) is estimated walk by walk and joined.
 """
 
 from __future__ import annotations
@@ -43,22 +46,18 @@ from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
 from pipeline.estimate.container import Estimate, EstimatedSegment
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
 from pipeline.estimate.ground import (
-    SMOOTH_S,
-    Ground,
-    first_stance_heights,
-    first_stance_rows,
     flattened,
     footfall_records,
-    track_footfalls,
 )
 from pipeline.estimate.kinematic_pose import kinematic_pose
-from pipeline.estimate.motion import FootMotion, foot_motion
+from pipeline.estimate.motion import foot_motion
 from pipeline.estimate.moves import find_moves, renumbered, summarise, with_measured_peaks
 from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
 from pipeline.estimate.smoothing import smooth
+from pipeline.estimate.stance import PLANE_TOL_M, ground_and_support
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
-from pipeline.estimate.support import Support, hovering_feet, support_plane
+from pipeline.estimate.support import hovering_feet
 from pipeline.estimate.torque_sensors import check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
@@ -72,8 +71,6 @@ TILT_FLAG_FACTOR = 4.5
 """Tilt disagreement flagged beyond this many (Rayleigh-equivalent) sigmas of its own scatter
 (and of the smoother's own tilt sigma)."""
 TILT_FLOOR_RAD = float(np.radians(0.03))
-PLANE_TOL_M = 1e-3
-"""Planted wheel centres further than this from their plane: the ground is not flat there."""
 """...and never below 0.03 deg (1.6 mm over a 3 m support: the IMU's own accuracy class)."""
 
 ProgressFn = Callable[[int, int], None]
@@ -153,69 +150,6 @@ def _imu_tilt_resolve(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.nda
                          com_body[rows])
 
 
-def _ground_and_support(t: np.ndarray, centres: np.ndarray, com_body: np.ndarray,
-                        motion: FootMotion, resolvable: np.ndarray, telemetry: Telemetry,
-                        robot: Robot, q: np.ndarray, springs: Springs, yaw0: float
-                        ) -> tuple[Ground, Support]:
-    """Footfalls with their ground heights and the support plane of the planted feet (each
-    lowered by its ground height: :mod:`pipeline.estimate.ground`). The first stance's
-    heights are measured along the pre-sag vertical: the IMU's attitude over the first
-    stance with the sag rotation found by the spring-mass statics taken off (without an
-    IMU, or when the first stance's feet are coplanar within ``PLANE_TOL_M``, the first
-    stance is taken as flat ground: the plane of its feet)."""
-    rows = first_stance_rows(motion, resolvable)
-    c0 = np.median(centres[rows], axis=0)
-    r = robot.wheel_radius_m
-    n_eff = max(1.0, float(rows.sum()) * float(np.median(np.diff(t))) / SMOOTH_S)
-
-    def flat_sigma(planted: np.ndarray | None = None) -> np.ndarray:
-        """Scatter of the first stance's heights over its samples, as a standard error."""
-        each = np.array([first_stance_heights(c, planted=planted) for c in centres[rows]])
-        return np.asarray(each.std(axis=0) / np.sqrt(n_eff))
-
-    grd = track_footfalls(t, centres, motion, resolvable, first_stance_heights(c0),
-                          flat_sigma())
-    if grd.in_air_at_start.any():  # a log begun mid-move: those feet define no ground
-        grd = track_footfalls(t, centres, motion, resolvable,
-                              first_stance_heights(c0, planted=~grd.in_air_at_start),
-                              flat_sigma(~grd.in_air_at_start))
-    sup = _support(centres, grd, r)
-    quat = telemetry.imu_quat_xyzw[rows]
-    have = np.isfinite(quat).all(axis=1)
-    coplanar = float(np.abs(first_stance_heights(c0, planted=~grd.in_air_at_start)
-                            [~grd.in_air_at_start]).max()) <= PLANE_TOL_M
-    if have.sum() >= 3 and sup.ok[rows].all() and not coplanar:
-        kp = kinematic_pose(flattened(centres[rows], grd.ground_m[rows], sup.normal_body[rows]),
-                            _sub(sup, rows), r, yaw0)
-        st = solve_statics(robot, kp.pose_presag, q[rows], kp.lift_m, springs,
-                           np.ones(int(rows.sum()), dtype=bool), sup.support[rows],
-                           centres[rows], com_body[rows])
-        if st.converged[have].any():
-            ok = have & st.converged
-            sag = Rotation.from_quat(st.base_pose[ok, 3:]) * Rotation.from_quat(
-                kp.pose_presag[ok, 3:]).inv()
-            up_w = (sag.inv() * Rotation.from_quat(quat[ok])).inv().apply([0.0, 0.0, 1.0])
-            planted = ~grd.in_air_at_start
-            heights = first_stance_heights(c0, up_w.mean(axis=0), planted)
-            each = np.array([first_stance_heights(c0, u, planted) for u in up_w])
-            sigma = each.std(axis=0) / np.sqrt(n_eff) if len(up_w) > 1 else 0.0
-            grd = track_footfalls(t, centres, motion, resolvable, heights, sigma)
-            sup = _support(centres, grd, r)
-    return grd, sup
-
-
-def _support(centres: np.ndarray, grd: Ground, wheel_radius_m: float) -> Support:
-    """The support plane of the lowered planted wheel centres (lowered along {R} z, then
-    along the plane's own normal)."""
-    sup = support_plane(flattened(centres, grd.ground_m), grd.off, wheel_radius_m)
-    return support_plane(flattened(centres, grd.ground_m, sup.normal_body), grd.off,
-                         wheel_radius_m)
-
-
-def _sub(sup: Support, rows: np.ndarray) -> Support:
-    return Support(**{k: getattr(sup, k)[rows] for k in sup.__dataclass_fields__})
-
-
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
@@ -268,8 +202,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     motion = foot_motion(t_rel, centres)
     has_imu = bool(np.isfinite(telemetry.imu_quat_xyzw).all(axis=1).sum() >= 10)
     yaw0 = _yaw0(telemetry, t_rel) if start_xy_yaw is None else float(start_xy_yaw[2])
-    grd, sup = _ground_and_support(t, centres, com_body, motion, resolvable, telemetry, robot,
-                                   q, springs, yaw0)
+    grd, sup = ground_and_support(t, centres, com_body, motion, resolvable,
+                                  telemetry.imu_quat_xyzw, robot, q, springs, yaw0)
     flat = flattened(centres, grd.ground_m, sup.normal_body)
     off = grd.off
     for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):

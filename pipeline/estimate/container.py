@@ -139,13 +139,14 @@ class Estimate:
 
     t : (N,) s, joint-state header stamps (the truth sidecar's clock).
     base_pose : (N, 7) sagged body pose x y z qx qy qz qw of {R} in {W}, m.
-    base_pose_presag : (N, 7) the kinematic pose before sag (planted tire bottoms on z = 0).
+    base_pose_presag : (N, 7) the kinematic pose before sag (planted tire bottoms on their
+        footfalls' ground heights, z = 0 on flat ground).
     q : (N, J) rad, joint angles used (encoder readings, smoothed over ``SMOOTH_WINDOW_S``).
     forces : (N, L, 3) spring-mass ground reaction on each foot, {W}, N (thesis 2.2.2).
     forces_pinv : (N, L, 3) zero-interaction (pseudo-inverse) forces on the same loaded
         feet, {W}, N (thesis 2.2.1).
     in_contact : (N, L) bool, feet bearing load (spring model with eq. 2.10's lift heights).
-    lift_m : (N, L) clearance of each tire bottom over the support plane before sag, m
+    lift_m : (N, L) clearance of each tire bottom over its own ground before sag, m
         (0 for a planted foot).
     tau : (N, J) N m, tau = tau_grav - J^T F at the sagged pose (the motor torque holding it).
     tau_ratio : (N, J) |tau / tau_max|. max_tau_ratio : (N,) over loaded-leg joints.
