@@ -205,6 +205,11 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     grd, sup = ground_and_support(t, centres, com_body, motion, resolvable,
                                   telemetry.imu_quat_xyzw, robot, q, springs, yaw0)
     flat = flattened(centres, grd.ground_m, sup.normal_body)
+    for when, feet in (("begins", grd.in_air_at_start), ("ends", grd.off[-1] & resolvable[-1])):
+        if feet.any():
+            legs = ", ".join(str(k + 1) for k in np.flatnonzero(feet))
+            warnings.append(f"the log {when} with foot {legs} in the air (mid-move): its "
+                            f"{'lift' if when == 'begins' else 'plant'} is not in the log")
     off = grd.off
     for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving):
         warnings.append(

@@ -278,7 +278,8 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
     stance_only = not est.steps and pred is None and pred_error is None
     return clean({
         "log": log_name, "t0_s": t0,
-        "summary": describe(segs) if segs else None,
+        "summary": "; ".join([describe(segs), *(e for st, e in (segment_status or {}).values()
+                                                 if st == "ok" and e)]) if segs else None,
         "segments": segment_rows(est, t0, segment_status or {}),
         "footfalls": footfall_rows(est, t0),
         "status": "ok" if pred is not None or stance_only else "prediction failed",

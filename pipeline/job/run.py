@@ -256,7 +256,7 @@ class MainJob:
         parts: list[tuple[int, dict[str, Any]]] = []
         status: dict[int, tuple[str, str | None]] = {}
         walks = walk_parts(est)  # a log of several walks: each predicted on its own
-        for k, (offset, part) in enumerate(walks):
+        for k, (offset, part, note) in enumerate(walks):
             name = path.name if len(walks) == 1 else f"{path.name} (walk {k + 1})"
             if not part.steps:  # said in the results: "no step: ... a stance only"
                 status[k] = ("no step", "this walk holds a stance only")
@@ -281,7 +281,7 @@ class MainJob:
                         one["approaches"][gait]["capacity"] = cap["approaches"][gait][
                             "capacity"]
                 parts.append((offset, one))
-                status[k] = ("ok", None)
+                status[k] = ("ok", note)
             except SwaylabError as err:
                 status[k] = ("failed", str(err))
                 error = f"prediction failed: {err}" if len(walks) == 1 else (

@@ -10,19 +10,32 @@ of ``results.json`` (:func:`segment_rows`). Pure: no I/O, no physics.
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Mapping, Sequence
 from typing import Any
+
+import numpy as np
 
 from pipeline.estimate.segments import segment_estimate
 
 
-def walk_parts(est: Any) -> list[tuple[int, Any]]:
-    """(step offset, the walk's own Estimate) per segment of ``est`` (one for a whole log:
-    ``est`` itself)."""
+def walk_parts(est: Any) -> list[tuple[int, Any, str | None]]:
+    """(step offset, the walk's own Estimate, a note) per segment of ``est`` (one for a whole
+    log: ``est`` itself). The planner is given whole steps only: a step the log does not
+    hold to its plant (a log cut mid-swing) is left out, and the note says so."""
     segs = list(getattr(est, "segments", ()) or ())
-    if len(segs) <= 1:
-        return [(0, est)]
-    return [(g.first_step - 1, segment_estimate(est, g)) for g in segs]
+    parts = ([(0, est)] if len(segs) <= 1 else
+             [(g.first_step - 1, segment_estimate(est, g)) for g in segs])
+    out: list[tuple[int, Any, str | None]] = []
+    for off, part in parts:
+        whole = tuple(s for s in part.steps
+                      if np.isfinite(np.asarray(s.plant_contact_world_m, float)).all())
+        cut = [s.step + off for s in part.steps if s not in whole]
+        note = None if not cut else (
+            f"step {', '.join(str(c) for c in cut)} is not whole (the log ends before its "
+            "plant): not predicted")
+        out.append((off, part if not cut else dataclasses.replace(part, steps=whole), note))
+    return out
 
 
 def _offset(items: Sequence[Mapping[str, Any]], off: int) -> list[dict[str, Any]]:

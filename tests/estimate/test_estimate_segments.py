@@ -67,6 +67,10 @@ def test_log_cut_mid_swing_and_begun_mid_move(walk3: Any, tmp_path: Path) -> Non
         (k, leg) for k, leg, *_ in _truth_moves(sim, t0, end)][:4]
     _only_real_moves(est, _truth_moves(sim, t0, end))
     assert len(est.steps) == 2  # step 1 whole, step 2 lifted and in the air at the end
+    leg = swing2["leg"]
+    assert f"the log ends with foot {leg} in the air (mid-move): its plant is not in the log" \
+        in est.warnings
+    assert not np.isfinite(est.steps[1].plant_contact_world_m).any()
     # the start: begin in the middle of step 2's lift (foot going up)
     start = 0.5 * (lift2["t_start"] + lift2["t_end"])
     late = _estimate(cut_streams(sim.streams, int(start * 1e9), 2 ** 62), tmp_path / "start.mcap")
@@ -77,6 +81,8 @@ def test_log_cut_mid_swing_and_begun_mid_move(walk3: Any, tmp_path: Path) -> Non
     assert late.valid.mean() > 0.95
     assert np.sqrt(np.nanmean(err[late.valid] ** 2)) < 0.01 * w6
     _only_real_moves(late, _truth_moves(sim, start, 1e12))
+    assert f"the log begins with foot {lift2['leg']} in the air (mid-move): its lift is not " \
+        "in the log" in late.warnings
     assert [f.step for f in late.footfalls if f.leg == lift2["leg"]] != []
 
 

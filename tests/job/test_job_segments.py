@@ -76,3 +76,23 @@ def test_a_stance_only_walk_is_said_not_failed(run_out: tuple[Path, int]) -> Non
     assert sway["summary"] == "no step: the log holds a stance only"
     assert sway["prediction"]["status"] == "skipped"
     assert "no step: the log holds a stance only" in (out / "report.html").read_text()
+
+
+def test_a_step_cut_before_its_plant_is_left_to_the_estimate(tmp_path: Path) -> None:
+    """A log that ends mid-swing: the planner is given the whole steps only, and why."""
+    from pipeline.estimate import estimate
+    from pipeline.ingest import ingest
+    from pipeline.job.segments import walk_parts
+
+    robot = default_robot()
+    springs = true_springs(6, np.random.default_rng(9))
+    sim = simulate(robot, first_steps(plan_reference_gait(robot), 2), springs,
+                   SimulationConfig(seed=11))
+    swing2 = next(m for m in sim.meta["moves"] if m["kind"] == "swing" and m["step"] == 2)
+    log = write_log(cut_streams(sim.streams, 0, int(swing2["t_end"] * 1e9)),
+                    tmp_path / "cut.mcap", "mcap")
+    est = estimate(ingest(log), robot, springs=springs)
+    assert [s.step for s in est.steps] == [1, 2]
+    ((offset, part, note),) = walk_parts(est)
+    assert offset == 0 and [s.step for s in part.steps] == [1]
+    assert note == "step 2 is not whole (the log ends before its plant): not predicted"
