@@ -98,7 +98,8 @@ def test_a_stance_only_log_says_so(walk3: Any, tmp_path: Path) -> None:
 
 
 @pytest.fixture(scope="module")
-def two_walks(walk3: Any, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any, Any, Any]:
+def two_walks(walk3: Any, tmp_path_factory: pytest.TempPathFactory
+              ) -> tuple[Any, Any, Any, Path]:
     """Walk A (3 steps), a 5 s pause, then walk B (2 steps) with the robot set down again
     in the driving pose, turned 90 deg (its IMU heading jumps): one log."""
     a = walk3
@@ -106,12 +107,12 @@ def two_walks(walk3: Any, tmp_path_factory: pytest.TempPathFactory) -> tuple[Any
     streams = two_walks_streams(a.streams, b.streams, pause_s=5.0, turn_deg=90.0)
     path = tmp_path_factory.mktemp("two") / "two.mcap"
     est = _estimate(streams, path)
-    return a, b, est
+    return a, b, est, path
 
 
 def test_two_walks_with_a_teleport_are_found_and_estimated_apart(
-        two_walks: tuple[Any, Any, Any]) -> None:
-    a, b, est = two_walks
+        two_walks: tuple[Any, Any, Any, Path]) -> None:
+    a, b, est, _ = two_walks
     assert [g.n_steps for g in est.segments] == [3, 2]
     g = est.segments[1]
     assert "moved" in g.reason and g.heading_jump_deg == pytest.approx(90.0, abs=1.0)
@@ -144,3 +145,16 @@ def test_the_sample_logs_are_one_walk_each(sample_reference: Any, sample_calibra
     for case in (sample_reference, sample_calibration):
         assert len(case.est.segments) == 1
         assert case.est.segments[0].n_steps == len(case.est.steps)
+
+
+def test_the_windowed_estimate_finds_the_same_walks(two_walks: tuple[Any, Any, Any, Path],
+                                                    tmp_path: Path) -> None:
+    from pipeline.estimate.windowed import estimate_log
+
+    _, _, est, path = two_walks
+    (tmp_path / "win").mkdir()
+    win = estimate_log(path, tmp_path / "win", default_robot(), springs=SPRINGS, window_s=15.0)
+    assert [(g.first_step, g.n_steps, g.reason) for g in win.segments] == [
+        (g.first_step, g.n_steps, g.reason) for g in est.segments]
+    assert [(f.leg, f.step) for f in win.footfalls] == [(f.leg, f.step) for f in est.footfalls]
+    assert np.abs(np.asarray(win.forces) - est.forces).max() < 0.01
