@@ -26,7 +26,10 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
   ``{step, leg, t_start, t_end, measured_peak, estimated_peak, predicted_reference_peak,
   predicted_sway_peak, critical_joint, ...}``, optionally with ``body_schedule`` (one of
   :data:`BODY_SCHEDULES` or null: how the prediction placed the body during the step) and
-  ``body_schedule_reason`` (a string or null).
+  ``body_schedule_reason`` (a string or null); ``summary`` (one sentence: how many walks the
+  log holds and what lay between them), ``segments`` (:data:`SEGMENT_KEYS`: the continuous
+  walks of the log, each estimated and predicted on its own) and ``footfalls``
+  (:data:`FOOTFALL_KEYS`: every stance of every foot with its ground height) when present.
 """
 
 from __future__ import annotations
@@ -274,6 +277,13 @@ STEP = Obj({
     "critical_joint_predicted_reference": TEXT_OR_NULL,
     "critical_joint_predicted_sway": TEXT_OR_NULL},
     {"body_schedule": Opt(Choice(BODY_SCHEDULES)), "body_schedule_reason": TEXT_OR_NULL})
+FOOTFALL = Obj({"leg": LEG, "step": COUNT, "t_down": NUMBER, "t_up": NUMBER,
+                 "ground_z_m": NUMBER, "ground_z_sigma_m": NUMBER, "x_m": NUMBER,
+                 "y_m": NUMBER})
+SEGMENT = Obj({"index": COUNT, "t_start": NUMBER, "t_end": NUMBER, "reason": TEXT_OR_NULL,
+               "first_step": INT, "n_steps": COUNT,
+               "prediction": Obj({"status": TEXT, "error": TEXT_OR_NULL})},
+              {"joint_jump_deg": NUMBER, "heading_jump_deg": NUMBER, "gap_s": NUMBER})
 MOVE = Obj({
     "index": INT, "kind": TEXT, "leg": Opt(LEG), "step": Opt(INT), "t_start": NUMBER,
     "t_end": NUMBER, "measured_peak": RATIO, "estimated_peak": RATIO,
@@ -311,7 +321,8 @@ WALK = Obj({
                            "not_predicted": ListOf(Obj({"step": INT, "leg": LEG,
                                                         "reason": TEXT_OR_NULL}))})),
     "verdict": WALK_VERDICT},
-    {"t0_s": NUMBER})
+    {"t0_s": NUMBER, "summary": TEXT_OR_NULL, "segments": ListOf(SEGMENT),
+     "footfalls": ListOf(FOOTFALL)})
 FAILURE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "error": TEXT})
 RESULTS = Obj({
     "schema": TEXT, "schema_version": INT, "swaylab_version": TEXT, "verdict": RUN_VERDICT,

@@ -14,8 +14,10 @@ cross-check that takes over where the kinematics cannot decide.
 Pipeline (one module each):
 1. ``smoothing``: encoder angles smoothed (cubic Savitzky-Golay over 0.25 s);
 2. ``motion``: which feet move in {R} (own moves vs body shifts);
-3. ``support``: the plane of the planted wheel centres, swing phases with hysteresis,
-   clearances (eq. 2.10's lift heights);
+3. ``ground`` + ``support``: the footfalls from each foot's own motion (a foot that lands
+   above or below the others is planted) with the ground height of each from its
+   touchdown, then the plane of the planted wheel centres lowered by their ground heights
+   and every foot's clearance over its own ground (eq. 2.10's lift heights);
 4. ``kinematic_pose``/``odometry``: pre-sag roll, pitch, height from the plane; x, y, yaw by
    leg odometry anchored on the planted feet;
 5. ``statics_pass``: spring-mass forces and sag (eqs. 2.5-2.14), sagged pose, torques
@@ -27,11 +29,15 @@ Pipeline (one module each):
 7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
    for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
+A log holding several walks (``segments``) is estimated walk by walk and joined.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -42,22 +48,22 @@ from pipeline.estimate.attitude import (
     tilt_angle_between,
     tilt_mounting,
 )
-from pipeline.estimate.container import Estimate
+from pipeline.estimate.container import Estimate, EstimatedSegment
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
+from pipeline.estimate.ground import (
+    flattened,
+    footfall_records,
+)
 from pipeline.estimate.kinematic_pose import kinematic_pose
 from pipeline.estimate.motion import foot_motion
-from pipeline.estimate.moves import find_moves, summarise
+from pipeline.estimate.moves import find_moves, renumbered, summarise, with_measured_peaks
 from pipeline.estimate.noise import gap_mask, measure_noise
+from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
 from pipeline.estimate.smoothing import smooth
+from pipeline.estimate.stance import ground_and_support
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
 from pipeline.estimate.still import still_periods
-from pipeline.estimate.support import (
-    coarse_clearance,
-    fit_plane,
-    hovering_feet,
-    support_plane,
-    swing_phases,
-)
+from pipeline.estimate.support import fit_plane, hovering_feet
 from pipeline.estimate.torque_sensors import DEFAULT_SPRINGS_WARNING, check_sensors
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.kinematics import leg_kinematics
@@ -172,7 +178,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
              progress: ProgressFn | None = None, springs_source: str | None = None,
              start_xy_yaw: tuple[float, float, float] | None = None,
              imu_mounting_rotvec_rad: np.ndarray | None = None,
-             judge_sensors: bool | None = None) -> Estimate:
+             judge_sensors: bool | None = None, split: bool = True) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
@@ -181,11 +187,14 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     given; pass False for springs that are themselves the default, as ``swaylab run`` does
     without a calibration): on default springs only a stuck sensor is flagged and the
     estimate says so (:mod:`pipeline.estimate.torque_sensors`).
-    ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
-    (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     ``imu_mounting_rotvec_rad`` (3,): the IMU's mounting in {R} (the springs file's ``[imu]``
     table, what calibration's imu mode fits); without it the tilt part is measured from the
     log's coplanar resting stances (a constant slope of the whole walk goes into it too).
+    ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
+    (for a log estimated window by window; default x = y = 0 and the IMU's heading).
+    A log that holds several walks with the robot moved between them
+    (:mod:`pipeline.estimate.segments`) is estimated walk by walk (``split``; each with its
+    own {W}) and the results joined; ``Estimate.segments`` lists them.
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols = robot_joint_columns(telemetry, robot)
@@ -198,6 +207,14 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     if not np.all(np.diff(t) > 0):
         raise TelemetryValueError(f"joint-state times of {telemetry.metadata.source} are not "
                                   "strictly increasing; ingest the log with swaylab ingest")
+    bounds = find_boundaries(t, np.asarray(telemetry.q, dtype=float)[:, cols],
+                             telemetry.imu_quat_xyzw) if split else []
+    if bounds:
+        return _by_segments(telemetry, robot, bounds, progress, springs=springs,
+                            payload_kg=payload_kg, payload_xyz_m=payload_xyz_m,
+                            springs_source=springs_source,
+                            imu_mounting_rotvec_rad=imu_mounting_rotvec_rad,
+                            judge_sensors=judge_sensors)
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
@@ -228,7 +245,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         mount = np.asarray(imu_mounting_rotvec_rad, dtype=float)
         imu_quat, gyro = body_imu(imu_quat, gyro, mount)
         mounting = {"rotvec_rad": mount.tolist(), "source": "given"}
-    elif has_imu:  # first guess from resting six-foot stances (refined after the statics)
+    elif has_imu:  # first guess from resting coplanar stances (refined after the statics)
         coef, ok6 = fit_plane(centres, np.ones(centres.shape[:2], dtype=bool))
         a6, b6 = coef[:, 0], coef[:, 1]
         normal6 = np.stack([-a6, -b6, np.ones(n)], axis=1)
@@ -239,18 +256,24 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             mount, _ = tilt_mounting(_imu_up_body(imu_quat[rows6]), normal6[rows6])
             imu_quat, gyro = body_imu(imu_quat, gyro, mount)
             mounting = {"rotvec_rad": mount.tolist(), "source": "log"}
-    coarse = coarse_clearance(centres, motion, resolvable, _imu_up_body(imu_quat), limits=lim)
-    off = swing_phases(coarse, motion, lim) | ~resolvable
-    sup = support_plane(centres, off, robot.wheel_radius_m)
+    yaw0 = _yaw0(imu_quat, t_rel) if start_xy_yaw is None else float(start_xy_yaw[2])
+    grd, sup = ground_and_support(t, centres, com_body, motion, resolvable,
+                                  imu_quat, robot, q, springs, yaw0)
+    flat = flattened(centres, grd.ground_m, sup.normal_body)
+    for when, feet in (("begins", grd.in_air_at_start), ("ends", grd.off[-1] & resolvable[-1])):
+        if feet.any():
+            legs = ", ".join(str(k + 1) for k in np.flatnonzero(feet))
+            warnings.append(f"the log {when} with foot {legs} in the air (mid-move): its "
+                            f"{'lift' if when == 'begins' else 'plant'} is not in the log")
+    off = grd.off
     for leg, a, b, h in hovering_feet(t, off, sup.clearance_m, motion.moving, lim):
         warnings.append(
-            f"foot {leg} rests {1000 * h:.1f} mm above the plane of the planted feet from "
-            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air; if it stands on "
-            "uneven ground there, its load (and the forces) are wrong")
+            f"foot {leg} rests {1000 * h:.1f} mm above its ground from "
+            f"t = {a - t[0]:.1f} to {b - t[0]:.1f} s: taken as in the air")
     if start_xy_yaw is None:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, _yaw0(imu_quat, t_rel))
+        kp = kinematic_pose(flat, sup, robot.wheel_radius_m, yaw0)
     else:
-        kp = kinematic_pose(centres, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
+        kp = kinematic_pose(flat, sup, robot.wheel_radius_m, float(start_xy_yaw[2]),
                             np.array(start_xy_yaw[:2], dtype=float))
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
                        sup.ok & resolvable.all(axis=1), sup.support, centres, com_body,
@@ -338,6 +361,15 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical, max_m,
                              crit_m, st.contact_presag_m, base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
+    whole = EstimatedSegment(index=0, t_start=float(t[0]), t_end=float(t[-1]),
+                             reason="start of the log", first_step=1, n_steps=len(steps),
+                             initial_contacts_world_m=st.contact_presag_m[first].tolist())
+    if not steps:
+        warnings.append(describe((whole,)))
+    plants: dict[int, list[tuple[float, int]]] = {}
+    for m in moves:
+        if m.kind == "plant":
+            plants.setdefault(m.leg, []).append((m.t_end, m.step))
     return Estimate(
         t=t, base_pose=base_pose, base_pose_presag=kp.pose_presag, q=q, forces=st.forces,
         forces_pinv=st.forces_pinv,
@@ -359,4 +391,67 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                "gaps": [{"topic": g.topic, "start_s": g.start_s, "end_s": g.end_s}
                         for g in telemetry.metadata.gaps]},
         imu_mounting=mounting,
+        footfalls=footfall_records(grd, t, plants),
+        segments=(whole,),
     )
+
+
+def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
+                 progress: ProgressFn | None, **kw: Any) -> Estimate:
+    """Each walk of the log estimated on its own, joined: per-sample arrays end to end,
+    moves and steps renumbered, one torque-sensor bias over all (the sensors are the same),
+    footfalls' steps offset, every walk's warnings prefixed with its number."""
+    n = len(telemetry)
+    edges = [0, *(b.index for b in bounds), n]
+    parts: list[Estimate] = []
+    segs: list[EstimatedSegment] = []
+    warnings = list(telemetry.metadata.warnings)
+    offset = 0
+    for k, (a, b) in enumerate(itertools.pairwise(edges)):
+        est = estimate(telemetry_rows(telemetry, a, b), robot, split=False, **kw)
+        parts.append(est)
+        bd = bounds[k - 1] if k else None
+        segs.append(EstimatedSegment(
+            index=k, t_start=float(est.t[0]), t_end=float(est.t[-1]),
+            reason="start of the log" if bd is None else bd.reason, first_step=offset + 1,
+            n_steps=len(est.steps), joint_jump_deg=None if bd is None else bd.joint_jump_deg,
+            heading_jump_deg=None if bd is None else bd.heading_jump_deg,
+            gap_s=None if bd is None else bd.gap_s,
+            initial_contacts_world_m=est.segments[0].initial_contacts_world_m))
+        warnings += [f"walk {k + 1}: {w}" for w in est.warnings
+                     if w not in telemetry.metadata.warnings]
+        offset += len(est.steps)
+        if progress is not None:
+            progress(b, n)
+    cat: dict[str, Any] = {name: np.concatenate([getattr(e, name) for e in parts])
+           for name in ("t", "base_pose", "base_pose_presag", "q", "forces", "forces_pinv",
+                        "in_contact", "lift_m", "tau", "tau_ratio", "max_tau_ratio",
+                        "critical_joint", "valid", "tilt_disagreement_rad", "tilt_flagged",
+                        "still", "attitude_from_imu")}
+    cols = robot_joint_columns(telemetry, robot)
+    effort = np.asarray(telemetry.effort, dtype=float)[:, cols]
+    judge = parts[0].sensors_judged
+    sensors = check_sensors(effort, cat["tau"], cat["still"], cat["valid"], robot.tau_max_nm,
+                            robot.joint_names, judge=judge)
+    assert sensors.tau_measured_nm is not None
+    ratio_m, max_m, crit_m = _measured_ratios(sensors.tau_measured_nm, robot,
+                                              cat["in_contact"], cat["valid"])
+    moves, steps = renumbered([m for e in parts for m in e.moves],
+                              [s for e in parts for s in e.steps])
+    moves, steps = with_measured_peaks(moves, steps, cat["t"], max_m, crit_m,
+                                       tuple(robot.joint_names))
+    footfalls = tuple(dataclasses.replace(f, step=f.step + g.first_step - 1 if f.step else 0)
+                      for e, g in zip(parts, segs, strict=True) for f in e.footfalls)
+    for f in sensors.flagged:
+        warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
+                        "follow the model's torque within its noise; check the sensor")
+    warnings.append(describe(segs) + "; each walk is estimated on its own")
+    first = parts[0]
+    drifts = [e.yaw_drift_rad_s for e in parts if e.yaw_drift_rad_s is not None]
+    return dataclasses.replace(
+        first, **cat, tau_measured=sensors.tau_measured_nm, tau_ratio_measured=ratio_m,
+        max_tau_ratio_measured=max_m, effort_bias=sensors.bias_nm,
+        effort_bias_sigma=sensors.sigma_nm, moves=moves, steps=steps,
+        flagged_sensors=sensors.flagged, sensors_judged=sensors.judged, warnings=warnings,
+        ingest=telemetry.metadata.to_dict(), footfalls=footfalls, segments=tuple(segs),
+        yaw_drift_rad_s=float(np.mean(drifts)) if drifts else None)

@@ -81,6 +81,58 @@ class EstimatedStep:
         return json_safe(d)
 
 
+@dataclass(frozen=True)
+class EstimatedFootfall:
+    """One footfall: a stance of one foot, from touchdown to lift-off.
+
+    leg: 1-based. step: the step whose plant made it (0: the first stance, on the ground
+    when the log began). t_down, t_up: s on the ``t`` clock (the first and last sample of the
+    stance). ground_z_m: height of the ground under the tire in {W}, m (z = 0 on the level
+    plane through the first stance), measured when the foot took load; ground_z_sigma_m its
+    1-sigma, m. Columns of ``footfalls.csv`` are these fields in order: a field added here
+    (a per-footfall stiffness, say) becomes a column and a JSON key with no other change.
+    """
+
+    leg: int
+    step: int
+    t_down: float
+    t_up: float
+    ground_z_m: float
+    ground_z_sigma_m: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return json_safe(dict(self.__dict__))
+
+
+@dataclass(frozen=True)
+class EstimatedSegment:
+    """One continuous walk of a log (a log may hold several, with the robot moved between
+    them): index 0.., t_start, t_end (s on the ``t`` clock, first and last sample), why it
+    began (``reason``: "start of the log", or what showed the robot was moved), its steps
+    (``first_step`` .. ``first_step + n_steps - 1`` of the log's numbering; n_steps 0: the
+    walk holds a stance only) and, for a segment after the first, ``joint_jump_deg`` /
+    ``heading_jump_deg``: how far the joints and the IMU heading jumped across its start,
+    and ``gap_s``: the time without data before it; ``initial_contacts_world_m`` (L lists of
+    3) its first stance's contact points, {W}, m. Each segment has its own {W} (origin under
+    the chassis centre at its first sample)."""
+
+    index: int
+    t_start: float
+    t_end: float
+    reason: str
+    first_step: int
+    n_steps: int
+    joint_jump_deg: float | None = None
+    heading_jump_deg: float | None = None
+    gap_s: float | None = None
+    initial_contacts_world_m: list[list[float]] | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return json_safe(dict(self.__dict__))
+
+
 @dataclass(frozen=True, eq=False)
 class Estimate:
     """What every joint carried at every sample, and what its torque sensor said.
@@ -89,13 +141,14 @@ class Estimate:
 
     t : (N,) s, joint-state header stamps (the truth sidecar's clock).
     base_pose : (N, 7) sagged body pose x y z qx qy qz qw of {R} in {W}, m.
-    base_pose_presag : (N, 7) the kinematic pose before sag (planted tire bottoms on z = 0).
+    base_pose_presag : (N, 7) the kinematic pose before sag (planted tire bottoms on their
+        footfalls' ground heights, z = 0 on flat ground).
     q : (N, J) rad, joint angles used (encoder readings, smoothed over ``SMOOTH_WINDOW_S``).
     forces : (N, L, 3) spring-mass ground reaction on each foot, {W}, N (thesis 2.2.2).
     forces_pinv : (N, L, 3) zero-interaction (pseudo-inverse) forces on the same loaded
         feet, {W}, N (thesis 2.2.1).
     in_contact : (N, L) bool, feet bearing load (spring model with eq. 2.10's lift heights).
-    lift_m : (N, L) clearance of each tire bottom over the support plane before sag, m
+    lift_m : (N, L) clearance of each tire bottom over its own ground before sag, m
         (0 for a planted foot).
     tau : (N, J) N m, tau = tau_grav - J^T F at the sagged pose (the motor torque holding it).
     tau_ratio : (N, J) |tau / tau_max|. max_tau_ratio : (N,) over loaded-leg joints.
@@ -112,6 +165,9 @@ class Estimate:
     still : (N,) bool, samples in still periods (used for the bias).
     attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
         were not coplanar: uneven ground), not the support plane's.
+    footfalls: every stance of every foot with its ground height (:class:`EstimatedFootfall`).
+    segments: the continuous walks of the log (:class:`EstimatedSegment`; one for a whole
+    log), each estimated on its own.
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
     used), springs_source ("default 4 kgf/mm" or the file), payload_kg,
     payload_xyz_m ((3,) in {R} or None: at the chassis centre of mass), flagged_sensors
@@ -163,6 +219,8 @@ class Estimate:
     sensors_judged: bool = True
     noise: dict[str, Any] = field(default_factory=dict)
     imu_mounting: dict[str, Any] = field(default_factory=dict)
+    footfalls: tuple[EstimatedFootfall, ...] = ()
+    segments: tuple[EstimatedSegment, ...] = ()
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -206,6 +264,8 @@ class Estimate:
             "initial_contacts_world_m": np.asarray(self.initial_contacts_world_m).tolist(),
             "moves": [m.to_dict() for m in self.moves],
             "steps": [s.to_dict() for s in self.steps],
+            "footfalls": [f.to_dict() for f in self.footfalls],
+            "segments": [g.to_dict() for g in self.segments],
             "warnings": list(self.warnings),
             "ingest": self.ingest,
             "noise": self.noise,

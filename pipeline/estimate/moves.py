@@ -1,10 +1,10 @@
 """Moves and steps from the data: lift, swing and plant of each foot, body shifts.
 
 In: sample times t (N,) s, the :class:`~pipeline.estimate.motion.FootMotion` flags, the
-swing phases (N, L) bool of :func:`pipeline.estimate.support.swing_phases` and every foot's
-clearance (N, L) m. Out: :class:`MoveSpan` intervals (sample indices), turned into
-:class:`~pipeline.estimate.container.EstimatedMove` / ``EstimatedStep`` by :func:`summarise`
-with the per-sample torque ratios.
+swing phases (N, L) bool of :func:`pipeline.estimate.ground.track_footfalls` and every
+foot's clearance over its own ground (N, L) m. Out: :class:`MoveSpan` intervals (sample
+indices), turned into :class:`~pipeline.estimate.container.EstimatedMove` /
+``EstimatedStep`` by :func:`summarise` with the per-sample torque ratios.
 
 A swing phase of foot k (off the support) is cut along foot k's own motion runs inside it:
 the first run is the lift and the last the plant when they only raise or lower the foot
@@ -28,6 +28,7 @@ from pipeline.estimate.container import EstimatedMove, EstimatedStep
 from pipeline.estimate.motion import FootMotion, runs
 from pipeline.estimate.noise import DEFAULT_THRESHOLDS, Thresholds
 from pipeline.estimate.smoothing import GAP_FACTOR
+from pipeline.estimate.support import CLEAR_UP_M
 
 AIR_FRACTION = 0.9
 SWING_MIN_M = 0.02
@@ -73,13 +74,19 @@ def _foot_moves(leg: int, lo: int, hi: int, own: np.ndarray, h: np.ndarray,
     plant_start = int(last[0])
     if len(inner) == 1 or _horizontal(xy, plant_start, down) >= SWING_MIN_M:
         plant_start = max(down, plant_start)
-    out = [MoveSpan("lift", leg, int(first[0]), lift_end)]
+    # a log that begins (ends) with the foot in the air holds no lift (plant) of it
+    up_at_start = lo == 0 and seg[0] > CLEAR_UP_M
+    up_at_end = hi == len(h) - 1 and seg[-1] > CLEAR_UP_M
+    out = [] if up_at_start else [MoveSpan("lift", leg, int(first[0]), lift_end)]
     moving = inner[(inner[:, 1] > lift_end) & (inner[:, 0] < plant_start)]
     if plant_start > lift_end and _horizontal(xy, lift_end, plant_start) >= SWING_MIN_M:
         a = max(lift_end, int(moving[0, 0])) if len(moving) else lift_end
         b = min(plant_start, int(moving[-1, 1])) if len(moving) else plant_start
         out.append(MoveSpan("swing", leg, a, b))
-    out.append(MoveSpan("plant", leg, plant_start, int(last[1])))
+    elif up_at_end and len(moving):  # carried sideways when the log ends: a swing begun
+        out.append(MoveSpan("swing", leg, max(lift_end, int(moving[0, 0])), int(moving[-1, 1])))
+    if not up_at_end:
+        out.append(MoveSpan("plant", leg, plant_start, int(last[1])))
     return out
 
 

@@ -30,7 +30,7 @@ import shutil
 import tempfile
 import zipfile
 from collections.abc import Callable
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -38,7 +38,13 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.api import estimate
-from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedStep
+from pipeline.estimate.container import (
+    Estimate,
+    EstimatedFootfall,
+    EstimatedMove,
+    EstimatedSegment,
+    EstimatedStep,
+)
 from pipeline.estimate.errors import TelemetryValueError
 from pipeline.estimate.files import (
     ARRAYS,
@@ -49,6 +55,7 @@ from pipeline.estimate.files import (
     write_summary_files,
 )
 from pipeline.estimate.moves import renumbered, with_measured_peaks
+from pipeline.estimate.segments import renumber
 from pipeline.estimate.sources import (
     NpyAppender,
     TelemetryFile,
@@ -197,6 +204,8 @@ class _FirstPass:
     warnings: list[str]
     drift: list[tuple[float, int]]
     stats: SensorStats
+    feet: list[EstimatedFootfall] = field(default_factory=list)
+    segs: list[EstimatedSegment] = field(default_factory=list)
 
 
 @dataclass
@@ -239,6 +248,8 @@ def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work:
         t_a, t_b = t[ca], t[cb - 1]
         out.moves += [m for m in est.moves if t_a <= m.t_start <= t_b]
         out.steps += [st for st in est.steps if t_a <= _lift_start(st, est.moves) <= t_b]
+        out.feet += [f for f in est.footfalls if t_a <= f.t_down <= t_b]
+        out.segs += [g for g in est.segments if t_a <= g.t_start <= t_b]
         span = f"window {k + 1}/{len(wins)} ({t_a - t[0]:.0f}-{t_b - t[0]:.0f} s): "
         out.warnings += [span + w for w in est.warnings if w not in src.metadata.warnings]
         if est.yaw_drift_rad_s is not None:
@@ -332,10 +343,11 @@ def _summary(src: TelemetryRows, work: Path, out_dir: Path | None, robot: Robot,
     if not check.judged:
         warnings.append(DEFAULT_SPRINGS_WARNING)  # once, not per window (filtered below)
     total = sum(c for _, c in p1.drift)
+    segments, footfalls = renumber(p1.segs, p1.feet, moves_m)
     summary = replace(
         p1.first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
         flagged_sensors=check.flagged, sensors_judged=check.judged,
-        ingest=src.metadata.to_dict(),
+        ingest=src.metadata.to_dict(), segments=segments, footfalls=footfalls,
         warnings=[w for w in warnings if not (w.startswith("window") and "torque sensor" in w)],
         yaw_drift_rad_s=(sum(d * c for d, c in p1.drift) / total) if total else None)
     if out_dir is not None:

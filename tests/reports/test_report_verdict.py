@@ -115,7 +115,8 @@ def test_the_schema_requires_the_verdicts() -> None:
         validate(doc)
     doc = make_doc()
     doc["sway"]["verdict"]["level"] = "OK"
-    with pytest.raises(ResultsFileError, match=r"sway\.verdict\.level must be one of PASS, WARN, NO DATA, FAIL, got the text 'OK'"):
+    with pytest.raises(ResultsFileError,
+                       match=r"sway\.verdict\.level must be one of PASS, WARN, NO DATA, FAIL"):
         validate(doc)
     doc = make_doc()
     doc["reference"]["verdict"]["measured"]["peak"] = -1.0
