@@ -153,7 +153,8 @@ def test_the_windowed_estimate_finds_the_same_walks(two_walks: tuple[Any, Any, A
 
     _, _, est, path = two_walks
     (tmp_path / "win").mkdir()
-    win = estimate_log(path, tmp_path / "win", default_robot(), springs=SPRINGS, window_s=15.0)
+    win = estimate_log(path, default_robot(), out_dir=tmp_path / "win", springs=SPRINGS,
+                       window_s=15.0)
     assert [(g.first_step, g.n_steps, g.reason) for g in win.segments] == [
         (g.first_step, g.n_steps, g.reason) for g in est.segments]
     assert [(f.leg, f.step) for f in win.footfalls] == [(f.leg, f.step) for f in est.footfalls]
