@@ -57,7 +57,7 @@ from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.steppeaks import sway_no_worse
 from pipeline.gait.sway import DEFAULT_DOFS
-from pipeline.gait.unsag import unsagged_pose
+from pipeline.statics.unsag import unsagged_pose
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfalls_from_plan
 from pipeline.gait.walkmerge import merge_predictions
 from pipeline.gait.walkref import BodySchedule, rule_body_poses

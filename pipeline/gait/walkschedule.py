@@ -168,7 +168,7 @@ def logged_commanded_pose(robot: Robot, st: StepFootfall, feet: np.ndarray,
     logged = np.asarray(st.base_pose_logged, float)
     if springs is None or not np.isfinite(feet).all():
         return logged
-    from pipeline.gait.unsag import unsagged_pose
+    from pipeline.statics.unsag import unsagged_pose
 
     li = st.leg - 1
     lifted = feet.copy()
