@@ -57,7 +57,6 @@ from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.steppeaks import sway_no_worse
 from pipeline.gait.sway import DEFAULT_DOFS
-from pipeline.statics.unsag import unsagged_pose
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfalls_from_plan
 from pipeline.gait.walkmerge import merge_predictions
 from pipeline.gait.walkref import BodySchedule, rule_body_poses
@@ -67,6 +66,7 @@ from pipeline.robot.model import Robot
 from pipeline.robot.poses import driving_pose
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
+from pipeline.statics.unsag import unsagged_pose
 
 __all__ = ["StepFootfall", "WalkApproach", "WalkFootfalls", "WalkPrediction", "predict_walk",
            "walk_footfalls_from_plan"]
@@ -195,7 +195,7 @@ def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
     reference plan's lift waypoint (``lift_height_m`` above its old footfall): per step
     {step, leg, max_tau_ratio, critical_joint, infeasible, reason}. The pose: the step's
     ``base_pose_commanded`` if given, else the commanded pose whose pose after sag is its
-    ``base_pose_logged`` (:func:`~pipeline.gait.unsag.unsagged_pose`; row key
+    ``base_pose_logged`` (:func:`~pipeline.statics.unsag.unsagged_pose`; row key
     ``unsag_mismatch``). Without springs: zero-interaction forces at that pose, joint angles
     by IK to the footfalls; with springs, costed like the reference approach (spring-mass
     forces and torques after sag; the model's pose after sag as ``base_pose_sagged``). A step
