@@ -180,7 +180,6 @@ def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     ax.set_xlabel("x, m ({W})")
     ax.set_ylabel("y, m ({W})")
     ax.grid(alpha=0.3)
-    fig.tight_layout()
     rows = [{k: f[k] for k in ("leg", "step", "t_down", "t_up", "x_m", "y_m", "ground_z_m",
                                "ground_z_sigma_m")} for f in walk["footfalls"]]
     return ReportFigure(
