@@ -42,6 +42,10 @@ REST_S = 0.5
 """The robot must be at rest this long on both sides of a jump."""
 LONG_GAP_S = 30.0
 """No joint state for longer than this: what the robot did meanwhile is unknown."""
+HIDDEN_MOTION_FACTOR = 2.0
+"""A jump across a stamp gap no larger than this many times what the log's own fastest joint
+and attitude rates (99.9th percentile over the samples without a gap) cover in the gap is a
+motion the gap hid (a lift inside a dropped second), not the robot carried elsewhere."""
 
 
 @dataclass(frozen=True)
@@ -92,6 +96,7 @@ def find_boundaries(t_s: np.ndarray, q_rad: np.ndarray, imu_quat_xyzw: np.ndarra
         yaw = np.unwrap(np.stack([a.as_euler("ZYX")[:, 0], b.as_euler("ZYX")[:, 0]]), axis=0)
         head_jump[both] = np.abs(yaw[1] - yaw[0])
     cand = np.flatnonzero((step > tol) | (att_jump > tol) | (dt > LONG_GAP_S))
+    hidden = _hidden_motion(step, att_jump, dt, typical)
     out: list[Boundary] = []
     for i in cand:  # boundary between samples i and i + 1
         before = q_rad[max(0, i - rest):i + 1]
@@ -100,6 +105,8 @@ def find_boundaries(t_s: np.ndarray, q_rad: np.ndarray, imu_quat_xyzw: np.ndarra
         jumped = step[i] > tol or att_jump[i] > tol
         if dt[i] > LONG_GAP_S:
             why = f"no joint state for {dt[i]:.1f} s"
+        elif hidden[i]:
+            continue  # the robot moved itself during a short gap
         elif still and jumped:
             why = "the robot was moved while at rest"
         else:
@@ -112,6 +119,21 @@ def find_boundaries(t_s: np.ndarray, q_rad: np.ndarray, imu_quat_xyzw: np.ndarra
                                               else float(np.degrees(head_jump[i]))),
                             gap_s=float(dt[i])))
     return out
+
+
+def _hidden_motion(step: np.ndarray, att_jump: np.ndarray, dt: np.ndarray, typical: float
+                   ) -> np.ndarray:
+    """(N-1,) bool: a stamp gap (longer than 1.5 periods) across which the joint change
+    ``step`` (rad) and the attitude change ``att_jump`` (rad) are within
+    :data:`HIDDEN_MOTION_FACTOR` times the log's own fastest rates times the gap."""
+    gap = dt > 1.5 * typical
+    normal = ~gap & (dt > 0)
+    if not normal.any() or not gap.any():
+        return np.zeros(dt.size, dtype=bool)
+    q_rate = float(np.quantile(step[normal] / dt[normal], 0.999))
+    a_rate = float(np.quantile(att_jump[normal] / dt[normal], 0.999))
+    reach = HIDDEN_MOTION_FACTOR * dt
+    return gap & (step <= reach * q_rate) & (att_jump <= reach * a_rate)
 
 
 def telemetry_rows(tel: Telemetry, a: int, b: int) -> Telemetry:
