@@ -43,9 +43,13 @@ REST_S = 0.5
 LONG_GAP_S = 30.0
 """No joint state for longer than this: what the robot did meanwhile is unknown."""
 HIDDEN_MOTION_FACTOR = 2.0
-"""A jump across a stamp gap no larger than this many times what the log's own fastest joint
-and attitude rates (99.9th percentile over the samples without a gap) cover in the gap is a
-motion the gap hid (a lift inside a dropped second), not the robot carried elsewhere."""
+"""A jump across a stamp gap of at most :data:`HIDDEN_GAP_MAX_S` no larger than this many
+times what the log's own fastest joint and attitude rates (99.9th percentile over the samples
+without a gap) cover in the gap is a motion the gap hid (a lift inside a dropped second), not
+the robot carried elsewhere."""
+HIDDEN_GAP_MAX_S = 2.0
+"""Gaps up to this long (shorter than one move of a slow walker) can hide the robot's own
+motion; a robot is not carried elsewhere in them."""
 
 
 @dataclass(frozen=True)
@@ -123,7 +127,8 @@ def find_boundaries(t_s: np.ndarray, q_rad: np.ndarray, imu_quat_xyzw: np.ndarra
 
 def _hidden_motion(step: np.ndarray, att_jump: np.ndarray, dt: np.ndarray, typical: float
                    ) -> np.ndarray:
-    """(N-1,) bool: a stamp gap (longer than 1.5 periods) across which the joint change
+    """(N-1,) bool: a stamp gap (longer than 1.5 periods, at most :data:`HIDDEN_GAP_MAX_S`)
+    across which the joint change
     ``step`` (rad) and the attitude change ``att_jump`` (rad) are within
     :data:`HIDDEN_MOTION_FACTOR` times the log's own fastest rates times the gap."""
     gap = dt > 1.5 * typical
@@ -133,7 +138,8 @@ def _hidden_motion(step: np.ndarray, att_jump: np.ndarray, dt: np.ndarray, typic
     q_rate = float(np.quantile(step[normal] / dt[normal], 0.999))
     a_rate = float(np.quantile(att_jump[normal] / dt[normal], 0.999))
     reach = HIDDEN_MOTION_FACTOR * dt
-    return gap & (step <= reach * q_rate) & (att_jump <= reach * a_rate)
+    return (gap & (dt <= HIDDEN_GAP_MAX_S) & (step <= reach * q_rate)
+            & (att_jump <= reach * a_rate))
 
 
 def telemetry_rows(tel: Telemetry, a: int, b: int) -> Telemetry:
