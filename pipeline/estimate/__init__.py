@@ -11,9 +11,10 @@ Every command estimates a log through :func:`estimate_log` (``windowed``: window
 in bounded memory, from a log path or a Telemetry); :func:`estimate` is one window's work.
 
 Modules: ``api`` (:func:`estimate`), ``container``, ``smoothing``, ``motion``, ``support``,
-``odometry``, ``kinematic_pose``, ``statics_pass``, ``attitude``, ``torque_sensors``,
-``moves``, ``still``, ``files``, ``sources`` (rows of a log in memory or streamed to
-Parquet), ``windowed`` (:func:`estimate_log`), ``errors``.
+``odometry``, ``kinematic_pose``, ``statics_pass``, ``pose_pass`` (steps 1-6 of one walk),
+``attitude``, ``imu_mounting``, ``imu_check`` (the IMU in {R} and its cross-check),
+``torque_sensors``, ``moves``, ``still``, ``files``, ``sources`` (rows of a log in memory or
+streamed to Parquet), ``windowed`` (:func:`estimate_log`), ``errors``.
 """
 
 from pipeline.estimate.api import estimate
