@@ -215,8 +215,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     q, lim = geo.q, geo.noise.thresholds
     warnings += pp.warnings
     valid = chk.valid
-    still = _still_mask(t_rel, np.asarray(telemetry.q, dtype=float)[:, cols],
-                        pp.imu.gyro_rad_s if pp.imu.has_imu else None, lim.still_span_rad, valid)
+    still = _still_mask(t_rel, geo.q_raw, pp.imu.gyro_rad_s if pp.imu.has_imu else None,
+                        lim.still_span_rad, valid)
     sen = _judged_sensors(telemetry, cols, robot, st.tau, still, valid, st.in_contact, judge)
     warnings += sen.warnings
     spans = find_moves(t, geo.motion, grd.off, sup.clearance_m, geo.centres, lim)

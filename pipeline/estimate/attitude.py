@@ -82,6 +82,27 @@ def _scatter(x: np.ndarray) -> np.ndarray:
     return 1.4826 * np.median(np.abs(d - np.median(d, axis=0)), axis=0) / np.sqrt(2.0)
 
 
+def _model(w_blocks: np.ndarray, dt_blocks_s: np.ndarray, sigma_gyro_rad_s: float,
+           dt_s: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The filter's model per block (module docstring): transitions F (B, 7, 7) with
+    x'_{k+1} = x'_k - W_k b dt and delta_{k+1} = delta_k + b_z dt from the Euler-rate
+    matrices W (B, 3, 3) and block lengths dt (B,) s; process noise Q (B, 7, 7) from the
+    gyro's scatter ``sigma_gyro_rad_s`` at the sample interval ``dt_s`` and the bias walk;
+    measurement matrix H (4, 7): roll, pitch, the IMU's yaw psi + delta, the odometry's psi."""
+    nb = len(dt_blocks_s)
+    fs = np.broadcast_to(np.eye(7), (nb, 7, 7)).copy()
+    fs[:, 0:3, 3:6] = -w_blocks * dt_blocks_s[:, None, None]
+    fs[:, 6, 5] = dt_blocks_s
+    q_att = sigma_gyro_rad_s ** 2 * dt_s * dt_blocks_s
+    qs = np.zeros((nb, 7, 7))
+    qs[:, [0, 1, 2], [0, 1, 2]] = q_att[:, None]
+    qs[:, [3, 4, 5], [3, 4, 5]] = (BIAS_WALK_RAD_S ** 2 * dt_blocks_s)[:, None]
+    qs[:, 6, 6] = 1e-14
+    h = np.zeros((4, 7))
+    h[0, 0] = h[1, 1] = h[2, 2] = h[2, 6] = h[3, 2] = 1.0
+    return fs, qs, h
+
+
 def smooth_attitude(t_s: np.ndarray, quat_xyzw: np.ndarray, gyro_rad_s: np.ndarray,
                     yaw_kin_rad: np.ndarray) -> Attitude | None:
     """The smoothed attitude (module docstring); None when the IMU has too few samples."""
@@ -129,16 +150,7 @@ def smooth_attitude(t_s: np.ndarray, quat_xyzw: np.ndarray, gyro_rad_s: np.ndarr
     cnt = blocks(have[:, None].astype(float))[:, 0] * per
     dtb = np.diff(tb, append=tb[-1] + (tb[-1] - tb[-2] if nb > 1 else BLOCK_S))
     ok_z = np.isfinite(zb).all(axis=1)
-    fs = np.broadcast_to(np.eye(7), (nb, 7, 7)).copy()
-    fs[:, 0:3, 3:6] = -wb * dtb[:, None, None]
-    fs[:, 6, 5] = dtb
-    q_att = sig_gyro ** 2 * dt_s * dtb
-    qs = np.zeros((nb, 7, 7))
-    qs[:, [0, 1, 2], [0, 1, 2]] = q_att[:, None]
-    qs[:, [3, 4, 5], [3, 4, 5]] = (BIAS_WALK_RAD_S ** 2 * dtb)[:, None]
-    qs[:, 6, 6] = 1e-14
-    h = np.zeros((4, 7))
-    h[0, 0] = h[1, 1] = h[2, 2] = h[2, 6] = h[3, 2] = 1.0
+    fs, qs, h = _model(wb, dtb, sig_gyro, dt_s)
     zs = np.zeros((nb, 4))
     zs[:, :3] = np.where(ok_z[:, None], zb, 0.0)
     zs[:, 3] = np.where(np.isfinite(kb), kb, 0.0)

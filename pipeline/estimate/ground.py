@@ -134,6 +134,35 @@ def _descends(z_m: np.ndarray, dxy_m: np.ndarray) -> bool:
     return bool(np.any((dz > CLEAR_UP_M) & (dz > PLANT_SLOPE * dxy_m)))
 
 
+def _touchdown(centres_m: np.ndarray, b: int, stop: int, k: int, planted: np.ndarray,
+               others: np.ndarray, ground_m: np.ndarray, sigma_m: np.ndarray,
+               last_plane: np.ndarray | None, z_last_m: float, dt_s: float
+               ) -> tuple[float, float]:
+    """The new ground height (m) of foot k touching down at sample ``b`` and its 1-sigma
+    (m): its height over the ``planted`` (L,) feet's grounds ``ground_m`` (L,) averaged over
+    samples b..stop-1 (until a foot next moves on its own; ``z_last_m``, the swing's last
+    height, if none resolves), the sigma from that scatter (one independent sample per
+    ``SMOOTH_S``) and from the ``others``' ground sigmas ``sigma_m`` (L,) weighted as they
+    predict foot k's height."""
+    n_legs = len(ground_m)
+    h_after, _ = _heights(centres_m[b:stop], np.tile(planted, (stop - b, 1)),
+                          ground_m, k, last_plane)
+    fin = h_after[np.isfinite(h_after)]
+    g_new = float(np.mean(fin)) if fin.size else z_last_m
+    n_eff = max(1.0, fin.size * dt_s / SMOOTH_S)
+    s_meas = float(np.std(fin)) / np.sqrt(n_eff) if fin.size > 1 else 0.0
+    w = (_prediction_weights(centres_m[b, :, :2], others, k) if others.sum() >= 3
+         else np.zeros(n_legs))
+    return g_new, float(np.sqrt(s_meas ** 2 + np.sum((w * sigma_m) ** 2)))
+
+
+def _piecewise(changes: list[tuple[int, float]], n: int) -> np.ndarray:
+    """(n,) the value of each sample from (first sample, value) changes sorted by sample."""
+    at = np.array([c[0] for c in changes])
+    val = np.array([c[1] for c in changes])
+    return val[np.searchsorted(at, np.arange(n), side="right") - 1]
+
+
 def track_footfalls(t_s: np.ndarray, centres_m: np.ndarray, motion: FootMotion,
                     resolvable: np.ndarray, first_heights_m: np.ndarray,
                     first_sigma_m: np.ndarray | float = 0.0) -> Ground:
@@ -194,16 +223,9 @@ def track_footfalls(t_s: np.ndarray, centres_m: np.ndarray, motion: FootMotion,
             continue
         # touchdown at b: the height over the others, averaged while nothing else moves
         later = starts[starts > b]
-        stop = int(later[0]) if later.size else n
-        h_after, _ = _heights(centres_m[b:stop], np.tile(planted_now, (stop - b, 1)),
-                              ground_now, k, last_plane)
-        fin = h_after[np.isfinite(h_after)]
-        g_new = float(np.mean(fin)) if fin.size else float(z[-1])
-        n_eff = max(1.0, fin.size * dt / SMOOTH_S)
-        s_meas = float(np.std(fin)) / np.sqrt(n_eff) if fin.size > 1 else 0.0
-        w = (_prediction_weights(centres_m[b, :, :2], others, k) if others.sum() >= 3
-             else np.zeros(n_legs))
-        s_new = float(np.sqrt(s_meas ** 2 + np.sum((w * sigma_now) ** 2)))
+        g_new, s_new = _touchdown(centres_m, b, int(later[0]) if later.size else n, k,
+                                  planted_now, others, ground_now, sigma_now, last_plane,
+                                  float(z[-1]), dt)
         lo = int(phase_start[k])
         off[lo:b + 1, k] = True
         split = lo + int(np.argmax(centres_m[lo:b + 1, k, 2]))  # highest: old -> new ground
@@ -222,9 +244,7 @@ def track_footfalls(t_s: np.ndarray, centres_m: np.ndarray, motion: FootMotion,
         else:
             footfalls.append(Footfall(k + 1, int(since[k]), n - 1, float(ground_now[k]),
                                       float(sigma_now[k]), bool(first[k])))
-        at = np.array([c[0] for c in changes[k]])
-        val = np.array([c[1] for c in changes[k]])
-        ground[:, k] = val[np.searchsorted(at, np.arange(n), side="right") - 1]
+        ground[:, k] = _piecewise(changes[k], n)
     footfalls.sort(key=lambda f: (f.start, f.leg))
     return Ground(off=off | ~resolvable, ground_m=ground, footfalls=tuple(footfalls),
                   in_air_at_start=air0)

@@ -25,7 +25,7 @@ run's (:mod:`pipeline.job.verdict`: PASS / WARN / FAIL against :data:`WARN_RATIO
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -197,27 +197,12 @@ def _pred_steps(pred: Mapping[str, Any] | None, name: str) -> dict[int, dict[str
     return {} if a is None else step_peaks_from_moves(a.get("moves", []))
 
 
-def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
-                 pred_error: str | None,
-                 segment_status: Mapping[int, tuple[str, str | None]] | None = None
-                 ) -> dict[str, Any]:
-    """One walk: steps, moves, peaks, sensors, series and the prediction over its footfalls,
-    its footfalls with their ground heights and the continuous walks (segments) its log holds.
-
-    ``est``: the walk's Estimate; ``pred``: ``WalkPrediction.to_dict()`` (joined over the
-    segments: :func:`pipeline.job.segments.joined_prediction`) or None when the prediction
-    failed (``pred_error`` says why); ``segment_status``: per segment index (status, error)
-    of its prediction.
-    """
+def _step_rows(est: Any, pred: Mapping[str, Any] | None,
+               rel: Callable[[Any], float | None]) -> list[dict[str, Any]]:
+    """One row per estimated step: its times (s from the walk's start, ``rel``), measured,
+    estimated and predicted peak ratios with their critical joints, and its body schedule."""
     pref, psway = _pred_steps(pred, "reference"), _pred_steps(pred, "sway")
     scheds = step_schedules(pred)
-    t_all = np.asarray(est.t, float)
-    t0 = float(t_all[0]) if t_all.size else 0.0
-
-    def rel(x: Any) -> float | None:
-        v = _f(x)
-        return None if v is None else v - t0
-
     steps = []
     for s in est.steps:
         r, w = pref.get(int(s.step), {}), psway.get(int(s.step), {})
@@ -233,22 +218,90 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
             "critical_joint_predicted_reference": r.get("critical_joint"),
             "critical_joint_predicted_sway": w.get("critical_joint"),
             "body_schedule": sc.get("schedule"), "body_schedule_reason": sc.get("reason")})
-    moves = [{"index": int(m.index), "kind": m.kind,
-              "leg": None if m.kind == "shift" or not m.leg else int(m.leg),
-              "step": None if m.step is None else int(m.step), "t_start": rel(m.t_start),
-              "t_end": rel(m.t_end), "measured_peak": _f(m.peak_tau_ratio_measured),
-              "estimated_peak": _f(m.peak_tau_ratio), "critical_joint": m.critical_joint,
-              "critical_joint_measured": m.critical_joint_measured} for m in est.moves]
+    return steps
+
+
+def _move_rows(est: Any, rel: Callable[[Any], float | None]) -> list[dict[str, Any]]:
+    """One row per estimated move (lift, swing, plant, shift) with its peak ratios."""
+    return [{"index": int(m.index), "kind": m.kind,
+             "leg": None if m.kind == "shift" or not m.leg else int(m.leg),
+             "step": None if m.step is None else int(m.step), "t_start": rel(m.t_start),
+             "t_end": rel(m.t_end), "measured_peak": _f(m.peak_tau_ratio_measured),
+             "estimated_peak": _f(m.peak_tau_ratio), "critical_joint": m.critical_joint,
+             "critical_joint_measured": m.critical_joint_measured} for m in est.moves]
+
+
+def _sensors_table(est: Any) -> dict[str, Any]:
+    """The torque sensors: biases and their sigmas (J,) N m, the flagged ones and why."""
+    return {"joint_names": [str(j) for j in est.joint_names],
+            "bias_nm": np.asarray(est.effort_bias, float),
+            "bias_sigma_nm": np.asarray(est.effort_bias_sigma, float),
+            "flagged": [str(f["joint"]) for f in est.flagged_sensors],
+            "flag_reasons": {str(f["joint"]): str(f.get("reason", "flagged"))
+                             for f in est.flagged_sensors},
+            "judged": bool(est.sensors_judged),
+            "judgement": ("judged" if est.sensors_judged
+                          else NOT_JUDGED_DEFAULT_SPRINGS)}
+
+
+def _estimate_table(est: Any, log_name: str) -> dict[str, Any]:
+    """Samples, valid fraction, springs, payload and the estimate's own warnings (the log's
+    source path replaced by its name, the ingest warnings left to the log's section)."""
+    valid = np.asarray(est.valid, bool)
+    return {"n_samples": int(valid.size),
+            "valid_fraction": float(valid.mean()) if valid.size else None,
+            "springs_source": str(est.springs_source),
+            "payload_kg": _f(est.payload_kg),
+            "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
+                         for w in est.warnings
+                         if w not in set(est.ingest.get("warnings", []))]}
+
+
+def _prediction_table(steps: list[dict[str, Any]], pred: Mapping[str, Any] | None,
+                      pred_error: str | None, stance_only: bool, segs: tuple[Any, ...]
+                      ) -> dict[str, Any]:
+    """The prediction's status (skipped for a walk without steps), and which steps it
+    predicted or could not (with the reason)."""
+    if stance_only:
+        return {"status": "skipped", "error": describe(segs)}
+    return {"status": "ok" if pred is not None else "failed", "error": pred_error,
+            "n_steps": len(steps),
+            "n_steps_predicted": sum(1 for s in steps if s.get("body_schedule")
+                                     in ("rule", "logged")),
+            "not_predicted": [{"step": s["step"], "leg": s["leg"],
+                               "reason": s.get("body_schedule_reason")}
+                              for s in steps
+                              if s.get("body_schedule") == "unreachable"]}
+
+
+def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
+                 pred_error: str | None,
+                 segment_status: Mapping[int, tuple[str, str | None]] | None = None
+                 ) -> dict[str, Any]:
+    """One walk: steps, moves, peaks, sensors, series and the prediction over its footfalls,
+    its footfalls with their ground heights and the continuous walks (segments) its log holds.
+
+    ``est``: the walk's Estimate; ``pred``: ``WalkPrediction.to_dict()`` (joined over the
+    segments: :func:`pipeline.job.segments.joined_prediction`) or None when the prediction
+    failed (``pred_error`` says why); ``segment_status``: per segment index (status, error)
+    of its prediction.
+    """
+    t_all = np.asarray(est.t, float)
+    t0 = float(t_all[0]) if t_all.size else 0.0
+
+    def rel(x: Any) -> float | None:
+        v = _f(x)
+        return None if v is None else v - t0
+
+    steps = _step_rows(est, pred, rel)
     series = peak_series(t_all - t0, [np.asarray(est.max_tau_ratio, float),
                                                     np.asarray(est.max_tau_ratio_measured,
                                                                float)])
-    apps = [] if pred is None else approach_rows(pred)
 
     def peak(key: str) -> float | None:
         vals = [s[key] for s in steps if s[key] is not None]
         return max(vals) if vals else None
 
-    valid = np.asarray(est.valid, bool)
     segs = tuple(getattr(est, "segments", ()) or ())
     stance_only = not est.steps and pred is None and pred_error is None
     section = clean({
@@ -258,39 +311,17 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
         "segments": segment_rows(est, t0, segment_status or {}),
         "footfalls": footfall_rows(est, t0),
         "status": "ok" if pred is not None or stance_only else "prediction failed",
-        "error": pred_error, "steps": steps, "moves": moves,
+        "error": pred_error, "steps": steps, "moves": _move_rows(est, rel),
         "predicted_moves": {} if pred is None else predicted_moves(pred),
-        "approaches": apps,
+        "approaches": [] if pred is None else approach_rows(pred),
         "peaks": {"measured": peak("measured_peak"), "estimated": peak("estimated_peak"),
                   "predicted_reference": peak("predicted_reference_peak"),
                   "predicted_sway": peak("predicted_sway_peak")},
-        "sensors": {"joint_names": [str(j) for j in est.joint_names],
-                    "bias_nm": np.asarray(est.effort_bias, float),
-                    "bias_sigma_nm": np.asarray(est.effort_bias_sigma, float),
-                    "flagged": [str(f["joint"]) for f in est.flagged_sensors],
-                    "flag_reasons": {str(f["joint"]): str(f.get("reason", "flagged"))
-                                     for f in est.flagged_sensors},
-                    "judged": bool(est.sensors_judged),
-                    "judgement": ("judged" if est.sensors_judged
-                                  else NOT_JUDGED_DEFAULT_SPRINGS)},
+        "sensors": _sensors_table(est),
         "series": {"t": series["t"], "estimated_max_ratio": series["values"][0],
                    "measured_max_ratio": series["values"][1]},
-        "estimate": {"n_samples": int(valid.size),
-                     "valid_fraction": float(valid.mean()) if valid.size else None,
-                     "springs_source": str(est.springs_source),
-                     "payload_kg": _f(est.payload_kg),
-                     "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
-                                  for w in est.warnings
-                                  if w not in set(est.ingest.get("warnings", []))]},
-        "prediction": ({"status": "skipped", "error": describe(segs)} if stance_only else
-                       {"status": "ok" if pred is not None else "failed", "error": pred_error,
-                        "n_steps": len(steps),
-                        "n_steps_predicted": sum(1 for s in steps if s.get("body_schedule")
-                                                 in ("rule", "logged")),
-                        "not_predicted": [{"step": s["step"], "leg": s["leg"],
-                                           "reason": s.get("body_schedule_reason")}
-                                          for s in steps
-                                          if s.get("body_schedule") == "unreachable"]})})
+        "estimate": _estimate_table(est, log_name),
+        "prediction": _prediction_table(steps, pred, pred_error, stance_only, segs)})
     section["verdict"] = walk_verdict(section, warn_ratio=WARN_RATIO, fail_ratio=FAIL_RATIO)
     return section
 

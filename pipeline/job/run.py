@@ -288,13 +288,10 @@ class MainJob:
         return (springs, build.springs_section(springs, mode="default", source=src), None,
                 springs_file_text(springs, comment=f"springs: {src}"))
 
-    def walk(self, role: str, path: Path, tele: Any, springs: Any,
-             springs_source: str, judge_sensors: bool = True) -> dict[str, Any]:
-        """Estimate one walk and predict the planner's gaits over its footfalls
-        (``judge_sensors`` False on the default springs: the sensors are not judged)."""
+    def _estimate(self, path: Path, tele: Any, springs: Any, springs_source: str,
+                  judge_sensors: bool) -> tuple[Any, str | None]:
+        """(the walk's Estimate, None), or (None, why) when estimation fails (recorded)."""
         from pipeline.estimate import estimate_log
-        from pipeline.gait.errors import NoPredictableStepError
-        from pipeline.gait.footfalls import predict_walk
 
         t0 = time.perf_counter()
         try:
@@ -306,14 +303,67 @@ class MainJob:
                                imu_mounting_rotvec_rad=self.imu_mounting)
         except SwaylabError as err:
             self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
-            return build.failed_walk(path.name, f"estimate failed: {err}")
+            return None, str(err)
         self._record("estimate", path.name, "ok", t0,
                      f"{len(est.steps)} steps, {len(est.moves)} moves, peak "
                      f"{100 * np.nanmax(est.max_tau_ratio):.1f} % estimated, "
                      + (f"{len(est.flagged_sensors)} flagged sensor(s)" if est.sensors_judged
                         else "sensors not judged (default springs)"))
+        return est, None
+
+    def _predict_part(self, name: str, part: Any, springs: Any, n_steps: int,
+                      schedules: list[Any]) -> dict[str, Any]:
+        """One walk's prediction (``WalkPrediction.to_dict()``) over its footfalls, with the
+        gaits' capacity when asked (``auto``: for a log of at most ``AUTO_CAPACITY_STEPS``
+        steps, ``n_steps``); its step schedules are appended to ``schedules``."""
+        from pipeline.gait.footfalls import predict_walk
+
+        feet = footfalls_from_estimate(part, walk=name)
+        wp = predict_walk(self.robot, feet, approaches=self.inputs.approaches,
+                          springs=springs,
+                          payload_kg=self.inputs.payload_kg,
+                          progress=self._stage_bar(f"predict {name}"),
+                          with_capacity=self.inputs.capacity == "all")
+        one = wp.to_dict()
+        schedules += list(wp.step_schedules)
+        gaits = tuple(a for a in ("reference", "sway") if a in self.inputs.approaches)
+        mode = self.inputs.capacity
+        if mode == "auto":
+            mode = "gaits" if n_steps <= AUTO_CAPACITY_STEPS else "none"
+        if mode == "gaits" and gaits:
+            cap = predict_walk(self.robot, feet, approaches=gaits, springs=springs,
+                               payload_kg=self.inputs.payload_kg,
+                               with_tolerances=False, with_capacity=True).to_dict()
+            for gait in gaits:
+                one["approaches"][gait]["capacity"] = cap["approaches"][gait][
+                    "capacity"]
+        return one
+
+    def _record_prediction(self, path: Path, est: Any, pred: dict[str, Any] | None,
+                           schedules: list[Any], n_walks: int, t0: float) -> None:
+        """The prediction stage's record: approaches, footfalls, schedules, the best peak."""
+        if pred is None or not pred.get("approaches"):
+            return
+        apps = build.approach_rows(pred)
+        best = min((a for a in apps if a["peak"] is not None), key=lambda a: a["peak"],
+                   default=None)
+        self._record("predict", path.name, "ok", t0,
+                     f"{len(apps)} approaches over {len(est.steps)} footfalls ("
+                     f"{schedule_summary(schedules)})"
+                     + ("" if best is None else f", best {best['name']} "
+                        f"{100 * best['peak']:.1f} %")
+                     + ("" if n_walks == 1 else f"; {describe(est.segments)}"))
+
+    def walk(self, role: str, path: Path, tele: Any, springs: Any,
+             springs_source: str, judge_sensors: bool = True) -> dict[str, Any]:
+        """Estimate one walk and predict the planner's gaits over its footfalls
+        (``judge_sensors`` False on the default springs: the sensors are not judged)."""
+        from pipeline.gait.errors import NoPredictableStepError
+
+        est, est_error = self._estimate(path, tele, springs, springs_source, judge_sensors)
+        if est is None:
+            return build.failed_walk(path.name, f"estimate failed: {est_error}")
         t0 = time.perf_counter()
-        pred: dict[str, Any] | None = None
         error = None
         parts: list[tuple[int, dict[str, Any]]] = []
         status: dict[int, tuple[str, str | None]] = {}
@@ -325,25 +375,7 @@ class MainJob:
                 status[k] = ("no step", "this walk holds a stance only")
                 continue
             try:
-                feet = footfalls_from_estimate(part, walk=name)
-                wp = predict_walk(self.robot, feet, approaches=self.inputs.approaches,
-                                  springs=springs,
-                                  payload_kg=self.inputs.payload_kg,
-                                  progress=self._stage_bar(f"predict {name}"),
-                                  with_capacity=self.inputs.capacity == "all")
-                one = wp.to_dict()
-                schedules += list(wp.step_schedules)
-                gaits = tuple(a for a in ("reference", "sway") if a in self.inputs.approaches)
-                mode = self.inputs.capacity
-                if mode == "auto":
-                    mode = "gaits" if len(est.steps) <= AUTO_CAPACITY_STEPS else "none"
-                if mode == "gaits" and gaits:
-                    cap = predict_walk(self.robot, feet, approaches=gaits, springs=springs,
-                                       payload_kg=self.inputs.payload_kg,
-                                       with_tolerances=False, with_capacity=True).to_dict()
-                    for gait in gaits:
-                        one["approaches"][gait]["capacity"] = cap["approaches"][gait][
-                            "capacity"]
+                one = self._predict_part(name, part, springs, len(est.steps), schedules)
                 parts.append((offset, one))
                 status[k] = ("ok", note)
             except NoPredictableStepError as err:  # the walk's result, said step by step
@@ -362,16 +394,7 @@ class MainJob:
                     f"prediction of walk {k + 1} failed: {err}")
                 self._record("predict", name, "failed", t0, "no prediction", str(err))
         pred = joined_prediction(parts)
-        if pred is not None and pred.get("approaches"):
-            apps = build.approach_rows(pred)
-            best = min((a for a in apps if a["peak"] is not None), key=lambda a: a["peak"],
-                       default=None)
-            self._record("predict", path.name, "ok", t0,
-                         f"{len(apps)} approaches over {len(est.steps)} footfalls ("
-                         f"{schedule_summary(schedules)})"
-                         + ("" if best is None else f", best {best['name']} "
-                            f"{100 * best['peak']:.1f} %")
-                         + ("" if len(walks) == 1 else f"; {describe(est.segments)}"))
+        self._record_prediction(path, est, pred, schedules, len(walks), t0)
         return build.walk_section(path.name, est, pred, error, status)
 
     def run(self) -> RunOutcome:
