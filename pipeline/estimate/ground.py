@@ -291,6 +291,8 @@ def footfall_records(ground: Ground, t_s: np.ndarray, plant_ends_s: dict[int, li
     (end time s, step); the first stance's footfalls have step 0."""
     out = []
     for f in ground.footfalls:
+        if f.start >= len(t_s):  # touched down on the log's last sample: no stance in the log
+            continue
         t_down = float(t_s[f.start])
         step = 0
         if not f.first:
@@ -298,7 +300,7 @@ def footfall_records(ground: Ground, t_s: np.ndarray, plant_ends_s: dict[int, li
             if cands:
                 step = min(cands, key=lambda c: abs(c[0] - t_down))[1]
         out.append(EstimatedFootfall(leg=f.leg, step=step, t_down=t_down,
-                                     t_up=float(t_s[max(f.end, f.start)]),
+                                     t_up=float(t_s[min(max(f.end, f.start), len(t_s) - 1)]),
                                      ground_z_m=f.ground_z_m,
                                      ground_z_sigma_m=f.ground_z_sigma_m))
     return tuple(out)

@@ -70,8 +70,9 @@ def ground_and_support(t: np.ndarray, centres: np.ndarray, com_body: np.ndarray,
     sup = _support(centres, grd, r)
     quat = imu_quat_xyzw[rows]
     have = np.isfinite(quat).all(axis=1)
-    coplanar = float(np.abs(first_stance_heights(c0, planted=~grd.in_air_at_start)
-                            [~grd.in_air_at_start]).max()) <= PLANE_TOL_M
+    heights0 = first_stance_heights(c0, planted=~grd.in_air_at_start)[~grd.in_air_at_start]
+    # no foot planted at the start (a log begun mid-move on every foot): nothing to tilt by
+    coplanar = heights0.size == 0 or float(np.abs(heights0).max()) <= PLANE_TOL_M
     if have.sum() >= 3 and sup.ok[rows].all() and not coplanar:
         kp = kinematic_pose(flattened(centres[rows], grd.ground_m[rows], sup.normal_body[rows]),
                             _sub(sup, rows), r, yaw0)
