@@ -12,9 +12,12 @@ the first run is the lift and the last the plant when they only raise or lower t
 sideways is cut where the clearance first reaches (last leaves) ``AIR_FRACTION`` of its
 peak. What lies between is the swing if it carries the foot at least ``SWING_MIN_M``
 sideways (a foot lifted and set down in place, as in a calibration routine, has none).
-Runs of body motion (at least three feet moving together in {R}) are shifts. A step is a
-lift, swing and plant of one leg with the shift before it (thesis ch. 3's step:
-``↔ ↑k → ↓k``).
+Runs of body motion (at least three feet moving together in {R}) are shifts, except a run
+that lies inside a swing phase of some foot: the body moved while that foot was in the air,
+so the run is part of that foot's move (the foot still moves in {R} then, and those samples
+count as its own motion), not a shift of its own -- a shift moves the body on all its feet
+(i17e). A step is a lift, swing and plant of one leg with the shift before it (thesis ch. 3's
+step: ``↔ ↑k → ↓k``).
 """
 
 from __future__ import annotations
@@ -97,17 +100,24 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
     the wheel centres in {R}, m (a swing carries its foot sideways)."""
     clear_up_m = (DEFAULT_THRESHOLDS if limits is None else limits).clear_up_m  # i17c
     spans: list[MoveSpan] = []
+    body = runs(motion.shift)
+    carried = np.zeros(len(body), dtype=bool)  # body runs that lie inside a swing phase
     for k in range(off.shape[1]):
         for lo, hi in runs(off[:, k]):
             h = clearance_m[lo:hi + 1, k]
             if not (np.isfinite(h).all() and h.max() > clear_up_m):
                 continue  # not a swing of this foot (e.g. no ground plane found there)
-            own = _across_gaps(t_s, motion.solo[:, k], h, int(lo), int(hi), clear_up_m)
+            inside = (body[:, 0] > lo) & (body[:, 1] < hi)
+            carried |= inside
+            solo = np.array(motion.solo[:, k])
+            for a, b in body[inside]:  # the body moved while foot k was in the air (i17e)
+                solo[a:b + 1] = motion.moving[a:b + 1, k]
+            own = _across_gaps(t_s, solo, h, int(lo), int(hi), clear_up_m)
             lo = lo - 1 if own[lo - 1] and lo > 0 else lo  # i17c: a lift hidden by a gap
             hi = hi + 1 if hi + 1 < own.size and own[hi + 1] else hi
             spans += _foot_moves(k + 1, int(lo), int(hi), own, clearance_m[:, k],
                                  centres_body_m[:, k, :2])
-    for a, b in runs(motion.shift):
+    for a, b in body[~carried]:
         if t_s[b] - t_s[a] >= MIN_SHIFT_S:
             spans.append(MoveSpan("shift", 0, int(a), int(b)))
     spans.sort(key=lambda s: (s.start, s.end))
