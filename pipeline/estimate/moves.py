@@ -15,8 +15,8 @@ sideways (a foot lifted and set down in place, as in a calibration routine, has 
 Runs of body motion (at least three feet moving together in {R}) are shifts, except a run
 that lies inside a swing phase of some foot: the body moved while that foot was in the air,
 so the run is part of that foot's move (the foot still moves in {R} then, and those samples
-count as its own motion), not a shift of its own -- a shift moves the body on all its feet
-(i17e). A step is a lift, swing and plant of one leg with the shift before it (thesis ch. 3's
+count as its own motion), not a shift of its own -- a shift moves the body on all its feet.
+A step is a lift, swing and plant of one leg with the shift before it (thesis ch. 3's
 step: ``↔ ↑k → ↓k``).
 """
 
@@ -98,7 +98,7 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
                ) -> list[MoveSpan]:
     """Every move in the log, in time order (module docstring); ``centres_body_m`` (N, L, 3)
     the wheel centres in {R}, m (a swing carries its foot sideways)."""
-    clear_up_m = (DEFAULT_THRESHOLDS if limits is None else limits).clear_up_m  # i17c
+    clear_up_m = (DEFAULT_THRESHOLDS if limits is None else limits).clear_up_m
     spans: list[MoveSpan] = []
     body = runs(motion.shift)
     carried = np.zeros(len(body), dtype=bool)  # body runs that lie inside a swing phase
@@ -110,10 +110,10 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
             inside = (body[:, 0] > lo) & (body[:, 1] < hi)
             carried |= inside
             solo = np.array(motion.solo[:, k])
-            for a, b in body[inside]:  # the body moved while foot k was in the air (i17e)
+            for a, b in body[inside]:  # the body moved while foot k was in the air
                 solo[a:b + 1] = motion.moving[a:b + 1, k]
             own = _across_gaps(t_s, solo, h, int(lo), int(hi), clear_up_m)
-            lo = lo - 1 if own[lo - 1] and lo > 0 else lo  # i17c: a lift hidden by a gap
+            lo = lo - 1 if own[lo - 1] and lo > 0 else lo  # a lift hidden by a gap
             hi = hi + 1 if hi + 1 < own.size and own[hi + 1] else hi
             spans += _foot_moves(k + 1, int(lo), int(hi), own, clearance_m[:, k],
                                  centres_body_m[:, k, :2])
@@ -194,7 +194,7 @@ def _across_gaps(t_s: np.ndarray, own: np.ndarray, h: np.ndarray, lo: int, hi: i
     """The foot's own-motion flags (N,) with a lift (plant) that a joint-state gap hid made
     visible: a swing phase [lo, hi] (clearance ``h`` over it) that begins (ends) right at a
     gap with the foot already in the air moved across the gap, so the samples either side
-    of it are marked as its own motion (i17c)."""
+    of it are marked as its own motion."""
     out = np.array(own, dtype=bool)
     if t_s.size < 3:
         return out
