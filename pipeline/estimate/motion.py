@@ -13,8 +13,11 @@ Hysteresis: a foot is moving from where its speed first exceeds ``speed_on_m_s``
 where it last was below ``speed_off_m_s``, and forward to where it next drops below it (the
 two-threshold rule run forwards and backwards in time). A shift is tested on the slope over
 ``shift_window_s`` (longer than the own moves' window when the log is noisy: a shift is slow
-and moves every foot). The thresholds come from the log's own noise
-(:mod:`pipeline.estimate.noise`); without them, :data:`~pipeline.estimate.noise.DEFAULT_THRESHOLDS`.
+and moves every foot). A foot that moved in {R} by more than ``clear_up_m`` across a
+joint-state gap, relative to the others (a shift moves every foot alike), is moving on the
+samples either side of it even if its speed there stays under ``speed_on_m_s``: a lift the
+gap hid. The thresholds come from the log's own noise (:mod:`pipeline.estimate.noise`);
+without them, :data:`~pipeline.estimate.noise.DEFAULT_THRESHOLDS`.
 """
 
 from __future__ import annotations
@@ -78,6 +81,9 @@ def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
     speed = _hold_gap_edges(np.linalg.norm(vel, axis=2), seg,
                             window_samples(t_s, SPEED_WINDOW_S) // 2)
     moving = two_sided_hysteresis(speed, lim.speed_on_m_s, lim.speed_off_m_s)
+    for edge, jumped in zip(seg[1:, 0], _solo_across_gaps(centres_body_m, seg, lim.clear_up_m),
+                            strict=True):
+        moving[edge - 1:edge + 1, jumped] = True  # i17d: a foot's own move the gap hid
     if lim.shift_window_s == SPEED_WINDOW_S and lim.shift_on_m_s == lim.speed_on_m_s:
         speed_s, moving_s = speed, moving
     else:
@@ -129,6 +135,18 @@ def _rigid_across_gaps(centres_body_m: np.ndarray, seg: np.ndarray, step_m: floa
             if moved.any() else moved
         out[g] = bool((moved & same).sum() >= min(MIN_SHIFT_FEET, len(d)))
     return out
+
+
+def _solo_across_gaps(centres_body_m: np.ndarray, seg: np.ndarray, step_m: float
+                      ) -> np.ndarray:
+    """(G, L) bool per joint-state gap and foot: the foot moved in {R} by more than
+    ``step_m`` between the samples either side of the gap, relative to the feet's median
+    motion there (a body shift moves every foot alike): a lift, swing or plant went on while
+    the log said nothing, though its speed at the gap's edges (held, see
+    :func:`_hold_gap_edges`) may stay under ``speed_on_m_s`` on a noisy log."""
+    edges = seg[1:, 0]
+    d = centres_body_m[edges] - centres_body_m[edges - 1]  # (G, L, 3)
+    return np.linalg.norm(d - np.median(d, axis=1, keepdims=True), axis=2) > step_m
 
 
 def _join_across_gaps(mask: np.ndarray, seg: np.ndarray, k: int,

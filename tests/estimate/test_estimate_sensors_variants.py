@@ -56,14 +56,7 @@ def variant_logs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Case]:
             for name, kw in VARIANTS.items()}
 
 
-ALL_AT_ONCE_OPEN = pytest.mark.xfail(
-    reason="every variant at once (gaps, offsets, 5x noise, 12-bit, IMU mounting): with the "
-    "footfall tracker of uneven ground a swing is missed and forces reach 2 % of W/6; each "
-    "variant alone meets the targets (issue 17 item 3: still open)", strict=False)
-
-
-@pytest.fixture(params=[pytest.param(v, marks=ALL_AT_ONCE_OPEN) if v == "all" else v
-                        for v in VARIANTS])
+@pytest.fixture(params=list(VARIANTS))
 def variant(request: pytest.FixtureRequest, variant_logs: dict[str, Case]) -> Case:
     return variant_logs[request.param]
 
