@@ -83,7 +83,7 @@ def foot_motion(t_s: np.ndarray, centres_body_m: np.ndarray,
     moving = two_sided_hysteresis(speed, lim.speed_on_m_s, lim.speed_off_m_s)
     for edge, jumped in zip(seg[1:, 0], _solo_across_gaps(centres_body_m, seg, lim.clear_up_m),
                             strict=True):
-        moving[edge - 1:edge + 1, jumped] = True  # i17d: a foot's own move the gap hid
+        moving[edge - 1:edge + 1, jumped] = True  # a foot's own move the gap hid
     if lim.shift_window_s == SPEED_WINDOW_S and lim.shift_on_m_s == lim.speed_on_m_s:
         speed_s, moving_s = speed, moving
     else:
