@@ -15,6 +15,14 @@ class SwaylabError(Exception):
     exit_code: int = 1
 
 
+class OneLineError(SwaylabError):
+    """A SwaylabError whose message is always one line (whitespace runs collapsed): the base
+    of the packages that assemble messages from several parts (the main job, the report)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(" ".join(message.split()))
+
+
 class UsageError(SwaylabError):
     """A command line or option that cannot be acted on (exit code 2)."""
 

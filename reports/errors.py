@@ -6,14 +6,11 @@ one line on stderr and exits 1.
 
 from __future__ import annotations
 
-from pipeline.errors import SwaylabError
+from pipeline.errors import OneLineError
 
 
-class ReportError(SwaylabError):
+class ReportError(OneLineError):
     """Base of every failure of the report package."""
-
-    def __init__(self, message: str) -> None:
-        super().__init__(" ".join(message.split()))  # always one line
 
 
 class ResultsFileError(ReportError):

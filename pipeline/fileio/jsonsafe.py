@@ -32,3 +32,12 @@ def json_safe(x: Any) -> Any:
     if isinstance(x, PurePath):
         return str(x)
     return x
+
+
+def finite_or_none(x: Any) -> float | None:
+    """``x`` as a finite float, or None (not a number, NaN or infinite)."""
+    try:
+        v = float(x)
+    except (TypeError, ValueError):
+        return None
+    return v if math.isfinite(v) else None

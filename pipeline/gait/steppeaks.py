@@ -33,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.fileio.jsonsafe import finite_or_none
 from pipeline.gait.evaluate import PlanCost, evaluate_plan
 from pipeline.gait.predict import FORCE_MODEL, ApproachResult, Scenario
 from pipeline.gait.skeleton import GaitPlan
@@ -43,21 +44,13 @@ NO_WORSE_TOL = 1e-9
 """A sway step costs more than the reference's beyond this (fraction of tau_max)."""
 
 
-def _num(x: Any) -> float | None:
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if np.isfinite(v) else None
-
-
 def move_cost(m: Mapping[str, Any]) -> float | None:
     """The planner's cost of a move (at its end pose), None if infeasible or missing."""
     if m.get("infeasible"):
         return None
     for key in ("max_tau_ratio", "peak_tau_ratio", "peak"):
         if key in m:
-            return _num(m[key])
+            return finite_or_none(m[key])
     return None
 
 

@@ -35,6 +35,7 @@ from numpy.typing import NDArray
 from pipeline import __version__
 from pipeline.estimate.segments import describe
 from pipeline.estimate.torque_sensors import NOT_JUDGED_DEFAULT_SPRINGS
+from pipeline.fileio.jsonsafe import finite_or_none as _finite
 from pipeline.fileio.jsonsafe import json_safe as clean
 from pipeline.gait.steppeaks import interval_peaks, step_peaks_from_moves
 from pipeline.job.segments import segment_rows
@@ -48,15 +49,6 @@ FAIL_RATIO = 1.0
 """A move whose peak torque ratio exceeds this fraction of tau_max fails (saturation)."""
 WARN_RATIO = 0.9
 """Peaks above this fraction are shown as a warning (thesis: steady-state peaks > 90 %)."""
-
-
-def _f(x: Any) -> float | None:
-    """A finite float or None."""
-    try:
-        v = float(x)
-    except (TypeError, ValueError):
-        return None
-    return v if math.isfinite(v) else None
 
 
 def peak_series(t: NDArray[np.float64], values: Sequence[NDArray[np.float64]],
@@ -82,23 +74,23 @@ def peak_series(t: NDArray[np.float64], values: Sequence[NDArray[np.float64]],
 def robot_section(robot: Any) -> dict[str, Any]:
     """Name, legs, joints and mass (kg) of the robot model."""
     return {"name": str(robot.name), "n_legs": int(robot.n_legs),
-            "n_joints": int(robot.n_joints), "mass_kg": _f(robot.weight_n / 9.81)}
+            "n_joints": int(robot.n_joints), "mass_kg": _finite(robot.weight_n / 9.81)}
 
 
 def log_section(role: str, path: Path, metadata: Any) -> dict[str, Any]:
     """One log's row of the run table from its :class:`IngestMetadata`."""
     return {"role": role, "name": path.name, "format": metadata.format,
-            "duration_s": _f(metadata.duration_s),
+            "duration_s": _finite(metadata.duration_s),
             "n_samples": int(metadata.message_counts.get(metadata.topics.get("joint_states",
                                                                               ""), 0)),
-            "rates_hz": {str(k): _f(v) for k, v in metadata.rates_hz.items()},
+            "rates_hz": {str(k): _finite(v) for k, v in metadata.rates_hz.items()},
             "warnings": [str(w) for w in metadata.warnings]}
 
 
 def springs_section(springs: Any, *, mode: str, source: str,
                     k_zz_sigma: Any = None) -> dict[str, Any]:
     """The springs used by every stage: per-leg k (N/m), their 1-sigma, model and origin."""
-    sigma = None if k_zz_sigma is None else [_f(s) for s in np.asarray(k_zz_sigma, float)]
+    sigma = None if k_zz_sigma is None else [_finite(s) for s in np.asarray(k_zz_sigma, float)]
     out: dict[str, Any] = {"model": springs.model, "mode": mode, "source": source,
                            "k_zz": clean(springs.k_zz_n_per_m), "k_zz_sigma": sigma,
                            "k_xx": clean(springs.k_xx_n_per_m),
@@ -115,15 +107,15 @@ def calibration_section(cal: Any, log_name: str) -> dict[str, Any]:
     return clean({
         "log": log_name, "mode": cal.mode, "model": cal.model,
         "converged": bool(cal.converged), "identifiable": bool(cal.identifiable),
-        "rank": int(cal.rank), "condition_number": _f(cal.condition_number),
+        "rank": int(cal.rank), "condition_number": _finite(cal.condition_number),
         "parameter_names": [str(p) for p in cal.parameter_names],
         "k_zz_sigma_n_per_m": None if sigma is None else np.asarray(sigma, float),
         "correlation": np.asarray(cal.correlation, float),
         "unidentified": [str(u) for u in cal.unidentified],
         "n_holds": len(cal.holds),
         "residuals": [{"hold": r["hold"], "sensor": str(r["sensor"]),
-                       "measured": _f(r["measured"]), "predicted": _f(r["predicted"]),
-                       "sigma": _f(r["sigma"]), "normalised": _f(r["normalised"])}
+                       "measured": _finite(r["measured"]), "predicted": _finite(r["predicted"]),
+                       "sigma": _finite(r["sigma"]), "normalised": _finite(r["normalised"])}
                       for r in cal.residuals],
         "loho_error": cal.loho_error, "warnings": [str(w) for w in cal.warnings]})
 
@@ -151,7 +143,7 @@ def approach_rows(pred: Mapping[str, Any]) -> list[dict[str, Any]]:
         crit = _first(a, "critical_joint", "peak_critical_joint")
         steps = a.get("steps") or []
         if (peak_step is None or crit is None) and steps:
-            top = max(steps, key=lambda s: _f(_first(s, "peak_tau_ratio", "peak")) or -1.0)
+            top = max(steps, key=lambda s: _finite(_first(s, "peak_tau_ratio", "peak")) or -1.0)
             peak_step = top["step"] if peak_step is None else peak_step
             crit = top.get("critical_joint") if crit is None else crit
         n_bad = a.get("n_infeasible")
@@ -159,12 +151,12 @@ def approach_rows(pred: Mapping[str, Any]) -> list[dict[str, Any]]:
             n_bad = sum(bool(x) for x in a.get("infeasible") or [])
         cap = a.get("capacity") or {}
         rows.append({
-            "name": name, "peak": _f(_first(a, "peak", "peak_tau_ratio", "peak_ratio")),
+            "name": name, "peak": _finite(_first(a, "peak", "peak_tau_ratio", "peak_ratio")),
             "peak_step": peak_step, "critical_joint": crit,
-            "friction_needed": _f(_first(a, "friction_needed", "mu_needed_max")),
+            "friction_needed": _finite(_first(a, "friction_needed", "mu_needed_max")),
             "n_infeasible": int(n_bad),
-            "payload_capacity_kg": _f(cap.get("payload_kg")),
-            "tolerances": {k: _f(_first(tol, k, f"min_{k}")) for k in
+            "payload_capacity_kg": _finite(cap.get("payload_kg")),
+            "tolerances": {k: _finite(_first(tol, k, f"min_{k}")) for k in
                            ("bump_mm", "offset_mm", "slope_deg", "delta_fz_n", "delta_ft_n")}})
     return rows
 
@@ -209,10 +201,10 @@ def _step_rows(est: Any, pred: Mapping[str, Any] | None,
         sc = scheds.get(int(s.step), {})
         steps.append({
             "step": int(s.step), "leg": int(s.leg), "t_start": rel(s.t_start),
-            "t_end": rel(s.t_end), "measured_peak": _f(s.peak_tau_ratio_measured),
-            "estimated_peak": _f(s.peak_tau_ratio),
-            "predicted_reference_peak": _f(r.get("peak")),
-            "predicted_sway_peak": _f(w.get("peak")),
+            "t_end": rel(s.t_end), "measured_peak": _finite(s.peak_tau_ratio_measured),
+            "estimated_peak": _finite(s.peak_tau_ratio),
+            "predicted_reference_peak": _finite(r.get("peak")),
+            "predicted_sway_peak": _finite(w.get("peak")),
             "critical_joint": s.critical_joint,
             "critical_joint_measured": s.critical_joint_measured,
             "critical_joint_predicted_reference": r.get("critical_joint"),
@@ -226,8 +218,8 @@ def _move_rows(est: Any, rel: Callable[[Any], float | None]) -> list[dict[str, A
     return [{"index": int(m.index), "kind": m.kind,
              "leg": None if m.kind == "shift" or not m.leg else int(m.leg),
              "step": None if m.step is None else int(m.step), "t_start": rel(m.t_start),
-             "t_end": rel(m.t_end), "measured_peak": _f(m.peak_tau_ratio_measured),
-             "estimated_peak": _f(m.peak_tau_ratio), "critical_joint": m.critical_joint,
+             "t_end": rel(m.t_end), "measured_peak": _finite(m.peak_tau_ratio_measured),
+             "estimated_peak": _finite(m.peak_tau_ratio), "critical_joint": m.critical_joint,
              "critical_joint_measured": m.critical_joint_measured} for m in est.moves]
 
 
@@ -251,7 +243,7 @@ def _estimate_table(est: Any, log_name: str) -> dict[str, Any]:
     return {"n_samples": int(valid.size),
             "valid_fraction": float(valid.mean()) if valid.size else None,
             "springs_source": str(est.springs_source),
-            "payload_kg": _f(est.payload_kg),
+            "payload_kg": _finite(est.payload_kg),
             "warnings": [str(w).replace(str(est.ingest.get("source", "\0")), log_name)
                          for w in est.warnings
                          if w not in set(est.ingest.get("warnings", []))]}
@@ -290,7 +282,7 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
     t0 = float(t_all[0]) if t_all.size else 0.0
 
     def rel(x: Any) -> float | None:
-        v = _f(x)
+        v = _finite(x)
         return None if v is None else v - t0
 
     steps = _step_rows(est, pred, rel)
@@ -342,9 +334,9 @@ def footfall_rows(est: Any, t0_s: float) -> list[dict[str, Any]]:
                      seg.initial_contacts_world_m is None else seg.initial_contacts_world_m)
             xy = np.asarray(first, float)[int(f.leg) - 1, :2]
         rows.append({"leg": int(f.leg), "step": int(f.step), "t_down": f.t_down - t0_s,
-                     "t_up": f.t_up - t0_s, "ground_z_m": _f(f.ground_z_m),
-                     "ground_z_sigma_m": _f(f.ground_z_sigma_m), "x_m": _f(xy[0]),
-                     "y_m": _f(xy[1])})
+                     "t_up": f.t_up - t0_s, "ground_z_m": _finite(f.ground_z_m),
+                     "ground_z_sigma_m": _finite(f.ground_z_sigma_m), "x_m": _finite(xy[0]),
+                     "y_m": _finite(xy[1])})
     return rows
 
 
