@@ -1,33 +1,38 @@
-"""The immutable robot model, loaded from a URDF with Pinocchio plus a small leg config.
+"""The immutable robot model, loaded from a URDF with Pinocchio and a robot file.
 
-In: a URDF path and a leg config (TOML: ``[robot]`` with ``base_link``, ``wheel_radius_m``,
-``payload_kg``; one ``[[legs]]`` table per leg with ``name``, ``joints`` proximal to distal
-and ``foot_frame``). Out: a frozen :class:`Robot` holding the Pinocchio model (treated as
-read-only; scratch ``pin.Data`` is made by the callers that need it) and the flat arrays the
-batched kernels of :mod:`pipeline.robot.kinematics` use.
+In: a robot file (:mod:`pipeline.robot.robotfile`: ``[robot]``, ``[[legs]]``, ``[stand]``,
+``[fixed]``, ``[log_names]``, ``[defaults]``) whose ``[robot] urdf`` names the URDF
+(:func:`load_robot_file`), or a URDF path and such a file (:func:`load_robot`).
+Out: a frozen :class:`Robot` holding the Pinocchio model (treated as read-only; scratch
+``pin.Data`` is made by the callers that need it) and the flat arrays the batched kernels of
+:mod:`pipeline.robot.kinematics` use.
 
-Every leg must be a serial chain of revolute joints hanging from the base link, and all legs
-must have the same number of joints (the kernels batch over legs).
+A robot has L >= 4 legs (fewer cannot stand while one steps). Every leg is a serial chain of
+n = 2..7 revolute joints with position and effort limits hanging from the base link, and all
+legs have the same n (the kernels batch over legs). URDF joints on no leg (an arm, a head, a
+spinning lidar) are locked at their ``[fixed]`` angle (0 when not listed) with Pinocchio's
+``buildReducedModel``: their links are welded to the link they hang from, so their mass and
+centre of mass count, and :attr:`Robot.model` holds only the leg joints.
 """
 
 from __future__ import annotations
 
-import tomllib
 from dataclasses import dataclass, field, replace
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
 from pipeline.errors import RobotModelError
+from pipeline.robot.chains import GRAVITY_WORLD_M_S2, build_model, joint_limits, read_legs
+from pipeline.robot.robotfile import RobotFileSpec, read_robot_file
 
-_AXES = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0),
-         "JointModelRZ": (0.0, 0.0, 1.0)}
+__all__ = ["GRAVITY_WORLD_M_S2", "Robot", "default_robot", "load_robot", "load_robot_file"]
 
-GRAVITY_WORLD_M_S2 = np.array([0.0, 0.0, -9.81])
-"""Gravity in {W} (m/s^2), z up. The Pinocchio model is given the same vector."""
+STAND_LIMIT_TOL_RAD = 1e-9
+"""A ``[stand]`` angle may sit on its limit to this tolerance (rounding in the file)."""
+
 
 
 @dataclass(frozen=True, eq=False)
@@ -54,7 +59,14 @@ class Robot:
     link_com_m : (L, n, 3) centre of mass of that body in the joint frame, m.
     foot_pos_m : (L, 3) foot frame origin in the last joint's frame, m.
     base_mass_kg : chassis mass (without payload), kg. base_com_m : (3,) its CoM in {R}.
-    model : the Pinocchio model (free-flyer root), read-only by convention.
+    model : the Pinocchio model (free-flyer root), read-only by convention; joints on no leg
+        are locked (module docstring), so its joints are exactly ``joint_names``.
+    stand_q_rad : (J,) the robot file's ``[stand]`` pose, rad (joints not named: 0).
+    base_link, imu_link : URDF link names of the chassis {R} and of the link the IMU is on.
+    fixed_q_rad : URDF joints on no leg and the angle (rad) they are held at.
+    log_names : joint name in the logs -> URDF joint name, where they differ (``[log_names]``).
+    default_k_zz_n_m : ``[defaults] k_zz`` (N/m), or None. default_rig_path : ``[defaults] rig``.
+    robot_file : the robot file the model came from. is_default : the shipped ATHLETE.
     """
 
     name: str
@@ -77,6 +89,21 @@ class Robot:
     urdf_path: Path | None = None
     payload_kg: float = 0.0
     payload_com_base_m: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    stand_q_rad: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    base_link: str = ""
+    imu_link: str = ""
+    fixed_q_rad: dict[str, float] = field(default_factory=dict)
+    log_names: dict[str, str] = field(default_factory=dict)
+    default_k_zz_n_m: float | None = None
+    default_rig_path: Path | None = None
+    robot_file: Path | None = None
+    is_default: bool = False
+
+    @property
+    def foot_radius_m(self) -> float:
+        """Radius of the wheel or sphere foot, m (the contact is this far below the foot frame
+        along world z); an alias of ``wheel_radius_m``."""
+        return self.wheel_radius_m
 
     @property
     def n_legs(self) -> int:
@@ -132,156 +159,63 @@ class Robot:
         return replace(self, payload_kg=float(payload_kg), payload_com_base_m=com)
 
 
-def _read_config(path: Path) -> dict[str, Any]:
-    try:
-        with path.open("rb") as fh:
-            return tomllib.load(fh)
-    except OSError as err:
-        raise RobotModelError(f"cannot read robot config {path}: {err.strerror}") from err
-    except tomllib.TOMLDecodeError as err:
-        raise RobotModelError(f"robot config {path} is not valid TOML: {err}") from err
 
 
-def _joint_axis(model: Any, jid: int, jname: str, urdf: Path) -> np.ndarray:
-    jmodel = model.joints[jid]
-    short = jmodel.shortname()
-    if short in _AXES:
-        return np.array(_AXES[short])
-    if short == "JointModelRevoluteUnaligned":
-        return np.asarray(jmodel.extract().axis, dtype=float).copy()
-    raise RobotModelError(
-        f"joint {jname!r} in {urdf} is of type {short}; swaylab legs need revolute joints"
-    )
-
-
-@dataclass
-class _LegChain:
-    """One leg read from the model: its name, joints (proximal to distal), foot frame, and per
-    joint the placement rotation (3, 3) and translation (3,) m in its parent, axis (3,),
-    link mass kg and CoM (3,) m; the foot frame's position (3,) m in the last joint."""
-
-    name: str
-    joints: list[str]
-    foot_frame: str
-    rot: list[np.ndarray] = field(default_factory=list)
-    pos: list[np.ndarray] = field(default_factory=list)
-    axes: list[np.ndarray] = field(default_factory=list)
-    masses: list[float] = field(default_factory=list)
-    coms: list[np.ndarray] = field(default_factory=list)
-    foot_pos: np.ndarray | None = None
-
-
-def _build_model(urdf: Path) -> Any:
-    """The Pinocchio model of ``urdf`` on a free-flyer root, gravity along -z of {W}."""
-    if not urdf.is_file():
-        raise RobotModelError(f"URDF {urdf} does not exist; pass the path of the robot's URDF")
-    try:
-        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-    except (RuntimeError, ValueError) as err:
-        raise RobotModelError(f"Pinocchio could not parse URDF {urdf}: {err}") from err
-    model.gravity.linear = GRAVITY_WORLD_M_S2.copy()
-    return model
-
-
-def _read_leg(model: Any, leg: dict[str, Any], k: int, urdf: Path, cfg_path: Path) -> _LegChain:
-    """Leg ``k`` (0-based) of the config: its joints must form one serial chain from the base
-    link, ending in the foot frame (RobotModelError naming what is wrong)."""
-    chain = _LegChain(name=str(leg.get("name", f"leg{k + 1}")),
-                      joints=[str(j) for j in leg.get("joints", [])],
-                      foot_frame=str(leg.get("foot_frame", "")))
-    lname = chain.name
-    if not chain.joints:
-        raise RobotModelError(f"leg {lname!r} in {cfg_path} names no joints")
-    parent = 1  # the free-flyer root joint carries the base link
-    for jname in chain.joints:
-        if not model.existJointName(jname):
-            raise RobotModelError(f"joint {jname!r} of leg {lname!r} is not in URDF {urdf}")
-        jid = model.getJointId(jname)
-        if model.parents[jid] != parent:
-            raise RobotModelError(
-                f"joint {jname!r} of leg {lname!r} does not follow "
-                f"{model.names[parent]!r} in {urdf}; list each leg's joints proximal to "
-                "distal as one serial chain from the base"
-            )
-        m_j = model.jointPlacements[jid]
-        chain.rot.append(np.array(m_j.rotation))
-        chain.pos.append(np.array(m_j.translation))
-        chain.axes.append(_joint_axis(model, jid, jname, urdf))
-        chain.masses.append(float(model.inertias[jid].mass))
-        chain.coms.append(np.array(model.inertias[jid].lever))
-        parent = jid
-    foot = chain.foot_frame
-    if not foot or not model.existFrame(foot):
-        raise RobotModelError(f"foot frame {foot!r} of leg {lname!r} is not in URDF {urdf}")
-    frame = model.frames[model.getFrameId(foot)]
-    if frame.parentJoint != parent:
+def _stand_angles(spec: RobotFileSpec, joint_names: list[str], q_min: np.ndarray,
+                  q_max: np.ndarray) -> np.ndarray:
+    """(J,) the ``[stand]`` angles, rad, checked: leg joints only, inside the limits."""
+    index = {name: i for i, name in enumerate(joint_names)}
+    stand = np.zeros(len(joint_names))
+    for name, value in spec.stand_rad.items():
+        if name not in index:
+            raise RobotModelError(f"[stand] joint {name!r} of robot file {spec.path} is on no "
+                                  "leg; name leg joints only")
+        stand[index[name]] = value
+    outside = np.flatnonzero((stand < q_min - STAND_LIMIT_TOL_RAD)
+                             | (stand > q_max + STAND_LIMIT_TOL_RAD))
+    if outside.size:
+        i = int(outside[0])
         raise RobotModelError(
-            f"foot frame {foot!r} of leg {lname!r} is not attached to its last joint "
-            f"{model.names[parent]!r} in {urdf}"
+            f"[stand] {joint_names[i]} = {np.degrees(stand[i]):.1f} deg of robot file "
+            f"{spec.path} is outside its limits [{np.degrees(q_min[i]):.1f}, "
+            f"{np.degrees(q_max[i]):.1f}] deg"
+            + (f" (and {outside.size - 1} more joints)" if outside.size > 1 else "")
         )
-    chain.foot_pos = np.array(frame.placement.translation)
-    return chain
+    return stand
 
 
-def _read_legs(model: Any, cfg: dict[str, Any], urdf: Path, cfg_path: Path) -> list[_LegChain]:
-    """Every leg of the config, of one joint count, claiming every joint of the URDF."""
-    legs_cfg = cfg.get("legs", [])
-    if not isinstance(legs_cfg, list) or len(legs_cfg) < 3:
-        raise RobotModelError(
-            f"robot config {cfg_path} must list at least three [[legs]] tables, found "
-            f"{len(legs_cfg) if isinstance(legs_cfg, list) else 0}"
-        )
-    legs: list[_LegChain] = []
-    for k, leg in enumerate(legs_cfg):
-        chain = _read_leg(model, leg, k, urdf, cfg_path)
-        if legs and len(chain.joints) != len(legs[0].joints):
-            raise RobotModelError(
-                f"leg {chain.name!r} in {cfg_path} has {len(chain.joints)} joints, the first "
-                f"leg {len(legs[0].joints)}; all legs must have the same number of joints"
-            )
-        legs.append(chain)
-    claimed = {j for leg in legs for j in leg.joints}
-    extra = [model.names[j] for j in range(2, model.njoints) if model.names[j] not in claimed]
-    if extra:
-        raise RobotModelError(
-            f"joints {extra} of {urdf} belong to no leg in {cfg_path}; "
-            "list them in a [[legs]] table"
-        )
-    return legs
+def _check_links(model: Any, spec: RobotFileSpec, urdf: Path) -> tuple[str, str]:
+    """The base and IMU link names, checked: the base is the URDF root link, the IMU link is
+    welded to it."""
+    base_link = spec.base_link
+    if base_link:
+        if not model.existFrame(base_link):
+            raise RobotModelError(f"base_link {base_link!r} of robot file {spec.path} is not a "
+                                  f"link of URDF {urdf}")
+        if model.frames[model.getFrameId(base_link)].parentJoint != 1:
+            raise RobotModelError(f"base_link {base_link!r} of robot file {spec.path} is not "
+                                  f"the root link of URDF {urdf}; name the chassis link")
+    imu_link = spec.imu_link or base_link
+    if imu_link:
+        if not model.existFrame(imu_link):
+            raise RobotModelError(f"imu_link {imu_link!r} of robot file {spec.path} is not a "
+                                  f"link of URDF {urdf}")
+        if model.frames[model.getFrameId(imu_link)].parentJoint != 1:
+            raise RobotModelError(f"imu_link {imu_link!r} of robot file {spec.path} moves with "
+                                  "a leg joint; name a link fixed to the chassis")
+    return base_link, imu_link
 
 
-def _joint_limits(model: Any, joint_names: list[str], urdf: Path
-                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(J,) lower and upper position limits, rad, and effort limits, N m, of the joints."""
-    jids = [model.getJointId(n) for n in joint_names]
-    q_min = np.array([model.lowerPositionLimit[model.idx_qs[j]] for j in jids])
-    q_max = np.array([model.upperPositionLimit[model.idx_qs[j]] for j in jids])
-    tau_max = np.array([model.effortLimit[model.idx_vs[j]] for j in jids])
-    if np.any(tau_max <= 0) or not np.all(np.isfinite(tau_max)):
-        bad = [joint_names[i] for i in np.flatnonzero(~(tau_max > 0))]
-        raise RobotModelError(f"joints {bad} of {urdf} have no positive effort limit")
-    return q_min, q_max, tau_max
-
-
-def load_robot(urdf_path: str | Path, config_path: str | Path) -> Robot:
-    """Load a legged robot from its URDF and leg config (see the module docstring).
-
-    Raises :class:`RobotModelError` naming the missing leg, joint or frame.
-    """
-    urdf = Path(urdf_path)
-    cfg_path = Path(config_path)
-    cfg = _read_config(cfg_path)
-    model = _build_model(urdf)
-    robot_cfg = cfg.get("robot", {})
-    base_link = str(robot_cfg.get("base_link", ""))
-    if base_link and not model.existFrame(base_link):
-        raise RobotModelError(f"base_link {base_link!r} of {cfg_path} is not a link of {urdf}")
-    legs = _read_legs(model, cfg, urdf, cfg_path)
+def _load(urdf: Path, spec: RobotFileSpec) -> Robot:
+    model, fixed = build_model(urdf, spec)
+    base_link, imu_link = _check_links(model, spec, urdf)
+    legs = read_legs(model, spec, urdf)
     joint_names = [j for leg in legs for j in leg.joints]
-    q_min, q_max, tau_max = _joint_limits(model, joint_names, urdf)
-    wheel = float(robot_cfg.get("wheel_radius_m", 0.0))
-    if not np.isfinite(wheel) or wheel < 0:
-        raise RobotModelError(f"wheel_radius_m in {cfg_path} must be >= 0 m, got {wheel}")
+    q_min, q_max, tau_max = joint_limits(model, joint_names, urdf)
+    unknown = sorted(set(spec.log_names.values()) - set(joint_names))
+    if unknown:
+        raise RobotModelError(f"[log_names] of robot file {spec.path} maps to {unknown}, which "
+                              "are not leg joints")
     base_inertia = model.inertias[1]
     shape = (len(legs), len(legs[0].joints))
 
@@ -289,14 +223,14 @@ def load_robot(urdf_path: str | Path, config_path: str | Path) -> Robot:
         return np.array([x for leg in legs for x in getattr(leg, attr)]).reshape(*shape, *tail)
 
     return Robot(
-        name=str(robot_cfg.get("name", model.name)),
+        name=spec.name or str(model.name),
         joint_names=tuple(joint_names),
         leg_names=tuple(leg.name for leg in legs),
         foot_frames=tuple(leg.foot_frame for leg in legs),
         q_min_rad=q_min,
         q_max_rad=q_max,
         tau_max_nm=tau_max,
-        wheel_radius_m=wheel,
+        wheel_radius_m=spec.foot_radius_m,
         placement_rot=stacked("rot", 3, 3),
         placement_pos_m=stacked("pos", 3),
         axis=stacked("axes", 3),
@@ -307,15 +241,42 @@ def load_robot(urdf_path: str | Path, config_path: str | Path) -> Robot:
         base_com_m=np.array(base_inertia.lever),
         model=model,
         urdf_path=urdf,
-        payload_kg=float(robot_cfg.get("payload_kg", 0.0)),
+        payload_kg=spec.payload_kg,
+        stand_q_rad=_stand_angles(spec, joint_names, q_min, q_max),
+        base_link=base_link,
+        imu_link=imu_link,
+        fixed_q_rad=fixed,
+        log_names=dict(spec.log_names),
+        default_k_zz_n_m=spec.default_k_zz_n_m,
+        default_rig_path=spec.default_rig,
+        robot_file=spec.path,
     )
+
+
+def load_robot_file(path: str | Path) -> Robot:
+    """Load a robot from its robot file, whose ``[robot] urdf`` names the URDF (relative to
+    the file). Raises :class:`RobotModelError` naming the file and the item."""
+    spec = read_robot_file(path)
+    if spec.urdf is None:
+        raise RobotModelError(f"robot file {spec.path} has no [robot] urdf; name the URDF file "
+                              "(relative to the robot file)")
+    return _load(spec.urdf, spec)
+
+
+def load_robot(urdf_path: str | Path, config_path: str | Path) -> Robot:
+    """Load a robot from a URDF and a robot file (whose ``[robot] urdf`` is then ignored).
+
+    Raises :class:`RobotModelError` naming the missing leg, joint or frame.
+    """
+    return _load(Path(urdf_path), read_robot_file(config_path))
+
+
+def default_robot_file() -> Path:
+    """Path of the shipped ATHLETE robot file (the installed package's data)."""
+    return Path(str(resources.files("pipeline.robot") / "data" / "athlete.toml"))
 
 
 def default_robot(payload_kg: float = 0.0) -> Robot:
     """The built-in ATHLETE model (895 kg, six 6-joint legs), optionally with a payload."""
-    data = resources.files("pipeline.robot") / "data"
-    with resources.as_file(data / "athlete.urdf") as urdf, resources.as_file(
-        data / "athlete.toml"
-    ) as cfg:
-        robot = load_robot(urdf, cfg)
+    robot = replace(load_robot_file(default_robot_file()), is_default=True)
     return robot.with_payload(payload_kg) if payload_kg else robot
