@@ -11,25 +11,30 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from calibration.errors import UnidentifiedError
 from calibration.result import Calibration
 from pipeline.fileio.outputs import OutputDir, check_output_file, write_text_atomic
 from pipeline.fileio.springs_file import SPRINGS, springs_file_text
 
+if TYPE_CHECKING:
+    from pipeline.robot.model import Robot
 
-def springs_text(cal: Calibration) -> str:
-    """The springs file text of ``cal`` (values, 1-sigma, the ``[fit]`` summary and, in imu
-    mode, the ``[imu]`` table with the fitted mounting)."""
+
+def springs_text(cal: Calibration, robot: Robot | None = None) -> str:
+    """The springs file text of ``cal`` (values, 1-sigma, the ``[fit]`` summary with the
+    ``[fit.robot]`` record of ``robot`` and, in imu mode, the ``[imu]`` table with the fitted
+    mounting)."""
     comment = (f"tire springs fitted by swaylab calibrate ({cal.mode} mode, {cal.model} model, "
                f"{len(cal.holds)} holds)")
     return springs_file_text(cal.springs, sigma=cal.sigma_dict(), fit=cal.fit_summary(),
                              comment=comment, imu_mounting_rotvec_rad=cal.imu_mount_rad,
-                             imu_mounting_sigma_rad=cal.imu_mount_sigma_rad)
+                             imu_mounting_sigma_rad=cal.imu_mount_sigma_rad, robot=robot)
 
 
 def write_springs(cal: Calibration, path: str | Path, *, overwrite: bool = False,
-                  allow_unidentified: bool = False) -> Path:
+                  allow_unidentified: bool = False, robot: Robot | None = None) -> Path:
     """Write ``cal``'s springs file at ``path`` (temp name + rename). Refuses a result whose
     constants the holds do not identify unless ``allow_unidentified``."""
     if not cal.identifiable and not allow_unidentified:
@@ -37,7 +42,7 @@ def write_springs(cal: Calibration, path: str | Path, *, overwrite: bool = False
                                 + "; ".join(cal.unidentified) + "); pass --allow-unidentified "
                                 "to write them anyway", calibration=cal)
     p = check_output_file(path, kind="toml", what=SPRINGS, overwrite=overwrite)
-    return write_text_atomic(p, springs_text(cal))
+    return write_text_atomic(p, springs_text(cal, robot))
 
 
 def write_calibration_report(cal: Calibration, directory: str | Path, *,

@@ -19,3 +19,7 @@ class ResultsFileError(ReportError):
 
 class RenderError(ReportError):
     """The HTML or PDF could not be produced from a valid ``results.json``."""
+
+
+class RobotMismatchError(ReportError):
+    """``swaylab report DIR --robot FILE`` where DIR's results were made for another robot."""

@@ -11,6 +11,10 @@ in s from its first joint-state sample (header stamp ``t0_s``); non-finite numbe
 "results.json" section documents every field):
 
 * ``schema`` (``"swaylab-results"``), ``schema_version`` (int), ``swaylab_version``;
+* ``robot``: the robot every stage used (:func:`pipeline.robot.identity.robot_identity`:
+  ``name``, ``robot_file``, ``urdf``, ``urdf_sha256``, ``n_legs``, ``joints_per_leg``,
+  ``leg_names``, ``mass_kg``, ``default``); version 2 files have none (they were made for
+  the shipped ATHLETE): :func:`validate` reads them with ``robot`` null;
 * ``complete`` (bool: every stage ran), ``failures`` (list of ``{stage, item, error}``);
 * ``run``: ``robot`` {name, n_legs, n_joints, mass_kg}, ``payload_kg``, ``logs`` (per log
   ``role``, ``name``, ``format``, ``duration_s``, ``n_samples``, ``rates_hz``, ``warnings``),
@@ -44,8 +48,10 @@ from pipeline.fileio.jsonsafe import json_safe
 from reports.errors import ResultsFileError
 
 SCHEMA = "swaylab-results"
-SCHEMA_VERSION = 2
-"""2: the run's and each walk's ``verdict`` (required)."""
+SCHEMA_VERSION = 3
+"""2: the run's and each walk's ``verdict`` (required); 3: the top-level ``robot``."""
+READABLE_VERSIONS = (2, 3)
+"""Versions :func:`validate` reads (a version 2 file: ``robot`` null, the shipped ATHLETE)."""
 VERDICT_LEVELS = ("PASS", "WARN", "NO DATA", "FAIL")
 """The verdict levels, best first (:mod:`pipeline.job.verdict` says the rule)."""
 WALK_ROLES = ("reference", "sway")
@@ -247,6 +253,11 @@ TEXTS = ListOf(TEXT)
 
 ROBOT = Obj({"name": TEXT, "n_legs": Num(1, integer=True), "n_joints": Num(1, integer=True),
              "mass_kg": NUMBER})
+ROBOT_IDENTITY = Obj({"name": TEXT, "robot_file": TEXT_OR_NULL, "urdf": TEXT_OR_NULL,
+                      "urdf_sha256": TEXT_OR_NULL, "n_legs": Num(1, integer=True),
+                      "joints_per_leg": Num(1, integer=True), "leg_names": TEXTS,
+                      "mass_kg": NUMBER, "default": FLAG})
+"""The document's ``robot`` (:func:`pipeline.robot.identity.robot_identity`)."""
 LOG = Obj({"role": TEXT, "name": TEXT, "format": TEXT_OR_NULL, "duration_s": NUMBER,
            "n_samples": COUNT, "rates_hz": Opt(MapOf(NUMBER)), "warnings": TEXTS})
 STAGE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "status": TEXT, "wall_s": NUMBER,
@@ -325,7 +336,8 @@ WALK = Obj({
      "footfalls": ListOf(FOOTFALL)})
 FAILURE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "error": TEXT})
 RESULTS = Obj({
-    "schema": TEXT, "schema_version": INT, "swaylab_version": TEXT, "verdict": RUN_VERDICT,
+    "schema": TEXT, "schema_version": INT, "swaylab_version": TEXT,
+    "robot": Opt(ROBOT_IDENTITY), "verdict": RUN_VERDICT,
     "complete": FLAG,
     "failures": ListOf(FAILURE), "run": RUN, "springs": Opt(SPRINGS),
     "calibration": Opt(CALIBRATION), **{role: Opt(WALK) for role in WALK_ROLES}})
@@ -343,11 +355,21 @@ def validate(doc: Any) -> dict[str, Any]:
     if isinstance(doc, Mapping) and doc.get("schema") != SCHEMA:
         raise ResultsFileError(f"schema is {doc.get('schema')!r}, expected {SCHEMA!r} (not a "
                                "swaylab results document)")
-    if isinstance(doc, Mapping) and doc.get("schema_version") != SCHEMA_VERSION:
-        raise ResultsFileError(f"schema_version is {doc.get('schema_version')!r}; this "
-                               f"swaylab reads version {SCHEMA_VERSION}: rerun swaylab run")
+    version = doc.get("schema_version") if isinstance(doc, Mapping) else None
+    if isinstance(doc, Mapping) and version not in READABLE_VERSIONS:
+        raise ResultsFileError(f"schema_version is {version!r}; this swaylab reads versions "
+                               f"{', '.join(map(str, READABLE_VERSIONS))}: rerun swaylab run")
+    if version == 2 and isinstance(doc, Mapping):  # made before robots were recorded: ATHLETE
+        doc = {**doc, "robot": doc.get("robot")}
     RESULTS.check(doc, "")
+    if version == SCHEMA_VERSION and doc["robot"] is None:
+        raise ResultsFileError(f"robot must be an object (version {SCHEMA_VERSION} records the "
+                               "robot), got null")
+    robot = doc["robot"]
     n_legs = doc["run"]["robot"]["n_legs"]
+    if robot is not None and robot["n_legs"] != n_legs:
+        raise ResultsFileError(f"robot.n_legs is {robot['n_legs']}, run.robot.n_legs "
+                               f"{n_legs}; they must agree")
     springs = doc["springs"]
     if springs is not None and len(springs["k_zz"]) != n_legs:
         raise ResultsFileError(f"springs.k_zz has {len(springs['k_zz'])} values; the robot "

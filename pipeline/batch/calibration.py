@@ -2,8 +2,9 @@
 
 In: the calibration log's path and the robot. Out: the fitted
 :class:`~pipeline.statics.springs.Springs` (:func:`calibration.calibrate` on the log's
-telemetry, default rig, automatic mode and model), computed once on the client before any log
-of the batch is submitted, so every log is estimated with the same springs.
+telemetry, the robot file's ``[defaults] rig`` or none, automatic mode and model; the log's
+joint names read through the robot file's ``[log_names]``), computed once on the client
+before any log of the batch is submitted, so every log is estimated with the same springs.
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ def springs_from_calibration(log: Path, robot: Robot, mapping: TopicMapping | No
     Raises:
         IngestError / CalibrationError subclasses: the log cannot be read or fitted.
     """
-    from calibration import calibrate
+    from calibration import calibrate, load_rig
+    from pipeline.ingest.mapping import with_robot_log_names
 
-    return calibrate(ingest(log, mapping), robot).springs
+    rig = None if robot.default_rig_path is None else load_rig(robot.default_rig_path, robot)
+    tel = ingest(log, with_robot_log_names(mapping, robot), joint_names=robot.joint_names)
+    return calibrate(tel, robot, rig=rig).springs

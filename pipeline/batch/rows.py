@@ -6,7 +6,8 @@ columns of :data:`COLUMNS` (JSON-ready; missing numbers are NaN in memory, None 
 
 Columns (ratios are |tau / tau_max|, dimensionless; times in s):
 
-- ``log`` absolute path; ``folder`` its folder under ``DIR/logs``; ``status`` ``ok`` or
+- ``log`` absolute path; ``robot`` the name of the robot it was estimated for (``--robot``);
+  ``folder`` its folder under ``DIR/logs``; ``status`` ``ok`` or
   ``error``; ``error`` the one-line message and ``error_type`` the error's class ("" when ok);
   ``duration_s`` wall time of ingest + estimate on the worker; ``format`` as ingest detected it;
   ``log_duration_s`` joint-state time span; ``samples`` / ``valid_samples`` joint-state samples
@@ -48,7 +49,8 @@ QUALITY_COUNTS: tuple[str, ...] = (
 """Per-topic (or per-joint) counters of ``IngestMetadata``, each summed into one column."""
 
 COLUMNS: tuple[str, ...] = (
-    "log", "folder", "status", "error", "error_type", "duration_s", "format", "log_duration_s",
+    "log", "robot", "folder", "status", "error", "error_type", "duration_s", "format",
+    "log_duration_s",
     "samples", "valid_samples", "steps", "moves", "run_kind",
     "peak_tau_ratio", "peak_move", "peak_move_label", "peak_joint",
     "peak_tau_ratio_measured", "peak_move_measured", "peak_move_label_measured",
@@ -59,7 +61,7 @@ COLUMNS: tuple[str, ...] = (
 """Column order of ``results.parquet`` / ``results.csv``."""
 
 _FLOATS = ("duration_s", "log_duration_s", "peak_tau_ratio", "peak_tau_ratio_measured")
-_STRINGS = ("log", "folder", "status", "error", "error_type", "format", "run_kind",
+_STRINGS = ("log", "robot", "folder", "status", "error", "error_type", "format", "run_kind",
             "peak_move_label", "peak_joint", "peak_move_label_measured", "peak_joint_measured",
             "content_hash")
 

@@ -42,7 +42,10 @@ class BatchSettings:
     springs_source: human-readable origin (``"default"``, ``"file springs.toml"``,
     ``"calibration cal.mcap"``); shown on the pages, not hashed. payload_kg: payload on the
     chassis, kg (>= 0). mapping: the topic mapping ingest reads every log with (default:
-    the topics of docs/formats.md). window_s: the estimate's window, s.
+    the topics of docs/formats.md). window_s: the estimate's window, s. robot_file: the robot
+    file's absolute path as text, which every worker loads (:func:`pipeline.batch.task.
+    worker_robot`; None: the shipped ATHLETE); robot: that robot's identity
+    (:func:`pipeline.robot.identity.robot_identity`, hashed: its URDF's SHA-256 included).
     """
 
     springs: Springs | None = None
@@ -51,6 +54,8 @@ class BatchSettings:
     mapping: TopicMapping = field(default_factory=TopicMapping)
     window_s: float = 300.0
     """The estimate's window, s (:func:`pipeline.estimate.estimate_log`)."""
+    robot_file: str | None = None
+    robot: dict[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
@@ -58,7 +63,7 @@ class BatchSettings:
 
     def values(self) -> dict[str, Any]:
         """The hashed values: springs, payload, window, topic mapping (topics, joint renames,
-        .msg files) and the swaylab version.
+        .msg files), the robot and the swaylab version.
 
         Raises:
             MappingError: a ``.msg`` file of the mapping cannot be read.
@@ -74,12 +79,13 @@ class BatchSettings:
                 "joint_names": dict(self.mapping.joint_names),
                 "msg_files": [[name, _file_digest(path)] for name, path
                               in self.mapping.msg_files],
+                "robot": dict(self.robot) or None,
                 "swaylab_version": __version__}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the values, their source and the fingerprint."""
         return {**self.values(), "springs_source": self.springs_source,
-                "fingerprint": self.fingerprint()}
+                "robot_file": self.robot_file, "fingerprint": self.fingerprint()}
 
     def fingerprint(self) -> str:
         """SHA-256 hex of the canonical JSON of :meth:`values`."""
@@ -92,12 +98,15 @@ class BatchSettings:
         for key, label in (("payload_kg", "payload"), ("window_s", "window"),
                            ("springs", "springs"),
                            ("topics", "topics"), ("joint_names", "joint names"),
-                           ("msg_files", ".msg files"),
+                           ("msg_files", ".msg files"), ("robot", "robot"),
                            ("swaylab_version", "swaylab version")):
             if other.get(key) != mine[key]:
                 if key == "springs":
                     parts.append(f"springs {other.get('springs_source', '?')} -> "
                                  f"{self.springs_source}")
+                elif key == "robot":
+                    parts.append(f"robot {(other.get('robot') or {}).get('name', 'ATHLETE')} -> "
+                                 f"{self.robot.get('name', 'ATHLETE')}")
                 else:
                     parts.append(f"{label} {other.get(key)!r} -> {mine[key]!r}")
         return ", ".join(parts) or "settings differ"

@@ -31,7 +31,7 @@ from pipeline.batch.runkind import run_kind
 from pipeline.batch.settings import BatchSettings
 from pipeline.errors import SwaylabError
 from pipeline.estimate import Estimate, estimate_log
-from pipeline.robot.model import Robot, default_robot
+from pipeline.robot.model import Robot, default_robot, load_robot_file
 
 
 @dataclass(frozen=True)
@@ -45,9 +45,10 @@ class LogJob:
 
 
 @cache
-def worker_robot() -> Robot:
-    """The default robot, built once per worker process."""
-    return default_robot()
+def worker_robot(robot_file: str | None = None) -> Robot:
+    """The robot of ``robot_file`` (a robot file's path; None: the shipped ATHLETE), loaded
+    once per worker process and file."""
+    return default_robot() if robot_file is None else load_robot_file(robot_file)
 
 
 def internal_message(err: BaseException) -> str:
@@ -103,16 +104,18 @@ def process_log(job: LogJob) -> dict[str, Any]:
     try:
         shutil.rmtree(work, ignore_errors=True)  # a worker that died on this log left it
         (work / ESTIMATE_DIR).mkdir(parents=True)
-        est = estimate_log(job.log, worker_robot(), out_dir=work / ESTIMATE_DIR,
+        robot = worker_robot(s.robot_file)
+        est = estimate_log(job.log, robot, out_dir=work / ESTIMATE_DIR,
                            mapping=s.mapping, springs=s.springs, payload_kg=s.payload_kg,
                            springs_source=None if s.springs is None else s.springs_source,
                            window_s=s.window_s)
         kind, note = run_kind(_has_calibration_ranges(est.ingest), est.base_pose, est.valid,
-                              worker_robot().wheel_radius_m)
+                              robot.wheel_radius_m)
         settings = s.to_dict()
         ident = identity(job.log, job.content_hash, s.fingerprint())
         row = ok_row(job.log, folder, job.content_hash, est, est.ingest,
                      time.perf_counter() - start, run_kind=kind)
+        row["robot"] = str(est.robot.get("name", robot.name))
         write_folder(Path(job.folder), ident, row,
                      lambda files: _page(est, row, settings, files, note),
                      lambda tmp: _move_estimate_files(work / ESTIMATE_DIR, tmp))
@@ -124,5 +127,6 @@ def process_log(job: LogJob) -> dict[str, Any]:
                         message=internal_message(err))
     finally:
         shutil.rmtree(work, ignore_errors=True)
+    row["robot"] = str(s.robot.get("name", "ATHLETE"))
     write_error_folder(job, row)
     return row

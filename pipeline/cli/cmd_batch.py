@@ -18,8 +18,10 @@ from pipeline.cli.options import (
     MAPPING_EPILOG,
     add_mapping_arguments,
     add_payload_argument,
+    add_robot_argument,
     add_window_argument,
     mapping_from_args,
+    robot_from_args,
 )
 from pipeline.errors import UsageError
 
@@ -32,14 +34,16 @@ EPILOG = """examples:
   swaylab batch 'logs/**/*.mcap' -o out/c --scheduler tcp://scheduler-host:8786
   swaylab batch 'logs/*.mcap' -o out/c --calibration cal.mcap --workers 4
   swaylab batch 'site/*.bag' -o out/c --mapping site.toml   topics named otherwise
+  swaylab batch 'quad/*.mcap' -o out/q --robot quadruped.toml   another robot's logs
 
 Quote globs so that swaylab expands them (then files that are not logs are skipped). A rerun
 with the same settings skips logs whose results are complete and whose content is unchanged;
 logs that failed are tried again. With --scheduler, every worker must see the logs and DIR at
-the same paths (a shared file system). A worker that dies on a log is replaced and the log is
-retried once; if it dies again the log becomes an error row (on an existing cluster, its own
-allowed-failures setting applies). Exit status: 0 when every log is ok, 1 when some log is an
-error row (the tables are complete either way) or the batch cannot start.
+the same paths (a shared file system), and the --robot file and its URDF too. A worker that
+dies on a log is replaced and the log is retried once; if it dies again the log becomes an
+error row (on an existing cluster, its own allowed-failures setting applies). Exit status: 0
+when every log is ok, 1 when some log is an error row (the tables are complete either way) or
+the batch cannot start.
 """
 
 
@@ -73,34 +77,41 @@ def register(subparsers: Any) -> None:
                         f"{DEFAULT_TIMEOUT_S:g})")
     p.add_argument("--overwrite", action="store_true",
                    help="redo every log, also in a DIR made with other settings")
+    add_robot_argument(p)
     add_mapping_arguments(p)
     p.set_defaults(func=run)
 
 
 def _settings(args: argparse.Namespace) -> Any:
     from pipeline.batch import BatchSettings
-    from pipeline.robot.model import default_robot
+    from pipeline.robot.identity import robot_identity
 
-    mapping = mapping_from_args(args)
+    robot = robot_from_args(args)  # a bad robot file: one line, before any work
+    mapping = mapping_from_args(args, robot)
+    which: dict[str, Any] = {
+        "robot_file": None if args.robot is None else str(args.robot.resolve()),
+        "robot": robot_identity(robot)}
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
-        springs_file = read_springs_file(args.springs, default_robot().n_legs)
+        springs_file = read_springs_file(args.springs, robot.n_legs, robot=robot)
+        for note in springs_file.warnings:
+            sys.stderr.write(f"swaylab batch: warning: {note}\n")
         return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping,
-                             args.window_s)
+                             args.window_s, **which)
     if args.calibration is not None:
         from calibration.errors import UnidentifiedError
         from pipeline.batch.calibration import springs_from_calibration
         from pipeline.job.run import unidentified_message
 
         try:
-            springs = springs_from_calibration(args.calibration, default_robot(), mapping)
+            springs = springs_from_calibration(args.calibration, robot, mapping)
         except UnidentifiedError as err:  # its hint names an option batch does not take
             raise UnidentifiedError(unidentified_message(err, str(args.calibration)),
                                     err.calibration) from err
         return BatchSettings(springs, f"calibration {args.calibration}", args.payload, mapping,
-                             args.window_s)
-    return BatchSettings(None, "default", args.payload, mapping, args.window_s)
+                             args.window_s, **which)
+    return BatchSettings(None, "default", args.payload, mapping, args.window_s, **which)
 
 
 def run(args: argparse.Namespace) -> int:

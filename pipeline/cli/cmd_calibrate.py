@@ -16,7 +16,9 @@ from pipeline.cli.options import (
     MAPPING_EPILOG,
     add_mapping_arguments,
     add_payload_argument,
+    add_robot_argument,
     mapping_from_args,
+    robot_from_args,
 )
 from pipeline.cli.progress import Progress
 
@@ -25,6 +27,7 @@ EPILOG = """examples:
   swaylab calibrate cal.mcap -o springs.toml --mode imu   body tilt from the IMU only
   swaylab calibrate cal.mcap -o springs.toml --rig rig.toml --report cal_report
   swaylab calibrate cal.mcap -o springs.toml --payload 200 --model two_stage
+  swaylab calibrate quad_cal.mcap -o quad_springs.toml --robot quadruped.toml
   swaylab estimate walk.mcap --springs springs.toml ...  every stage reads the result
 
 The holds (poses held still >= 1 s) are found in the data; the fit's sigmas, correlation,
@@ -49,7 +52,7 @@ def register(subparsers: Any) -> None:
                    help="springs file to write (TOML, docs/formats.md)")
     p.add_argument("--rig", type=Path, default=None, metavar="FILE",
                    help="rig TOML: [corners] corner_k = [x, y, z] in {R}, m (default: the "
-                        "simulator's corners)")
+                        "robot file's [defaults] rig, else the simulator's corners)")
     p.add_argument("--mode", default="auto", choices=("auto", "laser", "imu"),
                    help="auto (laser if the log has Range readings), laser or imu")
     p.add_argument("--model", default="auto", choices=("auto", "linear", "two_stage"),
@@ -62,6 +65,7 @@ def register(subparsers: Any) -> None:
                    help="write per-foot values even where the holds cannot separate them")
     p.add_argument("--overwrite", action="store_true",
                    help="replace an earlier springs file / report directory")
+    add_robot_argument(p)
     add_mapping_arguments(p)
     p.set_defaults(func=run)
 
@@ -72,7 +76,9 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.fileio.springs_file import SPRINGS
 
     install_signal_handlers()
-    inputs = [args.log, *([args.rig] if args.rig is not None else [])]
+    robot = robot_from_args(args)  # a bad robot file: one line, before anything is written
+    rig_path = args.rig if args.rig is not None else robot.default_rig_path
+    inputs = [args.log, *([rig_path] if rig_path is not None else [])]
     check_output_file(args.output, kind="toml", what=SPRINGS, overwrite=args.overwrite,
                       inputs=inputs)  # before the fitting stack is imported
     if args.report is not None:
@@ -88,14 +94,13 @@ def run(args: argparse.Namespace) -> int:
     from calibration.errors import FitError
     from calibration.summary import summary_lines
     from pipeline.ingest import ingest
-    from pipeline.robot.model import default_robot
 
-    robot = default_robot()
-    rig = load_rig(args.rig, robot) if args.rig is not None else None
-    mapping = mapping_from_args(args)
+    rig = load_rig(rig_path, robot) if rig_path is not None else None
+    mapping = mapping_from_args(args, robot)
     bar = Progress(0, f"calibrate {args.log.name}")
     with bar:  # closed (one final line) only on success: an error stays the one stderr line
-        tel = ingest(args.log, mapping, progress=lambda done, total: bar.set(done, total))
+        tel = ingest(args.log, mapping, joint_names=robot.joint_names,
+                     progress=lambda done, total: bar.set(done, total))
         try:
             cal = calibrate(tel, robot, rig=rig, mode=args.mode, model=args.model,
                             payload_kg=args.payload, allow_unidentified=args.allow_unidentified)
@@ -116,6 +121,6 @@ def run(args: argparse.Namespace) -> int:
         write_calibration_report(cal, args.report, overwrite=args.overwrite)
         print(f"wrote {args.report}")
     write_springs(cal, args.output, overwrite=args.overwrite,
-                  allow_unidentified=args.allow_unidentified)
+                  allow_unidentified=args.allow_unidentified, robot=robot)
     print(f"wrote {args.output}")
     return 0

@@ -19,8 +19,10 @@ from pipeline.cli.options import (
     MAPPING_EPILOG,
     add_mapping_arguments,
     add_payload_argument,
+    add_robot_argument,
     add_window_argument,
     mapping_from_args,
+    robot_from_args,
 )
 from pipeline.errors import UsageError
 
@@ -30,6 +32,7 @@ EXAMPLES = """examples:
   swaylab estimate walk.bag -o out/walk --payload 150 --payload-xyz 0.2,0,-0.1 --overwrite
   swaylab estimate walk_bag/ -o out/walk --imu ''        kinematics only (no IMU topic)
   swaylab estimate walk.mcap -o out/walk --imu-mounting-deg 2,0,0   IMU mounted 2 deg rolled
+  swaylab estimate quad_walk.mcap -o out/q --robot quadruped.toml   another robot's log
 """
 
 
@@ -47,7 +50,8 @@ def register(subparsers: Any) -> None:
     parser.add_argument("-o", "--output", type=Path, required=True, metavar="DIR",
                         help="output directory (estimate.npz, .parquet, moves.csv, .json)")
     parser.add_argument("--springs", type=Path, metavar="FILE",
-                        help="springs file (TOML, docs/formats.md); default 4 kgf/mm on every foot")
+                        help="springs file (TOML, docs/formats.md); default: the robot file's "
+                             "[defaults] k_zz on every foot (ATHLETE: 4 kgf/mm)")
     add_payload_argument(parser, "payload mass at the chassis centre of mass, kg (default 0)")
     parser.add_argument("--payload-xyz", metavar="X,Y,Z",
                         help="payload centre of mass in {R}, m (default: the chassis CoM)")
@@ -57,6 +61,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier swaylab estimate output in DIR")
     add_window_argument(parser)
+    add_robot_argument(parser)
     add_mapping_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -80,25 +85,25 @@ def parse_xyz(text: str | None, flag: str = "--payload-xyz", what: str = "X,Y,Z 
 def run(args: argparse.Namespace) -> int:
     """Ingest, estimate, write, print; 0 on success."""
     xyz = parse_xyz(args.payload_xyz)
-    mapping = mapping_from_args(args)
+    robot = robot_from_args(args)  # a bad robot file: one line, before anything is written
+    mapping = mapping_from_args(args, robot)
     import numpy as np
 
     from pipeline.cli.progress import Progress
     from pipeline.estimate.windowed import discard_work, estimate_log
     from pipeline.fileio.outputs import OutputDir
     from pipeline.fileio.springs_file import read_springs_file
-    from pipeline.robot.model import default_robot
 
     out = OutputDir(args.output, command="estimate", overwrite=args.overwrite,
                     inputs=[args.log], settings={"springs": str(args.springs),
                                                  "payload_kg": args.payload})
     out.check()  # refuse a bad target before any work
-    robot = default_robot()
     springs = None
     mount = None
+    notes: tuple[str, ...] = ()
     if args.springs is not None:
-        sf = read_springs_file(args.springs, robot.n_legs)
-        springs, mount = sf.springs, sf.imu_mounting_rotvec_rad
+        sf = read_springs_file(args.springs, robot.n_legs, robot=robot)
+        springs, mount, notes = sf.springs, sf.imu_mounting_rotvec_rad, sf.warnings
     if args.imu_mounting_deg is not None:
         from scipy.spatial.transform import Rotation
 
@@ -115,7 +120,7 @@ def run(args: argparse.Namespace) -> int:
                            ingest_progress=lambda done, total: ing.set(done, total))
         lines = _summary(est, np)
         discard_work(out.path)
-    print("\n".join(lines))
+    print("\n".join(lines + [f"  warning: {w}" for w in notes]))
     for name in ("estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"):
         print(f"wrote {args.output / name}")
     return 0
@@ -130,7 +135,8 @@ def _summary(est: Any, np: Any) -> list[str]:
     lifts = sum(1 for m in est.moves if m.kind == "lift")
     lines = [f"{est.ingest.get('source')}: {n} samples, {est.t[-1] - est.t[0]:.2f} s; "
              f"{int(valid.sum())} valid; springs: {est.springs_source}; payload "
-             f"{est.payload_kg:g} kg; attitude: {est.attitude_source}",
+             f"{est.payload_kg:g} kg; attitude: {est.attitude_source}; robot "
+             f"{est.robot.get('name', '?')}",
              f"moves: {len(est.moves)} ({lifts} steps); peak torque ratio {100 * peak:.1f} % "
              f"modelled, {100 * peak_m:.1f} % measured"
              + ("" if est.sensors_judged else " (biases fitted on the default springs)")]

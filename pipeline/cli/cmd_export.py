@@ -15,8 +15,10 @@ from pipeline.cli.options import (
     MAPPING_EPILOG,
     add_mapping_arguments,
     add_payload_argument,
+    add_robot_argument,
     add_window_argument,
     mapping_from_args,
+    robot_from_args,
 )
 from pipeline.errors import UsageError
 
@@ -24,6 +26,7 @@ EPILOG = """examples:
   swaylab export walk.mcap -o walk_estimate.mcap
   swaylab export walk.bag -o walk.mcap --springs springs.toml --payload 120
   swaylab export walk_ros2/ -o walk.mcap --overwrite
+  swaylab export quad.mcap -o quad_estimate.mcap --robot quadruped.toml
 
 In Foxglove or PlotJuggler, plot e.g. /swaylab/contact_force/leg1 wrench.force.z,
 /swaylab/torque_ratio/estimated effort[2] beside /joint_states effort[2], or
@@ -50,6 +53,7 @@ def register(subparsers: Any) -> None:
     add_payload_argument(p, "payload on the chassis, kg (default 0)")
     add_window_argument(p)
     p.add_argument("--overwrite", action="store_true", help="replace an earlier export")
+    add_robot_argument(p)
     add_mapping_arguments(p)
     p.set_defaults(func=run)
 
@@ -61,22 +65,24 @@ def run(args: argparse.Namespace) -> int:
 
     if args.output.suffix.lower() != ".mcap":
         raise UsageError(f"-o {args.output}: the output must be an .mcap file")
+    robot = robot_from_args(args)  # a bad robot file: one line, before anything is written
+    mapping = mapping_from_args(args, robot)
     check_output_file(args.output, kind="mcap", what=EXPORT, overwrite=args.overwrite,
                       inputs=[args.log])  # before the estimate stack is imported
 
     from pipeline.cli.progress import Progress
     from pipeline.export import export_mcap
-    from pipeline.robot.model import default_robot
 
-    robot = default_robot()
     springs, source = None, ""
+    notes: tuple[str, ...] = ()
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
-        springs, source = read_springs_file(args.springs, robot.n_legs).springs, str(args.springs)
+        sf = read_springs_file(args.springs, robot.n_legs, robot=robot)
+        springs, source, notes = sf.springs, str(args.springs), sf.warnings
     bar = Progress(0, f"export {args.log.name}")
     with bar:
-        result = export_mcap(args.log, args.output, mapping=mapping_from_args(args),
+        result = export_mcap(args.log, args.output, mapping=mapping,
                              springs=springs, springs_source=source,
                              payload_kg=args.payload, overwrite=args.overwrite, robot=robot,
                              progress=lambda done, total: bar.set(done, total),
@@ -84,6 +90,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"{result.path}: {len(result.raw_topics)} log topics and "
           f"{len(result.estimate_topics)} estimate topics, {result.messages} messages, "
           f"{result.samples} samples")
-    for line in result.warnings:
+    for line in (*notes, *result.warnings):
         print(f"  warning: {line}")
     return 0

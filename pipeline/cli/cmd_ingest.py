@@ -16,7 +16,13 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import MAPPING_EPILOG, add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_robot_argument,
+    mapping_from_args,
+    robot_from_args,
+)
 from pipeline.errors import UsageError
 from pipeline.ingest.outputs import EXTENSIONS
 
@@ -24,6 +30,7 @@ EXAMPLES = """examples:
   swaylab ingest walk.mcap -o walk.parquet
   swaylab ingest walk_bag/ -o walk.npz --imu /xsens/imu
   swaylab ingest walk.bag -o walk.csv --mapping site.toml --overwrite
+  swaylab ingest quad.mcap -o quad.parquet --robot quadruped.toml   the quadruped's 12 joints
 """
 
 WINDOW_RANGE_S = (0.1, 86_400.0)
@@ -63,6 +70,7 @@ def register(subparsers: Any) -> None:
                              "with it; smaller logs and NPZ are aligned in memory)")
     parser.add_argument("--no-fast", action="store_true",
                         help="decode every message with rosbags (slow; for cross-checks)")
+    add_robot_argument(parser)
     add_mapping_arguments(parser)
     parser.set_defaults(func=run)
 
@@ -77,13 +85,14 @@ def run(args: argparse.Namespace) -> int:
     if table_format(args.output) is None:
         raise UsageError(f"-o {args.output}: the extension must be one of {', '.join(EXTENSIONS)}")
     check_window(args.window_s)
-    mapping = mapping_from_args(args)
+    robot = robot_from_args(args)  # the joint order and count; a bad file: one line
+    mapping = mapping_from_args(args, robot)
     detect(args.log)  # the log's own problems first (missing, a FIFO, not a log)
     inputs = [args.log, *([args.mapping] if args.mapping else []), *mapping.msg_paths()]
     check_outputs(args.output, inputs=inputs, overwrite=args.overwrite)
     bar = Progress(0, f"ingest {args.log.name}")
     with bar:  # NPZ and logs up to IN_MEMORY_LOG_BYTES in memory, larger ones streamed
-        res = stream_to_file(args.log, args.output, mapping,
+        res = stream_to_file(args.log, args.output, mapping, joint_names=robot.joint_names,
                              window_s=args.window_s, progress=lambda d, t: bar.set(d, t),
                              overwrite=args.overwrite, fast=not args.no_fast,
                              in_memory_max_bytes=IN_MEMORY_LOG_BYTES)

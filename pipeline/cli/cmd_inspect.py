@@ -12,12 +12,18 @@ import json
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import add_mapping_arguments, mapping_from_args
+from pipeline.cli.options import (
+    add_mapping_arguments,
+    add_robot_argument,
+    mapping_from_args,
+    robot_from_args,
+)
 
 EXAMPLES = """examples:
   swaylab inspect walk.mcap
   swaylab inspect walk_bag/ --json > walk.json
   swaylab inspect walk.bag --joint-states /athlete/joints
+  swaylab inspect quad.mcap --robot quadruped.toml   the mapping as that robot's logs are read
 """
 
 
@@ -31,6 +37,7 @@ def register(subparsers: Any) -> None:
         formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_robot_argument(parser)
     add_mapping_arguments(parser, joints=False)
     parser.set_defaults(func=run)
 
@@ -67,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.cli.progress import Progress
     from pipeline.ingest.inspect import inspect_log
 
-    mapping = mapping_from_args(args)
+    mapping = mapping_from_args(args, robot_from_args(args))
     bar = Progress(0, f"inspect {args.log.name}")
     with bar:
         info = inspect_log(args.log, mapping, progress=lambda d, t: bar.set(d, t))

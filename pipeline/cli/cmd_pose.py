@@ -14,14 +14,15 @@ import math
 import sys
 from typing import Any
 
+from pipeline.cli.options import add_robot_argument, robot_from_args
 from pipeline.errors import UsageError
-from pipeline.robot.names import N_LEGS_DEFAULT
 
 EXAMPLES = """examples:
   swaylab pose                         the standard driving pose, 4 kgf/mm tires
   swaylab pose --lift 6:0.10           foot 6 lifted 10 cm (spring-mass transition)
   swaylab pose --payload 300 --tweel   300 kg payload on two-stage Tweels
   swaylab pose --offset 0.1 0 0 --json body moved 10 cm towards face 1, as JSON
+  swaylab pose --robot quadruped.toml --lift 4:0.01   another robot's standard pose
 """
 
 
@@ -42,14 +43,16 @@ def register(subparsers: Any) -> None:
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="mass added at the chassis, kg (default 0)")
-    p.add_argument("--k", type=float, default=4.0, metavar="KGF_PER_MM",
-                   help="tire stiffness of every foot, kgf/mm (default 4)")
+    p.add_argument("--k", type=float, default=None, metavar="KGF_PER_MM",
+                   help="tire stiffness of every foot, kgf/mm (default: the robot file's "
+                        "[defaults] k_zz; ATHLETE's 4)")
     p.add_argument("--tweel", action="store_true", help="two-stage Michelin Tweel springs")
     p.add_argument("--lift", action="append", default=[], metavar="LEG:METRES",
                    help="lift foot LEG by METRES (repeatable); 'inf' for in the air")
     p.add_argument("--offset", type=float, nargs=3, default=(0.0, 0.0, 0.0),
                    metavar=("DX", "DY", "DYAW_DEG"), help="body offset from the pose, m m deg")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    add_robot_argument(p)
     p.set_defaults(func=run)
 
 
@@ -76,7 +79,7 @@ def check_options(args: argparse.Namespace) -> None:
     if not 0.0 <= args.payload <= MAX_PAYLOAD_KG:
         raise UsageError(f"--payload {args.payload:g}: give the payload in kg, "
                          f"0..{MAX_PAYLOAD_KG:g}")
-    if not 0.0 < args.k <= MAX_K_KGF_PER_MM:
+    if args.k is not None and not 0.0 < args.k <= MAX_K_KGF_PER_MM:
         raise UsageError(f"--k {args.k:g}: give the tire stiffness in kgf/mm, > 0 and at "
                          f"most {MAX_K_KGF_PER_MM:g} (ATHLETE's tires: 3-5)")
     dx, dy, dyaw = args.offset
@@ -88,21 +91,19 @@ def check_options(args: argparse.Namespace) -> None:
 def run(args: argparse.Namespace) -> int:
     """Solve and print."""
     check_options(args)
-    lifts = parse_lifts(args.lift, N_LEGS_DEFAULT)
 
     import numpy as np
 
     from pipeline.robot.ik import solve_ik
     from pipeline.robot.kinematics import leg_kinematics
-    from pipeline.robot.model import default_robot
     from pipeline.robot.poses import driving_pose
     from pipeline.robot.rotations import pose_from_rpy
     from pipeline.statics.pose import pose_statics
-    from pipeline.statics.springs import Springs
+    from pipeline.statics.springs import Springs, default_k_n_per_m
 
-    robot = default_robot(payload_kg=args.payload)
+    robot = robot_from_args(args, payload_kg=args.payload)
+    lift = np.array(parse_lifts(args.lift, robot.n_legs))
     base, q0 = driving_pose(robot)
-    lift = np.array(lifts)
     dx, dy, dyaw = args.offset
     pose = pose_from_rpy(base[None, :3] + np.array([[dx, dy, 0.0]]),
                          np.array([[0.0, 0.0, np.radians(dyaw)]]))
@@ -111,7 +112,8 @@ def run(args: argparse.Namespace) -> int:
     feet[0, :, 2] += np.where(np.isfinite(lift), lift, 0.15)
     q = solve_ik(robot, pose, feet, q0)
     springs = (Springs.tweel(robot.n_legs) if args.tweel
-               else Springs.uniform(robot.n_legs, args.k * 9806.65))
+               else Springs.uniform(robot.n_legs, default_k_n_per_m(robot.default_k_zz_n_m)
+                                    if args.k is None else args.k * 9806.65))
     st = pose_statics(robot, pose, q, springs=springs, lift_m=lift[None])
     assert st.compliant is not None
     crit = int(st.critical_joint[0])

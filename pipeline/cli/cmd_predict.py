@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.options import add_robot_argument, robot_from_args
 from pipeline.errors import UsageError
 
 APPROACH_NAMES = ("reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
@@ -31,6 +32,7 @@ EXAMPLES = f"""examples:
   swaylab predict -o out/p --distance 2 --face 2 --payload 100 --mu-s 0.6
   swaylab predict -o out/p --springs springs.toml --granularity lift_drop
   swaylab predict -o out/p --distance 1 --capacity reference,sway --overwrite
+  swaylab predict -o out/q --robot quadruped.toml --payload 0   another robot, from its [stand]
 
 payload: the default {DEFAULT_PAYLOAD_KG:g} kg is CALIBRATED: with it the reference gait of the
   thesis scenario peaks at the thesis' 103 % on the assumed ATHLETE geometry (81.5 % without
@@ -87,6 +89,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
     p.add_argument("--no-tolerances", action="store_true", help="skip the ch. 5 tolerances")
+    add_robot_argument(p)
     p.set_defaults(func=run)
 
 
@@ -120,14 +123,16 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.gait.payload import payload_capacity
     from pipeline.gait.plots import fig_body_path, fig_contour, fig_ratio_per_move, save_figure
     from pipeline.gait.predict import Scenario, predict
-    from pipeline.robot.model import default_robot
 
-    robot = default_robot()
+    robot = robot_from_args(args)  # a bad robot file: one line, before anything is written
     springs = None
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
-        springs = read_springs_file(args.springs, robot.n_legs).springs
+        sf = read_springs_file(args.springs, robot.n_legs, robot=robot)
+        springs = sf.springs
+        for note in sf.warnings:
+            sys.stderr.write(f"WARNING: {note}\n")
     scenario = Scenario(
         distance_m=args.distance, face=args.face,
         heading_rad=None if args.heading is None else math.radians(args.heading),
@@ -147,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"payload capacity of {name} ...\n")
         capacities.append(payload_capacity(robot, scenario, name))
     with out_dir as out:
-        paths = write_prediction(pred, out.path, capacities=capacities)
+        paths = write_prediction(pred, out.path, capacities=capacities, robot=robot)
         if not args.no_plots:
             paths += save_figure(fig_ratio_per_move(pred), out.path / "ratio_per_move")
             paths += save_figure(fig_body_path(pred), out.path / "body_path")

@@ -21,8 +21,10 @@ from pipeline.cli.options import (
     MAPPING_EPILOG,
     add_mapping_arguments,
     add_payload_argument,
+    add_robot_argument,
     add_window_argument,
     mapping_from_args,
+    robot_from_args,
 )
 from pipeline.errors import UsageError
 
@@ -34,6 +36,9 @@ EXAMPLES = """examples:
   swaylab run -o out --overwrite                 replace an earlier swaylab run output
   swaylab run --reference long.mcap --springs s.toml --approaches reference,sway -o out
                                                  a long walk: skip the slow LP approaches
+  swaylab run --robot quadruped.toml --calibration qcal.mcap --reference qwalk.mcap -o qout
+                                                 another robot: its joints, legs, default
+                                                 springs and rig come from its robot file
   swaylab report out                             rebuild out/report.html and .pdf
 
 Without log arguments the sample logs shipped with swaylab are used (found beside the
@@ -63,7 +68,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--reference", type=Path, metavar="LOG", help="log of the reference gait")
     p.add_argument("--sway", type=Path, metavar="LOG", help="log of the sway gait")
     p.add_argument("--rig", type=Path, metavar="FILE",
-                   help="rig file: where the calibration lasers sit (default: the simulator's)")
+                   help="rig file: where the calibration lasers sit (default: the robot file's "
+                        "[defaults] rig, else the simulator's)")
     add_payload_argument(p, "payload at the chassis centre of mass, kg (default 0)")
     add_window_argument(p)
     p.add_argument("--approaches", default=None, metavar="LIST",
@@ -78,6 +84,7 @@ def register(subparsers: Any) -> None:
                         "(default): the gaits' on walks of up to 50 steps, none on longer ones")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab run output")
+    add_robot_argument(p)
     add_mapping_arguments(p)
     p.set_defaults(func=run)
 
@@ -100,14 +107,15 @@ def _inputs(args: argparse.Namespace) -> Any:
     from pipeline.job.samples import find_sample_logs
 
     given = [args.calibration, args.reference, args.sway]
-    mapping = mapping_from_args(args)
+    robot = robot_from_args(args)  # a bad robot file: one line, before any work
+    mapping = mapping_from_args(args, robot)
     if all(g is None for g in given):
         logs = find_sample_logs()
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,
                          capacity=args.capacity, approaches=_approaches(args.approaches),
-                         window_s=args.window_s, mapping=mapping)
+                         window_s=args.window_s, mapping=mapping, robot=robot)
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -118,7 +126,7 @@ def _inputs(args: argparse.Namespace) -> Any:
                      reference=args.reference, sway=args.sway, rig=args.rig,
                      payload_kg=args.payload, capacity=args.capacity,
                      approaches=_approaches(args.approaches), window_s=args.window_s,
-                     mapping=mapping)
+                     mapping=mapping, robot=robot)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -128,13 +136,12 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.job.errors import IncompleteRunError
     from pipeline.job.run import MainJob, StageRecord
     from pipeline.job.verdict import verdict_line
-    from pipeline.robot.model import default_robot
     from reports.schema import WALK_ROLES
     from reports.write import write_report_dir
 
     inputs = _inputs(args)
     files = [p for p in (inputs.calibration, inputs.springs, inputs.reference, inputs.sway,
-                         inputs.rig) if p is not None]
+                         inputs.rig, args.robot) if p is not None]
     mapping_files = [*([args.mapping] if args.mapping else []),
                      *(inputs.mapping.msg_paths() if inputs.mapping else [])]
     out = OutputDir(args.output, command="run", overwrite=args.overwrite,
@@ -166,7 +173,7 @@ def run(args: argparse.Namespace) -> int:
         print(line, flush=True)
 
     try:
-        outcome = MainJob(inputs, default_robot(), progress=progress, on_stage=on_stage).run()
+        outcome = MainJob(inputs, progress=progress, on_stage=on_stage).run()
     finally:
         for bar in bars.values():
             bar.abandon()

@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.options import add_robot_argument, robot_from_args
 from pipeline.errors import UsageError
 from pipeline.logio.formats import FORMATS
 from pipeline.simulate.config import SimulationConfig
@@ -128,6 +129,7 @@ def register(subparsers: Any) -> None:
                         "repeatable")
     p.add_argument("--imu-gap", action="append", default=[], metavar="START:DURATION",
                    help="no IMU messages from START for DURATION s; repeatable")
+    add_robot_argument(p)
     p.set_defaults(func=run)
 
 
@@ -233,7 +235,6 @@ def run(args: argparse.Namespace) -> int:
 
     from pipeline.cli.progress import Progress
     from pipeline.fileio.springs_file import read_springs_file
-    from pipeline.robot.model import default_robot
     from pipeline.simulate.output import check_outputs, write_simulation
     from pipeline.simulate.plans import build_plan
     from pipeline.simulate.run import simulate
@@ -243,9 +244,9 @@ def run(args: argparse.Namespace) -> int:
     inputs = [args.springs] if args.springs is not None else []
     check_outputs(out, fmt, overwrite=args.overwrite, inputs=inputs)  # before the simulation
     cfg = _config(args)
-    robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
+    robot = robot_from_args(args, payload_kg=args.payload)
     if args.springs is not None:
-        springs = read_springs_file(args.springs, robot.n_legs).springs
+        springs = read_springs_file(args.springs, robot.n_legs, robot=robot).springs
     else:
         springs = true_springs(robot.n_legs, np.random.default_rng([args.seed, 0x5EED]),
                                model=args.springs_model, spread=args.spring_spread)

@@ -4,7 +4,9 @@ In: an argparse parser. Out: the option added with its parse-time check, so a ba
 usage error (one line, exit 2) before any work, the same in every command: ``--payload``, and
 the options for logs whose names differ (``--mapping``, ``--joint-states``, ``--imu``, the
 Range topics, ``--msg``, ``--joint-names``), which every command that reads a log takes, so a
-hint such as "pass --joint-states TOPIC" is valid wherever it is printed.
+hint such as "pass --joint-states TOPIC" is valid wherever it is printed, and ``--robot FILE``
+(every command: the robot file, default the shipped ATHLETE; :func:`robot_from_args` loads it,
+a bad file is one line naming the file and item).
 For the parsed arguments of any command, :func:`check_command_paths`: its inputs are files,
 never its outputs.
 """
@@ -15,6 +17,7 @@ import argparse
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from pipeline.errors import UsageError
 from pipeline.ingest.errors import MappingError
@@ -48,6 +51,30 @@ def add_payload_argument(parser: argparse.ArgumentParser | argparse._ArgumentGro
     parser.add_argument("--payload", type=payload_kg, default=0.0, metavar="KG", help=help_text)
 
 
+ROBOT_HELP = ("robot file (TOML: [robot] urdf, [[legs]], [stand], ...; docs/formats.md), e.g. "
+              "--robot quadruped.toml (default: the shipped ATHLETE)")
+
+
+def add_robot_argument(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """Add ``--robot FILE`` (default: the shipped ATHLETE), loaded by :func:`robot_from_args`."""
+    parser.add_argument("--robot", type=Path, default=None, metavar="FILE", help=ROBOT_HELP)
+
+
+def robot_from_args(args: argparse.Namespace, payload_kg: float = 0.0) -> Any:
+    """The :class:`~pipeline.robot.model.Robot` of ``--robot`` (the shipped ATHLETE without
+    it), carrying ``payload_kg`` at the chassis.
+
+    Raises:
+        RobotModelError: a robot file that cannot form a robot (one line naming the file
+            and the item).
+    """
+    from pipeline.robot.model import default_robot, load_robot_file
+
+    path = getattr(args, "robot", None)
+    robot = default_robot() if path is None else load_robot_file(path)
+    return robot.with_payload(payload_kg) if payload_kg else robot
+
+
 MIN_WINDOW_S = 1.0
 """Shortest estimate window, s (each window is estimated with 30 s of context either side)."""
 
@@ -71,8 +98,11 @@ def add_window_argument(parser: argparse.ArgumentParser | argparse._ArgumentGrou
 MAPPING_EPILOG = """logs whose names differ (every log-reading command takes these options):
   --mapping site.toml                  [topics], [types] and [joint_names] tables
   --joint-states /athlete/joint_states --imu /xsens/imu
-  --joint-names L1_HY=leg1_hip_yaw,L1_HP=leg1_hip_pitch,...   or the log's 36 names in the
-                                       robot's joint order (leg1_hip_yaw, ..., leg6_ankle_roll)
+  --joint-names L1_HY=leg1_hip_yaw,L1_HP=leg1_hip_pitch,...   or all the log's names in the
+                                       robot's joint order (ATHLETE: leg1_hip_yaw, ...,
+                                       leg6_ankle_roll)
+  --robot quad.toml                    the robot file's [log_names] apply first (the mapping
+                                       file's [joint_names] and --joint-names win over them)
 A default topic the log lacks is replaced by the log's only topic of the same type (said in
 the output); flags beat the --mapping file.
 """
@@ -100,13 +130,15 @@ def add_mapping_arguments(parser: argparse.ArgumentParser, *, joints: bool = Tru
                                 "the robot's joint order")
 
 
-def mapping_from_args(args: argparse.Namespace, robot_joints: Sequence[str] | None = None
-                      ) -> TopicMapping:
-    """Defaults, then ``--mapping``, then the flags (each .msg file must exist); the joint
-    renames are checked against ``robot_joints`` (default: the default robot's joints)."""
+def mapping_from_args(args: argparse.Namespace, robot: Any = None) -> TopicMapping:
+    """Defaults, then ``--mapping``, then the flags (each .msg file must exist). The joint
+    renames are, lowest first, the robot file's ``[log_names]``, the mapping file's
+    ``[joint_names]`` and ``--joint-names`` (a robot joint renamed by a later one takes its
+    name from it), checked against the joints of ``robot`` (default: the shipped ATHLETE's)."""
+    from pipeline.ingest.mapping import with_robot_log_names
     from pipeline.robot.names import default_joint_names
 
-    names = tuple(robot_joints) if robot_joints is not None else default_joint_names()
+    names = default_joint_names() if robot is None else tuple(robot.joint_names)
     mapping = TopicMapping()
     if args.mapping is not None:
         mapping = TopicMapping.from_toml(args.mapping, mapping)
@@ -120,7 +152,11 @@ def mapping_from_args(args: argparse.Namespace, robot_joints: Sequence[str] | No
         "joint_states": args.joint_states, "imu": args.imu,
         "corner_heights": args.corner_heights, "tire_compression": args.tire_compression}
     renames = parse_joint_names(getattr(args, "joint_names", None), names)
+    if renames is not None:
+        renames = merged_renames(mapping.joint_names, renames)
     mapping = mapping.with_overrides(topics=topics, msg_files=files, joint_names=renames)
+    if robot is not None:
+        mapping = with_robot_log_names(mapping, robot)
     if renames is not None:
         try:
             mapping.log_joint_names(names)
@@ -129,6 +165,15 @@ def mapping_from_args(args: argparse.Namespace, robot_joints: Sequence[str] | No
     else:
         mapping.log_joint_names(names)  # a bad [joint_names] table: before any work
     return mapping
+
+
+def merged_renames(lower: Sequence[tuple[str, str]], upper: Sequence[tuple[str, str]]
+                   ) -> list[tuple[str, str]]:
+    """(log name, robot joint) pairs of ``upper`` over those of ``lower``: a pair of ``lower``
+    is kept unless ``upper`` renames its robot joint or reads its log name."""
+    joints = {robot for _log, robot in upper}
+    logs = {log for log, _robot in upper}
+    return [p for p in lower if p[1] not in joints and p[0] not in logs] + list(upper)
 
 
 def parse_joint_names(text: str | None, robot_joints: Sequence[str]

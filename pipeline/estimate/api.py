@@ -52,16 +52,18 @@ from pipeline.estimate.pose_pass import pose_pass
 from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.torque_sensors import (
-    DEFAULT_SPRINGS_WARNING,
     SensorCheck,
     check_sensors,
+    default_springs_warning,
 )
 from pipeline.ingest.telemetry import Telemetry
+from pipeline.robot.identity import robot_identity
 from pipeline.robot.model import Robot
-from pipeline.statics.springs import Springs
+from pipeline.statics.springs import Springs, default_k_n_per_m, kgf_per_mm_text
 from pipeline.statics.torques import critical_joint, torque_ratios
 
 DEFAULT_SPRINGS_SOURCE = "default 4 kgf/mm"
+"""The springs source of ATHLETE's default springs (another robot's names its ``k_zz``)."""
 MIN_SAMPLES = 8
 
 ProgressFn = Callable[[int, int], None]
@@ -148,11 +150,13 @@ def _still_mask(t_rel: np.ndarray, q_logged: np.ndarray, gyro: np.ndarray | None
     return still & valid
 
 
-def _springs_and_source(springs: Springs | None, springs_source: str | None, n_legs: int
+def _springs_and_source(springs: Springs | None, springs_source: str | None, robot: Robot
                         ) -> tuple[Springs, str]:
-    """The springs to use and where they came from (the default 4 kgf/mm when none given)."""
+    """The springs to use and where they came from (when none are given, the robot's default:
+    its file's ``[defaults] k_zz``, else 4 kgf/mm, on every axis)."""
     if springs is None:
-        return Springs.uniform(n_legs), DEFAULT_SPRINGS_SOURCE
+        k = default_k_n_per_m(robot.default_k_zz_n_m)
+        return Springs.uniform(robot.n_legs, k), f"default {kgf_per_mm_text(k)}"
     return springs, springs_source or "given"
 
 
@@ -203,10 +207,11 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
     judge = (springs is not None) if judge_sensors is None else judge_sensors
-    springs, source = _springs_and_source(springs, springs_source, robot.n_legs)
+    springs, source = _springs_and_source(springs, springs_source, robot)
     warnings = list(telemetry.metadata.warnings)
     if not judge:
-        warnings.append(DEFAULT_SPRINGS_WARNING)
+        warnings.append(default_springs_warning(
+            kgf_per_mm_text(float(np.max(springs.k_zz_n_per_m)))))
     t_rel = t - t[0]
     pp = pose_pass(telemetry, robot, cols, t, springs, imu_mounting_rotvec_rad, start_xy_yaw,
                    progress)
@@ -240,6 +245,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         tilt_flagged=chk.tilt_flagged, still=still, joint_names=tuple(robot.joint_names),
         moves=moves, steps=steps, initial_contacts_world_m=st.contact_presag_m[first].copy(),
         springs=springs, springs_source=source, payload_kg=float(robot.payload_kg),
+        robot=robot_identity(robot),
         payload_xyz_m=None if payload_xyz_m is None else np.asarray(payload_xyz_m, float),
         flagged_sensors=sen.check.flagged, sensors_judged=sen.check.judged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(),

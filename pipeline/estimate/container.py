@@ -178,7 +178,8 @@ class Estimate:
     yaw_drift_rad_s (gyro z bias estimated by the Kalman smoother, or None), noise (the
     log's measured sensor noise, resolution, rate, gaps and the thresholds derived from them:
     ``pipeline.estimate.noise.LogNoise.to_dict``), imu_mounting ({rotvec_rad, source: given
-    / log / none, ...}: the IMU's mounting in {R} that was applied).
+    / log / none, ...}: the IMU's mounting in {R} that was applied), robot (the robot it was
+    estimated for: :func:`pipeline.robot.identity.robot_identity`; empty when not known).
     """
 
     t: np.ndarray
@@ -221,6 +222,7 @@ class Estimate:
     imu_mounting: dict[str, Any] = field(default_factory=dict)
     footfalls: tuple[EstimatedFootfall, ...] = ()
     segments: tuple[EstimatedSegment, ...] = ()
+    robot: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -235,6 +237,7 @@ class Estimate:
         i_peak = int(np.argmax(peak)) if valid.any() else -1
         return json_safe({
             "swaylab_version": __version__,
+            "robot": dict(self.robot) or None,
             "n_samples": len(self),
             "t_start": float(self.t[0]) if len(self) else None,
             "t_end": float(self.t[-1]) if len(self) else None,

@@ -181,7 +181,7 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         sensors_judged=bool(meta.get("sensors_judged", True)),
         noise=dict(meta.get("noise") or {}),
         imu_mounting=dict(meta.get("imu_mounting") or {}), footfalls=footfalls,
-        segments=segments)
+        segments=segments, robot=dict(meta.get("robot") or {}))
 
 
 def _nan(d: dict[str, Any]) -> dict[str, Any]:

@@ -53,12 +53,18 @@ NOISE_FLOOR_FRAC = 0.002
 MIN_STILL_SAMPLES = 3
 NOT_JUDGED_DEFAULT_SPRINGS = "not judged: default springs"
 """What the sensor check says when only ``stuck`` was judged (module docstring)."""
-DEFAULT_SPRINGS_WARNING = (
-    "default springs (4 kgf/mm, no calibration or springs file): the torque sensors are "
-    "not judged (only a stuck sensor is named) and their biases are fitted against a model "
-    "with assumed springs, so the measured (bias-corrected) torques and peaks carry the "
-    "model's error; pass --springs FILE or calibrate for measured peaks to trust")
-"""The warning an estimate on default springs carries (module docstring)."""
+def default_springs_warning(stiffness_text: str = "4 kgf/mm") -> str:
+    """The warning an estimate on default springs carries (module docstring); the springs'
+    stiffness as ``stiffness_text`` (the robot file's ``[defaults] k_zz``, ATHLETE's 4 kgf/mm)."""
+    return (f"default springs ({stiffness_text}, no calibration or springs file): the torque "
+            "sensors are not judged (only a stuck sensor is named) and their biases are fitted "
+            "against a model with assumed springs, so the measured (bias-corrected) torques "
+            "and peaks carry the model's error; pass --springs FILE or calibrate for measured "
+            "peaks to trust")
+
+
+DEFAULT_SPRINGS_WARNING = default_springs_warning()
+"""ATHLETE's :func:`default_springs_warning`."""
 
 
 @dataclass(frozen=True)

@@ -63,11 +63,11 @@ from pipeline.estimate.sources import (
     TelemetryRows,
     read_rows,
 )
-from pipeline.estimate.torque_sensors import DEFAULT_SPRINGS_WARNING, SensorStats
+from pipeline.estimate.torque_sensors import SensorStats, default_springs_warning
 from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.model import Robot
-from pipeline.statics.springs import Springs
+from pipeline.statics.springs import Springs, kgf_per_mm_text
 from pipeline.statics.torques import critical_joint, torque_ratios
 
 WINDOW_S = 300.0
@@ -106,11 +106,15 @@ def open_log(log: str | Path, work_dir: Path, robot: Robot, mapping: TopicMappin
     (:func:`pipeline.ingest.stream.stream_to_file`, every log streamed, whatever its size, so
     that every command sees the same rows) and open it for :func:`estimate_log`.
 
-    Raises the IngestError subclasses of :func:`pipeline.ingest.ingest`."""
+    The log's joint names are read through the robot file's ``[log_names]`` under
+    ``mapping``'s renames. Raises the IngestError subclasses of
+    :func:`pipeline.ingest.ingest`."""
+    from pipeline.ingest.mapping import with_robot_log_names
     from pipeline.ingest.stream import stream_to_file
 
     path = work_dir / TELEMETRY
-    res = stream_to_file(log, path, mapping, joint_names=robot.joint_names, progress=progress)
+    res = stream_to_file(log, path, with_robot_log_names(mapping, robot),
+                         joint_names=robot.joint_names, progress=progress)
     return TelemetryFile(path, robot.joint_names, res.metadata)
 
 
@@ -341,7 +345,8 @@ def _summary(src: TelemetryRows, work: Path, out_dir: Path | None, robot: Robot,
         warnings.append(f"torque sensor {f['joint']} looks {f['reason']}: its effort does not "
                         "follow the model's torque within its noise; check the sensor")
     if not check.judged:
-        warnings.append(DEFAULT_SPRINGS_WARNING)  # once, not per window (filtered below)
+        warnings.append(default_springs_warning(kgf_per_mm_text(float(np.max(
+            p1.first.springs.k_zz_n_per_m)))))  # once, not per window (filtered below)
     total = sum(c for _, c in p1.drift)
     segments, footfalls = renumber(p1.segs, p1.feet, moves_m)
     summary = replace(

@@ -75,6 +75,7 @@ def export_estimate(tel: Telemetry, est: Estimate, raw: RawLog, out: Path, *,
         "swaylab_version": __version__, "source_log": Path(tel.metadata.source).name,
         "springs_source": springs_source or est.springs_source,
         "payload_kg": f"{est.payload_kg:g}",
+        "robot": json.dumps(est.robot, sort_keys=True),
         "estimate_topics": json.dumps([t.topic for t in mine]),
         "time_base": "estimate messages: header stamp = joint-state stamp, log time = that "
                      "joint-state message's log time"}}
@@ -157,6 +158,7 @@ def _write_streamed(target: Path, src: TelemetryRows, est: Estimate, arrays: Pat
         "swaylab_version": __version__, "source_log": Path(src.metadata.source).name,
         "springs_source": springs_source or est.springs_source,
         "payload_kg": f"{est.payload_kg:g}",
+        "robot": json.dumps(est.robot, sort_keys=True),
         "estimate_topics": json.dumps(names),
         "time_base": "estimate messages: header stamp = joint-state stamp, log time = that "
                      "joint-state message's log time"}}

@@ -12,9 +12,18 @@ Format (N/m, N; unknown keys ignored, missing required ones an error)::
     k_zz = 39200.0              # required
     k_zz_sigma = 310.0          # optional 1-sigma (likewise k_xx_sigma, k_yy_sigma, ...)
     [fit]                       # optional: mode, holds, correlation, residuals, ...
+    [fit.robot]                 # the robot the springs are for (written by every writer)
+    name = "ATHLETE"
+    n_legs = 6
+    urdf_sha256 = "..."
     [imu]                       # optional: the IMU's mounting in {R} (calibration's imu mode)
     mounting_rotvec_rad = [0.0349, 0.0, 0.0]   # rotation vector m: R_imu = R_body exp([m]x)
     mounting_sigma_rad = [1e-4, 1e-4, 1e-4]    # optional 1-sigma per component
+
+Reading for a robot (:func:`read_springs_file` with ``robot``): a file whose leg count (its
+``[fit.robot] n_legs``, else its ``[legN]`` tables) is not the robot's is refused
+(:class:`~pipeline.fileio.errors.SpringsLegCountError`); a file recorded for another robot
+with the same leg count is read with a warning (:attr:`SpringsFile.warnings`).
 
 The ``[imu]`` table is read by ``swaylab estimate --springs`` and ``swaylab run``: the
 estimator takes the IMU's attitude and rates into {R} with it. In imu mode the mounting also
@@ -36,16 +45,19 @@ import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import tomli_w
 
 from pipeline.errors import SpringsError
-from pipeline.fileio.errors import InputFileError, SpringsFileError
+from pipeline.fileio.errors import InputFileError, SpringsFileError, SpringsLegCountError
 from pipeline.fileio.inputs import check_input_path
 from pipeline.fileio.markers import marker_line
 from pipeline.statics.springs import Springs
+
+if TYPE_CHECKING:
+    from pipeline.robot.model import Robot
 
 SPRINGS = "springs"
 """The output marker of a springs file: its first line, ``# swaylab-output: springs ...``
@@ -64,7 +76,8 @@ class SpringsFile:
     springs: the validated per-foot stiffness. sigma: key (``k_zz``, ...) -> (L,) 1-sigma N/m
     (only the keys the file gives for every leg). fit: the ``[fit]`` table as read (may be
     empty). source: the file path as given. imu_mounting_rotvec_rad: (3,) the ``[imu]``
-    table's ``mounting_rotvec_rad``, rad (None without one).
+    table's ``mounting_rotvec_rad``, rad (None without one). warnings: what the reader should
+    be told (a file recorded for another robot of the same leg count).
     """
 
     springs: Springs
@@ -72,6 +85,69 @@ class SpringsFile:
     fit: dict[str, Any] = field(default_factory=dict)
     source: str = ""
     imu_mounting_rotvec_rad: np.ndarray | None = None
+    warnings: tuple[str, ...] = ()
+
+    @property
+    def robot(self) -> dict[str, Any] | None:
+        """The ``[fit.robot]`` record (name, n_legs, urdf_sha256, ...), or None."""
+        rec = self.fit.get("robot")
+        return dict(rec) if isinstance(rec, dict) else None
+
+
+def robot_record(robot: Robot) -> dict[str, Any]:
+    """The ``[fit.robot]`` table of a springs file for ``robot``: name, robot_file, urdf,
+    urdf_sha256, n_legs, joints_per_leg (:func:`pipeline.robot.identity.robot_identity`)."""
+    from pipeline.robot.identity import robot_identity
+
+    ident = robot_identity(robot)
+    return {k: ident[k] for k in ("name", "robot_file", "urdf", "urdf_sha256", "n_legs",
+                                  "joints_per_leg") if ident.get(k) is not None}
+
+
+def file_leg_count(doc: dict[str, Any]) -> int | None:
+    """How many legs a parsed springs TOML or JSON document is for: its ``[fit.robot] n_legs``,
+    else the number of consecutive ``[legN]`` tables (TOML) or ``k_zz`` values (JSON)."""
+    fit = doc.get("fit")
+    rec = fit.get("robot") if isinstance(fit, dict) else None
+    n = rec.get("n_legs") if isinstance(rec, dict) else None
+    if isinstance(n, int) and not isinstance(n, bool) and n > 0:
+        return n
+    if isinstance(doc.get("springs"), dict):
+        doc = doc["springs"]
+    k_zz = doc.get("k_zz")
+    if isinstance(k_zz, list):
+        return len(k_zz)
+    count = 0
+    while isinstance(doc.get(f"leg{count + 1}"), dict):
+        count += 1
+    return count or None
+
+
+def _check_robot(doc: dict[str, Any], source: str, robot: Robot) -> tuple[str, ...]:
+    """Refuse a springs document for another number of legs than ``robot``'s; the warning
+    for one recorded for another robot of the same leg count."""
+    n = file_leg_count(doc)
+    if n is not None and n != robot.n_legs:
+        fit = doc.get("fit")
+        rec = fit.get("robot") if isinstance(fit, dict) else None
+        made = f" (made for {rec.get('name')})" if isinstance(rec, dict) and rec.get("name") \
+            else ""
+        raise SpringsLegCountError(
+            f"springs file {source} is for {n} legs{made}, robot {robot.name} has "
+            f"{robot.n_legs}; give a springs file of this robot (swaylab calibrate --robot "
+            "FILE writes one), or the --robot the file was made for")
+    fit = doc.get("fit")
+    rec = fit.get("robot") if isinstance(fit, dict) else None
+    if not isinstance(rec, dict):
+        return ()
+    mine = robot_record(robot)
+    sha = rec.get("urdf_sha256")
+    if rec.get("name") != mine["name"] or (sha and mine.get("urdf_sha256")
+                                           and sha != mine["urdf_sha256"]):
+        return (f"springs file {source} was made for robot {rec.get('name')!r} "
+                f"({'another URDF' if rec.get('name') == mine['name'] else 'another robot'}), "
+                f"used for {robot.name}: same leg count, check that its feet are this robot's",)
+    return ()
 
 
 def _number(value: Any, where: str) -> float:
@@ -183,8 +259,15 @@ def springs_to_json(springs: Springs) -> dict[str, Any]:
     return out
 
 
-def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
-    """Read a springs file (TOML; JSON accepted as an alias) for a robot of ``n_legs`` legs."""
+def read_springs_file(path: str | Path, n_legs: int, *, robot: Robot | None = None
+                      ) -> SpringsFile:
+    """Read a springs file (TOML; JSON accepted as an alias) for a robot of ``n_legs`` legs.
+
+    With ``robot`` (whose leg count is ``n_legs``): a file for another leg count raises
+    :class:`~pipeline.fileio.errors.SpringsLegCountError` naming the file, both counts and
+    what to do; one recorded (``[fit.robot]``) for another robot of the same leg count is
+    read, with a warning in :attr:`SpringsFile.warnings`.
+    """
     p = Path(path)
     try:
         check_input_path(p, "springs file")
@@ -202,12 +285,18 @@ def read_springs_file(path: str | Path, n_legs: int) -> SpringsFile:
             doc = json.loads(text)
         except json.JSONDecodeError as err:
             raise SpringsFileError(f"springs file {p} is not valid JSON: {err}") from err
-        return SpringsFile(springs=springs_from_json(doc, n_legs, str(p)), source=str(p))
+        notes = _check_robot(doc, str(p), robot) if robot is not None and isinstance(
+            doc, dict) else ()
+        return SpringsFile(springs=springs_from_json(doc, n_legs, str(p)), source=str(p),
+                           warnings=notes)
     try:
         doc = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise SpringsFileError(f"springs file {p} is not valid TOML: {err}") from err
-    return springs_from_toml(doc, n_legs, str(p))
+    notes = _check_robot(doc, str(p), robot) if robot is not None else ()
+    sf = springs_from_toml(doc, n_legs, str(p))
+    return SpringsFile(springs=sf.springs, sigma=sf.sigma, fit=sf.fit, source=sf.source,
+                       imu_mounting_rotvec_rad=sf.imu_mounting_rotvec_rad, warnings=notes)
 
 
 def _toml_safe(value: Any) -> Any:
@@ -228,15 +317,20 @@ def _toml_safe(value: Any) -> Any:
 def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None = None,
                       fit: dict[str, Any] | None = None, comment: str = "",
                       imu_mounting_rotvec_rad: np.ndarray | None = None,
-                      imu_mounting_sigma_rad: np.ndarray | None = None) -> str:
+                      imu_mounting_sigma_rad: np.ndarray | None = None,
+                      robot: Robot | None = None) -> str:
     """The springs file for ``springs`` (see module docstring) as TOML text.
 
     ``sigma``: key -> (L,) 1-sigma in N/m (written as ``KEY_sigma`` per leg). ``fit``: any
     JSON-like dict, written as the ``[fit]`` table (None values dropped). ``comment``: lines
     written as TOML comments at the top, after the output marker (the first line).
     ``imu_mounting_rotvec_rad`` (3,) and its sigma: written as the ``[imu]`` table (module
-    docstring).
+    docstring). ``robot``: recorded as the ``[fit.robot]`` table (:func:`robot_record`; its
+    leg count must be the springs').
     """
+    if robot is not None and robot.n_legs != springs.n_legs:
+        raise SpringsError(f"springs of {springs.n_legs} legs cannot be written for robot "
+                           f"{robot.name} of {robot.n_legs} legs")
     doc: dict[str, Any] = {"model": springs.model}
     for i in range(springs.n_legs):
         table: dict[str, Any] = {
@@ -250,6 +344,9 @@ def springs_file_text(springs: Springs, *, sigma: dict[str, np.ndarray] | None =
         for key, values in (sigma or {}).items():
             table[f"{key}_sigma"] = float(np.asarray(values, dtype=float)[i])
         doc[f"leg{i + 1}"] = table
+    fit = dict(fit or {})
+    if robot is not None:
+        fit["robot"] = robot_record(robot)
     if fit:
         doc["fit"] = _toml_safe(fit)
     if imu_mounting_rotvec_rad is not None:

@@ -5,7 +5,8 @@ In: a Prediction and an output directory. Out: the files below, each written to 
 name in the same directory and renamed into place.
 
 ``prediction.json`` fields (non-finite numbers, e.g. an infinite tolerance where no joint can
-saturate, are ``null``; angles in rad unless the key says ``_deg``):
+saturate, are ``null``; angles in rad unless the key says ``_deg``; ``robot`` is the robot
+predicted for, :func:`pipeline.robot.identity.robot_identity`):
 
 * ``swaylab_version``, ``robot``, ``payload_kg``, ``payload_note`` (the default payload is
   calibrated to the thesis' 103 %, and says so), ``thesis_scenario`` (bool); ``scenario``
@@ -62,6 +63,8 @@ from pipeline.gait.predict import (
     Prediction,
 )
 from pipeline.gait.sway import StepOptimum
+from pipeline.robot.identity import robot_identity
+from pipeline.robot.model import Robot
 
 
 def _pose(p: np.ndarray) -> dict[str, float]:
@@ -126,8 +129,12 @@ def capacity_dict(cap: Capacity) -> dict[str, Any]:
             "evaluations": [{"payload_kg": m, "peak": p} for m, p in cap.evaluations]}
 
 
-def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = ()) -> dict[str, Any]:
-    """The whole ``prediction.json`` document (module docstring)."""
+def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = (),
+                    robot: Robot | None = None) -> dict[str, Any]:
+    """The whole ``prediction.json`` document (module docstring); ``robot``: the robot
+    predicted for, recorded as ``robot`` (:func:`pipeline.robot.identity.robot_identity`;
+    without it only its name)."""
+
     sc = pred.scenario
     ref = pred.reference
     springs: Any = "default"
@@ -135,7 +142,9 @@ def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = ()) -> di
         springs = {"k_xx": sc.springs.k_xx_n_per_m, "k_yy": sc.springs.k_yy_n_per_m,
                    "k_zz": sc.springs.k_zz_n_per_m, "model": sc.springs.model}
     doc = {
-        "swaylab_version": __version__, "robot": pred.robot_name, "payload_kg": sc.payload_kg,
+        "swaylab_version": __version__,
+        "robot": {"name": pred.robot_name} if robot is None else robot_identity(robot),
+        "payload_kg": sc.payload_kg,
         "payload_note": (PAYLOAD_NOTE if sc.payload_kg == DEMO_PAYLOAD_KG
                          else "payload chosen by the user"),
         "thesis_scenario": sc.is_thesis_scenario,
@@ -189,7 +198,8 @@ def csv_rows(a: ApproachResult) -> list[dict[str, Any]]:
 
 
 def write_prediction(pred: Prediction, out_dir: str | Path,
-                     capacities: Sequence[Capacity] = ()) -> list[Path]:
+                     capacities: Sequence[Capacity] = (), robot: Robot | None = None
+                     ) -> list[Path]:
     """Write ``prediction.json`` (with the payload ``capacities`` found, if any) and the CSVs
     into ``out_dir``; return the paths."""
     out = Path(out_dir)
@@ -197,7 +207,7 @@ def write_prediction(pred: Prediction, out_dir: str | Path,
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise OutputError(f"cannot create output directory {out}: {err.strerror}") from err
-    doc = prediction_dict(pred, capacities)
+    doc = prediction_dict(pred, capacities, robot)
     paths = [out / "prediction.json"]
     _atomic_write(paths[0], lambda fh: json.dump(doc, fh, indent=1, allow_nan=False))
     for name, a in pred.approaches.items():

@@ -44,7 +44,10 @@ def ingest(path: str | Path, mapping: TopicMapping | None = None, *,
     Args:
         path: MCAP file, ROS 1 bag, or ROS 2 bag directory (format detected from content).
         mapping: topic roles and extra .msg files; default: the topics of docs/formats.md.
-        joint_names: robot joint order; default ``pipeline.robot.names.default_joint_names()``.
+        joint_names: robot joint order (``Robot.joint_names``: their count and order come from
+            the robot); default ``pipeline.robot.names.default_joint_names()`` (ATHLETE's).
+            The log's names are read through ``mapping``'s joint renames (a robot file's
+            ``[log_names]``: :func:`pipeline.ingest.mapping.with_robot_log_names`).
         progress: called as ``progress(done, total)`` in messages while reading.
         fast: use the vectorised JointState/Imu decoder (False: rosbags for every message).
 
@@ -101,28 +104,41 @@ def degrees_error(p: Path, js_topic: str, deg: list[tuple[str, float]]) -> Posit
         "positions are rad)", path=p, topic=js_topic)
 
 
-JOINT_NAMES_HINT = ("map the log's names to the robot's with --joint-names "
-                    "LOG_NAME=ROBOT_JOINT,... or a [joint_names] table in a --mapping file")
+JOINT_NAMES_HINT = ("map the log's names to the robot's with [log_names] in the robot file, "
+                    "--joint-names LOG_NAME=ROBOT_JOINT,... or a [joint_names] table in a "
+                    "--mapping file")
 """What to do about a robot joint the log does not name: every log-reading command takes
-both options (:mod:`pipeline.cli.options`)."""
+these options (:mod:`pipeline.cli.options`)."""
 
 
 def missing_joint_error(p: Path, js_topic: str, never: list[str], absent: bool,
                         log_names: dict[str, str] | None = None,
-                        others: Collection[str] = ()) -> MissingJointError:
-    """The error for joints without any finite position (``absent``: never named at all);
-    ``log_names``: robot joint -> the name it was looked up under, where renamed; ``others``:
-    the names the log has that are no robot joint's."""
+                        others: Collection[str] = (), *, n_joints: int | None = None,
+                        robot_source: str = "the robot") -> MissingJointError:
+    """The error for robot joints without any finite position (``absent``: never named at
+    all); ``log_names``: robot joint -> the name it was looked up under, where renamed;
+    ``others``: the names the log has that are no robot joint's; ``n_joints``: the robot's
+    joint count (when ``never`` holds them all and the log names others, the log is of
+    another robot or names its joints otherwise: said so); ``robot_source`` names the robot
+    file."""
     what = "is never in" if absent else "has no finite position in"
     renamed = log_names or {}
     shown = [f"{n} (as {renamed[n]})" if n in renamed else n for n in never]
     theirs = sorted(others)
+    if absent and theirs and n_joints is not None and len(never) == n_joints:
+        return MissingJointError(
+            f"{p}: topic {js_topic}: none of the log's {len(theirs)} joint names is a joint "
+            f"of {robot_source} (the log names {', '.join(theirs[:4])}"
+            f"{', ...' if len(theirs) > 4 else ''}; the robot's are {', '.join(shown[:3])}, "
+            f"...); a log of another robot? Give its robot file with --robot, or "
+            f"{JOINT_NAMES_HINT}", path=p, topic=js_topic)
     has = (f"; the log names {len(theirs)} other joint(s): {', '.join(theirs[:6])}"
            f"{'...' if len(theirs) > 6 else ''}" if theirs else "")
+    of = f" of the {n_joints}" if n_joints is not None else ""
     return MissingJointError(
-        f"{p}: joint {shown[0]} {what} topic {js_topic} ({len(never)} joint(s): "
-        f"{', '.join(shown[:6])}{'...' if len(never) > 6 else ''}){has}; {JOINT_NAMES_HINT}",
-        path=p, topic=js_topic)
+        f"{p}: joint {shown[0]} {what} topic {js_topic} ({len(never)}{of} joint(s) of "
+        f"{robot_source} missing: {', '.join(shown[:6])}{'...' if len(never) > 6 else ''})"
+        f"{has}; {JOINT_NAMES_HINT}", path=p, topic=js_topic)
 
 
 def stamp_report(meta: IngestMetadata, topic: str, rep: align.StampReport, count: int,
@@ -196,7 +212,8 @@ def _assemble(p: Path, mapping: TopicMapping, names: tuple[str, ...], data: Coll
     if never:
         absent = [n for n in never if jb.missing[names.index(n)] == jb.stamp_ns.size]
         raise missing_joint_error(p, js_topic, never, bool(absent), meta.joint_log_names,
-                                  jb.extra_names)
+                                  jb.extra_names, n_joints=len(names),
+                                  robot_source=mapping.robot_source)
     if jb.extra_names:
         warnings.append(f"{p}: {js_topic}: ignored {len(jb.extra_names)} names that are not "
                         f"robot joints: {', '.join(sorted(jb.extra_names)[:6])}")

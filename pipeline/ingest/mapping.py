@@ -27,6 +27,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
+from typing import Protocol
 
 from pipeline.ingest.errors import MappingError, MappingFlagError, brief
 from pipeline.logio.topics import DEFAULT_TOPICS, IMU_TYPE, JOINT_STATE_TYPE, RANGE_TYPE
@@ -69,6 +70,8 @@ class TopicMapping:
             otherwise than the robot; ``joint_names_source`` says where they were given
             (``"site.toml: [joint_names]"``, ``"--joint-names"``), for error messages.
         explicit: the roles whose topic a file or flag set (never resolved automatically).
+        robot_source: the robot the joint names are of, for error messages (``"robot file
+            quad.toml"``; :func:`with_robot_log_names`).
     """
 
     joint_states: str = DEFAULT_TOPICS["joint_states"]
@@ -79,6 +82,7 @@ class TopicMapping:
     joint_names: tuple[tuple[str, str], ...] = field(default=())
     joint_names_source: str = "the joint-name mapping"
     explicit: frozenset[str] = field(default=frozenset())
+    robot_source: str = "the robot"
 
     def __post_init__(self) -> None:
         clash = shared_topic(self.topics())
@@ -208,6 +212,47 @@ class TopicMapping:
         out = replace(mapping, **topics, msg_files=mapping.msg_files + tuple(files),
                       explicit=mapping.explicit | set(topics))
         return replace(out, joint_names=pairs, joint_names_source=where) if pairs else out
+
+
+class RobotNames(Protocol):
+    """What the mapping needs of a robot (:class:`pipeline.robot.model.Robot` has it)."""
+
+    @property
+    def name(self) -> str: ...
+    @property
+    def log_names(self) -> dict[str, str]: ...
+    @property
+    def robot_file(self) -> Path | None: ...
+    @property
+    def is_default(self) -> bool: ...
+
+
+def robot_label(robot: RobotNames) -> str:
+    """How messages name a robot: ``robot file quad.toml`` (the path as given), or ``the
+    default robot ATHLETE (--robot FILE for another)``."""
+    if robot.is_default or robot.robot_file is None:
+        return f"the default robot {robot.name} (--robot FILE for another)"
+    return f"robot file {robot.robot_file}"
+
+
+def with_robot_log_names(mapping: TopicMapping | None, robot: RobotNames) -> TopicMapping:
+    """``mapping`` (default: the default topics) with the robot file's ``[log_names]`` (name
+    in the log -> robot joint) under its own joint renames: a robot joint it renames, or a
+    log name it reads, keeps the mapping's pair. Idempotent; the mapping's
+    :attr:`~TopicMapping.robot_source` becomes :func:`robot_label` (for error messages)."""
+    base = mapping or TopicMapping()
+    label = robot_label(robot)
+    mine = list(base.joint_names)
+    joints = {j for _log, j in mine}
+    logs = {log for log, _j in mine}
+    extra = [(log, j) for log, j in robot.log_names.items()
+             if j not in joints and log not in logs and log != j]
+    changes: dict[str, object] = {"robot_source": label}
+    if extra:
+        changes["joint_names"] = tuple(extra) + tuple(mine)
+        if not mine:
+            changes["joint_names_source"] = f"[log_names] of {label}"
+    return replace(base, **changes)  # type: ignore[arg-type]
 
 
 def check_renames(pairs: Sequence[tuple[str, str]], where: str,

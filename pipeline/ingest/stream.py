@@ -123,6 +123,7 @@ def _stream(p: Path, mapping: TopicMapping, names: tuple[str, ...], window_s: fl
     describe_mapping(meta, mapping, dec.mapping, names)
     js_topic, imu_topic = roles["joint_states"], roles.get("imu")
     st = RowStreamer(p, js_topic, names, imu_topic in dec.decoders, sink, meta)
+    st.robot_source = mapping.robot_source
     step = max(int(window_s * 1e9), 1)
     ends: dict[str, int] = {}
     imu_fast = imu_bad = 0

@@ -164,6 +164,8 @@ class RowStreamer:
         self.peak = np.zeros(nj)
         self.missing = np.zeros(nj, np.int64)
         self.extra: set[str] = set()
+        self.robot_source = "the robot"
+        """Names the robot in a missing-joint error (``TopicMapping.robot_source``)."""
         self.malformed = self.fast = self.rows = self.outside = 0
         self.t0: int | None = None
         self.cap = max(HOLD_BYTES // (8 * 3 * nj + 8), 64)
@@ -203,7 +205,8 @@ class RowStreamer:
                     absent = any(self.missing[j] == self.js.raw_stamp.n for j in never)
                     raise missing_joint_error(self.p, self.js_topic,
                                               [self.names[j] for j in never], absent,
-                                              self.meta.joint_log_names, self.extra)
+                                              self.meta.joint_log_names, self.extra,
+                                              n_joints=self.nj, robot_source=self.robot_source)
         self._final = upto is None and role == "joint_states"
         self._write(self._writable(self._final))
 
@@ -247,7 +250,8 @@ class RowStreamer:
             if never[: self.nj].any():
                 names = [self.names[j] for j in np.flatnonzero(never[: self.nj])]
                 raise missing_joint_error(self.p, self.js_topic, names, False,
-                                          self.meta.joint_log_names, self.extra)
+                                          self.meta.joint_log_names, self.extra,
+                                          n_joints=self.nj, robot_source=self.robot_source)
             self.absent |= never
             # the IMU hold is kept unless the IMU lags far behind (or stopped)
             ready = max(ready, min(n - self.cap // 2, n_imu if n < 4 * self.cap else n))

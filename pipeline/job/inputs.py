@@ -25,7 +25,8 @@ ProgressFn = Callable[[str, int, int], None]
 @dataclass(frozen=True)
 class RunInputs:
     """What ``swaylab run`` was given. ``calibration`` and ``springs`` exclude each other;
-    with neither, the default springs (4 kgf/mm) are used."""
+    with neither, the robot's default springs are used (its file's ``[defaults] k_zz``;
+    ATHLETE's 4 kgf/mm)."""
 
     calibration: Path | None = None
     springs: Path | None = None
@@ -46,6 +47,10 @@ class RunInputs:
     mapping: TopicMapping | None = None
     """How every log names its topics and joints (``--mapping``, ``--joint-states``, ...);
     None: the default topics and the robot's own joint names."""
+    robot: Any = None
+    """The :class:`~pipeline.robot.model.Robot` every stage uses (``--robot FILE``); None:
+    the shipped ATHLETE. Its file's ``[log_names]`` map the logs' joint names, its
+    ``[defaults]`` give the springs and the rig when neither is given."""
 
     def logs(self) -> list[tuple[str, Path]]:
         """``(role, path)`` of every log given, calibration first."""

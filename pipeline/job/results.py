@@ -355,14 +355,18 @@ def failed_walk(log_name: str, error: str) -> dict[str, Any]:
     return walk
 
 
-def assemble(*, robot: Mapping[str, Any], payload_kg: float, logs: list[dict[str, Any]],
+def assemble(*, robot: Mapping[str, Any], identity: Mapping[str, Any], payload_kg: float,
+             logs: list[dict[str, Any]],
              springs_input: dict[str, Any], rig: str | None, stages: list[dict[str, Any]],
              failures: list[dict[str, Any]], springs: dict[str, Any] | None,
              calibration: dict[str, Any] | None,
              walks: Mapping[str, dict[str, Any] | None]) -> dict[str, Any]:
-    """The whole results document (:mod:`reports.schema`)."""
+    """The whole results document (:mod:`reports.schema`); ``robot`` is the run table's
+    summary (:func:`robot_section`), ``identity`` the robot's
+    :func:`~pipeline.robot.identity.robot_identity` (the document's ``robot``)."""
     doc: dict[str, Any] = {
         "schema": SCHEMA, "schema_version": SCHEMA_VERSION, "swaylab_version": __version__,
+        "robot": dict(identity),
         "verdict": run_verdict({r: (w or {}).get("verdict") for r, w in walks.items()
                                 if r in WALK_ROLES}),
         "complete": not failures, "failures": failures,

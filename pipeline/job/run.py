@@ -51,6 +51,7 @@ from pipeline.job.inputs import (
     unidentified_message,
 )
 from pipeline.job.segments import joined_prediction, walk_parts
+from pipeline.robot.identity import robot_identity
 
 
 class MainJob:
@@ -60,12 +61,19 @@ class MainJob:
     ``progress`` feeds the progress bars.
     """
 
-    def __init__(self, inputs: RunInputs, robot: Any, *, progress: ProgressFn | None = None,
+    def __init__(self, inputs: RunInputs, robot: Any = None, *,
+                 progress: ProgressFn | None = None,
                  on_stage: Callable[[StageRecord], None] | None = None) -> None:
+        from pipeline.ingest.mapping import with_robot_log_names
+        from pipeline.robot.model import default_robot
+
         if inputs.calibration is not None and inputs.springs is not None:
             raise RunInputError("give --calibration LOG or --springs FILE, not both")
+        robot = robot if robot is not None else inputs.robot
+        self.robot = robot if robot is not None else default_robot()
+        self.mapping = with_robot_log_names(inputs.mapping, self.robot)
+        """How every log is read: the given mapping over the robot file's ``[log_names]``."""
         self.inputs = inputs
-        self.robot = robot
         self.progress = progress
         self.on_stage = on_stage
         self.records: list[StageRecord] = []
@@ -119,12 +127,12 @@ class MainJob:
             bar = self._bar(f"ingest {path.name}")
             try:
                 if role == "calibration" or self.work is None:
-                    tele[role] = ingest(path, self.inputs.mapping,
+                    tele[role] = ingest(path, self.mapping,
                                         joint_names=self.robot.joint_names, progress=bar)
                 else:
                     (self.work / role).mkdir()
                     tele[role] = open_log(path, self.work / role, self.robot,
-                                          self.inputs.mapping, progress=bar)
+                                          self.mapping, progress=bar)
             except MissingJointError as err:
                 wrong_robot[role] = str(err)
                 continue
@@ -153,29 +161,32 @@ class MainJob:
         """Calibrate or read the springs: (Springs, springs section, calibration section or
         None, springs file text)."""
         from pipeline.fileio.springs_file import read_springs_file, springs_file_text
-        from pipeline.statics.springs import ATHLETE_PNEUMATIC_K_N_PER_M, Springs
+        from pipeline.statics.springs import Springs, default_k_n_per_m, kgf_per_mm_text
 
         t0 = time.perf_counter()
         n = self.robot.n_legs
-        if self.inputs.springs is not None:
-            sf = read_springs_file(self.inputs.springs, n)  # bad file: the run cannot start
+        if self.inputs.springs is not None:  # bad file, another leg count: the run cannot start
+            sf = read_springs_file(self.inputs.springs, n, robot=self.robot)
             self.imu_mounting = sf.imu_mounting_rotvec_rad  # the [imu] table, if any
             sig = sf.sigma.get("k_zz")
             src = f"from the file {self.inputs.springs.name}"
-            self._record("springs", self.inputs.springs.name, "ok", t0, f"read, {sf.springs.model}")
+            self._record("springs", self.inputs.springs.name, "ok", t0,
+                         f"read, {sf.springs.model}"
+                         + "".join(f"; warning: {w}" for w in sf.warnings))
             return (sf.springs, build.springs_section(sf.springs, mode="file", source=src,
                                                       k_zz_sigma=sig), None,
                     springs_file_text(sf.springs, sigma=sf.sigma, fit=sf.fit or None,
                                       comment=f"springs {src}",
-                                      imu_mounting_rotvec_rad=sf.imu_mounting_rotvec_rad))
+                                      imu_mounting_rotvec_rad=sf.imu_mounting_rotvec_rad,
+                                      robot=self.robot))
         cal_path = self.inputs.calibration
         if cal_path is not None and "calibration" in tele:
             try:
                 from calibration import calibrate, load_rig
                 from calibration.errors import UnidentifiedError
 
-                rig = (None if self.inputs.rig is None
-                       else load_rig(self.inputs.rig, self.robot))
+                rig_path = self.inputs.rig or self.robot.default_rig_path
+                rig = None if rig_path is None else load_rig(rig_path, self.robot)
                 cal = calibrate(tele["calibration"], self.robot, rig=rig,
                                 payload_kg=self.inputs.payload_kg)
             except UnidentifiedError as err:
@@ -200,14 +211,15 @@ class MainJob:
                                           fit={"mode": cal.mode, "log": cal_path.name},
                                           comment=f"springs {src} by swaylab run",
                                           imu_mounting_rotvec_rad=cal.imu_mount_rad,
-                                          imu_mounting_sigma_rad=cal.imu_mount_sigma_rad))
-        k = ATHLETE_PNEUMATIC_K_N_PER_M
+                                          imu_mounting_sigma_rad=cal.imu_mount_sigma_rad,
+                                          robot=self.robot))
+        k = default_k_n_per_m(self.robot.default_k_zz_n_m)  # the robot file's [defaults] k_zz
         springs = Springs.create(n, k, k, k)
         why = ("the calibration failed" if cal_path is not None
                else "no calibration log or springs file was given")
-        src = f"default 4 kgf/mm on every axis ({why})"
+        src = f"default {kgf_per_mm_text(k)} on every axis ({why})"
         return (springs, build.springs_section(springs, mode="default", source=src), None,
-                springs_file_text(springs, comment=f"springs: {src}"))
+                springs_file_text(springs, comment=f"springs: {src}", robot=self.robot))
 
     def _estimate(self, path: Path, tele: Any, springs: Any, springs_source: str,
                   judge_sensors: bool) -> tuple[Any, str | None]:
@@ -356,10 +368,13 @@ class MainJob:
             sp_in = {"kind": "calibration", "name": self.inputs.calibration.name}
         else:
             sp_in = {"kind": "default", "name": None}
+        rig = self.inputs.rig or (self.robot.default_rig_path
+                                  if self.inputs.calibration is not None else None)
         doc = build.assemble(
-            robot=build.robot_section(self.robot), payload_kg=self.inputs.payload_kg,
+            robot=build.robot_section(self.robot), identity=robot_identity(self.robot),
+            payload_kg=self.inputs.payload_kg,
             logs=logs, springs_input=sp_in,
-            rig=None if self.inputs.rig is None else self.inputs.rig.name,
+            rig=None if rig is None else rig.name,
             stages=[r.to_dict() for r in self.records], failures=self.failures,
             springs=springs_doc, calibration=cal_doc, walks=walks)
         return RunOutcome(doc=doc, springs_text=springs_text, records=list(self.records))

@@ -1,7 +1,9 @@
 """Synthetic sensor streams for tests and benchmarks (not physics: see pipeline.simulate).
 
-In: a duration, rates and a seed. Out: :class:`SensorStreams` with smooth joint trajectories in
-radians (well inside ATHLETE's limits), a slowly rotating unit IMU quaternion, gyro and
+In: a duration, rates, a seed and the robot's joint names and leg count (default: ATHLETE's 36
+joints and six legs; pass ``Robot.joint_names`` and ``Robot.n_legs`` for another robot).
+Out: :class:`SensorStreams` with smooth joint trajectories in radians (0.3 rad amplitude
+about zero), a slowly rotating unit IMU quaternion, gyro and
 accelerometer signals, and optional calibration Range messages on the default topics.
 Header stamps are exact multiples of the sample period from ``t0_ns``; log times lag them by
 ``latency_ns`` (the recorder's delay).
@@ -26,6 +28,7 @@ def synthetic_streams(
     imu_rate_hz: float | None = 100.0,
     *,
     joint_names: tuple[str, ...] | None = None,
+    n_legs: int = 6,
     ranges: bool = True,
     seed: int = 0,
     t0_ns: int = T0_NS_DEFAULT,
@@ -36,8 +39,9 @@ def synthetic_streams(
 
     Args:
         duration_s: length, s. rate_hz: joint-state rate. imu_rate_hz: IMU rate, None = no IMU.
-        joint_names: defaults to the 36 ATHLETE names.
-        ranges: add 6 corner-height and 6 tire-compression messages at the start.
+        joint_names: the joints, in the robot's order (default: ATHLETE's 36 names).
+        n_legs: legs of the robot (one corner laser and one tire sensor each).
+        ranges: add ``n_legs`` corner-height and tire-compression messages at the start.
         seed: random phases. t0_ns: first header stamp. latency_ns: log time minus stamp.
         imu_offset_ns: added to IMU header stamps (an IMU clock running ahead).
 
@@ -71,14 +75,14 @@ def synthetic_streams(
         imu = ImuStream(istamp + imu_offset_ns, istamp + latency_ns, rot.as_quat(), gyro, accel)
     rs: tuple[RangeStream, ...] = ()
     if ranges:
-        k = np.arange(6, dtype=np.int64)
+        k = np.arange(n_legs, dtype=np.int64)
         rstamp = t0_ns + 10_000_000 * k
         heights = (1.9 + 0.01 * k).astype(np.float64)
         compressions = (0.02 + 0.001 * k).astype(np.float64)
         rs = (
             RangeStream(CORNER_HEIGHTS_TOPIC, rstamp, rstamp + latency_ns,
-                        tuple(f"corner_{i + 1}" for i in range(6)), heights),
+                        tuple(f"corner_{i + 1}" for i in range(n_legs)), heights),
             RangeStream(TIRE_COMPRESSION_TOPIC, rstamp, rstamp + latency_ns,
-                        tuple(f"tire_{i + 1}" for i in range(6)), compressions),
+                        tuple(f"tire_{i + 1}" for i in range(n_legs)), compressions),
         )
     return SensorStreams(js, imu, rs)

@@ -26,6 +26,18 @@ ATHLETE_PNEUMATIC_K_N_PER_M = 4.0 * KGF_N * 1000.0
 axes (the thesis gives no tangential value; isotropic is our documented assumption)."""
 
 
+def default_k_n_per_m(robot_default_k_zz_n_m: float | None) -> float:
+    """The stiffness of the default springs, N/m: a robot file's ``[defaults] k_zz`` when it
+    gives one (``Robot.default_k_zz_n_m``), else :data:`ATHLETE_PNEUMATIC_K_N_PER_M`."""
+    return ATHLETE_PNEUMATIC_K_N_PER_M if robot_default_k_zz_n_m is None \
+        else float(robot_default_k_zz_n_m)
+
+
+def kgf_per_mm_text(k_n_per_m: float) -> str:
+    """``"4 kgf/mm"``: a stiffness (N/m) as the user-facing text (4 significant digits)."""
+    return f"{k_n_per_m / (KGF_N * 1000.0):.4g} kgf/mm"
+
+
 def _per_leg(values: float | np.ndarray, n_legs: int, name: str) -> np.ndarray:
     arr = np.asarray(values, dtype=float)
     arr = np.broadcast_to(arr, (n_legs,)).copy() if arr.ndim == 0 else arr.copy()

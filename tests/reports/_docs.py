@@ -98,7 +98,11 @@ def make_doc() -> dict[str, Any]:
     """A complete results document with two walks and a calibration."""
     k = [38000.0, 39500.0, 41000.0, 36500.0, 40200.0, 37700.0]
     return copy.deepcopy({
-        "schema": "swaylab-results", "schema_version": 2, "swaylab_version": "0.1.0",
+        "schema": "swaylab-results", "schema_version": 3, "swaylab_version": "0.1.0",
+        "robot": {"name": "athlete", "robot_file": "athlete.toml", "urdf": "athlete.urdf",
+                  "urdf_sha256": "0" * 64, "n_legs": 6, "joints_per_leg": 6,
+                  "leg_names": [f"leg{i}" for i in range(1, 7)], "mass_kg": 895.0,
+                  "default": True},
         "verdict": {"level": "FAIL", "walks": {"reference": "FAIL", "sway": "PASS"},
                     "reason": "reference: measured peak 104.6 % > 100.0 % (fail)",
                     "basis": BASIS},
