@@ -12,16 +12,19 @@ y left, z up). Legs in the order LF, RF, LH, RH, each hip-abduction/adduction (H
 at (+-0.36, +-0.12, 0) m in {R}, hip flexion/extension (HFE, about y) 0.10 m further out
 sideways, knee flexion/extension (KFE, about y) 0.35 m below the HFE along the thigh, the foot
 (a rubber sphere of radius 0.03 m, its centre the foot frame) 0.35 m below the knee along the
-shank. With every joint at 0 a leg hangs straight down. A positive HFE swings the foot aft,
-a negative KFE folds the shank forward: in the stand the knees point aft. Link masses: hip
+shank. With every joint at 0 a leg hangs straight down. The hind legs mirror the front ones
+fore and aft (their HFE and KFE limits and stand angles negated): in the stand the front
+knees point aft and the hind knees forward, so the legs' masses balance about the feet and the
+whole-robot CoM lies over the feet's centroid. Link masses: hip
 2.5 kg, thigh 4.0 kg (its actuator near the hip), shank 1.5 kg; 4 x 8 kg legs + 36 kg trunk =
 68 kg. Inertias are those of solid boxes and cylinders of the stated sizes (so positive
 definite and satisfying the triangle inequality). Effort limits 120 / 120 / 150 N m, speed
 limits 8 rad/s: the class of quasi-direct-drive actuators of research quadrupeds of this size.
 
-Stand. HFE = 0.8 rad, KFE = -1.6 rad = -2 HFE: with equal thigh and shank the foot is exactly
-below its HFE axis, the base 2 x 0.35 cos(0.8) + 0.03 = 0.518 m above the ground, every foot
-on the ground plane. All lengths in m, masses in kg, angles in rad, efforts in N m.
+Stand. Front legs HFE = 0.8 rad, KFE = -1.6 rad = -2 HFE (hind legs -0.8, 1.6): with equal
+thigh and shank the foot is exactly below its HFE axis, the base 2 x 0.35 cos(0.8) + 0.03 =
+0.518 m above the ground, every foot on the ground plane.
+All lengths in m, masses in kg, angles in rad, efforts in N m.
 """
 
 from __future__ import annotations
@@ -86,9 +89,23 @@ LEG: tuple[LegJoint, ...] = (
     LegJoint("KFE", (0, 1, 0), -2.70, -0.10, 150.0, (0.0, 0.0, -THIGH_M),
              "shank", 1.5, (0.0, 0.0, -0.15), (0.04, 0.04, SHANK_M)),
 )
-"""The three joints of a leg, proximal to distal (HAA about x, HFE and KFE about y)."""
+"""The three joints of a front leg, proximal to distal (HAA about x, HFE and KFE about y)."""
 
 VELOCITY_RAD_S = 8.0
+
+
+def leg_limits_rad(leg: str, joint: LegJoint) -> tuple[float, float]:
+    """(lower, upper) limits of ``joint`` on leg ``leg``: the hind legs' HFE and KFE are the
+    front legs' mirrored fore and aft (negated)."""
+    if leg[1] == "H" and joint.kind != "HAA":
+        return -joint.upper_rad, -joint.lower_rad
+    return joint.lower_rad, joint.upper_rad
+
+
+def stand_q_rad(leg: str) -> tuple[float, float, float]:
+    """Stand angles (HAA, HFE, KFE) of leg ``leg``, rad."""
+    sign = -1.0 if leg[1] == "H" else 1.0
+    return 0.0, sign * STAND_HFE_RAD, sign * STAND_KFE_RAD
 
 
 def leg_hip_xy_m(leg: str) -> tuple[float, float]:
@@ -159,13 +176,14 @@ def quadruped_urdf() -> str:
                 xyz = (joint.origin_m[0], sy * joint.origin_m[1], joint.origin_m[2])
             com = (joint.com_m[0], sy * joint.com_m[1], joint.com_m[2])
             child = f"{leg}_{joint.child}"
+            lower, upper = leg_limits_rad(leg, joint)
             parts += [
                 _link(child, joint.mass_kg, com, joint.box_m),
                 f'  <joint name="{leg}_{joint.kind}" type="revolute">\n',
                 f'    <parent link="{parent}"/>\n    <child link="{child}"/>\n',
                 f'    <origin xyz="{_fmt(xyz)}" rpy="0 0 0"/>\n',
                 f'    <axis xyz="{_fmt(tuple(float(a) for a in joint.axis))}"/>\n',
-                f'    <limit lower="{joint.lower_rad:.12g}" upper="{joint.upper_rad:.12g}" '
+                f'    <limit lower="{lower:.12g}" upper="{upper:.12g}" '
                 f'effort="{joint.effort_nm:.12g}" velocity="{VELOCITY_RAD_S:.12g}"/>\n',
                 "  </joint>\n",
             ]
@@ -197,11 +215,11 @@ def quadruped_robot_toml() -> str:
         joints = ", ".join(f'"{leg}_{j.kind}"' for j in LEG)
         lines += ["[[legs]]", f'name = "{leg}"', f"joints = [{joints}]",
                   f'foot_frame = "{leg}_FOOT"', ""]
-    lines.append("[stand]  # feet below the HFE axes, knees aft, base "
+    lines.append("[stand]  # feet below the HFE axes, knees bent inwards, base "
                  f"{stand_height_m():.3f} m above the ground")
     for leg in LEG_NAMES:
-        lines += [f"{leg}_HAA = 0.0", f"{leg}_HFE = {STAND_HFE_RAD}",
-                  f"{leg}_KFE = {STAND_KFE_RAD}"]
+        lines += [f"{leg}_{j.kind} = {angle}" for j, angle in zip(LEG, stand_q_rad(leg),
+                                                                   strict=True)]
     lines += [
         "",
         "[defaults]",

@@ -145,7 +145,7 @@
     <child link="LH_thigh"/>
     <origin xyz="0 0.1 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.2" upper="2" effort="120" velocity="8"/>
+    <limit lower="-2" upper="1.2" effort="120" velocity="8"/>
   </joint>
   <link name="LH_shank">
     <inertial>
@@ -159,7 +159,7 @@
     <child link="LH_shank"/>
     <origin xyz="0 0 -0.35" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.7" upper="-0.1" effort="150" velocity="8"/>
+    <limit lower="0.1" upper="2.7" effort="150" velocity="8"/>
   </joint>
   <link name="LH_FOOT">
     <collision>
@@ -197,7 +197,7 @@
     <child link="RH_thigh"/>
     <origin xyz="0 -0.1 0" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.2" upper="2" effort="120" velocity="8"/>
+    <limit lower="-2" upper="1.2" effort="120" velocity="8"/>
   </joint>
   <link name="RH_shank">
     <inertial>
@@ -211,7 +211,7 @@
     <child link="RH_shank"/>
     <origin xyz="0 0 -0.35" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-2.7" upper="-0.1" effort="150" velocity="8"/>
+    <limit lower="0.1" upper="2.7" effort="150" velocity="8"/>
   </joint>
   <link name="RH_FOOT">
     <collision>
