@@ -72,22 +72,24 @@ _PRINCIPAL = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
 R_k(q) = [.. c e_i + s e_j .., .. -s e_i + c e_j ..] in the rotated pair."""
 
 
-def _principal_axis(axes: np.ndarray) -> int | None:
-    """The principal axis index shared by every leg's joint, or None."""
+def _principal_axis(axes: np.ndarray) -> tuple[int, np.ndarray | None] | None:
+    """The principal axis index k with ``axes`` (..., 3) = sign * e_k for every leg, and the
+    signs (...,) (None when all are +1: a joint whose URDF axis is -e_k turns the other way,
+    as Pinocchio's unaligned revolute joints of mirrored legs do), or None."""
     for k in range(3):
-        e = np.zeros(3)
-        e[k] = 1.0
-        if np.allclose(axes, e, atol=0.0, rtol=0.0):
-            return k
+        others = np.delete(axes, k, axis=-1)
+        if np.all(others == 0.0) and np.all(np.abs(axes[..., k]) == 1.0):
+            signs = axes[..., k]
+            return k, (None if np.all(signs == 1.0) else signs.copy())
     return None
 
 
-_LAYOUT: weakref.WeakKeyDictionary[Robot, tuple[tuple[int | None, bool], ...]] = (
-    weakref.WeakKeyDictionary())
+_Layout = tuple[tuple[tuple[int, np.ndarray | None] | None, bool], ...]
+_LAYOUT: weakref.WeakKeyDictionary[Robot, _Layout] = weakref.WeakKeyDictionary()
 
 
-def _joint_layout(robot: Robot) -> tuple[tuple[int | None, bool], ...]:
-    """Per joint index k: the principal axis shared by every leg's joint k (or None) and
+def _joint_layout(robot: Robot) -> _Layout:
+    """Per joint index k: the (signed) principal axis of every leg's joint k (or None) and
     whether every leg's placement rotation is the identity; computed once per (immutable)
     robot, held by a weak reference (no stale entry for a new robot at a reused address)."""
     layout = _LAYOUT.get(robot)
@@ -119,6 +121,7 @@ def _walk_chains(robot: Robot, r_base: np.ndarray, p_base: np.ndarray, q_leg: np
                 + cols[2] * vec_leg[None, :, 2, None])
 
     layout = _joint_layout(robot)
+    all_legs = n_legs == robot.n_legs and bool(np.array_equal(li, np.arange(robot.n_legs)))
     for k in range(n):
         pos = pos + apply(robot.placement_pos_m[li, k])
         shared_axis, unrotated = layout[k]
@@ -126,13 +129,17 @@ def _walk_chains(robot: Robot, r_base: np.ndarray, p_base: np.ndarray, q_leg: np
             rpl = robot.placement_rot[li, k]  # (K, 3, 3)
             cols = [apply(rpl[:, :, j]) for j in range(3)]
         origins[:, :, k] = pos
-        principal = shared_axis if shared_axis is not None else _principal_axis(
-            robot.axis[li, k])
+        principal = shared_axis if all_legs else _principal_axis(robot.axis[li, k])
         angle = q_leg[:, :, k, None]
         if principal is not None:
-            axes[:, :, k] = cols[principal]
-            i, j = _PRINCIPAL[principal]
+            p_k, signs = principal
+            i, j = _PRINCIPAL[p_k]
             c, s_ = np.cos(angle), np.sin(angle)
+            if signs is None:
+                axes[:, :, k] = cols[p_k]
+            else:  # about -e_k: the angle's sine and the world axis change sign
+                axes[:, :, k] = cols[p_k] * signs[None, :, None]
+                s_ = s_ * signs[None, :, None]
             cols[i], cols[j] = c * cols[i] + s_ * cols[j], c * cols[j] - s_ * cols[i]
         else:
             axes[:, :, k] = apply(robot.axis[li, k])
