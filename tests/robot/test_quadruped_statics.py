@@ -18,23 +18,15 @@ import pytest
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot, load_robot_file
 from pipeline.robot.quadruped import quadruped_robot_file
+from tests._support import pinocchio_q
 
 STAND_RATIO_MAX = 0.35
-"""The stand's worst torque ratio is 0.29 (the knees: 167 N at 0.25 m of lever, of 150 N m)."""
+"""The stand's worst torque ratio is 0.27 (the knees: 40 N m of 150 N m; W/4 = 167 N at 0.25 m)."""
 
 
 @pytest.fixture(scope="module")
 def quad() -> Robot:
     return load_robot_file(quadruped_robot_file())
-
-
-def _pin_q(robot: Robot, pose: np.ndarray, q: np.ndarray) -> np.ndarray:
-    model = robot.model
-    qq = pin.neutral(model)
-    qq[:7] = pose
-    for j, name in enumerate(robot.joint_names):
-        qq[model.idx_qs[model.getJointId(name)]] = q[j]
-    return qq
 
 
 def _contact_jacobians(robot: Robot, data: Any, qq: np.ndarray) -> np.ndarray:
@@ -80,7 +72,7 @@ def test_stand_pose(quad: Robot) -> None:
     pose = _stand(quad)
     assert 0.45 <= pose[2] <= 0.55
     data = quad.model.createData()
-    qq = _pin_q(quad, pose, q)
+    qq = pinocchio_q(quad, pose, q)
     pin.framesForwardKinematics(quad.model, data, qq)
     for leg, frame in enumerate(quad.foot_frames):
         foot = data.oMf[quad.model.getFrameId(frame)].translation
@@ -97,7 +89,7 @@ def test_quarter_weight_per_foot_balances_and_is_carried(quad: Robot) -> None:
     (sum F = m g, the moments balance: the CoM is over the feet's centroid), and every joint
     torque g(q) - J^T F is at most STAND_RATIO_MAX of its effort limit."""
     pose = _stand(quad)
-    qq = _pin_q(quad, pose, quad.stand_q_rad)
+    qq = pinocchio_q(quad, pose, quad.stand_q_rad)
     data = quad.model.createData()
     g = pin.computeGeneralizedGravity(quad.model, data, qq)
     jac = _contact_jacobians(quad, data, qq)
@@ -127,7 +119,7 @@ def test_torques_match_pinocchio(quad: Robot) -> None:
     cols = [quad.model.idx_vs[quad.model.getJointId(name)] for name in quad.joint_names]
     ref = []
     for i in range(n):
-        qq = _pin_q(quad, pose[i], q[i])
+        qq = pinocchio_q(quad, pose[i], q[i])
         g = pin.computeGeneralizedGravity(quad.model, data, qq)
         jac = _contact_jacobians(quad, data, qq)
         ref.append((g - np.einsum("lkv,lk->v", jac, forces[i]))[cols])
