@@ -20,7 +20,7 @@ import pinocchio as pin
 import pytest
 
 from pipeline.errors import RobotModelError
-from pipeline.robot.kinematics import leg_kinematics
+from pipeline.robot.kinematics import chunk_kernel, leg_kinematics
 from pipeline.robot.model import Robot, load_robot_file
 
 ROBOTS = Path(__file__).parent / "robots"
@@ -219,3 +219,20 @@ def test_zero_effort_limits_are_refused(tmp_path: Path) -> None:
     assert "\n" not in message
     assert copy.name in message or path.name in message
     assert "FL_calf_joint" in message and "effort" in message
+
+
+def test_leg_instances_of_mirrored_legs(loaded: dict[str, Any]) -> None:
+    """ANYmal C's right and hind legs turn about -x: leg instances (a leg several times, in
+    any order) give what the whole robot gives for those legs."""
+    if "anymal_c" not in loaded:
+        pytest.skip("ANYmal C is not installed")
+    robot = loaded["anymal_c"][0]
+    pose, q = random_samples(robot, 30, seed=9)
+    whole = leg_kinematics(robot, pose, q)
+    legs = np.array([3, 1, 3, 2])
+    n = robot.joints_per_leg
+    q_inst = np.concatenate([q[:, leg * n:(leg + 1) * n] for leg in legs], axis=1)
+    part = chunk_kernel(robot, pose, q_inst, True, True, False, leg_index=legs)
+    np.testing.assert_allclose(part["contact"], whole.contact_world_m[:, legs], atol=1e-12)
+    np.testing.assert_allclose(part["jac"], whole.jacobian[:, legs], atol=1e-12)
+    np.testing.assert_allclose(part["grav"], whole.gravity_torque_nm[:, legs], atol=1e-12)
