@@ -14,9 +14,14 @@ and a positive effort limit.
 
 from __future__ import annotations
 
+import os
+import tempfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -50,13 +55,52 @@ class LegChain:
     foot_pos: np.ndarray | None = None
 
 
+def _check_urdf_limits(urdf: Path) -> None:
+    """Name the joints whose ``<limit>`` lacks ``effort``: the URDF parser only says the file is
+    invalid (and prints to the process's stderr), so they are found in the XML first."""
+    try:
+        root = ElementTree.parse(urdf).getroot()
+    except ElementTree.ParseError as err:
+        raise RobotModelError(f"URDF {urdf} is not valid XML: {err}") from err
+    bad = [str(joint.get("name")) for joint in root.iter("joint")
+           if joint.get("type") in ("revolute", "prismatic")
+           and (limit := joint.find("limit")) is not None and limit.get("effort") is None]
+    if bad:
+        raise RobotModelError(f"joints {bad} of URDF {urdf} have a <limit> without effort; give "
+                              "each leg joint <limit effort=...> (N m)")
+
+
+@contextmanager
+def _stderr_captured() -> Iterator[list[str]]:
+    """Capture what C++ code writes to file descriptor 2 (urdfdom's parse errors), so a bad URDF
+    gives one line, not several, on the process's stderr."""
+    lines: list[str] = []
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        saved = os.dup(2)
+        try:
+            os.dup2(sink.fileno(), 2)
+            yield lines
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            lines += [ln for ln in sink.read().decode(errors="replace").splitlines() if ln]
+
+
 def _parse_urdf(urdf: Path) -> Any:
     if not urdf.is_file():
         raise RobotModelError(f"URDF {urdf} does not exist; pass the path of the robot's URDF")
-    try:
-        model = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
-    except (RuntimeError, ValueError) as err:
-        raise RobotModelError(f"Pinocchio could not parse URDF {urdf}: {err}") from err
+    _check_urdf_limits(urdf)
+    with _stderr_captured() as said:
+        try:
+            model: Any = pin.buildModelFromUrdf(str(urdf), pin.JointModelFreeFlyer())
+            err_text = ""
+        except (RuntimeError, ValueError) as err:
+            err_text = str(err)
+            model = None
+    if model is None:
+        detail = "; ".join(said[:3]) or err_text
+        raise RobotModelError(f"Pinocchio could not parse URDF {urdf}: {detail}")
     return model
 
 
@@ -183,12 +227,13 @@ def _read_leg(model: Any, leg: dict[str, Any], k: int, urdf: Path, cfg_path: Pat
         parent = jid
     foot = chain.foot_frame
     if not foot or not model.existFrame(foot):
-        raise RobotModelError(f"foot frame {foot!r} of leg {lname!r} is not in URDF {urdf}")
+        raise RobotModelError(f"foot frame {foot!r} of leg {lname!r} is not in URDF {urdf} "
+                              f"(robot file {cfg_path})")
     frame = model.frames[model.getFrameId(foot)]
     if frame.parentJoint != parent:
         raise RobotModelError(
             f"foot frame {foot!r} of leg {lname!r} is not attached to its last joint "
-            f"{model.names[parent]!r} in {urdf}"
+            f"{model.names[parent]!r} in {urdf} (robot file {cfg_path})"
         )
     chain.foot_pos = np.array(frame.placement.translation)
     return chain

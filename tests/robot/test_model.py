@@ -196,3 +196,16 @@ def test_identity_names_files_not_paths_and_tells_robots_apart(athlete: Robot,
     assert same_robot(ident, athlete) and same_robot(None, athlete)
     assert not same_robot(ident, quadruped) and not same_robot(None, quadruped)
     assert same_robot(robot_identity(quadruped), quadruped)
+
+
+def test_a_urdf_the_parser_rejects_is_one_error_and_nothing_on_stderr(
+        tmp_path: Path, capfd: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text('<robot name="x"><link name="a"/><joint name="j" type="revolute"><parent '
+                   'link="a"/><child link="nolink"/><limit lower="-1" upper="1" effort="1" '
+                   'velocity="1"/></joint></robot>')
+    toml = (DATA / "quadruped.toml").read_text()
+    (tmp_path / "r.toml").write_text(toml)
+    with pytest.raises(RobotModelError, match=r"could not parse URDF .*bad\.urdf: .*nolink"):
+        load_robot(bad, tmp_path / "r.toml")
+    assert capfd.readouterr().err == ""

@@ -87,8 +87,6 @@ def test_joints_with_zero_effort_limits(tmp_path: Path) -> None:
     assert "effort" in message
 
 
-@pytest.mark.xfail(strict=True, reason="the loader reports urdfdom's parse failure without "
-                   "naming the joint whose <limit> lacks effort")
 def test_joints_without_effort_attribute(tmp_path: Path) -> None:
     """A <limit> without effort (the URDF parser rejects it): still the joint is named."""
     path = bad_copy(tmp_path, urdf=(r'(<joint name="RF_HFE"[^$]*?) effort="[0-9.]+"', r"\1"))
