@@ -103,14 +103,15 @@ def run(args: argparse.Namespace) -> int:
 
     robot = robot_from_args(args, payload_kg=args.payload)
     lift = np.array(parse_lifts(args.lift, robot.n_legs))
-    base, q0 = driving_pose(robot)
+    base, q0 = driving_pose(robot) if robot.is_default else _stand_pose(robot, np)
     dx, dy, dyaw = args.offset
     pose = pose_from_rpy(base[None, :3] + np.array([[dx, dy, 0.0]]),
                          np.array([[0.0, 0.0, np.radians(dyaw)]]))
     feet = leg_kinematics(robot, base, q0, jacobians=False, gravity=False).contact_world_m
     feet = feet.copy()
     feet[0, :, 2] += np.where(np.isfinite(lift), lift, 0.15)
-    q = solve_ik(robot, pose, feet, q0)
+    moved = bool(np.any(lift != 0.0) or dx or dy or dyaw)
+    q = solve_ik(robot, pose, feet, q0) if robot.is_default or moved else q0[None].copy()
     springs = (Springs.tweel(robot.n_legs) if args.tweel
                else Springs.uniform(robot.n_legs, default_k_n_per_m(robot.default_k_zz_n_m)
                                     if args.k is None else args.k * 9806.65))
@@ -136,14 +137,30 @@ def run(args: argparse.Namespace) -> int:
     w = sys.stdout.write
     w(f"{robot.name}, {robot.total_mass_kg:.0f} kg, {springs.model} tires; body at "
       f"({pose[0, 0]:.3f}, {pose[0, 1]:.3f}, {pose[0, 2]:.3f}) m, yaw {dyaw:.1f} deg\n")
-    w("leg   HY     HP     KP     KR     AP     AR (deg) |  f_x     f_y     f_z (N) | max tau%\n")
+    kinds = ("HY", "HP", "KP", "KR", "AP", "AR") if robot.is_default else tuple(
+        f"q{i + 1}" for i in range(robot.joints_per_leg))
+    w("leg  " + " ".join(f"{k:>6}" for k in kinds) + " (deg) |  f_x     f_y     f_z (N) | "
+      "max tau%\n")
     for leg in range(robot.n_legs):
         sl = robot.leg_slice(leg + 1)
         ang = " ".join(f"{a:6.1f}" for a in np.degrees(q[0, sl]))
         f = st.forces_world_n[0, leg]
         w(f" {leg + 1}  {ang}       | {f[0]:6.1f} {f[1]:7.1f} {f[2]:8.1f}  | "
-          f"{100 * st.tau_ratio[0, sl].max():5.1f} %\n")
+          f"{100 * st.tau_ratio[0, sl].max():5.1f} %"
+          + ("" if robot.is_default else f"  {robot.leg_names[leg]}") + "\n")
     sag = st.compliant.sag_translation_m[0]
     w(f"sag: {1000 * sag[0]:.2f} {1000 * sag[1]:.2f} {1000 * sag[2]:.2f} mm; "
       f"critical joint {robot.joint_names[crit]} at {100 * st.max_ratio[0]:.1f} % of tau_max\n")
     return 0
+
+
+def _stand_pose(robot: Any, np: Any) -> tuple[Any, Any]:
+    """A robot file's ``[stand]`` angles with the body level at the origin and its lowest
+    foot on the ground z = 0: (base pose (7,), q (J,) rad)."""
+    from pipeline.robot.kinematics import leg_kinematics
+
+    base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    q = np.array(robot.stand_q_rad, dtype=float)
+    kin = leg_kinematics(robot, base[None], q[None], jacobians=False, gravity=False)
+    base[2] = -float(kin.contact_world_m[0, :, 2].min())
+    return base, q

@@ -229,9 +229,9 @@ class RobotNames(Protocol):
 
 def robot_label(robot: RobotNames) -> str:
     """How messages name a robot: ``robot file quad.toml`` (the path as given), or ``the
-    default robot ATHLETE (--robot FILE for another)``."""
+    default robot ATHLETE``."""
     if robot.is_default or robot.robot_file is None:
-        return f"the default robot {robot.name} (--robot FILE for another)"
+        return f"the default robot {robot.name}"
     return f"robot file {robot.robot_file}"
 
 
