@@ -106,7 +106,8 @@ def robot_record(robot: Robot) -> dict[str, Any]:
 
 def file_leg_count(doc: dict[str, Any]) -> int | None:
     """How many legs a parsed springs TOML or JSON document is for: its ``[fit.robot] n_legs``,
-    else the number of consecutive ``[legN]`` tables (TOML) or ``k_zz`` values (JSON)."""
+    else the largest N of its ``[legN]`` tables (TOML; a table missing below it is named by
+    the reader) or the number of ``k_zz`` values (JSON)."""
     fit = doc.get("fit")
     rec = fit.get("robot") if isinstance(fit, dict) else None
     n = rec.get("n_legs") if isinstance(rec, dict) else None
@@ -117,10 +118,9 @@ def file_leg_count(doc: dict[str, Any]) -> int | None:
     k_zz = doc.get("k_zz")
     if isinstance(k_zz, list):
         return len(k_zz)
-    count = 0
-    while isinstance(doc.get(f"leg{count + 1}"), dict):
-        count += 1
-    return count or None
+    numbers = [int(key[3:]) for key, value in doc.items()
+               if isinstance(value, dict) and key.startswith("leg") and key[3:].isdigit()]
+    return max(numbers, default=0) or None
 
 
 def _check_robot(doc: dict[str, Any], source: str, robot: Robot) -> tuple[str, ...]:

@@ -305,3 +305,43 @@ def test_job_default_springs_are_the_robots(quad: Robot) -> None:
     assert text is not None and tomllib.loads(text)["fit"]["robot"]["n_legs"] == 4
     athlete = MainJob(RunInputs()).springs({})
     assert athlete[1]["source"].startswith("default 4 kgf/mm")
+
+
+def test_batch_workers_load_the_robot_and_rows_record_it(run: Run, tmp_path: Path,
+                                                         logs: dict[str, object]) -> None:
+    import pandas as pd
+
+    log = Path(str(logs["dir"])) / "quad.mcap"
+    out = tmp_path / "b"
+    rc, err = run("batch", log, "-o", out, "--robot", QUAD_FILE, "--workers", "1")
+    assert rc == 0, err
+    row = pd.read_csv(out / "results.csv").iloc[0]
+    assert row["status"] == "ok" and row["robot"] == "swaylab quadruped"
+    assert row["peak_joint"] in load_robot_file(QUAD_FILE).joint_names
+    marker = json.loads((out / ".swaylab-output.json").read_text())
+    assert marker["settings"]["robot"]["n_legs"] == 4
+    rc, err = run("batch", log, "-o", out)  # the same directory for ATHLETE: refused at once
+    assert rc == 1 and len(err) == 1 and "robot swaylab quadruped -> ATHLETE" in err[0]
+
+
+def test_run_of_a_quadruped_records_it_everywhere(run: Run, tmp_path: Path,
+                                                  logs: dict[str, object]) -> None:
+    """swaylab run --robot: results.json's robot, the report's header, springs.toml's
+    [fit.robot] and the robot file's default springs; swaylab report --robot checks it."""
+    from reports.schema import load_results
+
+    out = tmp_path / "r"
+    rc, err = run("run", "--reference", Path(str(logs["dir"])) / "quad.mcap", "--robot",
+                  QUAD_FILE, "-o", out)
+    assert rc == 0, err
+    doc = load_results(out)
+    assert doc["schema_version"] == 3 and doc["robot"] == robot_identity(load_robot_file(QUAD_FILE))
+    assert doc["springs"]["k_zz"] == [5e4] * 4 and "5.099 kgf/mm" in doc["springs"]["source"]
+    html = (out / "report.html").read_text()
+    assert "Robot <b>swaylab quadruped</b> (4 legs, 12 joints" in html
+    assert "legs LF, RF, LH, RH" in html and "robot file quadruped.toml" in html
+    springs = tomllib.loads((out / "springs.toml").read_text())
+    assert springs["fit"]["robot"]["name"] == "swaylab quadruped"
+    assert run("report", out, "--robot", QUAD_FILE)[0] == 0
+    rc, err = run("report", out, "--robot", ATHLETE_FILE)
+    assert rc == 1 and len(err) == 1 and "swaylab quadruped (4 legs" in err[0]
