@@ -47,6 +47,8 @@ EPILOG = """examples:
   swaylab predict -o out/predict    predicted torque cost of the reference and optimised gaits
   swaylab inspect LOG.mcap          what a log holds and what the default mapping finds
   swaylab ingest LOG.mcap -o t.npz  the log as aligned telemetry
+  swaylab pose --robot quad.toml    any command, for the robot of a robot file
+                                    (docs/formats.md; default: the shipped ATHLETE)
   swaylab COMMAND --help            the options of one command
 """
 

@@ -345,3 +345,24 @@ def test_run_of_a_quadruped_records_it_everywhere(run: Run, tmp_path: Path,
     assert run("report", out, "--robot", QUAD_FILE)[0] == 0
     rc, err = run("report", out, "--robot", ATHLETE_FILE)
     assert rc == 1 and len(err) == 1 and "swaylab quadruped (4 legs" in err[0]
+
+
+def test_calibrate_reads_the_robot_files_default_rig(run: Run, tmp_path: Path) -> None:
+    """Without --rig, calibrate reads [defaults] rig (relative to the robot file): a rig file
+    with a bad corner is refused naming that file, and --rig still wins over it."""
+    text = ATHLETE_FILE.read_text().replace(
+        'urdf = "athlete.urdf"', f'urdf = "{ATHLETE_FILE.with_name("athlete.urdf")}"')
+    robot = tmp_path / "athlete_rig.toml"
+    robot.write_text(text.replace("[defaults]", '[defaults]\nrig = "site_rig.toml"'))
+    (tmp_path / "site_rig.toml").write_text("[corners]\ncorner_1 = [1.0, 2.0]\n")
+    cal = Path(__file__).resolve().parents[2] / "sample_logs" / "calibration.mcap"
+    rc, err = run("calibrate", cal, "-o", tmp_path / "s.toml", "--robot", robot)
+    assert rc == 1 and len(err) == 1 and "site_rig.toml" in err[0], err
+    assert not (tmp_path / "s.toml").exists()
+    good = tmp_path / "good_rig.toml"  # the simulator's corners (docs/formats.md)
+    az = np.radians(30.0 + 60.0 * np.arange(6))
+    good.write_text("[corners]\n" + "".join(
+        f"corner_{k + 1} = [{1.375 * np.cos(a):.6f}, {1.375 * np.sin(a):.6f}, -0.30]\n"
+        for k, a in enumerate(az)))
+    rc, err = run("calibrate", cal, "-o", tmp_path / "s.toml", "--robot", robot, "--rig", good)
+    assert rc == 0, err
