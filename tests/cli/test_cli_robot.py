@@ -16,7 +16,13 @@ import pytest
 from pipeline.fileio.errors import SpringsLegCountError
 from pipeline.fileio.springs_file import read_springs_file, springs_file_text
 from pipeline.robot.identity import robot_identity
-from pipeline.robot.model import Robot, default_robot, default_robot_file, load_robot_file
+from pipeline.robot.model import (
+    GRAVITY_WORLD_M_S2,
+    Robot,
+    default_robot,
+    default_robot_file,
+    load_robot_file,
+)
 from pipeline.statics.springs import Springs
 from tests.cli._standing import StandingTruth, write_standing_log
 from tests.cli.conftest import Run
@@ -119,6 +125,27 @@ def test_quadruped_log_estimated_with_its_legs(run: Run, tmp_path: Path, quad: R
     legs = [line.split(",")[0] for line in
             (tmp_path / "q" / "footfalls.csv").read_text().splitlines()[1:]]
     assert sorted(legs) == ["1", "2", "3", "4"]
+    import pandas as pd
+
+    columns = set(pd.read_parquet(tmp_path / "q" / "estimate.parquet").columns)
+    assert {"f4_z", "lift_4", "tau__RH_KFE"} <= columns and "f5_z" not in columns
+
+
+def test_pose_of_any_robot_and_payload(run: Run, capsys: pytest.CaptureFixture[str],
+                                       quad: Robot) -> None:
+    """pose --robot: the robot's [stand] on its default springs, the payload added to it
+    (sum of f_z = (m + payload) g); the shipped file prints ATHLETE's table unchanged."""
+    from pipeline.cli.main import main
+
+    def pose(*argv: object) -> dict[str, object]:
+        assert main(["pose", "--json", *map(str, argv)]) == 0
+        return dict(json.loads(capsys.readouterr().out))
+
+    doc = pose("--robot", QUAD_FILE, "--payload", "10")
+    fz = sum(f[2] for f in doc["forces_world_n"])  # type: ignore[union-attr]
+    assert doc["robot"] == "swaylab quadruped" and len(doc["forces_world_n"]) == 4  # type: ignore[arg-type]
+    assert abs(fz - (quad.total_mass_kg + 10.0) * -GRAVITY_WORLD_M_S2[2]) < 0.01
+    assert pose("--robot", ATHLETE_FILE) == pose()
 
 
 def test_ingest_takes_the_robots_joint_order(run: Run, tmp_path: Path, quad: Robot,
