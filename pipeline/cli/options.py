@@ -148,7 +148,7 @@ def mapping_from_args(args: argparse.Namespace, robot: Any = None) -> TopicMappi
     renames are, lowest first, the robot file's ``[log_names]``, the mapping file's
     ``[joint_names]`` and ``--joint-names`` (a robot joint renamed by a later one takes its
     name from it), checked against the joints of ``robot`` (default: the shipped ATHLETE's)."""
-    from pipeline.ingest.mapping import with_robot_log_names
+    from pipeline.ingest.mapping import layered_renames, with_robot_log_names
     from pipeline.robot.names import default_joint_names
 
     names = default_joint_names() if robot is None else tuple(robot.joint_names)
@@ -166,7 +166,7 @@ def mapping_from_args(args: argparse.Namespace, robot: Any = None) -> TopicMappi
         "corner_heights": args.corner_heights, "tire_compression": args.tire_compression}
     renames = parse_joint_names(getattr(args, "joint_names", None), names)
     if renames is not None:
-        renames = merged_renames(mapping.joint_names, renames)
+        renames = layered_renames(mapping.joint_names, renames)
     mapping = mapping.with_overrides(topics=topics, msg_files=files, joint_names=renames)
     if robot is not None:
         mapping = with_robot_log_names(mapping, robot)
@@ -178,15 +178,6 @@ def mapping_from_args(args: argparse.Namespace, robot: Any = None) -> TopicMappi
     else:
         mapping.log_joint_names(names)  # a bad [joint_names] table: before any work
     return mapping
-
-
-def merged_renames(lower: Sequence[tuple[str, str]], upper: Sequence[tuple[str, str]]
-                   ) -> list[tuple[str, str]]:
-    """(log name, robot joint) pairs of ``upper`` over those of ``lower``: a pair of ``lower``
-    is kept unless ``upper`` renames its robot joint or reads its log name."""
-    joints = {robot for _log, robot in upper}
-    logs = {log for log, _robot in upper}
-    return [p for p in lower if p[1] not in joints and p[0] not in logs] + list(upper)
 
 
 def parse_joint_names(text: str | None, robot_joints: Sequence[str]

@@ -242,17 +242,23 @@ def with_robot_log_names(mapping: TopicMapping | None, robot: RobotNames) -> Top
     :attr:`~TopicMapping.robot_source` becomes :func:`robot_label` (for error messages)."""
     base = mapping or TopicMapping()
     label = robot_label(robot)
-    mine = list(base.joint_names)
-    joints = {j for _log, j in mine}
-    logs = {log for log, _j in mine}
-    extra = [(log, j) for log, j in robot.log_names.items()
-             if j not in joints and log not in logs and log != j]
+    pairs = layered_renames([(log, j) for log, j in robot.log_names.items() if log != j],
+                            base.joint_names)
     changes: dict[str, object] = {"robot_source": label}
-    if extra:
-        changes["joint_names"] = tuple(extra) + tuple(mine)
-        if not mine:
+    if len(pairs) > len(base.joint_names):
+        changes["joint_names"] = tuple(pairs)
+        if not base.joint_names:
             changes["joint_names_source"] = f"[log_names] of {label}"
     return replace(base, **changes)  # type: ignore[arg-type]
+
+
+def layered_renames(lower: Sequence[tuple[str, str]], upper: Sequence[tuple[str, str]]
+                    ) -> list[tuple[str, str]]:
+    """(name in the log, robot joint) pairs of ``upper`` over those of ``lower``: a pair of
+    ``lower`` is kept unless ``upper`` renames its robot joint or reads its log name."""
+    joints = {j for _log, j in upper}
+    logs = {log for log, _j in upper}
+    return [p for p in lower if p[1] not in joints and p[0] not in logs] + list(upper)
 
 
 def check_renames(pairs: Sequence[tuple[str, str]], where: str,
