@@ -393,3 +393,18 @@ def test_calibrate_reads_the_robot_files_default_rig(run: Run, tmp_path: Path) -
         for k, a in enumerate(az)))
     rc, err = run("calibrate", cal, "-o", tmp_path / "s.toml", "--robot", robot, "--rig", good)
     assert rc == 0, err
+
+
+def test_export_records_the_robot_and_its_legs(run: Run, tmp_path: Path,
+                                               logs: dict[str, object]) -> None:
+    from mcap.reader import make_reader
+
+    out = tmp_path / "q.mcap"
+    rc, err = run("export", Path(str(logs["dir"])) / "quad.mcap", "-o", out, "--robot", QUAD_FILE)
+    assert rc == 0, err
+    with out.open("rb") as f:
+        reader = make_reader(f)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        topics = {c.topic for c in reader.get_summary().channels.values()}  # type: ignore[union-attr]
+    assert json.loads(meta["swaylab"]["robot"])["name"] == "swaylab quadruped"
+    assert "/swaylab/contact_force/leg4" in topics and "/swaylab/contact_force/leg5" not in topics
