@@ -45,7 +45,8 @@ class BatchSettings:
     the topics of docs/formats.md). window_s: the estimate's window, s. robot_file: the robot
     file's absolute path as text, which every worker loads (:func:`pipeline.batch.task.
     worker_robot`; None: the shipped ATHLETE); robot: that robot's identity
-    (:func:`pipeline.robot.identity.robot_identity`, hashed: its URDF's SHA-256 included).
+    (:func:`pipeline.robot.identity.robot_identity`, hashed: its URDF's SHA-256 included;
+    empty for the shipped ATHLETE, so that earlier batches of it are still resumed).
     """
 
     springs: Springs | None = None

@@ -88,9 +88,9 @@ def _settings(args: argparse.Namespace) -> Any:
 
     robot = robot_from_args(args)  # a bad robot file: one line, before any work
     mapping = mapping_from_args(args, robot)
-    which: dict[str, Any] = {
-        "robot_file": None if args.robot is None else str(args.robot.resolve()),
-        "robot": robot_identity(robot)}
+    which: dict[str, Any] = {  # the shipped ATHLETE: recorded as no robot file (the default)
+        "robot_file": None if robot.is_default else str(Path(args.robot).resolve()),
+        "robot": {} if robot.is_default else robot_identity(robot)}
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
