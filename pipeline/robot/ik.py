@@ -1,9 +1,12 @@
-"""Closed-form leg inverse kinematics of the ATHLETE leg, batched: the one IK of swaylab.
+"""Leg inverse kinematics, batched: the closed form of the ATHLETE leg, and the one entry
+point (:func:`solve_ik`, :func:`leg_ik`) that uses it where every leg has ATHLETE's topology
+(:func:`has_closed_form`) and the numerical DLS IK of :mod:`pipeline.robot.ik_numeric` for
+any other leg (n = 2..7 revolute joints).
 
-In: a :class:`~pipeline.robot.model.Robot` with ATHLETE-type legs (hip yaw z; hip pitch y;
-knee pitch y; knee roll x about the shank; ankle pitch y; ankle roll x about the foot link,
-the roll joints coincident with the pitch joint before them), base poses (N, 7), contact-point
-targets (N, 3) in {W} (m) and reference joint angles (N, n) or (n,) rad.
+Closed form in: a :class:`~pipeline.robot.model.Robot` with ATHLETE-type legs (hip yaw z;
+hip pitch y; knee pitch y; knee roll x about the shank; ankle pitch y; ankle roll x about the
+foot link, the roll joints coincident with the pitch joint before them), base poses (N, 7),
+contact-point targets (N, 3) in {W} (m) and reference joint angles (N, n) or (n,) rad.
 Out: joint angles (N, n) rad within limits, on the branch nearest the reference
 (:func:`leg_ik`, :func:`solve_ik`); or, for K leg instances at one body pose, the angles on
 a fixed branch, unclipped, with the knee's reach measure (:func:`find_branch`,
@@ -38,6 +41,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.errors import RobotModelError, UnreachableError
+from pipeline.robot.ik_numeric import numeric_leg_ik
 from pipeline.robot.model import Robot
 from pipeline.robot.rotations import base_rotation, check_base_pose
 
@@ -164,17 +168,59 @@ def _within_limits(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.all((q >= lo - _LIMIT_TOL) & (q <= hi + _LIMIT_TOL), axis=1)
 
 
+_CLOSED_FORM: weakref.WeakKeyDictionary[Robot, bool] = weakref.WeakKeyDictionary()
+
+
+def has_closed_form(robot: Robot) -> bool:
+    """True when every leg of ``robot`` has ATHLETE's topology (:func:`leg_geometry`), so the
+    closed form applies; otherwise the IK is numerical (:mod:`pipeline.robot.ik_numeric`).
+    Decided once per (immutable) robot."""
+    known = _CLOSED_FORM.get(robot)
+    if known is None:
+        try:
+            leg_geometry_table(robot)
+            known = True
+        except RobotModelError:
+            known = False
+        _CLOSED_FORM[robot] = known
+    return known
+
+
+def _numeric_ik(robot: Robot, base_pose: np.ndarray, contacts: np.ndarray,
+                legs: tuple[int, ...], q_ref: np.ndarray) -> np.ndarray:
+    """Numerical IK (:func:`pipeline.robot.ik_numeric.numeric_leg_ik`) of the 1-based
+    ``legs`` for contacts (N, len(legs), 3) {W} m and reference angles (N, J) rad: the
+    joint angles (N, len(legs) * n) rad, leg-major."""
+    n = robot.joints_per_leg
+    pose = check_base_pose(base_pose)
+    n_s = max(len(contacts), len(pose))
+    li = np.array(legs, dtype=int) - 1
+    q_ref_legs = np.broadcast_to(q_ref, (n_s, robot.n_joints)).reshape(n_s, robot.n_legs, n)
+    q = numeric_leg_ik(robot, np.broadcast_to(pose, (n_s, 7)),
+                       np.broadcast_to(contacts, (n_s, len(li), 3)), li, q_ref_legs[:, li])
+    return q.reshape(n_s, len(li) * n)
+
+
 def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.ndarray,
            q_ref_rad: np.ndarray | None = None) -> np.ndarray:
-    """Joint angles (N, 6) rad placing 1-based leg ``leg``'s contact point at the targets.
+    """Joint angles (N, n) rad placing 1-based leg ``leg``'s contact point at the targets.
 
     ``base_pose`` (N, 7) or (7,); ``contact_world_m`` (N, 3) or (3,) in {W}, m;
-    ``q_ref_rad`` (N, 6) or (6,) rad, default zeros. Every branch (module docstring) is
-    evaluated; the nearest within limits is returned, clipped to them. Raises
-    UnreachableError naming the leg and the first sample that no branch reaches.
+    ``q_ref_rad`` (N, n) or (n,) rad, default zeros. ATHLETE-type legs: every branch (module
+    docstring) is evaluated; the nearest within limits is returned, clipped to them. Other
+    legs: the numerical IK warm-started at ``q_ref_rad`` (:mod:`pipeline.robot.ik_numeric`).
+    Raises UnreachableError naming the leg and the first sample that no branch reaches.
     """
     li = leg - 1
     sl = robot.leg_slice(leg)
+    if not has_closed_form(robot):
+        n = robot.joints_per_leg
+        target = np.atleast_2d(np.asarray(contact_world_m, dtype=float))
+        ref = np.zeros(n) if q_ref_rad is None else np.asarray(q_ref_rad, dtype=float)
+        ref = np.atleast_2d(ref)
+        q_full = np.zeros((len(ref), robot.n_joints))
+        q_full[:, sl] = ref
+        return _numeric_ik(robot, base_pose, target[:, None], (leg,), q_full)
     leg_geometry(robot, li)  # RobotModelError for another topology
     target = np.atleast_2d(np.asarray(contact_world_m, dtype=float))
     pose = check_base_pose(base_pose)
@@ -232,13 +278,23 @@ def solve_ik(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
              q_ref_rad: np.ndarray | None = None, legs: tuple[int, ...] | None = None
              ) -> np.ndarray:
     """Joint angles (N, J) rad for contact targets (N, L, 3) of every leg (or of ``legs``,
-    1-based; the other legs keep ``q_ref_rad``). ``q_ref_rad`` (N, J) or (J,), default zeros."""
+    1-based; the other legs keep ``q_ref_rad``). ``q_ref_rad`` (N, J) or (J,), default zeros.
+    ATHLETE-type legs use the closed form leg by leg; other legs the numerical IK, every
+    requested leg in one batch (:func:`leg_ik`)."""
     contacts = np.asarray(contacts_world_m, dtype=float)
     if contacts.ndim == 2:
         contacts = contacts[None]
     n_s = contacts.shape[0]
     q_ref = np.zeros(robot.n_joints) if q_ref_rad is None else np.asarray(q_ref_rad, float)
     q = np.array(np.broadcast_to(np.atleast_2d(q_ref), (n_s, robot.n_joints)))
+    if not has_closed_form(robot):
+        chosen = legs or tuple(range(1, robot.n_legs + 1))
+        for leg in chosen:
+            robot.leg_slice(leg)  # RobotModelError for a leg that does not exist
+        cols = np.concatenate([np.arange(robot.n_joints)[robot.leg_slice(leg)]
+                               for leg in chosen])
+        q[:, cols] = _numeric_ik(robot, base_pose, contacts[:, np.array(chosen) - 1], chosen, q)
+        return q
     for leg in legs or tuple(range(1, robot.n_legs + 1)):
         sl = robot.leg_slice(leg)
         q[:, sl] = leg_ik(robot, leg, base_pose, contacts[:, leg - 1], q[:, sl])

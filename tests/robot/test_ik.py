@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import RobotModelError, UnreachableError
-from pipeline.robot.ik import leg_ik, solve_ik
+from pipeline.robot.ik import leg_geometry, leg_ik, solve_ik
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.robot.poses import driving_pose, symmetric_footprint
@@ -80,6 +80,8 @@ def test_driving_pose_is_symmetric_within_limits_at_two_metres(athlete: Robot) -
     np.testing.assert_allclose(np.degrees(per_leg[0]), [0, 59.7, 70.9, 0, -40.6, 0], atol=0.05)
 
 
-def test_closed_form_ik_refuses_other_leg_types(quadruped: Robot) -> None:
+def test_closed_form_refuses_other_leg_types(quadruped: Robot) -> None:
+    """The closed form's geometry refuses another topology; leg_ik then goes numerical
+    (tests/robot/test_ik_numeric.py)."""
     with pytest.raises(RobotModelError, match="not an ATHLETE-type leg"):
-        leg_ik(quadruped, 1, np.array([0, 0, 0.4, 0, 0, 0, 1.0]), np.zeros(3))
+        leg_geometry(quadruped, 0)
