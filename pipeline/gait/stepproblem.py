@@ -28,7 +28,9 @@ from scipy.spatial.transform import Rotation
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.stability import convex_hull_ccw
 from pipeline.gait.zistatics import zero_interaction
-from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch
+from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch, has_closed_form
+from pipeline.robot.ik_numeric import foot_targets
+from pipeline.robot.ik_numeric_rates import NumericBranch, numeric_ik_rates, reach_measure_rates
 from pipeline.robot.ik_rates import ik_rates, reach_rates
 from pipeline.robot.kinematics_rates import (
     LegFrames,
@@ -46,7 +48,8 @@ LIMIT_MARGIN_RAD = 1e-4
 passes :func:`pipeline.robot.ik.leg_ik`'s 1e-9 rad check."""
 REACH_MARGIN = 0.02
 """Reachability: c2 <= 1 - REACH_MARGIN (keeps the knee off full stretch, where dq/dpose
-blows up)."""
+blows up); legs without the closed form: the reach measure 1 - sigma_min/sigma_max of the foot
+Jacobian <= 1 - REACH_MARGIN (:mod:`pipeline.robot.ik_numeric_rates`)."""
 
 
 def check_dofs(dofs: tuple[str, ...] | list[str]) -> tuple[int, ...]:
@@ -93,7 +96,7 @@ class StepEval:
     limits (Q,), d_limits (Q, D): q - q_min and q_max - q of every instance (>= 0 feasible);
     reach (K,), d_reach (K, D): 1 - margin - c2 (>= 0 feasible);
     ssm (E,), d_ssm (E, D): CoM distance to each support edge minus the required margin;
-    forces (C, 3) N; tau (C, 6) N m of the loaded legs; q (K, 6); pose (7,);
+    forces (C, 3) N; tau (C, n) N m of the loaded legs; q (K, n); pose (7,);
     frames: the chain frames (for the LP); com (3,), d_com (D, 3).
     """
 
@@ -123,7 +126,7 @@ class StepEval:
 class StepProblem:
     """The offset problem of one step (module docstring). ``extra`` lists the other waypoints of
     the stepping leg that must stay reachable, as contact targets (E, 3) with reference joint
-    angles ``q_extra`` (E, 6)."""
+    angles ``q_extra`` (E, n)."""
 
     def __init__(self, robot: Robot, ref_pose: np.ndarray, config_targets: np.ndarray,
                  q_config: np.ndarray, leg: int, dofs: tuple[str, ...],
@@ -135,15 +138,19 @@ class StepProblem:
         self.dofs = tuple(dofs)
         self.leg = int(leg)
         n_legs = robot.n_legs
+        n = robot.joints_per_leg
+        self.closed_form = has_closed_form(robot)
         self.targets = np.concatenate([np.asarray(config_targets, float).reshape(n_legs, 3),
                                        np.asarray(extra_targets, float).reshape(-1, 3)])
         self.leg_index = np.concatenate([np.arange(n_legs),
                                          np.full(len(self.targets) - n_legs, self.leg - 1)])
-        self.q_ref = np.concatenate([np.asarray(q_config, float).reshape(n_legs, 6),
-                                     np.asarray(q_extra, float).reshape(-1, 6)])
-        self.branch: Branch = find_branch(robot, self.ref_pose, self.targets, self.leg_index,
-                                          self.q_ref)
-        self.ankles = ankle_targets(robot, self.targets, self.leg_index)
+        self.q_ref = np.concatenate([np.asarray(q_config, float).reshape(n_legs, n),
+                                     np.asarray(q_extra, float).reshape(-1, n)])
+        self.branch: Branch | NumericBranch = find_branch(robot, self.ref_pose, self.targets,
+                                                          self.leg_index, self.q_ref)
+        # the points the IK holds fixed in {W}: ATHLETE's ankles, else the foot frames
+        self.ankles = (ankle_targets(robot, self.targets, self.leg_index) if self.closed_form
+                       else foot_targets(robot, self.targets))
         self.loaded = np.array([i != self.leg - 1 for i in range(n_legs)])
         pts = self.targets[:n_legs][self.loaded]
         hull = convex_hull_ccw(pts[:, :2])
@@ -155,7 +162,7 @@ class StepProblem:
         self.forces_model = forces_model
         joints = np.arange(robot.n_joints).reshape(n_legs, -1)
         self.loaded_joints = joints[self.loaded].ravel()
-        self.tau_max = robot.tau_max_nm[self.loaded_joints].reshape(-1, 6)
+        self.tau_max = robot.tau_max_nm[self.loaded_joints].reshape(-1, n)
         self.q_lo = robot.q_min_rad.reshape(n_legs, -1)[self.leg_index]
         self.q_hi = robot.q_max_rad.reshape(n_legs, -1)[self.leg_index]
 
@@ -178,7 +185,8 @@ class StepProblem:
         q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref, self.branch)
         fr = leg_frames(robot, pose, q, self.leg_index)
         v, w = twist_basis(full, self.dof_idx)
-        qdot = ik_rates(fr, v, w, c2)
+        qdot = (ik_rates(fr, v, w, c2) if self.closed_form
+                else numeric_ik_rates(fr, v, w, self.ankles, q, self.q_ref))
         rt = frame_rates(fr, v, w, qdot)
         legs = np.arange(robot.n_legs)
         com = fr.com
@@ -201,7 +209,8 @@ class StepProblem:
                                  (self.q_hi - q).ravel()]) - LIMIT_MARGIN_RAD
         d_limits = np.concatenate([dq, -dq])
         reach = 1.0 - REACH_MARGIN - c2
-        d_reach = -reach_rates(robot, fr, rt.d_origins, self.ankles).T
+        d_reach = -(reach_rates(robot, fr, rt.d_origins, self.ankles) if self.closed_form
+                    else reach_measure_rates(fr, rt)).T
         ssm = np.einsum("ei,ei->e", com[None, :2] - self.edge_a, self.edge_n) - self.min_ssm_m
         d_ssm = self.edge_n @ d_com[:, :2].T
         return StepEval(ratio=ratio, d_ratio=d_ratio, limits=limits, d_limits=d_limits,

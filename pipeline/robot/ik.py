@@ -42,6 +42,7 @@ from scipy.spatial.transform import Rotation
 
 from pipeline.errors import RobotModelError, UnreachableError
 from pipeline.robot.ik_numeric import numeric_leg_ik
+from pipeline.robot.ik_numeric_rates import NumericBranch, numeric_branch_ik, numeric_find_branch
 from pipeline.robot.model import Robot
 from pipeline.robot.rotations import base_rotation, check_base_pose
 
@@ -186,6 +187,13 @@ def has_closed_form(robot: Robot) -> bool:
     return known
 
 
+def numeric_reference(robot: Robot) -> np.ndarray:
+    """(J,) rad: the default reference (warm start) of the numerical IK, the robot file's
+    ``[stand]`` angles (zeros for a robot without)."""
+    q = np.asarray(robot.stand_q_rad, dtype=float)
+    return q if q.size else np.zeros(robot.n_joints)
+
+
 def _numeric_ik(robot: Robot, base_pose: np.ndarray, contacts: np.ndarray,
                 legs: tuple[int, ...], q_ref: np.ndarray) -> np.ndarray:
     """Numerical IK (:func:`pipeline.robot.ik_numeric.numeric_leg_ik`) of the 1-based
@@ -208,16 +216,16 @@ def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.nd
     ``base_pose`` (N, 7) or (7,); ``contact_world_m`` (N, 3) or (3,) in {W}, m;
     ``q_ref_rad`` (N, n) or (n,) rad, default zeros. ATHLETE-type legs: every branch (module
     docstring) is evaluated; the nearest within limits is returned, clipped to them. Other
-    legs: the numerical IK warm-started at ``q_ref_rad`` (:mod:`pipeline.robot.ik_numeric`).
+    legs: the numerical IK warm-started at ``q_ref_rad`` (default the robot's stand angles,
+    :func:`numeric_reference`) (:mod:`pipeline.robot.ik_numeric`).
     Raises UnreachableError naming the leg and the first sample that no branch reaches.
     """
     li = leg - 1
     sl = robot.leg_slice(leg)
     if not has_closed_form(robot):
-        n = robot.joints_per_leg
         target = np.atleast_2d(np.asarray(contact_world_m, dtype=float))
-        ref = np.zeros(n) if q_ref_rad is None else np.asarray(q_ref_rad, dtype=float)
-        ref = np.atleast_2d(ref)
+        ref = np.atleast_2d(numeric_reference(robot)[sl] if q_ref_rad is None
+                            else np.asarray(q_ref_rad, dtype=float))
         q_full = np.zeros((len(ref), robot.n_joints))
         q_full[:, sl] = ref
         return _numeric_ik(robot, base_pose, target[:, None], (leg,), q_full)
@@ -278,14 +286,17 @@ def solve_ik(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
              q_ref_rad: np.ndarray | None = None, legs: tuple[int, ...] | None = None
              ) -> np.ndarray:
     """Joint angles (N, J) rad for contact targets (N, L, 3) of every leg (or of ``legs``,
-    1-based; the other legs keep ``q_ref_rad``). ``q_ref_rad`` (N, J) or (J,), default zeros.
-    ATHLETE-type legs use the closed form leg by leg; other legs the numerical IK, every
-    requested leg in one batch (:func:`leg_ik`)."""
+    1-based; the other legs keep ``q_ref_rad``). ``q_ref_rad`` (N, J) or (J,), default zeros
+    (legs without the closed form: the stand angles). ATHLETE-type legs use the closed form
+    leg by leg; other legs the numerical IK, every requested leg in one batch
+    (:func:`leg_ik`)."""
     contacts = np.asarray(contacts_world_m, dtype=float)
     if contacts.ndim == 2:
         contacts = contacts[None]
     n_s = contacts.shape[0]
-    q_ref = np.zeros(robot.n_joints) if q_ref_rad is None else np.asarray(q_ref_rad, float)
+    q_ref = (np.asarray(q_ref_rad, float) if q_ref_rad is not None
+             else np.zeros(robot.n_joints) if has_closed_form(robot)
+             else numeric_reference(robot))
     q = np.array(np.broadcast_to(np.atleast_2d(q_ref), (n_s, robot.n_joints)))
     if not has_closed_form(robot):
         chosen = legs or tuple(range(1, robot.n_legs + 1))
@@ -348,9 +359,13 @@ def _on_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_ind
 
 
 def find_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_index: np.ndarray,
-                q_ref: np.ndarray) -> Branch:
+                q_ref: np.ndarray) -> Branch | NumericBranch:
     """The branch (of 8) whose solution is nearest ``q_ref`` (K, 6) at ``base_pose`` (7,), for
-    contact targets (K, 3) {W} of the 0-based legs ``leg_index`` (K,)."""
+    contact targets (K, 3) {W} of the 0-based legs ``leg_index`` (K,). Legs without the
+    closed form: the DLS solution nearest ``q_ref`` (K, n)
+    (:func:`pipeline.robot.ik_numeric_rates.numeric_find_branch`)."""
+    if not has_closed_form(robot):
+        return numeric_find_branch(robot, base_pose, targets, leg_index, q_ref)
     k_count = len(leg_index)
     best = np.full(k_count, np.inf)
     out = [np.zeros(k_count, bool), np.ones(k_count), np.ones(k_count)]
@@ -370,8 +385,14 @@ def find_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_in
 
 
 def branch_ik(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_index: np.ndarray,
-              q_ref: np.ndarray, branch: Branch) -> tuple[np.ndarray, np.ndarray]:
+              q_ref: np.ndarray, branch: Branch | NumericBranch
+              ) -> tuple[np.ndarray, np.ndarray]:
     """Joint angles (K, 6) rad (unclipped: joint-limit and reach constraints stay continuous
-    in the body pose) and reach measure c2 (K,) on a fixed branch."""
+    in the body pose) and reach measure c2 (K,) on a fixed branch. A NumericBranch gives the
+    angles (K, n) and the reach measure 1 - sigma_min/sigma_max of the foot Jacobian
+    (:func:`pipeline.robot.ik_numeric_rates.numeric_branch_ik`); both measures are <= 0.98
+    (1 - REACH_MARGIN of the sway optimiser) in a comfortable stance and 1 at full stretch."""
+    if isinstance(branch, NumericBranch):
+        return numeric_branch_ik(robot, base_pose, targets, leg_index, q_ref, branch)
     return _on_branch(robot, base_pose, targets, leg_index, q_ref, branch.psi_flip,
                       branch.knee_sign, branch.ankle_flip)

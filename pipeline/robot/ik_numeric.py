@@ -184,13 +184,15 @@ def seed_angles(lo: np.ndarray, hi: np.ndarray, s: int) -> np.ndarray:
 
 def solve_dls(robot: Robot, base_pose: np.ndarray, contact_world_m: np.ndarray,
               leg_index: np.ndarray, q_ref_rad: np.ndarray, q_init_rad: np.ndarray | None = None,
-              limits: bool = True) -> DLSResult:
+              limits: bool = True, restarts: bool = True) -> DLSResult:
     """Batched DLS IK (module docstring) of K leg instances at M base poses.
 
     ``base_pose`` (M, 7) or (7,); ``contact_world_m`` (M, K, 3) {W} m; ``leg_index`` (K,)
     0-based; ``q_ref_rad`` and ``q_init_rad`` (M, K, n) or broadcastable, rad. ``limits``:
     keep every joint inside [q_min, q_max] (False: unconstrained, for the continuous branch
-    of the sway optimiser). Never raises for an unreachable target: see ``residual_m``.
+    of the sway optimiser); ``restarts``: restart unreached instances from the seeds (False:
+    they stay where the warm-started iteration ended, continuous in the targets). Never
+    raises for an unreachable target: see ``residual_m``.
     """
     li = np.asarray(leg_index, dtype=int)
     n = robot.joints_per_leg
@@ -216,7 +218,8 @@ def solve_dls(robot: Robot, base_pose: np.ndarray, contact_world_m: np.ndarray,
         q0_b = np.clip(q0[rows], lo, hi) if limits else q0[rows]
         q[rows], res[rows] = _iterate(robot, pose[rows], target[rows], li, q_ref[rows], q0_b,
                                       lo, hi, limits)
-    _restart(robot, pose, target, li, q_ref, q, res, (lo, hi), (lo_seed, hi_seed), limits)
+    if restarts:
+        _restart(robot, pose, target, li, q_ref, q, res, (lo, hi), (lo_seed, hi_seed), limits)
     return DLSResult(q=q, residual_m=res)
 
 

@@ -1,74 +1,40 @@
 """Robots nobody on the team wrote, read from the installed ``example-robot-data`` package
-(optional test extra ``robots``; the tests skip without it), and small synthetic legs.
-
-Only our leg configs (TOML) live here; the URDFs are located in the installed distribution
-at test time and never copied. :func:`synthetic_urdf` writes a four-legged URDF whose legs
-have any number of revolute joints (n = 2 and 7 cover the range the robot model accepts).
+(optional test extra ``robots``; the tests skip without it) with our robot files of
+tests/robot/robots, and small synthetic legs: :func:`synthetic_urdf` writes a four-legged
+URDF whose legs have any number of revolute joints (n = 2 and 7 cover the range the robot
+model accepts).
 """
 
 from __future__ import annotations
 
-import importlib.metadata
 from pathlib import Path
 
 import numpy as np
-import pytest
 
-from pipeline.robot.model import Robot, load_robot
+from pipeline.robot.model import Robot, load_robot, load_robot_file
+from tests.robot.test_public_urdfs import public_urdf, robot_file
 
-ROBOTS_DIR = "cmeel.prefix/share/example-robot-data/robots"
-
-FOREIGN = {
-    # name: (urdf in the package, base link, legs as (leg, (joints), foot frame))
-    "anymal_c": ("anymal_c_simple_description/urdf/anymal.urdf", "base",
-                 [(leg, (f"{leg}_HAA", f"{leg}_HFE", f"{leg}_KFE"), f"{leg}_FOOT")
-                  for leg in ("LF", "RF", "LH", "RH")]),
-    "hyq": ("hyq_description/robots/hyq_no_sensors.urdf", "base_link",
-            [(leg, (f"{leg}_haa_joint", f"{leg}_hfe_joint", f"{leg}_kfe_joint"), f"{leg}_foot")
-             for leg in ("lf", "rf", "lh", "rh")]),
-    "solo12": ("solo_description/robots/solo12.urdf", "base_link",
-               [(leg, (f"{leg}_HAA", f"{leg}_HFE", f"{leg}_KFE"), f"{leg}_FOOT")
-                for leg in ("FL", "FR", "HL", "HR")]),
-    "go2": ("go2_description/urdf/go2.urdf", "base",
-            [(leg, (f"{leg}_hip_joint", f"{leg}_thigh_joint", f"{leg}_calf_joint"), f"{leg}_foot")
-             for leg in ("FL", "FR", "RL", "RR")]),
-    "a1": ("a1_description/urdf/a1.urdf", "base",
-           [(leg, (f"{leg}_hip_joint", f"{leg}_thigh_joint", f"{leg}_calf_joint"), f"{leg}_foot")
-            for leg in ("FL", "FR", "RL", "RR")]),
-}
+PUBLIC_3_JOINT = ("a1", "anymal_c", "go2", "hyq", "solo12")
+"""Public quadrupeds (example-robot-data) with 3-joint legs: robot files in tests/robot/robots."""
 
 
-def foreign_urdf(rel: str) -> Path:
-    """Path of ``rel`` inside the installed example-robot-data; skips the test without it."""
-    try:
-        dist = importlib.metadata.distribution("example-robot-data")
-    except importlib.metadata.PackageNotFoundError:
-        pytest.skip("example-robot-data is not installed (pip install '.[test,robots]')")
-    path = Path(str(dist.locate_file(f"{ROBOTS_DIR}/{rel}")))
-    if not path.is_file():
-        pytest.skip(f"example-robot-data has no {rel}")
-    return path
+def load_public(name: str, folder: Path) -> Robot:
+    """The example-robot-data robot ``name`` with our robot file (written into ``folder``
+    with its URDF path; skips without the package)."""
+    return load_robot_file(robot_file(folder, name, public_urdf(name)))
 
 
 def leg_config(name: str, base_link: str, legs: list[tuple[str, tuple[str, ...], str]],
-               foot_radius_m: float = 0.0) -> str:
-    """The TOML leg config of a robot."""
+               foot_radius_m: float = 0.0, stand: dict[str, float] | None = None) -> str:
+    """The TOML leg config of a robot, with its ``[stand]`` angles (rad)."""
     lines = ["[robot]", f'name = "{name}"', f'base_link = "{base_link}"',
-             f"wheel_radius_m = {foot_radius_m}", ""]
+             f"foot_radius_m = {foot_radius_m}", ""]
     for leg, joints, foot in legs:
         names = ", ".join(f'"{j}"' for j in joints)
         lines += ["[[legs]]", f'name = "{leg}"', f"joints = [{names}]",
                   f'foot_frame = "{foot}"', ""]
-    return "\n".join(lines)
-
-
-def load_foreign(name: str, folder: Path) -> Robot:
-    """The example-robot-data robot ``name`` of FOREIGN, its config written into ``folder``."""
-    rel, base, legs = FOREIGN[name]
-    urdf = foreign_urdf(rel)
-    cfg = folder / f"{name}.toml"
-    cfg.write_text(leg_config(name, base, legs))
-    return load_robot(urdf, cfg)
+    lines += ["[stand]"] + [f"{j} = {v!r}" for j, v in (stand or {}).items()]
+    return "\n".join(lines) + "\n"
 
 
 # a generic chain: axes cycle z y y x y x z, links 0.12 m with small lateral offsets
@@ -80,13 +46,15 @@ _OFFSETS = ("0.06 0.02 -0.03", "0.12 0 0", "0.15 0.01 0", "0.02 0 -0.01", "0.13 
 def synthetic_urdf(n_joints: int, folder: Path, foot_radius_m: float = 0.0) -> Robot:
     """A 20 kg four-legged robot with n-joint legs (2 <= n <= 7) written into ``folder``:
     for n = 2 a planar hip pitch + knee pitch leg, otherwise the axes z y y x y x z cut
-    to n. Limits +-2.5 rad (the knee of the 2-joint leg 0.05..2.6), effort 50 N m."""
+    to n. Limits +-2.5 rad (the knee of the 2-joint leg 0.05..2.6), effort 50 N m; the
+    stand: all zeros (the 2-joint leg: hip 0.4, knee 1.2 rad)."""
     axes = ("0 1 0", "0 1 0") if n_joints == 2 else _AXES[:n_joints]
     offsets = ("0 0.05 0", "0.25 0 0") if n_joints == 2 else _OFFSETS[:n_joints]
     parts = ['<?xml version="1.0"?>', f'<robot name="syn{n_joints}">',
              '<link name="body"><inertial><mass value="20"/>'
              '<inertia ixx="0.3" ixy="0" ixz="0" iyy="0.5" iyz="0" izz="0.6"/></inertial></link>']
     legs = []
+    stand: dict[str, float] = {}
     for li, (x, y) in enumerate(((0.3, 0.15), (0.3, -0.15), (-0.3, 0.15), (-0.3, -0.15))):
         parent = "body"
         joints = []
@@ -109,11 +77,13 @@ def synthetic_urdf(n_joints: int, folder: Path, foot_radius_m: float = 0.0) -> R
         parts.append(f'<joint name="{foot}_fixed" type="fixed"><parent link="{parent}"/>'
                      f'<child link="{foot}"/><origin xyz="0.2 0 0"/></joint>')
         legs.append((f"leg{li + 1}", tuple(joints), foot))
+        if n_joints == 2:
+            stand.update({joints[0]: 0.4, joints[1]: 1.2})
     parts.append("</robot>")
     urdf = folder / f"syn{n_joints}.urdf"
     urdf.write_text("\n".join(parts))
     cfg = folder / f"syn{n_joints}.toml"
-    cfg.write_text(leg_config(f"syn{n_joints}", "body", legs, foot_radius_m))
+    cfg.write_text(leg_config(f"syn{n_joints}", "body", legs, foot_radius_m, stand))
     return load_robot(urdf, cfg)
 
 

@@ -16,7 +16,7 @@ from pipeline.robot.ik_numeric import REACH_TOL_M, foot_and_jacobian, solve_dls
 from pipeline.robot.model import Robot
 from pipeline.robot.rotations import check_base_pose, pose_from_rpy
 from tests._support import pinocchio_q
-from tests.robot._foreign import FOREIGN, angles_within, load_foreign, synthetic_urdf
+from tests.robot._foreign import PUBLIC_3_JOINT, angles_within, load_public, synthetic_urdf
 
 POS_TOL_M = 1e-6
 
@@ -58,9 +58,9 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.mktemp("robots")
 
 
-@pytest.mark.parametrize("name", sorted(FOREIGN))
-def test_foreign_quadrupeds_round_trip_through_pinocchio(name: str, folder: Path) -> None:
-    robot = load_foreign(name, folder)
+@pytest.mark.parametrize("name", PUBLIC_3_JOINT)
+def test_public_quadrupeds_round_trip_through_pinocchio(name: str, folder: Path) -> None:
+    robot = load_public(name, folder)
     assert robot.joints_per_leg == 3 and not has_closed_form(robot)
     # a cold start (all zeros, a stretched or folded leg) for random targets anywhere
     round_trip(robot, 60, seed=3, q_ref=np.zeros(robot.n_joints))
