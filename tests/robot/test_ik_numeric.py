@@ -149,3 +149,19 @@ def test_leg_ik_of_one_leg_matches_solve_ik(quadruped: Robot) -> None:
 
 def test_athlete_keeps_its_closed_form(athlete: Robot) -> None:
     assert has_closed_form(athlete)
+
+
+def test_limits_steer_to_the_branch_within_them(quadruped: Robot) -> None:
+    """Knee limits -2.6..-0.1 rad: from a reference on the mirrored knee branch (+1.2 rad,
+    outside them) the IK still ends on the branch within the limits that meets the target."""
+    pose = np.array([0.0, 0.0, 0.45, 0, 0, 0, 1.0])
+    q_true = np.tile([0.1, 0.5, -1.2], 4)
+    targets = pinocchio_contacts(quadruped, pose[None], q_true[None])
+    q_mirror = np.tile([0.1, -0.7, 1.2], 4)
+    q = solve_ik(quadruped, pose, targets, q_mirror)
+    assert np.all(q >= quadruped.q_min_rad) and np.all(q <= quadruped.q_max_rad)
+    np.testing.assert_allclose(pinocchio_contacts(quadruped, pose[None], q), targets, atol=1e-9)
+    np.testing.assert_allclose(q[0], q_true, atol=1e-7)  # the only solution within limits
+    unconstrained = solve_dls(quadruped, pose, targets, np.arange(4), q_mirror.reshape(4, 3),
+                              limits=False)
+    assert np.all(unconstrained.q[0, :, 2] > 0)  # without limits: the mirrored knee
