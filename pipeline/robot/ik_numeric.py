@@ -30,12 +30,13 @@ also capped at MAX_STEP_RAD per joint. With ``limits`` the joints are clamped to
 after every step, and a joint at a limit that the step would push beyond is frozen (its
 Jacobian column removed) for that step: the step then uses the free joints only.
 
-Instances not reached (residual > REACH_TOL_M) from the warm start are restarted, leg by leg,
-without the null-space pull (which can cycle where q_ref is far from every solution): first
-from where they stopped, then from fixed seeds spread over the joint ranges (the first that
-reaches wins; such a redundant leg's solution is then not the one nearest q_ref). Batched over
-samples and legs with numpy; the loop runs over iterations (at most MAX_ITER) and seeds, never
-over samples; rows that converged leave the batch.
+Instances not reached (residual > POLISH_M) from the warm start are continued, leg by leg,
+without the null-space pull (which can cycle where q_ref is far from every solution) from
+where they stopped; those still beyond REACH_TOL_M are restarted from fixed seeds spread over
+the joint ranges (the first that reaches wins; such a redundant leg's solution is then not the
+one nearest q_ref). Batched over samples and legs with numpy; the loop runs over iterations
+(at most MAX_ITER, MAX_ITER_REDUNDANT for n > 3) and seeds, never over samples; rows that
+converged leave the batch.
 """
 
 from __future__ import annotations
@@ -55,6 +56,9 @@ otherwise :func:`numeric_leg_ik` raises UnreachableError. Converged solutions ar
 it (the iteration stops at CONVERGED_M)."""
 CONVERGED_M = 1e-11
 """Foot-position error (m) at which an instance stops iterating."""
+POLISH_M = 1e-10
+"""Instances the pulled iteration leaves farther than this (m) from their target get plain
+DLS steps from there (the task converges quadratically; the null space moves little)."""
 NULL_STEP_RAD = 1e-12
 """Redundant (and n < 3) legs also stop when the step is below this (rad): the null-space
 pull (least-squares point) has converged."""
@@ -75,7 +79,8 @@ MAX_STEP_RAD = 0.5
 MAX_ITER = 60
 """Iterations per start (quadratic convergence needs < 10 from a nearby warm start)."""
 MAX_ITER_REDUNDANT = 150
-"""Iterations per start of a redundant leg (the null-space pull converges linearly)."""
+"""Iterations per start of a redundant leg (the null-space pull converges linearly, and a
+clamped redundant chain may need more from a distant seed)."""
 N_SEEDS = 32
 """Restarts tried for instances the warm start does not reach."""
 BLOCK_ROWS = 4096
@@ -141,7 +146,7 @@ def _iterate(robot: Robot, pose: np.ndarray, target: np.ndarray, leg_index: np.n
     q = q.copy()
     res = np.full(q.shape[:2], np.inf)
     act = np.arange(len(q))
-    for _ in range(MAX_ITER_REDUNDANT if pull and n > 3 else MAX_ITER):
+    for _ in range(MAX_ITER_REDUNDANT if n > 3 else MAX_ITER):
         qa = q[act]
         foot, jac = foot_and_jacobian(robot, pose[act], qa, leg_index)
         err = target[act] - foot
@@ -227,12 +232,13 @@ def _restart(robot: Robot, pose: np.ndarray, target: np.ndarray, li: np.ndarray,
              q_ref: np.ndarray, q: np.ndarray, res: np.ndarray,
              bounds: tuple[np.ndarray, np.ndarray], seed_bounds: tuple[np.ndarray, np.ndarray],
              limits: bool) -> None:
-    """Restart the unreached instances (in place), one leg instance column at a time: from
-    where they stopped, then from the seeds, without the null-space pull."""
+    """Restart the unreached instances (in place), one leg instance column at a time,
+    without the null-space pull: every instance farther than POLISH_M from where it stopped,
+    then those still farther than REACH_TOL_M from the seeds."""
     lo, hi = bounds
     for k in range(len(li)):
         for s in range(-1, N_SEEDS):
-            rows = np.flatnonzero(res[:, k] > REACH_TOL_M)
+            rows = np.flatnonzero(res[:, k] > (POLISH_M if s < 0 else REACH_TOL_M))
             if not len(rows):
                 break
             seed = q[rows, k:k + 1] if s < 0 else np.broadcast_to(

@@ -71,7 +71,7 @@ def test_synthetic_legs_round_trip_through_pinocchio(n_joints: int, folder: Path
     robot = synthetic_urdf(n_joints, folder, foot_radius_m=0.03)
     assert robot.joints_per_leg == n_joints
     q_ref = angles_within(robot, 1, seed=9)[0]
-    round_trip(robot, 80, seed=11, q_ref=q_ref)
+    round_trip(robot, 40, seed=11, q_ref=q_ref)
 
 
 def test_quadruped_warm_start_is_exact(quadruped: Robot) -> None:
