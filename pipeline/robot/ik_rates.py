@@ -11,6 +11,10 @@ q_AR - q_AR,ref] = 0 with a* the ankle target (fixed in {W}) and u_foot the foot
 Then dF/dq qdot = -dF/dpose (v, omega): rows 0-2 use a_k x (o_ankle - o_k), rows 3-4
 (a_k x u_foot)_xy, row 5 selects AR; the right-hand side is the body-point velocity of o_ankle and
 (omega x u_foot)_xy (the thesis' leg Jacobian relation J dq = -d contact / d offset, §4.4).
+
+Legs without the closed form have their own exact rates and reach measure in
+:mod:`pipeline.robot.ik_numeric_rates` (the step problem picks by
+:func:`pipeline.robot.ik.has_closed_form`).
 """
 
 from __future__ import annotations
