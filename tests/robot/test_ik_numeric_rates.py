@@ -99,9 +99,10 @@ def test_branch_at_the_reference_is_the_reference(quad: Robot) -> None:
 def quad_problem(quad: Robot) -> StepProblem:
     base, q = stand_pose(quad)
     feet = leg_kinematics(quad, base, q, jacobians=False, gravity=False).contact_world_m[0]
-    lifted = feet[0] + np.array([0.0, 0.0, 0.05])
-    q_lift = solve_ik(quad, base, np.vstack([lifted[None], feet[1:]])[None], q)[0, :3]
-    return StepProblem(quad, base, feet, q, 1, DOF_NAMES, lifted[None], q_lift[None],
+    lifted = feet.copy()
+    lifted[0, 2] += 0.05  # LF lifted 5 cm (the lift waypoint), its footfall the extra target
+    q_lift = solve_ik(quad, base, lifted[None], q)[0]
+    return StepProblem(quad, base, lifted, q_lift, 1, DOF_NAMES, feet[:1], q[None, :3],
                        min_ssm_m=0.02)
 
 
@@ -114,3 +115,23 @@ def test_quadruped_step_problem_gradients_match_finite_differences(quad_problem:
     analytic = getattr(e, f"d_{name}").T
     numeric = _fd(lambda t: getattr(quad_problem.evaluate(t), name), theta)
     assert np.abs(analytic - numeric).max() / np.abs(numeric).max() < 1e-5
+
+
+def test_sway_optimiser_shifts_the_quadruped_into_its_support_triangle(
+        quad: Robot, quad_problem: StepProblem) -> None:
+    """Lifting LF from the stand puts the CoM on the diagonal RF-LH (infeasible at the 0.02 m
+    margin); the sway optimiser, on the numerical IK's branch, rates and reach measure, finds
+    a feasible offset with lower torque. Checked independently: the strict IK within limits
+    and the statics of that pose give the same worst torque ratio."""
+    from pipeline.gait.sway import feasibility, optimise_step
+    from pipeline.statics.pose import pose_statics
+
+    e_ref = quad_problem.evaluate(np.zeros(6))
+    assert e_ref.ssm.min() < 0
+    opt = optimise_step(quad_problem, 1, "lift")
+    assert opt.status == "optimal" and opt.cost_opt < 0.8 * opt.cost_ref
+    e = quad_problem.evaluate(opt.offset)
+    assert feasibility(e) >= -1e-6
+    q = solve_ik(quad, e.pose, quad_problem.targets[None, :4], e.q[:4].ravel())
+    st = pose_statics(quad, e.pose, q, loaded=np.array([False, True, True, True]))
+    assert float(st.max_ratio[0]) == pytest.approx(opt.cost_opt, abs=1e-6)
