@@ -103,15 +103,14 @@ def run(args: argparse.Namespace) -> int:
 
     robot = robot_from_args(args, payload_kg=args.payload)
     lift = np.array(parse_lifts(args.lift, robot.n_legs))
-    base, q0 = driving_pose(robot) if robot.is_default else _stand_pose(robot, np)
+    base, q0 = driving_pose(robot)  # another robot: its [stand], lowest foot on the ground
     dx, dy, dyaw = args.offset
     pose = pose_from_rpy(base[None, :3] + np.array([[dx, dy, 0.0]]),
                          np.array([[0.0, 0.0, np.radians(dyaw)]]))
     feet = leg_kinematics(robot, base, q0, jacobians=False, gravity=False).contact_world_m
     feet = feet.copy()
     feet[0, :, 2] += np.where(np.isfinite(lift), lift, 0.15)
-    moved = bool(np.any(lift != 0.0) or dx or dy or dyaw)
-    q = solve_ik(robot, pose, feet, q0) if robot.is_default or moved else q0[None].copy()
+    q = solve_ik(robot, pose, feet, q0)
     springs = (Springs.tweel(robot.n_legs) if args.tweel
                else Springs.uniform(robot.n_legs, default_k_n_per_m(robot.default_k_zz_n_m)
                                     if args.k is None else args.k * 9806.65))
@@ -153,14 +152,3 @@ def run(args: argparse.Namespace) -> int:
       f"critical joint {robot.joint_names[crit]} at {100 * st.max_ratio[0]:.1f} % of tau_max\n")
     return 0
 
-
-def _stand_pose(robot: Any, np: Any) -> tuple[Any, Any]:
-    """A robot file's ``[stand]`` angles with the body level at the origin and its lowest
-    foot on the ground z = 0: (base pose (7,), q (J,) rad)."""
-    from pipeline.robot.kinematics import leg_kinematics
-
-    base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    q = np.array(robot.stand_q_rad, dtype=float)
-    kin = leg_kinematics(robot, base[None], q[None], jacobians=False, gravity=False)
-    base[2] = -float(kin.contact_world_m[0, :, 2].min())
-    return base, q

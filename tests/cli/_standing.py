@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 
 from pipeline.logio import ImuStream, JointStateStream, SensorStreams, write_log
-from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.robot.poses import driving_pose
 from pipeline.statics.pose import pose_statics
@@ -36,25 +35,13 @@ class StandingTruth:
     k_zz_n_per_m: float
 
 
-def stand_pose(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """(base pose (7,), q (J,) rad): ATHLETE's driving pose, another robot's ``[stand]`` with
-    the body level and its lowest foot on z = 0."""
-    if robot.is_default:
-        return driving_pose(robot)
-    base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    q = np.asarray(robot.stand_q_rad, float)
-    kin = leg_kinematics(robot, base[None], q[None], jacobians=False, gravity=False)
-    base[2] = -float(kin.contact_world_m[0, :, 2].min())
-    return base, q
-
-
 def write_standing_log(robot: Robot, path: Path, *, seconds: float = 3.0,
                        names: tuple[str, ...] | None = None, n_logged: int | None = None,
                        seed: int = 0) -> StandingTruth:
     """Write the standing log of ``robot`` at ``path`` (MCAP); ``names``: the joint names in
     the log (default the robot's); ``n_logged``: only the first that many joints are in the
     log (default all); returns the truth."""
-    base, q = stand_pose(robot)
+    base, q = driving_pose(robot)  # another robot: its [stand], lowest foot on z = 0
     k_zz = default_k_n_per_m(robot.default_k_zz_n_m)
     springs = Springs.uniform(robot.n_legs, k_zz)
     st = pose_statics(robot, base, q, springs=springs)
