@@ -408,3 +408,20 @@ def test_export_records_the_robot_and_its_legs(run: Run, tmp_path: Path,
         topics = {c.topic for c in reader.get_summary().channels.values()}  # type: ignore[union-attr]
     assert json.loads(meta["swaylab"]["robot"])["name"] == "swaylab quadruped"
     assert "/swaylab/contact_force/leg4" in topics and "/swaylab/contact_force/leg5" not in topics
+
+
+def test_robot_log_names_lie_under_the_mapping(quad: Robot, tmp_path: Path) -> None:
+    """[log_names] < the mapping file's [joint_names] < --joint-names, per robot joint; the
+    mapping keeps naming the robot file for error messages; applying it twice changes nothing."""
+    from dataclasses import replace
+
+    from pipeline.ingest.mapping import TopicMapping, with_robot_log_names
+
+    robot = replace(quad, log_names={"lf_haa": "LF_HAA", "lf_hfe": "LF_HFE"})
+    site = tmp_path / "site.toml"
+    site.write_text('[joint_names]\nhaa_of_lf = "LF_HAA"\n')
+    mapping = with_robot_log_names(TopicMapping.from_toml(site), robot)
+    log = dict(zip(quad.joint_names, mapping.log_joint_names(quad.joint_names), strict=True))
+    assert log["LF_HAA"] == "haa_of_lf" and log["LF_HFE"] == "lf_hfe" and log["RH_KFE"] == "RH_KFE"
+    assert with_robot_log_names(mapping, robot) == mapping
+    assert mapping.robot_source == f"robot file {QUAD_FILE}"
