@@ -265,33 +265,13 @@ def test_bad_robot_file_is_one_line_and_writes_nothing(run: Run, tmp_path: Path,
     assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
-@pytest.fixture(scope="module")
-def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """A ``swaylab run`` output directory holding a results document of ATHLETE (without
-    running the stages: the report tests' document, its robot the shipped ATHLETE's)."""
-    from pipeline.fileio.outputs import OutputDir
-    from reports.write import write_report_dir
+def test_report_header_names_the_shipped_robot() -> None:
+    from reports.html import render_html
     from tests.reports._docs import make_doc
 
-    doc = make_doc()
-    doc["robot"] = robot_identity(default_robot())
-    out = tmp_path_factory.mktemp("rundir") / "out"
-    with OutputDir(out, command="run") as o:
-        write_report_dir(doc, o.path)
-    return out
-
-
-def test_report_checks_the_recorded_robot(run: Run, run_dir: Path, tmp_path: Path) -> None:
-    html = (run_dir / "report.html").read_text()
-    assert "Robot <b>athlete</b>" in html and "the shipped model" in html
-    rc, err = run("report", run_dir, "--robot", QUAD_FILE)
-    assert rc == 1 and len(err) == 1
-    assert "ATHLETE" in err[0] and "swaylab quadruped" in err[0] and str(QUAD_FILE) in err[0]
-    assert (run_dir / "report.html").read_text() == html  # nothing replaced
-    bad = _bad_robot(tmp_path)
-    rc, err = run("report", run_dir, "--robot", bad)
-    assert rc == 1 and len(err) == 1 and str(bad) in err[0]
-    assert run("report", run_dir, "--robot", ATHLETE_FILE)[0] == 0
+    html = render_html(make_doc())
+    assert "Robot <b>athlete</b> (6 legs, 36 joints" in html and "the shipped model" in html
+    assert "robot file" not in html
 
 
 def test_version_2_results_read_as_athlete(tmp_path: Path) -> None:
@@ -369,9 +349,14 @@ def test_run_of_a_quadruped_records_it_everywhere(run: Run, tmp_path: Path,
     assert "legs LF, RF, LH, RH" in html and "robot file quadruped.toml" in html
     springs = tomllib.loads((out / "springs.toml").read_text())
     assert springs["fit"]["robot"]["name"] == "swaylab quadruped"
-    assert run("report", out, "--robot", QUAD_FILE)[0] == 0
     rc, err = run("report", out, "--robot", ATHLETE_FILE)
     assert rc == 1 and len(err) == 1 and "swaylab quadruped (4 legs" in err[0]
+    assert str(ATHLETE_FILE) in err[0] and "ATHLETE" in err[0]
+    bad = _bad_robot(tmp_path)
+    rc, err = run("report", out, "--robot", bad)
+    assert rc == 1 and len(err) == 1 and str(bad) in err[0]
+    assert (out / "report.html").read_text() == html  # nothing replaced
+    assert run("report", out, "--robot", QUAD_FILE)[0] == 0
 
 
 def test_calibrate_reads_the_robot_files_default_rig(run: Run, tmp_path: Path) -> None:
