@@ -52,22 +52,34 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.errors import UnreachableError
+from pipeline.gait.crawl import shift_first, stable_body_poses
 from pipeline.gait.errors import GaitPlanningError
 from pipeline.gait.formula import GaitKind, face_heading_rad, step_sequence
+from pipeline.gait.gaitdefaults import (
+    ATHLETE_DISTANCE_M,
+    ATHLETE_LIFT_HEIGHT_M,
+    ATHLETE_STANCE_OUTSET_M,
+    ATHLETE_STEP_LENGTH_M,
+    BodySchedule,
+    gait_defaults,
+)
 from pipeline.gait.skeleton import GaitPlan, Move, MoveKind, Waypoint, sample_move
 from pipeline.gait.stability import static_stability_margin
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
-from pipeline.robot.poses import driving_pose, hip_azimuths_rad
+from pipeline.robot.poses import driving_pose
 
-DEFAULT_DISTANCE_M = 5.0
+DEFAULT_DISTANCE_M = ATHLETE_DISTANCE_M
 DEFAULT_N_STEPS_THESIS = 34
-DEFAULT_STEP_LENGTH_M = 6.0 * DEFAULT_DISTANCE_M / 31.5
+DEFAULT_STEP_LENGTH_M = ATHLETE_STEP_LENGTH_M
 """0.9524 m: 5 m in 34 steps with the first-cycle ramp (module docstring)."""
-DEFAULT_LIFT_HEIGHT_M = 0.15
+DEFAULT_LIFT_HEIGHT_M = ATHLETE_LIFT_HEIGHT_M
 """Tire clearance at the lift and drop waypoints (assumed; the thesis gives none)."""
-DEFAULT_STANCE_OUTSET_M = 0.20
+DEFAULT_STANCE_OUTSET_M = ATHLETE_STANCE_OUTSET_M
+SSM_TOL_M = 1e-6
+"""The before-lift schedule puts the CoM at exactly ``min_ssm_m`` where it must: checked to
+this tolerance (the fixed point of :mod:`pipeline.gait.crawl` is met to 1e-10 m)."""
 CHECK_FRACTIONS = np.array([0.0, 0.25, 0.5, 0.75, 1.0])
 MIN_SSM_M = 0.0
 MAX_STEPS = 10_000
@@ -125,34 +137,51 @@ def _yaw_rotation(base_pose: np.ndarray) -> np.ndarray:
     return Rotation.from_quat(base_pose[3:]).as_matrix()
 
 
-def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M, face: int = 1,
+def plan_reference_gait(robot: Robot, *, distance_m: float | None = None, face: int = 1,
                         heading_rad: float | None = None, step_length_m: float | None = None,
-                        lift_height_m: float = DEFAULT_LIFT_HEIGHT_M,
+                        lift_height_m: float | None = None,
                         sequence: tuple[int, ...] | None = None, n_steps: int | None = None,
-                        kind: GaitKind = "reverse_wave",
+                        kind: GaitKind | None = None,
                         start: tuple[np.ndarray, np.ndarray] | None = None,
-                        stance_outset_m: float = DEFAULT_STANCE_OUTSET_M,
-                        min_ssm_m: float = MIN_SSM_M) -> GaitPlan:
+                        stance_outset_m: float | None = None,
+                        min_ssm_m: float | None = None,
+                        body_schedule: BodySchedule | None = None) -> GaitPlan:
     """Plan the reference gait (module docstring); raises GaitPlanningError on bad input.
 
-    ``heading_rad`` (in the start body frame, overrides ``face``); ``step_length_m`` defaults to
-    0.9524 m, or to the stride that covers ``distance_m`` in ``n_steps`` if only that is given;
-    ``start`` = (base_pose (7,), q (J,)) with every foot on the ground (default driving pose).
+    ``heading_rad`` (in the start body frame, overrides ``face``); ``start`` = (base_pose (7,),
+    q (J,)) with every foot on the ground (default :func:`~pipeline.robot.poses.driving_pose`:
+    ATHLETE's driving pose, any other robot's ``[stand]``). Every other parameter left None
+    takes the robot's default (:func:`~pipeline.gait.gaitdefaults.gait_defaults`: ATHLETE's
+    thesis numbers, else scaled to the robot's size); ``step_length_m`` given only ``n_steps``
+    is the stride that covers ``distance_m`` in ``n_steps``. ``body_schedule``
+    ``"after_step"``: a shift after every step (this module); ``"before_lift"``: the body
+    shifts into the next support polygon with SSM >= ``min_ssm_m`` before each lift
+    (:mod:`pipeline.gait.crawl`).
     """
     n_legs = robot.n_legs
+    base0, q0 = driving_pose(robot) if start is None else (np.asarray(start[0], float),
+                                                           np.asarray(start[1], float))
+    dflt = gait_defaults(robot, (base0, q0))
+    distance_m = dflt.distance_m if distance_m is None else float(distance_m)
+    lift_height_m = dflt.lift_height_m if lift_height_m is None else float(lift_height_m)
+    stance_outset_m = dflt.stance_outset_m if stance_outset_m is None else stance_outset_m
+    min_ssm_m = dflt.min_ssm_m if min_ssm_m is None else float(min_ssm_m)
+    schedule = dflt.body_schedule if body_schedule is None else body_schedule
+    if schedule not in ("after_step", "before_lift"):
+        raise GaitPlanningError(f"body_schedule must be 'after_step' or 'before_lift', got "
+                                f"{schedule!r}")
     heading = face_heading_rad(face, n_legs) if heading_rad is None else float(heading_rad)
     if step_length_m is None:
-        step_length_m = (DEFAULT_STEP_LENGTH_M if n_steps is None
+        step_length_m = (dflt.step_length_m if n_steps is None
                          else step_length_for(distance_m, n_steps, n_legs))
     if not np.isfinite(lift_height_m) or lift_height_m <= 0:
         raise GaitPlanningError(f"lift height must be > 0 m, got {lift_height_m!r}")
     shifts = shift_schedule(distance_m, step_length_m, n_legs, n_steps)
-    seq = step_sequence(hip_azimuths_rad(robot), heading, kind) if sequence is None else tuple(
+    hips = robot.placement_pos_m[:, 0, :2]
+    seq = step_sequence(hips, heading, kind or dflt.kind) if sequence is None else tuple(
         int(s) for s in sequence)
     if sorted(seq) != list(range(1, n_legs + 1)):
         raise GaitPlanningError(f"sequence {list(seq)} must name every leg 1..{n_legs} once")
-    base0, q0 = driving_pose(robot) if start is None else (np.asarray(start[0], float),
-                                                           np.asarray(start[1], float))
     kin0 = leg_kinematics(robot, base0, q0[None], jacobians=False, gravity=False)
     contacts0 = kin0.contact_world_m[0]
     rot0 = _yaw_rotation(base0)
@@ -177,11 +206,20 @@ def plan_reference_gait(robot: Robot, *, distance_m: float = DEFAULT_DISTANCE_M,
     targets = np.array([nominal[leg - 1] + body_disp[np.minimum(np.arange(k, k + n_legs + 1),
                                                                    n)].mean() * direction
                         for k, leg in enumerate(legs)])
+    tol = 0.0
+    if schedule == "before_lift":
+        poses = stable_body_poses(robot, bases, q0, contacts0, legs, targets, lift_height_m,
+                                  min_ssm_m)
+        bases = np.vstack([poses, bases[n:]])
+        tol = SSM_TOL_M
     plan = plan_from_footfalls(robot, bases, q0, contacts0, legs, targets, lift_height_m,
                                sequence=seq, step_length_m=float(step_length_m),
                                distance_m=float(distance_m), heading_rad=heading)
+    if schedule == "before_lift":
+        plan = shift_first(plan, Waypoint(base_pose=base0, q_rad=q0, contacts_world_m=contacts0,
+                                          lift_m=np.zeros(n_legs)))
     for chk in check_plan(robot, plan, q_ref=q0):
-        if not chk.min_ssm_m > min_ssm_m:
+        if not chk.min_ssm_m > min_ssm_m - tol:
             mv = plan.moves[chk.index]
             raise GaitPlanningError(
                 f"move {mv.index} ({mv.label}, step {mv.step}) is not statically stable: "
