@@ -44,7 +44,7 @@ def main() -> None:
                     help="a 1.5 m walk (12 steps) and the gradient comparison on 4 steps")
     args = ap.parse_args()
     robot = default_robot()
-    sc = Scenario(workers=args.workers, distance_m=1.5 if args.quick else 5.0)
+    sc = Scenario(workers=args.workers, distance_m=1.5 if args.quick else 5.0).for_robot(robot)
     if args.quick:
         args.steps = min(args.steps, 4)
     t0 = time.perf_counter()
@@ -92,7 +92,7 @@ def main() -> None:
         ta, tf, diffs, nfa, nff = 0.0, 0.0, [], 0, 0
         steps = range(1, args.steps + 1) if solver == "zi" else range(1, min(args.steps, 8) + 1)
         for s in steps:
-            p = step_problems(heavy, ref, s, sc.dofs, "lift", sc.min_ssm_m)[0]
+            p = step_problems(heavy, ref, s, sc.dofs, "lift", sc.ssm_m)[0]
             t = time.perf_counter()
             a = (optimise_step(p, s, "lift") if solver == "zi"
                  else optimise_step_lp(p, s, "lift", variant="full"))

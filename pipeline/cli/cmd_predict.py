@@ -57,16 +57,19 @@ def register(subparsers: Any) -> None:
                         "only with --overwrite)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab predict output")
-    p.add_argument("--distance", type=float, default=5.0, metavar="M",
-                   help="distance to walk, m (default 5)")
+    p.add_argument("--distance", type=float, default=None, metavar="M",
+                   help="distance to walk, m (default: 5 for ATHLETE; 5.25 strides for "
+                        "another robot)")
     p.add_argument("--face", type=int, default=1, help="walk out of face K (default 1)")
     p.add_argument("--heading", type=float, default=None, metavar="DEG",
                    help="heading in the body frame, deg (overrides --face)")
     p.add_argument("--step-length", type=float, default=None, metavar="M",
-                   help="stride lambda, m (default 0.952: 5 m in 34 steps)")
-    p.add_argument("--payload", type=float, default=DEFAULT_PAYLOAD_KG, metavar="KG",
-                   help=f"mass at the chassis, kg (default {DEFAULT_PAYLOAD_KG:g}, calibrated "
-                        "so the reference gait peaks at the thesis' 103 %%; see below)")
+                   help="stride lambda, m (default: ATHLETE 0.952, 5 m in 34 steps; "
+                        "another robot half its leg length, README \"Any legged robot\")")
+    p.add_argument("--payload", type=float, default=None, metavar="KG",
+                   help=f"mass at the chassis, kg (default: ATHLETE {DEFAULT_PAYLOAD_KG:g}, "
+                        "calibrated so the reference gait peaks at the thesis' 103 %%, see "
+                        "below; another robot 0)")
     p.add_argument("--mu-s", type=float, default=1.0, help="static friction (default 1.0)")
     p.add_argument("--springs", type=Path, default=None, metavar="FILE",
                    help="tire springs file (TOML, or JSON alias): costs at the sagged pose")
@@ -131,7 +134,9 @@ def run(args: argparse.Namespace) -> int:
     scenario = Scenario(
         distance_m=args.distance, face=args.face,
         heading_rad=None if args.heading is None else math.radians(args.heading),
-        step_length_m=args.step_length, payload_kg=args.payload, mu_s=args.mu_s,
+        step_length_m=args.step_length, mu_s=args.mu_s,
+        payload_kg=args.payload if args.payload is not None
+        else DEFAULT_PAYLOAD_KG if robot.is_default else 0.0,
         springs=springs, dofs=_split(args.dofs), approaches=_split(args.approaches),
         granularity=args.granularity, force_model=args.force_model, workers=args.workers,
         with_tolerances=not args.no_tolerances)

@@ -44,6 +44,7 @@ from pipeline.errors import SwaylabError
 from pipeline.fileio.jsonsafe import json_safe
 from pipeline.gait.errors import NoPredictableStepError
 from pipeline.gait.evaluate import MoveCost, evaluate_plan
+from pipeline.gait.gaitdefaults import gait_defaults
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import (
     APPROACHES,
@@ -53,7 +54,6 @@ from pipeline.gait.predict import (
     approach_warnings,
     predict_plan,
 )
-from pipeline.gait.reference import DEFAULT_LIFT_HEIGHT_M
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.steppeaks import sway_no_worse
 from pipeline.gait.sway import DEFAULT_DOFS
@@ -255,8 +255,8 @@ def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | Non
     runs of predictable steps (:mod:`pipeline.gait.walkschedule`). ``robot`` with payload.
     Raises FootfallsError for a malformed walk, NoPredictableStepError (one) for a walk with
     no predictable step."""
-    rule, sched = rule_body_poses(robot, footfalls)
     hint = driving_pose(robot)[1]
+    rule, sched = rule_body_poses(robot, footfalls, lift_height_m=lift_height_m, q_hint=hint)
     schedules = choose_schedules(robot, footfalls, rule, lift_height_m, hint, springs)
     heading = float(np.arctan2(sched.direction[1], sched.direction[0]))
     segments = segment_plans(robot, footfalls, schedules, rule, lift_height_m, hint,
@@ -290,7 +290,7 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
                  mu_s: float = 1.0, payload_kg: float = 0.0,
                  progress: Callable[[str, int, int], None] | None = None,
                  dofs: tuple[str, ...] = DEFAULT_DOFS,
-                 lift_height_m: float = DEFAULT_LIFT_HEIGHT_M, workers: int = 2,
+                 lift_height_m: float | None = None, workers: int = 2,
                  with_tolerances: bool = True, with_capacity: bool = False) -> WalkPrediction:
     """Every approach over the footfalls of a walk (module docstring).
 
@@ -304,10 +304,12 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
     :class:`~pipeline.gait.errors.OptimisationError` for bad options.
     """
     heavy = robot.with_payload(payload_kg)
-    sched, schedules, segments = walk_segments(heavy, footfalls, springs, lift_height_m)
+    dflt = gait_defaults(robot)
+    lift = dflt.lift_height_m if lift_height_m is None else lift_height_m
+    sched, schedules, segments = walk_segments(heavy, footfalls, springs, lift)
     scenario = Scenario(payload_kg=payload_kg, mu_s=mu_s, springs=springs, dofs=tuple(dofs),
                         approaches=tuple(approaches), workers=workers,
-                        with_tolerances=with_tolerances)
+                        with_tolerances=with_tolerances).for_robot(robot)
     pred = merge_predictions([predict_segment(heavy, seg.plan, scenario, progress)
                               for seg in segments], [seg.first_step for seg in segments])
     ref = pred.reference

@@ -1,10 +1,10 @@
 """Default gait parameters of a robot: ATHLETE's thesis numbers, or scaled to the robot's size.
 
-In: a :class:`~pipeline.robot.model.Robot` and its start pose (base pose (7,), joint angles (J,)
-rad, every foot on the ground; the planner's default is
-:func:`pipeline.robot.poses.driving_pose`: the ``[stand]`` pose for any robot but ATHLETE).
-Out: :class:`GaitDefaults` (m, SI): stride, lift height, stance outset, distance, the
-minimum static stability margin (§3.3.1) and the body schedule (:mod:`pipeline.gait.reference`).
+In: a :class:`~pipeline.robot.model.Robot` (its sizes are measured in its stand,
+:func:`pipeline.robot.poses.driving_pose`: the ``[stand]`` pose for any robot but ATHLETE, so
+the defaults are the robot's, whatever pose a walk starts from). Out: :class:`GaitDefaults`
+(m, SI): stride, lift height, stance outset, distance, the minimum static stability margin
+(§3.3.1) and the body schedule (:mod:`pipeline.gait.reference`).
 
 The shipped ATHLETE (``robot.is_default``) keeps the thesis scenario's numbers, bit for bit:
 stride 0.9524 m, lift 0.15 m, stance outset 0.20 m, 5 m, the reverse wave with a body shift
@@ -38,6 +38,7 @@ import numpy as np
 from pipeline.gait.formula import GaitKind
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose
 from pipeline.robot.rotations import base_rotation
 
 BodySchedule = Literal["after_step", "before_lift"]
@@ -89,12 +90,11 @@ def robot_size(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray) -> tuple[
     return leg, foot
 
 
-def gait_defaults(robot: Robot, start: tuple[np.ndarray, np.ndarray]) -> GaitDefaults:
-    """The defaults of ``robot`` walking from ``start`` = (base pose (7,), q (J,)) (module
-    docstring)."""
+def gait_defaults(robot: Robot) -> GaitDefaults:
+    """The default gait parameters of ``robot`` (module docstring)."""
     if robot.is_default:
         return ATHLETE_DEFAULTS
-    leg, foot = robot_size(robot, *start)
+    leg, foot = robot_size(robot, *driving_pose(robot))
     stride = STRIDE_PER_LEG_LENGTH * leg
     return GaitDefaults(step_length_m=stride, lift_height_m=LIFT_PER_LEG_LENGTH * leg,
                         stance_outset_m=OUTSET_PER_FOOTPRINT * foot,
@@ -102,3 +102,14 @@ def gait_defaults(robot: Robot, start: tuple[np.ndarray, np.ndarray]) -> GaitDef
                         min_ssm_m=MIN_SSM_PER_FOOTPRINT * foot, kind="wave",
                         body_schedule="before_lift", leg_length_m=leg,
                         footprint_radius_m=foot)
+
+
+ATHLETE_SWAY_MIN_SSM_M = 0.05
+"""The sway optimiser's margin on ATHLETE (its thesis-scenario numbers are made with it)."""
+
+
+def sway_min_ssm_m(robot: Robot) -> float:
+    """The minimum SSM (m) the sway optimiser keeps (§4.4, eq. 4.8 ff.): ATHLETE's 0.05 m, any
+    other robot the reference planner's own margin (so the reference pose of every step is
+    feasible for the optimiser, which starts from it)."""
+    return ATHLETE_SWAY_MIN_SSM_M if robot.is_default else gait_defaults(robot).min_ssm_m

@@ -29,6 +29,7 @@ Steps are independent optimisations, so they run in ``workers`` forked processes
 
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 import time
 from collections.abc import Callable
@@ -38,6 +39,7 @@ import numpy as np
 
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.evaluate import PlanCost, evaluate_plan
+from pipeline.gait.gaitdefaults import sway_min_ssm_m
 from pipeline.gait.reference import plan_reference_gait
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.stepproblem import StepProblem, check_dofs
@@ -79,7 +81,7 @@ class Scenario:
     ``"springs"`` when ``springs`` are given (every approach is then costed at the pose after
     sag, :mod:`pipeline.gait.evaluate`), else ``"zero_interaction"``."""
 
-    distance_m: float = 5.0
+    distance_m: float | None = 5.0
     face: int = 1
     heading_rad: float | None = None
     step_length_m: float | None = None
@@ -90,9 +92,24 @@ class Scenario:
     approaches: tuple[str, ...] = APPROACHES
     granularity: Granularity = "lift"
     force_model: str | None = None
-    min_ssm_m: float = 0.05
+    min_ssm_m: float | None = None
     workers: int = 2
     with_tolerances: bool = True
+
+    def for_robot(self, robot: Robot) -> Scenario:
+        """This scenario with the robot's defaults where it leaves them None: the sway
+        optimiser's minimum SSM (:func:`~pipeline.gait.gaitdefaults.sway_min_ssm_m`)."""
+        if self.min_ssm_m is not None:
+            return self
+        return dataclasses.replace(self, min_ssm_m=sway_min_ssm_m(robot))
+
+    @property
+    def ssm_m(self) -> float:
+        """The sway optimiser's minimum SSM, m (resolved by :meth:`for_robot`)."""
+        if self.min_ssm_m is None:
+            raise OptimisationError("the scenario's min_ssm_m is not resolved: call "
+                                    "for_robot(robot) first")
+        return self.min_ssm_m
 
     def check(self) -> None:
         """Raise OptimisationError for an unknown approach, DOF or force model."""
@@ -119,7 +136,7 @@ class Scenario:
     def is_thesis_scenario(self) -> bool:
         """True for the thesis' walk (5 m out face 1, default stride, default payload): the
         only scenario its Fig. 6.18 peaks apply to."""
-        return (self.distance_m == 5.0 and self.face == 1 and self.heading_rad is None
+        return (self.distance_m in (None, 5.0) and self.face == 1 and self.heading_rad is None
                 and self.step_length_m is None and self.payload_kg == DEMO_PAYLOAD_KG)
 
 
@@ -169,7 +186,7 @@ def _solve_job(job: tuple[str, int]) -> list[StepOptimum]:
     ref = _WORK["ref"]
     sc = _WORK["scenario"]
     assert isinstance(robot, Robot) and isinstance(ref, GaitPlan) and isinstance(sc, Scenario)
-    probs = step_problems(robot, ref, step, sc.dofs, sc.granularity, sc.min_ssm_m)
+    probs = step_problems(robot, ref, step, sc.dofs, sc.granularity, sc.ssm_m)
     names = ["lift"] if sc.granularity == "lift" else ["lift", "drop"]
     variant = SWAY_APPROACHES[name]
     out = []
@@ -205,7 +222,7 @@ def _finish_job(name: str) -> ApproachResult:
         variant = SWAY_APPROACHES[name]
         recost = None if variant is None else _lp_recost(variant, sc.mu_s)
         plan, opt_list = repair_sway_plan(robot, ref, list(opt), sc.granularity, sc.dofs,
-                                          sc.min_ssm_m, kind=name, recost=recost)
+                                          sc.ssm_m, kind=name, recost=recost)
         opt = tuple(opt_list)
     model = FORCE_MODEL[name]
     if model == "zero_interaction":
@@ -247,6 +264,7 @@ def predict(robot: Robot, scenario: Scenario,
     """Plan the reference gait of ``scenario`` and run every approach on it
     (:func:`predict_plan`). ``robot`` is without payload (the scenario's is added)."""
     scenario.check()
+    scenario = scenario.for_robot(robot)
     t0 = time.perf_counter()
     heavy = robot.with_payload(scenario.payload_kg)
     ref = plan_reference_gait(heavy, distance_m=scenario.distance_m, face=scenario.face,
@@ -288,6 +306,7 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
     assembled (and repaired, :func:`~pipeline.gait.sway.repair_sway_plan`) and evaluated.
     """
     scenario.check()
+    scenario = scenario.for_robot(robot)
     t_all = time.perf_counter()
     timings: dict[str, float] = {}
     sway_names = [a for a in scenario.approaches if a in SWAY_APPROACHES]

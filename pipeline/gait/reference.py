@@ -161,7 +161,7 @@ def plan_reference_gait(robot: Robot, *, distance_m: float | None = None, face: 
     n_legs = robot.n_legs
     base0, q0 = driving_pose(robot) if start is None else (np.asarray(start[0], float),
                                                            np.asarray(start[1], float))
-    dflt = gait_defaults(robot, (base0, q0))
+    dflt = gait_defaults(robot)
     distance_m = dflt.distance_m if distance_m is None else float(distance_m)
     lift_height_m = dflt.lift_height_m if lift_height_m is None else float(lift_height_m)
     stance_outset_m = dflt.stance_outset_m if stance_outset_m is None else stance_outset_m

@@ -116,6 +116,7 @@ def sway_no_worse(robot: Robot, ref_plan: GaitPlan, ref_cost: PlanCost, sway: Ap
     every step that costs more than in the reference gait's ``ref_cost`` put back at its
     reference pose (module docstring). ``scenario`` gives the DOFs, granularity, SSM margin, force
     model, mu_s and springs the sway result was made and costed with."""
+    scenario = scenario.for_robot(robot)
     kept: set[int] = set()
     result = sway
     model = FORCE_MODEL[sway.name]
@@ -142,7 +143,7 @@ def sway_no_worse(robot: Robot, ref_plan: GaitPlan, ref_cost: PlanCost, sway: Ap
                                       "than the reference gait with the forces it is costed "
                                       "with") for o in result.optima]
         plan, opt = repair_sway_plan(robot, ref_plan, optima, scenario.granularity,
-                                     scenario.dofs, scenario.min_ssm_m, kind=sway.name)
+                                     scenario.dofs, scenario.ssm_m, kind=sway.name)
         cost = evaluate_plan(robot, plan, model, mu_s=scenario.mu_s, springs=scenario.springs,
                              with_tolerances=scenario.with_tolerances)
         result = ApproachResult(name=sway.name, plan=plan, cost=cost, optima=tuple(opt),

@@ -31,6 +31,7 @@ from pipeline.gait.zistatics import zero_interaction
 from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch
 from pipeline.robot.ik_rates import ik_rates, reach_rates
 from pipeline.robot.kinematics_rates import (
+    FrameRates,
     LegFrames,
     contact_jacobian_rates,
     frame_rates,
@@ -123,12 +124,15 @@ class StepEval:
 class StepProblem:
     """The offset problem of one step (module docstring). ``extra`` lists the other waypoints of
     the stepping leg that must stay reachable, as contact targets (E, 3) with reference joint
-    angles ``q_extra`` (E, 6)."""
+    angles ``q_extra`` (E, 6); ``ssm_extra`` indexes the extras at which the SSM must hold as
+    well (the robot's CoM with the stepping leg at that waypoint instead: its drop, where a
+    quadruped's CoM has moved with the swinging leg)."""
 
     def __init__(self, robot: Robot, ref_pose: np.ndarray, config_targets: np.ndarray,
                  q_config: np.ndarray, leg: int, dofs: tuple[str, ...],
                  extra_targets: np.ndarray, q_extra: np.ndarray, min_ssm_m: float = 0.05,
-                 forces_model: str = "zero_interaction") -> None:
+                 forces_model: str = "zero_interaction",
+                 ssm_extra: tuple[int, ...] = ()) -> None:
         self.robot = robot
         self.ref_pose = np.asarray(ref_pose, float)
         self.dof_idx = check_dofs(dofs)
@@ -152,6 +156,7 @@ class StepProblem:
         self.edge_a = a
         self.edge_n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
         self.min_ssm_m = float(min_ssm_m)
+        self.ssm_extra = tuple(int(e) for e in ssm_extra)
         self.forces_model = forces_model
         joints = np.arange(robot.n_joints).reshape(n_legs, -1)
         self.loaded_joints = joints[self.loaded].ravel()
@@ -169,6 +174,22 @@ class StepProblem:
         full = np.zeros(6)
         full[list(self.dof_idx)] = theta
         return full
+
+    def _ssm(self, fr: LegFrames, rt: FrameRates, com: np.ndarray, d_com: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """SSM constraint values (E S,) and rates (E S, D) at the CoM of the configuration and
+        of each ``ssm_extra`` waypoint (the stepping leg's links moved there)."""
+        coms, d_coms = [com], [d_com]
+        li = self.leg - 1
+        m = self.robot.link_mass_kg[li] / self.robot.total_mass_kg
+        for e in self.ssm_extra:
+            k = self.robot.n_legs + e
+            coms.append(com + m @ (fr.link_com[k] - fr.link_com[li]))
+            d_coms.append(d_com + np.einsum("n,dni->di", m, rt.d_link_com[:, k]
+                                            - rt.d_link_com[:, li]))
+        ssm = np.concatenate([np.einsum("ei,ei->e", c[None, :2] - self.edge_a, self.edge_n)
+                              for c in coms]) - self.min_ssm_m
+        return ssm, np.vstack([self.edge_n @ d[:, :2].T for d in d_coms])
 
     def evaluate(self, theta: np.ndarray) -> StepEval:
         """Values and derivatives at offset ``theta`` (D,)."""
@@ -202,8 +223,7 @@ class StepProblem:
         d_limits = np.concatenate([dq, -dq])
         reach = 1.0 - REACH_MARGIN - c2
         d_reach = -reach_rates(robot, fr, rt.d_origins, self.ankles).T
-        ssm = np.einsum("ei,ei->e", com[None, :2] - self.edge_a, self.edge_n) - self.min_ssm_m
-        d_ssm = self.edge_n @ d_com[:, :2].T
+        ssm, d_ssm = self._ssm(fr, rt, com, d_com)
         return StepEval(ratio=ratio, d_ratio=d_ratio, limits=limits, d_limits=d_limits,
                         reach=reach, d_reach=d_reach, ssm=ssm, d_ssm=d_ssm, forces=f,
                         tau=tau, q=q, pose=pose, frames=fr, com=com, d_com=d_com,

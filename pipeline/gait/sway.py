@@ -109,10 +109,13 @@ def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
 
     base = w_i.base_pose
     if granularity == "lift":
+        # the SSM at the drop too (the CoM moves with the swinging leg), on every robot but
+        # ATHLETE, whose optima keep it far above the margin on five feet (numbers unchanged)
         return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
                             np.stack([seen_from(w_d, base), w_i.contacts_world_m[li],
                                       seen_from(w_g, base)]),
-                            np.stack([leg_q(w_d), leg_q(w_i), leg_q(w_g)]), min_ssm_m)]
+                            np.stack([leg_q(w_d), leg_q(w_i), leg_q(w_g)]), min_ssm_m,
+                            ssm_extra=() if robot.is_default else (0,))]
     return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
                         w_i.contacts_world_m[li][None], leg_q(w_i)[None], min_ssm_m),
             StepProblem(robot, w_d.base_pose, w_d.contacts_world_m, w_d.q_rad, leg, dofs,

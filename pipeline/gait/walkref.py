@@ -27,6 +27,14 @@ the walk that goes on: short walks leave the fit underdetermined). For a
 walk swaylab planned the residual is zero and the body poses are the planner's to rounding; for
 any other walk they are the reference schedule that best explains the footfalls. The body
 keeps the start pose's height and attitude (the logged standing height).
+
+Robots whose gait shifts the body into the next support polygon before each lift (the
+``"before_lift"`` schedule of :mod:`pipeline.gait.gaitdefaults`: every robot but ATHLETE, e.g.
+a quadruped's crawl) then get the planner's own placement over these footfalls: each step's body
+moved from b_k to the nearest position keeping the robot's minimum SSM over the other feet
+(:func:`pipeline.gait.crawl.stable_body_poses`), so a walk the crawl planner made gets its body
+poses back; where that placement fails (a foot out of reach, no such position) the nominal b_k
+are kept and :mod:`pipeline.gait.walkschedule` judges them step by step.
 """
 
 from __future__ import annotations
@@ -37,15 +45,12 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.errors import UnreachableError
+from pipeline.gait.crawl import shift_first, stable_body_poses
 from pipeline.gait.errors import FootfallsError, GaitPlanningError
 from pipeline.gait.formula import face_heading_rad
-from pipeline.gait.reference import (
-    DEFAULT_LIFT_HEIGHT_M,
-    MIN_SSM_M,
-    check_plan,
-    plan_from_footfalls,
-)
-from pipeline.gait.skeleton import GaitPlan
+from pipeline.gait.gaitdefaults import gait_defaults
+from pipeline.gait.reference import MIN_SSM_M, check_plan, plan_from_footfalls
+from pipeline.gait.skeleton import GaitPlan, Waypoint
 from pipeline.gait.walkfootfalls import WalkFootfalls
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
@@ -129,10 +134,13 @@ def fit_body_schedule(walk: WalkFootfalls, n_legs: int, direction: np.ndarray) -
                         displacement_m=disp, residual_m=res)
 
 
-def rule_body_poses(robot: Robot, walk: WalkFootfalls) -> tuple[np.ndarray, BodySchedule]:
+def rule_body_poses(robot: Robot, walk: WalkFootfalls, *, lift_height_m: float | None = None,
+                    q_hint: np.ndarray | None = None) -> tuple[np.ndarray, BodySchedule]:
     """The reference rule's body poses (n+1, 7) over the footfalls of ``walk`` -- row k the
     pose during step k+1, the last row the pose after the final shift -- and the fitted
-    schedule (module docstring). Raises FootfallsError if the walk is malformed."""
+    schedule (module docstring). ``lift_height_m`` (default: the robot's) and ``q_hint`` (J,)
+    (default: the stand's) serve the before-lift placement. Raises FootfallsError if the walk
+    is malformed."""
     walk.check(robot.n_legs)
     n_legs = robot.n_legs
     fits = [fit_body_schedule(walk, n_legs, d) for d in candidate_directions(walk, n_legs)]
@@ -142,22 +150,51 @@ def rule_body_poses(robot: Robot, walk: WalkFootfalls) -> tuple[np.ndarray, Body
     bases = np.tile(base0, (len(walk.steps) + 1, 1))
     disp = np.nan_to_num(sched.displacement_m, nan=0.0)
     bases[:, :3] += disp[:, None] * sched.direction
+    dflt = gait_defaults(robot)
+    if dflt.body_schedule == "before_lift":
+        bases = _placed_before_lift(robot, walk, bases, dflt.min_ssm_m,
+                                    dflt.lift_height_m if lift_height_m is None
+                                    else lift_height_m, q_hint)
     return bases, sched
 
 
+def _placed_before_lift(robot: Robot, walk: WalkFootfalls, bases: np.ndarray, min_ssm_m: float,
+                        lift_height_m: float, q_hint: np.ndarray | None) -> np.ndarray:
+    """``bases`` (n+1, 7) with the steps' rows placed by the before-lift rule (module
+    docstring), or unchanged where the rule cannot place them."""
+    c0 = np.asarray(walk.initial_contacts_world_m, float)
+    targets = np.array([np.asarray(st.contact_world_m, float) for st in walk.steps])
+    start = np.asarray(walk.initial_base_pose, float)
+    start = np.concatenate([start[:3], start[3:] / np.linalg.norm(start[3:])])
+    if not (np.isfinite(c0).all() and np.isfinite(targets).all()):
+        return bases
+    hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
+    try:
+        q0 = solve_ik(robot, start, c0[None], hint)[0]
+        poses = stable_body_poses(robot, bases, q0, c0, [int(st.leg) for st in walk.steps],
+                                  targets, lift_height_m, min_ssm_m)
+    except (UnreachableError, GaitPlanningError):
+        return bases
+    return np.vstack([poses, bases[len(walk.steps):]])
+
+
 def reference_plan_for_walk(robot: Robot, walk: WalkFootfalls, *,
-                            lift_height_m: float = DEFAULT_LIFT_HEIGHT_M,
+                            lift_height_m: float | None = None,
                             q_hint: np.ndarray | None = None) -> tuple[GaitPlan, BodySchedule]:
     """The reference gait over the footfalls of ``walk`` with the rule's body pose at every
     step (module docstring) and its fitted schedule. ``q_hint`` (J,) picks the IK branches
     (default: the driving pose's). Raises FootfallsError if the walk is malformed,
     unreachable or statically unstable (:mod:`pipeline.gait.walkschedule` predicts the
     steps the rule cannot reach at the poses the log shows instead)."""
-    bases, sched = rule_body_poses(robot, walk)
+    dflt = gait_defaults(robot)
+    lift_height_m = dflt.lift_height_m if lift_height_m is None else lift_height_m
+    hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
+    bases, sched = rule_body_poses(robot, walk, lift_height_m=lift_height_m, q_hint=hint)
     n_legs = robot.n_legs
     direction = sched.direction
-    base0 = bases[0]
-    hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
+    base0 = np.asarray(walk.initial_base_pose, float)
+    base0 = np.concatenate([base0[:3], base0[3:] / np.linalg.norm(base0[3:])])
+    before_lift = dflt.body_schedule == "before_lift"
     c0 = np.asarray(walk.initial_contacts_world_m, float)
     try:
         q0 = solve_ik(robot, base0, c0[None], hint)[0]
@@ -172,6 +209,9 @@ def reference_plan_for_walk(robot: Robot, walk: WalkFootfalls, *,
                                    step_length_m=n_legs * sched.sigma_m,
                                    distance_m=float(sched.displacement_m[-1]),
                                    heading_rad=heading)
+        if before_lift:
+            plan = shift_first(plan, Waypoint(base_pose=base0, q_rad=q0, contacts_world_m=c0,
+                                              lift_m=np.zeros(n_legs)))
         checks = check_plan(robot, plan, q_ref=q0)
     except GaitPlanningError as err:
         raise FootfallsError(f"the reference gait over these footfalls: {err}") from err

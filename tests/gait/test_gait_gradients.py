@@ -96,3 +96,27 @@ def test_unreachable_trial_points_give_bounded_gradients(problem: StepProblem) -
     assert e.reach.min() < 0  # some waypoint is out of reach here
     for g in (e.d_ratio, e.d_limits, e.d_reach, e.d_ssm):
         assert np.all(np.isfinite(g)) and np.abs(g).max() < 1e3
+
+
+def test_ssm_at_the_drop_and_its_gradient(athlete: Robot, problem: StepProblem) -> None:
+    """The SSM with the stepping leg at its drop (``ssm_extra``): the CoM of that
+    configuration from the batched kinematics, and its gradient by finite differences."""
+    from pipeline.robot.kinematics import leg_kinematics
+    from pipeline.robot.kinematics_rates import leg_frames
+
+    p = problem
+    both = StepProblem(athlete, p.ref_pose, p.targets[:6], p.q_ref[:6], p.leg,
+                       DOF_NAMES, p.targets[6:], p.q_ref[6:], 0.05, ssm_extra=(0,))
+    e = both.evaluate(THETA)
+    n_e = len(p.edge_a)
+    assert np.allclose(e.ssm[:n_e], p.evaluate(THETA).ssm)
+    # the drop configuration's CoM, whole-robot, from the kernel
+    q_drop = e.q[:6].copy()
+    q_drop[p.leg - 1] = e.q[6]
+    com = leg_kinematics(athlete, e.pose[None], q_drop.reshape(1, -1), jacobians=False,
+                         gravity=False).com_world_m[0]
+    assert leg_frames(athlete, e.pose, q_drop, np.arange(6)).com == pytest.approx(com)
+    expect = np.einsum("ei,ei->e", com[None, :2] - p.edge_a, p.edge_n) - 0.05
+    assert np.allclose(e.ssm[n_e:], expect, atol=1e-12)
+    numeric = _fd(lambda t: both.evaluate(t).ssm, THETA)
+    assert np.abs(e.d_ssm - numeric).max() / np.abs(numeric).max() < 1e-5

@@ -112,7 +112,7 @@ def test_sway_is_kept_no_worse_than_the_reference_per_step(athlete: Robot) -> No
     sway = pred.approaches["sway"]
     flipped = [dataclasses.replace(o, offset=-o.offset) for o in sway.optima]
     bad_plan, bad_opt = repair_sway_plan(athlete, ref_plan, flipped, "lift", sc.dofs,
-                                         sc.min_ssm_m)
+                                         pred.scenario.ssm_m)
     bad = dataclasses.replace(sway, plan=bad_plan, optima=tuple(bad_opt),
                               cost=evaluate_plan(athlete, bad_plan, "springs",
                                                  springs=sc.springs, with_tolerances=False))
