@@ -1,8 +1,8 @@
 """Default gait parameters of a robot: ATHLETE's thesis numbers, or scaled to the robot's size.
 
 In: a :class:`~pipeline.robot.model.Robot` (its sizes are measured in its stand,
-:func:`pipeline.robot.poses.driving_pose`: the ``[stand]`` pose for any robot but ATHLETE, so
-the defaults are the robot's, whatever pose a walk starts from). Out: :class:`GaitDefaults`
+:func:`start_pose`: the ``[stand]`` pose for any robot but ATHLETE, so the defaults are the
+robot's, whatever pose a walk starts from). Out: :class:`GaitDefaults`
 (m, SI): stride, lift height, stance outset, distance, the minimum static stability margin
 (§3.3.1) and the body schedule (:mod:`pipeline.gait.reference`).
 
@@ -76,6 +76,19 @@ ATHLETE_DEFAULTS = GaitDefaults(
     kind="reverse_wave", body_schedule="after_step")
 
 
+def start_pose(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The planner's default start, (base pose (7,), q (J,) rad): ATHLETE's driving pose
+    (:func:`~pipeline.robot.poses.driving_pose`), any other robot's ``[stand]`` angles with the
+    body level at the origin and its lowest foot on the ground z = 0."""
+    if robot.is_default:
+        return driving_pose(robot)
+    base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
+    kin = leg_kinematics(robot, base[None], robot.stand_q_rad[None], jacobians=False,
+                         gravity=False)
+    base[2] = -float(kin.contact_world_m[0, :, 2].min())
+    return base, np.array(robot.stand_q_rad, dtype=float)
+
+
 def robot_size(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray) -> tuple[float, float]:
     """(leg length l, footprint radius r), m, at the pose ``base_pose`` (7,), ``q_rad`` (J,)
     (module docstring)."""
@@ -94,7 +107,7 @@ def gait_defaults(robot: Robot) -> GaitDefaults:
     """The default gait parameters of ``robot`` (module docstring)."""
     if robot.is_default:
         return ATHLETE_DEFAULTS
-    leg, foot = robot_size(robot, *driving_pose(robot))
+    leg, foot = robot_size(robot, *start_pose(robot))
     stride = STRIDE_PER_LEG_LENGTH * leg
     return GaitDefaults(step_length_m=stride, lift_height_m=LIFT_PER_LEG_LENGTH * leg,
                         stance_outset_m=OUTSET_PER_FOOTPRINT * foot,
