@@ -22,7 +22,8 @@ After sag the balance uses the spring model's displaced contact points and centr
 normal forces pinned from the spring solution balance the weight exactly there and the
 tangential LP is feasible (pinning them on the unsagged contacts left a moment imbalance that
 no tangential force on flat ground can remove: every move was infeasible). The springs (default
-4 kgf/mm) also set the chapter-5 tolerances (bump = df_z / k_z, footfall offset = df_t / k_x).
+4 kgf/mm; another robot's ``[defaults] k_zz``) also set the chapter-5 tolerances
+(bump = df_z / k_z, footfall offset = df_t / k_x).
 
 A pose whose forces cannot be found (an LP that is infeasible, a spring solution that tips)
 gets ``infeasible=True``, a reason and NaN costs: never a silent number.
@@ -134,6 +135,15 @@ def evaluate_plan(robot: Robot, plan: GaitPlan, model: str = "zero_interaction",
                       with_tolerances=with_tolerances)
 
 
+def tolerance_springs(robot: Robot) -> Springs:
+    """The springs of the chapter-5 tolerances when none are given: the robot file's
+    ``[defaults] k_zz`` (isotropic) for any robot but ATHLETE, else 4 kgf/mm."""
+    k = robot.default_k_zz_n_m
+    if robot.is_default or k is None:
+        return Springs.uniform(robot.n_legs)
+    return Springs.uniform(robot.n_legs, float(k))
+
+
 def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_s: float,
                springs: Springs | None, with_tolerances: bool) -> PlanCost:
     """Costs of the moves of ``plan`` on the geometry ``st`` of :func:`plan_geometry`: the
@@ -141,7 +151,7 @@ def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_
     n_legs, n = robot.n_legs, robot.joints_per_leg
     tau_max = robot.tau_max_nm.reshape(n_legs, n)
     why0 = "the spring-mass solution tips or loads a foot the plan lifts"
-    k_springs = springs or Springs.uniform(n_legs)
+    k_springs = springs or tolerance_springs(robot)
     az = hip_azimuths_rad(robot)
     out, lp_times = [], []
     workspace = LPWorkspace()
