@@ -1,9 +1,12 @@
-"""The crawl of the shipped quadruped (thesis §3.3.1, §3.5): the lateral sequence one leg at a
-time, the body shifted into the next support triangle before each lift with the stated margin
-(checked with scipy's Qhull, not the code's SSM), equilibrium of every planned pose, joint
-limits, and the before-lift rule recovered from the plan's footfalls."""
+"""The crawl of the shipped quadruped and of ANYmal C (example-robot-data, skipped without it)
+(thesis §3.3.1, §3.5): the lateral sequence one leg at a time, the body shifted into the next
+support triangle before each lift with the stated margin (checked with scipy's Qhull, not the
+code's SSM), equilibrium of every planned pose, joint limits, and the before-lift rule recovered
+from the plan's footfalls."""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,15 +20,34 @@ from pipeline.gait.walkfootfalls import walk_footfalls_from_plan
 from pipeline.gait.walkref import reference_plan_for_walk, rule_body_poses
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.kinematics import leg_kinematics
-from pipeline.robot.model import Robot, load_robot_file
+from pipeline.robot.model import Robot, load_robot, load_robot_file
 from pipeline.robot.quadruped import quadruped_robot_file
 from pipeline.statics.pose import pose_statics
+from tests.robot._foreign import FOREIGN, foreign_urdf, leg_config
 
 FRACTIONS = np.linspace(0.0, 1.0, 9)  # finer than the planner's own checks
 
 
-@pytest.fixture(scope="module")
-def quad() -> Robot:
+ANYMAL_STAND = {"LF": (0.0, 0.6, -1.2), "RF": (0.0, 0.6, -1.2), "LH": (0.0, -0.6, 1.2),
+                "RH": (0.0, -0.6, 1.2)}
+"""ANYmal C's stand (our choice): knees bent 1.2 rad, pointing inwards (its usual "X" stance)."""
+
+
+def anymal_c(folder: Path) -> Robot:
+    """ANYmal C from the installed example-robot-data (never copied), our robot file beside."""
+    rel, base, legs = FOREIGN["anymal_c"]
+    urdf = foreign_urdf(rel)
+    stand = "".join(f"{leg}_{j} = {v}\n" for leg, vals in ANYMAL_STAND.items()
+                    for j, v in zip(("HAA", "HFE", "KFE"), vals, strict=True))
+    cfg = folder / "anymal_c.toml"
+    cfg.write_text(leg_config("anymal_c", base, legs) + "\n[stand]\n" + stand)
+    return load_robot(urdf, cfg)
+
+
+@pytest.fixture(scope="module", params=["shipped", "anymal_c"])
+def quad(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Robot:
+    if request.param == "anymal_c":
+        return anymal_c(tmp_path_factory.mktemp("anymal"))
     return load_robot_file(quadruped_robot_file())
 
 
@@ -56,7 +78,7 @@ def test_lateral_sequence_one_leg_at_a_time(quad: Robot, crawl: GaitPlan) -> Non
 
 def test_com_inside_the_triangle_with_the_stated_margin(quad: Robot, crawl: GaitPlan) -> None:
     margin = gait_defaults(quad).min_ssm_m
-    assert 0.03 <= margin <= 0.05  # r/10 of a 0.42 m footprint
+    assert 0.03 <= margin <= 0.06  # r/10 of a 0.42 m (ANYmal 0.55 m) footprint
     worst_air, worst_down = np.inf, np.inf
     for m in crawl.moves:
         base, contacts, lift = sample_move(m, FRACTIONS)
@@ -124,7 +146,8 @@ def test_rule_over_the_footfalls_gives_the_same_body_poses(quad: Robot, crawl: G
     assert got.shape == want.shape and np.abs(got - want).max() < 1e-9
 
 
-def test_unreachable_crawl_names_the_step_and_leg(quad: Robot) -> None:
+def test_unreachable_crawl_names_the_step_and_leg() -> None:
+    quad = load_robot_file(quadruped_robot_file())
     with pytest.raises(GaitPlanningError, match=r"step \d+ \(leg \d\)"):
         plan_reference_gait(quad, distance_m=1.0, step_length_m=1.2)
     with pytest.raises(GaitPlanningError, match=r"step 1 \(leg 4\).*margin"):
