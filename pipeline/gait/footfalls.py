@@ -44,7 +44,7 @@ from pipeline.errors import SwaylabError
 from pipeline.fileio.jsonsafe import json_safe
 from pipeline.gait.errors import NoPredictableStepError
 from pipeline.gait.evaluate import MoveCost, evaluate_plan
-from pipeline.gait.gaitdefaults import gait_defaults, start_pose
+from pipeline.gait.gaitdefaults import gait_defaults
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import (
     APPROACHES,
@@ -63,6 +63,7 @@ from pipeline.gait.walkref import BodySchedule, rule_body_poses
 from pipeline.gait.walkschedule import StepSchedule, WalkSegment, choose_schedules, segment_plans
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
 from pipeline.statics.unsag import unsagged_pose
@@ -254,7 +255,7 @@ def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | Non
     runs of predictable steps (:mod:`pipeline.gait.walkschedule`). ``robot`` with payload.
     Raises FootfallsError for a malformed walk, NoPredictableStepError (one) for a walk with
     no predictable step."""
-    hint = start_pose(robot)[1]
+    hint = driving_pose(robot)[1]
     rule, sched = rule_body_poses(robot, footfalls, lift_height_m=lift_height_m, q_hint=hint)
     schedules = choose_schedules(robot, footfalls, rule, lift_height_m, hint, springs)
     heading = float(np.arctan2(sched.direction[1], sched.direction[0]))

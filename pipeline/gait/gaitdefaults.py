@@ -1,8 +1,8 @@
 """Default gait parameters of a robot: ATHLETE's thesis numbers, or scaled to the robot's size.
 
 In: a :class:`~pipeline.robot.model.Robot` (its sizes are measured in its stand,
-:func:`start_pose`: the ``[stand]`` pose for any robot but ATHLETE, so the defaults are the
-robot's, whatever pose a walk starts from). Out: :class:`GaitDefaults`
+:func:`pipeline.robot.poses.driving_pose`: the ``[stand]`` pose for any robot but ATHLETE, so
+the defaults are the robot's, whatever pose a walk starts from). Out: :class:`GaitDefaults`
 (m, SI): stride, lift height, stance outset, distance, the minimum static stability margin
 (§3.3.1) and the body schedule (:mod:`pipeline.gait.reference`).
 
@@ -19,7 +19,9 @@ Any other robot: sizes from its start pose (the rule, documented in the README):
 * stride lambda = l / 2 (every foot then moves from l/4 ahead of its nominal footfall to l/4
   behind it, relative to the body, at most ~14 deg of hip swing at the stand height);
 * lift height 0.15 l (the tire clearance of a step);
-* stance outset r / 8 (ATHLETE's 0.20 m on its 1.60 m stance radius);
+* stance outset 0: the feet keep the stand's footprint, the one the robot file chose
+  (ATHLETE's 0.20 m outset exists for its hip-yaw reach, :mod:`pipeline.gait.reference`;
+  on ANYmal C an outset of r/8 puts the left feet beyond their HAA limits);
 * distance 5.25 lambda (the thesis' 5 m in ATHLETE strides);
 * minimum SSM r / 10 (0.04 m for the shipped quadruped's 0.42 m footprint), held at every
   sample of every step: with one leg of four in the air a quadruped is statically stable only
@@ -50,7 +52,6 @@ ATHLETE_STANCE_OUTSET_M = 0.20
 ATHLETE_DISTANCE_M = 5.0
 STRIDE_PER_LEG_LENGTH = 0.5
 LIFT_PER_LEG_LENGTH = 0.15
-OUTSET_PER_FOOTPRINT = 0.125
 DISTANCE_PER_STRIDE = ATHLETE_DISTANCE_M / ATHLETE_STEP_LENGTH_M
 MIN_SSM_PER_FOOTPRINT = 0.10
 
@@ -76,19 +77,6 @@ ATHLETE_DEFAULTS = GaitDefaults(
     kind="reverse_wave", body_schedule="after_step")
 
 
-def start_pose(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """The planner's default start, (base pose (7,), q (J,) rad): ATHLETE's driving pose
-    (:func:`~pipeline.robot.poses.driving_pose`), any other robot's ``[stand]`` angles with the
-    body level at the origin and its lowest foot on the ground z = 0."""
-    if robot.is_default:
-        return driving_pose(robot)
-    base = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
-    kin = leg_kinematics(robot, base[None], robot.stand_q_rad[None], jacobians=False,
-                         gravity=False)
-    base[2] = -float(kin.contact_world_m[0, :, 2].min())
-    return base, np.array(robot.stand_q_rad, dtype=float)
-
-
 def robot_size(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray) -> tuple[float, float]:
     """(leg length l, footprint radius r), m, at the pose ``base_pose`` (7,), ``q_rad`` (J,)
     (module docstring)."""
@@ -107,10 +95,10 @@ def gait_defaults(robot: Robot) -> GaitDefaults:
     """The default gait parameters of ``robot`` (module docstring)."""
     if robot.is_default:
         return ATHLETE_DEFAULTS
-    leg, foot = robot_size(robot, *start_pose(robot))
+    leg, foot = robot_size(robot, *driving_pose(robot))
     stride = STRIDE_PER_LEG_LENGTH * leg
     return GaitDefaults(step_length_m=stride, lift_height_m=LIFT_PER_LEG_LENGTH * leg,
-                        stance_outset_m=OUTSET_PER_FOOTPRINT * foot,
+                        stance_outset_m=0.0,
                         distance_m=DISTANCE_PER_STRIDE * stride,
                         min_ssm_m=MIN_SSM_PER_FOOTPRINT * foot, kind="wave",
                         body_schedule="before_lift", leg_length_m=leg,

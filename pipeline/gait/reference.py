@@ -62,13 +62,13 @@ from pipeline.gait.gaitdefaults import (
     ATHLETE_STEP_LENGTH_M,
     BodySchedule,
     gait_defaults,
-    start_pose,
 )
 from pipeline.gait.skeleton import GaitPlan, Move, MoveKind, Waypoint, sample_move
 from pipeline.gait.stability import static_stability_margin
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose
 
 DEFAULT_DISTANCE_M = ATHLETE_DISTANCE_M
 DEFAULT_N_STEPS_THESIS = 34
@@ -159,7 +159,7 @@ def plan_reference_gait(robot: Robot, *, distance_m: float | None = None, face: 
     (:mod:`pipeline.gait.crawl`).
     """
     n_legs = robot.n_legs
-    base0, q0 = start_pose(robot) if start is None else (np.asarray(start[0], float),
+    base0, q0 = driving_pose(robot) if start is None else (np.asarray(start[0], float),
                                                            np.asarray(start[1], float))
     dflt = gait_defaults(robot)
     distance_m = dflt.distance_m if distance_m is None else float(distance_m)

@@ -48,12 +48,13 @@ from pipeline.errors import UnreachableError
 from pipeline.gait.crawl import shift_first, stable_body_poses
 from pipeline.gait.errors import FootfallsError, GaitPlanningError
 from pipeline.gait.formula import face_heading_rad
-from pipeline.gait.gaitdefaults import gait_defaults, start_pose
+from pipeline.gait.gaitdefaults import gait_defaults
 from pipeline.gait.reference import MIN_SSM_M, check_plan, plan_from_footfalls
 from pipeline.gait.skeleton import GaitPlan, Waypoint
 from pipeline.gait.walkfootfalls import WalkFootfalls
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose
 
 FACE_SNAP_DEG = 45.0
 
@@ -167,7 +168,7 @@ def _placed_before_lift(robot: Robot, walk: WalkFootfalls, bases: np.ndarray, mi
     start = np.concatenate([start[:3], start[3:] / np.linalg.norm(start[3:])])
     if not (np.isfinite(c0).all() and np.isfinite(targets).all()):
         return bases
-    hint = start_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
+    hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
     try:
         q0 = solve_ik(robot, start, c0[None], hint)[0]
         poses = stable_body_poses(robot, bases, q0, c0, [int(st.leg) for st in walk.steps],
@@ -187,7 +188,7 @@ def reference_plan_for_walk(robot: Robot, walk: WalkFootfalls, *,
     steps the rule cannot reach at the poses the log shows instead)."""
     dflt = gait_defaults(robot)
     lift_height_m = dflt.lift_height_m if lift_height_m is None else lift_height_m
-    hint = start_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
+    hint = driving_pose(robot)[1] if q_hint is None else np.asarray(q_hint, float)
     bases, sched = rule_body_poses(robot, walk, lift_height_m=lift_height_m, q_hint=hint)
     n_legs = robot.n_legs
     direction = sched.direction

@@ -6,48 +6,31 @@ from the plan's footfalls."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
 
 from pipeline.gait import GaitPlan, plan_reference_gait
 from pipeline.gait.errors import GaitPlanningError
-from pipeline.gait.gaitdefaults import gait_defaults, start_pose
+from pipeline.gait.gaitdefaults import gait_defaults
 from pipeline.gait.skeleton import sample_move
 from pipeline.gait.walkfootfalls import walk_footfalls_from_plan
 from pipeline.gait.walkref import reference_plan_for_walk, rule_body_poses
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.kinematics import leg_kinematics
-from pipeline.robot.model import Robot, load_robot, load_robot_file
+from pipeline.robot.model import Robot, load_robot_file
+from pipeline.robot.poses import driving_pose
 from pipeline.robot.quadruped import quadruped_robot_file
 from pipeline.statics.pose import pose_statics
-from tests.robot._foreign import FOREIGN, foreign_urdf, leg_config
+from tests.robot._foreign import load_public
 
 FRACTIONS = np.linspace(0.0, 1.0, 9)  # finer than the planner's own checks
-
-
-ANYMAL_STAND = {"LF": (0.0, 0.6, -1.2), "RF": (0.0, 0.6, -1.2), "LH": (0.0, -0.6, 1.2),
-                "RH": (0.0, -0.6, 1.2)}
-"""ANYmal C's stand (our choice): knees bent 1.2 rad, pointing inwards (its usual "X" stance)."""
-
-
-def anymal_c(folder: Path) -> Robot:
-    """ANYmal C from the installed example-robot-data (never copied), our robot file beside."""
-    rel, base, legs = FOREIGN["anymal_c"]
-    urdf = foreign_urdf(rel)
-    stand = "".join(f"{leg}_{j} = {v}\n" for leg, vals in ANYMAL_STAND.items()
-                    for j, v in zip(("HAA", "HFE", "KFE"), vals, strict=True))
-    cfg = folder / "anymal_c.toml"
-    cfg.write_text(leg_config("anymal_c", base, legs) + "\n[stand]\n" + stand)
-    return load_robot(urdf, cfg)
 
 
 @pytest.fixture(scope="module", params=["shipped", "anymal_c"])
 def quad(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> Robot:
     if request.param == "anymal_c":
-        return anymal_c(tmp_path_factory.mktemp("anymal"))
+        return load_public("anymal_c", tmp_path_factory.mktemp("anymal"))
     return load_robot_file(quadruped_robot_file())
 
 
@@ -117,7 +100,7 @@ def test_every_planned_pose_is_in_equilibrium(quad: Robot, crawl: GaitPlan) -> N
 def test_walk_advances_and_starts_from_the_stand(quad: Robot, crawl: GaitPlan) -> None:
     dflt = gait_defaults(quad)
     start = crawl.moves[0].start
-    base0, q0 = start_pose(quad)
+    base0, q0 = driving_pose(quad)
     assert np.array_equal(start.base_pose, base0) and np.array_equal(start.q_rad, q0)
     assert start.contacts_world_m[:, 2] == pytest.approx(np.zeros(4), abs=1e-12)
     end = crawl.moves[-1].goal.base_pose
@@ -149,6 +132,6 @@ def test_rule_over_the_footfalls_gives_the_same_body_poses(quad: Robot, crawl: G
 def test_unreachable_crawl_names_the_step_and_leg() -> None:
     quad = load_robot_file(quadruped_robot_file())
     with pytest.raises(GaitPlanningError, match=r"step \d+ \(leg \d\)"):
-        plan_reference_gait(quad, distance_m=1.0, step_length_m=1.2)
+        plan_reference_gait(quad, distance_m=1.0, step_length_m=2.0)
     with pytest.raises(GaitPlanningError, match=r"step 1 \(leg 4\).*margin"):
         plan_reference_gait(quad, distance_m=0.5, min_ssm_m=0.3)
