@@ -122,6 +122,9 @@ class StepEval:
     jac: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     d_contact: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     d_forces: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    foot_residual_m: float = 0.0
+    """Largest distance (m) of a leg instance's contact point from its target: a numerical
+    branch IK that ends short of a target it cannot reach is not a feasible pose."""
 
 
 class StepProblem:
@@ -237,4 +240,5 @@ class StepProblem:
                         reach=reach, d_reach=d_reach, ssm=ssm, d_ssm=d_ssm, forces=f,
                         tau=tau, q=q, pose=pose, frames=fr, com=com, d_com=d_com,
                         d_tau_grav=d_tg, d_jac=d_jac, tau_grav=tg, jac=jac,
-                        d_contact=rt.d_contact[:, ld], d_forces=df)
+                        d_contact=rt.d_contact[:, ld], d_forces=df,
+                        foot_residual_m=float(np.abs(fr.contact - self.targets).max()))

@@ -44,6 +44,7 @@ DEFAULT_DOFS = ("x", "y", "yaw")
 TRANSLATION_BOUND_M = 0.4
 ROTATION_BOUND_RAD = 0.35
 FEAS_TOL = 1e-6
+FOOT_TOL_M = 1e-6
 RESTARTS = 3
 
 
@@ -155,8 +156,10 @@ def offset_bounds(prob: StepProblem, scale: float = 1.0) -> list[tuple[float, fl
 
 
 def feasibility(e: StepEval) -> float:
-    """Most negative constraint value (limits, reach, SSM); >= -FEAS_TOL is feasible."""
-    return float(min(e.limits.min(), e.reach.min(), e.ssm.min()))
+    """Most negative constraint value (limits, reach, SSM, and every foot on its target within
+    FOOT_TOL_M); >= -FEAS_TOL is feasible."""
+    return float(min(e.limits.min(), e.reach.min(), e.ssm.min(),
+                     FOOT_TOL_M - e.foot_residual_m))
 
 
 def _max_ratio(e: StepEval) -> float:
