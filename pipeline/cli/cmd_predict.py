@@ -203,7 +203,7 @@ def _summary(pred: Any, capacities: list[Any]) -> None:
     from pipeline.gait.predict import DEMO_PAYLOAD_KG, PAYLOAD_NOTE, THESIS_PEAKS
 
     sc = pred.scenario
-    thesis = sc.is_thesis_scenario
+    thesis = pred.is_thesis_scenario
     print(f"payload {sc.payload_kg:g} kg"
           + (f" ({PAYLOAD_NOTE})" if sc.payload_kg == DEMO_PAYLOAD_KG else "")
           + f"; forces {sc.cost_force_model}"

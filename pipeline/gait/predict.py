@@ -174,6 +174,12 @@ class Prediction:
     approaches: dict[str, ApproachResult]
     timings: dict[str, float] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    robot_is_default: bool = True
+
+    @property
+    def is_thesis_scenario(self) -> bool:
+        """The thesis' walk on the shipped ATHLETE (Fig. 6.18 applies to nothing else)."""
+        return self.robot_is_default and self.scenario.is_thesis_scenario
 
 
 _WORK: dict[str, object] = {}
@@ -340,4 +346,4 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
     results = {a: done[a] for a in scenario.approaches}
     return Prediction(scenario=scenario, robot_name=robot.name, reference=ref,
                       approaches=results, timings=timings,
-                      warnings=approach_warnings(results))
+                      warnings=approach_warnings(results), robot_is_default=robot.is_default)

@@ -55,4 +55,5 @@ def merge_predictions(preds: Sequence[Prediction], first_steps: Sequence[int]) -
     return Prediction(scenario=preds[0].scenario, robot_name=preds[0].robot_name,
                       reference=_plan([p.reference for p in preds], offsets),
                       approaches=approaches, timings=timings,
-                      warnings=approach_warnings(approaches))
+                      warnings=approach_warnings(approaches),
+                      robot_is_default=preds[0].robot_is_default)

@@ -6,6 +6,9 @@ code's SSM)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 import numpy as np
 import pytest
 from scipy.spatial import ConvexHull
@@ -88,3 +91,23 @@ def test_sway_cuts_anymal_cs_peak(tmp_path_factory: pytest.TempPathFactory) -> N
     p = predict(robot, Scenario(distance_m=0.5, payload_kg=0.0, workers=2,
                                 approaches=("reference", "sway"), with_tolerances=False))
     assert _no_worse_and_peak(p) <= ACCEPT
+
+
+def test_cli_predict_plans_the_robot_from_its_stand(tmp_path: Path, pred: Prediction) -> None:
+    """``swaylab predict --robot FILE``: the robot's defaults (no payload, its crawl) and the
+    same numbers as the library."""
+    from pipeline.cli.main import main
+
+    out = tmp_path / "q"
+    code = main(["predict", "-o", str(out), "--robot", str(quadruped_robot_file()),
+                 "--approaches", "reference,sway", "--workers", "2", "--no-plots",
+                 "--no-tolerances"])
+    assert code == 0
+    doc = json.loads((out / "prediction.json").read_text())
+    assert doc["robot"]["n_legs"] == 4 and doc["payload_kg"] == 0.0
+    assert doc["thesis_scenario"] is False and doc["thesis_peaks"] is None
+    assert doc["reference_plan"]["sequence"] == [4, 2, 3, 1]
+    assert doc["reference_plan"]["n_steps"] == pred.reference.n_steps
+    peaks = {n: a["peak_ratio"] for n, a in doc["approaches"].items()}
+    assert peaks["reference"] == pytest.approx(pred.approaches["reference"].peak, abs=1e-9)
+    assert peaks["sway"] <= ACCEPT * peaks["reference"]

@@ -120,3 +120,16 @@ def test_other_heading_and_short_distance(athlete: Robot) -> None:
 def test_bad_requests_raise_clear_errors(athlete: Robot, kwargs: dict, match: str) -> None:
     with pytest.raises(GaitPlanningError, match=match):
         plan_reference_gait(athlete, **kwargs)
+
+
+def test_thesis_scenario_reference_peaks_at_the_thesis_103_percent(athlete: Robot) -> None:
+    """The default payload is calibrated so the thesis scenario's reference gait peaks at the
+    thesis' 103 % (Fig. 6.18): the ATHLETE defaults of the any-robot planner keep it."""
+    from pipeline.gait.evaluate import evaluate_plan
+    from pipeline.gait.predict import DEMO_PAYLOAD_KG
+
+    heavy = athlete.with_payload(DEMO_PAYLOAD_KG)
+    plan = plan_reference_gait(heavy)
+    assert plan.n_steps == 34 and plan.sequence == (6, 5, 4, 1, 2, 3)
+    cost = evaluate_plan(heavy, plan, "zero_interaction", with_tolerances=False)
+    assert cost.peak == pytest.approx(1.03, abs=5e-4)
