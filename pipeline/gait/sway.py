@@ -44,6 +44,7 @@ DEFAULT_DOFS = ("x", "y", "yaw")
 TRANSLATION_BOUND_M = 0.4
 ROTATION_BOUND_RAD = 0.35
 FEAS_TOL = 1e-6
+FOOT_TOL_M = 1e-6
 RESTARTS = 3
 
 
@@ -109,10 +110,13 @@ def step_problems(robot: Robot, ref: GaitPlan, step: int, dofs: tuple[str, ...],
 
     base = w_i.base_pose
     if granularity == "lift":
+        # the SSM at the drop too (the CoM moves with the swinging leg), on every robot but
+        # ATHLETE, whose optima keep it far above the margin on five feet (numbers unchanged)
         return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
                             np.stack([seen_from(w_d, base), w_i.contacts_world_m[li],
                                       seen_from(w_g, base)]),
-                            np.stack([leg_q(w_d), leg_q(w_i), leg_q(w_g)]), min_ssm_m)]
+                            np.stack([leg_q(w_d), leg_q(w_i), leg_q(w_g)]), min_ssm_m,
+                            ssm_extra=() if robot.is_default else (0,))]
     return [StepProblem(robot, base, w_l.contacts_world_m, w_l.q_rad, leg, dofs,
                         w_i.contacts_world_m[li][None], leg_q(w_i)[None], min_ssm_m),
             StepProblem(robot, w_d.base_pose, w_d.contacts_world_m, w_d.q_rad, leg, dofs,
@@ -152,8 +156,10 @@ def offset_bounds(prob: StepProblem, scale: float = 1.0) -> list[tuple[float, fl
 
 
 def feasibility(e: StepEval) -> float:
-    """Most negative constraint value (limits, reach, SSM); >= -FEAS_TOL is feasible."""
-    return float(min(e.limits.min(), e.reach.min(), e.ssm.min()))
+    """Most negative constraint value (limits, reach, SSM, and every foot on its target within
+    FOOT_TOL_M); >= -FEAS_TOL is feasible."""
+    return float(min(e.limits.min(), e.reach.min(), e.ssm.min(),
+                     FOOT_TOL_M - e.foot_residual_m))
 
 
 def _max_ratio(e: StepEval) -> float:
