@@ -1,16 +1,20 @@
 """``calibrate``: a calibration log's telemetry -> fitted tire springs with their uncertainty.
 
-In: a :class:`~pipeline.ingest.telemetry.Telemetry`, the :class:`~pipeline.robot.model.Robot`,
-optionally a :class:`~calibration.rig.Rig` (default: the simulator's corners), the mode, the
-vertical spring model and the payload carried during the run. Out: a
-:class:`~calibration.result.Calibration`.
+In: a :class:`~pipeline.ingest.telemetry.Telemetry`, the :class:`~pipeline.robot.model.Robot`
+(any number of legs L), optionally a :class:`~calibration.rig.Rig` with one corner per leg
+(default: :func:`~calibration.rig.default_rig`, the robot file's rig, ATHLETE's simulator
+corners, or none), the mode, the vertical spring model and the payload carried during the
+run. Out: a :class:`~calibration.result.Calibration`.
 
 Steps (thesis 2.5 made automatic; the model is thesis 2.2.2's spring-mass contact model):
   1. holds: still periods >= 1 s, every sensor averaged with its standard error
      (:mod:`calibration.holds`); the unsagged stance of each hold from its joint angles
      (:mod:`calibration.stance`);
   2. mode: ``laser`` when the log has corner heights or tire compressions in the holds, else
-     ``imu`` (the up vector of the IMU, x/y components, with the IMU mounting as nuisance);
+     ``imu`` (the up vector of the IMU, x/y components, with the IMU mounting as nuisance,
+     starting from the IMU link's rotation in {R} from the URDF); a robot without a rig
+     (no ``--rig``, no ``[defaults] rig``, not ATHLETE) is calibrated in ``imu`` mode, its
+     Range readings unused (said in the warnings);
   3. fit per-foot k_zz (k_xx = k_yy = k_zz) by weighted least squares (:mod:`calibration.fit`);
      fit per-foot k_xx = k_yy too when the holds identify them at that optimum; with
      ``model="auto"`` try the two-stage vertical model when chi-square rejects the linear one
@@ -53,6 +57,7 @@ from calibration.result import Calibration
 from calibration.rig import Rig, default_rig
 from calibration.stance import stance
 from pipeline.errors import StaticsError
+from pipeline.estimate.imu_mounting import nominal_mounting_rotvec
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
@@ -241,18 +246,31 @@ def calibrate(telemetry: Telemetry, robot: Robot, *, rig: Rig | None = None,
         raise CalibrationError(f"unknown spring model {model!r}; use one of {', '.join(MODELS)}")
     if payload_kg:
         robot = robot.with_payload(payload_kg)
-    rig = rig if rig is not None else default_rig(robot)
-    if len(rig.corner_ids) != robot.n_legs:
-        raise CalibrationError(f"rig {rig.source} has {len(rig.corner_ids)} corners but the "
-                               f"robot has {robot.n_legs} legs")
     source = telemetry.metadata.source or "the log"
     warnings: list[str] = []
+    rig = rig if rig is not None else default_rig(robot)
+    if rig is None:
+        if mode == "laser":
+            raise CalibrationModeError(
+                f"{source}: --mode laser needs the rig's corner positions and {robot.name} "
+                "has no rig file; give --rig FILE (one corner per leg) or use --mode imu")
+        rig = Rig(corner_ids=(), corners_base_m=np.zeros((0, 3)), tire_ids=(), source="none")
+        if telemetry.corner_heights or telemetry.tire_compressions:
+            warnings.append(f"{robot.name} has no rig file: the log's calibration Range "
+                            "readings are not used (IMU-only mode); give --rig FILE for laser "
+                            "mode")
+    elif len(rig.corner_ids) != robot.n_legs:
+        raise CalibrationError(f"rig {rig.source} has {len(rig.corner_ids)} corners but "
+                               f"{robot.name} has {robot.n_legs} legs; a rig gives one corner "
+                               "per leg")
     hd = average_holds(telemetry, rig)
     warnings += hd.warnings
     if hd.n_holds < MIN_HOLDS:
         raise NoHoldsError(f"{source}: only {hd.n_holds} still hold found; a calibration needs "
                            "several poses, each held still for a second or more")
     chosen = choose_mode(hd, mode, source)
+    if rig.source == "none":
+        _say(progress, f"{robot.name} has no rig: IMU-only mode")
     _say(progress, f"{hd.n_holds} holds, mode {chosen}")
     st = stance(robot, hd.q_rad)
     _check_feet(st.planted, warnings)
@@ -261,7 +279,9 @@ def calibrate(telemetry: Telemetry, robot: Robot, *, rig: Rig | None = None,
         raise CalibrationModeError(f"{source}: no usable {chosen} readings in the holds")
     layout = Layout(robot.n_legs, imu_mount=chosen == "imu")
     cm = CalibrationModel(st, robot.weight_n, rig.corners_base_m, layout)
-    result = _run_fit(cm, obs, layout.initial(Springs.uniform(robot.n_legs)))
+    k0 = Springs.uniform(robot.n_legs) if robot.default_k_zz_n_m is None else \
+        Springs.uniform(robot.n_legs, robot.default_k_zz_n_m)
+    result = _run_fit(cm, obs, layout.initial(k0, nominal_mounting_rotvec(robot)))
     _say(progress, f"linear fit: chi2/dof {result.chi2 / result.dof:.3g}")
     tang = _tangential(cm, obs, result, robot.n_legs, layout)
     if tang is not None:

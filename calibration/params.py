@@ -80,8 +80,10 @@ class Layout:
         """(3,) IMU mounting rotation vector, rad (zeros without the group)."""
         return np.asarray(theta[-3:], float) if self.imu_mount else np.zeros(3)
 
-    def initial(self, springs: Springs) -> np.ndarray:
-        """theta (P,) of starting ``springs`` (tangential from k_xx), mount zero."""
+    def initial(self, springs: Springs, mount_rotvec_rad: np.ndarray | None = None
+                ) -> np.ndarray:
+        """theta (P,) of starting ``springs`` (tangential from k_xx) and IMU mounting
+        ``mount_rotvec_rad`` (3,) rad (default zero: the IMU frame is {R})."""
         parts = [np.log(springs.k_zz_n_per_m)]
         if self.tangential:
             parts.append(np.log(springs.k_xx_n_per_m))
@@ -92,5 +94,6 @@ class Layout:
                                  5.0 * float(np.mean(springs.k_zz_n_per_m)),
                                  float(np.mean(fb)) if fb is not None else 5000.0]))
         if self.imu_mount:
-            parts.append(np.zeros(3))
+            parts.append(np.zeros(3) if mount_rotvec_rad is None
+                         else np.asarray(mount_rotvec_rad, dtype=float))
         return np.concatenate(parts)

@@ -13,9 +13,12 @@ In: a TOML file read with :mod:`tomllib`::
     tire_min_m = -0.005
     tire_max_m = 0.5
 
-Out: a frozen :class:`Rig`. Without a file, :func:`default_rig` gives our simulator's corners:
-the hexagon vertex at leg k's azimuth, 1.375 m from the chassis centre, 0.30 m below the
-hip-yaw plane (``pipeline.simulate.sensors`` uses the same numbers).
+Out: a frozen :class:`Rig`. Without a ``--rig`` file, :func:`default_rig` gives the robot's
+own: the rig file of its robot file's ``[defaults] rig``; else, for ATHLETE, our simulator's
+corners (the hexagon vertex at leg k's azimuth, 1.375 m from the chassis centre, 0.30 m below
+the hip-yaw plane; ``pipeline.simulate.sensors`` uses the same numbers); else none (another
+robot without a rig file is calibrated in IMU-only mode).
+A rig has exactly one corner per leg (``corner_1 .. corner_L``).
 Every problem raises :class:`~calibration.errors.RigFileError` naming the file and the key.
 """
 
@@ -31,7 +34,7 @@ from typing import Any
 import numpy as np
 
 from calibration.errors import RigFileError
-from pipeline.robot.model import Robot
+from pipeline.robot.model import Robot, default_robot_file
 
 DEFAULT_CORNER_RADIUS_M = 1.375
 DEFAULT_CORNER_Z_M = -0.30
@@ -66,8 +69,31 @@ class Rig:
         return self.corner_ids.index(corner_id)
 
 
-def default_rig(robot: Robot) -> Rig:
-    """The simulator's corners: hexagon vertices at the hip azimuths (see module docstring)."""
+def is_athlete(robot: Robot) -> bool:
+    """Whether ``robot`` is the shipped ATHLETE (the default robot, or its robot file)."""
+    if robot.is_default:
+        return True
+    if robot.robot_file is None:
+        return False
+    try:
+        return Path(robot.robot_file).resolve() == default_robot_file().resolve()
+    except OSError:
+        return False
+
+
+def default_rig(robot: Robot) -> Rig | None:
+    """The robot's rig without a ``--rig`` file (module docstring): its ``[defaults] rig``
+    file, ATHLETE's hexagon corners, or None (no rig: IMU-only calibration)."""
+    if robot.default_rig_path is not None:
+        return load_rig(robot.default_rig_path, robot)
+    if is_athlete(robot):
+        return hexagon_rig(robot)
+    return None
+
+
+def hexagon_rig(robot: Robot) -> Rig:
+    """The simulator's ATHLETE corners: hexagon vertices at the hip azimuths (module
+    docstring)."""
     pos = robot.placement_pos_m[:, 0]
     az = np.arctan2(pos[:, 1], pos[:, 0])
     corners = np.stack([DEFAULT_CORNER_RADIUS_M * np.cos(az),
@@ -117,6 +143,11 @@ def rig_from_dict(data: dict[str, Any], robot: Robot, path: Path) -> Rig:
             raise RigFileError(f"rig file {path}: [corners] key {key!r} is not corner_k "
                                f"(k = 1..{robot.n_legs})")
         k = int(m.group(1))
+        if not 1 <= k <= robot.n_legs and len(corners) > robot.n_legs:
+            raise RigFileError(
+                f"rig file {path}: [corners] names {len(corners)} corners but {robot.name} "
+                f"has {robot.n_legs} legs; a rig gives one corner per leg (corner_1 .. "
+                f"corner_{robot.n_legs})")
         if not 1 <= k <= robot.n_legs:
             raise RigFileError(f"rig file {path}: [corners] {key}: corner numbers run "
                                f"1..{robot.n_legs} (one per leg)")
@@ -125,7 +156,7 @@ def rig_from_dict(data: dict[str, Any], robot: Robot, path: Path) -> Rig:
     if len(ids) != robot.n_legs:
         missing = sorted(set(range(1, robot.n_legs + 1)) - set(ids))
         raise RigFileError(
-            f"rig file {path}: [corners] names {len(ids)} corners but the robot has "
+            f"rig file {path}: [corners] names {len(ids)} corners but {robot.name} has "
             f"{robot.n_legs} legs (missing {', '.join(f'corner_{k}' for k in missing)}); "
             "give every corner's laser spot")
     order = np.argsort(ids)

@@ -9,8 +9,10 @@ Delta h).
 A calibration log carries no body pose, only joint angles. The wheel centres in {R}
 (forward kinematics at the identity base pose) fix the shape of the stance; the ground is
 the plane z = 0 of {W}. The planted feet are those within ``LIFT_TOL_M`` of the plane fitted
-(least squares) through them: starting from every foot, the foot highest above the fitted
-plane is dropped while it is more than ``LIFT_TOL_M`` above it (at least three stay).
+(least squares) through them: starting from every foot, the foot highest above the plane
+fitted through the other planted feet is dropped while it is more than ``LIFT_TOL_M`` above
+it (at least three stay; each foot is left out of its own plane, so that on four feet the
+lifted one is told from its diagonal opposite).
 The reference pose rotates that plane level by the smallest rotation (no yaw: on flat ground
 with k_xx = k_yy the spring-mass solution does not depend on heading or horizontal
 position) and puts the planted wheel centres at mean height = wheel radius (their contact points
@@ -74,7 +76,16 @@ def planted_feet(wheel_base_m: np.ndarray, tol_m: float = LIFT_TOL_M
     h, n_feet = contact_base_m.shape[:2]
     planted = np.ones((h, n_feet), dtype=bool)
     for _ in range(n_feet - MIN_LOADED_FEET):
-        normal, height = _plane_normals(contact_base_m, planted)
+        # each planted foot's height above the plane of the other planted feet (left out of
+        # the fit: on four feet a lifted foot and its diagonal opposite lie equally far from
+        # the plane fitted through all four, on opposite sides)
+        height = np.full((h, n_feet), -np.inf)
+        for i in range(n_feet):
+            others = planted.copy()
+            others[:, i] = False
+            rows = planted[:, i] & (others.sum(axis=1) >= MIN_LOADED_FEET)
+            if rows.any():
+                height[rows, i] = _plane_normals(contact_base_m[rows], others[rows])[1][:, i]
         masked = np.where(planted, height, -np.inf)
         top = np.argmax(masked, axis=1)
         drop = masked[np.arange(h), top] > tol_m

@@ -7,7 +7,8 @@ in {R} (the kinematics at the identity pose), which feet move (N, L) and the log
 tolerance (m). Out: :class:`MountedImu`: the attitude of {R} in {W} (N, 4) and the gyro in
 {R} (N, 3) rad/s, NaN inside the IMU's gaps, and the mounting record of
 ``Estimate.imu_mounting`` (``rotvec_rad`` (3,) of the IMU frame in {R} or None, ``source``
-``given`` / ``log`` / ``none``, and once refined ``sigma_rad`` and ``samples``).
+``given`` / ``log`` / ``robot`` (the URDF's IMU link rotation alone) / ``none``, and once
+refined ``sigma_rad`` and ``samples``).
 
 Without a given mounting its tilt part is measured where the support is coplanar and at rest
 (:func:`~pipeline.estimate.attitude.tilt_mounting`): first against the wheel-centre plane
@@ -26,6 +27,7 @@ from pipeline.estimate.attitude import body_imu, tilt_mounting
 from pipeline.estimate.noise import gap_mask
 from pipeline.estimate.support import fit_plane
 from pipeline.ingest.telemetry import Telemetry
+from pipeline.robot.model import Robot
 
 MOUNT_MIN_ROWS = 25
 """Samples of a coplanar, resting support needed to measure the IMU's tilt mounting."""
@@ -43,6 +45,29 @@ class MountedImu:
     gyro_rad_s: np.ndarray
     mounting: dict[str, object]
     has_imu: bool
+
+
+def imu_placement_base(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
+    """The IMU link's frame in {R}: rotation (3, 3) and origin (3,) m, from the Pinocchio
+    model (``robot.imu_link`` and ``robot.base_link`` are both welded to the root joint, so
+    their relative placement is constant). Identity and zero when the IMU sits on the base
+    link (ATHLETE)."""
+    if not robot.imu_link or robot.imu_link == robot.base_link:
+        return np.eye(3), np.zeros(3)
+    model = robot.model
+    imu = model.frames[model.getFrameId(robot.imu_link)].placement
+    if robot.base_link and model.existFrame(robot.base_link):
+        imu = model.frames[model.getFrameId(robot.base_link)].placement.actInv(imu)
+    return np.array(imu.rotation, dtype=float), np.array(imu.translation, dtype=float)
+
+
+def nominal_mounting_rotvec(robot: Robot) -> np.ndarray | None:
+    """(3,) rotation vector (rad) of the IMU link's frame in {R} from the URDF, or None when
+    it is the identity (the IMU frame is {R}'s; no rotation is applied)."""
+    rot, _ = imu_placement_base(robot)
+    if np.allclose(rot, np.eye(3), rtol=0.0, atol=1e-12):
+        return None
+    return np.asarray(Rotation.from_matrix(rot).as_rotvec(), dtype=float)
 
 
 def imu_readings(telemetry: Telemetry, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -69,11 +94,15 @@ def imu_up_body(quat: np.ndarray) -> np.ndarray:
 
 
 def mounted_imu(quat_imu: np.ndarray, gyro_imu: np.ndarray, given_rotvec_rad: np.ndarray | None,
-                centres_m: np.ndarray, moving: np.ndarray, plane_tol_m: float) -> MountedImu:
+                centres_m: np.ndarray, moving: np.ndarray, plane_tol_m: float,
+                nominal_rotvec_rad: np.ndarray | None = None) -> MountedImu:
     """The IMU readings (N, 4), (N, 3) in {R}: with the ``given`` mounting (3,) rad, else
     with a first guess of its tilt from the samples where all feet rest with their wheel
     centres ``centres_m`` (N, L, 3) within ``plane_tol_m`` of one plane (the plane's normal
-    is the body's up there), else (too few such samples) as they are."""
+    is the body's up there), else (too few such samples) as they are. ``nominal_rotvec_rad``
+    (3,): the IMU link's rotation in {R} from the URDF (:func:`nominal_mounting_rotvec`),
+    applied before the tilt is measured (a given mounting is the whole rotation and replaces
+    it); None: the IMU link is {R}."""
     mounting: dict[str, object] = {"rotvec_rad": None, "source": "none"}
     has_imu = bool(np.isfinite(quat_imu).all(axis=1).sum() >= MIN_IMU_SAMPLES)
     quat, gyro = quat_imu, gyro_imu
@@ -82,6 +111,11 @@ def mounted_imu(quat_imu: np.ndarray, gyro_imu: np.ndarray, given_rotvec_rad: np
         quat, gyro = body_imu(quat, gyro, mount)
         mounting = {"rotvec_rad": mount.tolist(), "source": "given"}
     elif has_imu:  # first guess from resting coplanar stances (refined after the statics)
+        nominal = Rotation.identity()
+        if nominal_rotvec_rad is not None:
+            nominal = Rotation.from_rotvec(np.asarray(nominal_rotvec_rad, dtype=float))
+            quat, gyro = body_imu(quat, gyro, nominal.as_rotvec())
+            mounting = {"rotvec_rad": nominal.as_rotvec().tolist(), "source": "robot"}
         n = len(centres_m)
         coef, ok6 = fit_plane(centres_m, np.ones(centres_m.shape[:2], dtype=bool))
         a6, b6 = coef[:, 0], coef[:, 1]
@@ -92,7 +126,9 @@ def mounted_imu(quat_imu: np.ndarray, gyro_imu: np.ndarray, given_rotvec_rad: np
         if rows6.sum() >= MOUNT_MIN_ROWS:
             mount, _ = tilt_mounting(imu_up_body(quat[rows6]), normal6[rows6])
             quat, gyro = body_imu(quat, gyro, mount)
-            mounting = {"rotvec_rad": mount.tolist(), "source": "log"}
+            total = (Rotation.from_rotvec(mount) * nominal).as_rotvec() \
+                if nominal_rotvec_rad is not None else mount
+            mounting = {"rotvec_rad": np.asarray(total).tolist(), "source": "log"}
     return MountedImu(quat_xyzw=quat, gyro_rad_s=gyro, mounting=mounting, has_imu=has_imu)
 
 

@@ -26,6 +26,7 @@ from pipeline.estimate.imu_mounting import (
     MountedImu,
     imu_readings,
     mounted_imu,
+    nominal_mounting_rotvec,
     refined_mounting,
 )
 from pipeline.estimate.kinematic_pose import KinematicPose, kinematic_pose
@@ -155,7 +156,7 @@ def pose_pass(telemetry: Telemetry, robot: Robot, cols: np.ndarray, t: np.ndarra
     geo = geometry(telemetry, robot, cols, t)
     q, centres, com_body, lim = geo.q, geo.centres, geo.com_body, geo.noise.thresholds
     imu = mounted_imu(geo.imu_quat, geo.gyro, imu_mounting_rotvec_rad, centres,
-                      geo.motion.moving, lim.plane_tol_m)
+                      geo.motion.moving, lim.plane_tol_m, nominal_mounting_rotvec(robot))
     yaw0 = _yaw0(imu.quat_xyzw, t_rel) if start_xy_yaw is None else float(start_xy_yaw[2])
     grd, sup = ground_and_support(t, centres, com_body, geo.motion, geo.resolvable,
                                   imu.quat_xyzw, robot, q, springs, yaw0)

@@ -1,5 +1,7 @@
 """Which plan a simulated run executes: the first N steps of the reference or sway gait of the
-default scenario (5 m out face 1, thesis §4.5.3), or the calibration routine.
+default scenario (5 m out face 1, thesis §4.5.3), or the calibration routine (ATHLETE's of
+:mod:`pipeline.simulate.calibration_routine`; any other robot's from its stand,
+:mod:`pipeline.simulate.stand_routine`).
 
 In: a :class:`~pipeline.robot.model.Robot` (with payload), a gait name, a step count and the
 springs (the sway optimiser may use them). Out: a :class:`~pipeline.gait.skeleton.GaitPlan`.
@@ -13,11 +15,13 @@ from collections.abc import Callable
 
 import numpy as np
 
+from calibration.rig import is_athlete
 from pipeline.errors import SwaylabError
 from pipeline.gait.skeleton import GaitPlan, Waypoint
 from pipeline.robot.model import Robot
 from pipeline.simulate.calibration_routine import CALIBRATION_KIND, calibration_plan
 from pipeline.simulate.errors import PlanExecutionError, SimulationConfigError
+from pipeline.simulate.stand_routine import stand_calibration_plan
 from pipeline.statics.springs import Springs
 
 GAITS: tuple[str, ...] = ("reference", "sway", CALIBRATION_KIND)
@@ -70,7 +74,9 @@ def build_plan(robot: Robot, gait: str, *, n_steps: int = DEFAULT_STEPS,
     if gait not in GAITS:
         raise SimulationConfigError(f"unknown gait {gait!r}; use one of {GAITS}")
     if gait == CALIBRATION_KIND:
-        return calibration_plan(robot)
+        if is_athlete(robot):
+            return calibration_plan(robot)
+        return stand_calibration_plan(robot)
     from pipeline.gait import plan_reference_gait, plan_sway_gait
 
     try:

@@ -27,18 +27,21 @@ from typing import Any
 
 import numpy as np
 
+from calibration.rig import is_athlete
 from pipeline import __version__
 from pipeline.errors import StaticsError
+from pipeline.estimate.imu_mounting import imu_placement_base
 from pipeline.fileio.springs_file import springs_to_json
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.logio.streams import ImuStream, JointStateStream, RangeStream, SensorStreams
 from pipeline.logio.topics import CORNER_HEIGHTS_TOPIC, DEFAULT_TOPICS, TIRE_COMPRESSION_TOPIC
+from pipeline.robot.identity import robot_identity
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.simulate import sensors, timing
 from pipeline.simulate.calibration_routine import CALIBRATION_KIND
 from pipeline.simulate.config import SimulationConfig
-from pipeline.simulate.errors import PlanExecutionError
+from pipeline.simulate.errors import PlanExecutionError, SimulationConfigError
 from pipeline.simulate.trajectory import (
     Schedule,
     branch_switches,
@@ -126,7 +129,11 @@ def _rngs(seed: int) -> dict[str, np.random.Generator]:
 
 
 def _range_streams(robot: Robot, schedule: Schedule, springs: Springs, cfg: SimulationConfig,
-                   rng: dict[str, np.random.Generator]) -> tuple[RangeStream, ...]:
+                   rng: dict[str, np.random.Generator], corners_base_m: np.ndarray | None
+                   ) -> tuple[RangeStream, ...]:
+    """Corner heights (one laser per leg at ``corners_base_m`` (L, 3) in {R}, default
+    :func:`~pipeline.simulate.sensors.corner_points_base_m`) and foot compressions (one per
+    leg) while the robot holds still."""
     windows = schedule.still_windows()
     clock, sensor = timing.range_clock(windows, cfg, robot.n_legs, rng["timing_range"])
     if len(clock) == 0:
@@ -136,7 +143,7 @@ def _range_streams(robot: Robot, schedule: Schedule, springs: Springs, cfg: Simu
     if cfg.range_shared_stamp:  # one device, one stamp per round of n_legs readings
         stamps = np.repeat(stamps[::robot.n_legs], robot.n_legs)
     rows = np.arange(len(clock))
-    heights = sensors.corner_heights(robot, state.base_pose)[rows, sensor]
+    heights = sensors.corner_heights(robot, state.base_pose, corners_base_m)[rows, sensor]
     comp = np.maximum(state.compliant.compression_m[rows, sensor], 0.0)
     streams = []
     for topic, prefix, true, sigma, key in (
@@ -155,9 +162,18 @@ def _range_streams(robot: Robot, schedule: Schedule, springs: Springs, cfg: Simu
 
 def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
              cfg: SimulationConfig | None = None, *,
-             progress: Callable[[str], None] | None = None) -> Simulation:
-    """Simulate executing ``plan`` on ``robot`` standing on ``springs`` (module docstring)."""
+             progress: Callable[[str], None] | None = None,
+             corners_base_m: np.ndarray | None = None) -> Simulation:
+    """Simulate executing ``plan`` on ``robot`` (L legs, J joints) standing on ``springs``
+    (module docstring). ``corners_base_m`` (L, 3) m in {R}: where the calibration lasers
+    sit (a rig's corners; default :func:`~pipeline.simulate.sensors.corner_points_base_m`)."""
     cfg = SimulationConfig() if cfg is None else cfg
+    if springs.n_legs != robot.n_legs:
+        raise SimulationConfigError(f"the springs are for {springs.n_legs} legs and "
+                                    f"{robot.name} has {robot.n_legs}")
+    if corners_base_m is not None and np.shape(corners_base_m) != (robot.n_legs, 3):
+        raise SimulationConfigError(f"the rig gives {len(corners_base_m)} corners and "
+                                    f"{robot.name} has {robot.n_legs} legs: one per leg")
     say = progress or (lambda _msg: None)
     rng = _rngs(cfg.seed)
     calibration = plan.kind == CALIBRATION_KIND
@@ -182,11 +198,14 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
     imu_clk = timing.imu_clock(schedule.duration_s, cfg, rng["timing_imu"])
     say(f"IMU: {len(imu_clk)} samples")
     imu_state = physics(robot, schedule, springs, imu_clk.t_s)
+    link_rot, link_pos = imu_placement_base(robot)
     att, gyro, acc = sensors.measure_imu(imu_state.base_pose[:, 3:], imu_state.base_pose[:, :3],
-                                         imu_clk.t_s, cfg, rng["imu"])
+                                         imu_clk.t_s, cfg, rng["imu"], link_rot_base=link_rot,
+                                         link_pos_base_m=link_pos)
     imu = ImuStream(imu_clk.header_stamp_ns, imu_clk.log_time_ns, att, gyro, acc)
     want_ranges = calibration if cfg.ranges is None else cfg.ranges
-    ranges = _range_streams(robot, schedule, springs, cfg, rng) if want_ranges else ()
+    ranges = (_range_streams(robot, schedule, springs, cfg, rng, corners_base_m)
+              if want_ranges else ())
     if ranges:
         say(f"calibration ranges: {len(ranges[0])} readings per topic")
     truth = Truth(t=js_clock.header_stamp_ns * 1e-9, base_pose=state.base_pose, q=state.q_rad,
@@ -200,6 +219,14 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
         "max_overrun_deg": float(np.rad2deg(state.limit_overrun_rad.max(initial=0.0))),
     }
     meta["ik_branch_switches"] = switches
+    if not is_athlete(robot):  # ATHLETE's sidecars keep their keys (the sample logs)
+        meta["robot_identity"] = robot_identity(robot)
+        meta["imu_link"] = {"link": robot.imu_link, "rotation_in_base": link_rot.tolist(),
+                            "position_in_base_m": link_pos.tolist()}
+        if ranges:
+            corners = (sensors.corner_points_base_m(robot) if corners_base_m is None
+                       else np.asarray(corners_base_m, dtype=float))
+            meta["corners_base_m"] = corners.tolist()
     if cfg.encoder_offset_deg:
         meta["encoder_offset_rad"] = offsets.tolist()
     if switches:

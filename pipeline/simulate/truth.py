@@ -9,9 +9,9 @@ are removed on failure and on SIGTERM); :func:`read_truth` loads them back.
 NAME is the log's file name without ``.mcap`` / ``.bag`` (a ROS 2 bag directory: its name).
 ``NAME.truth.npz`` holds exactly the arrays of docs/formats.md (float64 unless noted):
   t (N,) s, the joint-state header stamps; base_pose (N, 7) x y z qx qy qz qw of {R} in {W}
-  after sag; q (N, 36) rad; forces (N, 6, 3) N, ground reaction in {W}; in_contact (N, 6)
-  bool; tau (N, 36) N m, tau = tau_grav - J^T F at the truth pose; tau_ratio (N, 36) |tau| /
-  tau_max.
+  after sag; q (N, J) rad; forces (N, L, 3) N, ground reaction in {W}; in_contact (N, L)
+  bool; tau (N, J) N m, tau = tau_grav - J^T F at the truth pose; tau_ratio (N, J) |tau| /
+  tau_max (J joints and L legs of the robot: 36 and 6 for ATHLETE).
 Determinism: the npz is a zip written by :mod:`zipfile` with a fixed 1980-01-01 timestamp,
 fixed member order and LZMA compression (``numpy.load`` reads it through :mod:`zipfile`;
 LZMA stores float64 truth ~16 % smaller than deflate); the JSON has sorted keys and fixed
@@ -42,7 +42,7 @@ _ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 
 @dataclass(frozen=True, eq=False)
 class Truth:
-    """Per-sample ground truth, N joint-state samples, L = 6 legs, J = 36 joints.
+    """Per-sample ground truth, N joint-state samples, L legs, J joints (ATHLETE: 6, 36).
 
     t (N,) s on the joint-state clock (= header stamps); base_pose (N, 7) after sag;
     q (N, J) rad; forces (N, L, 3) N in {W}; in_contact (N, L) bool; tau (N, J) N m;
