@@ -47,9 +47,12 @@ def register(subparsers: Any) -> None:
     p.add_argument("log", type=Path, help="MCAP file, .bag file or ROS 2 bag directory")
     p.add_argument("-o", "--output", type=Path, required=True, metavar="TOML",
                    help="springs file to write (TOML, docs/formats.md)")
+    p.add_argument("--robot", type=Path, default=None, metavar="FILE",
+                   help="robot file (TOML naming the URDF, legs and stand; default ATHLETE)")
     p.add_argument("--rig", type=Path, default=None, metavar="FILE",
-                   help="rig TOML: [corners] corner_k = [x, y, z] in {R}, m (default: the "
-                        "simulator's corners)")
+                   help="rig TOML: [corners] corner_k = [x, y, z] in {R}, m, one per leg "
+                        "(default: the robot file's rig; ATHLETE: the simulator's corners; "
+                        "another robot without one is calibrated in imu mode)")
     p.add_argument("--mode", default="auto", choices=("auto", "laser", "imu"),
                    help="auto (laser if the log has Range readings), laser or imu")
     p.add_argument("--model", default="auto", choices=("auto", "linear", "two_stage"),
@@ -72,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.fileio.springs_file import SPRINGS
 
     install_signal_handlers()
-    inputs = [args.log, *([args.rig] if args.rig is not None else [])]
+    inputs = [args.log, *[p for p in (args.rig, args.robot) if p is not None]]
     check_output_file(args.output, kind="toml", what=SPRINGS, overwrite=args.overwrite,
                       inputs=inputs)  # before the fitting stack is imported
     if args.report is not None:
@@ -88,14 +91,15 @@ def run(args: argparse.Namespace) -> int:
     from calibration.errors import FitError
     from calibration.summary import summary_lines
     from pipeline.ingest import ingest
-    from pipeline.robot.model import default_robot
+    from pipeline.robot.model import default_robot, load_robot_file
 
-    robot = default_robot()
+    robot = load_robot_file(args.robot) if args.robot is not None else default_robot()
     rig = load_rig(args.rig, robot) if args.rig is not None else None
     mapping = mapping_from_args(args)
     bar = Progress(0, f"calibrate {args.log.name}")
     with bar:  # closed (one final line) only on success: an error stays the one stderr line
-        tel = ingest(args.log, mapping, progress=lambda done, total: bar.set(done, total))
+        tel = ingest(args.log, mapping, joint_names=robot.joint_names,
+                     progress=lambda done, total: bar.set(done, total))
         try:
             cal = calibrate(tel, robot, rig=rig, mode=args.mode, model=args.model,
                             payload_kg=args.payload, allow_unidentified=args.allow_unidentified)

@@ -41,11 +41,16 @@ EPILOG = """examples:
   swaylab simulate --springs springs.toml --torque-bias-frac 0 -o clean.mcap
   swaylab simulate --steps 3 --encoder-bits 12 --noise-scale 5 -o rough.mcap
   swaylab simulate --steps 3 --imu-mount-deg 2,0,0 --joint-gap 14:1 --imu-gap 20:1 -o gaps.mcap
+  swaylab simulate --robot quadruped.toml --gait calibration -o quad_cal.mcap
+  swaylab simulate --robot quadruped.toml --gait calibration --rig rig.toml -o quad_cal.mcap
 
 The true springs are drawn per foot from the seed (pneumatic: 3-5 kgf/mm with the default
-spread 0.25) unless --springs gives them (the springs file swaylab calibrate writes; a JSON
-with k_xx, k_yy, k_zz per leg in N/m, or a NAME.truth.json, is accepted too). Rerunning a
-command with the same seed writes byte-identical files.
+spread 0.25; another robot's around its robot file's [defaults] k_zz) unless --springs gives
+them (the springs file swaylab calibrate writes; a JSON with k_xx, k_yy, k_zz per leg in N/m,
+or a NAME.truth.json, is accepted too). Rerunning a command with the same seed writes
+byte-identical files. Another robot's calibration routine starts from its [stand] pose
+(body down/up, shifts, tilts, each foot lifted after the body moved over the others); its
+lasers sit at the --rig corners (default: the robot file's rig, else one under each hip).
 """
 
 _NOISE_FLAGS: tuple[tuple[str, str, str, float], ...] = (
@@ -76,8 +81,9 @@ def register(subparsers: Any) -> None:
         "simulate",
         help="simulate a walking test or calibration run: a field log plus its ground truth",
         description=(
-            "Simulate ATHLETE executing the reference or sway gait (first N steps of the "
-            "5 m walk out face 1) or the spring-calibration routine on true tire springs, "
+            "Simulate ATHLETE (or the robot of --robot) executing the reference or sway gait "
+            "(first N steps of the 5 m walk out face 1) or the spring-calibration routine on "
+            "true tire springs, "
             "and write the sensor log (joint states 50 Hz, IMU 100 Hz on its own clock, "
             "calibration lasers) with a ground-truth sidecar NAME.truth.npz/.json."
         ),
@@ -106,6 +112,12 @@ def register(subparsers: Any) -> None:
                    help=f"tire model of drawn springs: {', '.join(TIRE_MODELS)}")
     p.add_argument("--spring-spread", type=float, default=DEFAULT_SPREAD, metavar="FRAC",
                    help=f"per-foot relative spread of drawn springs (default {DEFAULT_SPREAD})")
+    p.add_argument("--robot", type=Path, default=None, metavar="FILE",
+                   help="robot file (TOML naming the URDF, legs and stand; default ATHLETE)")
+    p.add_argument("--rig", type=Path, default=None, metavar="FILE",
+                   help="rig TOML: where the calibration lasers sit, [corners] corner_k = "
+                        "[x, y, z] in {R}, m, one per leg (default: the robot file's rig; "
+                        "ATHLETE's hexagon corners; else one under each hip)")
     p.add_argument("--strict-continuity", action="store_true",
                    help="refuse a plan whose joint path jumps (an IK branch switch) instead of "
                         "recording the jumps in the truth sidecar")
@@ -231,24 +243,34 @@ def run(args: argparse.Namespace) -> int:
 
     import numpy as np
 
+    from calibration.rig import load_rig
     from pipeline.cli.progress import Progress
     from pipeline.fileio.springs_file import read_springs_file
-    from pipeline.robot.model import default_robot
+    from pipeline.robot.model import default_robot, load_robot_file
     from pipeline.simulate.output import check_outputs, write_simulation
     from pipeline.simulate.plans import build_plan
     from pipeline.simulate.run import simulate
     from pipeline.simulate.springs_truth import true_springs
+    from pipeline.statics.springs import ATHLETE_PNEUMATIC_K_N_PER_M
 
     out = Path(args.output)
-    inputs = [args.springs] if args.springs is not None else []
+    inputs = [p for p in (args.springs, args.robot, args.rig) if p is not None]
     check_outputs(out, fmt, overwrite=args.overwrite, inputs=inputs)  # before the simulation
     cfg = _config(args)
-    robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
+    if args.robot is not None:
+        robot = load_robot_file(args.robot)
+        robot = robot.with_payload(args.payload) if args.payload else robot
+    else:
+        robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
+    rig_file = args.rig if args.rig is not None else robot.default_rig_path
+    corners = None if rig_file is None else load_rig(rig_file, robot).corners_base_m
     if args.springs is not None:
         springs = read_springs_file(args.springs, robot.n_legs).springs
     else:
+        nominal = robot.default_k_zz_n_m or ATHLETE_PNEUMATIC_K_N_PER_M
         springs = true_springs(robot.n_legs, np.random.default_rng([args.seed, 0x5EED]),
-                               model=args.springs_model, spread=args.spring_spread)
+                               model=args.springs_model, spread=args.spring_spread,
+                               nominal_k_n_per_m=nominal)
     bar = Progress(_STAGES, "swaylab simulate", unit="stages")
 
     def stage(msg: str) -> None:
@@ -260,7 +282,7 @@ def run(args: argparse.Namespace) -> int:
                       n_steps=DEFAULT_STEPS if args.steps is None else args.steps)
     stage(f"simulating {len(plan.moves)} moves on {springs.model} springs "
           f"(k_zz {springs.k_zz_n_per_m.min():.0f}-{springs.k_zz_n_per_m.max():.0f} N/m)")
-    sim = simulate(robot, plan, springs, cfg, progress=stage)
+    sim = simulate(robot, plan, springs, cfg, progress=stage, corners_base_m=corners)
     log, npz, js = write_simulation(sim, out, fmt, overwrite=args.overwrite)
     bar.set(_STAGES)
     bar.close()  # on success only: an error stays the one line main() prints
