@@ -7,9 +7,9 @@ routine's relative amplitudes. Out: a :class:`~pipeline.gait.skeleton.GaitPlan` 
 ``lift`` / ``plant`` of one foot), every waypoint solved by the robot's IK and checked
 statically stable.
 
-The routine, from the stand (:func:`stand_pose`: the ``[stand]`` angles with the body level,
-its lowest foot on the ground z = 0, every foot planted straight below where the stand puts
-it):
+The routine, from the stand (:func:`pipeline.robot.poses.stand_pose`: the ``[stand]`` angles
+with the body level, its lowest foot on the ground z = 0; the feet of
+:func:`~pipeline.robot.poses.symmetric_footprint` planted):
   1. symmetric poses: body down and up by ``height_fraction`` x the stand height h (the base
      origin's height), back to the stand;
   2. asymmetric poses: body shifted by +-``shift_fraction`` x m0 along x and along y (m0 the
@@ -41,6 +41,7 @@ from pipeline.gait.stability import convex_hull_ccw, static_stability_margin
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
+from pipeline.robot.poses import driving_pose, symmetric_footprint
 from pipeline.robot.rotations import pose_from_rpy
 from pipeline.simulate.calibration_routine import CALIBRATION_KIND
 from pipeline.simulate.errors import PlanExecutionError
@@ -70,19 +71,6 @@ def _solve(robot: Robot, pose: np.ndarray, contacts: np.ndarray, q_ref: np.ndarr
                                  f"reach ({err}); use smaller amplitudes") from err
     return Waypoint(base_pose=pose.copy(), q_rad=q, contacts_world_m=contacts.copy(),
                     lift_m=np.maximum(contacts[:, 2], 0.0))
-
-
-def stand_pose(robot: Robot) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The stand: base pose (7,) level with the lowest contact point of the ``[stand]``
-    angles on z = 0, the contact points (L, 3) {W} of those angles dropped onto z = 0, and the
-    joint angles (J,) rad that reach them (IK from the ``[stand]`` angles)."""
-    q = np.asarray(robot.stand_q_rad, dtype=float)
-    kin = leg_kinematics(robot, np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]), q[None],
-                         jacobians=False, gravity=False)
-    contacts = np.array(kin.contact_world_m[0])
-    base = np.array([0.0, 0.0, -float(contacts[:, 2].min()), 0.0, 0.0, 0.0, 1.0])
-    contacts[:, 2] = 0.0
-    return base, contacts, _solve(robot, base, contacts, q, "the stand").q_rad
 
 
 def _com_xy(robot: Robot, w: Waypoint) -> np.ndarray:
@@ -151,7 +139,8 @@ def stand_calibration_plan(robot: Robot, *, height_fraction: float = HEIGHT_FRAC
 
     ``legs``: the feet lifted in part 3, in order (None: every foot; ``()``: none);
     ``asymmetric=False`` keeps only the symmetric poses of part 1."""
-    base0, feet, q0 = stand_pose(robot)
+    base0, q0 = driving_pose(robot)
+    feet = symmetric_footprint(robot)
     stand = _solve(robot, base0, feet, q0, "the stand")
     h = float(base0[2])
     every = np.ones(robot.n_legs, dtype=bool)

@@ -16,13 +16,13 @@ from scipy.spatial.transform import Rotation
 from pipeline.gait.stability import static_stability_margin
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
+from pipeline.robot.poses import driving_pose, symmetric_footprint
 from pipeline.simulate import SimulationConfig, simulate
 from pipeline.simulate.stand_routine import (
     LIFT_FRACTION,
     MARGIN_FRACTION,
     inscribed_centre,
     stand_calibration_plan,
-    stand_pose,
 )
 from tests.simulate._any_robot import Run, calibration_run
 
@@ -97,7 +97,8 @@ def test_truth_against_pinocchio_at_every_sample(run: Run) -> None:
 def test_routine_lifts_each_foot_after_a_shift_into_the_others_support(run: Run) -> None:
     robot = run.robot
     plan = stand_calibration_plan(robot)
-    base0, feet, _q0 = stand_pose(robot)
+    base0, _q0 = driving_pose(robot)
+    feet = symmetric_footprint(robot)
     height = base0[2]
     lifts = [m for m in plan.moves if m.kind == "lift"]
     assert [m.leg for m in lifts] == list(range(1, robot.n_legs + 1))
