@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.options import add_robot_argument, robot_from_args
 from pipeline.errors import UsageError
 from pipeline.logio.formats import FORMATS
 from pipeline.simulate.config import SimulationConfig
@@ -112,8 +113,6 @@ def register(subparsers: Any) -> None:
                    help=f"tire model of drawn springs: {', '.join(TIRE_MODELS)}")
     p.add_argument("--spring-spread", type=float, default=DEFAULT_SPREAD, metavar="FRAC",
                    help=f"per-foot relative spread of drawn springs (default {DEFAULT_SPREAD})")
-    p.add_argument("--robot", type=Path, default=None, metavar="FILE",
-                   help="robot file (TOML naming the URDF, legs and stand; default ATHLETE)")
     p.add_argument("--rig", type=Path, default=None, metavar="FILE",
                    help="rig TOML: where the calibration lasers sit, [corners] corner_k = "
                         "[x, y, z] in {R}, m, one per leg (default: the robot file's rig; "
@@ -140,6 +139,7 @@ def register(subparsers: Any) -> None:
                         "repeatable")
     p.add_argument("--imu-gap", action="append", default=[], metavar="START:DURATION",
                    help="no IMU messages from START for DURATION s; repeatable")
+    add_robot_argument(p)
     p.set_defaults(func=run)
 
 
@@ -246,7 +246,6 @@ def run(args: argparse.Namespace) -> int:
     from calibration.rig import load_rig
     from pipeline.cli.progress import Progress
     from pipeline.fileio.springs_file import read_springs_file
-    from pipeline.robot.model import default_robot, load_robot_file
     from pipeline.simulate.output import check_outputs, write_simulation
     from pipeline.simulate.plans import build_plan
     from pipeline.simulate.run import simulate
@@ -257,15 +256,11 @@ def run(args: argparse.Namespace) -> int:
     inputs = [p for p in (args.springs, args.robot, args.rig) if p is not None]
     check_outputs(out, fmt, overwrite=args.overwrite, inputs=inputs)  # before the simulation
     cfg = _config(args)
-    if args.robot is not None:
-        robot = load_robot_file(args.robot)
-        robot = robot.with_payload(args.payload) if args.payload else robot
-    else:
-        robot = default_robot(payload_kg=args.payload) if args.payload else default_robot()
+    robot = robot_from_args(args, payload_kg=args.payload)
     rig_file = args.rig if args.rig is not None else robot.default_rig_path
     corners = None if rig_file is None else load_rig(rig_file, robot).corners_base_m
     if args.springs is not None:
-        springs = read_springs_file(args.springs, robot.n_legs).springs
+        springs = read_springs_file(args.springs, robot.n_legs, robot=robot).springs
     else:
         nominal = robot.default_k_zz_n_m or ATHLETE_PNEUMATIC_K_N_PER_M
         springs = true_springs(robot.n_legs, np.random.default_rng([args.seed, 0x5EED]),
