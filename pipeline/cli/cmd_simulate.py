@@ -102,7 +102,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--gait", default="reference", metavar="GAIT",
                    help=f"what the robot does: {', '.join(GAITS)} (default reference)")
     p.add_argument("--steps", type=int, default=None, metavar="N",
-                   help=f"number of gait steps of the 5 m walk (default {DEFAULT_STEPS})")
+                   help=f"number of gait steps of the walk (ATHLETE's: the 5 m walk out face "
+                        f"1; another robot's: its planned crawl; default {DEFAULT_STEPS})")
     p.add_argument("--payload", type=float, default=0.0, metavar="KG",
                    help="payload on the chassis, kg (default 0)")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")

@@ -1,12 +1,14 @@
 """The estimate of robots other than ATHLETE (the shipped quadruped and ANYmal C from
 example-robot-data) on their simulated calibration routine (body down/up, shifts, tilts,
-each foot lifted after a shift over the other three), against the simulator's truth.
+each foot lifted after a shift over the other three) and on the first four steps of their
+crawl and sway gaits, against the simulator's truth.
 
 The issue's acceptance: contact forces within 0.5 % of W/L RMS and torque ratios within 1
 point outside transitions, a transition being a change of the truth's contact set (a foot
 that leaves or touches the ground) +- TRANSITION_S; measured on both robots: forces 0.03 %
 (quadruped) and 0.02 % (ANYmal C) of W/L RMS, torque ratios within 0.22 and 0.14 points
-(over every sample: 0.05 % / 0.04 % and 0.24 / 0.19 points)."""
+(over every sample: 0.05 % / 0.04 % and 0.24 / 0.19 points); on four crawl steps 0.03 % and
+0.09 / 0.11 points (sway gait on ANYmal C: 0.03 %, 0.17 points)."""
 
 from __future__ import annotations
 
@@ -14,16 +16,18 @@ import numpy as np
 import pytest
 
 from pipeline.estimate import Estimate, estimate_log
-from tests.simulate._any_robot import Run, calibration_run
+from tests.simulate._any_robot import Run, calibration_run, walk_run
 
-ROBOTS = ("quadruped", "anymal")
+RUNS = (("quadruped", "calibration"), ("anymal", "calibration"), ("quadruped", "reference"),
+        ("anymal", "reference"), ("anymal", "sway"))
 TRANSITION_S = 0.25
 """Half-width of the window around a change of the true contact set, s."""
 
 
-@pytest.fixture(scope="module", params=ROBOTS)
+@pytest.fixture(scope="module", params=RUNS, ids=["-".join(r) for r in RUNS])
 def case(request: pytest.FixtureRequest) -> tuple[Run, Estimate]:
-    run = calibration_run(request.param)
+    which, gait = request.param
+    run = calibration_run(which) if gait == "calibration" else walk_run(which, gait)
     return run, estimate_log(run.tel, run.robot, springs=run.springs)
 
 
@@ -42,7 +46,7 @@ def test_forces_and_torque_ratios_outside_transitions(case: tuple[Run, Estimate]
     tr = run.sim.truth
     np.testing.assert_allclose(est.t, tr.t, rtol=0, atol=1e-9)
     rows = _outside_transitions(run)
-    assert rows.mean() > 0.9
+    assert rows.mean() > 0.8
     w_per_leg = run.robot.weight_n / run.robot.n_legs
     err = est.forces - tr.forces
     rms = float(np.sqrt(np.mean((err[rows] ** 2).sum(axis=-1)))) / w_per_leg
@@ -53,11 +57,12 @@ def test_forces_and_torque_ratios_outside_transitions(case: tuple[Run, Estimate]
     assert np.abs(est.tau_ratio - tr.tau_ratio).max() < 0.01
 
 
-def test_every_lift_and_plant_found_with_its_leg(case: tuple[Run, Estimate]) -> None:
+def test_every_foot_move_found_with_its_leg(case: tuple[Run, Estimate]) -> None:
     run, est = case
-    found = [(m.kind, m.leg) for m in est.moves if m.kind in ("lift", "plant")]
-    want = [(kind, leg) for leg in range(1, run.robot.n_legs + 1) for kind in ("lift", "plant")]
-    assert found == want
+    kinds = ("lift", "swing", "plant")
+    found = [(m.kind, m.leg) for m in est.moves if m.kind in kinds]
+    want = [(m["kind"], m["leg"]) for m in run.sim.meta["moves"] if m["kind"] in kinds]
+    assert found == want and len(want) >= 2 * run.robot.n_legs
 
 
 def test_the_imu_link_rotation_is_taken_from_the_urdf(case: tuple[Run, Estimate]) -> None:

@@ -1,6 +1,7 @@
-"""Simulated calibration runs of robots other than ATHLETE, made once per test session and
-shared by tests/simulate, tests/calibration and tests/estimate: the shipped quadruped and
-ANYmal C (example-robot-data; skipped without it), each with a rig of four laser corners."""
+"""Simulated runs of robots other than ATHLETE, made once per test session and shared by
+tests/simulate, tests/calibration and tests/estimate: the shipped quadruped and ANYmal C
+(example-robot-data; skipped without it), the calibration routine from the stand with a rig
+of four laser corners, and the first steps of their crawl (reference) and sway gaits."""
 
 from __future__ import annotations
 
@@ -15,7 +16,7 @@ import numpy as np
 from pipeline.ingest import Telemetry, ingest
 from pipeline.logio import write_log
 from pipeline.robot.model import Robot, load_robot_file
-from pipeline.simulate import SimulationConfig, simulate, true_springs
+from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs
 from pipeline.simulate.run import Simulation
 from pipeline.simulate.stand_routine import stand_calibration_plan
 from pipeline.statics.springs import Springs
@@ -55,16 +56,36 @@ def rig_text(corners: np.ndarray) -> str:
     return "\n".join(lines) + "\n"
 
 
+def _springs(robot: Robot) -> Springs:
+    assert robot.default_k_zz_n_m is not None
+    return true_springs(robot.n_legs, np.random.default_rng(9),
+                        nominal_k_n_per_m=robot.default_k_zz_n_m)
+
+
 @functools.cache
 def calibration_run(which: str) -> Run:
     """The robot's calibration routine from its stand, default sensors, seed 4."""
     robot = robot_named(which)
-    assert robot.default_k_zz_n_m is not None
-    springs = true_springs(robot.n_legs, np.random.default_rng(9),
-                           nominal_k_n_per_m=robot.default_k_zz_n_m)
+    springs = _springs(robot)
     corners = rig_corners(robot)
     sim = simulate(robot, stand_calibration_plan(robot), springs, SimulationConfig(seed=4),
                    corners_base_m=corners)
+    return _logged(robot, sim, springs, corners)
+
+
+@functools.cache
+def walk_run(which: str, gait: str = "reference", n_steps: int = 4) -> Run:
+    """The first ``n_steps`` of the robot's crawl (``reference``) or ``sway`` gait from its
+    stand (:func:`pipeline.simulate.build_plan`), default sensors, seed 4."""
+    robot = robot_named(which)
+    springs = _springs(robot)
+    plan = build_plan(robot, gait, n_steps=n_steps, springs=springs)
+    sim = simulate(robot, plan, springs, SimulationConfig(seed=4))
+    return _logged(robot, sim, springs, rig_corners(robot))
+
+
+def _logged(robot: Robot, sim: Simulation, springs: Springs, corners: np.ndarray) -> Run:
+    """The run with its log written as MCAP and ingested back."""
     tmp = Path(tempfile.mkdtemp(prefix="swaylab-test-"))
     try:
         tel = ingest(write_log(sim.streams, tmp / "cal.mcap", "mcap"),

@@ -1,8 +1,9 @@
 """The simulator on robots other than ATHLETE (the shipped quadruped and ANYmal C from
 example-robot-data): the calibration routine from the stand is statically stable and scaled
-to the robot, and the truth of its run is checked against Pinocchio built independently from
-the URDF at every sample: sum F_z = m g (pin.computeTotalMass), sum F_xy = 0, no moment about
-the centre of mass (pin.centerOfMass), tau = g(q) - sum J_foot^T F
+to the robot, and the truth of its run and of crawl / sway walks is checked against
+Pinocchio built independently from the URDF at every sample: sum F_z = m g
+(pin.computeTotalMass), sum F_xy = 0, no moment about the centre of mass (pin.centerOfMass),
+tau = g(q) - sum J_foot^T F
 (pin.computeGeneralizedGravity, pin.computeFrameJacobian LOCAL_WORLD_ALIGNED at the contact
 points); the IMU sits on the robot's IMU link."""
 
@@ -24,14 +25,22 @@ from pipeline.simulate.stand_routine import (
     inscribed_centre,
     stand_calibration_plan,
 )
-from tests.simulate._any_robot import Run, calibration_run
+from tests.simulate._any_robot import Run, calibration_run, walk_run
 
 ROBOTS = ("quadruped", "anymal")
+RUNS = (("quadruped", "calibration"), ("anymal", "calibration"), ("quadruped", "reference"),
+        ("anymal", "sway"))
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
 def run(request: pytest.FixtureRequest) -> Run:
     return calibration_run(request.param)
+
+
+@pytest.fixture(scope="module", params=RUNS, ids=["-".join(r) for r in RUNS])
+def any_run(request: pytest.FixtureRequest) -> Run:
+    which, gait = request.param
+    return calibration_run(which) if gait == "calibration" else walk_run(which, gait)
 
 
 def _pinocchio(robot: Robot, pose: np.ndarray, q: np.ndarray, forces: np.ndarray
@@ -68,7 +77,8 @@ def _pinocchio(robot: Robot, pose: np.ndarray, q: np.ndarray, forces: np.ndarray
             "tau": tau}
 
 
-def test_truth_against_pinocchio_at_every_sample(run: Run) -> None:
+def test_truth_against_pinocchio_at_every_sample(any_run: Run) -> None:
+    run = any_run
     tr = run.sim.truth
     ref = _pinocchio(run.robot, tr.base_pose, tr.q, tr.forces)
     weight = float(ref["mass"]) * -GRAVITY_WORLD_M_S2[2]
@@ -90,6 +100,7 @@ def test_truth_against_pinocchio_at_every_sample(run: Run) -> None:
                                rtol=1e-12)
     # a foot lifted well clear of its compression and the sag carries nothing
     lifted = run.sim.physics.lift_m > 0.5 * LIFT_FRACTION * run.sim.physics.base_pose[0, 2]
+    assert run.sim.meta["ik_branch_switches"] == []
     assert lifted.any() and not tr.in_contact[lifted].any()
     assert (tr.forces[lifted] == 0).all()
 
