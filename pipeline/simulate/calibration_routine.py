@@ -1,5 +1,6 @@
-"""The spring-calibration routine (thesis section 2.5): symmetric and asymmetric poses and
-single-leg lifts, each held still, expressed as a gait plan the simulator executes.
+"""ATHLETE's spring-calibration routine (thesis section 2.5): symmetric and asymmetric poses
+and single-leg lifts, each held still, expressed as a gait plan the simulator executes (any
+other robot's routine, from its stand: :mod:`pipeline.simulate.stand_routine`).
 
 In: a :class:`~pipeline.robot.model.Robot` (ATHLETE-type legs) and routine parameters.
 Out: a :class:`~pipeline.gait.skeleton.GaitPlan` of kind ``"calibration"`` whose moves are

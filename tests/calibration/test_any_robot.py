@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from calibration import calibrate, load_rig, write_springs
 from calibration.errors import CalibrationModeError, RigFileError
+from calibration.stance import planted_feet
 from pipeline.fileio.errors import SpringsFileError
 from pipeline.fileio.springs_file import read_springs_file
 from tests.simulate._any_robot import Run, calibration_run, rig_text
@@ -77,3 +79,19 @@ def test_a_rig_of_another_corner_count_is_one_line_naming_the_file(run: Run,
 def test_laser_mode_without_a_rig_says_what_to_give(run: Run) -> None:
     with pytest.raises(CalibrationModeError, match="--rig"):
         calibrate(run.tel, run.robot, mode="laser")
+
+
+@pytest.mark.parametrize("lifted", [0, 1, 2, 3])
+def test_a_lifted_foot_on_four_is_told_from_its_diagonal_opposite(lifted: int) -> None:
+    """On a rectangle of four feet a lifted foot and its diagonal opposite are equally far
+    from the plane fitted through all four (on opposite sides); the planted feet are found
+    against the plane of the others."""
+    feet = np.array([[0.36, 0.22, 0.0], [0.36, -0.22, 0.0], [-0.36, 0.22, 0.0],
+                     [-0.36, -0.22, 0.0]])
+    tilt = Rotation.from_rotvec([0.02, -0.01, 0.3])  # any attitude of {R}
+    up = feet.copy()
+    up[lifted, 2] = 0.05
+    planted, normal = planted_feet(tilt.apply(np.stack([feet, up])))
+    assert planted[0].all()
+    assert planted[1].tolist() == [i != lifted for i in range(4)]
+    np.testing.assert_allclose(normal[1], tilt.apply([0.0, 0.0, 1.0]), atol=1e-12)

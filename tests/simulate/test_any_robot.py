@@ -19,6 +19,7 @@ from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
 from pipeline.robot.poses import driving_pose, symmetric_footprint
 from pipeline.simulate import SimulationConfig, simulate
+from pipeline.simulate.errors import SimulationConfigError
 from pipeline.simulate.stand_routine import (
     LIFT_FRACTION,
     MARGIN_FRACTION,
@@ -160,3 +161,19 @@ def test_imu_reports_its_link_frame(run: Run) -> None:
     still = np.flatnonzero([any(a + 0.1 < x < b - 0.1 for a, b in windows) for x in t])
     up = got[still].inv().apply([0.0, 0.0, 9.81])
     np.testing.assert_allclose(sim.streams.imu.linear_acceleration[still], up, atol=2e-3)
+
+
+def test_inscribed_centre_of_a_right_triangle() -> None:
+    """Hand check: legs a, b along the axes, hypotenuse c: the incircle has radius
+    (a + b - c) / 2 and its centre at (r, r)."""
+    a, b = 0.72, 0.44
+    centre, radius = inscribed_centre(np.array([[0.0, 0.0], [a, 0.0], [0.0, b]]))
+    r = 0.5 * (a + b - np.hypot(a, b))
+    assert radius == pytest.approx(r, abs=1e-9)
+    np.testing.assert_allclose(centre, [r, r], atol=1e-9)
+
+
+def test_a_rig_of_another_corner_count_is_refused_by_the_simulator(run: Run) -> None:
+    plan = stand_calibration_plan(run.robot, legs=(), asymmetric=False)
+    with pytest.raises(SimulationConfigError, match="one per leg"):
+        simulate(run.robot, plan, run.springs, corners_base_m=np.zeros((6, 3)))
