@@ -35,15 +35,15 @@ def _errors(run: Run, k_zz: np.ndarray) -> np.ndarray:
 def test_imu_only_without_a_rig_within_two_percent(run: Run) -> None:
     cal = calibrate(run.tel, run.robot)
     err = _errors(run, cal.springs.k_zz_n_per_m)
-    # measured: quadruped -0.17 +1.39 -0.57 +0.35 % (sigmas 0.6-0.9 %), ANYmal C -0.21 +1.22
-    # -0.56 +0.38 % (sigmas 0.5-0.8 %)
+    # measured: quadruped -0.17 +1.39 -0.57 +0.35 % (sigmas 0.6-0.9 %), ANYmal C -0.30 +1.58
+    # -0.74 +0.53 % (sigmas 0.7-1.0 %)
     assert cal.mode == "imu" and cal.identifiable
     assert np.abs(err).max() < TARGET, np.round(100 * err, 2)
     assert any("no rig file" in w for w in cal.warnings)  # its lasers are said to be unused
     # the truth lies within 3 sigma, and the IMU mounting holds the IMU link's rotation
     assert np.all(np.abs(cal.springs.k_zz_n_per_m - run.springs.k_zz_n_per_m)
                   < 3 * cal.k_zz_sigma_n_per_m * max(cal.sigma_scale, 1.0))
-    yaw = 0.5 * np.pi if run.robot.name == "ANYmal C" else 0.0
+    yaw = 0.5 * np.pi if run.robot.name.startswith("ANYmal C") else 0.0
     assert cal.imu_mount_rad is not None
     np.testing.assert_allclose(cal.imu_mount_rad, [0.0, 0.0, yaw], atol=2e-3)
 
@@ -53,7 +53,7 @@ def test_laser_mode_with_a_rig_of_one_corner_per_leg(run: Run, tmp_path: Path) -
     path.write_text(rig_text(run.corners_base_m))
     cal = calibrate(run.tel, run.robot, rig=load_rig(path, run.robot))
     err = _errors(run, cal.springs.k_zz_n_per_m)
-    # measured: quadruped -0.75 +0.21 -0.09 +0.39 %, ANYmal C -0.55 +0.14 -0.09 +0.24 %
+    # measured: quadruped -0.75 +0.21 -0.09 +0.39 %, ANYmal C -0.43 +0.17 -0.30 +0.28 %
     assert cal.mode == "laser" and cal.identifiable
     assert np.abs(err).max() < TARGET, np.round(100 * err, 2)
     # the fitted springs file holds the robot's four legs and reads back as fitted

@@ -5,10 +5,10 @@ crawl and sway gaits, against the simulator's truth.
 
 The issue's acceptance: contact forces within 0.5 % of W/L RMS and torque ratios within 1
 point outside transitions, a transition being a change of the truth's contact set (a foot
-that leaves or touches the ground) +- TRANSITION_S; measured on both robots: forces 0.03 %
-(quadruped) and 0.02 % (ANYmal C) of W/L RMS, torque ratios within 0.22 and 0.14 points
-(over every sample: 0.05 % / 0.04 % and 0.24 / 0.19 points); on four crawl steps 0.03 % and
-0.09 / 0.11 points (sway gait on ANYmal C: 0.03 %, 0.17 points)."""
+that leaves or touches the ground) +- TRANSITION_S; measured on the calibration routine:
+forces 0.03 % of W/L RMS on both robots (quadruped, ANYmal C), torque ratios within 0.22 and
+0.25 points (over every sample: 0.05 % and 0.24 / 0.29 points); on four crawl steps 0.03 %
+and 0.09 / 0.24 points (ANYmal C's sway gait: 0.04 %, 0.23 points)."""
 
 from __future__ import annotations
 
@@ -69,6 +69,6 @@ def test_the_imu_link_rotation_is_taken_from_the_urdf(case: tuple[Run, Estimate]
     """ANYmal C's IMU link is turned 90 deg about z in its base: the mounting the estimate
     applies holds that rotation (plus the tilt it measures in the log)."""
     run, est = case
-    yaw = 0.5 * np.pi if run.robot.name == "ANYmal C" else 0.0
+    yaw = 0.5 * np.pi if run.robot.name.startswith("ANYmal C") else 0.0
     assert est.imu_mounting["source"] == "log"
     np.testing.assert_allclose(est.imu_mounting["rotvec_rad"], [0.0, 0.0, yaw], atol=1e-3)

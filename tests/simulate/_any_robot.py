@@ -20,7 +20,7 @@ from pipeline.simulate import SimulationConfig, build_plan, simulate, true_sprin
 from pipeline.simulate.run import Simulation
 from pipeline.simulate.stand_routine import stand_calibration_plan
 from pipeline.statics.springs import Springs
-from tests.simulate._anymal import anymal_robot
+from tests.simulate._anymal import FOOT_K_ZZ_N_M, anymal_robot
 
 QUADRUPED_FILE = Path(__file__).resolve().parents[2] / "pipeline" / "robot" / "data" / \
     "quadruped.toml"
@@ -57,9 +57,9 @@ def rig_text(corners: np.ndarray) -> str:
 
 
 def _springs(robot: Robot) -> Springs:
-    assert robot.default_k_zz_n_m is not None
+    """True springs around the robot file's k_zz (ANYmal C's file has none: FOOT_K_ZZ_N_M)."""
     return true_springs(robot.n_legs, np.random.default_rng(9),
-                        nominal_k_n_per_m=robot.default_k_zz_n_m)
+                        nominal_k_n_per_m=robot.default_k_zz_n_m or FOOT_K_ZZ_N_M)
 
 
 @functools.cache
