@@ -21,8 +21,9 @@ with the body level, its lowest foot on the ground z = 0; the feet of
      polygon's largest possible margin, the radius of its largest inscribed circle; a
      quadruped's support triangle), the body first shifts horizontally until the centre of
      mass sits on the segment from where it is towards that circle's centre with margin
-     m_min (the shift iterated on the true centre of mass: the legs move with the body);
-     then the foot lifts by ``lift_fraction`` x h, is planted again, and the body shifts back.
+     m_min (the shift iterated on the true centre of mass: the legs move with the body; aimed
+     higher when the lifted leg's own motion would take margin off); then the foot lifts by
+     ``lift_fraction`` x h, is planted again, and the body shifts back.
 ATHLETE's routine has the same proportions (0.15 m of 2.0 m, 0.10 m lifts of 2.0 m, 3 deg);
 its shifts are 0.11 of its stand margin 1.39 m, ours 0.25 (a quadruped's footprint is small,
 so its tilt per shift is too). Every pose is one the robot can stand in: a waypoint whose
@@ -59,6 +60,10 @@ MARGIN_FRACTION = 0.4
 possible margin (its inscribed circle's radius)."""
 SHIFT_ITERATIONS = 6
 """Corrections of a body shift on the true centre of mass (converges geometrically)."""
+LIFT_MARGIN_TRIES = 4
+"""Shifts tried per lift: each aims higher by what the lifted leg's own motion took off."""
+MARGIN_STEP_M = 1e-4
+"""Extra margin (m) of each new try."""
 
 
 def _solve(robot: Robot, pose: np.ndarray, contacts: np.ndarray, q_ref: np.ndarray,
@@ -174,20 +179,26 @@ def stand_calibration_plan(robot: Robot, *, height_fraction: float = HEIGHT_FRAC
         support[leg - 1] = False
         centre, radius = inscribed_centre(feet[support, :2])
         m_min = margin_fraction * radius
-        target = _lift_target(feet, support, _com_xy(robot, stand), m_min, centre)
-        shifted = _shifted(robot, stand, target, f"the body shift before lifting foot {leg}")
-        margin = _margin(feet, support, _com_xy(robot, shifted))
-        if margin < m_min - 1e-4:
+        up = feet.copy()
+        up[leg - 1, 2] = lift_fraction * h
+        wanted = m_min
+        for _ in range(LIFT_MARGIN_TRIES):  # the lifted leg moves the CoM too: aim higher
+            target = _lift_target(feet, support, _com_xy(robot, stand), wanted, centre)
+            shifted = _shifted(robot, stand, target,
+                               f"the body shift before lifting foot {leg}")
+            lifted = _solve(robot, shifted.base_pose, up, shifted.q_rad, f"foot {leg} lifted")
+            margin = min(_margin(feet, support, _com_xy(robot, w)) for w in (shifted, lifted))
+            if margin >= m_min:
+                break
+            wanted = min(wanted + (m_min - margin) + MARGIN_STEP_M, radius)
+        if margin < m_min - 1e-6:
             raise PlanExecutionError(
-                f"calibration routine of {robot.name}: before lifting foot {leg} the centre of "
+                f"calibration routine of {robot.name}: with foot {leg} lifted the centre of "
                 f"mass keeps only {margin * 1e3:.1f} mm of stability margin (minimum "
                 f"{m_min * 1e3:.1f} mm)")
         if shifted is not stand:
             add("shift", None, shifted, leg)
-        up = feet.copy()
-        up[leg - 1, 2] = lift_fraction * h
-        add("lift", leg, _solve(robot, shifted.base_pose, up, current.q_rad,
-                                f"foot {leg} lifted"), leg)
+        add("lift", leg, lifted, leg)
         add("plant", leg, _solve(robot, shifted.base_pose, feet, current.q_rad,
                                  f"foot {leg} planted"), leg)
         if shifted is not stand:

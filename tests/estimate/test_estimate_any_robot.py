@@ -8,7 +8,7 @@ point outside transitions, a transition being a change of the truth's contact se
 that leaves or touches the ground) +- TRANSITION_S; measured on the calibration routine:
 forces 0.03 % of W/L RMS on both robots (quadruped, ANYmal C), torque ratios within 0.22 and
 0.25 points (over every sample: 0.05 % and 0.24 / 0.29 points); on four crawl steps 0.03 %
-and 0.09 / 0.24 points (ANYmal C's sway gait: 0.04 %, 0.23 points)."""
+and 0.09 / 0.24 points (the shipped quadruped's sway gait: 0.02 %, 0.07 points)."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from pipeline.estimate import Estimate, estimate_log
 from tests.simulate._any_robot import Run, calibration_run, walk_run
 
 RUNS = (("quadruped", "calibration"), ("anymal", "calibration"), ("quadruped", "reference"),
-        ("anymal", "reference"), ("anymal", "sway"))
+        ("anymal", "reference"), ("quadruped", "sway"))
 TRANSITION_S = 0.25
 """Half-width of the window around a change of the true contact set, s."""
 

@@ -15,7 +15,7 @@ import numpy as np
 
 from pipeline.ingest import Telemetry, ingest
 from pipeline.logio import write_log
-from pipeline.robot.model import Robot, load_robot_file
+from pipeline.robot.model import Robot, load_robot, load_robot_file
 from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs
 from pipeline.simulate.run import Simulation
 from pipeline.simulate.stand_routine import stand_calibration_plan
@@ -24,6 +24,7 @@ from tests.simulate._anymal import FOOT_K_ZZ_N_M, anymal_robot
 
 QUADRUPED_FILE = Path(__file__).resolve().parents[2] / "pipeline" / "robot" / "data" / \
     "quadruped.toml"
+TEST_QUADRUPED = Path(__file__).resolve().parents[1] / "robot" / "data" / "quadruped.toml"
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,8 +40,14 @@ class Run:
 
 
 def robot_named(which: str) -> Robot:
-    """``quadruped`` (shipped) or ``anymal`` (ANYmal C; skips without the package)."""
-    return anymal_robot() if which == "anymal" else load_robot_file(QUADRUPED_FILE)
+    """``quadruped`` (shipped), ``anymal`` (ANYmal C; skips without the package) or
+    ``test_quadruped`` (tests/robot/data: 2 cm spherical feet, legs lf rf rh lh, no IMU
+    link)."""
+    if which == "anymal":
+        return anymal_robot()
+    if which == "test_quadruped":
+        return load_robot(TEST_QUADRUPED.with_suffix(".urdf"), TEST_QUADRUPED)
+    return load_robot_file(QUADRUPED_FILE)
 
 
 def rig_corners(robot: Robot) -> np.ndarray:

@@ -1,11 +1,11 @@
-"""The simulator on robots other than ATHLETE (the shipped quadruped and ANYmal C from
-example-robot-data): the calibration routine from the stand is statically stable and scaled
-to the robot, and the truth of its run and of crawl / sway walks is checked against
-Pinocchio built independently from the URDF at every sample: sum F_z = m g
-(pin.computeTotalMass), sum F_xy = 0, no moment about the centre of mass (pin.centerOfMass),
-tau = g(q) - sum J_foot^T F
-(pin.computeGeneralizedGravity, pin.computeFrameJacobian LOCAL_WORLD_ALIGNED at the contact
-points); the IMU sits on the robot's IMU link."""
+"""The simulator on robots other than ATHLETE (the shipped quadruped, ANYmal C from
+example-robot-data, the test quadruped of tests/robot/data): the calibration routine from the
+stand is statically stable and scaled to the robot, and the truth of its run and of crawl /
+sway walks is checked against Pinocchio built independently from the URDF at every sample:
+sum F_z = m g (pin.computeTotalMass), sum F_xy = 0, no moment about the centre of mass
+(pin.centerOfMass), tau = g(q) - sum J_foot^T F (pin.computeGeneralizedGravity,
+pin.computeFrameJacobian LOCAL_WORLD_ALIGNED at the contact points); the IMU sits on the
+robot's IMU link."""
 
 from __future__ import annotations
 
@@ -28,9 +28,9 @@ from pipeline.simulate.stand_routine import (
 )
 from tests.simulate._any_robot import Run, calibration_run, walk_run
 
-ROBOTS = ("quadruped", "anymal")
-RUNS = (("quadruped", "calibration"), ("anymal", "calibration"), ("quadruped", "reference"),
-        ("anymal", "sway"))
+ROBOTS = ("quadruped", "anymal", "test_quadruped")
+RUNS = (("quadruped", "calibration"), ("anymal", "calibration"),
+        ("test_quadruped", "calibration"), ("quadruped", "sway"), ("anymal", "reference"))
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -131,7 +131,7 @@ def test_routine_lifts_each_foot_after_a_shift_into_the_others_support(run: Run)
             com = leg_kinematics(robot, w.base_pose[None], w.q_rad[None], jacobians=False,
                                  gravity=False).com_world_m[0]
             margin = static_stability_margin(w.contacts_world_m, support, com)
-            assert margin >= MARGIN_FRACTION * radius - 1e-4
+            assert margin >= MARGIN_FRACTION * radius - 1e-6
         assert lift.goal.lift_m[lift.leg - 1] == pytest.approx(LIFT_FRACTION * height)
     # the truth never leaves the centre of mass outside the loaded feet's support
     ph = run.sim.physics
