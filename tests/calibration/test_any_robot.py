@@ -35,7 +35,7 @@ def _errors(run: Run, k_zz: np.ndarray) -> np.ndarray:
 def test_imu_only_without_a_rig_within_two_percent(run: Run) -> None:
     cal = calibrate(run.tel, run.robot)
     err = _errors(run, cal.springs.k_zz_n_per_m)
-    # measured: quadruped -0.17 +1.39 -0.57 +0.35 % (sigmas 0.6-0.9 %), ANYmal C -0.30 +1.58
+    # measured: quadruped -0.17 +1.39 -0.58 +0.35 % (sigmas 0.6-0.9 %), ANYmal C -0.31 +1.58
     # -0.74 +0.53 % (sigmas 0.7-1.0 %)
     assert cal.mode == "imu" and cal.identifiable
     assert np.abs(err).max() < TARGET, np.round(100 * err, 2)

@@ -7,7 +7,7 @@ The issue's acceptance: contact forces within 0.5 % of W/L RMS and torque ratios
 point outside transitions, a transition being a change of the truth's contact set (a foot
 that leaves or touches the ground) +- TRANSITION_S; measured on the calibration routine:
 forces 0.03 % of W/L RMS on both robots (quadruped, ANYmal C), torque ratios within 0.22 and
-0.25 points (over every sample: 0.05 % and 0.24 / 0.29 points); on four crawl steps 0.03 %
+0.26 points (over every sample: 0.05 % and 0.24 / 0.29 points); on four crawl steps 0.03 %
 and 0.09 / 0.24 points (the shipped quadruped's sway gait: 0.02 %, 0.07 points)."""
 
 from __future__ import annotations
