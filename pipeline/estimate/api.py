@@ -47,9 +47,10 @@ import numpy as np
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedSegment
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
 from pipeline.estimate.ground import footfall_records
-from pipeline.estimate.moves import find_moves, renumbered, summarise, with_measured_peaks
-from pipeline.estimate.pose_pass import pose_pass
+from pipeline.estimate.moves import MoveSpan, find_moves, renumbered, summarise, with_measured_peaks
+from pipeline.estimate.pose_pass import PosePass, pose_pass
 from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
+from pipeline.estimate.stiffness import Stiffness, footfall_stiffness, with_stiffness
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.torque_sensors import (
     DEFAULT_SPRINGS_WARNING,
@@ -166,6 +167,19 @@ def _plant_ends(moves: tuple[EstimatedMove, ...] | list[EstimatedMove]
     return plants
 
 
+def _ground_stiffness(pp: PosePass, spans: list[MoveSpan], t: np.ndarray, robot: Robot,
+                      springs: Springs, forces: np.ndarray, source: str) -> Stiffness:
+    """Every footfall's stiffness learned from the walk (:mod:`pipeline.estimate.stiffness`):
+    the lifts and plants (partial loads) left out."""
+    transitions = np.zeros(len(t), dtype=bool)
+    for sp in spans:
+        if sp.kind in ("lift", "plant"):
+            transitions[sp.start:sp.end + 1] = True
+    return footfall_stiffness(t, pp.imu.quat_xyzw, pp.geometry.centres, pp.geometry.com_body,
+                              pp.ground, transitions, pp.geometry.resolvable, robot.weight_n,
+                              robot.wheel_radius_m, springs, forces[..., 2], source)
+
+
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
@@ -220,6 +234,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     sen = _judged_sensors(telemetry, cols, robot, st.tau, still, valid, st.in_contact, judge)
     warnings += sen.warnings
     spans = find_moves(t, geo.motion, grd.off, sup.clearance_m, geo.centres, lim)
+    stiff = _ground_stiffness(pp, spans, t, robot, springs, st.forces, source)
+    warnings += stiff.warnings
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical,
                              sen.max_ratio, sen.critical, st.contact_presag_m, chk.base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
@@ -250,7 +266,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                "gaps": [{"topic": g.topic, "start_s": g.start_s, "end_s": g.end_s}
                         for g in telemetry.metadata.gaps]},
         imu_mounting=pp.imu.mounting,
-        footfalls=footfall_records(grd, t, _plant_ends(moves)),
+        footfalls=with_stiffness(footfall_records(grd, t, _plant_ends(moves)), grd, stiff, t,
+                                 st.contact_presag_m),
         segments=(whole,),
     )
 

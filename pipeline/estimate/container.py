@@ -89,8 +89,12 @@ class EstimatedFootfall:
     when the log began). t_down, t_up: s on the ``t`` clock (the first and last sample of the
     stance). ground_z_m: height of the ground under the tire in {W}, m (z = 0 on the level
     plane through the first stance), measured when the foot took load; ground_z_sigma_m its
-    1-sigma, m. Columns of ``footfalls.csv`` are these fields in order: a field added here
-    (a per-footfall stiffness, say) becomes a column and a JSON key with no other change.
+    1-sigma, m. x_m, y_m: where the tire stood in {W}, m (before sag, at touchdown).
+    k_zz, k_zz_sigma: its effective vertical stiffness (tire and ground in series) learned
+    while walking and its 1-sigma, N/m (NaN: not learned); ground: ``normal``, ``soft``,
+    ``hard`` or ``unknown`` (:mod:`pipeline.estimate.stiffness`). Columns of
+    ``footfalls.csv`` are these fields in order: a field added here becomes a column and a
+    JSON key with no other change.
     """
 
     leg: int
@@ -99,6 +103,11 @@ class EstimatedFootfall:
     t_up: float
     ground_z_m: float
     ground_z_sigma_m: float
+    x_m: float = float("nan")
+    y_m: float = float("nan")
+    k_zz: float = float("nan")
+    k_zz_sigma: float = float("nan")
+    ground: str = "unknown"
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict."""

@@ -23,7 +23,8 @@ T0_NS_DEFAULT = 1_700_000_000_000_000_000
 
 _SIGNED = ("yaw_drift_deg_s", "imu_mount_roll_deg", "imu_mount_pitch_deg", "imu_mount_yaw_deg")
 _LATER_OPTIONS = ("range_shared_stamp", "imu_mount_roll_deg", "imu_mount_pitch_deg",
-                  "imu_mount_yaw_deg", "encoder_offset_deg", "joint_gaps_s", "imu_gaps_s")
+                  "imu_mount_yaw_deg", "encoder_offset_deg", "joint_gaps_s", "imu_gaps_s",
+                  "soft_patches", "slips")
 """Options added after the sample logs were made: written to the sidecar only when set, so
 the shipped logs' truth.json stays byte-identical."""
 _POSITIVE = ("joint_rate_hz", "imu_rate_hz", "range_rate_hz", "lift_s", "swing_s", "plant_s",
@@ -68,6 +69,10 @@ class SimulationConfig:
     Gaps (``pipeline.simulate.timing``): joint_gaps_s, imu_gaps_s: (start, duration) pairs,
         s since the run start, in which the joint states / the IMU publish nothing (a
         dropped link, a recorder stall); the truth keeps only the logged joint-state samples.
+    Ground (``pipeline.simulate.soft_ground``, ``pipeline.simulate.slip``): soft_patches:
+        (x_m, y_m, radius_m, factor) discs of {W} where a foot's vertical spring is factor x
+        the tire's; slips: (t_s, leg, dx_m, dy_m): at t_s since the run start the planted
+        foot leg slides by (dx, dy) m in {W} over 0.5 s.
     strict_continuity: refuse a plan whose executed joint path jumps (an IK branch switch)
         instead of recording the jumps in ``truth.json["ik_branch_switches"]``.
     seed: seeds every random draw (numpy SeedSequence, one child stream per component).
@@ -117,6 +122,8 @@ class SimulationConfig:
     encoder_offset_deg: float = 0.0
     joint_gaps_s: tuple[tuple[float, float], ...] = ()
     imu_gaps_s: tuple[tuple[float, float], ...] = ()
+    soft_patches: tuple[tuple[float, float, float, float], ...] = ()
+    slips: tuple[tuple[float, int, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -132,6 +139,9 @@ class SimulationConfig:
             if f.name in ("strict_continuity", "range_shared_stamp"):
                 if not isinstance(value, bool):
                     raise SimulationConfigError(f"{f.name} must be True or False")
+                continue
+            if f.name in ("soft_patches", "slips"):
+                object.__setattr__(self, f.name, _ground_option(f.name, value))
                 continue
             if f.name in ("joint_gaps_s", "imu_gaps_s"):
                 object.__setattr__(self, f.name, _gaps(f.name, value))
@@ -171,7 +181,7 @@ class SimulationConfig:
         for name in _LATER_OPTIONS:
             if out[name] == getattr(SimulationConfig, name):
                 del out[name]
-            elif name.endswith("_gaps_s"):
+            elif name.endswith("_gaps_s") or name in ("soft_patches", "slips"):
                 out[name] = [list(g) for g in out[name]]
         return out
 
@@ -188,3 +198,11 @@ def _gaps(name: str, value: Any) -> tuple[tuple[float, float], ...]:
             raise SimulationConfigError(f"{name}: a gap needs start >= 0 and duration > 0 s, "
                                         f"got ({a:g}, {d:g})")
     return pairs
+
+
+def _ground_option(name: str, value: Any) -> tuple[Any, ...]:
+    """The validated soft patches or slips (the ground modules check them)."""
+    from pipeline.simulate.slip import slips
+    from pipeline.simulate.soft_ground import soft_patches
+
+    return soft_patches(value) if name == "soft_patches" else slips(value)

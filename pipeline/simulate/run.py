@@ -39,6 +39,12 @@ from pipeline.simulate import sensors, timing
 from pipeline.simulate.calibration_routine import CALIBRATION_KIND
 from pipeline.simulate.config import SimulationConfig
 from pipeline.simulate.errors import PlanExecutionError
+from pipeline.simulate.slip import slip_offsets, slip_truth
+from pipeline.simulate.soft_ground import (
+    footfall_stiffness_truth,
+    patch_factors,
+    solve_on_patches,
+)
 from pipeline.simulate.trajectory import (
     Schedule,
     branch_switches,
@@ -78,14 +84,24 @@ class PhysicsState:
     limit_overrun_rad: np.ndarray
 
 
-def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray) -> PhysicsState:
-    """The spring-mass truth at times ``t_s`` (N,) s since the run start."""
-    cmd = commanded_state(robot, schedule, t_s)
+def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray,
+            cfg: SimulationConfig | None = None) -> PhysicsState:
+    """The spring-mass truth at times ``t_s`` (N,) s since the run start (``cfg``'s soft
+    patches and slips applied: :mod:`pipeline.simulate.soft_ground`, :mod:`~.slip`)."""
+    slip_xy = (slip_offsets(schedule, cfg.slips, robot.n_legs, t_s)
+               if cfg is not None and cfg.slips else None)
+    cmd = commanded_state(robot, schedule, t_s, slip_xy)
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
     above = kin.contact_world_m[..., 2] - cmd.ground_world_m
     lift = np.where(above > _GROUND_EPS_M, above, 0.0)
     try:
-        sol = solve_compliant(kin.contact_world_m, kin.com_world_m, robot.weight_n, springs, lift)
+        if cfg is not None and cfg.soft_patches:
+            sol = solve_on_patches(kin.contact_world_m, kin.com_world_m, robot.weight_n,
+                                   springs, lift,
+                                   patch_factors(cfg.soft_patches, cmd.contacts_world_m))
+        else:
+            sol = solve_compliant(kin.contact_world_m, kin.com_world_m, robot.weight_n,
+                                  springs, lift)
     except StaticsError as err:
         raise PlanExecutionError(f"the spring-mass model has no solution: {err}") from err
     pose = apply_sag(cmd.base_pose, kin.com_world_m, sol.sag_translation_m, sol.sag_rotvec_rad)
@@ -131,7 +147,7 @@ def _range_streams(robot: Robot, schedule: Schedule, springs: Springs, cfg: Simu
     clock, sensor = timing.range_clock(windows, cfg, robot.n_legs, rng["timing_range"])
     if len(clock) == 0:
         return ()
-    state = physics(robot, schedule, springs, clock.t_s)
+    state = physics(robot, schedule, springs, clock.t_s, cfg)
     stamps = clock.header_stamp_ns
     if cfg.range_shared_stamp:  # one device, one stamp per round of n_legs readings
         stamps = np.repeat(stamps[::robot.n_legs], robot.n_legs)
@@ -164,7 +180,7 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
     schedule = schedule_plan(plan, cfg, cfg.calibration_hold_s if calibration else None)
     js_clock = timing.joint_state_clock(schedule.duration_s, cfg, rng["timing_joint"])
     say(f"joint states: {len(js_clock)} samples over {schedule.duration_s:.1f} s")
-    state = physics(robot, schedule, springs, js_clock.t_s)
+    state = physics(robot, schedule, springs, js_clock.t_s, cfg)
     switches = branch_switches(robot, schedule, js_clock.t_s, state.q_rad)
     if switches and cfg.strict_continuity:
         raise PlanExecutionError(
@@ -181,7 +197,7 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
                               robot.joint_names, position, velocity, effort)
     imu_clk = timing.imu_clock(schedule.duration_s, cfg, rng["timing_imu"])
     say(f"IMU: {len(imu_clk)} samples")
-    imu_state = physics(robot, schedule, springs, imu_clk.t_s)
+    imu_state = physics(robot, schedule, springs, imu_clk.t_s, cfg)
     att, gyro, acc = sensors.measure_imu(imu_state.base_pose[:, 3:], imu_state.base_pose[:, :3],
                                          imu_clk.t_s, cfg, rng["imu"])
     imu = ImuStream(imu_clk.header_stamp_ns, imu_clk.log_time_ns, att, gyro, acc)
@@ -200,6 +216,7 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
         "max_overrun_deg": float(np.rad2deg(state.limit_overrun_rad.max(initial=0.0))),
     }
     meta["ik_branch_switches"] = switches
+    _ground_truth(meta, cfg, springs, state, js_clock.header_stamp_ns * 1e-9)
     if cfg.encoder_offset_deg:
         meta["encoder_offset_rad"] = offsets.tolist()
     if switches:
@@ -247,3 +264,16 @@ def _meta(robot: Robot, plan: GaitPlan, springs: Springs, cfg: SimulationConfig,
                   "tau_ratio": "|tau| / tau_max", "springs": "N/m (f_break_n: N)"},
         "plan": plan.to_dict(),
     }
+
+
+def _ground_truth(meta: dict[str, Any], cfg: SimulationConfig, springs: Springs,
+                  state: PhysicsState, t_s: np.ndarray) -> None:
+    """The soft patches' footfalls (each stance's effective k_zz) and the slips, in the
+    sidecar's JSON (only when set: other sidecars are unchanged)."""
+    if cfg.soft_patches:
+        meta["footfalls"] = footfall_stiffness_truth(
+            t_s, state.compliant.in_contact,
+            patch_factors(cfg.soft_patches, state.contacts_commanded_m),
+            state.contacts_commanded_m, springs)
+    if cfg.slips:
+        meta["slips"] = slip_truth(cfg.slips, cfg.t0_ns * 1e-9)

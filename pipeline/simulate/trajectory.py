@@ -176,10 +176,15 @@ def _interpolate(schedule: Schedule, t: np.ndarray
     return pose, contacts, q_ref, np.where(moving, k, -1), ground
 
 
-def commanded_state(robot: Robot, schedule: Schedule, t_s: np.ndarray) -> Commanded:
-    """Commanded pose, contact targets and IK joint angles at times ``t_s`` (N,) s."""
+def commanded_state(robot: Robot, schedule: Schedule, t_s: np.ndarray,
+                    slip_xy_m: np.ndarray | None = None) -> Commanded:
+    """Commanded pose, contact targets and IK joint angles at times ``t_s`` (N,) s;
+    ``slip_xy_m`` (N, L, 2) m: horizontal offsets of the contact targets (a foot sliding,
+    :mod:`pipeline.simulate.slip`)."""
     t = np.asarray(t_s, dtype=float)
     pose, contacts, q_ref, move_index, ground = _interpolate(schedule, t)
+    if slip_xy_m is not None:
+        contacts[..., :2] += slip_xy_m
     q, overrun = _saturating_ik(robot, pose, contacts, q_ref)
     return Commanded(base_pose=pose, contacts_world_m=contacts, q_rad=q,
                      move_index=move_index, limit_overrun_rad=overrun, ground_world_m=ground)
