@@ -50,6 +50,7 @@ from pipeline.estimate.ground import footfall_records
 from pipeline.estimate.moves import MoveSpan, find_moves, renumbered, summarise, with_measured_peaks
 from pipeline.estimate.pose_pass import PosePass, pose_pass
 from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
+from pipeline.estimate.slip import find_slips, level_positions
 from pipeline.estimate.stiffness import Stiffness, footfall_stiffness, with_stiffness
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.torque_sensors import (
@@ -236,6 +237,10 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     spans = find_moves(t, geo.motion, grd.off, sup.clearance_m, geo.centres, lim)
     stiff = _ground_stiffness(pp, spans, t, robot, springs, st.forces, source)
     warnings += stiff.warnings
+    slips = find_slips(t, level_positions(kp.tilt, geo.centres), grd, geo.motion.moving,
+                       sup.ok, float(kp.odometry.yaw_rad[0]), lim)
+    warnings += [f"foot {s.leg} slid {1000 * s.distance_m:.0f} mm while loaded at t = "
+                 f"{s.t_start - t[0]:.1f} s" for s in slips]
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical,
                              sen.max_ratio, sen.critical, st.contact_presag_m, chk.base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
@@ -268,7 +273,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
         imu_mounting=pp.imu.mounting,
         footfalls=with_stiffness(footfall_records(grd, t, _plant_ends(moves)), grd, stiff, t,
                                  st.contact_presag_m),
-        segments=(whole,),
+        segments=(whole,), slips=slips,
     )
 
 

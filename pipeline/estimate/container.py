@@ -115,6 +115,25 @@ class EstimatedFootfall:
 
 
 @dataclass(frozen=True)
+class EstimatedSlip:
+    """One slide of a loaded foot (:mod:`pipeline.estimate.slip`): leg (1-based), t_start /
+    t_end (s on the ``t`` clock: its own motion in {R} while planted), distance_m and its
+    components dx_m, dy_m in {W} (m), threshold_m it was judged against (m)."""
+
+    leg: int
+    t_start: float
+    t_end: float
+    distance_m: float
+    dx_m: float
+    dy_m: float
+    threshold_m: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return json_safe(dict(self.__dict__))
+
+
+@dataclass(frozen=True)
 class EstimatedSegment:
     """One continuous walk of a log (a log may hold several, with the robot moved between
     them): index 0.., t_start, t_end (s on the ``t`` clock, first and last sample), why it
@@ -175,6 +194,7 @@ class Estimate:
     attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
         were not coplanar: uneven ground), not the support plane's.
     footfalls: every stance of every foot with its ground height (:class:`EstimatedFootfall`).
+    slips: every slide of a loaded foot (:class:`EstimatedSlip`).
     segments: the continuous walks of the log (:class:`EstimatedSegment`; one for a whole
     log), each estimated on its own.
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
@@ -230,6 +250,7 @@ class Estimate:
     imu_mounting: dict[str, Any] = field(default_factory=dict)
     footfalls: tuple[EstimatedFootfall, ...] = ()
     segments: tuple[EstimatedSegment, ...] = ()
+    slips: tuple[EstimatedSlip, ...] = ()
 
     def __len__(self) -> int:
         return int(self.t.size)
@@ -275,6 +296,7 @@ class Estimate:
             "steps": [s.to_dict() for s in self.steps],
             "footfalls": [f.to_dict() for f in self.footfalls],
             "segments": [g.to_dict() for g in self.segments],
+            "slips": [s.to_dict() for s in self.slips],
             "warnings": list(self.warnings),
             "ingest": self.ingest,
             "noise": self.noise,

@@ -15,9 +15,11 @@ plane of the others, and its height is measured once, when it touches down:
 - a planted foot (thresholds: :mod:`pipeline.estimate.support`'s ``CLEAR_UP_M`` and
   :mod:`pipeline.estimate.moves`' ``SWING_MIN_M``) leaves the ground in the first of its
   motion runs (it moves in {R}) that raises it more than ``CLEAR_UP_M`` above its footfall
-  or carries it more than ``SWING_MIN_M`` sideways relative to the other planted feet (a
-  planted foot does not slide; a body shift moves every foot in {R} and none relative to
-  the others);
+  (or, at the log's first sample, carries it more than ``SWING_MIN_M`` sideways relative to
+  the other planted feet: a log begun mid-swing); a later run that carries it sideways
+  without raising or lowering it is a loaded foot sliding on its ground, still planted
+  (:mod:`pipeline.estimate.slip` reports it; a body shift moves every foot in {R} and none
+  relative to the others);
 - a foot in the air touches down at the end of the first run that ends going down: some
   sample of the run lies more than ``CLEAR_UP_M`` above the run's end and higher above it
   than ``PLANT_SLOPE`` times its horizontal distance from it (a plant comes down steeply at
@@ -208,6 +210,8 @@ def track_footfalls(t_s: np.ndarray, centres_m: np.ndarray, motion: FootMotion,
             rise = float(np.max(z - ground_now[k]))
             slide = float(np.max(_relative_motion(centres_m[a:b + 1], others, k, 0)))
             moved = rise > CLEAR_UP_M or slide > SWING_MIN_M or _descends(z, to_end)
+            if a > 0 and rise <= CLEAR_UP_M and not _descends(z, to_end):
+                continue  # a loaded foot sliding on its ground: planted (a slip, slip.py)
             if first[k] and moved and (a == 0 or rise <= CLEAR_UP_M):
                 air0[k] = True  # moving at the start, or sliding or lowering: in the air
                 phase_start[k] = 0
