@@ -13,6 +13,8 @@ the rows of data it plots (saved beside it as CSV by :mod:`reports.write`):
 * ``springs`` -- the per-foot vertical stiffness with its 1-sigma interval;
 * ``calibration_residuals`` -- the normalised residual of every sensor in every hold;
 * ``terrain_<walk>`` -- plan view of the walk's footfalls coloured by their ground height;
+* ``stiffness_<walk>`` -- the same coloured by the stiffness learned while walking, soft and
+  hard ground marked;
 * ``torque_bias_<walk>`` -- the per-joint torque-sensor bias with its 1-sigma interval,
   flagged sensors in red.
 
@@ -191,6 +193,52 @@ def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
         "10-15 mm at the sway gait's critical step.", fig, rows)
 
 
+def stiffness_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Plan view of every footfall coloured by the stiffness learned while walking (kgf/mm),
+    soft ground marked with a down triangle, hard with an up one, unknown hollow."""
+    feet = [f for f in walk["footfalls"] if f["x_m"] is not None and f["y_m"] is not None]
+    fig, ax = _axes(7, 4.2)
+    known = [f for f in feet if f.get("k_zz") is not None]
+    k = [f["k_zz"] / KGF_MM_N_PER_M for f in known]
+    marker = {"soft": "v", "hard": "^", "normal": "o"}
+    lo, hi = (min(k), max(k)) if k else (0.0, 1.0)
+    sc = None
+    for kind, m in marker.items():
+        sel = [(f, v) for f, v in zip(known, k, strict=True) if f.get("ground") == kind]
+        if sel:
+            sc = ax.scatter([f["x_m"] for f, _ in sel], [f["y_m"] for f, _ in sel],
+                            c=[v for _, v in sel], cmap="viridis", vmin=lo, vmax=hi + 1e-9,
+                            marker=m, s=90 if kind != "normal" else 60, edgecolors="k",
+                            linewidths=0.8 if kind != "normal" else 0.4, label=kind)
+    unknown = [f for f in feet if f.get("k_zz") is None]
+    if unknown:
+        ax.scatter([f["x_m"] for f in unknown], [f["y_m"] for f in unknown], s=60,
+                   facecolors="none", edgecolors="0.5", label="unknown")
+    for f in feet:
+        text = f"{f['leg']}/{f['step']}"
+        if f.get("k_zz") is not None:
+            text += f"\n{f['k_zz'] / KGF_MM_N_PER_M:.2f}"
+        ax.annotate(text, (f["x_m"], f["y_m"]), fontsize=6, xytext=(5, 3),
+                    textcoords="offset points")
+    if sc is not None:
+        fig.colorbar(sc, ax=ax, label="k_zz, kgf/mm")
+    ax.legend(fontsize=7, loc="best")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x, m ({W})")
+    ax.set_ylabel("y, m ({W})")
+    ax.grid(alpha=0.3)
+    rows = [{k_: f.get(k_) for k_ in ("leg", "step", "t_down", "t_up", "x_m", "y_m", "k_zz",
+                                      "k_zz_sigma", "ground")} for f in walk["footfalls"]]
+    return ReportFigure(
+        f"stiffness_{role}", f"{role} walk: ground stiffness under every footfall",
+        f"Plan view of the {role} walk's footfalls (label: leg/step and k in kgf/mm), each "
+        "coloured by its effective vertical stiffness (tire and ground in series) learned from "
+        "how the body settled as the load moved between the feet (thesis §7.5.2); a down "
+        "triangle is soft ground, an up triangle hard (more than 3 sigma from the springs "
+        "used), hollow circles footfalls whose load never changed enough to learn it from.",
+        fig, rows)
+
+
 def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
     """k_zz per foot with 1-sigma error bars (kgf/mm)."""
     sp = doc["springs"]
@@ -280,6 +328,8 @@ def build_figures(doc: Mapping[str, Any]) -> list[ReportFigure]:
             figs.append(approach_peaks(doc, role, walk))
         if walk.get("footfalls"):
             figs.append(terrain(role, walk))
+        if any(f.get("k_zz") is not None for f in walk.get("footfalls") or []):
+            figs.append(stiffness_map(role, walk))
         if walk["sensors"] and walk["sensors"]["joint_names"]:
             figs.append(bias_figure(role, walk))
     return figs

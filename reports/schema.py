@@ -279,7 +279,11 @@ STEP = Obj({
     {"body_schedule": Opt(Choice(BODY_SCHEDULES)), "body_schedule_reason": TEXT_OR_NULL})
 FOOTFALL = Obj({"leg": LEG, "step": COUNT, "t_down": NUMBER, "t_up": NUMBER,
                  "ground_z_m": NUMBER, "ground_z_sigma_m": NUMBER, "x_m": NUMBER,
-                 "y_m": NUMBER})
+                 "y_m": NUMBER},
+                {"k_zz": Opt(Num(0.0)), "k_zz_sigma": Opt(Num(0.0)),
+                 "ground": Choice(("normal", "soft", "hard", "unknown"))})
+SLIP = Obj({"leg": LEG, "t_start": NUMBER, "t_end": NUMBER, "distance_m": Opt(Num(0.0)),
+            "dx_m": NUMBER, "dy_m": NUMBER, "threshold_m": Opt(Num(0.0))})
 SEGMENT = Obj({"index": COUNT, "t_start": NUMBER, "t_end": NUMBER, "reason": TEXT_OR_NULL,
                "first_step": INT, "n_steps": COUNT,
                "prediction": Obj({"status": TEXT, "error": TEXT_OR_NULL})},
@@ -322,7 +326,7 @@ WALK = Obj({
                                                         "reason": TEXT_OR_NULL}))})),
     "verdict": WALK_VERDICT},
     {"t0_s": NUMBER, "summary": TEXT_OR_NULL, "segments": ListOf(SEGMENT),
-     "footfalls": ListOf(FOOTFALL)})
+     "footfalls": ListOf(FOOTFALL), "slips": ListOf(SLIP)})
 FAILURE = Obj({"stage": TEXT, "item": TEXT_OR_NULL, "error": TEXT})
 RESULTS = Obj({
     "schema": TEXT, "schema_version": INT, "swaylab_version": TEXT, "verdict": RUN_VERDICT,

@@ -5,7 +5,7 @@ In: a validated results document and a directory to fill (the temporary director
 
 * ``results.json`` -- the document (:mod:`reports.schema`);
 * ``report.html`` and ``report.pdf`` (:mod:`reports.html`, :mod:`reports.pdf`);
-* the CSV tables ``steps.csv``, ``moves.csv``, ``footfalls.csv``, ``sway_cut.csv``,
+* the CSV tables ``steps.csv``, ``moves.csv``, ``footfalls.csv``, ``slips.csv``, ``sway_cut.csv``,
   ``approaches.csv``, ``thresholds.csv``, ``agreement.csv``, ``sensors.csv``,
   ``springs.csv`` and, with a calibration, ``calibration_residuals.csv`` (:mod:`reports.compare`);
 * ``figures/NAME.svg``, ``figures/NAME.png`` and ``figures/NAME.csv`` (its data) per figure;
@@ -75,7 +75,8 @@ def tables(doc: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
            "thresholds.csv": compare.threshold_rows(doc),
            "agreement.csv": compare.agreement_rows(doc),
            "sensors.csv": _with_walk(_sensor_rows, doc),
-           "footfalls.csv": _with_walk(lambda w: list(w.get("footfalls") or []), doc)}
+           "footfalls.csv": _with_walk(lambda w: list(w.get("footfalls") or []), doc),
+           "slips.csv": _with_walk(lambda w: list(w.get("slips") or []), doc)}
     sp = doc.get("springs")
     if sp is not None:
         sig = sp["k_zz_sigma"] or [None] * len(sp["k_zz"])

@@ -41,6 +41,8 @@ EPILOG = """examples:
   swaylab simulate --springs springs.toml --torque-bias-frac 0 -o clean.mcap
   swaylab simulate --steps 3 --encoder-bits 12 --noise-scale 5 -o rough.mcap
   swaylab simulate --steps 3 --imu-mount-deg 2,0,0 --joint-gap 14:1 --imu-gap 20:1 -o gaps.mcap
+  swaylab simulate --steps 6 --soft-patch 0.9,-1.1,0.15,0.6 -o soft.mcap   soft ground
+  swaylab simulate --steps 3 --slip 11,2,0.03,0 -o slip.mcap   foot 2 slides 30 mm at 11 s
 
 The true springs are drawn per foot from the seed (pneumatic: 3-5 kgf/mm with the default
 spread 0.25) unless --springs gives them (the springs file swaylab calibrate writes; a JSON
@@ -128,6 +130,12 @@ def register(subparsers: Any) -> None:
                         "repeatable")
     p.add_argument("--imu-gap", action="append", default=[], metavar="START:DURATION",
                    help="no IMU messages from START for DURATION s; repeatable")
+    p.add_argument("--soft-patch", action="append", default=[], metavar="X,Y,R,FACTOR",
+                   help="a disc of soft ground at X, Y ({W}, m) of radius R m where a foot's "
+                        "vertical spring is FACTOR (0-1] of its tire's; repeatable")
+    p.add_argument("--slip", action="append", default=[], metavar="T,LEG,DX,DY",
+                   help="at T s since the start the planted foot LEG slides by DX, DY m "
+                        "({W}) over 0.5 s; repeatable")
     p.set_defaults(func=run)
 
 
@@ -141,6 +149,14 @@ def _numbers(flag: str, text: str, count: int, sep: str) -> list[float]:
     if len(values) != count or not all(math.isfinite(v) for v in values):
         raise UsageError(f"{flag} {text!r}: give {count} numbers separated by {sep!r}")
     return values
+
+
+def _slip(text: str) -> tuple[float, int, float, float]:
+    """One --slip value: T,LEG,DX,DY with LEG a whole number (UsageError if not)."""
+    t, leg, dx, dy = _numbers("--slip", text, 4, ",")
+    if leg != int(leg) or leg < 1:
+        raise UsageError(f"--slip {text!r}: LEG must be a leg number 1, 2, ...")
+    return t, int(leg), dx, dy
 
 
 def _default_text(field: str) -> str:
@@ -173,6 +189,11 @@ def _config(args: argparse.Namespace) -> SimulationConfig:
                                 ("--imu-gap", "imu_gaps_s", args.imu_gap)):
         if values:
             kwargs[field] = tuple(tuple(_numbers(flag, v, 2, ":")) for v in values)
+    if args.soft_patch:
+        kwargs["soft_patches"] = tuple(tuple(_numbers("--soft-patch", v, 4, ","))
+                                       for v in args.soft_patch)
+    if args.slip:
+        kwargs["slips"] = tuple(_slip(v) for v in args.slip)
     if args.no_ranges:
         kwargs["ranges"] = False
     if args.strict_continuity:

@@ -317,6 +317,7 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
                                        tuple(robot.joint_names))
     footfalls = tuple(dataclasses.replace(f, step=f.step + g.first_step - 1 if f.step else 0)
                       for e, g in zip(parts, segs, strict=True) for f in e.footfalls)
+    slips = tuple(s for e in parts for s in e.slips)
     warnings += sen.warnings
     warnings.append(describe(segs) + "; each walk is estimated on its own")
     first = parts[0]
@@ -327,4 +328,5 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
         effort_bias_sigma=sen.check.sigma_nm, moves=moves, steps=steps,
         flagged_sensors=sen.check.flagged, sensors_judged=sen.check.judged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(), footfalls=footfalls, segments=tuple(segs),
+        slips=slips,
         yaw_drift_rad_s=float(np.mean(drifts)) if drifts else None)

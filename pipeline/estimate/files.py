@@ -1,4 +1,4 @@
-"""Writing and reading an :class:`~pipeline.estimate.container.Estimate` as five files.
+"""Writing and reading an :class:`~pipeline.estimate.container.Estimate` as six files.
 
 In: an Estimate and an output directory. Out (the directory is built in a temporary
 sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.OutputDir`):
@@ -13,8 +13,12 @@ sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.Outp
   ``tau_ratio_measured__{joint}``);
 - ``moves.csv``: ``index,kind,leg,step,t_start,t_end,peak_tau_ratio,critical_joint,
   peak_tau_ratio_measured`` (times on the ``t`` clock, ratios as fractions);
-- ``footfalls.csv``: ``leg,step,t_down,t_up,ground_z_m,ground_z_sigma_m`` (one row per
-  stance of a foot: :class:`~pipeline.estimate.container.EstimatedFootfall`'s fields);
+- ``footfalls.csv``: ``leg,step,t_down,t_up,ground_z_m,ground_z_sigma_m,x_m,y_m,k_zz,
+  k_zz_sigma,ground`` (one row per stance of a foot:
+  :class:`~pipeline.estimate.container.EstimatedFootfall`'s fields; a stiffness not learned
+  is an empty cell, its ground ``unknown``);
+- ``slips.csv``: ``leg,t_start,t_end,distance_m,dx_m,dy_m,threshold_m`` (one row per slide
+  of a loaded foot: :class:`~pipeline.estimate.container.EstimatedSlip`);
 - ``estimate.json``: :meth:`Estimate.to_dict` (springs, payload, bias table with sigma,
   flags, warnings, ingest metadata, moves, steps, footfalls, segments (the continuous walks
   of the log), version).
@@ -38,6 +42,7 @@ from pipeline.estimate.container import (
     EstimatedFootfall,
     EstimatedMove,
     EstimatedSegment,
+    EstimatedSlip,
     EstimatedStep,
 )
 from pipeline.estimate.errors import EstimateFileError
@@ -46,8 +51,10 @@ from pipeline.fileio.springs_file import springs_from_json
 
 NPZ, PARQUET, MOVES_CSV, JSON = "estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"
 FOOTFALLS_CSV = "footfalls.csv"
-FILES = (NPZ, PARQUET, MOVES_CSV, FOOTFALLS_CSV, JSON)
+SLIPS_CSV = "slips.csv"
+FILES = (NPZ, PARQUET, MOVES_CSV, FOOTFALLS_CSV, SLIPS_CSV, JSON)
 FOOTFALL_COLUMNS = tuple(f.name for f in dataclasses.fields(EstimatedFootfall))
+SLIP_COLUMNS = tuple(f.name for f in dataclasses.fields(EstimatedSlip))
 SEGMENT_FIELDS = tuple(f.name for f in dataclasses.fields(EstimatedSegment))
 PER_SAMPLE = ("t", "valid", "still", "base_pose", "critical_joint", "max_tau_ratio",
               "max_tau_ratio_measured", "tilt_disagreement_rad", "forces", "in_contact",
@@ -100,7 +107,7 @@ def sample_table(est: Estimate, rows: slice | None = None) -> Any:
 
 
 def write_estimate_files(est: Estimate, directory: str | Path) -> list[Path]:
-    """Write the five files into an existing ``directory`` (for a caller that builds its
+    """Write the six files into an existing ``directory`` (for a caller that builds its
     own output directory, e.g. ``swaylab run``); returns their paths. No atomicity here:
     :func:`write_estimate` builds them in a temporary directory swapped in at the end."""
     d = Path(directory)
@@ -122,19 +129,27 @@ def write_summary_files(est: Estimate, directory: Path) -> None:
             w.writerow([m.index, m.kind, m.leg, m.step, repr(m.t_start), repr(m.t_end),
                         repr(m.peak_tau_ratio), m.critical_joint,
                         repr(m.peak_tau_ratio_measured)])
-    with (directory / FOOTFALLS_CSV).open("w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(FOOTFALL_COLUMNS)
-        for f in est.footfalls:
-            w.writerow([repr(v) if isinstance(v, float) else v
-                        for v in (getattr(f, c) for c in FOOTFALL_COLUMNS)])
+    for name, columns, rows in ((FOOTFALLS_CSV, FOOTFALL_COLUMNS, est.footfalls),
+                                (SLIPS_CSV, SLIP_COLUMNS, est.slips)):
+        with (directory / name).open("w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(columns)
+            for r in rows:
+                w.writerow([_cell(getattr(r, c)) for c in columns])
     (directory / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
                                   encoding="utf-8")
 
 
+def _cell(v: Any) -> Any:
+    """A CSV cell: floats exactly (repr), NaN as an empty cell (not learned)."""
+    if isinstance(v, float):
+        return "" if v != v else repr(v)
+    return v
+
+
 def write_estimate(est: Estimate, out_dir: str | Path, *, overwrite: bool = False,
                    inputs: Iterable[str | Path] = ()) -> list[Path]:
-    """Write the five files as the directory ``out_dir`` (module docstring), atomically: it
+    """Write the six files as the directory ``out_dir`` (module docstring), atomically: it
     is built beside the target and swapped in when complete (:class:`OutputDir`); an
     existing estimate directory is replaced only with ``overwrite``, and never one that holds
     an input or that ``swaylab estimate`` did not make. Returns the final paths."""
@@ -181,7 +196,9 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         sensors_judged=bool(meta.get("sensors_judged", True)),
         noise=dict(meta.get("noise") or {}),
         imu_mounting=dict(meta.get("imu_mounting") or {}), footfalls=footfalls,
-        segments=segments)
+        segments=segments, slips=tuple(
+            EstimatedSlip(**{k: v for k, v in d.items() if k in SLIP_COLUMNS})
+            for d in meta.get("slips", [])))
 
 
 def _nan(d: dict[str, Any]) -> dict[str, Any]:
@@ -197,6 +214,7 @@ def _footfall(d: dict[str, Any]) -> EstimatedFootfall:
     """A footfall of ``estimate.json`` (JSON None back to NaN; unknown keys ignored)."""
     kinds = {f.name: f.type for f in dataclasses.fields(EstimatedFootfall)}
     values: dict[str, Any] = {k: (int(v) if kinds[k] in ("int", int) else
+                                  str(v) if kinds[k] in ("str", str) else
                                   float("nan") if v is None else float(v))
                               for k, v in d.items() if k in kinds}
     return EstimatedFootfall(**values)

@@ -43,6 +43,7 @@ from pipeline.estimate.container import (
     EstimatedFootfall,
     EstimatedMove,
     EstimatedSegment,
+    EstimatedSlip,
     EstimatedStep,
 )
 from pipeline.estimate.errors import TelemetryValueError
@@ -206,6 +207,7 @@ class _FirstPass:
     stats: SensorStats
     feet: list[EstimatedFootfall] = field(default_factory=list)
     segs: list[EstimatedSegment] = field(default_factory=list)
+    slips: list[EstimatedSlip] = field(default_factory=list)
 
 
 @dataclass
@@ -250,6 +252,7 @@ def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work:
         out.steps += [st for st in est.steps if t_a <= _lift_start(st, est.moves) <= t_b]
         out.feet += [f for f in est.footfalls if t_a <= f.t_down <= t_b]
         out.segs += [g for g in est.segments if t_a <= g.t_start <= t_b]
+        out.slips += [sl for sl in est.slips if t_a <= sl.t_start <= t_b]
         span = f"window {k + 1}/{len(wins)} ({t_a - t[0]:.0f}-{t_b - t[0]:.0f} s): "
         out.warnings += [span + w for w in est.warnings if w not in src.metadata.warnings]
         if est.yaw_drift_rad_s is not None:
@@ -348,6 +351,7 @@ def _summary(src: TelemetryRows, work: Path, out_dir: Path | None, robot: Robot,
         p1.first, **{name: arrays[name] for name in ARRAYS}, moves=moves_m, steps=steps_m,
         flagged_sensors=check.flagged, sensors_judged=check.judged,
         ingest=src.metadata.to_dict(), segments=segments, footfalls=footfalls,
+        slips=tuple(p1.slips),
         warnings=[w for w in warnings if not (w.startswith("window") and "torque sensor" in w)],
         yaw_drift_rad_s=(sum(d * c for d, c in p1.drift) / total) if total else None)
     if out_dir is not None:

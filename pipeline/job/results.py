@@ -301,7 +301,7 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
         "summary": "; ".join([describe(segs), *(e for st, e in (segment_status or {}).values()
                                                  if st == "ok" and e)]) if segs else None,
         "segments": segment_rows(est, t0, segment_status or {}),
-        "footfalls": footfall_rows(est, t0),
+        "footfalls": footfall_rows(est, t0), "slips": slip_rows(est, t0),
         "status": "ok" if pred is not None or stance_only else "prediction failed",
         "error": pred_error, "steps": steps, "moves": _move_rows(est, rel),
         "predicted_moves": {} if pred is None else predicted_moves(pred),
@@ -320,8 +320,9 @@ def walk_section(log_name: str, est: Any, pred: Mapping[str, Any] | None,
 
 def footfall_rows(est: Any, t0_s: float) -> list[dict[str, Any]]:
     """The ``footfalls`` of a walk: leg, step, t_down, t_up (s from t0), ground_z_m and its
-    sigma, and where the tire stood (x_m, y_m in {W}: the step's plant point, or the first
-    stance's contact point of its walk)."""
+    sigma, where the tire stood (x_m, y_m in {W}: the step's plant point, or the first
+    stance's contact point of its walk), and the stiffness learned while walking (k_zz,
+    k_zz_sigma N/m, null when not learned; ground normal / soft / hard / unknown)."""
     plant = {int(s.step): np.asarray(s.plant_contact_world_m, float) for s in est.steps}
     segs = list(getattr(est, "segments", ()) or ())
     rows = []
@@ -336,15 +337,26 @@ def footfall_rows(est: Any, t0_s: float) -> list[dict[str, Any]]:
         rows.append({"leg": int(f.leg), "step": int(f.step), "t_down": f.t_down - t0_s,
                      "t_up": f.t_up - t0_s, "ground_z_m": _finite(f.ground_z_m),
                      "ground_z_sigma_m": _finite(f.ground_z_sigma_m), "x_m": _finite(xy[0]),
-                     "y_m": _finite(xy[1])})
+                     "y_m": _finite(xy[1]), "k_zz": _finite(getattr(f, "k_zz", None)),
+                     "k_zz_sigma": _finite(getattr(f, "k_zz_sigma", None)),
+                     "ground": str(getattr(f, "ground", "unknown"))})
     return rows
+
+
+def slip_rows(est: Any, t0_s: float) -> list[dict[str, Any]]:
+    """The ``slips`` of a walk: leg, t_start, t_end (s from t0), distance_m, dx_m, dy_m
+    ({W}) and the threshold_m it was judged on (:mod:`pipeline.estimate.slip`)."""
+    return [{"leg": int(s.leg), "t_start": s.t_start - t0_s, "t_end": s.t_end - t0_s,
+             "distance_m": _finite(s.distance_m), "dx_m": _finite(s.dx_m),
+             "dy_m": _finite(s.dy_m), "threshold_m": _finite(s.threshold_m)}
+            for s in getattr(est, "slips", ())]
 
 
 def failed_walk(log_name: str, error: str) -> dict[str, Any]:
     """A walk whose ingest or estimate failed: no numbers, the error said (verdict NO DATA)."""
     walk: dict[str, Any] = {
         "log": log_name, "t0_s": None, "status": "failed", "error": error,
-        "summary": None, "segments": [], "footfalls": [], "steps": [],
+        "summary": None, "segments": [], "footfalls": [], "slips": [], "steps": [],
         "moves": [], "predicted_moves": {}, "approaches": [],
         "peaks": {"measured": None, "estimated": None, "predicted_reference": None,
                   "predicted_sway": None},

@@ -37,7 +37,7 @@ def test_estimate_writes_the_four_files(tmp_path: Path, capsys: pytest.CaptureFi
     assert rc == 0
     names = sorted(p.name for p in (tmp_path / "est").iterdir() if not p.name.startswith("."))
     assert names == ["estimate.json", "estimate.npz", "estimate.parquet", "footfalls.csv",
-                     "moves.csv"]
+                     "moves.csv", "slips.csv"]
     meta = json.loads((tmp_path / "est" / "estimate.json").read_text())
     assert meta["springs_source"] == str(springs) and meta["payload_kg"] == 120.0
     assert meta["payload_xyz_m"] == [0.1, 0.0, -0.15]
