@@ -176,7 +176,8 @@ def _ground_stiffness(pp: PosePass, spans: list[MoveSpan], t: np.ndarray, robot:
     for sp in spans:
         if sp.kind in ("lift", "plant"):
             transitions[sp.start:sp.end + 1] = True
-    return footfall_stiffness(t, pp.imu.quat_xyzw, pp.geometry.centres, pp.geometry.com_body,
+    return footfall_stiffness(t, pp.imu.quat_xyzw, pp.geometry.centres,
+                              pp.support.normal_body, pp.geometry.com_body,
                               pp.ground, transitions, pp.geometry.resolvable, robot.weight_n,
                               robot.wheel_radius_m, springs, forces[..., 2], source)
 

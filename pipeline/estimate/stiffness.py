@@ -3,7 +3,8 @@ settles as the load moves between the feet (thesis §7.5.2; the spring-mass mode
 
 In: the joint-state times t (N,) s; the IMU attitude of {R} in {W} (N, 4) x y z w (mounting
 applied, NaN where there is none); the wheel centres (N, L, 3) m and the centre of mass
-(N, 3) m in {R} (the kinematics at the identity pose); the
+(N, 3) m in {R} (the kinematics at the identity pose) and the pre-sag vertical in {R}
+(N, 3) (the support plane's normal); the
 :class:`~pipeline.estimate.ground.Ground` of the footfall tracker (each footfall's stance
 samples and ground height); the samples inside a lift or a plant move (N,) bool; the weight
 W (N), the tire radius r (m); the springs the estimate used and its vertical loads (N, L) N.
@@ -16,11 +17,13 @@ only the body's attitude shows the sag. The observation is the body tilt the IMU
 the model the spring-mass balance of eqs. 2.5-2.6 with eq. 2.13's vertical springs, and the
 unknowns every footfall's stiffness k_f and ground height G_f, fitted jointly over the walk.
 
-Model, per sample n (small sag angles). Let v_l = R_imu c_l be foot l's wheel centre relative
-to the body origin in world axes, m = R_imu c_com, x_l, y_l the horizontal levers v_l - m.
+Model, per sample n (small sag angles). Let v_l = R_imu (c_l - r n) be foot l's contact
+point relative to the body origin in world axes (c_l its wheel centre, n the pre-sag vertical
+in {R}: the support plane's normal; the tire bottom moves rigidly with the body as it sags,
+eq. 2.2), m = R_imu c_com, x_l, y_l the horizontal levers v_l - m.
 A small rotation (w_x, w_y) of the body away from the IMU attitude and a height p change the
-wheel centre heights by p + w_x v_y,l - w_y v_x,l. The tire compression of a foot planted on
-footfall f (eq. 2.13, z up) is delta_l = G_f + r - v_z,l - p' + b x_l + g y_l with
+contact heights by p + w_x v_y,l - w_y v_x,l. The tire compression of a foot planted on
+footfall f (eq. 2.13, z up) is delta_l = G_f - v_z,l - p' + b x_l + g y_l with
 b = w_y, g = -w_x and p' = p + w_x m_y - w_y m_x; its load F_l = k_f delta_l. Balance about
 the centre of mass (eqs. 2.5-2.6; the tangential springs add no moment on a support whose
 contacts share one height: the sag rotation moves them alike and the body's horizontal sag
@@ -29,7 +32,7 @@ cancels it):
     sum_l F_l [1, x_l, y_l] = [W, 0, 0]
 
 is three linear equations in (-p', b, g) per sample: M u = [W, 0, 0] - sum_l k_f a_l [1, x_l,
-y_l] with M = sum_l k_f [1, x_l, y_l]^T [1, x_l, y_l] and a_l = G_f + r - v_z,l. The
+y_l] with M = sum_l k_f [1, x_l, y_l]^T [1, x_l, y_l] and a_l = G_f - v_z,l. The
 residual of the walk is (b, g): the rotation the springs would need away from what the IMU
 saw. Where the body's load moves (a foot lifts, one is set down, the body shifts) that
 rotation depends on every k_f (scale all k by s and the sag tilt from the weight scales by
@@ -125,15 +128,15 @@ def _geometry(quat_xyzw: np.ndarray, centres_body_m: np.ndarray, com_body_m: np.
 
 
 def tilt_residual(k_n_m: np.ndarray, g_m: np.ndarray, idx: np.ndarray, x: np.ndarray,
-                  y: np.ndarray, vz: np.ndarray, weight_n: float, radius_m: float
-                  ) -> np.ndarray:
+                  y: np.ndarray, vz: np.ndarray, weight_n: float) -> np.ndarray:
     """(M, 2) rad: the rotation (b, g) (module docstring) the springs ``k_n_m`` (F,) on the
     grounds ``g_m`` (F,) need away from the IMU attitude at each of M samples; ``idx``
-    (M, L) footfall of each foot (-1 in the air), levers x, y and heights vz (M, L) m."""
+    (M, L) footfall of each foot (-1 in the air), levers x, y and contact-point heights vz
+    (M, L) m."""
     on = idx >= 0
     safe = np.where(on, idx, 0)
     k = np.where(on, k_n_m[safe], 0.0)
-    a = np.where(on, g_m[safe] + radius_m - vz, 0.0)
+    a = np.where(on, g_m[safe] - vz, 0.0)
     one = np.ones_like(x)
     basis = (one, x, y)
     mat = np.empty((len(x), 3, 3))
@@ -212,7 +215,8 @@ def _not_learned(ground: Ground, ref: np.ndarray, used: int, bins: int, why: str
 
 
 def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: np.ndarray,
-                       com_body_m: np.ndarray, ground: Ground, transitions: np.ndarray,
+                       up_body: np.ndarray, com_body_m: np.ndarray, ground: Ground,
+                       transitions: np.ndarray,
                        resolvable: np.ndarray, weight_n: float, radius_m: float,
                        springs: Springs, loads_n: np.ndarray, springs_source: str
                        ) -> Stiffness:
@@ -235,7 +239,11 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
             f"{rows.size * 1.0 / max(n, 1):.0%} of its samples are usable, "
             f"{n_bins * BIN_S:.1f} s"))
     idx = idx_all[rows]
-    x, y, vz = _geometry(quat_xyzw[rows], centres_body_m[rows], com_body_m[rows])
+    # the contact point: the tire bottom below the wheel centre along the pre-sag vertical,
+    # carried rigidly by the body as it sags (eq. 2.2)
+    up = up_body[rows] / np.linalg.norm(up_body[rows], axis=1, keepdims=True)
+    contact_body = centres_body_m[rows] - radius_m * up[:, None, :]
+    x, y, vz = _geometry(quat_xyzw[rows], contact_body, com_body_m[rows])
     present = np.unique(idx[idx >= 0])
     n_p = present.size
     local = np.full(len(ground.footfalls), -1)
@@ -250,7 +258,7 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
     def residuals(theta: np.ndarray) -> np.ndarray:
         k = k_ref * np.exp(theta[:n_p])
         g = theta[n_p:]
-        res = tilt_residual(k, g, idx_l, x, y, vz, weight_n, radius_m)
+        res = tilt_residual(k, g, idx_l, x, y, vz, weight_n)
         mean = np.stack([np.bincount(bins, res[:, c], n_bins) for c in (0, 1)], 1
                         ) / (counts * sigma_bin)[:, None]
         return np.concatenate([mean.ravel(), theta[:n_p] / PRIOR_LOG_SIGMA,
