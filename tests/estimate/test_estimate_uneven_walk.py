@@ -110,6 +110,9 @@ def test_footfalls_file_round_trip(uneven_walk: tuple[Case, dict], tmp_path: Pat
     write_estimate(est, tmp_path / "est")
     with (tmp_path / "est" / "footfalls.csv").open(encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    assert list(rows[0]) == ["leg", "step", "t_down", "t_up", "ground_z_m", "ground_z_sigma_m"]
+    assert list(rows[0]) == ["leg", "step", "t_down", "t_up", "ground_z_m", "ground_z_sigma_m",
+                             "x_m", "y_m", "k_zz", "k_zz_sigma", "ground"]
     assert [float(r["ground_z_m"]) for r in rows] == [f.ground_z_m for f in est.footfalls]
-    assert read_estimate(tmp_path / "est").footfalls == est.footfalls
+    # (to_dict: a stiffness not learned is NaN, which equals nothing, and JSON null)
+    assert [f.to_dict() for f in read_estimate(tmp_path / "est").footfalls] == [
+        f.to_dict() for f in est.footfalls]
