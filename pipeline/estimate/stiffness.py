@@ -117,7 +117,7 @@ def stance_index(ground: Ground, n: int) -> np.ndarray:
     return out
 
 
-def _geometry(quat_xyzw: np.ndarray, centres_body_m: np.ndarray, com_body_m: np.ndarray
+def contact_geometry(quat_xyzw: np.ndarray, centres_body_m: np.ndarray, com_body_m: np.ndarray
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Levers x, y (M, L) m from the centre of mass and the wheel-centre heights v_z (M, L)
     m relative to the body origin, world axes, under the IMU attitudes (M, 4)."""
@@ -243,7 +243,7 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
     # carried rigidly by the body as it sags (eq. 2.2)
     up = up_body[rows] / np.linalg.norm(up_body[rows], axis=1, keepdims=True)
     contact_body = centres_body_m[rows] - radius_m * up[:, None, :]
-    x, y, vz = _geometry(quat_xyzw[rows], contact_body, com_body_m[rows])
+    x, y, vz = contact_geometry(quat_xyzw[rows], contact_body, com_body_m[rows])
     present = np.unique(idx[idx >= 0])
     n_p = present.size
     local = np.full(len(ground.footfalls), -1)
