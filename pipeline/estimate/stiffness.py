@@ -41,7 +41,15 @@ changing during the stance. The residuals are averaged over bins of ``BIN_S`` (s
 closer than the encoder smoothing are not independent) and minimised over (log k_f, G_f) by
 ``scipy.optimize.least_squares`` (k_f = k_ref exp(lambda_f) stays positive), starting at
 the reference springs and the tracker's heights; the mean of the G_f is held at the
-tracker's (a common height offset is the body height p', not seen).
+tracker's (a common height offset is the body height p', not seen). The IMU's tilt mounting
+error e (2 angles in {R}) is fitted with them: the estimate measures the mounting against
+the sag its assumed springs predict, so on soft ground it is off by mrad, and a tilt error
+shifts every lever by e H (H the centre of mass height: 9 mm at 6 mrad on ATHLETE), which
+the grounds cannot absorb (a constant tilt offset they can: it is a ground slope). The
+contact points hang below the wheel centres along the pre-sag vertical: first the support
+plane's, then (a second pass started from the first) the normal of the planted wheel
+centres lowered by the fitted G_f (the tracker's heights carry the sag of the feet they were
+measured against; a tilt error e of that vertical moves every lever by r e).
 
 Assumptions: linear springs per footfall around its load (G_f absorbs the preload: for a
 two-stage tire k_f is the tangent stiffness at the footfall's load, and the reference is
@@ -69,7 +77,8 @@ from scipy.sparse import lil_matrix
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.container import EstimatedFootfall
-from pipeline.estimate.ground import Ground
+from pipeline.estimate.ground import Ground, flattened
+from pipeline.estimate.support import fit_plane
 from pipeline.statics.sag import compression_m
 from pipeline.statics.springs import Springs
 
@@ -90,6 +99,8 @@ changes from running off; its sigma then stays near the prior and it is ``unknow
 GAUGE_M = 1e-4
 """The mean of the fitted ground heights is held at the tracker's mean within this, m."""
 MAX_NFEV = 200
+PRIOR_MOUNT_RAD = 0.05
+"""A weak prior (about 3 deg) on the IMU's tilt mounting error fitted with the springs."""
 
 
 @dataclass(frozen=True)
@@ -121,7 +132,12 @@ def contact_geometry(quat_xyzw: np.ndarray, centres_body_m: np.ndarray, com_body
               ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Levers x, y (M, L) m from the centre of mass and the wheel-centre heights v_z (M, L)
     m relative to the body origin, world axes, under the IMU attitudes (M, 4)."""
-    rot = Rotation.from_quat(quat_xyzw).as_matrix()
+    return levers(Rotation.from_quat(quat_xyzw).as_matrix(), centres_body_m, com_body_m)
+
+
+def levers(rot: np.ndarray, centres_body_m: np.ndarray, com_body_m: np.ndarray
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`contact_geometry` under attitudes given as rotation matrices (M, 3, 3)."""
     v = np.einsum("mij,mlj->mli", rot, centres_body_m)
     com = np.einsum("mij,mj->mi", rot, com_body_m)
     return v[..., 0] - com[:, None, 0], v[..., 1] - com[:, None, 1], v[..., 2]
@@ -148,6 +164,39 @@ def tilt_residual(k_n_m: np.ndarray, g_m: np.ndarray, idx: np.ndarray, x: np.nda
     rhs[:, 0] += weight_n
     u = np.linalg.solve(mat, rhs[..., None])[..., 0]
     return u[:, 1:]
+
+
+def _sparsity(bins: np.ndarray, idx: np.ndarray, n_bins: int, n_p: int) -> lil_matrix:
+    """Which parameters (log k_f, G_f of n_p footfalls, the two mounting angles) each
+    residual (two per bin, the priors, the gauge) depends on."""
+    sp = lil_matrix((2 * n_bins + n_p + 3, 2 * n_p + 2), dtype=int)
+    for b, row in zip(bins, idx, strict=True):
+        for f in row[row >= 0]:
+            for c in (0, 1):
+                sp[2 * b + c, f] = 1
+                sp[2 * b + c, n_p + f] = 1
+    sp[:2 * n_bins, 2 * n_p:] = 1
+    for f in range(n_p):
+        sp[2 * n_bins + f, f] = 1
+    sp[2 * n_bins + n_p, n_p:2 * n_p] = 1
+    sp[2 * n_bins + n_p + 1, 2 * n_p] = 1
+    sp[2 * n_bins + n_p + 2, 2 * n_p + 1] = 1
+    return sp
+
+
+def presag_up(centres_body_m: np.ndarray, idx: np.ndarray, g_m: np.ndarray,
+              up_body: np.ndarray) -> np.ndarray:
+    """(M, 3) the pre-sag vertical in {R}: the normal of the plane of the planted wheel
+    centres (M, L, 3) lowered by their footfalls' ground heights ``g_m`` (F,) along the
+    previous vertical ``up_body`` (M, 3) (:func:`pipeline.estimate.ground.flattened`);
+    ``idx`` (M, L) each foot's footfall (-1 in the air). Rows with fewer than three planted
+    feet keep ``up_body``."""
+    on = idx >= 0
+    lowered = flattened(centres_body_m, np.where(on, g_m[np.where(on, idx, 0)], 0.0), up_body)
+    coef, ok = fit_plane(lowered, on)
+    normal = np.stack([-coef[:, 0], -coef[:, 1], np.ones(len(coef))], axis=1)
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    return np.where(ok[:, None], normal, up_body)
 
 
 def usable_samples(quat_xyzw: np.ndarray, idx: np.ndarray, transitions: np.ndarray,
@@ -239,11 +288,10 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
             f"{rows.size * 1.0 / max(n, 1):.0%} of its samples are usable, "
             f"{n_bins * BIN_S:.1f} s"))
     idx = idx_all[rows]
-    # the contact point: the tire bottom below the wheel centre along the pre-sag vertical,
-    # carried rigidly by the body as it sags (eq. 2.2)
     up = up_body[rows] / np.linalg.norm(up_body[rows], axis=1, keepdims=True)
-    contact_body = centres_body_m[rows] - radius_m * up[:, None, :]
-    x, y, vz = contact_geometry(quat_xyzw[rows], contact_body, com_body_m[rows])
+    rot = Rotation.from_quat(quat_xyzw[rows]).as_matrix()
+    com_b = com_body_m[rows]
+    contact_b = centres_body_m[rows] - radius_m * up[:, None, :]
     present = np.unique(idx[idx >= 0])
     n_p = present.size
     local = np.full(len(ground.footfalls), -1)
@@ -257,29 +305,27 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
 
     def residuals(theta: np.ndarray) -> np.ndarray:
         k = k_ref * np.exp(theta[:n_p])
-        g = theta[n_p:]
-        res = tilt_residual(k, g, idx_l, x, y, vz, weight_n)
+        g = theta[n_p:2 * n_p]
+        eps = np.array([theta[-2], theta[-1], 0.0])  # the IMU's tilt mounting error, {R}
+        geo = levers(rot, contact_b + np.cross(eps, contact_b), com_b + np.cross(eps, com_b))
+        res = tilt_residual(k, g, idx_l, *geo, weight_n)
         mean = np.stack([np.bincount(bins, res[:, c], n_bins) for c in (0, 1)], 1
                         ) / (counts * sigma_bin)[:, None]
         return np.concatenate([mean.ravel(), theta[:n_p] / PRIOR_LOG_SIGMA,
-                               [(g.mean() - gauge) / GAUGE_M]])
+                               [(g.mean() - gauge) / GAUGE_M], theta[-2:] / PRIOR_MOUNT_RAD])
 
-    theta0 = np.concatenate([np.zeros(n_p), g0])
-    sparsity = None
-    if 2 * n_p > SPARSE_PARAMS:
-        sparsity = lil_matrix((2 * n_bins + n_p + 1, 2 * n_p), dtype=int)
-        for b, row in zip(bins, idx_l, strict=True):
-            for f in row[row >= 0]:
-                for c in (0, 1):
-                    sparsity[2 * b + c, f] = 1
-                    sparsity[2 * b + c, n_p + f] = 1
-        for f in range(n_p):
-            sparsity[2 * n_bins + f, f] = 1
-        sparsity[2 * n_bins + n_p, n_p:] = 1
+    theta0 = np.concatenate([np.zeros(n_p), g0, np.zeros(2)])
+    sparsity = _sparsity(bins, idx_l, n_bins, n_p) if 2 * n_p > SPARSE_PARAMS else None
     sol = least_squares(residuals, theta0, jac_sparsity=sparsity, x_scale="jac",
                         method="trf", max_nfev=MAX_NFEV)
+    # second pass: the pre-sag vertical from the fitted grounds (the tracker's heights carry
+    # the sag of the feet they were measured against), the fit started where the first ended
+    up = presag_up(centres_body_m[rows], idx_l, sol.x[n_p:2 * n_p], up)
+    contact_b = centres_body_m[rows] - radius_m * up[:, None, :]
+    sol = least_squares(residuals, sol.x, jac_sparsity=sparsity, x_scale="jac",
+                        method="trf", max_nfev=MAX_NFEV)
     jac = sol.jac.toarray() if hasattr(sol.jac, "toarray") else np.asarray(sol.jac)
-    dof = max(2 * n_bins - 2 * n_p + 1, 1)
+    dof = max(2 * n_bins - 2 * n_p - 1, 1)
     s2 = max(1.0, float(np.sum(sol.fun[:2 * n_bins] ** 2)) / dof)
     try:
         cov = np.linalg.pinv(jac.T @ jac) * s2
