@@ -16,6 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from pipeline.cli.options import add_robot_argument, robot_from_args
 from pipeline.errors import UsageError
 
 APPROACH_NAMES = ("reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
@@ -31,6 +32,7 @@ EXAMPLES = f"""examples:
   swaylab predict -o out/p --distance 2 --face 2 --payload 100 --mu-s 0.6
   swaylab predict -o out/p --springs springs.toml --granularity lift_drop
   swaylab predict -o out/p --distance 1 --capacity reference,sway --overwrite
+  swaylab predict -o out/q --robot quadruped.toml --payload 0   another robot, from its [stand]
 
 payload: the default {DEFAULT_PAYLOAD_KG:g} kg is CALIBRATED: with it the reference gait of the
   thesis scenario peaks at the thesis' 103 % on the assumed ATHLETE geometry (81.5 % without
@@ -57,16 +59,19 @@ def register(subparsers: Any) -> None:
                         "only with --overwrite)")
     p.add_argument("--overwrite", action="store_true",
                    help="replace DIR if it holds an earlier swaylab predict output")
-    p.add_argument("--distance", type=float, default=5.0, metavar="M",
-                   help="distance to walk, m (default 5)")
+    p.add_argument("--distance", type=float, default=None, metavar="M",
+                   help="distance to walk, m (default: 5 for ATHLETE; 5.25 strides for "
+                        "another robot)")
     p.add_argument("--face", type=int, default=1, help="walk out of face K (default 1)")
     p.add_argument("--heading", type=float, default=None, metavar="DEG",
                    help="heading in the body frame, deg (overrides --face)")
     p.add_argument("--step-length", type=float, default=None, metavar="M",
-                   help="stride lambda, m (default 0.952: 5 m in 34 steps)")
-    p.add_argument("--payload", type=float, default=DEFAULT_PAYLOAD_KG, metavar="KG",
-                   help=f"mass at the chassis, kg (default {DEFAULT_PAYLOAD_KG:g}, calibrated "
-                        "so the reference gait peaks at the thesis' 103 %%; see below)")
+                   help="stride lambda, m (default: ATHLETE 0.952, 5 m in 34 steps; "
+                        "another robot half its leg length, README \"Any legged robot\")")
+    p.add_argument("--payload", type=float, default=None, metavar="KG",
+                   help=f"mass at the chassis, kg (default: ATHLETE {DEFAULT_PAYLOAD_KG:g}, "
+                        "calibrated so the reference gait peaks at the thesis' 103 %%, see "
+                        "below; another robot 0)")
     p.add_argument("--mu-s", type=float, default=1.0, help="static friction (default 1.0)")
     p.add_argument("--springs", type=Path, default=None, metavar="FILE",
                    help="tire springs file (TOML, or JSON alias): costs at the sagged pose")
@@ -87,6 +92,7 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
     p.add_argument("--no-tolerances", action="store_true", help="skip the ch. 5 tolerances")
+    add_robot_argument(p)
     p.set_defaults(func=run)
 
 
@@ -120,18 +126,22 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.gait.payload import payload_capacity
     from pipeline.gait.plots import fig_body_path, fig_contour, fig_ratio_per_move, save_figure
     from pipeline.gait.predict import Scenario, predict
-    from pipeline.robot.model import default_robot
 
-    robot = default_robot()
+    robot = robot_from_args(args)  # a bad robot file: one line, before anything is written
     springs = None
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
-        springs = read_springs_file(args.springs, robot.n_legs).springs
+        sf = read_springs_file(args.springs, robot.n_legs, robot=robot)
+        springs = sf.springs
+        for note in sf.warnings:
+            sys.stderr.write(f"WARNING: {note}\n")
     scenario = Scenario(
         distance_m=args.distance, face=args.face,
         heading_rad=None if args.heading is None else math.radians(args.heading),
-        step_length_m=args.step_length, payload_kg=args.payload, mu_s=args.mu_s,
+        step_length_m=args.step_length, mu_s=args.mu_s,
+        payload_kg=args.payload if args.payload is not None
+        else DEFAULT_PAYLOAD_KG if robot.is_default else 0.0,
         springs=springs, dofs=_split(args.dofs), approaches=_split(args.approaches),
         granularity=args.granularity, force_model=args.force_model, workers=args.workers,
         with_tolerances=not args.no_tolerances)
@@ -147,7 +157,7 @@ def run(args: argparse.Namespace) -> int:
         sys.stderr.write(f"payload capacity of {name} ...\n")
         capacities.append(payload_capacity(robot, scenario, name))
     with out_dir as out:
-        paths = write_prediction(pred, out.path, capacities=capacities)
+        paths = write_prediction(pred, out.path, capacities=capacities, robot=robot)
         if not args.no_plots:
             paths += save_figure(fig_ratio_per_move(pred), out.path / "ratio_per_move")
             paths += save_figure(fig_body_path(pred), out.path / "body_path")
@@ -193,7 +203,7 @@ def _summary(pred: Any, capacities: list[Any]) -> None:
     from pipeline.gait.predict import DEMO_PAYLOAD_KG, PAYLOAD_NOTE, THESIS_PEAKS
 
     sc = pred.scenario
-    thesis = sc.is_thesis_scenario
+    thesis = pred.is_thesis_scenario
     print(f"payload {sc.payload_kg:g} kg"
           + (f" ({PAYLOAD_NOTE})" if sc.payload_kg == DEMO_PAYLOAD_KG else "")
           + f"; forces {sc.cost_force_model}"

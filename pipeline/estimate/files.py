@@ -196,7 +196,7 @@ def read_estimate(out_dir: str | Path) -> Estimate:
         sensors_judged=bool(meta.get("sensors_judged", True)),
         noise=dict(meta.get("noise") or {}),
         imu_mounting=dict(meta.get("imu_mounting") or {}), footfalls=footfalls,
-        segments=segments, slips=tuple(
+        segments=segments, robot=dict(meta.get("robot") or {}), slips=tuple(
             EstimatedSlip(**{k: v for k, v in d.items() if k in SLIP_COLUMNS})
             for d in meta.get("slips", [])))
 

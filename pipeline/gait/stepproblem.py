@@ -28,9 +28,12 @@ from scipy.spatial.transform import Rotation
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.stability import convex_hull_ccw
 from pipeline.gait.zistatics import zero_interaction
-from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch
+from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch, has_closed_form
+from pipeline.robot.ik_numeric import foot_targets
+from pipeline.robot.ik_numeric_rates import NumericBranch, numeric_ik_rates, reach_measure_rates
 from pipeline.robot.ik_rates import ik_rates, reach_rates
 from pipeline.robot.kinematics_rates import (
+    FrameRates,
     LegFrames,
     contact_jacobian_rates,
     frame_rates,
@@ -46,7 +49,8 @@ LIMIT_MARGIN_RAD = 1e-4
 passes :func:`pipeline.robot.ik.leg_ik`'s 1e-9 rad check."""
 REACH_MARGIN = 0.02
 """Reachability: c2 <= 1 - REACH_MARGIN (keeps the knee off full stretch, where dq/dpose
-blows up)."""
+blows up); legs without the closed form: the reach measure 1 - sigma_min/sigma_max of the foot
+Jacobian <= 1 - REACH_MARGIN (:mod:`pipeline.robot.ik_numeric_rates`)."""
 
 
 def check_dofs(dofs: tuple[str, ...] | list[str]) -> tuple[int, ...]:
@@ -93,7 +97,7 @@ class StepEval:
     limits (Q,), d_limits (Q, D): q - q_min and q_max - q of every instance (>= 0 feasible);
     reach (K,), d_reach (K, D): 1 - margin - c2 (>= 0 feasible);
     ssm (E,), d_ssm (E, D): CoM distance to each support edge minus the required margin;
-    forces (C, 3) N; tau (C, 6) N m of the loaded legs; q (K, 6); pose (7,);
+    forces (C, 3) N; tau (C, n) N m of the loaded legs; q (K, n); pose (7,);
     frames: the chain frames (for the LP); com (3,), d_com (D, 3).
     """
 
@@ -118,32 +122,42 @@ class StepEval:
     jac: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     d_contact: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
     d_forces: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    foot_residual_m: float = 0.0
+    """Largest distance (m) of a leg instance's contact point from its target: a numerical
+    branch IK that ends short of a target it cannot reach is not a feasible pose."""
 
 
 class StepProblem:
     """The offset problem of one step (module docstring). ``extra`` lists the other waypoints of
     the stepping leg that must stay reachable, as contact targets (E, 3) with reference joint
-    angles ``q_extra`` (E, 6)."""
+    angles ``q_extra`` (E, n); ``ssm_extra`` indexes the extras at which the SSM must hold as
+    well (the robot's CoM with the stepping leg at that waypoint instead: its drop, where a
+    quadruped's CoM has moved with the swinging leg)."""
 
     def __init__(self, robot: Robot, ref_pose: np.ndarray, config_targets: np.ndarray,
                  q_config: np.ndarray, leg: int, dofs: tuple[str, ...],
                  extra_targets: np.ndarray, q_extra: np.ndarray, min_ssm_m: float = 0.05,
-                 forces_model: str = "zero_interaction") -> None:
+                 forces_model: str = "zero_interaction",
+                 ssm_extra: tuple[int, ...] = ()) -> None:
         self.robot = robot
         self.ref_pose = np.asarray(ref_pose, float)
         self.dof_idx = check_dofs(dofs)
         self.dofs = tuple(dofs)
         self.leg = int(leg)
         n_legs = robot.n_legs
+        n = robot.joints_per_leg
+        self.closed_form = has_closed_form(robot)
         self.targets = np.concatenate([np.asarray(config_targets, float).reshape(n_legs, 3),
                                        np.asarray(extra_targets, float).reshape(-1, 3)])
         self.leg_index = np.concatenate([np.arange(n_legs),
                                          np.full(len(self.targets) - n_legs, self.leg - 1)])
-        self.q_ref = np.concatenate([np.asarray(q_config, float).reshape(n_legs, 6),
-                                     np.asarray(q_extra, float).reshape(-1, 6)])
-        self.branch: Branch = find_branch(robot, self.ref_pose, self.targets, self.leg_index,
-                                          self.q_ref)
-        self.ankles = ankle_targets(robot, self.targets, self.leg_index)
+        self.q_ref = np.concatenate([np.asarray(q_config, float).reshape(n_legs, n),
+                                     np.asarray(q_extra, float).reshape(-1, n)])
+        self.branch: Branch | NumericBranch = find_branch(robot, self.ref_pose, self.targets,
+                                                          self.leg_index, self.q_ref)
+        # the points the IK holds fixed in {W}: ATHLETE's ankles, else the foot frames
+        self.ankles = (ankle_targets(robot, self.targets, self.leg_index) if self.closed_form
+                       else foot_targets(robot, self.targets))
         self.loaded = np.array([i != self.leg - 1 for i in range(n_legs)])
         pts = self.targets[:n_legs][self.loaded]
         hull = convex_hull_ccw(pts[:, :2])
@@ -152,10 +166,11 @@ class StepProblem:
         self.edge_a = a
         self.edge_n = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
         self.min_ssm_m = float(min_ssm_m)
+        self.ssm_extra = tuple(int(e) for e in ssm_extra)
         self.forces_model = forces_model
         joints = np.arange(robot.n_joints).reshape(n_legs, -1)
         self.loaded_joints = joints[self.loaded].ravel()
-        self.tau_max = robot.tau_max_nm[self.loaded_joints].reshape(-1, 6)
+        self.tau_max = robot.tau_max_nm[self.loaded_joints].reshape(-1, n)
         self.q_lo = robot.q_min_rad.reshape(n_legs, -1)[self.leg_index]
         self.q_hi = robot.q_max_rad.reshape(n_legs, -1)[self.leg_index]
 
@@ -170,6 +185,22 @@ class StepProblem:
         full[list(self.dof_idx)] = theta
         return full
 
+    def _ssm(self, fr: LegFrames, rt: FrameRates, com: np.ndarray, d_com: np.ndarray
+             ) -> tuple[np.ndarray, np.ndarray]:
+        """SSM constraint values (E S,) and rates (E S, D) at the CoM of the configuration and
+        of each ``ssm_extra`` waypoint (the stepping leg's links moved there)."""
+        coms, d_coms = [com], [d_com]
+        li = self.leg - 1
+        m = self.robot.link_mass_kg[li] / self.robot.total_mass_kg
+        for e in self.ssm_extra:
+            k = self.robot.n_legs + e
+            coms.append(com + m @ (fr.link_com[k] - fr.link_com[li]))
+            d_coms.append(d_com + np.einsum("n,dni->di", m, rt.d_link_com[:, k]
+                                            - rt.d_link_com[:, li]))
+        ssm = np.concatenate([np.einsum("ei,ei->e", c[None, :2] - self.edge_a, self.edge_n)
+                              for c in coms]) - self.min_ssm_m
+        return ssm, np.vstack([self.edge_n @ d[:, :2].T for d in d_coms])
+
     def evaluate(self, theta: np.ndarray) -> StepEval:
         """Values and derivatives at offset ``theta`` (D,)."""
         robot = self.robot
@@ -178,7 +209,8 @@ class StepProblem:
         q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref, self.branch)
         fr = leg_frames(robot, pose, q, self.leg_index)
         v, w = twist_basis(full, self.dof_idx)
-        qdot = ik_rates(fr, v, w, c2)
+        qdot = (ik_rates(fr, v, w, c2) if self.closed_form
+                else numeric_ik_rates(fr, v, w, self.ankles, q, self.q_ref))
         rt = frame_rates(fr, v, w, qdot)
         legs = np.arange(robot.n_legs)
         com = fr.com
@@ -201,11 +233,12 @@ class StepProblem:
                                  (self.q_hi - q).ravel()]) - LIMIT_MARGIN_RAD
         d_limits = np.concatenate([dq, -dq])
         reach = 1.0 - REACH_MARGIN - c2
-        d_reach = -reach_rates(robot, fr, rt.d_origins, self.ankles).T
-        ssm = np.einsum("ei,ei->e", com[None, :2] - self.edge_a, self.edge_n) - self.min_ssm_m
-        d_ssm = self.edge_n @ d_com[:, :2].T
+        d_reach = -(reach_rates(robot, fr, rt.d_origins, self.ankles) if self.closed_form
+                    else reach_measure_rates(fr, rt)).T
+        ssm, d_ssm = self._ssm(fr, rt, com, d_com)
         return StepEval(ratio=ratio, d_ratio=d_ratio, limits=limits, d_limits=d_limits,
                         reach=reach, d_reach=d_reach, ssm=ssm, d_ssm=d_ssm, forces=f,
                         tau=tau, q=q, pose=pose, frames=fr, com=com, d_com=d_com,
                         d_tau_grav=d_tg, d_jac=d_jac, tau_grav=tg, jac=jac,
-                        d_contact=rt.d_contact[:, ld], d_forces=df)
+                        d_contact=rt.d_contact[:, ld], d_forces=df,
+                        foot_residual_m=float(np.abs(fr.contact - self.targets).max()))
