@@ -121,7 +121,8 @@ def run(args: argparse.Namespace) -> int:
         lines = _summary(est, np)
         discard_work(out.path)
     print("\n".join(lines + [f"  warning: {w}" for w in notes]))
-    for name in ("estimate.npz", "estimate.parquet", "moves.csv", "estimate.json"):
+    for name in ("estimate.npz", "estimate.parquet", "moves.csv", "footfalls.csv", "slips.csv",
+                 "estimate.json"):
         print(f"wrote {args.output / name}")
     return 0
 
@@ -141,6 +142,13 @@ def _summary(est: Any, np: Any) -> list[str]:
              f"modelled, {100 * peak_m:.1f} % measured"
              + ("" if est.sensors_judged else " (biases fitted on the default springs)")]
     lines += [f"  flagged sensor: {f['joint']} ({f['reason']})" for f in est.flagged_sensors]
+    kinds = [f.ground for f in est.footfalls]
+    learned = len(kinds) - kinds.count("unknown")
+    lines.append(
+        f"ground stiffness: {learned} of {len(kinds)} footfalls learned, "
+        f"{kinds.count('soft')} soft, {kinds.count('hard')} hard; slips: {len(est.slips)}"
+        if learned else "ground stiffness: not learned (the walk is too short to learn it "
+        f"from); slips: {len(est.slips)}")
     if not est.sensors_judged:
         lines.append("  torque sensors: not judged (default springs; pass --springs FILE)")
     lines += [f"  warning: {w}" for w in est.warnings]
