@@ -245,8 +245,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     warnings += stiff.warnings
     slips = find_slips(t, level_positions(kp.tilt, geo.centres), grd, geo.motion.moving,
                        sup.ok, float(kp.odometry.yaw_rad[0]), lim)
-    warnings += [f"foot {s.leg} slid {1000 * s.distance_m:.0f} mm while loaded at t = "
-                 f"{s.t_start - t[0]:.1f} s" for s in slips]
+    warnings += [f"slip: foot {s.leg} slid {1000 * s.distance_m:.0f} mm while loaded at "
+                 f"t = {s.t_start - t[0]:.1f} s" for s in slips]
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical,
                              sen.max_ratio, sen.critical, st.contact_presag_m, chk.base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0

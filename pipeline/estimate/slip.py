@@ -16,9 +16,10 @@ out of the anchors: the 2-D Procrustes fit of their {H} positions onto where the
 and foot k's world position during its stance is p_k = R(yaw) u_k + t. A slip is a run of
 foot k's own motion in {R} inside its stance (it moved while the others held the body) over
 which p_k changed: the distance between its median position over ``HOLD_S`` before the run
-and after it. It counts when that distance exceeds the larger of the log's ``clear_up_m``
-(a foot that moved this much left its footfall) and ``K_SLIP`` times the scatter of p_k
-about its median while the foot rests (the log's own noise). Nothing here reads a plan.
+and after it. It counts when that distance exceeds the larger of twice the log's ``clear_up_m``
+(a foot that moved ``clear_up_m`` left its footfall; the factor covers encoder offsets) and
+``K_SLIP`` times the scatter of p_k about its median while the foot rests (the log's own
+noise). Nothing here reads a plan.
 """
 
 from __future__ import annotations
@@ -36,6 +37,10 @@ HOLD_S = 0.25
 """Median window before and after a slide, s (the encoder smoothing window)."""
 K_SLIP = 5.0
 """A slide counts beyond this many sigma of the foot's resting scatter."""
+FLOOR_CLEAR_UP = 2.0
+"""... and beyond this many ``clear_up_m`` (6 mm on ATHLETE): an encoder's zero offset moves
+a foot's kinematic position by millimetres as its leg's other joints turn in a body shift,
+which no noise shows."""
 EDGE_FRACTION = 0.1
 """A slide begins (ends) where the foot is this fraction of its distance from its old (new)
 place."""
@@ -118,7 +123,8 @@ def _candidates(t_s: np.ndarray, u_level_m: np.ndarray, ground: Ground, moving: 
         rest = ~own & np.isfinite(p).all(axis=1)
         if rest.sum() < 2 * hold:
             continue
-        threshold = max(limits.clear_up_m, K_SLIP * _resting_scatter(p, rest, hold))
+        threshold = max(FLOOR_CLEAR_UP * limits.clear_up_m,
+                        K_SLIP * _resting_scatter(p, rest, hold))
         for a, b in _merged_runs(own, 2 * hold):
             before = p[max(0, a - hold):a][rest[max(0, a - hold):a]]
             after = p[b + 1:b + 1 + hold][rest[b + 1:b + 1 + hold]]

@@ -37,8 +37,9 @@ residual of the walk is (b, g): the rotation the springs would need away from wh
 saw. Where the body's load moves (a foot lifts, one is set down, the body shifts) that
 rotation depends on every k_f (scale all k by s and the sag tilt from the weight scales by
 1/s), while the G_f only set each footfall's preload; so k and G are told apart by the load
-changing during the stance. The residuals are averaged over bins of ``BIN_S`` (samples
-closer than the encoder smoothing are not independent) and minimised over (log k_f, G_f) by
+changing during the stance. The residuals are taken on bins of ``BIN_S`` (samples closer
+than the encoder smoothing are not independent; a bin is split where a foot lands or
+lifts), the model evaluated on each bin's mean geometry, and minimised over (log k_f, G_f) by
 ``scipy.optimize.least_squares`` (k_f = k_ref exp(lambda_f) stays positive), starting at
 the reference springs and the tracker's heights; the mean of the G_f is held at the
 tracker's (a common height offset is the body height p', not seen). The IMU's tilt mounting
@@ -54,9 +55,12 @@ measured against; a tilt error e of that vertical moves every lever by r e).
 Assumptions: linear springs per footfall around its load (G_f absorbs the preload: for a
 two-stage tire k_f is the tangent stiffness at the footfall's load, and the reference is
 the tangent of the springs there); the compliance sits at the contacts (thesis §2.2.2; a
-flexing structure lumps into k); quasi-static walking; the IMU's tilt error is white (the
-1-sigma comes from the fit's covariance scaled by the scatter of the residuals themselves:
-the log's own noise, nothing from a simulator). Samples used: an IMU attitude, at least three
+flexing structure lumps into k); quasi-static walking; the IMU's tilt error is white: each
+bin's residual is weighted by the IMU's own tilt noise (:func:`imu_tilt_noise`, from its
+second differences) over the root of its sample count, and the 1-sigma is the fit's
+covariance scaled up by chi^2 / dof when the residuals scatter more (the log's own noise,
+nothing from a simulator); weak priors (``PRIOR_LOG_SIGMA``, ``PRIOR_MOUNT_RAD``) keep the
+unobservable directions from running off. Samples used: an IMU attitude, at least three
 feet in a stance, every other foot in its swing (lifts and plants carry partial loads,
 eq. 2.10, and are left out), every angle known.
 
@@ -289,18 +293,28 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
             f"{n_bins * BIN_S:.1f} s"))
     idx = idx_all[rows]
     up = up_body[rows] / np.linalg.norm(up_body[rows], axis=1, keepdims=True)
-    rot = Rotation.from_quat(quat_xyzw[rows]).as_matrix()
-    com_b = com_body_m[rows]
-    contact_b = centres_body_m[rows] - radius_m * up[:, None, :]
     present = np.unique(idx[idx >= 0])
     n_p = present.size
     local = np.full(len(ground.footfalls), -1)
     local[present] = np.arange(n_p)
     idx_l = np.where(idx >= 0, local[np.where(idx >= 0, idx, 0)], -1)
+    # the model is evaluated on the mean geometry of each piece of a bin with one set of
+    # planted footfalls (the body moves slowly: second-order in the motion within a bin)
+    starts = np.flatnonzero(np.r_[True, (np.diff(bins) != 0)
+                                  | (np.diff(idx_l, axis=0) != 0).any(axis=1)])
+    cnt = np.diff(np.r_[starts, rows.size]).astype(float)
+
+    def mean(a: np.ndarray) -> np.ndarray:
+        return np.add.reduceat(a, starts, axis=0) / cnt.reshape(-1, *([1] * (a.ndim - 1)))
+
+    rot = mean(Rotation.from_quat(quat_xyzw[rows]).as_matrix())
+    com_b = mean(com_body_m[rows])
+    contact_b = mean(centres_body_m[rows] - radius_m * up[:, None, :])
+    idx_s = idx_l[starts]
+    n_s = starts.size
     k_ref = ref[present]
     g0 = np.array([ground.footfalls[i].ground_z_m for i in present])
-    counts = np.bincount(bins, minlength=n_bins).astype(float)
-    sigma_bin = imu_tilt_noise(quat_xyzw[rows]) / np.sqrt(counts)
+    sigma_s = imu_tilt_noise(quat_xyzw[rows]) / np.sqrt(cnt)
     gauge = float(g0.mean())
 
     def residuals(theta: np.ndarray) -> np.ndarray:
@@ -308,25 +322,24 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
         g = theta[n_p:2 * n_p]
         eps = np.array([theta[-2], theta[-1], 0.0])  # the IMU's tilt mounting error, {R}
         geo = levers(rot, contact_b + np.cross(eps, contact_b), com_b + np.cross(eps, com_b))
-        res = tilt_residual(k, g, idx_l, *geo, weight_n)
-        mean = np.stack([np.bincount(bins, res[:, c], n_bins) for c in (0, 1)], 1
-                        ) / (counts * sigma_bin)[:, None]
-        return np.concatenate([mean.ravel(), theta[:n_p] / PRIOR_LOG_SIGMA,
+        res = tilt_residual(k, g, idx_s, *geo, weight_n) / sigma_s[:, None]
+        return np.concatenate([res.ravel(), theta[:n_p] / PRIOR_LOG_SIGMA,
                                [(g.mean() - gauge) / GAUGE_M], theta[-2:] / PRIOR_MOUNT_RAD])
 
     theta0 = np.concatenate([np.zeros(n_p), g0, np.zeros(2)])
-    sparsity = _sparsity(bins, idx_l, n_bins, n_p) if 2 * n_p > SPARSE_PARAMS else None
+    sparsity = (_sparsity(np.arange(n_s), idx_s, n_s, n_p) if 2 * n_p > SPARSE_PARAMS
+                else None)
     sol = least_squares(residuals, theta0, jac_sparsity=sparsity, x_scale="jac",
-                        method="trf", max_nfev=MAX_NFEV)
+                        method="trf", tr_solver="lsmr", max_nfev=MAX_NFEV)
     # second pass: the pre-sag vertical from the fitted grounds (the tracker's heights carry
     # the sag of the feet they were measured against), the fit started where the first ended
     up = presag_up(centres_body_m[rows], idx_l, sol.x[n_p:2 * n_p], up)
-    contact_b = centres_body_m[rows] - radius_m * up[:, None, :]
+    contact_b = mean(centres_body_m[rows] - radius_m * up[:, None, :])
     sol = least_squares(residuals, sol.x, jac_sparsity=sparsity, x_scale="jac",
-                        method="trf", max_nfev=MAX_NFEV)
+                        method="trf", tr_solver="lsmr", max_nfev=MAX_NFEV)
     jac = sol.jac.toarray() if hasattr(sol.jac, "toarray") else np.asarray(sol.jac)
-    dof = max(2 * n_bins - 2 * n_p - 1, 1)
-    s2 = max(1.0, float(np.sum(sol.fun[:2 * n_bins] ** 2)) / dof)
+    dof = max(2 * n_s - 2 * n_p - 1, 1)
+    s2 = max(1.0, float(np.sum(sol.fun[:2 * n_s] ** 2)) / dof)
     try:
         cov = np.linalg.pinv(jac.T @ jac) * s2
         sig_l = np.sqrt(np.clip(np.diag(cov)[:n_p], 0.0, None))
