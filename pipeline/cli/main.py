@@ -37,6 +37,7 @@ COMMANDS: dict[str, str] = {
     "run": "the main job: field logs -> calibration, estimates, predictions, report",
     "batch": "many logs through ingest and estimate, on a local or remote Dask cluster",
     "export": "a log plus its estimate as MCAP topics for Foxglove or PlotJuggler",
+    "watch": "follow a log as it is recorded: live torque ratios and alarms",
 }
 """Subcommand -> one-line summary, in the order ``--help`` lists them. Each lives in module
 ``pipeline.cli.cmd_<name>`` (``register(subparsers)``, ``run(args) -> int``); a name whose

@@ -1,0 +1,80 @@
+"""Torque ratios of the newest samples as they arrive: a sliding window through the estimator.
+
+In: the trailing :class:`~pipeline.ingest.telemetry.Telemetry` of a log being recorded
+(:class:`~pipeline.live.samples.LiveSamples`, the last ``window_s`` seconds), how many of its
+rows are new, the robot, springs and payload. Out: :class:`LiveRows` of the new rows: their
+times t (n,) s (header stamps), per-joint torque ratios |tau / tau_max| (n, J) with the
+joints of legs not loaded (and invalid samples) NaN, the max ratio (n,) and critical joint
+(n,) int over loaded legs (-1: none), and the loaded feet (n, L) bool.
+
+One call of :func:`pipeline.estimate.estimate` per batch of new samples over the whole
+window (thesis §7.2, eq. 7.1 with eq. 2.19: tau = tau_grav(q) - J^T F at the sagged pose of
+the support plane's feet, spring-mass forces of ch. 2), batched over the window's samples:
+the footfalls, support plane, sag and forces of the newest rows see the seconds before them,
+as in the whole-log estimate. The newest rows have no samples after them: their smoothing
+and the move boundaries are one-sided, so the live ratio of a sample can differ from the
+final estimate's (:mod:`pipeline.live.final`) by the smoother's edge effect. The cost is
+that of the window (about 0.1 s for 1000 samples of a 36-joint robot), not of the log.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pipeline.errors import SwaylabError
+from pipeline.estimate.api import MIN_SAMPLES, estimate
+from pipeline.ingest.telemetry import Telemetry
+from pipeline.robot.model import Robot
+from pipeline.statics.springs import Springs
+
+WINDOW_S = 12.0
+"""Seconds of samples each live estimate sees (longer than a step's shift + lift + swing +
+plant, so the newest rows' footfalls are in it)."""
+
+
+@dataclass(frozen=True)
+class LiveRows:
+    """n new samples: t (n,) s; ratio (n, J) (NaN: leg not loaded or sample not valid);
+    max_ratio (n,) (NaN: none); critical (n,) int (-1: none); loaded (n, L) bool."""
+
+    t: np.ndarray
+    ratio: np.ndarray
+    max_ratio: np.ndarray
+    critical: np.ndarray
+    loaded: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+class LiveEstimator:
+    """The estimator over a sliding window (module docstring); ``last_error``: why the
+    newest window could not be estimated (None when it was)."""
+
+    def __init__(self, robot: Robot, springs: Springs | None, payload_kg: float) -> None:
+        self.robot, self.springs, self.payload_kg = robot, springs, payload_kg
+        self.last_error: str | None = None
+
+    def update(self, window: Telemetry, n_new: int) -> LiveRows | None:
+        """The estimate of ``window``'s last ``n_new`` rows (None while the window is shorter
+        than the estimator's minimum, or when it cannot be estimated: ``last_error``)."""
+        n = len(window)
+        if n < MIN_SAMPLES or n_new <= 0:
+            return None
+        try:
+            est = estimate(window, self.robot, springs=self.springs, payload_kg=self.payload_kg,
+                           judge_sensors=False)
+            self.last_error = None
+        except SwaylabError as err:
+            self.last_error = str(err)
+            return None
+        rows = slice(n - min(n_new, n), n)
+        loaded = np.asarray(est.in_contact[rows], bool)
+        valid = np.asarray(est.valid[rows], bool)
+        joint_loaded = loaded[:, self.robot.leg_of_joint] & valid[:, None]
+        ratio = np.where(joint_loaded, np.asarray(est.tau_ratio[rows], float), np.nan)
+        max_ratio = np.where(valid, np.asarray(est.max_tau_ratio[rows], float), np.nan)
+        critical = np.where(valid, np.asarray(est.critical_joint[rows], int), -1)
+        return LiveRows(np.asarray(est.t[rows], float), ratio, max_ratio, critical, loaded)
