@@ -19,13 +19,14 @@ that of the window (about 0.1 s for 1000 samples of a 36-joint robot), not of th
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 
 import numpy as np
 
 from pipeline.errors import SwaylabError
 from pipeline.estimate.api import MIN_SAMPLES, estimate
-from pipeline.ingest.telemetry import Telemetry
+from pipeline.ingest.telemetry import IngestMetadata, Telemetry
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
 
@@ -56,6 +57,22 @@ class LiveEstimator:
     def __init__(self, robot: Robot, springs: Springs | None, payload_kg: float) -> None:
         self.robot, self.springs, self.payload_kg = robot, springs, payload_kg
         self.last_error: str | None = None
+
+    def warm_up(self) -> None:
+        """One estimate of the robot standing still in its ``[stand]`` pose (1 s at 100 Hz,
+        no IMU), so that the first live window does not pay the estimator's first-call
+        costs (lazy imports, caches) while the recorder is writing."""
+        n, j = 100, self.robot.n_joints
+        stamp = np.arange(n, dtype=np.int64) * 10_000_000
+        q = np.tile(np.asarray(self.robot.stand_q_rad, float), (n, 1))
+        nan3 = np.full((n, 3), np.nan)
+        meta = IngestMetadata(source="warm-up", format="none", topics={},
+                              joint_names=tuple(self.robot.joint_names))
+        tel = Telemetry(stamp * 1e-9, stamp, tuple(self.robot.joint_names), q,
+                        np.zeros((n, j)), np.zeros((n, j)), np.full((n, 4), np.nan), nan3,
+                        nan3.copy(), {}, {}, meta)
+        with contextlib.suppress(SwaylabError):
+            self.update(tel, 1)
 
     def update(self, window: Telemetry, n_new: int) -> LiveRows | None:
         """The estimate of ``window``'s last ``n_new`` rows (None while the window is shorter

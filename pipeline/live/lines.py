@@ -4,11 +4,11 @@ In: the newest estimated sample (:class:`Latest`), alarms (:class:`~pipeline.liv
 and wall-clock times. Out: text on the two streams given to :class:`Console`.
 
 - stderr, the live line: ``t 12.34 s | max 93.2 % leg5_knee_pitch | loaded 1 2 3 4 6``
-  (log time = the joint-state header stamp; the max torque ratio over the loaded legs and its
-  joint; the loaded feet by leg number), rewritten in place (carriage return) when stderr is
-  a terminal, else one line per second;
-- stderr, an alarm line per crossing: ``swaylab watch: WARN at t 12.34 s: leg5_knee_pitch at
-  90.3 % of tau_max (warn 90 %)``;
+  (log time: the joint-state header stamp, s since the log's first sample; the max torque
+  ratio over the loaded legs and its joint; the loaded feet by leg number), rewritten in
+  place (carriage return) when stderr is a terminal, else one line per second;
+- stderr, an alarm line per crossing: ``swaylab watch: WARN at t 12.34 s (stamp
+  1700000012.340): leg5_knee_pitch at 90.3 % of tau_max (warn 90 %)``;
 - stdout with ``--jsonl``, one JSON object per line, exactly the keys
   ``{"t": <header stamp, s>, "level": "warn" | "fail" | "status", "joint": <name or null>,
   "ratio": <fraction of tau_max or null>, "emitted_unix_s": <wall time it was written, s>}``:
@@ -34,13 +34,14 @@ TTY_EVERY_S = 0.1
 
 @dataclass(frozen=True)
 class Latest:
-    """The newest estimated sample: t s, max ratio (NaN: none), its joint (None), loaded
-    feet (L,) bool."""
+    """The newest estimated sample: t s (header stamp), max ratio (NaN: none), its joint
+    (None), loaded feet (L,) bool, t0 s: the log's first sample (the text's time origin)."""
 
     t: float
     max_ratio: float
     joint: str | None
     loaded: np.ndarray
+    t0: float = 0.0
 
 
 def json_line(t: float, level: str, joint: str | None, ratio: float | None,
@@ -58,13 +59,14 @@ def live_text(latest: Latest) -> str:
         peak = f"max {100 * latest.max_ratio:5.1f} % {latest.joint}"
     else:
         peak = "max   n/a (no statically stable estimate)"
-    return f"t {latest.t:.2f} s | {peak} | loaded {feet}"
+    return f"t {latest.t - latest.t0:.2f} s | {peak} | loaded {feet}"
 
 
-def alarm_text(alarm: Alarm, threshold: float) -> str:
-    """The stderr line of one alarm."""
-    return (f"swaylab watch: {alarm.level.upper()} at t {alarm.t:.2f} s: {alarm.joint} at "
-            f"{100 * alarm.ratio:.1f} % of tau_max ({alarm.level} {100 * threshold:g} %)")
+def alarm_text(alarm: Alarm, threshold: float, t0: float = 0.0) -> str:
+    """The stderr line of one alarm (``t0``: the log's first sample, s)."""
+    return (f"swaylab watch: {alarm.level.upper()} at t {alarm.t - t0:.2f} s (stamp "
+            f"{alarm.t:.3f}): {alarm.joint} at {100 * alarm.ratio:.1f} % of tau_max "
+            f"({alarm.level} {100 * threshold:g} %)")
 
 
 class Console:
@@ -89,14 +91,15 @@ class Console:
         self.err.write(f"swaylab watch: {text}\n")
         self.err.flush()
 
-    def alarm(self, alarm: Alarm, now_unix_s: float) -> None:
-        """One alarm: its stderr line and, with ``jsonl``, its JSON line (flushed at once)."""
+    def alarm(self, alarm: Alarm, now_unix_s: float, t0: float = 0.0) -> None:
+        """One alarm: its stderr line and, with ``jsonl``, its JSON line (flushed at once);
+        ``t0``: the log's first sample, s."""
         if self.jsonl:
             self.out.write(json_line(alarm.t, alarm.level, alarm.joint, alarm.ratio,
                                      now_unix_s) + "\n")
             self.out.flush()
         self._end_live()
-        self.err.write(alarm_text(alarm, self.thresholds[alarm.level]) + "\n")
+        self.err.write(alarm_text(alarm, self.thresholds[alarm.level], t0) + "\n")
         self.err.flush()
 
     def tick(self, latest: Latest | None, now_unix_s: float) -> None:

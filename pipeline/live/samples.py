@@ -87,6 +87,11 @@ class LiveSamples:
         self._first_ns: int | None = None
         self._names_checked = False
 
+    @property
+    def first_t_s(self) -> float:
+        """The header stamp of the first joint-state sample read, s (0 before any)."""
+        return 0.0 if self._first_ns is None else self._first_ns * 1e-9
+
     # ---------------------------------------------------------------- decoding
     def _infos(self) -> dict[str, TopicInfo]:
         infos: dict[str, TopicInfo] = {}
@@ -225,5 +230,6 @@ class LiveSamples:
         else:
             quat, gyro, accel = np.full((n, 4), np.nan), np.full((n, 3), np.nan), \
                 np.full((n, 3), np.nan)
-        return Telemetry((stamp * 1e-9).astype(np.float64), stamp.copy(), self.names, self.q.copy(), self.qd.copy(),
-                         self.effort.copy(), quat, gyro, accel, {}, {}, meta)
+        return Telemetry((stamp * 1e-9).astype(np.float64), stamp.copy(), self.names,
+                         self.q.copy(), self.qd.copy(), self.effort.copy(), quat, gyro, accel,
+                         {}, {}, meta)

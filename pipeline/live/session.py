@@ -92,13 +92,14 @@ class LogSession:
         return rec.grew
 
     def _rows(self, rows: LiveRows, console: Console, clock: Callable[[], float]) -> None:
+        t0 = self.samples.first_t_s
         for alarm in self.alarm_state.feed(rows.t, rows.ratio):
             self.alarms += 1
-            console.alarm(alarm, clock())
+            console.alarm(alarm, clock(), t0)
         k = len(rows) - 1
         crit = int(rows.critical[k])
         self.latest = Latest(float(rows.t[k]), float(rows.max_ratio[k]),
-                             self.names[crit] if crit >= 0 else None, rows.loaded[k])
+                             self.names[crit] if crit >= 0 else None, rows.loaded[k], t0)
         if np.isfinite(rows.max_ratio).any():
             i = int(np.nanargmax(rows.max_ratio))
             if rows.max_ratio[i] > self.peak[0]:
@@ -135,6 +136,7 @@ def watch(s: WatchSettings, console: Console, clock: Callable[[], float] = time.
     """Run the loop of the module docstring until the log stops, closes or Ctrl-C."""
     res = WatchResult()
     seen: set[Path] = set()
+    LiveEstimator(s.robot, s.springs, s.payload_kg).warm_up()
     last_growth = clock()
     try:
         while True:

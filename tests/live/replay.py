@@ -10,6 +10,8 @@ a recorder does (``Writer.flush``: the chunk, its message indexes, then the file
 "flushed_unix_s"}`` (its header stamp, the wall time it was handed to the writer and the
 wall time its chunk reached the file). ``--no-finish`` leaves the file without its footer
 (a recorder killed); otherwise ``Writer.finish`` closes it and ``DONE`` is printed.
+``--wait-for PATH``: the file is created with its header at once, the messages start once
+``PATH`` exists (the test starts the watcher in between).
 """
 
 from __future__ import annotations
@@ -42,6 +44,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--no-finish", action="store_true")
     ap.add_argument("--start-delay-s", type=float, default=0.0)
     ap.add_argument("--joint-topic", default="/joint_states")
+    ap.add_argument("--wait-for", type=Path)
     a = ap.parse_args(argv)
     with a.src.open("rb") as fi:
         reader = make_reader(fi)
@@ -51,6 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     fo = a.dst.open("wb")
     writer = Writer(fo, chunk_size=1 << 30, compression=CompressionType.ZSTD)
     writer.start(profile=header.profile, library="swaylab test replay")
+    fo.flush()
+    while a.wait_for is not None and not a.wait_for.exists():
+        time.sleep(0.02)
     schema_ids: dict[int, int] = {}
     channel_ids: dict[int, int] = {}
     pending: list[int] = []
