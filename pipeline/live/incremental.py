@@ -68,9 +68,9 @@ class LiveEstimator:
         nan3 = np.full((n, 3), np.nan)
         meta = IngestMetadata(source="warm-up", format="none", topics={},
                               joint_names=tuple(self.robot.joint_names))
-        tel = Telemetry(stamp * 1e-9, stamp, tuple(self.robot.joint_names), q,
-                        np.zeros((n, j)), np.zeros((n, j)), np.full((n, 4), np.nan), nan3,
-                        nan3.copy(), {}, {}, meta)
+        tel = Telemetry((stamp * 1e-9).astype(np.float64), stamp,
+                        tuple(self.robot.joint_names), q, np.zeros((n, j)), np.zeros((n, j)),
+                        np.full((n, 4), np.nan), nan3, nan3.copy(), {}, {}, meta)
         with contextlib.suppress(SwaylabError):
             self.update(tel, 1)
 
