@@ -8,7 +8,8 @@ and wall-clock times. Out: text on the two streams given to :class:`Console`.
   ratio over the loaded legs and its joint; the loaded feet by leg number), rewritten in
   place (carriage return) when stderr is a terminal, else one line per second;
 - stderr, an alarm line per crossing: ``swaylab watch: WARN at t 12.34 s (stamp
-  1700000012.340): leg5_knee_pitch at 90.3 % of tau_max (warn 90 %)``;
+  1700000012.340): leg5_knee_pitch at 90.3 % of tau_max (warn 90 %)``, with ``(late: ...)``
+  when the alarm came from a revised estimate of an earlier sample (a plant's start);
 - stdout with ``--jsonl``, one JSON object per line, exactly the keys
   ``{"t": <header stamp, s>, "level": "warn" | "fail" | "status", "joint": <name or null>,
   "ratio": <fraction of tau_max or null>, "emitted_unix_s": <wall time it was written, s>}``:
@@ -64,9 +65,10 @@ def live_text(latest: Latest) -> str:
 
 def alarm_text(alarm: Alarm, threshold: float, t0: float = 0.0) -> str:
     """The stderr line of one alarm (``t0``: the log's first sample, s)."""
+    late = (" (late: seen once the samples after it were read)" if alarm.late else "")
     return (f"swaylab watch: {alarm.level.upper()} at t {alarm.t - t0:.2f} s (stamp "
             f"{alarm.t:.3f}): {alarm.joint} at {100 * alarm.ratio:.1f} % of tau_max "
-            f"({alarm.level} {100 * threshold:g} %)")
+            f"({alarm.level} {100 * threshold:g} %){late}")
 
 
 class Console:

@@ -8,7 +8,8 @@ status lines on the way.
 
 Each pass: poll the follower (:mod:`pipeline.live.follow`), decode the new messages
 (:mod:`pipeline.live.samples`), estimate the new samples over the sliding window
-(:mod:`pipeline.live.incremental`), feed the alarms (:mod:`pipeline.live.alarms`), tick the
+(:mod:`pipeline.live.incremental`), hand the alarms the rows that settled, the revised ratios
+of the seconds before the new rows, then the new ones (:mod:`pipeline.live.alarms`), tick the
 console; sleep ``poll_s`` when nothing arrived. It ends when the recorder closed the log
 (its footer; not with ``--follow-dir``, where a new file may follow), after ``idle_s``
 seconds without growth (an error when no joint-state sample was ever read: nothing is
@@ -31,7 +32,7 @@ from pipeline.ingest.mapping import TopicMapping
 from pipeline.live.alarms import AlarmState
 from pipeline.live.errors import LiveError, LogReplacedError, NoGrowthError
 from pipeline.live.follow import LogFollower, newest_log
-from pipeline.live.incremental import WINDOW_S, LiveEstimator, LiveRows
+from pipeline.live.incremental import WINDOW_S, LiveEstimator, LiveUpdate
 from pipeline.live.lines import Console, Latest
 from pipeline.live.samples import LiveSamples
 from pipeline.robot.model import Robot
@@ -86,14 +87,17 @@ class LogSession:
         rec = self.follower.poll()
         n_new = self.samples.add(rec)
         if n_new:
-            rows = self.estimator.update(self.samples.telemetry(), n_new)
-            if rows is not None and len(rows):
-                self._rows(rows, console, clock)
+            up = self.estimator.update(self.samples.telemetry(), n_new)
+            if up is not None and len(up.new):
+                self._rows(up, console, clock)
         return rec.grew
 
-    def _rows(self, rows: LiveRows, console: Console, clock: Callable[[], float]) -> None:
+    def _rows(self, up: LiveUpdate, console: Console, clock: Callable[[], float]) -> None:
         t0 = self.samples.first_t_s
-        for alarm in self.alarm_state.feed(rows.t, rows.ratio):
+        rows = up.new
+        st = self.alarm_state
+        for alarm in [*st.settle(up.settled.t, up.settled.ratio),
+                      *st.revise(up.revised.t, up.revised.ratio), *st.feed(rows.t, rows.ratio)]:
             self.alarms += 1
             console.alarm(alarm, clock(), t0)
         k = len(rows) - 1

@@ -56,25 +56,44 @@ def live_run(walk: Path, tmp_path_factory: pytest.TempPathFactory) -> dict[str, 
             "log": log}
 
 
+def _late(err: list[str]) -> set[tuple[str, str, str]]:
+    """(stamp text, level, joint) of the alarms stderr marks late."""
+    out = set()
+    for line in err:
+        if "(late:" in line:
+            level = line.split(": ", 1)[1].split(" ", 1)[0].lower()
+            stamp = line.split("(stamp ", 1)[1].split(")", 1)[0]
+            joint = line.split("): ", 1)[1].split(" ", 1)[0]
+            out.add((stamp, level, joint))
+    return out
+
+
 def test_alarm_latency_within_a_second(live_run: dict[str, object]) -> None:
+    """From the writer handing a sample over to its alarm on stdout: at most 1 s. Alarms
+    the revision finds (a plant's start, seen once the foot is down) are reported beside."""
     assert live_run["rc"] == 0, live_run["err"]
     times: dict[int, dict[str, float]] = live_run["times"]  # type: ignore[assignment]
+    late = _late(live_run["err"])  # type: ignore[arg-type]
     stamps = np.array(sorted(times))
-    lat, lat_flush = [], []
+    lat: dict[bool, list[float]] = {False: [], True: []}
+    lat_flush = []
     for d in map(json.loads, live_run["lines"]):  # type: ignore[arg-type]
         if d["level"] == "status":
             continue
         k = int(stamps[np.argmin(np.abs(stamps - d["t"] * 1e9))])
         assert abs(k - d["t"] * 1e9) < 1e3  # the alarm's t is a sample's header stamp
-        lat.append(d["emitted_unix_s"] - times[k]["added_unix_s"])
+        is_late = (f"{d['t']:.3f}", d["level"], d["joint"]) in late
+        lat[is_late].append(d["emitted_unix_s"] - times[k]["added_unix_s"])
         lat_flush.append(d["emitted_unix_s"] - times[k]["flushed_unix_s"])
-    assert len(lat) >= 4
-    p50, worst = float(np.median(lat)), float(np.max(lat))
-    print(f"alarm latency from the write: p50 {p50:.3f} s, max {worst:.3f} s over {len(lat)} "
-          f"alarms (from the chunk's flush: p50 {np.median(lat_flush):.3f} s, max "
-          f"{np.max(lat_flush):.3f} s)")
+    on_time = np.array(lat[False])
+    assert on_time.size >= 2
+    print(f"alarm latency from the write: p50 {np.median(on_time):.3f} s, max "
+          f"{on_time.max():.3f} s over {on_time.size} alarms (from the chunk's flush: p50 "
+          f"{np.median(lat_flush):.3f} s); {len(lat[True])} late alarms: "
+          + (f"p50 {np.median(lat[True]):.3f} s, max {np.max(lat[True]):.3f} s"
+             if lat[True] else "none"))
     assert min(lat_flush) > 0
-    assert worst <= LATENCY_TARGET_S
+    assert on_time.max() <= LATENCY_TARGET_S
 
 
 def test_json_lines_schema_and_status_rate(live_run: dict[str, object]) -> None:
