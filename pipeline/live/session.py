@@ -185,6 +185,9 @@ def watch(s: WatchSettings, console: Console, clock: Callable[[], float] = time.
     except KeyboardInterrupt:
         res.interrupted = True
         res.reason = "interrupted (Ctrl-C)"
+    if not res.interrupted:
+        for sess in res.sessions:
+            sess.samples.check_names()  # a log shorter than the check's first second
     for sess in res.sessions[:-1]:
         sess.drain()
     console.close()
@@ -200,6 +203,4 @@ def _idle_end(s: WatchSettings, res: WatchResult) -> None:
             raise LiveError(f"{problem} (after watching it for {s.idle_s:g} s)")
         raise NoGrowthError(f"{s.log} did not grow for {s.idle_s:g} s: is the recorder "
                             "writing it? (no joint-state sample was read)")
-    for sess in res.sessions:
-        sess.samples.check_names()
     res.reason = f"{s.log} did not grow for {s.idle_s:g} s: the recording stopped"

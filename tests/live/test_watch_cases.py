@@ -1,0 +1,155 @@
+"""``swaylab watch`` on the cases of a field test: a recording that stops, a record cut at the
+end of the file, a recorder that starts a new file, a ROS 2 bag growing, and bad input (a
+log that never grows, a file replaced under the watcher, a log of another robot)."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mcap.writer import Writer
+
+from pipeline.estimate.files import read_estimate
+from pipeline.ingest import ingest
+from tests.cli._renamed import SITE_NAMES, rewrite_mcap
+from tests.live._procs import PAYLOAD_KG, Run, replay
+
+ARRAYS = ("t", "q", "base_pose", "forces", "in_contact", "tau", "tau_ratio", "max_tau_ratio",
+          "tau_measured", "valid")
+
+
+def _same_estimate(a: Path, b: Path) -> None:
+    ea, eb = read_estimate(a), read_estimate(b)
+    for name in ARRAYS:
+        np.testing.assert_allclose(np.asarray(getattr(ea, name), float),
+                                   np.asarray(getattr(eb, name), float), rtol=0, atol=1e-9,
+                                   equal_nan=True, err_msg=name)
+    assert [m.kind for m in ea.moves] == [m.kind for m in eb.moves]
+
+
+def _later(delay_s: float, fn: object) -> threading.Thread:
+    th = threading.Thread(target=lambda: (time.sleep(delay_s), fn()))  # type: ignore[operator]
+    th.start()
+    return th
+
+
+def test_idle_end_writes_the_estimate_of_everything_read(walk: Path, tmp_path: Path,
+                                                         run: Run) -> None:
+    """A recorder that stops without closing the file: the watcher ends after --idle-s and
+    its -o outputs equal ``swaylab estimate`` of the file as the recorder left it."""
+    log = tmp_path / "live.mcap"
+    writer = replay(walk, log, tmp_path / "times.jsonl", "--speed", "20", "--no-finish")
+    while not log.exists():
+        time.sleep(0.02)
+    rc, _, err = run("watch", log, "--payload", PAYLOAD_KG, "--idle-s", "1.5", "-o",
+                     tmp_path / "out")
+    writer.wait(timeout=30)
+    assert rc == 0, err
+    assert any("did not grow for 1.5 s: the recording stopped" in e for e in err)
+    assert any(f"{len(ingest(walk).t)} samples read" in e for e in err)
+    rc, _, err = run("estimate", log, "-o", tmp_path / "ref", "--payload", PAYLOAD_KG)
+    assert rc == 0, err
+    _same_estimate(tmp_path / "out", tmp_path / "ref")
+
+
+def test_record_cut_at_the_end_is_waited_for(walk: Path, tmp_path: Path, run: Run) -> None:
+    """Half of a chunk record on disk for 1 s: no error; once the rest is written the
+    watcher reads every sample and ends at the footer."""
+    data = walk.read_bytes()
+    log = tmp_path / "live.mcap"
+    cut = len(data) // 2
+    log.write_bytes(data[:cut])
+
+    def finish() -> None:
+        with log.open("ab") as fh:
+            fh.write(data[cut:])
+
+    th = _later(1.0, finish)
+    rc, _, err = run("watch", log, "--payload", PAYLOAD_KG, "--idle-s", "5")
+    th.join()
+    assert rc == 0, err
+    assert any("closed by the recorder" in e for e in err)
+    assert any(f"{len(ingest(walk).t)} samples read" in e for e in err)
+
+
+def test_follow_dir_switches_to_the_new_file(walk: Path, tmp_path: Path, run: Run) -> None:
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    old = rec / "old.mcap"
+    shutil.copy(walk, old)
+    os.utime(old, (time.time() - 60, time.time() - 60))
+    new = rec / "new.mcap"
+    writer = replay(walk, new, tmp_path / "times.jsonl", "--speed", "20")
+    rc, _, err = run("watch", rec, "--follow-dir", "--payload", PAYLOAD_KG, "--idle-s", "3",
+                     "-o", tmp_path / "out")
+    writer.wait(timeout=30)
+    assert rc == 0, err
+    assert any(f"following {old}" in e for e in err)
+    assert any(f"the recorder started a new log, {new}; following it" in e for e in err)
+    t = ingest(walk).t
+    for name in ("old", "new"):
+        np.testing.assert_array_equal(read_estimate(tmp_path / "out" / name).t, t)
+
+
+def test_ros2_bag_directory_growing(walk_bag: Path, tmp_path: Path, run: Run) -> None:
+    """The storage .mcap of a bag directory written as ros2 bag record does (ROS 2 CDR
+    messages, the mcap writer; no metadata.yaml until the end): followed and estimated."""
+    storage = sorted(walk_bag.glob("*.mcap"))
+    assert len(storage) == 1
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    writer = replay(storage[0], bag / "bag_0.mcap", tmp_path / "times.jsonl", "--speed", "20")
+    rc, _, err = run("watch", bag, "--payload", PAYLOAD_KG, "--idle-s", "3", "-o",
+                     tmp_path / "out")
+    writer.wait(timeout=30)
+    assert rc == 0, err
+    assert any("closed by the recorder" in e for e in err)
+    rc, _, err = run("estimate", bag, "-o", tmp_path / "ref", "--payload", PAYLOAD_KG)
+    assert rc == 0, err
+    _same_estimate(tmp_path / "out", tmp_path / "ref")
+    assert len(read_estimate(tmp_path / "out").t) == len(ingest(walk_bag).t)
+
+
+def test_a_log_that_never_grows(tmp_path: Path, run: Run) -> None:
+    log = tmp_path / "idle.mcap"
+    with log.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        fh.flush()
+        rc, out, err = run("watch", log, "--idle-s", "0.5")
+    assert rc == 1 and out == []
+    assert err[-1] == (f"swaylab: error: {log} did not grow for 0.5 s: is the recorder "
+                       "writing it? (no joint-state sample was read)")
+
+
+def test_a_file_replaced_under_the_watcher(walk: Path, tmp_path: Path, run: Run) -> None:
+    data = walk.read_bytes()
+    log = tmp_path / "live.mcap"
+    log.write_bytes(data[: len(data) // 3])
+    other = tmp_path / "other.mcap"
+    other.write_bytes(data[: len(data) // 2])
+    th = _later(1.0, lambda: os.replace(other, log))
+    rc, _, err = run("watch", log, "--payload", PAYLOAD_KG, "--idle-s", "5")
+    th.join()
+    assert rc == 1
+    assert err[-1].startswith(f"swaylab: error: {log} was replaced by another file")
+    assert "--follow-dir" in err[-1]
+
+
+@pytest.mark.parametrize("legs", ["all", "leg6"])
+def test_a_log_of_another_robot(walk: Path, tmp_path: Path, run: Run, legs: str) -> None:
+    names = {k: v for k, v in SITE_NAMES.items() if legs == "all" or k.startswith(legs)}
+    log = rewrite_mcap(walk, tmp_path / "other.mcap", joints=names)
+    rc, _, err = run("watch", log, "--idle-s", "2")
+    assert rc == 1
+    line = err[-1]
+    if legs == "all":
+        assert "name none of the 36 joints of ATHLETE" in line
+    else:
+        assert "lack 6 of the 36 joints of ATHLETE (leg6_hip_yaw, leg6_hip_pitch" in line
+    assert min(names.values()) in line and "--robot FILE" in line  # the log's names
