@@ -113,6 +113,9 @@ def run(args: argparse.Namespace) -> int:
     springs, source = _springs(args, robot)
     if args.output is not None and not args.follow_dir:
         _output_dir(args, args.output).check()  # refuse a bad target before any work
+    elif args.output is not None and args.output.exists() and not args.output.is_dir():
+        raise UsageError(f"-o {args.output} exists and is not a directory; with --follow-dir "
+                         "-o names the directory that receives one estimate directory per log")
     settings = WatchSettings(log=args.log, robot=robot, mapping=mapping, springs=springs,
                              payload_kg=args.payload, warn=args.warn, fail=args.fail,
                              idle_s=args.idle_s, follow_dir=args.follow_dir)
