@@ -16,7 +16,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import MAPPING_EPILOG, add_mapping_arguments, add_payload_argument
+from pipeline.cli.options import (
+    MAPPING_EPILOG,
+    add_mapping_arguments,
+    add_payload_argument,
+    add_robot_argument,
+    mapping_from_args,
+    robot_from_args,
+)
 from pipeline.errors import UsageError
 
 EXAMPLES = """examples:
@@ -68,8 +75,7 @@ def register(subparsers: Any) -> None:
     parser.add_argument("log", type=Path,
                         help="MCAP file or ROS 2 bag directory being recorded (with "
                              "--follow-dir: the directory the recorder writes logs into)")
-    parser.add_argument("--robot", type=Path, metavar="FILE",
-                        help="robot file (TOML, docs/formats.md; default: ATHLETE)")
+    add_robot_argument(parser)
     parser.add_argument("--springs", type=Path, metavar="FILE",
                         help="springs file (TOML, docs/formats.md); default: the robot "
                              "file's [defaults] k_zz, else 4 kgf/mm on every foot")
@@ -100,7 +106,6 @@ def run(args: argparse.Namespace) -> int:
 
     from pipeline.live.lines import Console
     from pipeline.live.session import WatchSettings, watch
-    from pipeline.robot.model import default_robot, load_robot_file
 
     if args.fail < args.warn:
         raise UsageError(f"--fail {args.fail:g} is below --warn {args.warn:g}; the fail ratio "
@@ -108,9 +113,9 @@ def run(args: argparse.Namespace) -> int:
     if args.follow_dir and not args.log.is_dir():
         raise UsageError(f"--follow-dir: {args.log} is not a directory; give the directory "
                          "the recorder writes its logs into")
-    robot = default_robot() if args.robot is None else load_robot_file(args.robot)
-    mapping = _mapping(args, robot)
-    springs, source = _springs(args, robot)
+    robot = robot_from_args(args)  # a bad robot file: one line, before anything is read
+    mapping = mapping_from_args(args, robot)
+    springs, source, notes = _springs(args, robot)
     if args.output is not None and not args.follow_dir:
         _output_dir(args, args.output).check()  # refuse a bad target before any work
     elif args.output is not None and args.output.exists() and not args.output.is_dir():
@@ -121,6 +126,8 @@ def run(args: argparse.Namespace) -> int:
                              idle_s=args.idle_s, follow_dir=args.follow_dir)
     console = Console(sys.stderr, sys.stdout, jsonl=args.jsonl, tty=sys.stderr.isatty(),
                       thresholds={"warn": args.warn, "fail": args.fail})
+    for note in notes:
+        console.note(f"warning: {note}")
     console.note(f"watching {args.log} ({robot.name}, warn {100 * args.warn:g} %, fail "
                  f"{100 * args.fail:g} %; ends after {args.idle_s:g} s without growth)")
     result = watch(settings, console)
@@ -136,25 +143,16 @@ def run(args: argparse.Namespace) -> int:
     return 130 if result.interrupted else 0
 
 
-def _mapping(args: argparse.Namespace, robot: Any) -> Any:
-    from pipeline.cli.options import mapping_from_args
+def _springs(args: argparse.Namespace, robot: Any) -> tuple[Any, str | None, tuple[str, ...]]:
+    """(springs, their source, the springs file's warnings) from ``--springs``; without it
+    (None, None, ()): the estimator's default (the robot file's ``[defaults] k_zz``, else
+    4 kgf/mm), as ``swaylab estimate``."""
+    if args.springs is None:
+        return None, None, ()
+    from pipeline.fileio.springs_file import read_springs_file
 
-    return mapping_from_args(args, robot.joint_names)
-
-
-def _springs(args: argparse.Namespace, robot: Any) -> tuple[Any, str | None]:
-    """(springs, their source) from ``--springs``, else the robot file's default k_zz, else
-    (None, None): the estimator's default."""
-    from pipeline.statics.springs import Springs
-
-    if args.springs is not None:
-        from pipeline.fileio.springs_file import read_springs_file
-
-        return read_springs_file(args.springs, robot.n_legs).springs, str(args.springs)
-    if robot.default_k_zz_n_m is not None:
-        return (Springs.uniform(robot.n_legs, robot.default_k_zz_n_m),
-                f"robot file default k_zz {robot.default_k_zz_n_m:g} N/m")
-    return None, None
+    sf = read_springs_file(args.springs, robot.n_legs, robot=robot)
+    return sf.springs, str(args.springs), tuple(sf.warnings)
 
 
 def _output_dir(args: argparse.Namespace, target: Path) -> Any:
