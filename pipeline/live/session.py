@@ -170,6 +170,7 @@ def watch(s: WatchSettings, console: Console, clock: Callable[[], float] = time.
                     console.note(f"{err}; following the new file")
                     continue
                 if cur.follower.finished and not s.follow_dir:
+                    console.tick(cur.latest, clock())
                     res.reason = f"{s.log} was closed by the recorder"
                     break
             now = clock()
