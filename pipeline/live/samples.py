@@ -34,11 +34,13 @@ from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.readers.base import RawBatch, ReadReport, TopicInfo
 from pipeline.ingest.readers.mcap_reader import normalize_msgtype
 from pipeline.ingest.telemetry import IngestMetadata, Telemetry
-from pipeline.live.errors import RobotMismatchError
+from pipeline.live.errors import LiveError, RobotMismatchError
 from pipeline.live.follow import NewRecords
 
 CHECK_NAMES_S = 1.0
 """Joint states read before the log's joint names are judged against the robot's, s."""
+NO_TOPIC_S = 5.0
+"""Log time a growing log may run without its joint-state topic before it is refused, s."""
 
 
 class _Source:
@@ -126,6 +128,9 @@ class LiveSamples:
             self._build_decoder()
         self._waiting += rec.messages
         if self.decoder is None:
+            if self._waiting and (self._waiting[-1].log_time - self._waiting[0].log_time
+                                  > NO_TOPIC_S * 1e9):
+                raise LiveError(f"{self.problem} (after {NO_TOPIC_S:g} s of the log)")
             return 0
         messages, self._waiting = self._waiting, []
         by_topic: dict[str, list[Any]] = {}

@@ -171,6 +171,7 @@ def watch(s: WatchSettings, console: Console, clock: Callable[[], float] = time.
                     continue
                 if cur.follower.finished and not s.follow_dir:
                     console.tick(cur.latest, clock())
+                    _require_samples(s, res, f"{s.log} was closed by the recorder")
                     res.reason = f"{s.log} was closed by the recorder"
                     break
             now = clock()
@@ -195,13 +196,20 @@ def watch(s: WatchSettings, console: Console, clock: Callable[[], float] = time.
     return res
 
 
+def _require_samples(s: WatchSettings, res: WatchResult, when: str) -> None:
+    """Refuse a log that ended (``when``) without a joint-state sample: the reason the
+    decoder gave (no joint-state topic), else that nothing was recorded."""
+    if any(sess.samples.taken for sess in res.sessions):
+        return
+    problem = next((sess.samples.problem for sess in res.sessions if sess.samples.problem),
+                   None)
+    if problem is not None:
+        raise LiveError(f"{problem} ({when})")
+    raise NoGrowthError(f"{when}: is the recorder writing it? (no joint-state sample was "
+                        "read)")
+
+
 def _idle_end(s: WatchSettings, res: WatchResult) -> None:
     """The end after ``idle_s`` without growth: an error when no sample was ever read."""
-    if not any(sess.samples.taken for sess in res.sessions):
-        problem = next((sess.samples.problem for sess in res.sessions if sess.samples.problem),
-                       None)
-        if problem is not None:
-            raise LiveError(f"{problem} (after watching it for {s.idle_s:g} s)")
-        raise NoGrowthError(f"{s.log} did not grow for {s.idle_s:g} s: is the recorder "
-                            "writing it? (no joint-state sample was read)")
+    _require_samples(s, res, f"{s.log} did not grow for {s.idle_s:g} s")
     res.reason = f"{s.log} did not grow for {s.idle_s:g} s: the recording stopped"

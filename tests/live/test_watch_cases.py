@@ -153,3 +153,21 @@ def test_a_log_of_another_robot(walk: Path, tmp_path: Path, run: Run, legs: str)
     else:
         assert "lack 6 of the 36 joints of ATHLETE (leg6_hip_yaw, leg6_hip_pitch" in line
     assert min(names.values()) in line and "--robot FILE" in line  # the log's names
+
+
+def test_a_log_without_joint_states(tmp_path: Path, run: Run) -> None:
+    """Only an IMU topic, 6 s of it: the decoder's reason, naming the topics found."""
+    log = tmp_path / "imu_only.mcap"
+    with log.open("wb") as fh:
+        w = Writer(fh)
+        w.start(profile="ros2", library="test")
+        sid = w.register_schema("sensor_msgs/msg/Imu", "ros2msg", b"")
+        cid = w.register_channel("/imu/data", "cdr", sid)
+        for i in range(60):
+            w.add_message(cid, log_time=i * 100_000_000, data=bytes(300),
+                          publish_time=i * 100_000_000)
+        w.finish()
+    rc, _, err = run("watch", log, "--idle-s", "1")
+    assert rc == 1
+    assert err[-1].startswith(f"swaylab: error: {log}: no joint-state topic /joint_states; "
+                              "topics found: /imu/data (sensor_msgs/msg/Imu)")
