@@ -16,7 +16,13 @@ import pytest
 from pipeline.fileio.errors import SpringsLegCountError
 from pipeline.fileio.springs_file import read_springs_file, springs_file_text
 from pipeline.robot.identity import robot_identity
-from pipeline.robot.model import Robot, default_robot, default_robot_file, load_robot_file
+from pipeline.robot.model import (
+    GRAVITY_WORLD_M_S2,
+    Robot,
+    default_robot,
+    default_robot_file,
+    load_robot_file,
+)
 from pipeline.statics.springs import Springs
 from tests.cli._standing import StandingTruth, write_standing_log
 from tests.cli.conftest import Run
@@ -119,6 +125,27 @@ def test_quadruped_log_estimated_with_its_legs(run: Run, tmp_path: Path, quad: R
     legs = [line.split(",")[0] for line in
             (tmp_path / "q" / "footfalls.csv").read_text().splitlines()[1:]]
     assert sorted(legs) == ["1", "2", "3", "4"]
+    import pandas as pd
+
+    columns = set(pd.read_parquet(tmp_path / "q" / "estimate.parquet").columns)
+    assert {"f4_z", "lift_4", "tau__RH_KFE"} <= columns and "f5_z" not in columns
+
+
+def test_pose_of_any_robot_and_payload(run: Run, capsys: pytest.CaptureFixture[str],
+                                       quad: Robot) -> None:
+    """pose --robot: the robot's [stand] on its default springs, the payload added to it
+    (sum of f_z = (m + payload) g); the shipped file prints ATHLETE's table unchanged."""
+    from pipeline.cli.main import main
+
+    def pose(*argv: object) -> dict[str, object]:
+        assert main(["pose", "--json", *map(str, argv)]) == 0
+        return dict(json.loads(capsys.readouterr().out))
+
+    doc = pose("--robot", QUAD_FILE, "--payload", "10")
+    fz = sum(f[2] for f in doc["forces_world_n"])  # type: ignore[union-attr]
+    assert doc["robot"] == "swaylab quadruped" and len(doc["forces_world_n"]) == 4  # type: ignore[arg-type]
+    assert abs(fz - (quad.total_mass_kg + 10.0) * -GRAVITY_WORLD_M_S2[2]) < 0.01
+    assert pose("--robot", ATHLETE_FILE) == pose()
 
 
 def test_ingest_takes_the_robots_joint_order(run: Run, tmp_path: Path, quad: Robot,
@@ -305,3 +332,64 @@ def test_job_default_springs_are_the_robots(quad: Robot) -> None:
     assert text is not None and tomllib.loads(text)["fit"]["robot"]["n_legs"] == 4
     athlete = MainJob(RunInputs()).springs({})
     assert athlete[1]["source"].startswith("default 4 kgf/mm")
+
+
+def test_batch_workers_load_the_robot_and_rows_record_it(run: Run, tmp_path: Path,
+                                                         logs: dict[str, object]) -> None:
+    import pandas as pd
+
+    log = Path(str(logs["dir"])) / "quad.mcap"
+    out = tmp_path / "b"
+    rc, err = run("batch", log, "-o", out, "--robot", QUAD_FILE, "--workers", "1")
+    assert rc == 0, err
+    row = pd.read_csv(out / "results.csv").iloc[0]
+    assert row["status"] == "ok" and row["robot"] == "swaylab quadruped"
+    assert row["peak_joint"] in load_robot_file(QUAD_FILE).joint_names
+    marker = json.loads((out / ".swaylab-output.json").read_text())
+    assert marker["settings"]["robot"]["n_legs"] == 4
+    rc, err = run("batch", log, "-o", out)  # the same directory for ATHLETE: refused at once
+    assert rc == 1 and len(err) == 1 and "robot swaylab quadruped -> ATHLETE" in err[0]
+
+
+def test_run_of_a_quadruped_records_it_everywhere(run: Run, tmp_path: Path,
+                                                  logs: dict[str, object]) -> None:
+    """swaylab run --robot: results.json's robot, the report's header, springs.toml's
+    [fit.robot] and the robot file's default springs; swaylab report --robot checks it."""
+    from reports.schema import load_results
+
+    out = tmp_path / "r"
+    rc, err = run("run", "--reference", Path(str(logs["dir"])) / "quad.mcap", "--robot",
+                  QUAD_FILE, "-o", out)
+    assert rc == 0, err
+    doc = load_results(out)
+    assert doc["schema_version"] == 3 and doc["robot"] == robot_identity(load_robot_file(QUAD_FILE))
+    assert doc["springs"]["k_zz"] == [5e4] * 4 and "5.099 kgf/mm" in doc["springs"]["source"]
+    html = (out / "report.html").read_text()
+    assert "Robot <b>swaylab quadruped</b> (4 legs, 12 joints" in html
+    assert "legs LF, RF, LH, RH" in html and "robot file quadruped.toml" in html
+    springs = tomllib.loads((out / "springs.toml").read_text())
+    assert springs["fit"]["robot"]["name"] == "swaylab quadruped"
+    assert run("report", out, "--robot", QUAD_FILE)[0] == 0
+    rc, err = run("report", out, "--robot", ATHLETE_FILE)
+    assert rc == 1 and len(err) == 1 and "swaylab quadruped (4 legs" in err[0]
+
+
+def test_calibrate_reads_the_robot_files_default_rig(run: Run, tmp_path: Path) -> None:
+    """Without --rig, calibrate reads [defaults] rig (relative to the robot file): a rig file
+    with a bad corner is refused naming that file, and --rig still wins over it."""
+    text = ATHLETE_FILE.read_text().replace(
+        'urdf = "athlete.urdf"', f'urdf = "{ATHLETE_FILE.with_name("athlete.urdf")}"')
+    robot = tmp_path / "athlete_rig.toml"
+    robot.write_text(text.replace("[defaults]", '[defaults]\nrig = "site_rig.toml"'))
+    (tmp_path / "site_rig.toml").write_text("[corners]\ncorner_1 = [1.0, 2.0]\n")
+    cal = Path(__file__).resolve().parents[2] / "sample_logs" / "calibration.mcap"
+    rc, err = run("calibrate", cal, "-o", tmp_path / "s.toml", "--robot", robot)
+    assert rc == 1 and len(err) == 1 and "site_rig.toml" in err[0], err
+    assert not (tmp_path / "s.toml").exists()
+    good = tmp_path / "good_rig.toml"  # the simulator's corners (docs/formats.md)
+    az = np.radians(30.0 + 60.0 * np.arange(6))
+    good.write_text("[corners]\n" + "".join(
+        f"corner_{k + 1} = [{1.375 * np.cos(a):.6f}, {1.375 * np.sin(a):.6f}, -0.30]\n"
+        for k, a in enumerate(az)))
+    rc, err = run("calibrate", cal, "-o", tmp_path / "s.toml", "--robot", robot, "--rig", good)
+    assert rc == 0, err
