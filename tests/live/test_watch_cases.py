@@ -171,3 +171,24 @@ def test_a_log_without_joint_states(tmp_path: Path, run: Run) -> None:
     assert rc == 1
     assert err[-1].startswith(f"swaylab: error: {log}: no joint-state topic /joint_states; "
                               "topics found: /imu/data (sensor_msgs/msg/Imu)")
+
+
+def test_follow_dir_follows_a_replaced_file(walk: Path, tmp_path: Path, run: Run) -> None:
+    """With --follow-dir a file replaced under the watcher is said and the new one followed
+    (the replaced one's estimate is not written: its bytes are gone)."""
+    rec = tmp_path / "rec"
+    rec.mkdir()
+    data = walk.read_bytes()
+    log = rec / "live.mcap"
+    log.write_bytes(data[: len(data) // 3])
+    other = tmp_path / "other.mcap"
+    other.write_bytes(data)
+    th = _later(1.0, lambda: os.replace(other, log))
+    rc, _, err = run("watch", rec, "--follow-dir", "--payload", PAYLOAD_KG, "--idle-s", "2",
+                     "-o", tmp_path / "out")
+    th.join()
+    assert rc == 0, err
+    assert any(f"{log} was replaced by another file" in e and "following the new file" in e
+               for e in err)
+    assert any(f"the recorder started a new log, {log}; following it" in e for e in err)
+    np.testing.assert_array_equal(read_estimate(tmp_path / "out" / "live").t, ingest(walk).t)
