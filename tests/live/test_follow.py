@@ -142,3 +142,26 @@ def test_bag_storage_in_split_order_and_newest_log(tmp_path: Path) -> None:
     b.write_bytes(b"")
     os.utime(b, (3e9, 3e9))
     assert newest_log(tmp_path) == b
+
+
+def test_bag_splits_followed_in_order(tmp_path: Path) -> None:
+    """A ROS 2 bag directory (no metadata.yaml): its storage files one after the other; the
+    log is finished once the last one's footer is read and no later split exists."""
+    data, _ = _mcap_bytes()
+    bag = tmp_path / "bag"
+    bag.mkdir()
+    (bag / "bag_0.mcap").write_bytes(data)
+    fol = LogFollower(bag)
+    first = fol.poll()
+    assert len(first.messages) == 60 and fol.finished
+    (bag / "bag_1.mcap").write_bytes(data[: len(data) // 2])
+    assert not fol.finished
+    second = fol.poll()
+    assert not fol.finished and 0 < len(second.messages) < 60
+    with (bag / "bag_1.mcap").open("ab") as fh:
+        fh.write(data[len(data) // 2:])
+    rest = fol.poll()
+    assert fol.finished
+    assert len(second.messages) + len(rest.messages) == 60
+    assert [(p.name, n) for p, n in ((f.path, f.consumed) for f in fol.followers)] == [
+        ("bag_0.mcap", len(data)), ("bag_1.mcap", len(data))]
