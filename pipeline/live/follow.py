@@ -32,8 +32,9 @@ from pipeline.live.errors import LogReplacedError, NotFollowableError
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_FOOTER = 0x02
 _HEAD = struct.Struct("<BQ")
-READ_MAX_BYTES = 64 * 2**20
-"""Bytes read per poll at most (a long log already on disk is read over several polls)."""
+READ_MAX_BYTES = 8 * 2**20
+"""Bytes read per poll at most (a long log already on disk is read over several polls, so
+that the samples of one poll stay a few minutes' worth)."""
 
 
 @dataclass

@@ -2,9 +2,11 @@
 
 In: the Schema, Channel and Message records of :mod:`pipeline.live.follow`, the topic
 mapping and the robot's joint names (J). Out: :class:`LiveSamples`: the joint-state samples
-of the last ``keep_s`` seconds (stamps strictly increasing) and the IMU beside them, as a
-:class:`~pipeline.ingest.telemetry.Telemetry` of those rows (:meth:`LiveSamples.telemetry`),
-plus the count of samples taken so far.
+not estimated yet and the ``keep_s`` seconds before them (stamps strictly increasing) with
+the IMU beside them, handed out a few seconds at a time as a
+:class:`~pipeline.ingest.telemetry.Telemetry` of the new rows and the ``keep_s`` before them
+(:meth:`LiveSamples.window`; a backlog, the log's content when the watcher starts, so goes
+through the estimate slice by slice), plus the count of samples taken so far.
 
 Decoding is ingest's (:class:`~pipeline.ingest.collect.BatchDecoder`: the topic mapping with
 its absent-default resolution, the vectorised CDR / ROS 1 decoders) on batches of the new
@@ -83,6 +85,7 @@ class LiveSamples:
         self.q, self.qd, self.effort = (np.zeros((0, nj)) for _ in range(3))
         self.imu_ns, self.imu = np.zeros(0, np.int64), np.zeros((0, 10))
         self.taken = self.dropped = 0
+        self.done = 0
         self._missing = np.zeros(nj, np.int64)
         self._messages = 0
         self._extra: set[str] = set()
@@ -186,13 +189,33 @@ class LiveSamples:
         self.imu = np.concatenate([self.imu, vals[keep]])
 
     def _trim(self) -> None:
-        """Keep the samples of the last ``keep_s`` (and the IMU from just before them)."""
-        if self.stamp_ns.size:
-            cut = int(np.searchsorted(self.stamp_ns, self.stamp_ns[-1] - self.keep_ns))
+        """Keep the samples not estimated yet and the ``keep_s`` before them (and the IMU
+        from just before those)."""
+        n = self.stamp_ns.size
+        if n:
+            ref = self.stamp_ns[min(self.done, n - 1)]
+            cut = min(int(np.searchsorted(self.stamp_ns, ref - self.keep_ns)), self.done)
             self.stamp_ns, self.q = self.stamp_ns[cut:], self.q[cut:]
             self.qd, self.effort = self.qd[cut:], self.effort[cut:]
+            self.done -= cut
             icut = max(int(np.searchsorted(self.imu_ns, self.stamp_ns[0])) - 2, 0)
             self.imu_ns, self.imu = self.imu_ns[icut:], self.imu[icut:]
+
+    @property
+    def pending(self) -> int:
+        """Samples read but not handed out by :meth:`window` yet."""
+        return int(self.stamp_ns.size - self.done)
+
+    def window(self, max_s: float) -> tuple[Telemetry, int]:
+        """The next pending samples, at most ``max_s`` seconds of them, with the ``keep_s``
+        before them: (their Telemetry, how many of its last rows are the pending ones);
+        they count as handed out from now on."""
+        st = self.stamp_ns
+        b = max(int(np.searchsorted(st, st[self.done] + int(max_s * 1e9))), self.done + 1)
+        a = int(np.searchsorted(st, st[b - 1] - self.keep_ns))
+        n_new = b - self.done
+        self.done = b
+        return self.telemetry(a, b), n_new
 
     def check_names(self) -> None:
         """Refuse a log whose joint states lack some or all of the robot's joints."""
@@ -220,11 +243,13 @@ class LiveSamples:
               "the log's joints with --joint-names / --mapping)")
 
     # ---------------------------------------------------------------- output
-    def telemetry(self) -> Telemetry:
-        """The kept rows as Telemetry (IMU slerped onto the joint stamps; no Range series)."""
+    def telemetry(self, a: int = 0, b: int | None = None) -> Telemetry:
+        """Kept rows [a, b) (default all) as Telemetry (IMU slerped onto the joint stamps; no
+        Range series)."""
         from pipeline.ingest.align import resample_imu
 
-        stamp = self.stamp_ns
+        rows = slice(a, b)
+        stamp = self.stamp_ns[rows]
         n = stamp.size
         roles = self.decoder.roles if self.decoder is not None else {}
         meta = IngestMetadata(source=str(self.path), format="mcap (live)", topics=dict(roles),
@@ -236,5 +261,5 @@ class LiveSamples:
             quat, gyro, accel = np.full((n, 4), np.nan), np.full((n, 3), np.nan), \
                 np.full((n, 3), np.nan)
         return Telemetry((stamp * 1e-9).astype(np.float64), stamp.copy(), self.names,
-                         self.q.copy(), self.qd.copy(), self.effort.copy(), quat, gyro, accel,
-                         {}, {}, meta)
+                         self.q[rows].copy(), self.qd[rows].copy(), self.effort[rows].copy(),
+                         quat, gyro, accel, {}, {}, meta)

@@ -72,6 +72,7 @@ class LogSession:
         self.estimator = LiveEstimator(s.robot, s.springs, s.payload_kg)
         self.alarm_state = AlarmState(s.robot.joint_names, s.warn, s.fail)
         self.names = s.robot.joint_names
+        self.slice_s = 0.5 * s.window_s  # a backlog: estimated half a window at a time
         self.latest: Latest | None = None
         self.peak: tuple[float, str | None, float] = (-math.inf, None, math.nan)
         self.alarms = 0
@@ -85,9 +86,10 @@ class LogSession:
     def step(self, console: Console, clock: Callable[[], float]) -> int:
         """One pass (module docstring); returns the bytes the log grew by."""
         rec = self.follower.poll()
-        n_new = self.samples.add(rec)
-        if n_new:
-            up = self.estimator.update(self.samples.telemetry(), n_new)
+        self.samples.add(rec)
+        while self.samples.pending:
+            window, n_new = self.samples.window(self.slice_s)
+            up = self.estimator.update(window, n_new)
             if up is not None and len(up.new):
                 self._rows(up, console, clock)
         return rec.grew

@@ -4,6 +4,7 @@ log that never grows, a file replaced under the watcher, a log of another robot)
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import threading
@@ -16,6 +17,7 @@ from mcap.writer import Writer
 
 from pipeline.estimate.files import read_estimate
 from pipeline.ingest import ingest
+from pipeline.robot.model import default_robot
 from tests.cli._renamed import SITE_NAMES, rewrite_mcap
 from tests.live._procs import PAYLOAD_KG, Run, replay
 
@@ -192,3 +194,23 @@ def test_follow_dir_follows_a_replaced_file(walk: Path, tmp_path: Path, run: Run
                for e in err)
     assert any(f"the recorder started a new log, {log}; following it" in e for e in err)
     np.testing.assert_array_equal(read_estimate(tmp_path / "out" / "live").t, ingest(walk).t)
+
+
+def test_a_log_already_written_is_caught_up_with_its_alarms(walk: Path, tmp_path: Path,
+                                                            run: Run) -> None:
+    """Started on a closed log, the watcher estimates it slice by slice: every joint that
+    the whole-log estimate takes clearly over 90 % on a loaded leg warns, at a sample where
+    that estimate has it over 88 %."""
+    rc, out, err = run("watch", walk, "--jsonl", "--payload", PAYLOAD_KG, "--idle-s", "1",
+                       "-o", tmp_path / "out")
+    assert rc == 0, err
+    est = read_estimate(tmp_path / "out")
+    robot = default_robot()
+    loaded = est.in_contact[:, robot.leg_of_joint] & est.valid[:, None]
+    final = np.where(loaded, est.tau_ratio, -1.0)
+    warns = [a for a in map(json.loads, out) if a["level"] == "warn"]
+    over = {robot.joint_names[j] for j in np.flatnonzero(final.max(axis=0) >= 0.95)}
+    assert over and over <= {a["joint"] for a in warns}
+    for a in warns:
+        i = int(np.argmin(np.abs(est.t - a["t"])))
+        assert final[i, robot.joint_names.index(a["joint"])] >= 0.88
