@@ -67,6 +67,21 @@ def reusable_row(target: Path, ident: dict[str, str]) -> dict[str, Any] | None:
     return row
 
 
+WORK_SUFFIX = ".estimate-work"
+
+
+def work_dir(folder: Path) -> Path:
+    """The scratch directory a worker estimates log folder ``folder`` in (beside it, hidden);
+    removed when the log is done, left behind only by a worker that was killed."""
+    return folder.with_name(f".{folder.name}{WORK_SUFFIX}")
+
+
+def is_work_dir(path: Path) -> bool:
+    """True for a worker's scratch directory (:func:`work_dir`)."""
+    return (path.is_dir() and not path.is_symlink() and path.name.startswith(".")
+            and path.name.endswith(WORK_SUFFIX))
+
+
 def is_log_folder(path: Path) -> bool:
     """True when ``path`` is a folder this package wrote (its marker names the log command)."""
     marker = read_marker(path)

@@ -34,7 +34,7 @@ from distributed import Client, as_completed
 from distributed.scheduler import KilledWorker
 
 from pipeline.batch.errors import BatchOutputError, SettingsMismatchError
-from pipeline.batch.folder import identity, is_log_folder, reusable_row
+from pipeline.batch.folder import identity, is_log_folder, is_work_dir, reusable_row
 from pipeline.batch.logs import BatchLog
 from pipeline.batch.pages import render_index
 from pipeline.batch.results import CSV, PARQUET, write_results
@@ -129,13 +129,18 @@ def check_batch_files(out_dir: Path, marker: dict[str, Any]) -> None:
     anything at the top beyond the marker's list, anything in ``logs/`` that is not a log
     folder, anything in a log folder beyond its own marker's list. A rerun would replace the
     log folders (and ``--overwrite`` remove those of other logs), so nothing else may be there.
+    A worker's hidden scratch folder (``logs/.NAME.estimate-work``, left by a worker killed
+    mid-log, e.g. by Ctrl-C) is swaylab's own and is removed first.
 
     Raises:
         BatchOutputError: such files exist.
         OutputError: a marker of an older swaylab lists no files.
     """
-    foreign = foreign_files(out_dir, marker, BATCH_COMMAND, own=is_log_folder)
     logs_dir = out_dir / LOGS_DIR
+    for scratch in sorted(logs_dir.iterdir()) if logs_dir.is_dir() else []:
+        if is_work_dir(scratch):  # a worker killed mid-log (Ctrl-C) left its scratch
+            shutil.rmtree(scratch, ignore_errors=True)
+    foreign = foreign_files(out_dir, marker, BATCH_COMMAND, own=is_log_folder)
     for folder in sorted(logs_dir.iterdir()) if logs_dir.is_dir() else []:
         if not folder.is_symlink() and is_log_folder(folder):
             inner = foreign_files(folder, read_marker(folder) or {}, BATCH_COMMAND)

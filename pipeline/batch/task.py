@@ -24,7 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.batch.figure import tau_ratio_svg
-from pipeline.batch.folder import ESTIMATE_DIR, identity, write_folder
+from pipeline.batch.folder import ESTIMATE_DIR, identity, work_dir, write_folder
 from pipeline.batch.pages import render_log_page
 from pipeline.batch.rows import error_row, ok_row
 from pipeline.batch.runkind import run_kind
@@ -100,7 +100,7 @@ def process_log(job: LogJob) -> dict[str, Any]:
     start = time.perf_counter()
     folder = Path(job.folder).name
     s = job.settings
-    work = Path(job.folder).with_name(f".{folder}.estimate-work")
+    work = work_dir(Path(job.folder))
     try:
         shutil.rmtree(work, ignore_errors=True)  # a worker that died on this log left it
         (work / ESTIMATE_DIR).mkdir(parents=True)

@@ -201,7 +201,10 @@ def _gaps(name: str, value: Any) -> tuple[tuple[float, float], ...]:
 
 
 def _ground_option(name: str, value: Any) -> tuple[Any, ...]:
-    """The validated soft patches or slips (the ground modules check them)."""
+    """The validated soft patches or slips (the ground modules check them; none needs no
+    check, so ``swaylab simulate --help`` imports no numerical stack)."""
+    if isinstance(value, tuple | list) and not value:
+        return ()
     from pipeline.simulate.slip import slips
     from pipeline.simulate.soft_ground import soft_patches
 

@@ -162,3 +162,22 @@ def test_a_calibration_run_or_a_log_without_progress_is_not_called_a_walk() -> N
     page = render_log_page(row, settings, kind_note=run_kind(True, pose, valid, 0.3)[1],
                            sensors_judged=False)
     assert "Not a walk" in page and "Not judged: default springs" in page
+
+
+def test_a_killed_workers_scratch_is_cleared_and_anything_else_refused(tmp_path: Path) -> None:
+    """Ctrl-C can kill a worker mid-log: its hidden scratch folder beside the log folders is
+    swaylab's own and is removed on the rerun; a folder of the user's is still refused."""
+    from pipeline.batch.errors import BatchOutputError
+    from pipeline.batch.folder import work_dir
+    from pipeline.batch.run import prepare_output_dir
+
+    out = tmp_path / "out"
+    prepare_output_dir(out, BatchSettings(), [])
+    scratch = work_dir(out / "logs" / "walk1")
+    (scratch / "estimate").mkdir(parents=True)
+    (scratch / "estimate" / "part.npy").write_bytes(b"\0" * 8)
+    prepare_output_dir(out, BatchSettings(), [])
+    assert not scratch.exists()
+    (out / "logs" / "mine").mkdir()
+    with pytest.raises(BatchOutputError, match=r"logs/mine/"):
+        prepare_output_dir(out, BatchSettings(), [])
