@@ -51,8 +51,9 @@ def register(subparsers: Any) -> None:
     p.add_argument("-o", "--output", type=Path, required=True, metavar="TOML",
                    help="springs file to write (TOML, docs/formats.md)")
     p.add_argument("--rig", type=Path, default=None, metavar="FILE",
-                   help="rig TOML: [corners] corner_k = [x, y, z] in {R}, m (default: the "
-                        "robot file's [defaults] rig, else the simulator's corners)")
+                   help="rig TOML: [corners] corner_k = [x, y, z] in {R}, m, one per leg "
+                        "(default: the robot file's [defaults] rig; ATHLETE: the simulator's "
+                        "corners; another robot without one is calibrated in imu mode)")
     p.add_argument("--mode", default="auto", choices=("auto", "laser", "imu"),
                    help="auto (laser if the log has Range readings), laser or imu")
     p.add_argument("--model", default="auto", choices=("auto", "linear", "two_stage"),
