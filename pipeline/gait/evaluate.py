@@ -183,7 +183,9 @@ def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_
         j = int(np.argmax(masked))
         with np.errstate(divide="ignore", invalid="ignore"):
             mu = np.hypot(forces[ld, 0], forces[ld, 1]) / forces[ld, 2]
-        mu_max = float(np.nanmax(np.where(forces[ld, 2] > 1e-6, mu, np.nan))) if ld.any() else 0.0
+        pressed = forces[ld, 2] > 1e-6  # none on an infeasible pose (no forces)
+        mu_max = (float(np.max(mu[pressed])) if pressed.any()
+                  else float("nan") if ld.any() else 0.0)
         tol = None
         if with_tolerances and not infeasible:
             tol = tolerances(tau[ld], forces[ld], jac[ld], tau_max[ld], az[ld],

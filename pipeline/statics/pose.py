@@ -36,8 +36,8 @@ class PoseStatics:
     """Statics of N samples (L feet, J joints, n per leg); vectors in {W}.
 
     forces_world_n (N, L, 3) N (ground on robot; NaN where ``ok`` is False); loaded (N, L)
-    bool; tau_nm (N, J) N m; tau_ratio (N, J); max_ratio (N,); critical_joint (N,) joint
-    column; base_pose_used (N, 7) the pose the torques were evaluated at;
+    bool; tau_nm (N, J) N m (NaN where ``ok`` is False); tau_ratio (N, J); max_ratio (N,);
+    critical_joint (N,) joint column; base_pose_used (N, 7) the pose the torques were evaluated at;
     contact_world_m (N, L, 3) m and com_world_m (N, 3) m: where the forces balance;
     jacobian (N, L, 3, n) m/rad and gravity_torque_nm (N, L, n) N m at ``base_pose_used``;
     ok (N,) bool: a force solution exists (False only with ``on_failure="flag"``: the spring
@@ -106,7 +106,10 @@ def pose_statics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, *,
     else:
         raise InputValueError("pose_statics needs springs (spring-mass) or loaded (pseudo-inverse)")
     assert kin.jacobian is not None and kin.gravity_torque_nm is not None
-    tau = joint_torques(kin.gravity_torque_nm, kin.jacobian, forces)
+    # a flagged sample (ok False) has no forces: its torques are NaN, not an error
+    tau = joint_torques(kin.gravity_torque_nm, kin.jacobian,
+                        np.where(ok[:, None, None], forces, 0.0))
+    tau[~ok] = np.nan
     ratio = torque_ratios(tau, robot.tau_max_nm)
     crit = critical_joint(ratio, mask, robot.joints_per_leg)
     return PoseStatics(forces_world_n=forces, loaded=mask, tau_nm=tau, tau_ratio=ratio,
