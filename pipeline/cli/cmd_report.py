@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from pipeline.cli.options import ROBOT_HELP
+from pipeline.cli.options import ROBOT_HELP, robot_path
 
 EXAMPLES = """examples:
   swaylab report swaylab-out       re-render swaylab-out/report.html and report.pdf
@@ -27,7 +27,7 @@ def register(subparsers: Any) -> None:
         "(nothing else is read).", epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("directory", type=Path, metavar="DIR", help="a swaylab run output")
-    p.add_argument("--robot", type=Path, default=None, metavar="FILE",
+    p.add_argument("--robot", type=robot_path, default=None, metavar="FILE",
                    help=ROBOT_HELP.replace("(default: the shipped ATHLETE)",
                                            "(checked: DIR's results must be of this robot)"))
     p.set_defaults(func=run)

@@ -52,12 +52,29 @@ def add_payload_argument(parser: argparse.ArgumentParser | argparse._ArgumentGro
 
 
 ROBOT_HELP = ("robot file (TOML: [robot] urdf, [[legs]], [stand], ...; docs/formats.md), e.g. "
-              "--robot quadruped.toml (default: the shipped ATHLETE)")
+              "--robot my_robot.toml, or the name of a shipped robot when no such file exists: "
+              "athlete, quadruped (default: the shipped ATHLETE)")
+
+
+def robot_path(text: str) -> Path:
+    """argparse type of ``--robot``: the file ``text``, or, when no file of that name exists,
+    the shipped robot file it names (``athlete``, ``quadruped``:
+    :func:`pipeline.robot.shipped.shipped_robot_file`); otherwise ``Path(text)``, which the
+    robot-file loader then refuses in one line."""
+    from pipeline.robot.shipped import shipped_robot_file
+
+    path = Path(text)
+    if path.exists():
+        return path
+    shipped = shipped_robot_file(text)
+    return path if shipped is None else shipped
 
 
 def add_robot_argument(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
-    """Add ``--robot FILE`` (default: the shipped ATHLETE), loaded by :func:`robot_from_args`."""
-    parser.add_argument("--robot", type=Path, default=None, metavar="FILE", help=ROBOT_HELP)
+    """Add ``--robot FILE`` (default: the shipped ATHLETE; a shipped robot's name resolved by
+    :func:`robot_path`), loaded by :func:`robot_from_args`."""
+    parser.add_argument("--robot", type=robot_path, default=None, metavar="FILE",
+                        help=ROBOT_HELP)
 
 
 def robot_from_args(args: argparse.Namespace, payload_kg: float = 0.0) -> Any:
