@@ -34,6 +34,27 @@ ARROW_COMPARISON = "reference walk → sway walk"
 """How the report and ``sway_cut.csv`` name the logged walks compared step by step."""
 
 
+def leg_label(doc: Mapping[str, Any], leg: Any) -> str:
+    """How the report names leg number ``leg`` (1-based, the robot file's leg order): the
+    number, with the robot file's name of the leg after it where that says more than the
+    number (``4 (RH)``; ATHLETE's ``leg4`` adds nothing: ``4``); empty for no leg."""
+    if leg is None:
+        return ""
+    robot = doc.get("robot") or {}
+    names = robot.get("leg_names") or []
+    n = int(leg)
+    name = names[n - 1] if 1 <= n <= len(names) else None
+    return f"{n} ({name})" if name and name != f"leg{n}" else str(n)
+
+
+def is_thesis_robot(doc: Mapping[str, Any]) -> bool:
+    """Whether ``doc`` is of the shipped ATHLETE, the thesis' robot (a version 2 document,
+    which records no robot, was made for it): only then does the report quote ATHLETE's own
+    numbers (the Mars Yard peaks, its tires' stiffness)."""
+    robot = doc.get("robot")
+    return robot is None or bool(robot.get("default"))
+
+
 def judged_sources(role: str) -> tuple[str, ...]:
     """The sources that describe the ``role`` walk as walked: measured, estimated and the
     prediction of its own gait. The other gait's prediction over the same footfalls is a

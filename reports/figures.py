@@ -31,7 +31,7 @@ from typing import Any
 
 from matplotlib.figure import Figure
 
-from reports.compare import SOURCES, walks
+from reports.compare import SOURCES, is_thesis_robot, leg_label, walks
 from reports.render.formats import KGF_MM_N_PER_M
 from reports.render.style import COLOURS, LABELS, legend_above, new_figure, png_bytes, svg_text
 
@@ -199,7 +199,7 @@ def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
     sig = [0.0 if s is None else s / KGF_MM_N_PER_M for s in (sp["k_zz_sigma"] or [None] * len(k))]
     fig, ax = _axes(6, 3)
     ax.errorbar(legs, k, yerr=sig, fmt="o", capsize=4, color="k")
-    ax.set_xticks(legs, [f"leg {i}" for i in legs])
+    ax.set_xticks(legs, [f"leg {leg_label(doc, i)}" for i in legs])
     ax.set_ylabel("k_zz, kgf/mm")
     ax.grid(alpha=0.3)
     rows = [{"leg": i, "k_zz_n_per_m": sp["k_zz"][i - 1],
@@ -207,8 +207,9 @@ def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
     return ReportFigure(
         "springs", "tire spring constants",
         f"Vertical stiffness of each tire ({sp['source']}), with its 1-σ interval where the "
-        "calibration gives one; 1 kgf/mm = 9806.65 N/m, ATHLETE's pneumatic tires are "
-        "3-5 kgf/mm. Points whose intervals do not overlap are feet the fit tells apart.",
+        "calibration gives one; 1 kgf/mm = 9806.65 N/m"
+        + (", ATHLETE's pneumatic tires are 3-5 kgf/mm" if is_thesis_robot(doc) else "")
+        + ". Points whose intervals do not overlap are feet the fit tells apart.",
         fig, rows)
 
 

@@ -104,6 +104,8 @@ def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, An
                              "svg": Markup(f.svg())} for f in figures},
         "sources": compare.SOURCES, "judged_sources": compare.judged_sources,
         "verdict": verdict, "shown": shown,
+        "leg": lambda n: compare.leg_label(doc, n),
+        "thesis_robot": compare.is_thesis_robot(doc),
     }
 
 

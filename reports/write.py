@@ -7,7 +7,8 @@ In: a validated results document and a directory to fill (the temporary director
 * ``report.html`` and ``report.pdf`` (:mod:`reports.html`, :mod:`reports.pdf`);
 * the CSV tables ``steps.csv``, ``moves.csv``, ``footfalls.csv``, ``sway_cut.csv``,
   ``approaches.csv``, ``thresholds.csv``, ``agreement.csv``, ``sensors.csv``,
-  ``springs.csv`` and, with a calibration, ``calibration_residuals.csv`` (:mod:`reports.compare`);
+  ``springs.csv`` and, with a calibration, ``calibration_residuals.csv`` (:mod:`reports.compare`;
+  a ``leg`` column is followed by ``leg_name``, the robot file's name of the leg);
 * ``figures/NAME.svg``, ``figures/NAME.png`` and ``figures/NAME.csv`` (its data) per figure;
 * ``springs.toml`` -- the springs every stage used (docs/formats.md), when given.
 
@@ -67,8 +68,33 @@ def _approach_rows(walk: dict[str, Any]) -> list[dict[str, Any]]:
             for a in walk["approaches"]]
 
 
+def _with_leg_names(rows: list[dict[str, Any]], names: list[str]) -> list[dict[str, Any]]:
+    """Rows with a ``leg`` column get ``leg_name`` after it: the robot file's name of that leg
+    (empty for no leg)."""
+    def name(leg: Any) -> str | None:
+        if leg is None or isinstance(leg, bool | str):
+            return None
+        n = int(leg)
+        return names[n - 1] if 1 <= n <= len(names) else None
+
+    out = []
+    for r in rows:
+        if "leg" not in r:
+            out.append(r)
+            continue
+        row: dict[str, Any] = {}
+        for k, v in r.items():
+            row[k] = v
+            if k == "leg":
+                row["leg_name"] = name(v)
+        out.append(row)
+    return out
+
+
 def tables(doc: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
-    """File name -> rows of every CSV table (module docstring)."""
+    """File name -> rows of every CSV table (module docstring); every table with a ``leg``
+    column also names the leg (``leg_name``, the robot file's leg names) when the document
+    records the robot."""
     out = {"steps.csv": compare.step_rows(doc), "moves.csv": compare.move_rows(doc),
            "sway_cut.csv": compare.sway_cut_rows(doc),
            "approaches.csv": _with_walk(_approach_rows, doc),
@@ -86,6 +112,9 @@ def tables(doc: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
     cal = doc.get("calibration")
     if cal is not None and cal.get("residuals"):
         out["calibration_residuals.csv"] = [dict(r) for r in cal["residuals"]]
+    names = list((doc.get("robot") or {}).get("leg_names") or [])
+    if names:
+        out = {k: _with_leg_names(rows, names) for k, rows in out.items()}
     return out
 
 

@@ -185,6 +185,6 @@ def test_swaylab_run_on_the_issue_walk_is_complete(walked: Callable[[str], Walke
     assert logged
     html = (out / "report.html").read_text()
     assert "body schedule" in html and "INCOMPLETE" not in html
-    assert f"step {logged[0]['step']} (leg {logged[0]['leg']}): at the logged pose" in html
+    assert f"step {logged[0]['step']}, leg {logged[0]['leg']}: at the logged pose" in html
     csv = (out / "steps.csv").read_text().splitlines()
     assert "body_schedule" in csv[0].split(",")
