@@ -110,7 +110,7 @@ def _inputs(args: argparse.Namespace) -> Any:
     robot = robot_from_args(args)  # a bad robot file: one line, before any work
     mapping = mapping_from_args(args, robot)
     if all(g is None for g in given):
-        logs = find_sample_logs()
+        logs = find_sample_logs(robot)  # the robot's own (ATHLETE's, the quadruped's)
         cal = None if args.springs is not None else logs.calibration
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,

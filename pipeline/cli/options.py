@@ -86,23 +86,14 @@ def robot_from_args(args: argparse.Namespace, payload_kg: float = 0.0) -> Any:
         RobotModelError: a robot file that cannot form a robot (one line naming the file
             and the item).
     """
-    from pipeline.robot.model import default_robot, default_robot_file, load_robot_file
+    from pipeline.robot.model import default_robot, load_robot_file
+    from pipeline.robot.shipped import shipped_robot_name
 
     path = getattr(args, "robot", None)
     robot = default_robot() if path is None else load_robot_file(path)
-    if path is not None and _same_bytes(Path(path), default_robot_file()) \
-            and robot.urdf_path is not None \
-            and _same_bytes(robot.urdf_path, default_robot_file().with_name("athlete.urdf")):
+    if path is not None and shipped_robot_name(robot) == "athlete":
         robot = default_robot()  # the shipped ATHLETE's files (or a copy): ATHLETE itself
     return robot.with_payload(payload_kg) if payload_kg else robot
-
-
-def _same_bytes(a: Path, b: Path) -> bool:
-    """Whether two files hold the same bytes (False when one cannot be read)."""
-    try:
-        return a.read_bytes() == b.read_bytes()
-    except OSError:
-        return False
 
 
 MIN_WINDOW_S = 1.0

@@ -24,12 +24,13 @@ LOGS = ("walk_reference.mcap", "calibration.mcap", "walk_sway.mcap",
 
 
 def _commands() -> dict[str, list[str]]:
-    """README command lines keyed by the output file name."""
+    """README command lines keyed by the output's path in sample_logs/ (``calibration.mcap``,
+    ``quadruped/calibration.mcap``)."""
     out = {}
     for line in (SAMPLES / "README.md").read_text().splitlines():
         if line.startswith("swaylab simulate "):
             argv = shlex.split(line)[1:]
-            out[Path(argv[argv.index("-o") + 1]).name] = argv
+            out[Path(argv[argv.index("-o") + 1]).relative_to("sample_logs").as_posix()] = argv
     return out
 
 
@@ -46,8 +47,8 @@ def test_every_log_its_sidecar_and_its_command_are_there() -> None:
         for side in sidecar_paths(SAMPLES / name):
             assert side.is_file(), side
         assert name in commands, f"README has no command line for {name}"
-    total = sum(_size(p) for p in SAMPLES.iterdir())
-    assert total < 20 * 1024 * 1024
+    total = sum(_size(p) for p in SAMPLES.iterdir() if p.name != "quadruped")
+    assert total < 20 * 1024 * 1024  # ATHLETE's; the quadruped's: tests/job/test_job_quadruped
 
 
 @pytest.mark.parametrize("name", LOGS)
@@ -86,17 +87,19 @@ FLOAT32_RTOL = 1e-6  # unquantised float32 fields (Range.range): a few float32 s
 TRUTH_RTOL, TRUTH_ATOL = 1e-9, 1e-9  # truth arrays and truth.json numbers (SI units)
 
 
-@pytest.mark.parametrize("name", ["walk_reference.mcap", "calibration.mcap"])
+@pytest.mark.parametrize("name", ["walk_reference.mcap", "calibration.mcap",
+                                  "quadruped/walk_reference.mcap"])
 def test_readme_command_reproduces_the_streams_and_the_truth(
         name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = _commands()[name]
-    argv[argv.index("-o") + 1] = str(tmp_path / name)
+    fresh_log = tmp_path / Path(name).name
+    argv[argv.index("-o") + 1] = str(fresh_log)
     assert main(argv) == 0, capsys.readouterr().err
     hint = ("; if the simulator, planner or statics changed on purpose, regenerate the sample "
             "logs with sample_logs/regenerate.sh")
     shipped_meta = read_truth(SAMPLES / name)[1]
-    _assert_json_close(read_truth(tmp_path / name)[1], shipped_meta, f"{name}.truth.json", hint)
-    npz = (sidecar_paths(tmp_path / name)[0], sidecar_paths(SAMPLES / name)[0])
+    _assert_json_close(read_truth(fresh_log)[1], shipped_meta, f"{name}.truth.json", hint)
+    npz = (sidecar_paths(fresh_log)[0], sidecar_paths(SAMPLES / name)[0])
     with np.load(npz[0]) as fresh_npz, np.load(npz[1]) as shipped_npz:
         assert sorted(fresh_npz.files) == sorted(shipped_npz.files), hint
         for key in shipped_npz.files:
@@ -107,7 +110,7 @@ def test_readme_command_reproduces_the_streams_and_the_truth(
                 np.testing.assert_allclose(a, b, rtol=TRUTH_RTOL, atol=TRUTH_ATOL,
                                            err_msg=f"truth {key}{hint}")
     config = shipped_meta["config"]
-    fresh, shipped = _streams(tmp_path / name), _streams(SAMPLES / name)
+    fresh, shipped = _streams(fresh_log), _streams(SAMPLES / name)
     assert fresh.keys() == shipped.keys(), hint
     for topic, fields in shipped.items():
         assert fresh[topic].keys() == fields.keys(), topic
