@@ -15,15 +15,16 @@ import numpy as np
 
 from pipeline.ingest import Telemetry, ingest
 from pipeline.logio import write_log
-from pipeline.robot.model import Robot, load_robot_file
+from pipeline.robot.model import Robot, load_robot, load_robot_file
 from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs
 from pipeline.simulate.run import Simulation
 from pipeline.simulate.stand_routine import stand_calibration_plan
 from pipeline.statics.springs import Springs
-from tests.simulate._anymal import anymal_robot
+from tests.simulate._anymal import FOOT_K_ZZ_N_M, anymal_robot
 
 QUADRUPED_FILE = Path(__file__).resolve().parents[2] / "pipeline" / "robot" / "data" / \
     "quadruped.toml"
+TEST_QUADRUPED = Path(__file__).resolve().parents[1] / "robot" / "data" / "quadruped.toml"
 
 
 @dataclass(frozen=True, eq=False)
@@ -39,8 +40,14 @@ class Run:
 
 
 def robot_named(which: str) -> Robot:
-    """``quadruped`` (shipped) or ``anymal`` (ANYmal C; skips without the package)."""
-    return anymal_robot() if which == "anymal" else load_robot_file(QUADRUPED_FILE)
+    """``quadruped`` (shipped), ``anymal`` (ANYmal C; skips without the package) or
+    ``test_quadruped`` (tests/robot/data: 2 cm spherical feet, legs lf rf rh lh, no IMU
+    link)."""
+    if which == "anymal":
+        return anymal_robot()
+    if which == "test_quadruped":
+        return load_robot(TEST_QUADRUPED.with_suffix(".urdf"), TEST_QUADRUPED)
+    return load_robot_file(QUADRUPED_FILE)
 
 
 def rig_corners(robot: Robot) -> np.ndarray:
@@ -57,9 +64,9 @@ def rig_text(corners: np.ndarray) -> str:
 
 
 def _springs(robot: Robot) -> Springs:
-    assert robot.default_k_zz_n_m is not None
+    """True springs around the robot file's k_zz (ANYmal C's file has none: FOOT_K_ZZ_N_M)."""
     return true_springs(robot.n_legs, np.random.default_rng(9),
-                        nominal_k_n_per_m=robot.default_k_zz_n_m)
+                        nominal_k_n_per_m=robot.default_k_zz_n_m or FOOT_K_ZZ_N_M)
 
 
 @functools.cache
