@@ -36,13 +36,15 @@ EXAMPLES = """examples:
   swaylab run -o out --overwrite                 replace an earlier swaylab run output
   swaylab run --reference long.mcap --springs s.toml --approaches reference,sway -o out
                                                  a long walk: skip the slow LP approaches
-  swaylab run --robot quadruped.toml --calibration qcal.mcap --reference qwalk.mcap -o qout
+  swaylab run --robot quadruped -o qout          the shipped quadruped on its sample logs
+  swaylab run --robot my_robot.toml --calibration cal.mcap --reference walk.mcap -o out
                                                  another robot: its joints, legs, default
                                                  springs and rig come from its robot file
   swaylab report out                             rebuild out/report.html and .pdf
 
 Without log arguments the sample logs shipped with swaylab are used (found beside the
-installed package, in the source tree pip installed from, or in $SWAYLAB_SAMPLE_LOGS).
+installed package, in the source tree pip installed from, or in $SWAYLAB_SAMPLE_LOGS): the
+robot's own (ATHLETE's; sample_logs/quadruped/ for --robot quadruped).
 Giving any log uses only the logs given. Exit 1 when a stage failed: the report is still
 written, marked INCOMPLETE, and says what failed.
 """
