@@ -65,7 +65,7 @@ def test_two_walks_predicted_apart_and_said(run_out: tuple[Path, int]) -> None:
     html = (out / "report.html").read_text()
     assert "the log holds 2 walks, 2 and 2 steps" in html
     assert (out / "figures" / "terrain_reference.svg").is_file()
-    assert (out / "footfalls.csv").read_text().startswith("walk,leg,step,t_down,t_up")
+    assert (out / "footfalls.csv").read_text().startswith("walk,leg,leg_name,step,t_down,t_up")
 
 
 def test_a_stance_only_walk_is_said_not_failed(run_out: tuple[Path, int]) -> None:
