@@ -47,9 +47,11 @@ import numpy as np
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedSegment
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
 from pipeline.estimate.ground import footfall_records
-from pipeline.estimate.moves import find_moves, renumbered, summarise, with_measured_peaks
-from pipeline.estimate.pose_pass import pose_pass
+from pipeline.estimate.moves import MoveSpan, find_moves, renumbered, summarise, with_measured_peaks
+from pipeline.estimate.pose_pass import PosePass, pose_pass
 from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
+from pipeline.estimate.slip import find_slips, level_positions
+from pipeline.estimate.stiffness import Stiffness, footfall_stiffness, with_stiffness
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.torque_sensors import (
     SensorCheck,
@@ -170,6 +172,20 @@ def _plant_ends(moves: tuple[EstimatedMove, ...] | list[EstimatedMove]
     return plants
 
 
+def _ground_stiffness(pp: PosePass, spans: list[MoveSpan], t: np.ndarray, robot: Robot,
+                      springs: Springs, forces: np.ndarray, source: str) -> Stiffness:
+    """Every footfall's stiffness learned from the walk (:mod:`pipeline.estimate.stiffness`):
+    the lifts and plants (partial loads) left out."""
+    transitions = np.zeros(len(t), dtype=bool)
+    for sp in spans:
+        if sp.kind in ("lift", "plant"):
+            transitions[sp.start:sp.end + 1] = True
+    return footfall_stiffness(t, pp.imu.quat_xyzw, pp.geometry.centres,
+                              pp.support.normal_body, pp.geometry.com_body,
+                              pp.ground, transitions, pp.geometry.resolvable, robot.weight_n,
+                              robot.wheel_radius_m, springs, forces[..., 2], source)
+
+
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,
@@ -225,6 +241,12 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     sen = _judged_sensors(telemetry, cols, robot, st.tau, still, valid, st.in_contact, judge)
     warnings += sen.warnings
     spans = find_moves(t, geo.motion, grd.off, sup.clearance_m, geo.centres, lim)
+    stiff = _ground_stiffness(pp, spans, t, robot, springs, st.forces, source)
+    warnings += stiff.warnings
+    slips = find_slips(t, level_positions(kp.tilt, geo.centres), grd, geo.motion.moving,
+                       sup.ok, float(kp.odometry.yaw_rad[0]), lim)
+    warnings += [f"slip: foot {s.leg} slid {1000 * s.distance_m:.0f} mm while loaded at "
+                 f"t = {s.t_start - t[0]:.1f} s" for s in slips]
     moves, steps = summarise(spans, t, robot.joint_names, st.max_ratio, st.critical,
                              sen.max_ratio, sen.critical, st.contact_presag_m, chk.base_pose)
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
@@ -256,8 +278,9 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                "gaps": [{"topic": g.topic, "start_s": g.start_s, "end_s": g.end_s}
                         for g in telemetry.metadata.gaps]},
         imu_mounting=pp.imu.mounting,
-        footfalls=footfall_records(grd, t, _plant_ends(moves)),
-        segments=(whole,),
+        footfalls=with_stiffness(footfall_records(grd, t, _plant_ends(moves)), grd, stiff, t,
+                                 st.contact_presag_m),
+        segments=(whole,), slips=slips,
     )
 
 
@@ -301,6 +324,7 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
                                        tuple(robot.joint_names))
     footfalls = tuple(dataclasses.replace(f, step=f.step + g.first_step - 1 if f.step else 0)
                       for e, g in zip(parts, segs, strict=True) for f in e.footfalls)
+    slips = tuple(s for e in parts for s in e.slips)
     warnings += sen.warnings
     warnings.append(describe(segs) + "; each walk is estimated on its own")
     first = parts[0]
@@ -311,4 +335,5 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
         effort_bias_sigma=sen.check.sigma_nm, moves=moves, steps=steps,
         flagged_sensors=sen.check.flagged, sensors_judged=sen.check.judged, warnings=warnings,
         ingest=telemetry.metadata.to_dict(), footfalls=footfalls, segments=tuple(segs),
+        slips=slips,
         yaw_drift_rad_s=float(np.mean(drifts)) if drifts else None)

@@ -89,8 +89,12 @@ class EstimatedFootfall:
     when the log began). t_down, t_up: s on the ``t`` clock (the first and last sample of the
     stance). ground_z_m: height of the ground under the tire in {W}, m (z = 0 on the level
     plane through the first stance), measured when the foot took load; ground_z_sigma_m its
-    1-sigma, m. Columns of ``footfalls.csv`` are these fields in order: a field added here
-    (a per-footfall stiffness, say) becomes a column and a JSON key with no other change.
+    1-sigma, m. x_m, y_m: where the tire stood in {W}, m (before sag, at touchdown).
+    k_zz, k_zz_sigma: its effective vertical stiffness (tire and ground in series) learned
+    while walking and its 1-sigma, N/m (NaN: not learned); ground: ``normal``, ``soft``,
+    ``hard`` or ``unknown`` (:mod:`pipeline.estimate.stiffness`). Columns of
+    ``footfalls.csv`` are these fields in order: a field added here becomes a column and a
+    JSON key with no other change.
     """
 
     leg: int
@@ -99,6 +103,30 @@ class EstimatedFootfall:
     t_up: float
     ground_z_m: float
     ground_z_sigma_m: float
+    x_m: float = float("nan")
+    y_m: float = float("nan")
+    k_zz: float = float("nan")
+    k_zz_sigma: float = float("nan")
+    ground: str = "unknown"
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-safe dict."""
+        return json_safe(dict(self.__dict__))
+
+
+@dataclass(frozen=True)
+class EstimatedSlip:
+    """One slide of a loaded foot (:mod:`pipeline.estimate.slip`): leg (1-based), t_start /
+    t_end (s on the ``t`` clock: its own motion in {R} while planted), distance_m and its
+    components dx_m, dy_m in {W} (m), threshold_m it was judged against (m)."""
+
+    leg: int
+    t_start: float
+    t_end: float
+    distance_m: float
+    dx_m: float
+    dy_m: float
+    threshold_m: float
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict."""
@@ -166,6 +194,7 @@ class Estimate:
     attitude_from_imu : (N,) bool, samples whose body tilt is the IMU's (the planted feet
         were not coplanar: uneven ground), not the support plane's.
     footfalls: every stance of every foot with its ground height (:class:`EstimatedFootfall`).
+    slips: every slide of a loaded foot (:class:`EstimatedSlip`).
     segments: the continuous walks of the log (:class:`EstimatedSegment`; one for a whole
     log), each estimated on its own.
     joint_names, moves, steps, initial_contacts_world_m (L, 3) m {W}, springs (the Springs
@@ -222,6 +251,7 @@ class Estimate:
     imu_mounting: dict[str, Any] = field(default_factory=dict)
     footfalls: tuple[EstimatedFootfall, ...] = ()
     segments: tuple[EstimatedSegment, ...] = ()
+    slips: tuple[EstimatedSlip, ...] = ()
     robot: dict[str, Any] = field(default_factory=dict)
 
     def __len__(self) -> int:
@@ -269,6 +299,7 @@ class Estimate:
             "steps": [s.to_dict() for s in self.steps],
             "footfalls": [f.to_dict() for f in self.footfalls],
             "segments": [g.to_dict() for g in self.segments],
+            "slips": [s.to_dict() for s in self.slips],
             "warnings": list(self.warnings),
             "ingest": self.ingest,
             "noise": self.noise,
