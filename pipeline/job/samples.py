@@ -86,10 +86,10 @@ def robot_folder(robot: Any = None) -> str | None:
     """The sub-folder of ``sample_logs/`` holding ``robot``'s logs: ``""`` for ATHLETE (the
     default, also for ``robot`` None), the shipped robot's name for another shipped robot,
     None for a robot that ships no sample logs."""
-    from pipeline.robot.shipped import shipped_robot_name
-
     if robot is None or robot.is_default:
         return ""
+    from pipeline.robot.shipped import shipped_robot_name  # only now: it loads the robot model
+
     name = shipped_robot_name(robot)
     return None if name is None or name == "athlete" else name
 
