@@ -88,7 +88,7 @@ TRUTH_RTOL, TRUTH_ATOL = 1e-9, 1e-9  # truth arrays and truth.json numbers (SI u
 
 
 @pytest.mark.parametrize("name", ["walk_reference.mcap", "calibration.mcap",
-                                  "quadruped/walk_reference.mcap"])
+                                  "quadruped/walk_reference.mcap", "quadruped/calibration.mcap"])
 def test_readme_command_reproduces_the_streams_and_the_truth(
         name: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     argv = _commands()[name]
