@@ -51,7 +51,12 @@ from pipeline.estimate.moves import MoveSpan, find_moves, renumbered, summarise,
 from pipeline.estimate.pose_pass import PosePass, pose_pass
 from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
 from pipeline.estimate.slip import find_slips, level_positions
-from pipeline.estimate.stiffness import Stiffness, footfall_stiffness, with_stiffness
+from pipeline.estimate.stiffness import (
+    Stiffness,
+    footfall_stiffness,
+    not_learned,
+    with_stiffness,
+)
 from pipeline.estimate.still import still_periods
 from pipeline.estimate.torque_sensors import (
     SensorCheck,
@@ -191,7 +196,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
              progress: ProgressFn | None = None, springs_source: str | None = None,
              start_xy_yaw: tuple[float, float, float] | None = None,
              imu_mounting_rotvec_rad: np.ndarray | None = None,
-             judge_sensors: bool | None = None, split: bool = True) -> Estimate:
+             judge_sensors: bool | None = None, split: bool = True,
+             learn_ground: bool = True) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
@@ -208,6 +214,9 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     A log that holds several walks with the robot moved between them
     (:mod:`pipeline.estimate.segments`) is estimated walk by walk (``split``; each with its
     own {W}) and the results joined; ``Estimate.segments`` lists them.
+    ``learn_ground``: fit every footfall's stiffness (:mod:`pipeline.estimate.stiffness`, a
+    whole-walk least-squares fit, most of the cost of a short window); False leaves every
+    footfall's k unknown (``swaylab watch``'s sliding window, which needs only the torques).
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
     """
     cols, t = _check_telemetry(telemetry, robot)
@@ -218,7 +227,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                             payload_kg=payload_kg, payload_xyz_m=payload_xyz_m,
                             springs_source=springs_source,
                             imu_mounting_rotvec_rad=imu_mounting_rotvec_rad,
-                            judge_sensors=judge_sensors)
+                            judge_sensors=judge_sensors, learn_ground=learn_ground)
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
@@ -241,7 +250,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     sen = _judged_sensors(telemetry, cols, robot, st.tau, still, valid, st.in_contact, judge)
     warnings += sen.warnings
     spans = find_moves(t, geo.motion, grd.off, sup.clearance_m, geo.centres, lim)
-    stiff = _ground_stiffness(pp, spans, t, robot, springs, st.forces, source)
+    stiff = (_ground_stiffness(pp, spans, t, robot, springs, st.forces, source) if learn_ground
+             else not_learned(grd, springs))
     warnings += stiff.warnings
     slips = find_slips(t, level_positions(kp.tilt, geo.centres), grd, geo.motion.moving,
                        sup.ok, float(kp.odometry.yaw_rad[0]), lim)

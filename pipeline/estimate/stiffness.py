@@ -124,6 +124,15 @@ class Stiffness:
     warnings: tuple[str, ...]
 
 
+def not_learned(ground: Ground, springs: Springs) -> Stiffness:
+    """The :class:`Stiffness` of footfalls whose stiffness was not fitted: k and sigma NaN,
+    ground ``unknown``, the reference k_zz of each foot's springs."""
+    f_count = len(ground.footfalls)
+    k_ref = np.array([float(springs.k_zz_n_per_m[f.leg - 1]) for f in ground.footfalls])
+    return Stiffness(np.full(f_count, np.nan), np.full(f_count, np.nan), k_ref,
+                     ("unknown",) * f_count, 0, 0, float("nan"), ())
+
+
 def stance_index(ground: Ground, n: int) -> np.ndarray:
     """(N, L) int: index into ``ground.footfalls`` of the stance each foot is in (-1: none)."""
     out = np.full((n, ground.off.shape[1]), -1, dtype=int)

@@ -111,7 +111,7 @@ class LiveEstimator:
             return None
         try:
             est = estimate(window, self.robot, springs=self.springs, payload_kg=self.payload_kg,
-                           judge_sensors=False)
+                           judge_sensors=False, learn_ground=False)
             self.last_error = None
         except SwaylabError as err:
             self.last_error = str(err)
