@@ -33,6 +33,7 @@ EXAMPLES = f"""examples:
   swaylab predict -o out/p --springs springs.toml --granularity lift_drop
   swaylab predict -o out/p --distance 1 --capacity reference,sway --overwrite
   swaylab predict -o out/q --robot quadruped.toml --payload 0   another robot, from its [stand]
+  swaylab predict -o out/s --slope-deg 7 --approaches reference,sway   uphill out face 1
 
 payload: the default {DEFAULT_PAYLOAD_KG:g} kg is CALIBRATED: with it the reference gait of the
   thesis scenario peaks at the thesis' 103 % on the assumed ATHLETE geometry (81.5 % without
@@ -92,6 +93,13 @@ def register(subparsers: Any) -> None:
     p.add_argument("--workers", type=int, default=2, help="processes (default 2)")
     p.add_argument("--no-plots", action="store_true", help="write no figures")
     p.add_argument("--no-tolerances", action="store_true", help="skip the ch. 5 tolerances")
+    p.add_argument("--slope-deg", type=float, default=None, metavar="A",
+                   help="walk on a plane inclined A deg (0..45; README \"Slopes\")")
+    p.add_argument("--slope-heading-deg", type=float, default=0.0, metavar="H",
+                   help="uphill direction in {W}, deg from +x (default 0: out face 1)")
+    p.add_argument("--chassis", choices=("level", "parallel"), default="level",
+                   help="on a slope keep the chassis level (default, as ATHLETE) or parallel "
+                        "to the ground")
     add_robot_argument(p)
     p.set_defaults(func=run)
 
@@ -136,7 +144,12 @@ def run(args: argparse.Namespace) -> int:
         springs = sf.springs
         for note in sf.warnings:
             sys.stderr.write(f"WARNING: {note}\n")
-    scenario = Scenario(
+    slope = None
+    if args.slope_deg is not None:
+        from pipeline.gait.slope import Slope
+
+        slope = Slope.from_degrees(args.slope_deg, args.slope_heading_deg, args.chassis)
+    scenario = Scenario(slope=slope,
         distance_m=args.distance, face=args.face,
         heading_rad=None if args.heading is None else math.radians(args.heading),
         step_length_m=args.step_length, mu_s=args.mu_s,
@@ -216,7 +229,24 @@ def _summary(pred: Any, capacities: list[Any]) -> None:
         print(f"{name:20s} {peak}" + (f" {100 * THESIS_PEAKS[name]:9.0f}" if thesis else "")
               + f" {pm.label if pm else '-':>6s} {pm.step if pm else '-':>5} "
               f"{pm.critical_joint if pm else '-':18s} {a.mu_needed:9.3f}")
+    if pred.slope is not None:
+        _slope_summary(pred.slope)
     for cap in capacities:
         state = "" if cap.converged else " (not converged: best payload below saturation)"
         print(f"payload capacity of {cap.approach}: {cap.payload_kg:.0f} kg "
               f"(peak {100 * cap.peak_at_capacity:.1f} %){state}")
+
+
+def _slope_summary(doc: dict[str, Any]) -> None:
+    """The slope lines of the summary (:mod:`pipeline.gait.slopereport`)."""
+    sx, sy = doc["nesm_optimum_shift_m"]
+    print(f"slope {doc['angle_deg']:g} deg, uphill {doc['heading_deg']:g} deg, "
+          f"{doc['chassis']} chassis (lowered {doc['body_drop_m']:.3f} m); start NESM "
+          f"{doc['nesm_start_m']:.3f} m, optimum shift [{sx:.3f}, {sy:.3f}] m "
+          f"(NESM {doc['nesm_at_optimum_m']:.3f} m)")
+    for name, block in doc["approaches"].items():
+        for f in block["full_extension"]:
+            labels = " ".join(f"{m['label']}@{m['step']}" for m in f["moves"][:8])
+            more = f" (+{len(f['moves']) - 8})" if len(f["moves"]) > 8 else ""
+            print(f"  {name}: leg {f['leg']} at full extension on {len(f['moves'])} moves: "
+                  f"{labels}{more}")

@@ -39,3 +39,9 @@ class NoPredictableStepError(FootfallsError):
     def __init__(self, message: str, schedules: tuple[Any, ...]) -> None:
         super().__init__(message)
         self.schedules = schedules
+
+
+class SlopeError(GaitError):
+    """A slope the gait cannot be planned on: an angle that is not a finite number in the
+    accepted range, a heading that is not finite, or a start stance on it that tips (NESM <= 0)
+    or that a leg cannot reach."""

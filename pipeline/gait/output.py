@@ -16,7 +16,12 @@ predicted for, :func:`pipeline.robot.identity.robot_identity`):
   lift_height_m, distance_m, heading_deg); ``thesis_peaks`` (Fig. 6.18; null unless
   ``thesis_scenario``); ``timings_s``; ``warnings`` (approaches with infeasible moves);
   ``payload_capacity`` (per approach asked for: payload_kg at peak 1.0, peak_at_capacity,
-  converged, evaluations).
+  converged, evaluations); ``slope`` (null on flat ground; else the block of
+  :mod:`pipeline.gait.slopereport`: angle, uphill heading, chassis, body drop, the NESM of the
+  start and its optimum shift, per approach the legs at full extension and per move the reach
+  and joint-limit margins, unreachable legs and the friction needed in the slope's frame) and
+  ``nesm_optimum_shift_m`` ([x, y] m in {W}, the body shift maximising the start stance's
+  NESM; null on flat ground).
 * ``approaches.<name>``: ``peak_ratio`` (max over moves of the max torque ratio of the loaded
   legs' joints, 1.0 = saturation), ``peak_move`` / ``peak_label`` / ``peak_step`` /
   ``peak_critical_joint``, ``mu_needed_max`` (largest |f_t|/f_z of a loaded foot, eq. 6.7),
@@ -162,6 +167,9 @@ def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = (),
         "timings_s": pred.timings, "warnings": list(pred.warnings),
         "approaches": {n: approach_dict(a) for n, a in pred.approaches.items()},
         "payload_capacity": {c.approach: capacity_dict(c) for c in capacities},
+        "slope": pred.slope,
+        "nesm_optimum_shift_m": None if pred.slope is None
+        else pred.slope["nesm_optimum_shift_m"],
     }
     return json_safe(doc)
 

@@ -34,6 +34,7 @@ import multiprocessing
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -42,6 +43,7 @@ from pipeline.gait.evaluate import PlanCost, evaluate_plan
 from pipeline.gait.gaitdefaults import sway_min_ssm_m
 from pipeline.gait.reference import plan_reference_gait
 from pipeline.gait.skeleton import GaitPlan
+from pipeline.gait.slope import Slope, place_on_slope
 from pipeline.gait.stepproblem import StepProblem, check_dofs
 from pipeline.gait.sway import (
     DEFAULT_DOFS,
@@ -95,6 +97,8 @@ class Scenario:
     min_ssm_m: float | None = None
     workers: int = 2
     with_tolerances: bool = True
+    slope: Slope | None = None
+    """The inclined ground (:mod:`pipeline.gait.slope`); None: flat ground."""
 
     def for_robot(self, robot: Robot) -> Scenario:
         """This scenario with the robot's defaults where it leaves them None: the sway
@@ -137,7 +141,8 @@ class Scenario:
         """True for the thesis' walk (5 m out face 1, default stride, default payload): the
         only scenario its Fig. 6.18 peaks apply to."""
         return (self.distance_m in (None, 5.0) and self.face == 1 and self.heading_rad is None
-                and self.step_length_m is None and self.payload_kg == DEMO_PAYLOAD_KG)
+                and self.step_length_m is None and self.payload_kg == DEMO_PAYLOAD_KG
+                and self.slope is None)
 
 
 @dataclass(frozen=True)
@@ -175,6 +180,8 @@ class Prediction:
     timings: dict[str, float] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
     robot_is_default: bool = True
+    slope: dict[str, Any] | None = None
+    """The ``slope`` block of prediction.json (:mod:`pipeline.gait.slopereport`), or None."""
 
     @property
     def is_thesis_scenario(self) -> bool:
@@ -276,8 +283,18 @@ def predict(robot: Robot, scenario: Scenario,
     ref = plan_reference_gait(heavy, distance_m=scenario.distance_m, face=scenario.face,
                               heading_rad=scenario.heading_rad,
                               step_length_m=scenario.step_length_m)
+    slope_plan = None
+    if scenario.slope is not None:
+        slope_plan = place_on_slope(heavy, ref, scenario.slope)
+        ref = slope_plan.plan
     t_plan = time.perf_counter() - t0
     pred = predict_plan(heavy, ref, scenario, progress)
+    if slope_plan is not None:
+        from pipeline.gait.slopereport import slope_report
+
+        apps, doc = slope_report(heavy, slope_plan, pred.approaches)
+        pred = dataclasses.replace(pred, approaches=apps, slope=doc,
+                                   warnings=approach_warnings(apps))
     pred.timings["reference_plan_s"] = t_plan
     pred.timings["total_s"] += t_plan
     return pred

@@ -1,0 +1,342 @@
+"""A gait on an inclined plane (thesis §3.3.2, §7.5.4): the ground, the plan on it, its margins.
+
+In: a :class:`Slope` (angle A, uphill heading H in {W} from +x, chassis ``"level"`` or
+``"parallel"``), a robot and a flat-ground :class:`~pipeline.gait.skeleton.GaitPlan`
+(:func:`~pipeline.gait.reference.plan_reference_gait`). Out: the plan placed on the slope
+(:func:`place_on_slope`), per-waypoint leg margins (:func:`leg_margins`), the friction needed in
+the slope's frame (:func:`slope_mu_needed`) and the NESM-maximising body shift of a stance
+(:func:`nesm_optimum_shift`).
+
+The ground is the plane through the origin z = tan(A) (x cos H + y sin H), unit normal
+n = (-sin A cos H, -sin A sin H, cos A); uphill u = (cos H, sin H, 0). Gravity stays -z in {W}.
+
+* ``level`` chassis (ATHLETE's practice, §7.3): every point of the flat plan (footfalls, lifted
+  tire bottoms, body position) is raised by the plane's height under it, z += tan(A) (p . u):
+  footfalls lie on the plane, a lifted tire is its lift height above it, the body keeps its
+  commanded height above the ground under its centre and its attitude (level), then is
+  lowered by :func:`level_body_drop_m` (the downhill legs must reach further down).
+* ``parallel`` chassis: the flat plan is rotated about the horizontal axis z x u through the
+  origin by A (uphill up): the body is parallel to the ground at its commanded height along
+  the normal, and a lift is along the normal.
+
+The joint angles of every waypoint are solved again (:func:`~pipeline.robot.ik.solve_ik`, the
+foot link kept vertical in {W} on ATHLETE-type legs). A waypoint that a leg cannot reach is
+kept with that leg flagged (``unreachable``), so the walk is reported move by move (§7.5.4: the
+downhill legs of a level chassis reach full extension); a start stance a leg cannot reach, or
+that tips (NESM <= 0), raises :class:`~pipeline.gait.errors.SlopeError`.
+
+Leg margins: the reach margin (m) is how much further the leg can extend: on ATHLETE-type legs
+thigh + shank minus the hip-pitch-to-ankle distance of the target (the closed form's
+reachability test, exact; negative beyond reach); on other legs the chain length from the first
+joint (:func:`~pipeline.robot.ik_numeric.chain_reach_m`, an upper bound) minus the distance
+from the first joint to the foot-frame target. The joint-limit margin (rad) is the least
+distance of any of the leg's joints to either limit.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pipeline.errors import UnreachableError
+from pipeline.gait.errors import SlopeError
+from pipeline.gait.nesm import nesm_batch
+from pipeline.gait.skeleton import GaitPlan, Move, Waypoint
+from pipeline.robot.ik import (
+    ankle_in_hip_frame,
+    ankle_targets,
+    has_closed_form,
+    leg_geometry_table,
+    solve_ik,
+)
+from pipeline.robot.ik_numeric import chain_reach_m, foot_targets
+from pipeline.robot.kinematics import leg_kinematics
+from pipeline.robot.model import Robot
+from pipeline.robot.rotations import base_rotation
+
+MAX_SLOPE_DEG = 45.0
+"""Steepest slope accepted: beyond the 35 deg maximum of lunar and Martian slopes the thesis
+quotes (§7.5.4), and beyond what a level or parallel ATHLETE stance can stand on."""
+CHASSIS_MODES = ("level", "parallel")
+FULL_EXTENSION_M = 0.01
+"""A leg whose reach margin is below this (m) is reported at full extension."""
+
+
+@dataclass(frozen=True)
+class Slope:
+    """An inclined ground plane: angle (rad), uphill heading in {W} from +x (rad), chassis."""
+
+    angle_rad: float
+    heading_rad: float = 0.0
+    chassis: str = "level"
+
+    @classmethod
+    def from_degrees(cls, angle_deg: float, heading_deg: float = 0.0,
+                     chassis: str = "level") -> Slope:
+        """A checked slope from the user's degrees (raises SlopeError, :meth:`check`)."""
+        for name, v in (("slope", angle_deg), ("slope heading", heading_deg)):
+            if not math.isfinite(v):
+                raise SlopeError(f"the {name} must be a finite number of degrees, got {v}")
+        s = cls(math.radians(angle_deg), math.radians(heading_deg), chassis)
+        s.check()
+        return s
+
+    def check(self) -> None:
+        """Raise SlopeError for a non-finite or out-of-range angle or an unknown chassis."""
+        if not (math.isfinite(self.angle_rad) and math.isfinite(self.heading_rad)):
+            raise SlopeError("the slope angle and heading must be finite numbers")
+        deg = math.degrees(self.angle_rad)
+        if not 0.0 <= deg <= MAX_SLOPE_DEG:
+            raise SlopeError(f"slope {deg:g} deg is outside 0..{MAX_SLOPE_DEG:g} deg (give a "
+                             "downhill walk as an uphill heading, --slope-heading-deg)")
+        if self.chassis not in CHASSIS_MODES:
+            raise SlopeError(f"chassis must be one of {', '.join(CHASSIS_MODES)}, got "
+                             f"{self.chassis!r}")
+
+    @property
+    def uphill(self) -> np.ndarray:
+        """(3,) horizontal unit vector up the slope, {W}."""
+        return np.array([math.cos(self.heading_rad), math.sin(self.heading_rad), 0.0])
+
+    @property
+    def normal(self) -> np.ndarray:
+        """(3,) unit normal of the ground, {W}."""
+        s = math.sin(self.angle_rad)
+        return np.array([-s * self.uphill[0], -s * self.uphill[1], math.cos(self.angle_rad)])
+
+    def height_m(self, points_world_m: np.ndarray) -> np.ndarray:
+        """(...,) height (m) of the plane under points (..., 3) (or (..., 2)) in {W}."""
+        p = np.asarray(points_world_m, float)
+        return math.tan(self.angle_rad) * (p[..., 0] * self.uphill[0] + p[..., 1] * self.uphill[1])
+
+    def rotation(self) -> np.ndarray:
+        """(3, 3) rotation taking flat ground to the slope (about z x u by A)."""
+        from scipy.spatial.transform import Rotation
+
+        axis = np.cross([0.0, 0.0, 1.0], self.uphill)
+        return Rotation.from_rotvec(-self.angle_rad * axis).as_matrix()
+
+
+def map_points(slope: Slope, points_world_m: np.ndarray) -> np.ndarray:
+    """Points (..., 3) of the flat plan placed on the slope (module docstring)."""
+    p = np.asarray(points_world_m, float)
+    if slope.chassis == "parallel":
+        return p @ slope.rotation().T
+    out = p.copy()
+    out[..., 2] += slope.height_m(p)
+    return out
+
+
+def map_poses(slope: Slope, base_poses: np.ndarray) -> np.ndarray:
+    """Body poses (N, 7) of the flat plan placed on the slope (module docstring)."""
+    from scipy.spatial.transform import Rotation
+
+    b = np.array(base_poses, float)
+    b[:, :3] = map_points(slope, b[:, :3])
+    if slope.chassis == "parallel":
+        b[:, 3:] = (Rotation.from_matrix(slope.rotation()) * Rotation.from_quat(b[:, 3:])
+                    ).as_quat()
+    return b
+
+
+def ik_with_reach(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
+                  q_ref_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Joint angles (N, J) rad for targets (N, L, 3) and a mask (N, L) of the legs that cannot
+    reach theirs (those keep ``q_ref_rad`` (J,)). One batched IK call a leg; only a leg that
+    fails somewhere is solved sample by sample to find where."""
+    n_s = len(contacts_world_m)
+    base = np.broadcast_to(np.asarray(base_pose, float), (n_s, 7))
+    q = np.tile(np.asarray(q_ref_rad, float), (n_s, 1))
+    bad = np.zeros((n_s, robot.n_legs), bool)
+
+    def solve(leg: int, rows: np.ndarray) -> None:
+        sl = robot.leg_slice(leg)
+        try:
+            q[rows, sl] = solve_ik(robot, base[rows], contacts_world_m[rows], q_ref_rad,
+                                   legs=(leg,))[:, sl]
+        except UnreachableError:
+            if len(rows) == 1:
+                bad[rows[0], leg - 1] = True
+                return
+            half = len(rows) // 2  # bisect: a few failing samples cost O(log N) calls each
+            solve(leg, rows[:half])
+            solve(leg, rows[half:])
+
+    far = np.zeros((n_s, robot.n_legs), bool)
+    if has_closed_form(robot):  # beyond thigh + shank: no IK call needed to know
+        far = leg_margins(robot, base, q, contacts_world_m)[0] < -1e-9
+    bad |= far
+    for leg in range(1, robot.n_legs + 1):
+        rows = np.flatnonzero(~far[:, leg - 1])
+        if len(rows):
+            solve(leg, rows)
+    return q, bad
+
+
+@dataclass(frozen=True)
+class SlopePlan:
+    """A plan on a slope: the plan, the slope and the legs that cannot reach (W, L) at each of
+    its waypoints (:meth:`~pipeline.gait.skeleton.GaitPlan.waypoints` order); ``body_drop_m``:
+    how far a level chassis was lowered (:func:`level_body_drop_m`)."""
+
+    plan: GaitPlan
+    slope: Slope
+    unreachable: np.ndarray
+    body_drop_m: float = 0.0
+
+
+def place_on_slope(robot: Robot, plan: GaitPlan, slope: Slope) -> SlopePlan:
+    """``plan`` (flat ground) placed on ``slope`` (module docstring); raises SlopeError if a
+    leg cannot reach its footfall at the start or the start stance tips (NESM <= 0)."""
+    slope.check()
+    wps = plan.waypoints()
+    bases = map_poses(slope, np.array([w.base_pose for w in wps]))
+    contacts = map_points(slope, np.array([w.contacts_world_m for w in wps]))
+    q_ref = wps[0].q_rad
+    drop = 0.0
+    if slope.chassis == "level" and slope.angle_rad > 0:
+        drop = level_body_drop_m(robot, bases, contacts, q_ref)
+        bases[:, 2] -= drop
+    q, bad = ik_with_reach(robot, bases, contacts, q_ref)
+    deg = math.degrees(slope.angle_rad)
+    if bad[0].any():
+        legs = ", ".join(str(i + 1) for i in np.flatnonzero(bad[0]))
+        raise SlopeError(f"on a {deg:g} deg slope with a {slope.chassis} chassis leg(s) {legs} "
+                         "cannot reach the ground at the start: try --chassis parallel or a "
+                         "gentler slope")
+    start_nesm = stance_nesm(robot, bases[:1], q[:1], contacts[:1], wps[0].lift_m[None] <= 0)
+    if not start_nesm[0] > 0:
+        raise SlopeError(f"the robot cannot stand on a {deg:g} deg slope with a {slope.chassis} "
+                         f"chassis: the start stance's NESM is {start_nesm[0]:.3f} m <= 0")
+    new = [Waypoint(base_pose=bases[i], q_rad=q[i], contacts_world_m=contacts[i],
+                    lift_m=w.lift_m) for i, w in enumerate(wps)]
+    moves = tuple(Move(index=m.index, step=m.step, kind=m.kind, leg=m.leg, start=new[i],
+                       goal=new[i + 1]) for i, m in enumerate(plan.moves))
+    return SlopePlan(plan=dataclasses.replace(plan, moves=moves), slope=slope, unreachable=bad,
+                     body_drop_m=drop)
+
+
+def level_body_drop_m(robot: Robot, bases: np.ndarray, contacts_world_m: np.ndarray,
+                      q_ref_rad: np.ndarray, n_grid: int = 10) -> float:
+    """How far (m) to lower a level chassis on a slope, the same at every waypoint (poses
+    (W, 7), targets (W, L, 3)): the drop with the fewest waypoints (the start and every
+    fourth) a leg cannot reach, then the
+    largest least reach margin at the start, over a grid from raising by 10 % to lowering by
+    45 % of the start body height above its lowest foot: the downhill legs extend, the uphill
+    ones fold (§7.5.4). Every grid drop is solved in one batch."""
+    pick = np.unique(np.r_[0, np.arange(1, len(bases), 4)])  # the start and every 4th
+    bases, contacts_world_m = bases[pick], contacts_world_m[pick]
+    height = float(bases[0, 2] - contacts_world_m[0, :, 2].min())
+    drops = np.linspace(-0.10 * height, 0.45 * height, n_grid)
+    n_w = len(bases)
+    b = np.tile(bases, (n_grid, 1))
+    b[:, 2] -= np.repeat(drops, n_w)
+    c = np.ascontiguousarray(np.tile(contacts_world_m, (n_grid, 1, 1)))
+    q, bad = ik_with_reach(robot, b, c, q_ref_rad)
+    reach, _ = leg_margins(robot, b[::n_w], q[::n_w], c[::n_w])
+    n_bad = bad.any(axis=1).reshape(n_grid, n_w).sum(axis=1)
+    score = np.where(bad[::n_w].any(axis=1), -np.inf, reach.min(axis=1))
+    order = np.lexsort((-score, n_bad))
+    return float(drops[order[0]])
+
+
+def stance_nesm(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray,
+                contacts_world_m: np.ndarray, loaded: np.ndarray) -> np.ndarray:
+    """NESM (N,) m of stances: the CoM from the kinematics at (N, 7) poses and (N, J) angles,
+    the contacts (N, L, 3) given (:func:`pipeline.gait.nesm.nesm_batch`)."""
+    kin = leg_kinematics(robot, base_pose, q_rad, jacobians=False, gravity=False)
+    return nesm_batch(contacts_world_m, loaded, kin.com_world_m)
+
+
+def leg_margins(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray,
+                contacts_world_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(reach margin (N, L) m, joint-limit margin (N, L) rad) of N waypoints with targets
+    (N, L, 3) {W} (module docstring)."""
+    n_s, n_legs, n = len(base_pose), robot.n_legs, robot.joints_per_leg
+    q = np.asarray(q_rad, float).reshape(n_s, n_legs, n)
+    lo = robot.q_min_rad.reshape(n_legs, n)
+    hi = robot.q_max_rad.reshape(n_legs, n)
+    limit = np.minimum(q - lo, hi - q).min(axis=2)
+    targets = np.asarray(contacts_world_m, float).reshape(n_s * n_legs, 3)
+    legs = np.tile(np.arange(n_legs), n_s)
+    pose = np.repeat(np.asarray(base_pose, float), n_legs, axis=0)
+    r_b = base_rotation(pose)
+    if has_closed_form(robot):
+        geo = leg_geometry_table(robot)[legs]
+        ankle_b = np.einsum("nji,nj->ni", r_b, ankle_targets(robot, targets, legs) - pose[:, :3])
+        a = ankle_in_hip_frame(robot, legs, ankle_b)
+        span = np.hypot(np.hypot(a[:, 0], a[:, 1]) - geo[:, 0], a[:, 2] - geo[:, 1])
+        reach = geo[:, 2] + geo[:, 3] - span
+    else:
+        foot = foot_targets(robot, targets)
+        first = pose[:, :3] + np.einsum("nij,nj->ni", r_b, robot.placement_pos_m[legs, 0])
+        chain = np.array([chain_reach_m(robot, li) for li in range(n_legs)])[legs]
+        reach = chain - np.linalg.norm(foot - first, axis=1)
+    return reach.reshape(n_s, n_legs), limit
+
+
+def slope_mu_needed(forces_world_n: np.ndarray, loaded: np.ndarray, slope: Slope) -> np.ndarray:
+    """Friction coefficient needed (M,): max over loaded feet of |f_t| / f_n with f_n = f . n
+    along the slope's normal and f_t the rest (forces (M, L, 3) N, ground on robot, {W});
+    inf where a loaded foot pulls (f_n <= 0), NaN with no loaded foot."""
+    f = np.asarray(forces_world_n, float)
+    f_n = f @ slope.normal
+    f_t = np.linalg.norm(f - f_n[..., None] * slope.normal, axis=-1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu = np.where(f_n > 1e-9, f_t / f_n, np.inf)
+    mu = np.where(loaded, mu, -np.inf).max(axis=-1)
+    return np.where(np.asarray(loaded).any(axis=-1), mu, np.nan)
+
+
+@dataclass(frozen=True)
+class NesmOptimum:
+    """The body shift [x, y] (m, {W}) maximising a stance's NESM, the feet fixed; the NESM (m)
+    at the start and at the optimum."""
+
+    shift_xy_m: np.ndarray
+    nesm_start_m: float
+    nesm_optimum_m: float
+
+
+def nesm_optimum_shift(robot: Robot, slope: Slope, waypoint: Waypoint,
+                       span_m: float = 1.0) -> NesmOptimum:
+    """Maximise the NESM of ``waypoint``'s stance over a body shift [x, y] in {W} parallel to
+    the ground (the body moves along the plane, the feet stay; Fig. 3.4a), each trial's CoM
+    from the IK and kinematics: a batched grid over +-``span_m`` seeds Nelder-Mead
+    (scipy.optimize.minimize; the NESM is a minimum over edges, not smooth). A shift a leg
+    cannot reach scores -inf."""
+    contacts = waypoint.contacts_world_m
+    loaded = waypoint.lift_m <= 0
+
+    def shifted(xy: np.ndarray) -> np.ndarray:
+        d = np.zeros((len(xy), 3))
+        d[:, :2] = xy
+        d[:, 2] = math.tan(slope.angle_rad) * (xy @ slope.uphill[:2])
+        b = np.tile(waypoint.base_pose, (len(xy), 1))
+        b[:, :3] += d
+        return b
+
+    def score(xy: np.ndarray) -> np.ndarray:
+        b = shifted(xy)
+        c = np.broadcast_to(contacts, (len(xy), *contacts.shape))
+        q, bad = ik_with_reach(robot, b, np.ascontiguousarray(c), waypoint.q_rad)
+        val = stance_nesm(robot, b, q, c, np.broadcast_to(loaded, (len(xy), len(loaded))))
+        return np.where(bad.any(axis=1), -np.inf, val)
+
+    g = np.linspace(-span_m, span_m, 11)
+    grid = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
+    try:
+        vals = score(grid)
+    except UnreachableError:  # pragma: no cover - ik_with_reach flags, never raises
+        vals = np.full(len(grid), -np.inf)
+    x0 = grid[int(np.argmax(vals))]
+    res = minimize(lambda x: -float(score(x[None])[0]), x0, method="Nelder-Mead",
+                   options={"xatol": 1e-4, "fatol": 1e-7, "maxiter": 400})
+    start = float(score(np.zeros((1, 2)))[0])
+    best = res.x if -res.fun >= float(vals.max()) else x0
+    return NesmOptimum(shift_xy_m=np.asarray(best, float), nesm_start_m=start,
+                       nesm_optimum_m=float(score(np.asarray(best)[None])[0]))
