@@ -327,7 +327,7 @@ def nesm_optimum_shift(robot: Robot, slope: Slope, waypoint: Waypoint,
         val = stance_nesm(robot, b, q, c, np.broadcast_to(loaded, (len(xy), len(loaded))))
         return np.where(bad.any(axis=1), -np.inf, val)
 
-    g = np.linspace(-span_m, span_m, 11)
+    g = np.linspace(-span_m, span_m, 9)
     grid = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
     try:
         vals = score(grid)
@@ -335,7 +335,7 @@ def nesm_optimum_shift(robot: Robot, slope: Slope, waypoint: Waypoint,
         vals = np.full(len(grid), -np.inf)
     x0 = grid[int(np.argmax(vals))]
     res = minimize(lambda x: -float(score(x[None])[0]), x0, method="Nelder-Mead",
-                   options={"xatol": 1e-4, "fatol": 1e-7, "maxiter": 400})
+                   options={"xatol": 1e-3, "fatol": 1e-6, "maxiter": 150})
     start = float(score(np.zeros((1, 2)))[0])
     best = res.x if -res.fun >= float(vals.max()) else x0
     return NesmOptimum(shift_xy_m=np.asarray(best, float), nesm_start_m=start,
