@@ -206,8 +206,8 @@ def place_on_slope(robot: Robot, plan: GaitPlan, slope: Slope) -> SlopePlan:
     if bad[0].any():
         legs = ", ".join(str(i + 1) for i in np.flatnonzero(bad[0]))
         raise SlopeError(f"on a {deg:g} deg slope with a {slope.chassis} chassis leg(s) {legs} "
-                         "cannot reach the ground at the start: try --chassis parallel or a "
-                         "gentler slope")
+                         "cannot reach the ground at the start: try a gentler slope"
+                         + (" or --chassis parallel" if slope.chassis == "level" else ""))
     start_nesm = stance_nesm(robot, bases[:1], q[:1], contacts[:1], wps[0].lift_m[None] <= 0)
     if not start_nesm[0] > 0:
         raise SlopeError(f"the robot cannot stand on a {deg:g} deg slope with a {slope.chassis} "
