@@ -175,7 +175,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
              progress: ProgressFn | None = None, springs_source: str | None = None,
              start_xy_yaw: tuple[float, float, float] | None = None,
              imu_mounting_rotvec_rad: np.ndarray | None = None,
-             judge_sensors: bool | None = None, split: bool = True) -> Estimate:
+             judge_sensors: bool | None = None, split: bool = True,
+             slope_ground: bool = False) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
@@ -187,6 +188,9 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     ``imu_mounting_rotvec_rad`` (3,): the IMU's mounting in {R} (the springs file's ``[imu]``
     table, what calibration's imu mode fits); without it the tilt part is measured from the
     log's coplanar resting stances (a constant slope of the whole walk goes into it too).
+    ``slope_ground``: the ground may be an inclined plane (a slope walk, thesis §7.5.4):
+    where the planted feet are coplanar but the IMU sees the body tilted beyond its noise, the
+    IMU gives the tilt (:mod:`pipeline.estimate.imu_check`); give the IMU's mounting with it.
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     A log that holds several walks with the robot moved between them
@@ -202,7 +206,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                             payload_kg=payload_kg, payload_xyz_m=payload_xyz_m,
                             springs_source=springs_source,
                             imu_mounting_rotvec_rad=imu_mounting_rotvec_rad,
-                            judge_sensors=judge_sensors)
+                            judge_sensors=judge_sensors, slope_ground=slope_ground)
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
@@ -214,7 +218,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             kgf_per_mm_text(float(np.max(springs.k_zz_n_per_m)))))
     t_rel = t - t[0]
     pp = pose_pass(telemetry, robot, cols, t, springs, imu_mounting_rotvec_rad, start_xy_yaw,
-                   progress)
+                   progress, slope_ground=slope_ground)
     geo, grd, sup, kp, st, chk = (pp.geometry, pp.ground, pp.support, pp.pose, pp.statics,
                                   pp.imu_check)
     q, lim = geo.q, geo.noise.thresholds

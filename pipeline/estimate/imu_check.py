@@ -12,7 +12,10 @@ IMU's (N,), the yaw drift (rad/s, the gyro's z bias) and the warnings.
 The IMU (thesis §7.2 took the attitude from it) is smoothed by
 :func:`~pipeline.estimate.attitude.smooth_attitude`; where the planted feet are not coplanar
 the kinematics cannot decide the tilt and the statics are solved again with the IMU's
-(:func:`imu_tilt_statics`, the sag rotation taken off); where the statics have no solution
+(:func:`imu_tilt_statics`, the sag rotation taken off); with ``slope_ground`` so are the
+coplanar stances the IMU sees tilted beyond its own noise: the support plane is a slope
+(thesis §7.5.4; the IMU's mounting must then be given, a mounting measured from the log
+absorbs a constant slope, and a wrong one is read as a slope); where the statics have no solution
 the IMU's attitude stands in. A disagreement is flagged beyond ``TILT_FLAG_FACTOR``
 (Rayleigh-equivalent) sigmas of its own scatter and of the smoother's tilt sigma.
 """
@@ -87,9 +90,10 @@ def _flag_threshold(tilt_dis: np.ndarray, tilt_sigma_rad: np.ndarray) -> np.ndar
 
 
 def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: np.ndarray,
-              plane_tol_m: float, retilt: RetiltFn) -> ImuCheck:
+              plane_tol_m: float, retilt: RetiltFn, slope_ground: bool = False) -> ImuCheck:
     """The cross-check (module docstring). The rows of ``st`` re-solved with the IMU's tilt
-    are overwritten in place (:func:`~pipeline.estimate.statics_pass.replace_rows`)."""
+    are overwritten in place (:func:`~pipeline.estimate.statics_pass.replace_rows`).
+    ``slope_ground``: the ground may be inclined (module docstring)."""
     n = len(t_rel)
     valid = st.converged
     base_pose = st.base_pose.copy()
@@ -111,7 +115,14 @@ def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: n
     if valid.any():
         tilt_flag = valid & (tilt_dis > _flag_threshold(tilt_dis, att.tilt_sigma_rad))
     read = np.isfinite(imu_quat).all(axis=1)  # no IMU tilt from inside an IMU gap
-    uneven = np.flatnonzero(valid & read & (residual_m > plane_tol_m))
+    off_plane = residual_m > plane_tol_m
+    sloped = np.zeros(n, dtype=bool)
+    if slope_ground:  # a coplanar support the IMU sees tilted beyond the IMU's own noise is a
+        # slope (a constant disagreement would set the scatter-based threshold)
+        own = np.maximum(TILT_FLOOR_RAD, TILT_FLAG_FACTOR * att.tilt_sigma_rad)
+        sloped = valid & read & ~off_plane & (np.nan_to_num(tilt_dis) > own)
+        off_plane = off_plane | sloped
+    uneven = np.flatnonzero(valid & read & off_plane)
     if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
         imu_tilted = retilt(uneven, imu_q)
         replace_rows(st, uneven, imu_tilted)
@@ -120,10 +131,15 @@ def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: n
         base_pose = st.base_pose.copy()
         tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
         tilt_flag &= valid & ~from_imu
-        warnings.append(
-            f"the planted feet are not coplanar (by up to "
-            f"{1000 * float(residual_m[uneven].max()):.1f} mm) at {uneven.size} "
-            "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
+        if sloped.any():
+            warnings.append(f"the support plane is inclined (a slope) at {int(sloped.sum())} "
+                            "samples: the body tilt there is the IMU's (sag removed)")
+        bumpy = uneven[~sloped[uneven]]
+        if bumpy.size:
+            warnings.append(
+                f"the planted feet are not coplanar (by up to "
+                f"{1000 * float(residual_m[bumpy].max()):.1f} mm) at {bumpy.size} "
+                "samples: uneven ground; the body tilt there is the IMU's (sag removed)")
     base_pose[~valid, 3:] = imu_q[~valid]  # the IMU carries the attitude there
     no_reading = ~read  # an IMU gap: nothing to compare
     tilt_dis[no_reading] = np.nan
