@@ -107,6 +107,13 @@ def register(subparsers: Any) -> None:
                    help=f"tire model of drawn springs: {', '.join(TIRE_MODELS)}")
     p.add_argument("--spring-spread", type=float, default=DEFAULT_SPREAD, metavar="FRAC",
                    help=f"per-foot relative spread of drawn springs (default {DEFAULT_SPREAD})")
+    p.add_argument("--slope-deg", type=float, default=None, metavar="A",
+                   help="walk on a plane inclined A deg (0..45), uphill --slope-heading-deg "
+                        "(README \"Slopes\"; estimate it with estimate(slope_ground=True))")
+    p.add_argument("--slope-heading-deg", type=float, default=0.0, metavar="H",
+                   help="uphill direction in {W}, deg from +x (default 0)")
+    p.add_argument("--chassis", choices=("level", "parallel"), default="level",
+                   help="on a slope keep the chassis level (default) or parallel to it")
     p.add_argument("--strict-continuity", action="store_true",
                    help="refuse a plan whose joint path jumps (an IK branch switch) instead of "
                         "recording the jumps in the truth sidecar")
@@ -259,6 +266,16 @@ def run(args: argparse.Namespace) -> int:
     _say(f"planning the {args.gait} gait")
     plan = build_plan(robot, args.gait,
                       n_steps=DEFAULT_STEPS if args.steps is None else args.steps)
+    if args.slope_deg is not None:
+        from pipeline.gait.slope import Slope, place_on_slope
+
+        placed = place_on_slope(robot, plan, Slope.from_degrees(
+            args.slope_deg, args.slope_heading_deg, args.chassis))
+        if placed.unreachable.any():
+            raise UsageError(f"on this {args.slope_deg:g} deg slope a leg cannot reach its "
+                             "target at some waypoint (swaylab predict --slope-deg names "
+                             "them): fewer --steps, a gentler slope or --chassis parallel")
+        plan = placed.plan
     stage(f"simulating {len(plan.moves)} moves on {springs.model} springs "
           f"(k_zz {springs.k_zz_n_per_m.min():.0f}-{springs.k_zz_n_per_m.max():.0f} N/m)")
     sim = simulate(robot, plan, springs, cfg, progress=stage)

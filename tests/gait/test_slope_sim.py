@@ -66,3 +66,20 @@ def test_estimate_on_the_slope_recovers_forces_and_ratios(walk: dict) -> None:
     # the flat-ground support plane (the slope taken as level) is off by ~20 % of W/6
     flat_err = np.abs(flat.forces - tr["forces"]).max(axis=(1, 2)) / w6
     assert flat_err.max() > 0.1
+
+
+def test_cli_simulate_on_a_slope(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from pipeline.cli.main import main
+    from pipeline.simulate import read_truth
+
+    log = tmp_path / "s.mcap"
+    assert main(["simulate", "-o", str(log), "--steps", "1", "--slope-deg", "7"]) == 0
+    truth, _ = read_truth(tmp_path / "s.truth.npz")
+    c = truth.arrays()["forces"].sum(axis=1) @ Slope.from_degrees(7.0).rotation()
+    assert np.allclose(c[:, 0] / c[:, 2], math.tan(math.radians(7.0)), rtol=1e-9)
+    capsys.readouterr()
+    bad = tmp_path / "b.mcap"
+    assert main(["simulate", "-o", str(bad), "--steps", "30", "--slope-deg", "14"]) != 0
+    err = [e for e in capsys.readouterr().err.strip().splitlines() if "error" in e]
+    assert len(err) == 1 and "cannot reach" in err[0] and not bad.exists()
+    assert not list(tmp_path.glob("b.*"))
