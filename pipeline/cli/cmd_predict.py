@@ -100,6 +100,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--chassis", choices=("level", "parallel"), default="level",
                    help="on a slope keep the chassis level (default, as ATHLETE) or parallel "
                         "to the ground")
+    p.add_argument("--sag-compensation", action="store_true",
+                   help="the sag-compensating gait: the planted legs hold the chassis at its "
+                        "commanded height and attitude (brakes open, thesis §7.4); costs with "
+                        "the springs (--springs, else the default ones)")
     add_robot_argument(p)
     p.set_defaults(func=run)
 
@@ -149,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         from pipeline.gait.slope import Slope
 
         slope = Slope.from_degrees(args.slope_deg, args.slope_heading_deg, args.chassis)
-    scenario = Scenario(slope=slope,
+    scenario = Scenario(slope=slope, sag_compensation=args.sag_compensation,
         distance_m=args.distance, face=args.face,
         heading_rad=None if args.heading is None else math.radians(args.heading),
         step_length_m=args.step_length, mu_s=args.mu_s,
@@ -220,7 +224,9 @@ def _summary(pred: Any, capacities: list[Any]) -> None:
     print(f"payload {sc.payload_kg:g} kg"
           + (f" ({PAYLOAD_NOTE})" if sc.payload_kg == DEMO_PAYLOAD_KG else "")
           + f"; forces {sc.cost_force_model}"
-          + ("; costs at the pose after sag" if sc.springs is not None else ""))
+          + ("; sag-compensating: chassis held at the commanded pose (brakes open)"
+             if sc.sag_compensation else
+             "; costs at the pose after sag" if sc.springs is not None else ""))
     print(f"{'approach':20s} {'peak %':>8s}" + (f" {'thesis %':>9s}" if thesis else "")
           + f" {'at':>6s} {'step':>5s} {'critical joint':18s} {'mu needed':>9s}")
     for name, a in pred.approaches.items():

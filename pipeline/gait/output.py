@@ -11,7 +11,8 @@ predicted for, :func:`pipeline.robot.identity.robot_identity`):
 * ``swaylab_version``, ``robot``, ``payload_kg``, ``payload_note`` (the default payload is
   calibrated to the thesis' 103 %, and says so), ``thesis_scenario`` (bool); ``scenario``
   (distance_m, face, heading_deg, step_length_m, mu_s, dofs, granularity, force_model (of the
-  reference and sway costs), costs_at_sagged_pose, approaches, springs: ``"default"`` or the
+  reference and sway costs), costs_at_sagged_pose, sag_compensation (the plans compensated,
+  :mod:`pipeline.gait.sagcomp`), approaches, springs: ``"default"`` or the
   per-leg k_xx/k_yy/k_zz N/m); ``reference_plan`` (n_steps, n_moves, sequence, step_length_m,
   lift_height_m, distance_m, heading_deg); ``thesis_peaks`` (Fig. 6.18; null unless
   ``thesis_scenario``); ``timings_s``; ``warnings`` (approaches with infeasible moves);
@@ -157,7 +158,8 @@ def prediction_dict(pred: Prediction, capacities: Sequence[Capacity] = (),
                      "heading_deg": math.degrees(ref.heading_rad),
                      "step_length_m": ref.step_length_m, "mu_s": sc.mu_s, "dofs": list(sc.dofs),
                      "granularity": sc.granularity, "force_model": sc.cost_force_model,
-                     "costs_at_sagged_pose": sc.springs is not None,
+                     "costs_at_sagged_pose": sc.cost_springs is not None,
+                     "sag_compensation": sc.sag_compensation,
                      "approaches": list(sc.approaches), "springs": springs},
         "reference_plan": {"n_steps": ref.n_steps, "n_moves": len(ref.moves),
                            "sequence": list(ref.sequence), "step_length_m": ref.step_length_m,

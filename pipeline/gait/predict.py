@@ -99,13 +99,30 @@ class Scenario:
     with_tolerances: bool = True
     slope: Slope | None = None
     """The inclined ground (:mod:`pipeline.gait.slope`); None: flat ground."""
+    sag_compensation: bool = False
+    """The sag-compensating gait (:mod:`pipeline.gait.sagcomp`, §7.3-7.4): every approach's
+    plan is compensated with the springs (default ones if none are given) before its costing,
+    which then uses the spring-mass forces."""
+
+    @property
+    def cost_springs(self) -> Springs | None:
+        """The springs of the costs: the given ones, or with sag compensation and none given
+        the default 4 kgf/mm."""
+        if self.springs is None and self.sag_compensation:
+            return Springs.uniform(6 if self.n_legs is None else self.n_legs)
+        return self.springs
+
+    n_legs: int | None = None
+    """Leg count for :attr:`cost_springs`' defaults (set by :meth:`for_robot`)."""
 
     def for_robot(self, robot: Robot) -> Scenario:
         """This scenario with the robot's defaults where it leaves them None: the sway
         optimiser's minimum SSM (:func:`~pipeline.gait.gaitdefaults.sway_min_ssm_m`)."""
-        if self.min_ssm_m is not None:
-            return self
-        return dataclasses.replace(self, min_ssm_m=sway_min_ssm_m(robot))
+        out = self if self.n_legs == robot.n_legs else dataclasses.replace(
+            self, n_legs=robot.n_legs)
+        if out.min_ssm_m is not None:
+            return out
+        return dataclasses.replace(out, min_ssm_m=sway_min_ssm_m(robot))
 
     @property
     def ssm_m(self) -> float:
@@ -134,7 +151,7 @@ class Scenario:
         """The force model of the reference and sway costs (class docstring)."""
         if self.force_model is not None:
             return self.force_model
-        return "zero_interaction" if self.springs is None else "springs"
+        return "zero_interaction" if self.cost_springs is None else "springs"
 
     @property
     def is_thesis_scenario(self) -> bool:
@@ -142,7 +159,7 @@ class Scenario:
         only scenario its Fig. 6.18 peaks apply to."""
         return (self.distance_m in (None, 5.0) and self.face == 1 and self.heading_rad is None
                 and self.step_length_m is None and self.payload_kg == DEMO_PAYLOAD_KG
-                and self.slope is None)
+                and self.slope is None and not self.sag_compensation)
 
 
 @dataclass(frozen=True)
@@ -240,8 +257,17 @@ def _finish_job(name: str) -> ApproachResult:
     model = FORCE_MODEL[name]
     if model == "zero_interaction":
         model = sc.cost_force_model
-    cost = evaluate_plan(robot, plan, model, mu_s=sc.mu_s, springs=sc.springs,
+    springs = sc.cost_springs
+    if sc.sag_compensation and springs is not None:
+        from pipeline.gait.sagcomp import compensate_plan
+
+        plan, mismatch = compensate_plan(robot, plan, springs)
+    cost = evaluate_plan(robot, plan, model, mu_s=sc.mu_s, springs=springs,
                          with_tolerances=sc.with_tolerances)
+    if sc.sag_compensation and springs is not None:
+        from pipeline.gait.sagcomp import mark_unheld
+
+        cost = mark_unheld(cost, mismatch)
     return ApproachResult(name=name, plan=plan, cost=cost, optima=opt,
                           wall_s=time.perf_counter() - t0 + sum(o.wall_s for o in opt),
                           step_times_s=tuple(o.wall_s for o in opt))

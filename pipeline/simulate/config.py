@@ -23,7 +23,8 @@ T0_NS_DEFAULT = 1_700_000_000_000_000_000
 
 _SIGNED = ("yaw_drift_deg_s", "imu_mount_roll_deg", "imu_mount_pitch_deg", "imu_mount_yaw_deg")
 _LATER_OPTIONS = ("range_shared_stamp", "imu_mount_roll_deg", "imu_mount_pitch_deg",
-                  "imu_mount_yaw_deg", "encoder_offset_deg", "joint_gaps_s", "imu_gaps_s")
+                  "imu_mount_yaw_deg", "encoder_offset_deg", "joint_gaps_s", "imu_gaps_s",
+                  "sag_compensation")
 """Options added after the sample logs were made: written to the sidecar only when set, so
 the shipped logs' truth.json stays byte-identical."""
 _POSITIVE = ("joint_rate_hz", "imu_rate_hz", "range_rate_hz", "lift_s", "swing_s", "plant_s",
@@ -117,6 +118,10 @@ class SimulationConfig:
     encoder_offset_deg: float = 0.0
     joint_gaps_s: tuple[tuple[float, float], ...] = ()
     imu_gaps_s: tuple[tuple[float, float], ...] = ()
+    sag_compensation: bool = False
+    """Execute the sag-compensating gait (thesis §7.4): at every sample the joints are solved
+    from the commanded pose whose pose after sag is the plan's (the chassis held at its
+    commanded height and attitude, :mod:`pipeline.gait.sagcomp`)."""
 
     def __post_init__(self) -> None:
         for f in fields(self):
@@ -129,7 +134,7 @@ class SimulationConfig:
                 if value is not None and not isinstance(value, bool):
                     raise SimulationConfigError("ranges must be True, False or None")
                 continue
-            if f.name in ("strict_continuity", "range_shared_stamp"):
+            if f.name in ("strict_continuity", "range_shared_stamp", "sag_compensation"):
                 if not isinstance(value, bool):
                     raise SimulationConfigError(f"{f.name} must be True or False")
                 continue

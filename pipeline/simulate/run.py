@@ -21,6 +21,7 @@ The joints are rigid (q is the same before and after sag); all compliance is in 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -40,6 +41,7 @@ from pipeline.simulate.calibration_routine import CALIBRATION_KIND
 from pipeline.simulate.config import SimulationConfig
 from pipeline.simulate.errors import PlanExecutionError
 from pipeline.simulate.trajectory import (
+    Commanded,
     Schedule,
     branch_switches,
     commanded_state,
@@ -78,9 +80,13 @@ class PhysicsState:
     limit_overrun_rad: np.ndarray
 
 
-def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray) -> PhysicsState:
-    """The spring-mass truth at times ``t_s`` (N,) s since the run start."""
+def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray,
+            sag_compensation: bool = False) -> PhysicsState:
+    """The spring-mass truth at times ``t_s`` (N,) s since the run start; with
+    ``sag_compensation`` the joints cancel the sag at every sample (:func:`compensated`)."""
     cmd = commanded_state(robot, schedule, t_s)
+    if sag_compensation:
+        cmd = compensated(robot, cmd, springs)
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
     above = kin.contact_world_m[..., 2] - cmd.ground_world_m
     lift = np.where(above > _GROUND_EPS_M, above, 0.0)
@@ -100,6 +106,26 @@ def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray)
         tau_ratio=torque_ratios(tau, robot.tau_max_nm), move_index=cmd.move_index,
         limit_overrun_rad=cmd.limit_overrun_rad,
     )
+
+
+def compensated(robot: Robot, cmd: Commanded, springs: Springs) -> Commanded:
+    """The sag-compensating controller (thesis §7.4): the commanded pose of every sample
+    replaced by the one whose pose after sag is the interpolated plan pose, its joints by the
+    IK of the same contact targets (:func:`pipeline.gait.sagcomp.unsag_batch`; tire heights
+    from the ground under each foot)."""
+    from pipeline.errors import UnreachableError
+    from pipeline.gait.sagcomp import unsag_batch
+
+    kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
+    above = kin.contact_world_m[..., 2] - cmd.ground_world_m
+    lift = np.where(above > _GROUND_EPS_M, above, 0.0)
+    try:
+        pose, q, _ = unsag_batch(robot, cmd.base_pose, cmd.contacts_world_m, lift, cmd.q_rad,
+                                 springs)
+    except (UnreachableError, StaticsError) as err:
+        raise PlanExecutionError(f"the sag-compensating gait cannot hold the chassis: {err}"
+                                 ) from err
+    return dataclasses.replace(cmd, base_pose=pose, q_rad=q)
 
 
 @dataclass(frozen=True, eq=False)
@@ -164,7 +190,7 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
     schedule = schedule_plan(plan, cfg, cfg.calibration_hold_s if calibration else None)
     js_clock = timing.joint_state_clock(schedule.duration_s, cfg, rng["timing_joint"])
     say(f"joint states: {len(js_clock)} samples over {schedule.duration_s:.1f} s")
-    state = physics(robot, schedule, springs, js_clock.t_s)
+    state = physics(robot, schedule, springs, js_clock.t_s, cfg.sag_compensation)
     switches = branch_switches(robot, schedule, js_clock.t_s, state.q_rad)
     if switches and cfg.strict_continuity:
         raise PlanExecutionError(
@@ -181,7 +207,7 @@ def simulate(robot: Robot, plan: GaitPlan, springs: Springs,
                               robot.joint_names, position, velocity, effort)
     imu_clk = timing.imu_clock(schedule.duration_s, cfg, rng["timing_imu"])
     say(f"IMU: {len(imu_clk)} samples")
-    imu_state = physics(robot, schedule, springs, imu_clk.t_s)
+    imu_state = physics(robot, schedule, springs, imu_clk.t_s, cfg.sag_compensation)
     att, gyro, acc = sensors.measure_imu(imu_state.base_pose[:, 3:], imu_state.base_pose[:, :3],
                                          imu_clk.t_s, cfg, rng["imu"])
     imu = ImuStream(imu_clk.header_stamp_ns, imu_clk.log_time_ns, att, gyro, acc)
