@@ -73,6 +73,15 @@ def unsag_batch(robot: Robot, target_pose: np.ndarray, contacts_world_m: np.ndar
     return pose, q, err
 
 
+def standing_sag_m(robot: Robot, waypoint: Waypoint, springs: Springs) -> np.ndarray:
+    """(3,) m {W}: how far the body of the robot standing at ``waypoint`` (its planted feet
+    loaded) sags on ``springs`` (the spring-mass solution, §2.2.2)."""
+    lift = np.where(waypoint.lift_m <= 0, 0.0, np.inf)[None]
+    sagged = pose_statics(robot, waypoint.base_pose, waypoint.q_rad[None], springs=springs,
+                          lift_m=lift).base_pose_used[0]
+    return np.asarray(sagged[:3] - waypoint.base_pose[:3])
+
+
 def compensate_plan(robot: Robot, plan: GaitPlan, springs: Springs
                     ) -> tuple[GaitPlan, np.ndarray]:
     """(the sag-compensating plan of ``plan``, mismatch (W,) per waypoint: inf where a leg
@@ -80,11 +89,7 @@ def compensate_plan(robot: Robot, plan: GaitPlan, springs: Springs
     docstring); the plan's kind gets the suffix ``+sagcomp``."""
     wps = plan.waypoints()
     target = np.array([w.base_pose for w in wps])
-    w0 = wps[0]
-    lift0 = np.where(w0.lift_m <= 0, 0.0, np.inf)[None]
-    sagged0 = pose_statics(robot, w0.base_pose, w0.q_rad[None], springs=springs,
-                           lift_m=lift0).base_pose_used[0]
-    target[:, :3] += sagged0[:3] - w0.base_pose[:3]  # held where the standing robot sags to
+    target[:, :3] += standing_sag_m(robot, wps[0], springs)  # held where the robot sags to
     contacts = np.array([w.contacts_world_m for w in wps])
     lift = np.array([np.where(w.lift_m <= 0, 0.0, np.inf) for w in wps])
     q_ref = np.array([w.q_rad for w in wps])

@@ -86,7 +86,7 @@ def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray,
     ``sag_compensation`` the joints cancel the sag at every sample (:func:`compensated`)."""
     cmd = commanded_state(robot, schedule, t_s)
     if sag_compensation:
-        cmd = compensated(robot, cmd, springs)
+        cmd = compensated(robot, cmd, springs, schedule)
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
     above = kin.contact_world_m[..., 2] - cmd.ground_world_m
     lift = np.where(above > _GROUND_EPS_M, above, 0.0)
@@ -108,20 +108,23 @@ def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray,
     )
 
 
-def compensated(robot: Robot, cmd: Commanded, springs: Springs) -> Commanded:
+def compensated(robot: Robot, cmd: Commanded, springs: Springs, schedule: Schedule
+                ) -> Commanded:
     """The sag-compensating controller (thesis §7.4): the commanded pose of every sample
-    replaced by the one whose pose after sag is the interpolated plan pose, its joints by the
-    IK of the same contact targets (:func:`pipeline.gait.sagcomp.unsag_batch`; tire heights
-    from the ground under each foot)."""
+    replaced by the one whose pose after sag is the interpolated plan pose moved by the sag
+    of the robot standing at the schedule's start (:mod:`pipeline.gait.sagcomp`), its joints
+    by the IK of the same contact targets (:func:`pipeline.gait.sagcomp.unsag_batch`; tire
+    heights from the ground under each foot)."""
     from pipeline.errors import UnreachableError
-    from pipeline.gait.sagcomp import unsag_batch
+    from pipeline.gait.sagcomp import standing_sag_m, unsag_batch
 
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
     above = kin.contact_world_m[..., 2] - cmd.ground_world_m
     lift = np.where(above > _GROUND_EPS_M, above, 0.0)
     try:
-        pose, q, _ = unsag_batch(robot, cmd.base_pose, cmd.contacts_world_m, lift, cmd.q_rad,
-                                 springs)
+        target = cmd.base_pose.copy()
+        target[:, :3] += standing_sag_m(robot, schedule.initial, springs)
+        pose, q, _ = unsag_batch(robot, target, cmd.contacts_world_m, lift, cmd.q_rad, springs)
     except (UnreachableError, StaticsError) as err:
         raise PlanExecutionError(f"the sag-compensating gait cannot hold the chassis: {err}"
                                  ) from err
