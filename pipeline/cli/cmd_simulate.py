@@ -114,6 +114,9 @@ def register(subparsers: Any) -> None:
                    help="uphill direction in {W}, deg from +x (default 0)")
     p.add_argument("--chassis", choices=("level", "parallel"), default="level",
                    help="on a slope keep the chassis level (default) or parallel to it")
+    p.add_argument("--sag-compensation", action="store_true",
+                   help="execute the sag-compensating gait: the planted legs hold the chassis "
+                        "where the standing robot sagged to while a foot lifts (thesis §7.4)")
     p.add_argument("--strict-continuity", action="store_true",
                    help="refuse a plan whose joint path jumps (an IK branch switch) instead of "
                         "recording the jumps in the truth sidecar")
@@ -162,6 +165,8 @@ def _default_text(field: str) -> str:
 
 def _config(args: argparse.Namespace) -> SimulationConfig:
     kwargs: dict[str, Any] = {"seed": args.seed}
+    if args.sag_compensation:
+        kwargs["sag_compensation"] = True
     for _flag, field, _text, scale in _NOISE_FLAGS:
         value = getattr(args, field)
         if value is not None:

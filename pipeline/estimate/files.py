@@ -17,7 +17,8 @@ sibling and swapped in only once complete, :class:`~pipeline.fileio.outputs.Outp
   stance of a foot: :class:`~pipeline.estimate.container.EstimatedFootfall`'s fields);
 - ``estimate.json``: :meth:`Estimate.to_dict` (springs, payload, bias table with sigma,
   flags, warnings, ingest metadata, moves, steps, footfalls, segments (the continuous walks
-  of the log), version).
+  of the log), version) and ``walk_modes`` (per walk the walking mode, brakes or
+  sag-compensating, :func:`pipeline.estimate.sagmode.walk_modes`; derived, not read back).
 
 :func:`read_estimate` reads the npz and the json back into an equal Estimate.
 """
@@ -41,6 +42,8 @@ from pipeline.estimate.container import (
     EstimatedStep,
 )
 from pipeline.estimate.errors import EstimateFileError
+from pipeline.estimate.sagmode import walk_modes
+from pipeline.fileio.jsonsafe import json_safe
 from pipeline.fileio.outputs import OutputDir
 from pipeline.fileio.springs_file import springs_from_json
 
@@ -128,7 +131,9 @@ def write_summary_files(est: Estimate, directory: Path) -> None:
         for f in est.footfalls:
             w.writerow([repr(v) if isinstance(v, float) else v
                         for v in (getattr(f, c) for c in FOOTFALL_COLUMNS)])
-    (directory / JSON).write_text(json.dumps(est.to_dict(), indent=1, allow_nan=False),
+    doc = est.to_dict()
+    doc["walk_modes"] = json_safe(walk_modes(est))  # derived, not read back
+    (directory / JSON).write_text(json.dumps(doc, indent=1, allow_nan=False),
                                   encoding="utf-8")
 
 

@@ -94,3 +94,13 @@ def test_estimator_recognises_the_mode(logs: dict) -> None:
     assert [w["mode"] for w in comp] == ["sag_compensating"]
     assert brakes[0]["max_dz_m"] > 5e-3  # the brakes let the chassis sag ~11 mm a lift
     assert comp[0]["max_dz_m"] < 1e-3 and comp[0]["max_tilt_rad"] < 1e-3
+
+
+def test_estimate_json_reports_the_mode_per_walk(logs: dict, tmp_path: Path) -> None:
+    import json
+
+    from pipeline.estimate.files import write_estimate
+
+    write_estimate(logs[True][1], tmp_path / "e")
+    doc = json.loads((tmp_path / "e" / "estimate.json").read_text(encoding="utf-8"))
+    assert [w["mode"] for w in doc["walk_modes"]] == ["sag_compensating"]
