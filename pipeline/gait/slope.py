@@ -62,6 +62,8 @@ MAX_SLOPE_DEG = 45.0
 """Steepest slope accepted: beyond the 35 deg maximum of lunar and Martian slopes the thesis
 quotes (§7.5.4), and beyond what a level or parallel ATHLETE stance can stand on."""
 CHASSIS_MODES = ("level", "parallel")
+FREE_LIMITS_RAD = 10.0
+"""How far the joint limits are lifted for the first, unconstrained IK pass (rad)."""
 FULL_EXTENSION_M = 0.01
 """A leg whose reach margin is below this (m) is reported at full extension."""
 
@@ -144,10 +146,14 @@ def map_poses(slope: Slope, base_poses: np.ndarray) -> np.ndarray:
 
 
 def ik_with_reach(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
-                  q_ref_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+                  q_ref_rad: np.ndarray, exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
     """Joint angles (N, J) rad for targets (N, L, 3) and a mask (N, L) of the legs that cannot
-    reach theirs (those keep ``q_ref_rad`` (J,)). One batched IK call a leg; only a leg that
-    fails somewhere is solved sample by sample to find where."""
+    reach theirs (those keep ``q_ref_rad`` (J,)). ATHLETE-type legs: targets beyond thigh +
+    shank are flagged from the geometry, the rest solved in one batched call a leg with the
+    limits lifted (the nearest branch within the true limits is the answer); the targets left,
+    like every target of other legs, by batched calls bisected where they fail.
+    ``exact`` False (ATHLETE-type legs: a quick screen for searches): a target whose nearest
+    branch lies outside the limits is flagged without trying the other branches."""
     n_s = len(contacts_world_m)
     base = np.broadcast_to(np.asarray(base_pose, float), (n_s, 7))
     q = np.tile(np.asarray(q_ref_rad, float), (n_s, 1))
@@ -167,11 +173,33 @@ def ik_with_reach(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndar
             solve(leg, rows[half:])
 
     far = np.zeros((n_s, robot.n_legs), bool)
-    if has_closed_form(robot):  # beyond thigh + shank: no IK call needed to know
+    todo = np.ones((n_s, robot.n_legs), bool)
+    if has_closed_form(robot):
+        # beyond thigh + shank: no IK call needed to know; within reach, the nearest branch
+        # with the limits lifted is the answer wherever it lies within the true limits (a
+        # branch within them exists); only the others are solved again within the limits
         far = leg_margins(robot, base, q, contacts_world_m)[0] < -1e-9
+        free = dataclasses.replace(robot, q_min_rad=robot.q_min_rad - FREE_LIMITS_RAD,
+                                   q_max_rad=robot.q_max_rad + FREE_LIMITS_RAD)
+        n = robot.joints_per_leg
+        for leg in range(1, robot.n_legs + 1):
+            rows = np.flatnonzero(~far[:, leg - 1])
+            if not len(rows):
+                continue
+            sl = robot.leg_slice(leg)
+            q_free = solve_ik(free, base[rows], contacts_world_m[rows], q_ref_rad,
+                              legs=(leg,))[:, sl]
+            lo, hi = robot.q_min_rad[sl], robot.q_max_rad[sl]
+            inside = ((q_free >= lo - 1e-9) & (q_free <= hi + 1e-9)).sum(axis=1) == n
+            q[rows[inside], sl] = np.clip(q_free[inside], lo, hi)
+            todo[rows[inside], leg - 1] = False
     bad |= far
+    todo &= ~far
+    if not exact:
+        if has_closed_form(robot):
+            return q, bad | todo
     for leg in range(1, robot.n_legs + 1):
-        rows = np.flatnonzero(~far[:, leg - 1])
+        rows = np.flatnonzero(todo[:, leg - 1])
         if len(rows):
             solve(leg, rows)
     return q, bad
@@ -236,7 +264,7 @@ def level_body_drop_m(robot: Robot, bases: np.ndarray, contacts_world_m: np.ndar
     b = np.tile(bases, (n_grid, 1))
     b[:, 2] -= np.repeat(drops, n_w)
     c = np.ascontiguousarray(np.tile(contacts_world_m, (n_grid, 1, 1)))
-    q, bad = ik_with_reach(robot, b, c, q_ref_rad)
+    q, bad = ik_with_reach(robot, b, c, q_ref_rad, exact=False)
     reach, _ = leg_margins(robot, b[::n_w], q[::n_w], c[::n_w])
     n_bad = bad.any(axis=1).reshape(n_grid, n_w).sum(axis=1)
     score = np.where(bad[::n_w].any(axis=1), -np.inf, reach.min(axis=1))
@@ -320,17 +348,17 @@ def nesm_optimum_shift(robot: Robot, slope: Slope, waypoint: Waypoint,
         b[:, :3] += d
         return b
 
-    def score(xy: np.ndarray) -> np.ndarray:
+    def score(xy: np.ndarray, exact: bool = True) -> np.ndarray:
         b = shifted(xy)
         c = np.broadcast_to(contacts, (len(xy), *contacts.shape))
-        q, bad = ik_with_reach(robot, b, np.ascontiguousarray(c), waypoint.q_rad)
+        q, bad = ik_with_reach(robot, b, np.ascontiguousarray(c), waypoint.q_rad, exact)
         val = stance_nesm(robot, b, q, c, np.broadcast_to(loaded, (len(xy), len(loaded))))
         return np.where(bad.any(axis=1), -np.inf, val)
 
     g = np.linspace(-span_m, span_m, 9)
     grid = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
     try:
-        vals = score(grid)
+        vals = score(grid, exact=False)
     except UnreachableError:  # pragma: no cover - ik_with_reach flags, never raises
         vals = np.full(len(grid), -np.inf)
     x0 = grid[int(np.argmax(vals))]
