@@ -252,7 +252,7 @@ def level_body_drop_m(robot: Robot, bases: np.ndarray, contacts_world_m: np.ndar
                       q_ref_rad: np.ndarray, n_grid: int = 10) -> float:
     """How far (m) to lower a level chassis on a slope, the same at every waypoint (poses
     (W, 7), targets (W, L, 3)): the drop with the fewest waypoints (the start and every
-    fourth) a leg cannot reach, then the
+    fourth) a leg cannot reach, then (ATHLETE-type legs; other legs: the smallest drop) the
     largest least reach margin at the start, over a grid from raising by 10 % to lowering by
     45 % of the start body height above its lowest foot: the downhill legs extend, the uphill
     ones fold (§7.5.4). Every grid drop is solved in one batch."""
@@ -268,6 +268,8 @@ def level_body_drop_m(robot: Robot, bases: np.ndarray, contacts_world_m: np.ndar
     reach, _ = leg_margins(robot, b[::n_w], q[::n_w], c[::n_w])
     n_bad = bad.any(axis=1).reshape(n_grid, n_w).sum(axis=1)
     score = np.where(bad[::n_w].any(axis=1), -np.inf, reach.min(axis=1))
+    if not has_closed_form(robot):  # the reach margin is only an upper bound there: the
+        score = -np.abs(drops)  # smallest drop among those with the fewest unreachable
     order = np.lexsort((-score, n_bad))
     return float(drops[order[0]])
 
