@@ -21,6 +21,7 @@ The joints are rigid (q is the same before and after sag); all compliance is in 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -49,6 +50,7 @@ from pipeline.simulate.soft_ground import (
     solve_on_patches,
 )
 from pipeline.simulate.trajectory import (
+    Commanded,
     Schedule,
     branch_switches,
     commanded_state,
@@ -90,10 +92,13 @@ class PhysicsState:
 def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray,
             cfg: SimulationConfig | None = None) -> PhysicsState:
     """The spring-mass truth at times ``t_s`` (N,) s since the run start (``cfg``'s soft
-    patches and slips applied: :mod:`pipeline.simulate.soft_ground`, :mod:`~.slip`)."""
+    patches and slips applied: :mod:`pipeline.simulate.soft_ground`, :mod:`~.slip`; with its
+    ``sag_compensation`` the joints cancel the sag at every sample, :func:`compensated`)."""
     slip_xy = (slip_offsets(schedule, cfg.slips, robot.n_legs, t_s)
                if cfg is not None and cfg.slips else None)
     cmd = commanded_state(robot, schedule, t_s, slip_xy)
+    if cfg is not None and cfg.sag_compensation:
+        cmd = compensated(robot, cmd, springs, schedule)
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
     above = kin.contact_world_m[..., 2] - cmd.ground_world_m
     lift = np.where(above > _GROUND_EPS_M, above, 0.0)
@@ -119,6 +124,29 @@ def physics(robot: Robot, schedule: Schedule, springs: Springs, t_s: np.ndarray,
         tau_ratio=torque_ratios(tau, robot.tau_max_nm), move_index=cmd.move_index,
         limit_overrun_rad=cmd.limit_overrun_rad,
     )
+
+
+def compensated(robot: Robot, cmd: Commanded, springs: Springs, schedule: Schedule
+                ) -> Commanded:
+    """The sag-compensating controller (thesis §7.4): the commanded pose of every sample
+    replaced by the one whose pose after sag is the interpolated plan pose moved by the sag
+    of the robot standing at the schedule's start (:mod:`pipeline.gait.sagcomp`), its joints
+    by the IK of the same contact targets (:func:`pipeline.gait.sagcomp.unsag_batch`; tire
+    heights from the ground under each foot)."""
+    from pipeline.errors import UnreachableError
+    from pipeline.gait.sagcomp import standing_sag_m, unsag_batch
+
+    kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
+    above = kin.contact_world_m[..., 2] - cmd.ground_world_m
+    lift = np.where(above > _GROUND_EPS_M, above, 0.0)
+    try:
+        target = cmd.base_pose.copy()
+        target[:, :3] += standing_sag_m(robot, schedule.initial, springs)
+        pose, q, _ = unsag_batch(robot, target, cmd.contacts_world_m, lift, cmd.q_rad, springs)
+    except (UnreachableError, StaticsError) as err:
+        raise PlanExecutionError(f"the sag-compensating gait cannot hold the chassis: {err}"
+                                 ) from err
+    return dataclasses.replace(cmd, base_pose=pose, q_rad=q)
 
 
 @dataclass(frozen=True, eq=False)
