@@ -2,12 +2,26 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import replace
 
 import numpy as np
 
 from pipeline.logio import SensorStreams
 from pipeline.robot.model import Robot
+
+
+def central_difference(fun: Callable[[np.ndarray], np.ndarray], theta: np.ndarray,
+                       h: float = 1e-6, axis: int = -1) -> np.ndarray:
+    """The derivative of ``fun`` at ``theta`` (D,) by central differences of step ``h``, one
+    column per component of ``theta`` stacked along ``axis``."""
+    cols = []
+    for d in range(len(theta)):
+        tp, tm = theta.copy(), theta.copy()
+        tp[d] += h
+        tm[d] -= h
+        cols.append((np.asarray(fun(tp)) - np.asarray(fun(tm))) / (2 * h))
+    return np.stack(cols, axis=axis)
 
 
 def random_configurations(robot: Robot, n: int, seed: int) -> tuple[np.ndarray, np.ndarray]:

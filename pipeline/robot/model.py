@@ -185,24 +185,21 @@ def _stand_angles(spec: RobotFileSpec, joint_names: list[str], q_min: np.ndarray
 
 
 def _check_links(model: Any, spec: RobotFileSpec, urdf: Path) -> tuple[str, str]:
-    """The base and IMU link names, checked: the base is the URDF root link, the IMU link is
-    welded to it."""
+    """The base and IMU link names, checked: both are links of the URDF fixed to its root link
+    (the base its root itself as far as the model tells: welded to the free flyer)."""
     base_link = spec.base_link
-    if base_link:
-        if not model.existFrame(base_link):
-            raise RobotModelError(f"base_link {base_link!r} of robot file {spec.path} is not a "
-                                  f"link of URDF {urdf}")
-        if model.frames[model.getFrameId(base_link)].parentJoint != 1:
-            raise RobotModelError(f"base_link {base_link!r} of robot file {spec.path} is not "
-                                  f"the root link of URDF {urdf}; name the chassis link")
     imu_link = spec.imu_link or base_link
-    if imu_link:
-        if not model.existFrame(imu_link):
-            raise RobotModelError(f"imu_link {imu_link!r} of robot file {spec.path} is not a "
-                                  f"link of URDF {urdf}")
-        if model.frames[model.getFrameId(imu_link)].parentJoint != 1:
-            raise RobotModelError(f"imu_link {imu_link!r} of robot file {spec.path} moves with "
-                                  "a leg joint; name a link fixed to the chassis")
+    for key, name, moving in (
+            ("base_link", base_link, f"is not the root link of URDF {urdf}; name the chassis "
+                                     "link"),
+            ("imu_link", imu_link, "moves with a leg joint; name a link fixed to the chassis")):
+        if not name:
+            continue
+        if not model.existFrame(name):
+            raise RobotModelError(f"{key} {name!r} of robot file {spec.path} is not a link of "
+                                  f"URDF {urdf}")
+        if model.frames[model.getFrameId(name)].parentJoint != 1:
+            raise RobotModelError(f"{key} {name!r} of robot file {spec.path} {moving}")
     return base_link, imu_link
 
 

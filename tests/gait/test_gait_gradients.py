@@ -15,6 +15,7 @@ from pipeline.gait.zistatics import zero_interaction
 from pipeline.robot.model import Robot
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.pseudoinverse import zero_interaction_forces
+from tests._support import central_difference
 
 THETA = np.array([0.05, -0.03, 0.02, 0.01, -0.02, 0.03])
 
@@ -29,14 +30,6 @@ def problem(athlete: Robot, short_plan: GaitPlan) -> StepProblem:
     return step_problems(athlete, short_plan, 3, DOF_NAMES, "lift", 0.05)[0]
 
 
-def _fd(fun, theta: np.ndarray, h: float = 1e-6) -> np.ndarray:
-    cols = []
-    for d in range(len(theta)):
-        tp, tm = theta.copy(), theta.copy()
-        tp[d] += h
-        tm[d] -= h
-        cols.append((fun(tp) - fun(tm)) / (2 * h))
-    return np.stack(cols, axis=-1)
 
 
 def test_reference_evaluation_matches_pose_statics(athlete: Robot, short_plan: GaitPlan,
@@ -54,7 +47,7 @@ def test_step_problem_gradients_match_finite_differences(problem: StepProblem, n
                                                          ) -> None:
     e = problem.evaluate(THETA)
     analytic = getattr(e, f"d_{name}")
-    numeric = _fd(lambda t: getattr(problem.evaluate(t), name), THETA)
+    numeric = central_difference(lambda t: getattr(problem.evaluate(t), name), THETA)
     scale = np.abs(numeric).max()
     assert np.abs(analytic - numeric).max() / scale < 1e-5
 
@@ -83,8 +76,8 @@ def test_lp_envelope_gradient_matches_finite_differences(problem: StepProblem, v
     e = problem.evaluate(THETA)
     sol = lp_at(problem, e, variant, 1.0, ws)
     grad = lp_gradient(problem, e, sol, variant)
-    numeric = _fd(lambda t: np.array(lp_at(problem, problem.evaluate(t), variant, 1.0).objective),
-                  THETA)
+    numeric = central_difference(
+        lambda t: np.array(lp_at(problem, problem.evaluate(t), variant, 1.0).objective), THETA)
     assert np.abs(grad - numeric).max() / np.abs(numeric).max() < 1e-5
 
 
@@ -118,5 +111,5 @@ def test_ssm_at_the_drop_and_its_gradient(athlete: Robot, problem: StepProblem) 
     assert leg_frames(athlete, e.pose, q_drop, np.arange(6)).com == pytest.approx(com)
     expect = np.einsum("ei,ei->e", com[None, :2] - p.edge_a, p.edge_n) - 0.05
     assert np.allclose(e.ssm[n_e:], expect, atol=1e-12)
-    numeric = _fd(lambda t: both.evaluate(t).ssm, THETA)
+    numeric = central_difference(lambda t: both.evaluate(t).ssm, THETA)
     assert np.abs(e.d_ssm - numeric).max() / np.abs(numeric).max() < 1e-5

@@ -22,6 +22,7 @@ from pipeline.robot.kinematics_rates import frame_rates, leg_frames
 from pipeline.robot.model import Robot, load_robot_file
 from pipeline.robot.poses import stand_pose
 from pipeline.robot.quadruped import quadruped_robot_file
+from tests._support import central_difference
 from tests.robot._foreign import synthetic_urdf
 
 THETA = np.array([0.012, -0.008, 0.01, 0.02, -0.015, 0.025])
@@ -38,14 +39,6 @@ def folder(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return tmp_path_factory.mktemp("rates")
 
 
-def _fd(fun, theta: np.ndarray, h: float = 1e-6) -> np.ndarray:  # type: ignore[no-untyped-def]
-    cols = []
-    for d in range(len(theta)):
-        tp, tm = theta.copy(), theta.copy()
-        tp[d] += h
-        tm[d] -= h
-        cols.append((fun(tp) - fun(tm)) / (2 * h))
-    return np.stack(cols, axis=0)
 
 
 def _robot(n: int, folder: Path, quadruped: Robot) -> tuple[Robot, np.ndarray]:
@@ -76,8 +69,8 @@ def test_rates_match_finite_differences_of_the_ik(n: int, folder: Path, quadrupe
     v, w = twist_basis(THETA, tuple(range(6)))
     qdot = numeric_ik_rates(fr, v, w, foot_targets(robot, targets), q, q_ref)
     d_rho = reach_measure_rates(fr, frame_rates(fr, v, w, qdot))
-    fd_q = _fd(lambda t: solve(t)[0], THETA)
-    fd_rho = _fd(lambda t: solve(t)[1], THETA)
+    fd_q = central_difference(lambda t: solve(t)[0], THETA, axis=0)
+    fd_rho = central_difference(lambda t: solve(t)[1], THETA, axis=0)
     assert np.abs(qdot - fd_q).max() < 1e-6 * max(1.0, np.abs(fd_q).max())
     assert np.abs(d_rho - fd_rho).max() < 1e-6 * max(1.0, np.abs(fd_rho).max())
     if n == 3:  # a reached target: the thesis' J dq = -d contact / d offset (foot frame)
@@ -113,7 +106,7 @@ def test_quadruped_step_problem_gradients_match_finite_differences(quad_problem:
     e = quad_problem.evaluate(theta)
     assert np.all(e.reach > 0)  # inside the workspace
     analytic = getattr(e, f"d_{name}").T
-    numeric = _fd(lambda t: getattr(quad_problem.evaluate(t), name), theta)
+    numeric = central_difference(lambda t: getattr(quad_problem.evaluate(t), name), theta, axis=0)
     assert np.abs(analytic - numeric).max() / np.abs(numeric).max() < 1e-5
 
 
