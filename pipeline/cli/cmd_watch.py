@@ -113,6 +113,10 @@ def run(args: argparse.Namespace) -> int:
     if args.follow_dir and not args.log.is_dir():
         raise UsageError(f"--follow-dir: {args.log} is not a directory; give the directory "
                          "the recorder writes its logs into")
+    if not args.follow_dir and not args.log.exists():
+        raise UsageError(f"{args.log} does not exist; start swaylab watch once the recorder "
+                         "has created it, or watch the directory it writes into with "
+                         "--follow-dir")
     robot = robot_from_args(args)  # a bad robot file: one line, before anything is read
     mapping = mapping_from_args(args, robot)
     springs, source, notes = _springs(args, robot)

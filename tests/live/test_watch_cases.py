@@ -129,6 +129,15 @@ def test_a_log_that_never_grows(tmp_path: Path, run: Run) -> None:
                        "writing it? (no joint-state sample was read)")
 
 
+def test_a_log_that_does_not_exist(tmp_path: Path, run: Run) -> None:
+    log = tmp_path / "not_yet.mcap"
+    rc, out, err = run("watch", log, "--idle-s", "0.5")
+    assert rc == 2 and out == [] and len(err) == 1
+    assert err[0] == (f"swaylab: error: {log} does not exist; start swaylab watch once the "
+                      "recorder has created it, or watch the directory it writes into with "
+                      "--follow-dir")
+
+
 def test_a_file_replaced_under_the_watcher(walk: Path, tmp_path: Path, run: Run) -> None:
     data = walk.read_bytes()
     log = tmp_path / "live.mcap"
