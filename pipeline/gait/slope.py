@@ -4,8 +4,8 @@ In: a :class:`Slope` (angle A, uphill heading H in {W} from +x, chassis ``"level
 ``"parallel"``), a robot and a flat-ground :class:`~pipeline.gait.skeleton.GaitPlan`
 (:func:`~pipeline.gait.reference.plan_reference_gait`). Out: the plan placed on the slope
 (:func:`place_on_slope`), per-waypoint leg margins (:func:`leg_margins`), the friction needed in
-the slope's frame (:func:`slope_mu_needed`) and the NESM-maximising body shift of a stance
-(:func:`nesm_optimum_shift`).
+the slope's frame (:func:`slope_mu_needed`); the NESM-maximising body shift of a stance is
+:mod:`pipeline.gait.nesmopt`'s.
 
 The ground is the plane through the origin z = tan(A) (x cos H + y sin H), unit normal
 n = (-sin A cos H, -sin A sin H, cos A); uphill u = (cos H, sin H, 0). Gravity stays -z in {W}.
@@ -40,7 +40,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize
 
 from pipeline.errors import UnreachableError
 from pipeline.gait.errors import SlopeError
@@ -53,7 +52,7 @@ from pipeline.robot.ik import (
     leg_geometry_table,
     solve_ik,
 )
-from pipeline.robot.ik_numeric import chain_reach_m, foot_targets
+from pipeline.robot.ik_numeric import chain_reach_m, foot_targets, reach_ik
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.robot.rotations import base_rotation
@@ -150,12 +149,16 @@ def ik_with_reach(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndar
     """Joint angles (N, J) rad for targets (N, L, 3) and a mask (N, L) of the legs that cannot
     reach theirs (those keep ``q_ref_rad`` (J,)). ATHLETE-type legs: targets beyond thigh +
     shank are flagged from the geometry, the rest solved in one batched call a leg with the
-    limits lifted (the nearest branch within the true limits is the answer); the targets left,
-    like every target of other legs, by batched calls bisected where they fail.
+    limits lifted (the nearest branch within the true limits is the answer); the targets left
+    by batched calls bisected where they fail. Other legs: every leg of every waypoint in one
+    batched numerical IK (:func:`~pipeline.robot.ik_numeric.reach_ik`, restarts included;
+    targets beyond the chain's reach are not restarted).
     ``exact`` False (ATHLETE-type legs: a quick screen for searches): a target whose nearest
     branch lies outside the limits is flagged without trying the other branches."""
     n_s = len(contacts_world_m)
     base = np.broadcast_to(np.asarray(base_pose, float), (n_s, 7))
+    if not has_closed_form(robot):
+        return reach_ik(robot, base, contacts_world_m, q_ref_rad)
     q = np.tile(np.asarray(q_ref_rad, float), (n_s, 1))
     bad = np.zeros((n_s, robot.n_legs), bool)
 
@@ -172,32 +175,29 @@ def ik_with_reach(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndar
             solve(leg, rows[:half])
             solve(leg, rows[half:])
 
-    far = np.zeros((n_s, robot.n_legs), bool)
+    # ATHLETE-type legs: beyond thigh + shank no IK call is needed to know; within reach,
+    # the nearest branch with the limits lifted is the answer wherever it lies within the
+    # true limits (a branch within them exists); only the others are solved again within them
     todo = np.ones((n_s, robot.n_legs), bool)
-    if has_closed_form(robot):
-        # beyond thigh + shank: no IK call needed to know; within reach, the nearest branch
-        # with the limits lifted is the answer wherever it lies within the true limits (a
-        # branch within them exists); only the others are solved again within the limits
-        far = leg_margins(robot, base, q, contacts_world_m)[0] < -1e-9
-        free = dataclasses.replace(robot, q_min_rad=robot.q_min_rad - FREE_LIMITS_RAD,
-                                   q_max_rad=robot.q_max_rad + FREE_LIMITS_RAD)
-        n = robot.joints_per_leg
-        for leg in range(1, robot.n_legs + 1):
-            rows = np.flatnonzero(~far[:, leg - 1])
-            if not len(rows):
-                continue
-            sl = robot.leg_slice(leg)
-            q_free = solve_ik(free, base[rows], contacts_world_m[rows], q_ref_rad,
-                              legs=(leg,))[:, sl]
-            lo, hi = robot.q_min_rad[sl], robot.q_max_rad[sl]
-            inside = ((q_free >= lo - 1e-9) & (q_free <= hi + 1e-9)).sum(axis=1) == n
-            q[rows[inside], sl] = np.clip(q_free[inside], lo, hi)
-            todo[rows[inside], leg - 1] = False
+    far = leg_margins(robot, base, q, contacts_world_m)[0] < -1e-9
+    free = dataclasses.replace(robot, q_min_rad=robot.q_min_rad - FREE_LIMITS_RAD,
+                               q_max_rad=robot.q_max_rad + FREE_LIMITS_RAD)
+    n = robot.joints_per_leg
+    for leg in range(1, robot.n_legs + 1):
+        rows = np.flatnonzero(~far[:, leg - 1])
+        if not len(rows):
+            continue
+        sl = robot.leg_slice(leg)
+        q_free = solve_ik(free, base[rows], contacts_world_m[rows], q_ref_rad,
+                          legs=(leg,))[:, sl]
+        lo, hi = robot.q_min_rad[sl], robot.q_max_rad[sl]
+        inside = ((q_free >= lo - 1e-9) & (q_free <= hi + 1e-9)).sum(axis=1) == n
+        q[rows[inside], sl] = np.clip(q_free[inside], lo, hi)
+        todo[rows[inside], leg - 1] = False
     bad |= far
     todo &= ~far
     if not exact:
-        if has_closed_form(robot):
-            return q, bad | todo
+        return q, bad | todo
     for leg in range(1, robot.n_legs + 1):
         rows = np.flatnonzero(todo[:, leg - 1])
         if len(rows):
@@ -320,53 +320,3 @@ def slope_mu_needed(forces_world_n: np.ndarray, loaded: np.ndarray, slope: Slope
         mu = np.where(f_n > 1e-9, f_t / f_n, np.inf)
     mu = np.where(loaded, mu, -np.inf).max(axis=-1)
     return np.where(np.asarray(loaded).any(axis=-1), mu, np.nan)
-
-
-@dataclass(frozen=True)
-class NesmOptimum:
-    """The body shift [x, y] (m, {W}) maximising a stance's NESM, the feet fixed; the NESM (m)
-    at the start and at the optimum."""
-
-    shift_xy_m: np.ndarray
-    nesm_start_m: float
-    nesm_optimum_m: float
-
-
-def nesm_optimum_shift(robot: Robot, slope: Slope, waypoint: Waypoint,
-                       span_m: float = 1.0) -> NesmOptimum:
-    """Maximise the NESM of ``waypoint``'s stance over a body shift [x, y] in {W} parallel to
-    the ground (the body moves along the plane, the feet stay; Fig. 3.4a), each trial's CoM
-    from the IK and kinematics: a batched grid over +-``span_m`` seeds Nelder-Mead
-    (scipy.optimize.minimize; the NESM is a minimum over edges, not smooth). A shift a leg
-    cannot reach scores -inf."""
-    contacts = waypoint.contacts_world_m
-    loaded = waypoint.lift_m <= 0
-
-    def shifted(xy: np.ndarray) -> np.ndarray:
-        d = np.zeros((len(xy), 3))
-        d[:, :2] = xy
-        d[:, 2] = math.tan(slope.angle_rad) * (xy @ slope.uphill[:2])
-        b = np.tile(waypoint.base_pose, (len(xy), 1))
-        b[:, :3] += d
-        return b
-
-    def score(xy: np.ndarray, exact: bool = True) -> np.ndarray:
-        b = shifted(xy)
-        c = np.broadcast_to(contacts, (len(xy), *contacts.shape))
-        q, bad = ik_with_reach(robot, b, np.ascontiguousarray(c), waypoint.q_rad, exact)
-        val = stance_nesm(robot, b, q, c, np.broadcast_to(loaded, (len(xy), len(loaded))))
-        return np.where(bad.any(axis=1), -np.inf, val)
-
-    g = np.linspace(-span_m, span_m, 9)
-    grid = np.stack(np.meshgrid(g, g, indexing="ij"), axis=-1).reshape(-1, 2)
-    try:
-        vals = score(grid, exact=False)
-    except UnreachableError:  # pragma: no cover - ik_with_reach flags, never raises
-        vals = np.full(len(grid), -np.inf)
-    x0 = grid[int(np.argmax(vals))]
-    res = minimize(lambda x: -float(score(x[None])[0]), x0, method="Nelder-Mead",
-                   options={"xatol": 1e-3, "fatol": 1e-6, "maxiter": 150})
-    start = float(score(np.zeros((1, 2)))[0])
-    best = res.x if -res.fun >= float(vals.max()) else x0
-    return NesmOptimum(shift_xy_m=np.asarray(best, float), nesm_start_m=start,
-                       nesm_optimum_m=float(score(np.asarray(best)[None])[0]))

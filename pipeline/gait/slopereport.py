@@ -25,12 +25,12 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.gait.nesmopt import nesm_optimum_shift
 from pipeline.gait.slope import (
     FULL_EXTENSION_M,
     SlopePlan,
     ik_with_reach,
     leg_margins,
-    nesm_optimum_shift,
     slope_mu_needed,
 )
 from pipeline.robot.model import Robot

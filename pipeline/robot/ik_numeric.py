@@ -232,23 +232,64 @@ def _restart(robot: Robot, pose: np.ndarray, target: np.ndarray, li: np.ndarray,
              q_ref: np.ndarray, q: np.ndarray, res: np.ndarray,
              bounds: tuple[np.ndarray, np.ndarray], seed_bounds: tuple[np.ndarray, np.ndarray],
              limits: bool) -> None:
-    """Restart the unreached instances (in place), one leg instance column at a time,
-    without the null-space pull: every instance farther than POLISH_M from where it stopped,
-    then those still farther than REACH_TOL_M from the seeds."""
+    """Restart the unreached instances (in place) without the null-space pull: every
+    instance farther than POLISH_M from where it stopped, then those still farther than
+    REACH_TOL_M from each seed in turn, except those whose target lies beyond the chain's
+    reach (:func:`beyond_chain`: no seed can reach it). Each pass is one batch over the rows
+    and leg-instance columns with an unreached instance; only those instances take its
+    result, where it is nearer the target."""
     lo, hi = bounds
-    for k in range(len(li)):
-        for s in range(-1, N_SEEDS):
-            rows = np.flatnonzero(res[:, k] > (POLISH_M if s < 0 else REACH_TOL_M))
-            if not len(rows):
-                break
-            seed = q[rows, k:k + 1] if s < 0 else np.broadcast_to(
-                seed_angles(seed_bounds[0][k], seed_bounds[1][k], s), (len(rows), 1, q.shape[2]))
-            q_s, r_s = _iterate(robot, pose[rows], target[rows, k:k + 1], li[k:k + 1],
-                                q_ref[rows, k:k + 1], seed, lo[k:k + 1], hi[k:k + 1], limits,
-                                pull=False)
-            better = r_s[:, 0] < res[rows, k]
-            q[rows[better], k] = q_s[better, 0]
-            res[rows[better], k] = r_s[better, 0]
+    hopeless = beyond_chain(robot, pose, target, li)
+    n = q.shape[2]
+    for s in range(-1, N_SEEDS):
+        fail = res > (POLISH_M if s < 0 else REACH_TOL_M)
+        if s >= 0:
+            fail &= ~hopeless
+        rows = np.flatnonzero(fail.any(axis=1))
+        if not len(rows):
+            break
+        cols = np.flatnonzero(fail[rows].any(axis=0))
+        sub = np.ix_(rows, cols)
+        seed = q[sub] if s < 0 else np.broadcast_to(
+            np.stack([seed_angles(seed_bounds[0][k], seed_bounds[1][k], s) for k in cols]),
+            (len(rows), len(cols), n))
+        q_s, r_s = _iterate(robot, pose[rows], target[sub], li[cols], q_ref[sub], seed,
+                            lo[cols], hi[cols], limits, pull=False)
+        r_i, c_i = np.nonzero(fail[sub] & (r_s < res[sub]))
+        q[rows[r_i], cols[c_i]] = q_s[r_i, c_i]
+        res[rows[r_i], cols[c_i]] = r_s[r_i, c_i]
+
+
+def beyond_chain(robot: Robot, pose: np.ndarray, foot_target: np.ndarray, li: np.ndarray
+                 ) -> np.ndarray:
+    """(M, K) bool: foot-frame targets (M, K, 3) {W} m farther than REACH_TOL_M beyond the
+    chain reach (:func:`chain_reach_m`) of their legs ``li`` (K,) from the first joint at the
+    checked poses (M, 7): no joint angles reach them (the triangle inequality), so restarts
+    are skipped and their residual exceeds REACH_TOL_M whatever the iteration did."""
+    first = chunk_kernel(robot, pose, np.zeros((len(pose), len(li) * robot.joints_per_leg)),
+                         False, False, True, leg_index=li)["origins"][:, :, 0]
+    chain = np.array([chain_reach_m(robot, int(k)) for k in li])
+    return np.asarray(np.linalg.norm(foot_target - first, axis=2) > chain + REACH_TOL_M)
+
+
+def reach_ik(robot: Robot, base_pose: np.ndarray, contact_world_m: np.ndarray,
+             q_ref_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Every leg's joint angles (N, J) rad within limits for contact targets (N, L, 3) {W} m
+    at base poses (N, 7) or (7,), and the legs (N, L) bool that cannot reach theirs (those
+    keep ``q_ref_rad`` (N, J) or (J,), the warm start): one batched :func:`solve_dls` of all
+    N x L instances (restarts included), a target counted reached within REACH_TOL_M, as by
+    :func:`numeric_leg_ik`, which raises instead; a non-finite target is unreachable. Never
+    raises for a target."""
+    contact = np.array(contact_world_m, dtype=float)
+    n_s, n_legs, n = contact.shape[0], robot.n_legs, robot.joints_per_leg
+    q_ref = np.array(np.broadcast_to(np.asarray(q_ref_rad, float), (n_s, robot.n_joints)))
+    finite = np.isfinite(contact).all(axis=2)
+    contact[~finite] = 0.0
+    out = solve_dls(robot, base_pose, contact, np.arange(n_legs),
+                    q_ref.reshape(n_s, n_legs, n), limits=True)
+    bad = ~finite | ~(out.residual_m <= REACH_TOL_M)
+    q = np.where(bad[:, :, None], q_ref.reshape(n_s, n_legs, n), out.q)
+    return q.reshape(n_s, robot.n_joints), bad
 
 
 def chain_reach_m(robot: Robot, leg_index: int) -> float:

@@ -17,13 +17,13 @@ from pipeline.cli.main import main
 from pipeline.gait.errors import SlopeError
 from pipeline.gait.evaluate import evaluate_plan
 from pipeline.gait.nesm import nesm_batch
+from pipeline.gait.nesmopt import nesm_optimum_shift
 from pipeline.gait.reference import plan_reference_gait
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.slope import (
     Slope,
     SlopePlan,
     leg_margins,
-    nesm_optimum_shift,
     place_on_slope,
     slope_mu_needed,
 )
