@@ -27,10 +27,12 @@ that tips (NESM <= 0), raises :class:`~pipeline.gait.errors.SlopeError`.
 
 Leg margins: the reach margin (m) is how much further the leg can extend: on ATHLETE-type legs
 thigh + shank minus the hip-pitch-to-ankle distance of the target (the closed form's
-reachability test, exact; negative beyond reach); on other legs the chain length from the first
-joint (:func:`~pipeline.robot.ik_numeric.chain_reach_m`, an upper bound) minus the distance
-from the first joint to the foot-frame target. The joint-limit margin (rad) is the least
-distance of any of the leg's joints to either limit.
+reachability test, exact; negative beyond reach); on other legs the same for the knee: the
+largest distance from the second-to-last joint to the foot frame over the last joint's range
+(:func:`~pipeline.robot.ik_numeric.knee_reach_m`; a quadruped's hip flexion to its foot with
+the knee at its straightest) minus that joint's distance (at the solved angles) to the
+foot-frame target. The joint-limit margin (rad) is the least distance of any of the leg's
+joints to either limit.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ from pipeline.robot.ik import (
     leg_geometry_table,
     solve_ik,
 )
-from pipeline.robot.ik_numeric import chain_reach_m, foot_targets, reach_ik
+from pipeline.robot.ik_numeric import foot_targets, knee_reach_m, reach_ik
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.robot.rotations import base_rotation
@@ -268,8 +270,8 @@ def level_body_drop_m(robot: Robot, bases: np.ndarray, contacts_world_m: np.ndar
     reach, _ = leg_margins(robot, b[::n_w], q[::n_w], c[::n_w])
     n_bad = bad.any(axis=1).reshape(n_grid, n_w).sum(axis=1)
     score = np.where(bad[::n_w].any(axis=1), -np.inf, reach.min(axis=1))
-    if not has_closed_form(robot):  # the reach margin is only an upper bound there: the
-        score = -np.abs(drops)  # smallest drop among those with the fewest unreachable
+    if not has_closed_form(robot):  # the smallest drop among those with the fewest
+        score = -np.abs(drops)  # unreachable: a crouching leg's knee torques grow
     order = np.lexsort((-score, n_bad))
     return float(drops[order[0]])
 
@@ -302,10 +304,13 @@ def leg_margins(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray,
         span = np.hypot(np.hypot(a[:, 0], a[:, 1]) - geo[:, 0], a[:, 2] - geo[:, 1])
         reach = geo[:, 2] + geo[:, 3] - span
     else:
-        foot = foot_targets(robot, targets)
-        first = pose[:, :3] + np.einsum("nij,nj->ni", r_b, robot.placement_pos_m[legs, 0])
-        chain = np.array([chain_reach_m(robot, li) for li in range(n_legs)])[legs]
-        reach = chain - np.linalg.norm(foot - first, axis=1)
+        kin = leg_kinematics(robot, base_pose, q.reshape(n_s, -1), jacobians=False,
+                             gravity=False, frames=True)
+        origins = kin.joint_origin_world_m
+        assert origins is not None  # frames=True
+        knee = origins[:, :, max(n - 2, 0)].reshape(n_s * n_legs, 3)
+        span = np.linalg.norm(foot_targets(robot, targets) - knee, axis=1)
+        reach = knee_reach_m(robot)[legs] - span
     return reach.reshape(n_s, n_legs), limit
 
 

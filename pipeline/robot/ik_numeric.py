@@ -292,6 +292,34 @@ def reach_ik(robot: Robot, base_pose: np.ndarray, contact_world_m: np.ndarray,
     return q.reshape(n_s, robot.n_joints), bad
 
 
+KNEE_SAMPLES = 2001
+"""Samples of the last joint's range in :func:`knee_reach_m`."""
+_KNEE_REACH: dict[Robot, np.ndarray] = {}
+
+
+def knee_reach_m(robot: Robot) -> np.ndarray:
+    """(L,) m: per leg the largest distance from its second-to-last joint's origin to its
+    foot frame over the last joint's range (the leg at full extension: a knee's proximal
+    joint to the foot, as ATHLETE's thigh + shank from the hip pitch). That distance depends
+    on the last joint's angle alone, which is sampled over its limits (cut to [-pi, pi])
+    (KNEE_SAMPLES) at the identity base pose."""
+    got = _KNEE_REACH.get(robot)
+    if got is not None:
+        return got
+    n, n_legs = robot.joints_per_leg, robot.n_legs
+    lo = np.maximum(robot.q_min_rad.reshape(n_legs, n)[:, -1], -np.pi)
+    hi = np.minimum(robot.q_max_rad.reshape(n_legs, n)[:, -1], np.pi)
+    u = np.linspace(0.0, 1.0, KNEE_SAMPLES)[:, None]
+    q = np.zeros((KNEE_SAMPLES, n_legs, n))
+    q[:, :, -1] = lo + u * (hi - lo)
+    pose = np.tile([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0], (KNEE_SAMPLES, 1))
+    o = chunk_kernel(robot, pose, q.reshape(KNEE_SAMPLES, -1), False, False, True)
+    dist = np.linalg.norm(o["foot"] - o["origins"][:, :, max(n - 2, 0)], axis=2)
+    out = np.asarray(dist.max(axis=0))
+    _KNEE_REACH[robot] = out
+    return out
+
+
 def chain_reach_m(robot: Robot, leg_index: int) -> float:
     """Upper bound of the distance (m) from 0-based leg ``leg_index``'s first joint to its
     foot frame: the sum of the link offsets after the first joint (for messages)."""
