@@ -8,8 +8,10 @@ reach the target), and a JSON-ready dict (the ``slope`` block of ``prediction.js
 
 * ``angle_deg``, ``heading_deg`` (uphill, {W} from +x), ``chassis``, ``body_drop_m`` (level
   chassis lowered by, :func:`~pipeline.gait.slope.level_body_drop_m`), ``normal`` (3,);
-* ``nesm_start_m``, ``nesm_optimum_shift_m`` [x, y] m in {W}, ``nesm_at_optimum_m``
-  (:func:`~pipeline.gait.slope.nesm_optimum_shift`);
+* ``nesm_start_m``, ``nesm_optimum_shift_m`` [x, y] m in {W}, ``nesm_at_optimum_m``, the
+  largest NESM found ``nesm_max_m`` and ``nesm_tie_uphill_m`` [lo, hi] (m along the uphill
+  direction: the shifts through the optimum within 1 mm of that largest NESM)
+  (:func:`~pipeline.gait.nesmopt.nesm_optimum_shift`);
 * ``approaches.<name>``: ``full_extension`` (per leg that reaches it: ``leg`` and the
   ``moves`` [{index, label, step, reach_margin_m}] where its reach margin is below
   :data:`~pipeline.gait.slope.FULL_EXTENSION_M`), and per move ``index``, ``label``,
@@ -86,6 +88,7 @@ def slope_report(robot: Robot, sp: SlopePlan, approaches: dict[str, Any]
            "heading_deg": math.degrees(sp.slope.heading_rad), "chassis": sp.slope.chassis,
            "body_drop_m": sp.body_drop_m, "normal": sp.slope.normal,
            "nesm_start_m": opt.nesm_start_m, "nesm_optimum_shift_m": opt.shift_xy_m,
-           "nesm_at_optimum_m": opt.nesm_optimum_m, "approaches": blocks}
+           "nesm_at_optimum_m": opt.nesm_optimum_m, "nesm_max_m": opt.nesm_max_m,
+           "nesm_tie_uphill_m": list(opt.tie_uphill_m), "approaches": blocks}
     return out_apps, doc
 

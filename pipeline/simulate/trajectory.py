@@ -180,14 +180,38 @@ def commanded_state(robot: Robot, schedule: Schedule, t_s: np.ndarray,
                     slip_xy_m: np.ndarray | None = None) -> Commanded:
     """Commanded pose, contact targets and IK joint angles at times ``t_s`` (N,) s;
     ``slip_xy_m`` (N, L, 2) m: horizontal offsets of the contact targets (a foot sliding,
-    :mod:`pipeline.simulate.slip`)."""
+    :mod:`pipeline.simulate.slip`); a sliding foot follows the ground's plane
+    (:func:`ground_gradient`): on a slope a downhill slide also lowers it, and the ground
+    under it, by the slope's rise over the slide (zero on level ground)."""
     t = np.asarray(t_s, dtype=float)
     pose, contacts, q_ref, move_index, ground = _interpolate(schedule, t)
     if slip_xy_m is not None:
+        grad = ground_gradient(contacts[..., :2], ground)
+        dz = np.einsum("nk,nlk->nl", grad, slip_xy_m)
         contacts[..., :2] += slip_xy_m
+        contacts[..., 2] += dz
+        ground = ground + dz
     q, overrun = _saturating_ik(robot, pose, contacts, q_ref)
     return Commanded(base_pose=pose, contacts_world_m=contacts, q_rad=q,
                      move_index=move_index, limit_overrun_rad=overrun, ground_world_m=ground)
+
+
+def ground_gradient(xy_m: np.ndarray, ground_m: np.ndarray) -> np.ndarray:
+    """(N, 2) the gradient (dz/dx, dz/dy) of the plane fitted by least squares through the
+    ground under every foot, (N, L, 2) m horizontal positions and (N, L) m heights in {W}
+    (exact on an inclined plane; on uneven footfalls their best plane); zero where the
+    heights are all equal (level ground) or the feet span no plane."""
+    xy = np.asarray(xy_m, float)
+    z = np.asarray(ground_m, float)
+    c = xy - xy.mean(axis=1, keepdims=True)
+    dz = z - z.mean(axis=1, keepdims=True)
+    a = np.einsum("nli,nlj->nij", c, c)
+    rhs = np.einsum("nli,nl->ni", c, dz)
+    ok = (np.abs(dz).max(axis=1) > 0) & (np.linalg.det(a) > 1e-12)
+    out = np.zeros((len(z), 2))
+    if ok.any():
+        out[ok] = np.linalg.solve(a[ok], rhs[ok][..., None])[..., 0]
+    return out
 
 
 def _saturating_ik(robot: Robot, pose: np.ndarray, contacts: np.ndarray, q_ref: np.ndarray
