@@ -106,8 +106,8 @@ def test_14deg_level_no_leg_at_full_extension(robot: Robot, flat: GaitPlan) -> N
 
 
 def test_7deg_sway_lowers_the_peak(robot: Robot) -> None:
-    sc = Scenario(distance_m=0.6, slope=Slope.from_degrees(7.0), approaches=("reference", "sway"),
-                  workers=1, with_tolerances=False)
+    sc = Scenario(distance_m=0.6, payload_kg=0.0, slope=Slope.from_degrees(7.0),
+                  approaches=("reference", "sway"), workers=1, with_tolerances=False)
     pred = predict(robot, sc)
     ref, sway = pred.approaches["reference"], pred.approaches["sway"]
     assert not any(m.infeasible for m in ref.cost.moves + sway.cost.moves)

@@ -1,0 +1,114 @@
+"""The sag-compensating gait (thesis §7.3-7.4) on the shipped quadruped: the compensated plan
+holds the chassis where the standing robot sagged to and level (the spring-mass solution at
+every waypoint), the compensating sway gait peaks below the compensating reference, the
+simulator holds the truth chassis while a foot lifts, and the estimator calls a brakes walk
+``brakes``. Known gap (strict xfail): on the quadruped's compensating log the estimator does
+not find the lifts, so it cannot call the walk ``sag_compensating``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from pipeline.estimate import estimate
+from pipeline.estimate.sagmode import walk_modes
+from pipeline.gait.evaluate import plan_geometry
+from pipeline.gait.predict import Scenario, predict
+from pipeline.gait.sagcomp import compensate_plan
+from pipeline.ingest import ingest
+from pipeline.logio import write_log
+from pipeline.robot.model import Robot, load_robot_file
+from pipeline.robot.quadruped import quadruped_robot_file
+from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs
+from pipeline.statics.pose import pose_statics
+from pipeline.statics.springs import Springs
+
+
+@pytest.fixture(scope="module")
+def robot() -> Robot:
+    return load_robot_file(quadruped_robot_file())
+
+
+def test_compensated_plan_holds_the_standing_pose(robot: Robot) -> None:
+    plan = build_plan(robot, "reference", n_steps=2)
+    assert robot.default_k_zz_n_m is not None
+    springs = Springs.uniform(robot.n_legs, robot.default_k_zz_n_m)
+    comp, err = compensate_plan(robot, plan, springs)
+    assert err.max() < 1e-8
+    w0 = plan.moves[0].start
+    standing = pose_statics(robot, w0.base_pose, w0.q_rad[None], springs=springs,
+                            lift_m=np.zeros((1, robot.n_legs))).base_pose_used[0]
+    held = plan_geometry(robot, comp, springs).base_pose_used
+    planned = np.array([m.goal.base_pose for m in plan.moves])
+    np.testing.assert_allclose(held[:, :3] - planned[:, :3],
+                               np.tile(standing[:3] - w0.base_pose[:3], (len(held), 1)),
+                               atol=1e-8)
+    np.testing.assert_allclose(held[:, 3:5], 0.0, atol=1e-8)
+    # W/4 on 5e4 N/m: the standing robot sags ~3.3 mm; with the brakes a lift sags it more
+    assert 2e-3 < w0.base_pose[2] - standing[2] < 5e-3
+    sagged = plan_geometry(robot, plan, springs).base_pose_used
+    assert np.abs(sagged[:, 2] - held[:, 2]).max() > 5e-4
+
+
+def test_compensating_sway_below_compensating_reference(robot: Robot) -> None:
+    assert robot.default_k_zz_n_m is not None
+    sc = Scenario(distance_m=0.8, payload_kg=0.0, sag_compensation=True,
+                  approaches=("reference", "sway"),
+                  springs=Springs.uniform(robot.n_legs, robot.default_k_zz_n_m), workers=1,
+                  with_tolerances=False)
+    pred = predict(robot, sc)
+    ref, sway = pred.approaches["reference"], pred.approaches["sway"]
+    assert not any(m.infeasible for m in ref.cost.moves + sway.cost.moves)
+    assert sway.peak < ref.peak < 1.0
+
+
+@pytest.fixture(scope="module")
+def logs(robot: Robot, tmp_path_factory: pytest.TempPathFactory) -> dict:
+    plan = build_plan(robot, "reference", n_steps=2)
+    assert robot.default_k_zz_n_m is not None
+    springs = true_springs(robot.n_legs, np.random.default_rng(2),
+                           nominal_k_n_per_m=robot.default_k_zz_n_m)
+    tmp = Path(tmp_path_factory.mktemp("sagq"))
+    out = {}
+    for comp in (False, True):
+        cfg = SimulationConfig(seed=3, joint_rate_hz=20.0, imu_rate_hz=20.0,
+                               sag_compensation=comp)
+        sim = simulate(robot, plan, springs, cfg)
+        path = write_log(sim.streams, tmp / f"w{int(comp)}.mcap", "mcap")
+        out[comp] = (sim, estimate(ingest(path, joint_names=robot.joint_names), robot,
+                                   springs=springs))
+    return out
+
+
+def test_simulator_holds_the_chassis_while_a_foot_lifts(logs: dict) -> None:
+    sim, _ = logs[True]
+    tr = sim.truth.arrays()
+    lifts = [tm for tm in sim.schedule.moves if tm.move.kind in ("lift", "swing", "plant")]
+    assert lifts
+    rel = tr["t"] - tr["t"][0]  # s since the run start (the first sample)
+    for tm in lifts:
+        rows = (rel >= tm.t_start) & (rel <= tm.t_end)
+        assert rows.sum() > 5
+        assert np.ptp(tr["base_pose"][rows, 2]) < 1e-6
+        up = Rotation.from_quat(tr["base_pose"][rows, 3:]).apply([0, 0, 1.0])
+        assert np.arccos(np.clip(up[:, 2], -1, 1)).max() < 1e-6
+    # with the brakes the chassis sags and tilts as the foot lifts
+    brakes = logs[False][0].truth.arrays()["base_pose"]
+    assert np.ptp(brakes[:, 2]) > 1e-3
+
+
+def test_estimator_calls_the_brakes_walk_brakes(logs: dict) -> None:
+    (w,) = walk_modes(logs[False][1])
+    assert w["mode"] == "brakes" and w["lifts"] == 2
+    assert w["max_dz_m"] > 1e-3 and w["max_tilt_rad"] > 1e-2  # measured 2.9 mm, 17 mrad
+
+
+@pytest.mark.xfail(strict=True, reason="the estimator's move segmentation misses the lifts of "
+                   "the quadruped's compensating walk: the planted feet jump ~2.5 mm in the "
+                   "body frame at lift-off (the joints take up the sag), read as a body shift")
+def test_estimator_calls_the_compensating_walk_compensating(logs: dict) -> None:
+    (w,) = walk_modes(logs[True][1])
+    assert w["mode"] == "sag_compensating"
