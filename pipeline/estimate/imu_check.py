@@ -15,7 +15,9 @@ the kinematics cannot decide the tilt and the statics are solved again with the 
 (:func:`imu_tilt_statics`, the sag rotation taken off); with ``slope_ground`` so are the
 coplanar stances the IMU sees tilted beyond its own noise: the support plane is a slope
 (thesis §7.5.4; the IMU's mounting must then be given, a mounting measured from the log
-absorbs a constant slope, and a wrong one is read as a slope); where the statics have no solution
+absorbs a constant slope, and a wrong one is read as a slope), those whose level-support
+statics failed included (the slope taken as level moves the CoM's projection downhill, out of
+a narrow support such as a quadruped's three feet); where the statics have no solution
 the IMU's attitude stands in. A disagreement is flagged beyond ``TILT_FLAG_FACTOR``
 (Rayleigh-equivalent) sigmas of its own scatter and of the smoother's tilt sigma.
 """
@@ -120,9 +122,15 @@ def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: n
     if slope_ground:  # a coplanar support the IMU sees tilted beyond the IMU's own noise is a
         # slope (a constant disagreement would set the scatter-based threshold)
         own = np.maximum(TILT_FLOOR_RAD, TILT_FLAG_FACTOR * att.tilt_sigma_rad)
-        sloped = valid & read & ~off_plane & (np.nan_to_num(tilt_dis) > own)
+        # also where the statics failed under the level-support assumption: a slope taken as
+        # level moves the CoM's projection downhill, out of a narrow support (a quadruped's
+        # three feet), though the robot stands
+        posed = np.isfinite(base_pose).all(axis=1)
+        tilt_any = np.full(n, np.nan)
+        tilt_any[posed] = tilt_angle_between(base_pose[posed, 3:], imu_q[posed])
+        sloped = posed & read & ~off_plane & (np.nan_to_num(tilt_any) > own)
         off_plane = off_plane | sloped
-    uneven = np.flatnonzero(valid & read & off_plane)
+    uneven = np.flatnonzero((valid & read & off_plane) | sloped)
     if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
         imu_tilted = retilt(uneven, imu_q)
         replace_rows(st, uneven, imu_tilted)

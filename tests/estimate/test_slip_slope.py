@@ -73,6 +73,9 @@ def test_the_slid_foot_stays_on_the_slope(walk: tuple) -> None:
 def test_downhill_slips_found_with_time_leg_distance(walk: tuple) -> None:
     est, meta, _, _ = walk
     truth = meta["slips"]
+    # every sample solved: the IMU gives the tilt of the inclined support, also where the
+    # slope taken as level would put the CoM outside the quadruped's three feet
+    assert est.valid.all()
     assert sorted(t["distance_m"] for t in truth) == [0.01, 0.05]
     assert len(est.slips) == len(truth), est.slips
     for tr in truth:
