@@ -3,7 +3,7 @@ holds the chassis where the standing robot sagged to and level (the spring-mass 
 every waypoint), the compensating sway gait peaks below the compensating reference, the
 simulator holds the truth chassis while a foot lifts, and the estimator calls a brakes walk
 ``brakes``. Known gap (strict xfail): on the quadruped's compensating log the estimator does
-not find the lifts, so it cannot call the walk ``sag_compensating``."""
+not find the lifts, so it cannot call the walk ``sag_compensating`` (it says ``unknown``)."""
 
 from __future__ import annotations
 
@@ -106,9 +106,11 @@ def test_estimator_calls_the_brakes_walk_brakes(logs: dict) -> None:
     assert w["max_dz_m"] > 1e-3 and w["max_tilt_rad"] > 1e-2  # measured 2.9 mm, 17 mrad
 
 
-@pytest.mark.xfail(strict=True, reason="the estimator's move segmentation misses the lifts of "
-                   "the quadruped's compensating walk: the planted feet jump ~2.5 mm in the "
-                   "body frame at lift-off (the joints take up the sag), read as a body shift")
+@pytest.mark.xfail(strict=True, reason="the estimator misses the lifts of the quadruped's "
+                   "compensating walk: as a foot unloads the planted legs take up the sag and "
+                   "move in the body frame; that body-motion run starts a sample before the "
+                   "foot's swing phase, so it is taken for a shift (pipeline.estimate.moves), "
+                   "and at the second lift the footfall tracking drops a planted foot")
 def test_estimator_calls_the_compensating_walk_compensating(logs: dict) -> None:
     (w,) = walk_modes(logs[True][1])
     assert w["mode"] == "sag_compensating"
