@@ -102,7 +102,8 @@ class Scenario:
     sag_compensation: bool = False
     """The sag-compensating gait (:mod:`pipeline.gait.sagcomp`, §7.3-7.4): every approach's
     plan is compensated with the springs (default ones if none are given) before its costing,
-    which then uses the spring-mass forces."""
+    which then uses the spring-mass forces; a lift costs the worse of its levelled state and
+    the state before the levelling (the foot unloaded, the chassis sagged)."""
 
     @property
     def cost_springs(self) -> Springs | None:
@@ -265,9 +266,11 @@ def _finish_job(name: str) -> ApproachResult:
     cost = evaluate_plan(robot, plan, model, mu_s=sc.mu_s, springs=springs,
                          with_tolerances=sc.with_tolerances)
     if sc.sag_compensation and springs is not None:
-        from pipeline.gait.sagcomp import mark_unheld
+        from pipeline.gait.sagcomp import before_levelling_plan, mark_unheld, worst_state_cost
 
-        cost = mark_unheld(cost, mismatch)
+        before = evaluate_plan(robot, before_levelling_plan(robot, plan), model, mu_s=sc.mu_s,
+                               springs=springs, with_tolerances=sc.with_tolerances)
+        cost = mark_unheld(worst_state_cost(cost, before), mismatch)
     return ApproachResult(name=name, plan=plan, cost=cost, optima=opt,
                           wall_s=time.perf_counter() - t0 + sum(o.wall_s for o in opt),
                           step_times_s=tuple(o.wall_s for o in opt))

@@ -17,16 +17,27 @@ to cancel the sag, so they carry the load through different angles (the brakes o
 The inversion is the fixed point of :func:`pipeline.statics.unsag.unsagged_pose`,
 p <- p + (target - sagged(p)) on position and attitude, here over every waypoint at once (one
 batched IK and spring-mass solve per iteration).
+
+The levelling transient of a lift (:func:`before_levelling_plan`, :func:`worst_state_cost`).
+ATHLETE has no closed-loop force control (§7.1.2): its position-controlled legs cannot take
+over the lifted foot's load before it is gone; they level the chassis once it has sagged
+("the rear leg has started to step, and one of the adjacent legs has saturated in the process
+of leveling the chassis", §7.3), with the brakes open (§7.4), so the motors carry the state
+in between. Of a lift, two states are costed: the foot unloaded with the planted legs still at
+their angles of the lift's start (the chassis sagged and tilted as with brakes, from the held
+pose) and the levelled goal; the move costs the worse. The thesis' own reading is the same:
+from the braked walk's 104.6 % it concludes that legs correcting the sag "would" saturate.
 """
 
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Sequence
 
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.gait.evaluate import PlanCost
+from pipeline.gait.evaluate import MoveCost, PlanCost
 from pipeline.gait.skeleton import GaitPlan, Move, Waypoint
 from pipeline.gait.slope import ik_with_reach
 from pipeline.robot.ik import solve_ik
@@ -120,3 +131,50 @@ def mark_unheld(cost: PlanCost, mismatch: np.ndarray) -> PlanCost:
                                     "from the held chassis pose")
         out.append(m)
     return dataclasses.replace(cost, moves=tuple(out))
+
+
+def before_levelling_moves(robot: Robot, moves: Sequence[Move]) -> tuple[Move, ...]:
+    """``moves`` of a compensated plan (:func:`compensate_plan`) with the goal of every lift
+    replaced by the state before the levelling (module docstring): the commanded pose and the
+    planted legs' joint angles of the lift's start, the lifted leg at its goal target by the IK
+    from that pose. The other moves are unchanged. Raises UnreachableError if a lifted leg
+    cannot reach its target from the start pose."""
+    out = list(moves)
+    lifted = {i: m.leg for i, m in enumerate(out) if m.kind == "lift" and m.leg is not None}
+    for leg in sorted(set(lifted.values())):
+        rows = [i for i, g in lifted.items() if g == leg]
+        pose = np.array([out[i].start.base_pose for i in rows])
+        target = np.array([out[i].goal.contacts_world_m for i in rows])
+        q = solve_ik(robot, pose, target, np.array([out[i].start.q_rad for i in rows]),
+                     legs=(leg,))
+        for k, i in enumerate(rows):
+            m = out[i]
+            goal = Waypoint(base_pose=m.start.base_pose, q_rad=q[k],
+                            contacts_world_m=m.goal.contacts_world_m, lift_m=m.goal.lift_m)
+            out[i] = dataclasses.replace(m, goal=goal)
+    return tuple(out)
+
+
+def before_levelling_plan(robot: Robot, comp: GaitPlan) -> GaitPlan:
+    """``comp`` with its lifts' goals before the levelling (:func:`before_levelling_moves`)."""
+    return dataclasses.replace(comp, moves=before_levelling_moves(robot, comp.moves))
+
+
+def worst_state_cost(held: PlanCost, before: PlanCost) -> PlanCost:
+    """Per move the worse of the held cost and the before-levelling cost (both of
+    :func:`pipeline.gait.evaluate.evaluate_plan` on the compensated plan and on its
+    :func:`before_levelling_plan`; they differ on lift moves only): an infeasible state makes
+    the move infeasible. A lift's ``extra["sag_compensation"]`` records both peaks and which
+    state the move's cost is (``"before_levelling"`` or ``"levelled"``)."""
+    out = []
+    for h, b in zip(held.moves, before.moves, strict=True):
+        if h.kind != "lift":
+            out.append(h)
+            continue
+        worse = b.infeasible or (not h.infeasible and b.max_ratio > h.max_ratio)
+        pick: MoveCost = b if worse else h
+        info = {"state": "before_levelling" if worse else "levelled",
+                "levelled_max_ratio": h.max_ratio, "before_levelling_max_ratio": b.max_ratio}
+        out.append(dataclasses.replace(pick, extra={**pick.extra, "sag_compensation": info}))
+    return dataclasses.replace(held, moves=tuple(out),
+                               lp_times_s=held.lp_times_s + before.lp_times_s)

@@ -132,9 +132,11 @@ def compensated(robot: Robot, cmd: Commanded, springs: Springs, schedule: Schedu
     replaced by the one whose pose after sag is the interpolated plan pose moved by the sag
     of the robot standing at the schedule's start (:mod:`pipeline.gait.sagcomp`), its joints
     by the IK of the same contact targets (:func:`pipeline.gait.sagcomp.unsag_batch`; tire
-    heights from the ground under each foot)."""
+    heights from the ground under each foot); during a lift the levelling lags until the
+    foot is off the ground (:func:`pipeline.simulate.levelling.lag_levelling`)."""
     from pipeline.errors import UnreachableError
     from pipeline.gait.sagcomp import standing_sag_m, unsag_batch
+    from pipeline.simulate.levelling import lag_levelling
 
     kin = leg_kinematics(robot, cmd.base_pose, cmd.q_rad, jacobians=False, gravity=False)
     above = kin.contact_world_m[..., 2] - cmd.ground_world_m
@@ -143,6 +145,8 @@ def compensated(robot: Robot, cmd: Commanded, springs: Springs, schedule: Schedu
         target = cmd.base_pose.copy()
         target[:, :3] += standing_sag_m(robot, schedule.initial, springs)
         pose, q, _ = unsag_batch(robot, target, cmd.contacts_world_m, lift, cmd.q_rad, springs)
+        pose, q = lag_levelling(robot, schedule, springs, cmd.contacts_world_m,
+                                cmd.ground_world_m, cmd.move_index, pose, q)
     except (UnreachableError, StaticsError) as err:
         raise PlanExecutionError(f"the sag-compensating gait cannot hold the chassis: {err}"
                                  ) from err

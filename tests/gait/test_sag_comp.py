@@ -1,9 +1,11 @@
 """The sag-compensating gait (thesis §7.3-7.4): the compensated plan holds the chassis where
 the standing robot sagged to (the spring-mass solution at every waypoint, independent of the
-fixed point that made it), the thesis' ordering (compensating reference saturates,
-compensating sway completes) on the thesis scenario's first steps at a payload between the
-two capacities, the simulator executing it (truth chassis held while a foot lifts) and the
-estimator telling the modes apart from the logs alone."""
+fixed point that made it); a lift's state before the levelling is the held start sagged by the
+lifted foot's load, joints unchanged; on the thesis scenario (192 kg, 4 kgf/mm) the thesis'
+ordering (compensating reference saturates at a lift, on a leg next to the lifted one;
+compensating sway completes); the simulator executes it (the chassis dips while the foot
+unloads and is back at the held pose for the swing; its torques reach the predicted
+before-levelling cost) and the estimator tells the modes apart from the logs alone."""
 
 from __future__ import annotations
 
@@ -16,13 +18,16 @@ from scipy.spatial.transform import Rotation
 from pipeline.estimate import estimate
 from pipeline.estimate.sagmode import walk_modes
 from pipeline.gait import plan_reference_gait
-from pipeline.gait.evaluate import plan_geometry
+from pipeline.gait.evaluate import evaluate_plan, plan_geometry
 from pipeline.gait.predict import Scenario, predict
-from pipeline.gait.sagcomp import compensate_plan
+from pipeline.gait.sagcomp import before_levelling_plan, compensate_plan
 from pipeline.ingest import ingest
 from pipeline.logio import write_log
+from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import default_robot
 from pipeline.simulate import SimulationConfig, first_steps, simulate, true_springs
+from pipeline.simulate.run import physics
+from pipeline.simulate.trajectory import schedule_plan
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
 
@@ -48,16 +53,71 @@ def test_compensated_plan_holds_the_standing_pose() -> None:
     assert np.abs(sagged[:, 2] - held[:, 2]).max() > 2e-3
 
 
-def test_thesis_ordering_compensating_reference_saturates_sway_completes() -> None:
-    # capacities of the compensating gaits on the thesis scenario (README): reference 269 kg,
-    # sway 423 kg; between them the thesis' ordering (Figs. 7.4, 7.7)
-    robot = default_robot()
-    sc = Scenario(distance_m=1.0, payload_kg=320.0, sag_compensation=True,
-                  approaches=("reference", "sway"), workers=1, with_tolerances=False)
-    pred = predict(robot, sc)
-    ref, sway = pred.approaches["reference"], pred.approaches["sway"]
+def test_before_levelling_state_is_the_held_start_sagged_by_the_lift() -> None:
+    robot = default_robot(192.0)
+    plan = first_steps(plan_reference_gait(robot, distance_m=5.0), 2)
+    springs = Springs.uniform(robot.n_legs)
+    comp, _ = compensate_plan(robot, plan, springs)
+    before = before_levelling_plan(robot, comp)
+    held = plan_geometry(robot, comp, springs).base_pose_used
+    sagged = plan_geometry(robot, before, springs).base_pose_used
+    for i, (m, b) in enumerate(zip(comp.moves, before.moves, strict=True)):
+        if m.kind != "lift":
+            assert b.goal is m.goal
+            continue
+        assert m.leg is not None
+        planted = np.ones(robot.n_joints, bool)
+        planted[robot.leg_slice(m.leg)] = False
+        np.testing.assert_array_equal(b.goal.q_rad[planted], m.start.q_rad[planted])
+        lk = leg_kinematics(robot, b.goal.base_pose[None], b.goal.q_rad[None])
+        np.testing.assert_allclose(lk.contact_world_m[0, m.leg - 1],
+                                   m.goal.contacts_world_m[m.leg - 1], atol=1e-9)
+        # the levelled goal is held level; before levelling it has sagged and tilted
+        assert held[i, 2] - sagged[i, 2] > 5e-3
+        tilt = Rotation.from_quat(sagged[i, 3:]).magnitude()
+        assert tilt > 5e-3 and Rotation.from_quat(held[i, 3:]).magnitude() < 1e-8
+
+
+@pytest.fixture(scope="module")
+def thesis() -> dict:
+    pred = predict(default_robot(), Scenario(sag_compensation=True, workers=1,
+                                             approaches=("reference", "sway"),
+                                             with_tolerances=False))
+    return pred.approaches
+
+
+def test_thesis_ordering_compensating_reference_saturates_sway_completes(thesis: dict) -> None:
+    # the thesis scenario (5 m out face 1, 192 kg, 4 kgf/mm): Figs. 7.4 and 7.7
+    ref, sway = thesis["reference"], thesis["sway"]
     assert not any(m.infeasible for m in ref.cost.moves + sway.cost.moves)
     assert ref.peak > 1.0 > sway.peak
+    pm = ref.cost.peak_move
+    assert pm.kind == "lift" and pm.extra["sag_compensation"]["state"] == "before_levelling"
+    # "one of the adjacent legs has saturated in the process of leveling the chassis" (§7.3)
+    leg = int(pm.critical_joint.split("_")[0].removeprefix("leg"))
+    assert (leg - pm.leg) % 6 in (1, 5)
+    # levelled, the same walk would not saturate: the overload is the transient's
+    assert pm.extra["sag_compensation"]["levelled_max_ratio"] < 1.0
+    assert max(m.extra["sag_compensation"]["levelled_max_ratio"] for m in ref.cost.moves
+               if m.kind == "lift") < 1.0
+
+
+def test_simulated_lift_reaches_the_predicted_before_levelling_cost() -> None:
+    robot = default_robot(192.0)
+    plan = first_steps(plan_reference_gait(robot, distance_m=5.0), 1)
+    springs = Springs.uniform(robot.n_legs)
+    comp, _ = compensate_plan(robot, plan, springs)
+    before = evaluate_plan(robot, before_levelling_plan(robot, comp), "springs",
+                           springs=springs, with_tolerances=False)
+    cfg = SimulationConfig(sag_compensation=True)
+    schedule = schedule_plan(plan, cfg)
+    k, tm = next((k, tm) for k, tm in enumerate(schedule.moves) if tm.move.kind == "lift")
+    st = physics(robot, schedule, springs, np.linspace(tm.t_start, tm.t_end, 801), cfg)
+    assert tm.move.leg is not None
+    planted = np.ones(robot.n_joints, bool)
+    planted[robot.leg_slice(tm.move.leg)] = False
+    sim_peak = np.abs(st.tau_ratio[:, planted]).max()
+    assert before.moves[k].max_ratio - 0.005 < sim_peak < before.moves[k].max_ratio + 1e-3
 
 
 @pytest.fixture(scope="module")
@@ -77,14 +137,18 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 
 def test_simulator_executes_the_compensation(logs: dict) -> None:
-    sim, est = logs[True]
-    pose = sim.truth.arrays()["base_pose"]
-    lifting = [m for m in est.moves if m.kind == "lift"]
-    assert lifting
-    for m in lifting:
-        rows = (sim.truth.arrays()["t"] >= m.t_start) & (sim.truth.arrays()["t"] <= m.t_end)
-        assert np.ptp(pose[rows, 2]) < 1e-6
-        up = Rotation.from_quat(pose[rows, 3:]).apply([0, 0, 1.0])
+    ph = logs[True][0].physics  # the truth at the joint-state samples
+    moves = logs[True][0].schedule.moves
+    lifts = [k for k, tm in enumerate(moves) if tm.move.kind == "lift"]
+    assert lifts
+    for k in lifts:
+        during = np.flatnonzero(ph.move_index == k)
+        held = ph.base_pose[during[0] - 1]  # still, all feet down, before the lift
+        assert np.ptp(ph.base_pose[during, 2]) > 5e-3  # it dips while the foot unloads
+        swing = ph.move_index == k + 1
+        assert swing.any()
+        np.testing.assert_allclose(ph.base_pose[swing, 2], held[2], atol=1e-6)
+        up = Rotation.from_quat(ph.base_pose[swing, 3:]).apply([0, 0, 1.0])
         assert np.arccos(np.clip(up[:, 2], -1, 1)).max() < 1e-6
 
 
@@ -94,6 +158,7 @@ def test_estimator_recognises_the_mode(logs: dict) -> None:
     assert [w["mode"] for w in comp] == ["sag_compensating"]
     assert brakes[0]["max_dz_m"] > 5e-3  # the brakes let the chassis sag ~11 mm a lift
     assert comp[0]["max_dz_m"] < 1e-3 and comp[0]["max_tilt_rad"] < 1e-3
+    assert comp[0]["max_dip_m"] > 5e-3  # the levelling lags the unloading foot
 
 
 def test_estimate_json_reports_the_mode_per_walk(logs: dict, tmp_path: Path) -> None:
