@@ -101,9 +101,10 @@ def register(subparsers: Any) -> None:
                    help="on a slope keep the chassis level (default, as ATHLETE) or parallel "
                         "to the ground")
     p.add_argument("--sag-compensation", action="store_true",
-                   help="the sag-compensating gait: the planted legs hold the chassis at its "
-                        "commanded height and attitude (brakes open, thesis §7.4); costs with "
-                        "the springs (--springs, else the default ones)")
+                   help="the sag-compensating gait: the planted legs hold the chassis where "
+                        "the standing robot sagged to, level (brakes open, thesis §7.4), and "
+                        "level it after each lifted foot has unloaded (a lift costs the worse "
+                        "state); costs with the springs (--springs, else the default ones)")
     add_robot_argument(p)
     p.set_defaults(func=run)
 
@@ -224,7 +225,8 @@ def _summary(pred: Any, capacities: list[Any]) -> None:
     print(f"payload {sc.payload_kg:g} kg"
           + (f" ({PAYLOAD_NOTE})" if sc.payload_kg == DEMO_PAYLOAD_KG else "")
           + f"; forces {sc.cost_force_model}"
-          + ("; sag-compensating: chassis held at the commanded pose (brakes open)"
+          + ("; sag-compensating: chassis held where it stood, levelled after each "
+             "lift's foot unloads (brakes open)"
              if sc.sag_compensation else
              "; costs at the pose after sag" if sc.springs is not None else ""))
     print(f"{'approach':20s} {'peak %':>8s}" + (f" {'thesis %':>9s}" if thesis else "")

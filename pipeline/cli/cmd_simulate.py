@@ -129,7 +129,8 @@ def register(subparsers: Any) -> None:
                    help="on a slope keep the chassis level (default) or parallel to it")
     p.add_argument("--sag-compensation", action="store_true",
                    help="execute the sag-compensating gait: the planted legs hold the chassis "
-                        "where the standing robot sagged to while a foot lifts (thesis §7.4)")
+                        "where the standing robot sagged to, levelling it once a lifted foot "
+                        "has unloaded (thesis §7.3-7.4)")
     p.add_argument("--strict-continuity", action="store_true",
                    help="refuse a plan whose joint path jumps (an IK branch switch) instead of "
                         "recording the jumps in the truth sidecar")

@@ -37,7 +37,11 @@ predicted for, :func:`pipeline.robot.identity.robot_identity`):
   ``ssm_conservative_m``, ``nesm_m``, ``mu_needed``, ``tolerances`` (null if not computed, else
   per loaded leg ``legs``, ``fz_critical_n``, ``delta_fz_n``, ``bump_mm``, ``delta_fx_n``,
   ``delta_fy_n``, ``delta_ft_n``, ``offset_mm``, ``slope_deg``, and their minima ``min_*`` with
-  the leg that sets them, ch. 5), ``infeasible`` (bool) and ``reason``.
+  the leg that sets them, ch. 5), ``infeasible`` (bool) and ``reason``; with
+  ``sag_compensation`` a lift also has ``sag_compensation`` {``state``: ``levelled`` or
+  ``before_levelling`` (which of its two states the move's costs are),
+  ``levelled_max_ratio``, ``before_levelling_max_ratio``}
+  (:func:`pipeline.gait.sagcomp.worst_state_cost`).
 
 CSV ``<approach>.csv``: one row per move with the scalar columns of ``moves`` plus the body
 x y z yaw, the per-leg normal forces ``f1z_n..fLz_n`` and the minimum tolerances.
@@ -104,7 +108,9 @@ def move_dict(m: MoveCost) -> dict[str, Any]:
             "body_pose": _pose(m.base_pose), "loaded": m.loaded, "forces_n": m.forces_world_n,
             "ssm_m": m.ssm_m, "ssm_conservative_m": m.ssm_conservative_m, "nesm_m": m.nesm_m,
             "mu_needed": m.mu_needed, "tolerances": _tolerances(m), "infeasible": m.infeasible,
-            "reason": m.reason}
+            "reason": m.reason,
+            **({"sag_compensation": m.extra["sag_compensation"]}
+               if "sag_compensation" in m.extra else {})}
 
 
 def _step_dict(o: StepOptimum) -> dict[str, Any]:

@@ -19,7 +19,8 @@ from pipeline.estimate import estimate
 from pipeline.estimate.sagmode import walk_modes
 from pipeline.gait import plan_reference_gait
 from pipeline.gait.evaluate import evaluate_plan, plan_geometry
-from pipeline.gait.predict import Scenario, predict
+from pipeline.gait.output import write_prediction
+from pipeline.gait.predict import Prediction, Scenario, predict
 from pipeline.gait.sagcomp import before_levelling_plan, compensate_plan
 from pipeline.ingest import ingest
 from pipeline.logio import write_log
@@ -79,11 +80,15 @@ def test_before_levelling_state_is_the_held_start_sagged_by_the_lift() -> None:
 
 
 @pytest.fixture(scope="module")
-def thesis() -> dict:
-    pred = predict(default_robot(), Scenario(sag_compensation=True, workers=1,
+def thesis_prediction() -> Prediction:
+    return predict(default_robot(), Scenario(sag_compensation=True, workers=1,
                                              approaches=("reference", "sway"),
                                              with_tolerances=False))
-    return pred.approaches
+
+
+@pytest.fixture(scope="module")
+def thesis(thesis_prediction: Prediction) -> dict:
+    return thesis_prediction.approaches
 
 
 def test_thesis_ordering_compensating_reference_saturates_sway_completes(thesis: dict) -> None:
@@ -100,6 +105,26 @@ def test_thesis_ordering_compensating_reference_saturates_sway_completes(thesis:
     assert pm.extra["sag_compensation"]["levelled_max_ratio"] < 1.0
     assert max(m.extra["sag_compensation"]["levelled_max_ratio"] for m in ref.cost.moves
                if m.kind == "lift") < 1.0
+
+
+def test_prediction_json_gives_both_states_of_every_lift(thesis_prediction: Prediction,
+                                                         tmp_path: Path) -> None:
+    import json
+
+    write_prediction(thesis_prediction, tmp_path)
+    doc = json.loads((tmp_path / "prediction.json").read_text(encoding="utf-8"))
+    assert doc["scenario"]["sag_compensation"] is True
+    for name in ("reference", "sway"):
+        lifts = [m for m in doc["approaches"][name]["moves"] if m["kind"] == "lift"]
+        assert lifts
+        for m in lifts:
+            sc = m["sag_compensation"]
+            assert m["max_ratio"] == max(sc["levelled_max_ratio"],
+                                         sc["before_levelling_max_ratio"])
+            assert sc["state"] == ("before_levelling" if sc["before_levelling_max_ratio"]
+                                   > sc["levelled_max_ratio"] else "levelled")
+        assert all("sag_compensation" not in m for m in doc["approaches"][name]["moves"]
+                   if m["kind"] != "lift")
 
 
 def test_simulated_lift_reaches_the_predicted_before_levelling_cost() -> None:
