@@ -156,19 +156,24 @@ def before_levelling_moves(robot: Robot, moves: Sequence[Move]) -> tuple[Move, .
 
 
 def before_levelling_plan(robot: Robot, comp: GaitPlan) -> GaitPlan:
-    """``comp`` with its lifts' goals before the levelling (:func:`before_levelling_moves`)."""
-    return dataclasses.replace(comp, moves=before_levelling_moves(robot, comp.moves))
+    """The lift moves of ``comp`` (their indices kept), each ending before the levelling
+    (:func:`before_levelling_moves`): what :func:`worst_state_cost` needs costed."""
+    lifts = [m for m in comp.moves if m.kind == "lift" and m.leg is not None]
+    return dataclasses.replace(comp, moves=before_levelling_moves(robot, lifts))
 
 
 def worst_state_cost(held: PlanCost, before: PlanCost) -> PlanCost:
-    """Per move the worse of the held cost and the before-levelling cost (both of
-    :func:`pipeline.gait.evaluate.evaluate_plan` on the compensated plan and on its
-    :func:`before_levelling_plan`; they differ on lift moves only): an infeasible state makes
-    the move infeasible. A lift's ``extra["sag_compensation"]`` records both peaks and which
-    state the move's cost is (``"before_levelling"`` or ``"levelled"``)."""
+    """Per lift the worse of its held cost and its before-levelling cost (both of
+    :func:`pipeline.gait.evaluate.evaluate_plan`, on the compensated plan and on its
+    :func:`before_levelling_plan`, matched by move index); the other moves keep their held
+    cost. An infeasible state makes the lift infeasible. A lift's
+    ``extra["sag_compensation"]`` records both peaks and which state the move's cost is
+    (``"before_levelling"`` or ``"levelled"``)."""
+    by_index = {m.index: m for m in before.moves}
     out = []
-    for h, b in zip(held.moves, before.moves, strict=True):
-        if h.kind != "lift":
+    for h in held.moves:
+        b = by_index.get(h.index)
+        if b is None:
             out.append(h)
             continue
         worse = b.infeasible or (not h.infeasible and b.max_ratio > h.max_ratio)

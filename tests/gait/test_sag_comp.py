@@ -61,12 +61,15 @@ def test_before_levelling_state_is_the_held_start_sagged_by_the_lift() -> None:
     comp, _ = compensate_plan(robot, plan, springs)
     before = before_levelling_plan(robot, comp)
     held = plan_geometry(robot, comp, springs).base_pose_used
-    sagged = plan_geometry(robot, before, springs).base_pose_used
-    for i, (m, b) in enumerate(zip(comp.moves, before.moves, strict=True)):
+    sagged = dict(zip((b.index for b in before.moves),
+                      plan_geometry(robot, before, springs).base_pose_used, strict=True))
+    lifts = {b.index: b for b in before.moves}
+    assert sorted(lifts) == [m.index for m in comp.moves if m.kind == "lift"]
+    for i, m in enumerate(comp.moves):
         if m.kind != "lift":
-            assert b.goal is m.goal
             continue
-        assert m.leg is not None
+        b = lifts[m.index]
+        assert m.leg is not None and b.start is m.start
         planted = np.ones(robot.n_joints, bool)
         planted[robot.leg_slice(m.leg)] = False
         np.testing.assert_array_equal(b.goal.q_rad[planted], m.start.q_rad[planted])
@@ -74,8 +77,8 @@ def test_before_levelling_state_is_the_held_start_sagged_by_the_lift() -> None:
         np.testing.assert_allclose(lk.contact_world_m[0, m.leg - 1],
                                    m.goal.contacts_world_m[m.leg - 1], atol=1e-9)
         # the levelled goal is held level; before levelling it has sagged and tilted
-        assert held[i, 2] - sagged[i, 2] > 5e-3
-        tilt = Rotation.from_quat(sagged[i, 3:]).magnitude()
+        assert held[i, 2] - sagged[m.index][2] > 5e-3
+        tilt = Rotation.from_quat(sagged[m.index][3:]).magnitude()
         assert tilt > 5e-3 and Rotation.from_quat(held[i, 3:]).magnitude() < 1e-8
 
 
@@ -136,13 +139,14 @@ def test_simulated_lift_reaches_the_predicted_before_levelling_cost() -> None:
                            springs=springs, with_tolerances=False)
     cfg = SimulationConfig(sag_compensation=True)
     schedule = schedule_plan(plan, cfg)
-    k, tm = next((k, tm) for k, tm in enumerate(schedule.moves) if tm.move.kind == "lift")
+    tm = next(tm for tm in schedule.moves if tm.move.kind == "lift")
     st = physics(robot, schedule, springs, np.linspace(tm.t_start, tm.t_end, 801), cfg)
     assert tm.move.leg is not None
     planted = np.ones(robot.n_joints, bool)
     planted[robot.leg_slice(tm.move.leg)] = False
     sim_peak = np.abs(st.tau_ratio[:, planted]).max()
-    assert before.moves[k].max_ratio - 0.005 < sim_peak < before.moves[k].max_ratio + 1e-3
+    predicted = next(m.max_ratio for m in before.moves if m.index == tm.move.index)
+    assert predicted - 0.005 < sim_peak < predicted + 1e-3
 
 
 @pytest.fixture(scope="module")
