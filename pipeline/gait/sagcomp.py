@@ -37,6 +37,7 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from pipeline.errors import UnreachableError
 from pipeline.gait.evaluate import MoveCost, PlanCost
 from pipeline.gait.skeleton import GaitPlan, Move, Waypoint
 from pipeline.gait.slope import ik_with_reach
@@ -157,16 +158,29 @@ def before_levelling_moves(robot: Robot, moves: Sequence[Move]) -> tuple[Move, .
 
 def before_levelling_plan(robot: Robot, comp: GaitPlan) -> GaitPlan:
     """The lift moves of ``comp`` (their indices kept), each ending before the levelling
-    (:func:`before_levelling_moves`): what :func:`worst_state_cost` needs costed."""
+    (:func:`before_levelling_moves`): what :func:`worst_state_cost` needs costed. A lift
+    whose leg cannot reach its target from the lift's start pose is left out (the cost then
+    calls it infeasible)."""
     lifts = [m for m in comp.moves if m.kind == "lift" and m.leg is not None]
-    return dataclasses.replace(comp, moves=before_levelling_moves(robot, lifts))
+    try:
+        moves = before_levelling_moves(robot, lifts)
+    except UnreachableError:
+        kept: list[Move] = []
+        for m in lifts:  # only after a failure: find the lifts that cannot be reached
+            try:
+                kept += before_levelling_moves(robot, [m])
+            except UnreachableError:
+                continue
+        moves = tuple(kept)
+    return dataclasses.replace(comp, moves=moves)
 
 
 def worst_state_cost(held: PlanCost, before: PlanCost) -> PlanCost:
     """Per lift the worse of its held cost and its before-levelling cost (both of
     :func:`pipeline.gait.evaluate.evaluate_plan`, on the compensated plan and on its
     :func:`before_levelling_plan`, matched by move index); the other moves keep their held
-    cost. An infeasible state makes the lift infeasible. A lift's
+    cost. An infeasible state (or a lift missing from ``before``) makes the lift infeasible.
+    A lift's
     ``extra["sag_compensation"]`` records both peaks and which state the move's cost is
     (``"before_levelling"`` or ``"levelled"``)."""
     by_index = {m.index: m for m in before.moves}
@@ -174,6 +188,11 @@ def worst_state_cost(held: PlanCost, before: PlanCost) -> PlanCost:
     for h in held.moves:
         b = by_index.get(h.index)
         if b is None:
+            if h.kind == "lift" and not h.infeasible:
+                h = dataclasses.replace(h, infeasible=True, max_ratio=float("nan"),
+                                        mu_needed=float("nan"),
+                                        reason="sag compensation: the lifted leg cannot "
+                                        "reach its target from the lift's start pose")
             out.append(h)
             continue
         worse = b.infeasible or (not h.infeasible and b.max_ratio > h.max_ratio)

@@ -9,6 +9,7 @@ before-levelling cost) and the estimator tells the modes apart from the logs alo
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ from pipeline.gait import plan_reference_gait
 from pipeline.gait.evaluate import evaluate_plan, plan_geometry
 from pipeline.gait.output import write_prediction
 from pipeline.gait.predict import Prediction, Scenario, predict
-from pipeline.gait.sagcomp import before_levelling_plan, compensate_plan
+from pipeline.gait.sagcomp import before_levelling_plan, compensate_plan, worst_state_cost
 from pipeline.ingest import ingest
 from pipeline.logio import write_log
 from pipeline.robot.kinematics import leg_kinematics
@@ -80,6 +81,27 @@ def test_before_levelling_state_is_the_held_start_sagged_by_the_lift() -> None:
         assert held[i, 2] - sagged[m.index][2] > 5e-3
         tilt = Rotation.from_quat(sagged[m.index][3:]).magnitude()
         assert tilt > 5e-3 and Rotation.from_quat(held[i, 3:]).magnitude() < 1e-8
+
+
+def test_a_lift_its_leg_cannot_reach_before_levelling_is_infeasible() -> None:
+    robot = default_robot(192.0)
+    springs = Springs.uniform(robot.n_legs)
+    comp, _ = compensate_plan(robot, first_steps(plan_reference_gait(robot, distance_m=5.0), 2),
+                              springs)
+    m0 = comp.moves[0]
+    assert m0.kind == "lift" and m0.leg is not None
+    far = m0.goal.contacts_world_m.copy()
+    far[m0.leg - 1, :2] += 5.0  # beyond any leg's reach
+    bad = dataclasses.replace(comp, moves=(dataclasses.replace(
+        m0, goal=dataclasses.replace(m0.goal, contacts_world_m=far)), *comp.moves[1:]))
+    before = before_levelling_plan(robot, bad)
+    lifts = [m.index for m in comp.moves if m.kind == "lift"]
+    assert [m.index for m in before.moves] == lifts[1:]
+    held = evaluate_plan(robot, comp, "springs", springs=springs, with_tolerances=False)
+    cost = worst_state_cost(held, evaluate_plan(robot, before, "springs", springs=springs,
+                                                with_tolerances=False))
+    assert cost.moves[0].infeasible and "cannot reach" in cost.moves[0].reason
+    assert not any(m.infeasible for m in cost.moves[1:])
 
 
 @pytest.fixture(scope="module")
