@@ -13,7 +13,9 @@ sideways is cut where the clearance first reaches (last leaves) ``AIR_FRACTION``
 peak. What lies between is the swing if it carries the foot at least ``SWING_MIN_M``
 sideways (a foot lifted and set down in place, as in a calibration routine, has none).
 Runs of body motion (at least three feet moving together in {R}) are shifts, except a run
-that lies inside a swing phase of some foot: the body moved while that foot was in the air,
+that lies inside a swing phase of some foot (most of its samples: in the sag-compensating
+gait the planted legs start taking up the sag as the foot starts to unload, a sample before
+its phase begins): the body moved while that foot was in the air,
 so the run is part of that foot's move (the foot still moves in {R} then, and those samples
 count as its own motion), not a shift of its own -- a shift moves the body on all its feet.
 A step is a lift, swing and plant of one leg with the shift before it (thesis ch. 3's
@@ -107,7 +109,10 @@ def find_moves(t_s: np.ndarray, motion: FootMotion, off: np.ndarray, clearance_m
             h = clearance_m[lo:hi + 1, k]
             if not (np.isfinite(h).all() and h.max() > clear_up_m):
                 continue  # not a swing of this foot (e.g. no ground plane found there)
-            inside = (body[:, 0] > lo) & (body[:, 1] < hi)
+            # most of the run inside the phase: the body may start moving as the foot starts
+            # to unload (the planted legs taking up the sag, the sag-compensating gait)
+            overlap = np.minimum(body[:, 1], hi) - np.maximum(body[:, 0], lo) + 1
+            inside = 2 * overlap > body[:, 1] - body[:, 0] + 1
             carried |= inside
             solo = np.array(motion.solo[:, k])
             for a, b in body[inside]:  # the body moved while foot k was in the air

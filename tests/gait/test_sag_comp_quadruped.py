@@ -1,9 +1,10 @@
 """The sag-compensating gait (thesis §7.3-7.4) on the shipped quadruped: the compensated plan
 holds the chassis where the standing robot sagged to and level (the spring-mass solution at
 every waypoint), the compensating sway gait peaks below the compensating reference, the
-simulator holds the truth chassis while a foot lifts, and the estimator calls a brakes walk
-``brakes``. Known gap (strict xfail): on the quadruped's compensating log the estimator does
-not find the lifts, so it cannot call the walk ``sag_compensating`` (it says ``unknown``)."""
+simulator levels the truth chassis once the lifted foot has unloaded (it dips while the foot
+unloads, the position-controlled legs levelling after), and the estimator calls a brakes walk
+``brakes`` and the compensating walk ``sag_compensating``, every lift, swing and plant found
+(the planted legs' body motion that begins as the foot unloads belongs to the lift)."""
 
 from __future__ import annotations
 
@@ -83,21 +84,25 @@ def logs(robot: Robot, tmp_path_factory: pytest.TempPathFactory) -> dict:
     return out
 
 
-def test_simulator_holds_the_chassis_while_a_foot_lifts(logs: dict) -> None:
-    sim, _ = logs[True]
-    tr = sim.truth.arrays()
-    lifts = [tm for tm in sim.schedule.moves if tm.move.kind in ("lift", "swing", "plant")]
-    assert lifts
-    rel = tr["t"] - tr["t"][0]  # s since the run start (the first sample)
-    for tm in lifts:
-        rows = (rel >= tm.t_start) & (rel <= tm.t_end)
-        assert rows.sum() > 5
-        assert np.ptp(tr["base_pose"][rows, 2]) < 1e-6
-        up = Rotation.from_quat(tr["base_pose"][rows, 3:]).apply([0, 0, 1.0])
+def test_simulator_levels_the_chassis_once_the_foot_is_off(logs: dict) -> None:
+    ph = logs[True][0].physics  # the truth at the joint-state samples
+    moves = logs[True][0].schedule.moves
+    lifts = [k for k, tm in enumerate(moves) if tm.move.kind == "lift"]
+    assert len(lifts) == 2
+    for k in lifts:
+        during = np.flatnonzero(ph.move_index == k)
+        held = ph.base_pose[during[0] - 1]  # still, all feet down, before the lift
+        assert np.ptp(ph.base_pose[during, 2]) > 5e-4  # it dips while the foot unloads
+        swing = ph.move_index == k + 1
+        assert swing.any()
+        np.testing.assert_allclose(ph.base_pose[swing, 2], held[2], atol=1e-6)
+        up = Rotation.from_quat(ph.base_pose[swing, 3:]).apply([0, 0, 1.0])
         assert np.arccos(np.clip(up[:, 2], -1, 1)).max() < 1e-6
-    # with the brakes the chassis sags and tilts as the foot lifts
-    brakes = logs[False][0].truth.arrays()["base_pose"]
-    assert np.ptp(brakes[:, 2]) > 1e-3
+    # with the brakes the chassis sags as the foot lifts and stays sagged through the swing
+    brakes = logs[False][0].physics
+    k = lifts[0]
+    before = brakes.base_pose[np.flatnonzero(brakes.move_index == k)[0] - 1, 2]
+    assert np.abs(brakes.base_pose[brakes.move_index == k + 1, 2] - before).min() > 5e-4
 
 
 def test_estimator_calls_the_brakes_walk_brakes(logs: dict) -> None:
@@ -106,11 +111,11 @@ def test_estimator_calls_the_brakes_walk_brakes(logs: dict) -> None:
     assert w["max_dz_m"] > 1e-3 and w["max_tilt_rad"] > 1e-2  # measured 2.9 mm, 17 mrad
 
 
-@pytest.mark.xfail(strict=True, reason="the estimator misses the lifts of the quadruped's "
-                   "compensating walk: as a foot unloads the planted legs take up the sag and "
-                   "move in the body frame; that body-motion run starts a sample before the "
-                   "foot's swing phase, so it is taken for a shift (pipeline.estimate.moves), "
-                   "and at the second lift the footfall tracking drops a planted foot")
 def test_estimator_calls_the_compensating_walk_compensating(logs: dict) -> None:
-    (w,) = walk_modes(logs[True][1])
-    assert w["mode"] == "sag_compensating"
+    _, est = logs[True]
+    assert [(m.kind, m.leg) for m in est.moves if m.kind != "shift"] == [
+        (k, leg) for leg in (4, 2) for k in ("lift", "swing", "plant")]
+    (w,) = walk_modes(est)
+    assert w["mode"] == "sag_compensating" and w["lifts"] == 2
+    assert w["max_dz_m"] < 1e-3 and w["max_tilt_rad"] < 1e-3  # measured 0.02 mm, 0.16 mrad
+    assert w["max_dip_m"] > 5e-4  # the levelling lags the unloading foot (2.8 mm)
