@@ -45,7 +45,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedSegment
-from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
+from pipeline.estimate.errors import EstimateOptionError, JointMismatchError, TelemetryValueError
 from pipeline.estimate.ground import footfall_records
 from pipeline.estimate.moves import MoveSpan, find_moves, renumbered, summarise, with_measured_peaks
 from pipeline.estimate.pose_pass import PosePass, pose_pass
@@ -58,6 +58,7 @@ from pipeline.estimate.stiffness import (
     with_stiffness,
 )
 from pipeline.estimate.still import still_periods
+from pipeline.estimate.terrain import GROUND_OPTIONS, terrain_record
 from pipeline.estimate.torque_sensors import (
     SensorCheck,
     check_sensors,
@@ -197,7 +198,8 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
              start_xy_yaw: tuple[float, float, float] | None = None,
              imu_mounting_rotvec_rad: np.ndarray | None = None,
              judge_sensors: bool | None = None, split: bool = True,
-             learn_ground: bool = True, slope_ground: bool = False) -> Estimate:
+             learn_ground: bool = True, ground: str = "auto",
+             slope_ground: bool = False) -> Estimate:
     """Estimate pose, loaded feet, forces, torques, moves and sensor biases (module docstring).
 
     ``progress(done, total)`` is called as the statics chunks are solved. ``springs_source``
@@ -209,9 +211,13 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     ``imu_mounting_rotvec_rad`` (3,): the IMU's mounting in {R} (the springs file's ``[imu]``
     table, what calibration's imu mode fits); without it the tilt part is measured from the
     log's coplanar resting stances (a constant slope of the whole walk goes into it too).
-    ``slope_ground``: the ground may be an inclined plane (a slope walk, thesis §7.5.4):
-    where the planted feet are coplanar but the IMU sees the body tilted beyond its noise, the
-    IMU gives the tilt (:mod:`pipeline.estimate.imu_check`); give the IMU's mounting with it.
+    ``ground``: ``flat`` (the plane of the planted feet is level), ``slope`` (it may be an
+    inclined plane, a slope walk, thesis §7.5.4: where the planted feet are coplanar but the
+    IMU sees the body tilted beyond its noise, the IMU gives the tilt,
+    :mod:`pipeline.estimate.imu_check`; give the IMU's mounting with it) or ``auto`` (a slope
+    where the log shows one: the mounting given and the whole walk tilted,
+    :mod:`pipeline.estimate.terrain`); ``slope_ground=True`` is ``ground="slope"``. Each
+    walk's ``terrain`` (``Estimate.segments``) says what was found and why.
     ``start_xy_yaw``: x, y (m) and heading (rad) of the body at the first sample, before sag
     (for a log estimated window by window; default x = y = 0 and the IMU's heading).
     A log that holds several walks with the robot moved between them
@@ -220,8 +226,13 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     ``learn_ground``: fit every footfall's stiffness (:mod:`pipeline.estimate.stiffness`, a
     whole-walk least-squares fit, most of the cost of a short window); False leaves every
     footfall's k unknown (``swaylab watch``'s sliding window, which needs only the torques).
-    Raises JointMismatchError (another robot's joints), TelemetryValueError (too short).
+    Raises JointMismatchError (another robot's joints), TelemetryValueError (too short),
+    EstimateOptionError (a ``ground`` outside :data:`~pipeline.estimate.terrain.GROUND_OPTIONS`).
     """
+    ground = "slope" if slope_ground else ground
+    if ground not in GROUND_OPTIONS:
+        raise EstimateOptionError(f"ground {ground!r}: choose one of "
+                                  f"{', '.join(GROUND_OPTIONS)}")
     cols, t = _check_telemetry(telemetry, robot)
     bounds = find_boundaries(t, np.asarray(telemetry.q, dtype=float)[:, cols],
                              telemetry.imu_quat_xyzw) if split else []
@@ -231,7 +242,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
                             springs_source=springs_source,
                             imu_mounting_rotvec_rad=imu_mounting_rotvec_rad,
                             judge_sensors=judge_sensors, learn_ground=learn_ground,
-                            slope_ground=slope_ground)
+                            ground=ground)
     if payload_kg or payload_xyz_m is not None:
         robot = robot.with_payload(payload_kg or robot.payload_kg,
                                    None if payload_xyz_m is None else np.asarray(payload_xyz_m))
@@ -243,7 +254,7 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
             kgf_per_mm_text(float(np.max(springs.k_zz_n_per_m)))))
     t_rel = t - t[0]
     pp = pose_pass(telemetry, robot, cols, t, springs, imu_mounting_rotvec_rad, start_xy_yaw,
-                   progress, slope_ground=slope_ground)
+                   progress, ground=ground)
     geo, grd, sup, kp, st, chk = (pp.geometry, pp.ground, pp.support, pp.pose, pp.statics,
                                   pp.imu_check)
     q, lim = geo.q, geo.noise.thresholds
@@ -266,7 +277,10 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     first = int(np.flatnonzero(valid)[0]) if valid.any() else 0
     whole = EstimatedSegment(index=0, t_start=float(t[0]), t_end=float(t[-1]),
                              reason="start of the log", first_step=1, n_steps=len(steps),
-                             initial_contacts_world_m=st.contact_presag_m[first].tolist())
+                             initial_contacts_world_m=st.contact_presag_m[first].tolist(),
+                             terrain=terrain_record(st.contact_presag_m, sup.support,
+                                                    sup.ok & valid, sup.residual_m,
+                                                    lim.plane_tol_m, chk.sloped, chk.ground))
     if not steps:
         warnings.append(describe((whole,)))
     return Estimate(
@@ -319,7 +333,8 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
             n_steps=len(est.steps), joint_jump_deg=None if bd is None else bd.joint_jump_deg,
             heading_jump_deg=None if bd is None else bd.heading_jump_deg,
             gap_s=None if bd is None else bd.gap_s,
-            initial_contacts_world_m=est.segments[0].initial_contacts_world_m))
+            initial_contacts_world_m=est.segments[0].initial_contacts_world_m,
+            terrain=est.segments[0].terrain))
         warnings += [f"walk {k + 1}: {w}" for w in est.warnings
                      if w not in telemetry.metadata.warnings]
         offset += len(est.steps)

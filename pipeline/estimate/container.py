@@ -142,7 +142,9 @@ class EstimatedSegment:
     walk holds a stance only) and, for a segment after the first, ``joint_jump_deg`` /
     ``heading_jump_deg``: how far the joints and the IMU heading jumped across its start,
     and ``gap_s``: the time without data before it; ``initial_contacts_world_m`` (L lists of
-    3) its first stance's contact points, {W}, m. Each segment has its own {W} (origin under
+    3) its first stance's contact points, {W}, m; ``terrain`` the ground it stood on (level or
+a slope, how uneven, and the evidence: :func:`pipeline.estimate.terrain.terrain_record`, rad
+and m; None when not known). Each segment has its own {W} (origin under
     the chassis centre at its first sample)."""
 
     index: int
@@ -155,6 +157,7 @@ class EstimatedSegment:
     heading_jump_deg: float | None = None
     gap_s: float | None = None
     initial_contacts_world_m: list[list[float]] | None = None
+    terrain: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe dict."""

@@ -21,5 +21,9 @@ class TelemetryValueError(EstimateError, InputValueError):
     """Telemetry arrays that cannot be estimated from (too short, wrong shapes, bad times)."""
 
 
+class EstimateOptionError(EstimateError, InputValueError):
+    """An estimate option outside its choices (the ground model)."""
+
+
 class EstimateFileError(EstimateError, OutputError):
     """An estimate directory that cannot be written or read back."""

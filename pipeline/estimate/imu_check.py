@@ -12,8 +12,9 @@ IMU's (N,), the yaw drift (rad/s, the gyro's z bias) and the warnings.
 The IMU (thesis §7.2 took the attitude from it) is smoothed by
 :func:`~pipeline.estimate.attitude.smooth_attitude`; where the planted feet are not coplanar
 the kinematics cannot decide the tilt and the statics are solved again with the IMU's
-(:func:`imu_tilt_statics`, the sag rotation taken off); with ``slope_ground`` so are the
-coplanar stances the IMU sees tilted beyond its own noise: the support plane is a slope
+(:func:`imu_tilt_statics`, the sag rotation taken off); with ``ground`` ``slope`` (or
+``auto`` when the log shows a slope: :func:`pipeline.estimate.terrain.slope_choice`) so are
+the coplanar stances the IMU sees tilted beyond its own noise: the support plane is a slope
 (thesis §7.5.4; the IMU's mounting must then be given, a mounting measured from the log
 absorbs a constant slope, and a wrong one is read as a slope); where the statics have no solution
 the IMU's attitude stands in. A disagreement is flagged beyond ``TILT_FLAG_FACTOR``
@@ -23,7 +24,8 @@ the IMU's attitude stands in. A disagreement is flagged beyond ``TILT_FLAG_FACTO
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -31,6 +33,7 @@ from scipy.spatial.transform import Rotation
 from pipeline.estimate.attitude import smooth_attitude, tilt_angle_between
 from pipeline.estimate.imu_mounting import MountedImu
 from pipeline.estimate.statics_pass import StaticsPass, replace_rows, solve_statics
+from pipeline.estimate.terrain import slope_choice
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
 
@@ -52,7 +55,8 @@ class ImuCheck:
     """base_pose (N, 7) sagged pose {W} (the IMU's attitude where not valid); valid (N,);
     tilt_disagreement_rad (N,) (NaN where not valid or no IMU reading); tilt_flagged (N,);
     from_imu (N,): the tilt is the IMU's (uneven ground); yaw_drift_rad_s (None without an
-    IMU); warnings, in order."""
+    IMU); warnings, in order; sloped: the coplanar support was read as a slope where the IMU
+    sees it tilted; ground: the evidence of :func:`~pipeline.estimate.terrain.slope_choice`."""
 
     base_pose: np.ndarray
     valid: np.ndarray
@@ -61,6 +65,8 @@ class ImuCheck:
     from_imu: np.ndarray
     yaw_drift_rad_s: float | None
     warnings: tuple[str, ...]
+    sloped: bool = False
+    ground: dict[str, Any] = field(default_factory=dict)
 
 
 def imu_tilt_statics(robot: Robot, pose_presag: np.ndarray, pose_sagged: np.ndarray,
@@ -90,25 +96,26 @@ def _flag_threshold(tilt_dis: np.ndarray, tilt_sigma_rad: np.ndarray) -> np.ndar
 
 
 def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: np.ndarray,
-              plane_tol_m: float, retilt: RetiltFn, slope_ground: bool = False) -> ImuCheck:
+              plane_tol_m: float, retilt: RetiltFn, ground: str = "flat") -> ImuCheck:
     """The cross-check (module docstring). The rows of ``st`` re-solved with the IMU's tilt
     are overwritten in place (:func:`~pipeline.estimate.statics_pass.replace_rows`).
-    ``slope_ground``: the ground may be inclined (module docstring)."""
+    ``ground``: ``flat``, ``slope`` or ``auto`` (:mod:`pipeline.estimate.terrain`)."""
     n = len(t_rel)
     valid = st.converged
     base_pose = st.base_pose.copy()
     tilt_dis = np.full(n, np.nan)
     tilt_flag = np.zeros(n, dtype=bool)
     from_imu = np.zeros(n, dtype=bool)
+    none = slope_choice(ground, tilt_dis, tilt_dis, np.zeros(n, dtype=bool), "none")[1]
     if not imu.has_imu:
         return ImuCheck(base_pose, valid, tilt_dis, tilt_flag, from_imu, None, (
             "no IMU attitude in the log: pose from kinematics only "
-            "(no tilt cross-check, no yaw-drift estimate)",))
+            "(no tilt cross-check, no yaw-drift estimate)",), ground=none)
     imu_quat = imu.quat_xyzw
     kin_yaw = Rotation.from_quat(base_pose[:, 3:]).as_euler("ZYX")[:, 0]
     att = smooth_attitude(t_rel, imu_quat, imu.gyro_rad_s, np.where(valid, kin_yaw, np.nan))
     if att is None:
-        return ImuCheck(base_pose, valid, tilt_dis, tilt_flag, from_imu, None, ())
+        return ImuCheck(base_pose, valid, tilt_dis, tilt_flag, from_imu, None, (), ground=none)
     warnings: list[str] = []
     imu_q = att.quaternions()
     tilt_dis = np.where(valid, tilt_angle_between(base_pose[:, 3:], imu_q), np.nan)
@@ -117,10 +124,14 @@ def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: n
     read = np.isfinite(imu_quat).all(axis=1)  # no IMU tilt from inside an IMU gap
     off_plane = residual_m > plane_tol_m
     sloped = np.zeros(n, dtype=bool)
-    if slope_ground:  # a coplanar support the IMU sees tilted beyond the IMU's own noise is a
-        # slope (a constant disagreement would set the scatter-based threshold)
-        own = np.maximum(TILT_FLOOR_RAD, TILT_FLAG_FACTOR * att.tilt_sigma_rad)
-        sloped = valid & read & ~off_plane & (np.nan_to_num(tilt_dis) > own)
+    # a coplanar support the IMU sees tilted beyond the IMU's own noise is a slope (a
+    # constant disagreement would set the scatter-based threshold)
+    own = np.maximum(TILT_FLOOR_RAD, TILT_FLAG_FACTOR * att.tilt_sigma_rad)
+    coplanar = valid & read & ~off_plane
+    use_slope, evidence = slope_choice(ground, tilt_dis, own, coplanar,
+                                       str(imu.mounting.get("source", "none")))
+    if use_slope:
+        sloped = coplanar & (np.nan_to_num(tilt_dis) > own)
         off_plane = off_plane | sloped
     uneven = np.flatnonzero(valid & read & off_plane)
     if uneven.size:  # the planted feet are not coplanar: the IMU gives the tilt
@@ -150,4 +161,4 @@ def imu_check(t_rel: np.ndarray, imu: MountedImu, st: StaticsPass, residual_m: n
             f" samples (max {np.degrees(np.nanmax(tilt_dis)):.3f} deg): uneven ground, "
             "a slipping foot or an IMU fault there")
     return ImuCheck(base_pose, valid, tilt_dis, tilt_flag, from_imu,
-                    float(att.gyro_bias_rad_s[2]), tuple(warnings))
+                    float(att.gyro_bias_rad_s[2]), tuple(warnings), use_slope, evidence)

@@ -148,7 +148,7 @@ def _invalid_warning(valid: np.ndarray, sup: Support, resolvable: np.ndarray,
 def pose_pass(telemetry: Telemetry, robot: Robot, cols: np.ndarray, t: np.ndarray,
               springs: Springs, imu_mounting_rotvec_rad: np.ndarray | None,
               start_xy_yaw: tuple[float, float, float] | None,
-              progress: ProgressFn | None = None, slope_ground: bool = False) -> PosePass:
+              progress: ProgressFn | None = None, ground: str = "flat") -> PosePass:
     """Steps 1-6 (module docstring): the geometry, the IMU in {R}, the ground and support, the
     pre-sag pose, the statics, the mounting refined on them and the IMU's cross-check (which
     re-solves the statics where the planted feet are not coplanar)."""
@@ -173,7 +173,7 @@ def pose_pass(telemetry: Telemetry, robot: Robot, cols: np.ndarray, t: np.ndarra
         return imu_tilt_statics(robot, kp.pose_presag, st.base_pose, imu_q, rows, q, kp.lift_m,
                                 springs, sup.support, centres, com_body)
 
-    chk = imu_check(t_rel, imu, st, sup.residual_m, lim.plane_tol_m, retilt, slope_ground)
+    chk = imu_check(t_rel, imu, st, sup.residual_m, lim.plane_tol_m, retilt, ground)
     return PosePass(geo, imu, grd, sup, kp, st, chk, (
         *_stance_warnings(t, grd, sup, geo), *chk.warnings,
         *_invalid_warning(chk.valid, sup, geo.resolvable, st)))

@@ -46,7 +46,7 @@ from pipeline.estimate.container import (
     EstimatedSlip,
     EstimatedStep,
 )
-from pipeline.estimate.errors import TelemetryValueError
+from pipeline.estimate.errors import EstimateOptionError, TelemetryValueError
 from pipeline.estimate.files import (
     ARRAYS,
     NPZ,
@@ -64,6 +64,7 @@ from pipeline.estimate.sources import (
     TelemetryRows,
     read_rows,
 )
+from pipeline.estimate.terrain import GROUND_OPTIONS
 from pipeline.estimate.torque_sensors import SensorStats, default_springs_warning
 from pipeline.ingest.mapping import TopicMapping
 from pipeline.ingest.telemetry import Telemetry
@@ -127,7 +128,8 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
                  progress: ProgressFn | None = None,
                  ingest_progress: ProgressFn | None = None,
                  judge_sensors: bool | None = None,
-                 imu_mounting_rotvec_rad: np.ndarray | None = None) -> Estimate:
+                 imu_mounting_rotvec_rad: np.ndarray | None = None,
+                 ground: str = "auto") -> Estimate:
     """The estimate of a log of any length, window by window (module docstring): what every
     command runs (``estimate``, ``run``, ``batch``, ``export``), so that they agree.
 
@@ -146,18 +148,24 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
             are given; as :func:`pipeline.estimate.estimate`).
         imu_mounting_rotvec_rad: (3,) the IMU's mounting in {R}, rad (the springs file's
             ``[imu]`` table); as :func:`pipeline.estimate.estimate`.
-            ingest_progress: the ingest's progress when ``source`` is a path.
+        ground: ``flat``, ``slope`` or ``auto`` (default): the ground model, as
+            :func:`pipeline.estimate.estimate` (each window decides ``auto`` on its own).
+        ingest_progress: the ingest's progress when ``source`` is a path.
 
     Returns the summary Estimate: its (N, ...) arrays are memory-mapped from the work files
     (valid after those are removed, on POSIX systems, until the Estimate is dropped); touch
     only the (N,) ones or row ranges to keep the memory bounded.
 
-    Raises TelemetryValueError (a bad window length), and what ingest and
+    Raises TelemetryValueError (a bad window length), EstimateOptionError (a bad ``ground``),
+    and what ingest and
     :func:`pipeline.estimate.estimate` raise.
     """
     if not (0.0 < window_s < float("inf")):
         raise TelemetryValueError(f"window length {window_s:g} s: give a positive, finite "
                                   "number of seconds (default 300)")
+    if ground not in GROUND_OPTIONS:
+        raise EstimateOptionError(f"ground {ground!r}: choose one of "
+                                  f"{', '.join(GROUND_OPTIONS)}")
     own = work_dir is None
     work = (work_dir if work_dir is not None
             else out_dir / ".work" if out_dir is not None
@@ -172,7 +180,7 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
             src = source
         judge = (springs is not None) if judge_sensors is None else judge_sensors
         settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m, judge,
-                             imu_mounting_rotvec_rad)
+                             imu_mounting_rotvec_rad, ground)
         wins = _windows(src.t, window_s)
         first = _first_pass(src, wins, work, settings, progress)
         measured = _measured_pass(src, wins, work, out_dir, robot, first.stats, judge,
@@ -195,6 +203,7 @@ class _Settings:
     payload_xyz_m: np.ndarray | None
     judge_sensors: bool
     imu_mounting_rotvec_rad: np.ndarray | None = None
+    ground: str = "auto"
 
 
 @dataclass
@@ -239,7 +248,7 @@ def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work:
         est = estimate(tel, robot, springs=s.springs, payload_kg=s.payload_kg,
                        payload_xyz_m=s.payload_xyz_m, springs_source=s.springs_source,
                        start_xy_yaw=start, judge_sensors=s.judge_sensors,
-                       imu_mounting_rotvec_rad=s.imu_mounting_rotvec_rad)
+                       imu_mounting_rotvec_rad=s.imu_mounting_rotvec_rad, ground=s.ground)
         out.first = out.first or est
         core = slice(ca - ra, cb - ra)
         for name in ARRAYS:
