@@ -1,7 +1,7 @@
 """A slope walk through the simulator and the estimator (thesis §7.5.4): two steps of the
 reference gait placed on a 7 deg plane with a level chassis, simulated (the spring-mass truth
 on the inclined footfalls; the IMU carries gravity in the tilted frame, so a level chassis
-reads level), written to MCAP, ingested and estimated with ``slope_ground`` (the IMU gives the
+reads level), written to MCAP, ingested and estimated with ``ground="slope"`` (the IMU gives the
 tilt where the coplanar support is inclined). The estimate is held against the truth."""
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ def walk(tmp_path_factory: pytest.TempPathFactory) -> dict:
     tel = ingest(path)
     kw = {"springs": springs, "imu_mounting_rotvec_rad": np.zeros(3)}
     return {"robot": robot, "slope": sp.slope, "sim": sim, "truth": sim.truth.arrays(),
-            "est": estimate(tel, robot, slope_ground=True, **kw),
-            "flat": estimate(tel, robot, **kw)}
+            "est": estimate(tel, robot, ground="slope", **kw),
+            "flat": estimate(tel, robot, ground="flat", **kw)}
 
 
 def test_truth_holds_the_robot_on_the_slope(walk: dict) -> None:
