@@ -57,6 +57,10 @@ class BatchSettings:
     """The estimate's window, s (:func:`pipeline.estimate.estimate_log`)."""
     robot_file: str | None = None
     robot: dict[str, Any] = field(default_factory=dict)
+    ground: str = "auto"
+    """The estimate's ground model (:mod:`pipeline.estimate.terrain`); hashed when not
+    ``auto`` (a batch estimates without a given IMU mounting, where ``auto`` is the flat
+    ground earlier batches assumed, so their results are still resumed)."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
@@ -81,7 +85,8 @@ class BatchSettings:
                 "msg_files": [[name, _file_digest(path)] for name, path
                               in self.mapping.msg_files],
                 "robot": dict(self.robot) or None,
-                "swaylab_version": __version__}
+                "swaylab_version": __version__,
+                **({} if self.ground == "auto" else {"ground": self.ground})}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the values, their source and the fingerprint."""
@@ -100,8 +105,9 @@ class BatchSettings:
                            ("springs", "springs"),
                            ("topics", "topics"), ("joint_names", "joint names"),
                            ("msg_files", ".msg files"), ("robot", "robot"),
+                           ("ground", "ground"),
                            ("swaylab_version", "swaylab version")):
-            if other.get(key) != mine[key]:
+            if other.get(key) != mine.get(key):
                 if key == "springs":
                     parts.append(f"springs {other.get('springs_source', '?')} -> "
                                  f"{self.springs_source}")
@@ -109,7 +115,7 @@ class BatchSettings:
                     parts.append(f"robot {(other.get('robot') or {}).get('name', 'ATHLETE')} -> "
                                  f"{self.robot.get('name', 'ATHLETE')}")
                 else:
-                    parts.append(f"{label} {other.get(key)!r} -> {mine[key]!r}")
+                    parts.append(f"{label} {other.get(key)!r} -> {mine.get(key)!r}")
         return ", ".join(parts) or "settings differ"
 
 

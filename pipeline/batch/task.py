@@ -108,7 +108,7 @@ def process_log(job: LogJob) -> dict[str, Any]:
         est = estimate_log(job.log, robot, out_dir=work / ESTIMATE_DIR,
                            mapping=s.mapping, springs=s.springs, payload_kg=s.payload_kg,
                            springs_source=None if s.springs is None else s.springs_source,
-                           window_s=s.window_s)
+                           window_s=s.window_s, ground=s.ground)
         kind, note = run_kind(_has_calibration_ranges(est.ingest), est.base_pose, est.valid,
                               robot.wheel_radius_m)
         settings = s.to_dict()

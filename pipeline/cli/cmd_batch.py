@@ -16,6 +16,7 @@ from typing import Any
 
 from pipeline.cli.options import (
     MAPPING_EPILOG,
+    add_ground_argument,
     add_mapping_arguments,
     add_payload_argument,
     add_robot_argument,
@@ -67,6 +68,7 @@ def register(subparsers: Any) -> None:
                          help="fit the springs from this calibration log first")
     add_payload_argument(p, "payload on the chassis, kg (default 0)")
     add_window_argument(p)
+    add_ground_argument(p)
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on this Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
     p.add_argument("--workers", type=int, metavar="N",
@@ -90,7 +92,7 @@ def _settings(args: argparse.Namespace) -> Any:
     mapping = mapping_from_args(args, robot)
     which: dict[str, Any] = {  # the shipped ATHLETE: recorded as no robot file (the default)
         "robot_file": None if robot.is_default else str(Path(args.robot).resolve()),
-        "robot": {} if robot.is_default else robot_identity(robot)}
+        "robot": {} if robot.is_default else robot_identity(robot), "ground": args.ground}
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 

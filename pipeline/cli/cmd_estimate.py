@@ -17,6 +17,7 @@ from typing import Any
 
 from pipeline.cli.options import (
     MAPPING_EPILOG,
+    add_ground_argument,
     add_mapping_arguments,
     add_payload_argument,
     add_robot_argument,
@@ -33,6 +34,7 @@ EXAMPLES = """examples:
   swaylab estimate walk_bag/ -o out/walk --imu ''        kinematics only (no IMU topic)
   swaylab estimate walk.mcap -o out/walk --imu-mounting-deg 2,0,0   IMU mounted 2 deg rolled
   swaylab estimate quad_walk.mcap -o out/q --robot quadruped.toml   another robot's log
+  swaylab estimate slope.mcap -o out/s --springs springs.toml --ground slope   a slope walk
 """
 
 
@@ -60,6 +62,7 @@ def register(subparsers: Any) -> None:
                              "springs file's [imu] table, else measured from the log)")
     parser.add_argument("--overwrite", action="store_true",
                         help="replace an earlier swaylab estimate output in DIR")
+    add_ground_argument(parser)
     add_window_argument(parser)
     add_robot_argument(parser)
     add_mapping_arguments(parser)
@@ -96,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
 
     out = OutputDir(args.output, command="estimate", overwrite=args.overwrite,
                     inputs=[args.log], settings={"springs": str(args.springs),
-                                                 "payload_kg": args.payload})
+                                                 "payload_kg": args.payload,
+                                                 "ground": args.ground})
     out.check()  # refuse a bad target before any work
     springs = None
     mount = None
@@ -116,6 +120,7 @@ def run(args: argparse.Namespace) -> int:
                            payload_kg=args.payload,
                            payload_xyz_m=None if xyz is None else np.array(xyz),
                            window_s=args.window_s, imu_mounting_rotvec_rad=mount,
+                           ground=args.ground,
                            progress=lambda done, total: bar.set(done, total),
                            ingest_progress=lambda done, total: ing.set(done, total))
         lines = _summary(est, np)
@@ -149,7 +154,20 @@ def _summary(est: Any, np: Any) -> list[str]:
         f"{kinds.count('soft')} soft, {kinds.count('hard')} hard; slips: {len(est.slips)}"
         if learned else "ground stiffness: not learned (the walk is too short to learn it "
         f"from); slips: {len(est.slips)}")
+    lines += [_terrain_line(g) for g in est.segments if g.terrain]
     if not est.sensors_judged:
         lines.append("  torque sensors: not judged (default springs; pass --springs FILE)")
     lines += [f"  warning: {w}" for w in est.warnings]
     return lines
+
+
+def _terrain_line(seg: Any) -> str:
+    """One walk's ground: ``walk 1: ground slope 7.2 deg, uphill 0 deg ({W}); ...``."""
+    ter = seg.terrain
+    if ter["ground"] == "slope":
+        what = (f"slope {math.degrees(ter['slope_rad']):.1f} deg, uphill "
+                f"{math.degrees(ter['uphill_heading_rad']):.0f} deg from +x of {{W}}")
+    else:
+        what = "flat"
+    return f"walk {seg.index + 1}: ground {what} ({ter['reason']})"
+

@@ -19,6 +19,7 @@ from typing import Any
 
 from pipeline.cli.options import (
     MAPPING_EPILOG,
+    add_ground_argument,
     add_mapping_arguments,
     add_payload_argument,
     add_robot_argument,
@@ -74,6 +75,7 @@ def register(subparsers: Any) -> None:
                         "[defaults] rig, else the simulator's)")
     add_payload_argument(p, "payload at the chassis centre of mass, kg (default 0)")
     add_window_argument(p)
+    add_ground_argument(p)
     p.add_argument("--approaches", default=None, metavar="LIST",
                    help="comma-separated approaches to predict over each walk (default all "
                         "six: reference, sway, tangential_lp, full_lp, sway_tangential_lp, "
@@ -117,7 +119,8 @@ def _inputs(args: argparse.Namespace) -> Any:
         return RunInputs(calibration=cal, springs=args.springs, reference=logs.reference,
                          sway=logs.sway, rig=args.rig, payload_kg=args.payload,
                          capacity=args.capacity, approaches=_approaches(args.approaches),
-                         window_s=args.window_s, mapping=mapping, robot=robot)
+                         window_s=args.window_s, mapping=mapping, robot=robot,
+                         ground=args.ground)
     if args.reference is None and args.sway is None:
         raise UsageError("give at least one walk: --reference LOG and/or --sway LOG")
     for flag, path in (("--calibration", args.calibration), ("--reference", args.reference),
@@ -128,7 +131,7 @@ def _inputs(args: argparse.Namespace) -> Any:
                      reference=args.reference, sway=args.sway, rig=args.rig,
                      payload_kg=args.payload, capacity=args.capacity,
                      approaches=_approaches(args.approaches), window_s=args.window_s,
-                     mapping=mapping, robot=robot)
+                     mapping=mapping, robot=robot, ground=args.ground)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -116,6 +116,16 @@ def add_window_argument(parser: argparse.ArgumentParser | argparse._ArgumentGrou
                              "grows with it; each window sees 30 s of context either side)")
 
 
+def add_ground_argument(parser: argparse.ArgumentParser | argparse._ArgumentGroup) -> None:
+    """Add ``--ground {flat,slope,auto}`` (default auto), the estimate's ground model
+    (:mod:`pipeline.estimate.terrain`)."""
+    parser.add_argument("--ground", choices=("flat", "slope", "auto"), default="auto",
+                        help="the ground the walk stood on: flat (the planted feet's plane is "
+                             "level), slope (it may be inclined: the IMU gives the tilt where "
+                             "it sees one; give the IMU's mounting) or auto (default: a slope "
+                             "when the IMU, its mounting given, sees the whole walk tilted)")
+
+
 MAPPING_EPILOG = """logs whose names differ (every log-reading command takes these options):
   --mapping site.toml                  [topics], [types] and [joint_names] tables
   --joint-states /athlete/joint_states --imu /xsens/imu

@@ -44,6 +44,9 @@ class RunInputs:
     window_s: float = 300.0
     """The walks are estimated in windows of this many seconds
     (:func:`pipeline.estimate.estimate_log`, as every command)."""
+    ground: str = "auto"
+    """The estimate's ground model: ``flat``, ``slope`` or ``auto``
+    (:mod:`pipeline.estimate.terrain`)."""
     mapping: TopicMapping | None = None
     """How every log names its topics and joints (``--mapping``, ``--joint-states``, ...);
     None: the default topics and the robot's own joint names."""

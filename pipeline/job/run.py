@@ -233,7 +233,8 @@ class MainJob:
                                progress=self._bar(f"estimate {path.name}"),
                                springs_source=springs_source, window_s=self.inputs.window_s,
                                judge_sensors=judge_sensors,
-                               imu_mounting_rotvec_rad=self.imu_mounting)
+                               imu_mounting_rotvec_rad=self.imu_mounting,
+                               ground=self.inputs.ground)
         except SwaylabError as err:
             self._record("estimate", path.name, "failed", t0, "no estimate", str(err))
             return None, str(err)
