@@ -15,6 +15,8 @@ the rows of data it plots (saved beside it as CSV by :mod:`reports.write`):
 * ``terrain_<walk>`` -- plan view of the walk's footfalls coloured by their ground height;
 * ``stiffness_<walk>`` -- the same coloured by the stiffness learned while walking, soft and
   hard ground marked;
+* ``slips_<walk>`` -- plan view of the footfalls with every slip drawn as an arrow from the
+  footfall it left (its length exaggerated, the distance written beside it);
 * ``torque_bias_<walk>`` -- the per-joint torque-sensor bias with its 1-sigma interval,
   flagged sensors in red.
 
@@ -239,6 +241,47 @@ def stiffness_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
         fig, rows)
 
 
+def _slip_origin(walk: Mapping[str, Any], slip: Mapping[str, Any]) -> tuple[float, float] | None:
+    """Where the slipping foot stood: its footfall whose stance holds the slip's start."""
+    for f in walk["footfalls"]:
+        if f["leg"] == slip["leg"] and f["x_m"] is not None and f["y_m"] is not None \
+                and f["t_down"] - 1e-6 <= slip["t_start"] <= f["t_up"] + 1e-6:
+            return float(f["x_m"]), float(f["y_m"])
+    return None
+
+
+def slips_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
+    """Plan view of the footfalls (grey) with each slip an arrow from its footfall along its
+    (dx, dy) in {W}, scaled up so that the longest is 0.3 m, labelled leg, mm and time."""
+    feet = [f for f in walk["footfalls"] if f["x_m"] is not None and f["y_m"] is not None]
+    fig, ax = _axes(7, 4.2)
+    ax.scatter([f["x_m"] for f in feet], [f["y_m"] for f in feet], s=40, color="0.8",
+               edgecolors="0.5", linewidths=0.5, label="footfall")
+    slips = [(s, _slip_origin(walk, s)) for s in walk["slips"]]
+    longest = max([float(s["distance_m"] or 0.0) for s, _ in slips] + [1e-3])
+    scale = 0.3 / longest
+    for s, xy in slips:
+        if xy is None:
+            continue
+        ax.annotate("", xy=(xy[0] + scale * s["dx_m"], xy[1] + scale * s["dy_m"]), xytext=xy,
+                    arrowprops={"arrowstyle": "-|>", "color": COLOURS["measured"], "lw": 1.5})
+        ax.annotate(f"leg {s['leg']}: {1000 * float(s['distance_m'] or 0.0):.0f} mm\n"
+                    f"t = {s['t_start']:.1f} s", xy, fontsize=7, xytext=(6, -12),
+                    textcoords="offset points", color=COLOURS["measured"])
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x, m ({W})")
+    ax.set_ylabel("y, m ({W})")
+    ax.grid(alpha=0.3)
+    rows = [{**s, "x_m": None if xy is None else xy[0], "y_m": None if xy is None else xy[1]}
+            for s, xy in slips]
+    return ReportFigure(
+        f"slips_{role}", f"{role} walk: where loaded feet slid",
+        f"Plan view of the {role} walk's footfalls (grey) and every slip found (thesis §7.5.4): "
+        "an arrow from the footfall the foot slid from, along the direction it slid in {W}, "
+        f"drawn {scale:.0f} times its length (the longest at 0.3 m), labelled with the leg, "
+        "the distance and the time the slide began.", fig, rows)
+
+
 def springs_figure(doc: Mapping[str, Any]) -> ReportFigure:
     """k_zz per foot with 1-sigma error bars (kgf/mm)."""
     sp = doc["springs"]
@@ -331,6 +374,8 @@ def build_figures(doc: Mapping[str, Any]) -> list[ReportFigure]:
             figs.append(terrain(role, walk))
         if any(f.get("k_zz") is not None for f in walk.get("footfalls") or []):
             figs.append(stiffness_map(role, walk))
+        if walk.get("slips") and walk.get("footfalls"):
+            figs.append(slips_map(role, walk))
         if walk["sensors"] and walk["sensors"]["joint_names"]:
             figs.append(bias_figure(role, walk))
     return figs

@@ -295,10 +295,21 @@ FOOTFALL = Obj({"leg": LEG, "step": COUNT, "t_down": NUMBER, "t_up": NUMBER,
                  "ground": Choice(("normal", "soft", "hard", "unknown"))})
 SLIP = Obj({"leg": LEG, "t_start": NUMBER, "t_end": NUMBER, "distance_m": Opt(Num(0.0)),
             "dx_m": NUMBER, "dy_m": NUMBER, "threshold_m": Opt(Num(0.0))})
+WALK_MODES = ("brakes", "sag_compensating", "unknown")
+"""The walking mode of a walk (:mod:`pipeline.estimate.sagmode`)."""
+WALK_MODE = Obj({"mode": Opt(Choice(WALK_MODES)), "lifts": Opt(COUNT), "max_dz_m": NUMBER,
+                 "max_tilt_rad": NUMBER})
+TERRAIN = Obj({"ground": Choice(("flat", "slope")), "ground_option": TEXT,
+               "slope_rad": NUMBER, "uphill_heading_rad": NUMBER, "reason": TEXT,
+               "uneven_samples": COUNT, "max_residual_m": NUMBER, "plane_tol_m": NUMBER},
+              {"tilted_fraction": NUMBER, "imu_tilt_rad": NUMBER, "imu_threshold_rad": NUMBER,
+               "mounting_source": TEXT})
+"""A walk's ground (:func:`pipeline.estimate.terrain.terrain_record`, rad and m)."""
 SEGMENT = Obj({"index": COUNT, "t_start": NUMBER, "t_end": NUMBER, "reason": TEXT_OR_NULL,
                "first_step": INT, "n_steps": COUNT,
                "prediction": Obj({"status": TEXT, "error": TEXT_OR_NULL})},
-              {"joint_jump_deg": NUMBER, "heading_jump_deg": NUMBER, "gap_s": NUMBER})
+              {"joint_jump_deg": NUMBER, "heading_jump_deg": NUMBER, "gap_s": NUMBER,
+               "mode": WALK_MODE, "terrain": Opt(TERRAIN)})
 MOVE = Obj({
     "index": INT, "kind": TEXT, "leg": Opt(LEG), "step": Opt(INT), "t_start": NUMBER,
     "t_end": NUMBER, "measured_peak": RATIO, "estimated_peak": RATIO,
@@ -333,6 +344,7 @@ WALK = Obj({
                          "springs_source": TEXT, "payload_kg": NUMBER, "warnings": TEXTS})),
     "prediction": Opt(Obj({"status": TEXT, "error": TEXT_OR_NULL},
                           {"n_steps": COUNT, "n_steps_predicted": COUNT,
+                           "ground_note": TEXT_OR_NULL,
                            "not_predicted": ListOf(Obj({"step": INT, "leg": LEG,
                                                         "reason": TEXT_OR_NULL}))})),
     "verdict": WALK_VERDICT},

@@ -249,14 +249,34 @@ def _estimate_table(est: Any, log_name: str) -> dict[str, Any]:
                          if w not in set(est.ingest.get("warnings", []))]}
 
 
+FLAT_PREDICTION = ("the prediction assumes flat ground: the planner places the log's "
+                   "footfalls on a level plane, while the estimate found a slope of {deg} "
+                   "(swaylab predict --slope-deg plans a slope walk)")
+"""The note of a walk whose estimate found a slope (the planner over logged footfalls,
+:func:`pipeline.gait.footfalls.predict_walk`, takes no slope)."""
+
+
+def flat_prediction_note(segs: tuple[Any, ...]) -> str | None:
+    """The :data:`FLAT_PREDICTION` note when a walk of ``segs`` stood on a slope (its
+    steepest slope in degrees), else None."""
+    slopes = [g.terrain["slope_rad"] for g in segs
+              if getattr(g, "terrain", None) and g.terrain.get("ground") == "slope"
+              and g.terrain.get("slope_rad") is not None]
+    if not slopes:
+        return None
+    return FLAT_PREDICTION.format(deg=f"{math.degrees(max(slopes)):.1f} deg")
+
+
 def _prediction_table(steps: list[dict[str, Any]], pred: Mapping[str, Any] | None,
                       pred_error: str | None, stance_only: bool, segs: tuple[Any, ...]
                       ) -> dict[str, Any]:
-    """The prediction's status (skipped for a walk without steps), and which steps it
-    predicted or could not (with the reason)."""
+    """The prediction's status (skipped for a walk without steps), which steps it
+    predicted or could not (with the reason), and its ``ground_note`` (the prediction's flat
+    ground against a slope the estimate found, or null)."""
     if stance_only:
         return {"status": "skipped", "error": describe(segs)}
     return {"status": "ok" if pred is not None else "failed", "error": pred_error,
+            "ground_note": flat_prediction_note(segs),
             "n_steps": len(steps),
             "n_steps_predicted": sum(1 for s in steps if s.get("body_schedule")
                                      in ("rule", "logged")),

@@ -5,7 +5,9 @@ its log, and per walk the planner's prediction (``WalkPrediction.to_dict()`` of
 :mod:`pipeline.gait.footfalls`) or why there is none. Out: the per-walk estimates the planner
 is given (:func:`walk_parts`), one prediction document over the whole log with its steps
 numbered as the estimate numbers them (:func:`joined_prediction`), and the ``segments`` rows
-of ``results.json`` (:func:`segment_rows`). Pure: no I/O, no physics.
+of ``results.json`` (:func:`segment_rows`: each walk with its walking mode, brakes or
+sag-compensating, :func:`pipeline.estimate.sagmode.walk_modes`, and the ground it stood on,
+the estimate's ``terrain``). Pure: no I/O, no physics.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.estimate.sagmode import walk_modes
 from pipeline.estimate.segments import segment_estimate
 
 
@@ -91,14 +94,24 @@ def joined_prediction(parts: Sequence[tuple[int, Mapping[str, Any]]]) -> dict[st
 def segment_rows(est: Any, t0_s: float, status: Mapping[int, tuple[str, str | None]]
                  ) -> list[dict[str, Any]]:
     """The ``segments`` of a walk in ``results.json``: index, t_start, t_end (s from the
-    walk's t0), reason, first_step, n_steps, the jumps across its start and its
-    prediction's status (``status[index]`` = (ok / failed / no step, error))."""
+    walk's t0), reason, first_step, n_steps, the jumps across its start, its
+    prediction's status (``status[index]`` = (ok / failed / no step, error)), its ``mode``
+    (``mode`` brakes / sag_compensating / unknown, ``lifts``, ``max_dz_m`` and
+    ``max_tilt_rad``: the largest chassis height range and tilt over a lift, which decided it)
+    and its ``terrain`` (the estimate's, :func:`pipeline.estimate.terrain.terrain_record`;
+    null when not known)."""
     rows = []
-    for g in getattr(est, "segments", ()) or ():
+    segs = list(getattr(est, "segments", ()) or ())
+    modes = {int(m["walk"]): m for m in walk_modes(est)} if segs else {}
+    for g in segs:
         st, err = status.get(int(g.index), ("ok", None))
+        mode = modes.get(int(g.index), {})
         rows.append({"index": int(g.index), "t_start": g.t_start - t0_s,
                      "t_end": g.t_end - t0_s, "reason": g.reason,
                      "first_step": int(g.first_step), "n_steps": int(g.n_steps),
                      "joint_jump_deg": g.joint_jump_deg, "heading_jump_deg": g.heading_jump_deg,
-                     "gap_s": g.gap_s, "prediction": {"status": st, "error": err}})
+                     "gap_s": g.gap_s, "prediction": {"status": st, "error": err},
+                     "mode": {k: mode.get(k) for k in ("mode", "lifts", "max_dz_m",
+                                                        "max_tilt_rad")},
+                     "terrain": getattr(g, "terrain", None)})
     return rows

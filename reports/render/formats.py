@@ -43,6 +43,11 @@ def seconds(value_s: Any, digits: int = 1) -> str:
     return f"{value_s:.{digits}f} s" if _finite(value_s) else DASH
 
 
+def deg(value_rad: Any, digits: int = 1) -> str:
+    """An angle in rad shown in degrees, ``0.125 -> '7.2°'``."""
+    return f"{math.degrees(value_rad):.{digits}f}°" if _finite(value_rad) else DASH
+
+
 def kgf_mm(value_n_per_m: Any) -> str:
     """A stiffness in N/m shown in kgf/mm with 3 decimals."""
     return num(value_n_per_m / KGF_MM_N_PER_M, ".3f") if _finite(value_n_per_m) else DASH

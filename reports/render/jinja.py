@@ -25,7 +25,7 @@ def environment() -> jinja2.Environment:
                              autoescape=True, undefined=jinja2.StrictUndefined,
                              trim_blocks=True, lstrip_blocks=True)
     env.filters.update(pct=formats.pct, num=formats.num, count=formats.count, mm=formats.mm,
-                       seconds=formats.seconds, kgf_mm=formats.kgf_mm)
+                       seconds=formats.seconds, kgf_mm=formats.kgf_mm, deg=formats.deg)
     env.globals.update(labels=style.SHORT_LABELS, long_labels=style.LABELS,
                        colours=style.COLOURS)
     return env
