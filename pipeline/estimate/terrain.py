@@ -16,6 +16,9 @@ calibration, ``--imu-mounting-deg``), sees the body tilted beyond the IMU's own 
 walk, a bump, a soft tire or a slipping foot only some. A mounting measured from the log is
 measured on the resting stances of this same walk and absorbs a constant slope (the two
 cannot be told apart from one walk), so ``auto`` keeps the ground level then, and says so.
+For the same reason a given mounting that is wrong by some angle reads as a slope of that
+angle (a parallel chassis on a slope and a tilted IMU on level ground give the same log): the
+record's ``reason`` says so, and ``flat`` keeps the ground level whatever the IMU sees.
 
 The ground plane in {W}: per sample the least-squares plane z = a x + b y + c through the
 supporting tire bottoms (:func:`support_gradients`); the walk's gradient is the median over
@@ -91,8 +94,11 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
                            " which absorbs a constant slope: flat ground assumed (give the "
                            "mounting, e.g. a springs file's [imu], to detect a slope)")
     elif shown:
-        use, why = True, (f"the IMU sees the coplanar support tilted beyond its noise at "
-                          f"{100 * frac:.0f} % of the walk's coplanar samples: a slope")
+        use, why = True, (f"the IMU sees the coplanar support tilted by {math.degrees(med):.2f}"
+                          f" deg, beyond its noise at {100 * frac:.0f} % of the walk's coplanar "
+                          "samples: a slope (or a given IMU mounting off by that angle: a "
+                          "wrong mounting and a slope look alike; --ground flat keeps the "
+                          "ground level)")
     else:
         use, why = False, (f"the IMU sees the coplanar support tilted beyond its noise at only "
                            f"{100 * frac:.0f} % of the coplanar samples (a slope tilts at "

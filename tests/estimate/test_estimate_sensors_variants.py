@@ -180,11 +180,19 @@ def test_cli_reads_the_mounting_from_the_springs_file(variant_logs: dict[str, Ca
         assert np.degrees(np.nanmedian(z["tilt_disagreement_rad"])) < 0.1
     assert meta["noise"]["thresholds"]["clear_up_m"] > 0
     assert main(["estimate", log, "-o", str(tmp_path / "b"), "--springs", str(springs),
-                 "--imu-mounting-deg", "0,0,0"]) == 0
+                 "--imu-mounting-deg", "0,0,0", "--ground", "flat"]) == 0
     meta_b = json.loads((tmp_path / "b" / "estimate.json").read_text(encoding="utf-8"))
     assert meta_b["imu_mounting"]["rotvec_rad"] == [0.0, 0.0, 0.0]
     with np.load(tmp_path / "b" / "estimate.npz") as z:  # a 2 deg mounting taken as none
         assert abs(np.degrees(np.nanmedian(z["tilt_disagreement_rad"])) - 2.0) < 0.2
+    # --ground auto (the default): a given mounting 2 deg off looks like a 2 deg slope (a
+    # tilted IMU on level ground and a parallel chassis on a slope log alike); it says so
+    assert main(["estimate", log, "-o", str(tmp_path / "c"), "--springs", str(springs),
+                 "--imu-mounting-deg", "0,0,0", "--overwrite"]) == 0
+    meta_c = json.loads((tmp_path / "c" / "estimate.json").read_text(encoding="utf-8"))
+    ter = meta_c["segments"][0]["terrain"]
+    assert ter["ground"] == "slope" and abs(np.degrees(ter["slope_rad"]) - 2.0) < 0.2
+    assert "mounting off by that angle" in ter["reason"]
 
 
 @pytest.mark.parametrize("name", ["noise5", "imu2"])
