@@ -303,6 +303,7 @@ TERRAIN = Obj({"ground": Choice(("flat", "slope")), "ground_option": TEXT,
                "slope_rad": NUMBER, "uphill_heading_rad": NUMBER, "reason": TEXT,
                "uneven_samples": COUNT, "max_residual_m": NUMBER, "plane_tol_m": NUMBER},
               {"tilted_fraction": NUMBER, "imu_tilt_rad": NUMBER, "imu_threshold_rad": NUMBER,
+               "imu_tilt_spread_rad": NUMBER,
                "mounting_source": TEXT})
 """A walk's ground (:func:`pipeline.estimate.terrain.terrain_record`, rad and m)."""
 SEGMENT = Obj({"index": COUNT, "t_start": NUMBER, "t_end": NUMBER, "reason": TEXT_OR_NULL,

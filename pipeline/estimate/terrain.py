@@ -12,8 +12,11 @@ The estimator takes the plane of the planted feet as level unless told (``ground
 or shown (``ground="auto"``) that it is inclined. A slope is shown when the planted feet are
 coplanar yet the IMU, whose mounting in {R} is known (given: a springs file's ``[imu]``, a
 calibration, ``--imu-mounting-deg``), sees the body tilted beyond the IMU's own noise at
-:data:`AUTO_WHOLE_WALK` of the walk's coplanar samples: a slope tilts every stance of the
-walk, a bump, a soft tire or a slipping foot only some. A mounting measured from the log is
+:data:`AUTO_WHOLE_WALK` of the walk's coplanar samples, and by about the same angle throughout
+(the spread of the tilt, its 5-95 % range, less than its median): a slope tilts every stance
+of the walk alike; a bump, soft ground, a wrong spring or a slipping foot tilt some stances,
+each its own way (a soft patch under two footfalls of a simulated 4-step walk: 82 % of the
+samples beyond the noise, spread larger than the median). A mounting measured from the log is
 measured on the resting stances of this same walk and absorbs a constant slope (the two
 cannot be told apart from one walk), so ``auto`` keeps the ground level then, and says so.
 For the same reason a given mounting that is wrong by some angle reads as a slope of that
@@ -72,8 +75,9 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
     ``own_rad`` (N,): the IMU's own noise threshold; ``eligible`` (N,) bool: valid samples
     with an IMU reading and coplanar planted feet; ``mounting_source``: ``given``, ``log``,
     ``robot`` or ``none`` (:mod:`pipeline.estimate.imu_mounting`). The evidence: the option,
-    the fraction of eligible samples tilted beyond the noise, the median tilt and threshold
-    there (rad), the mounting source and a one-line ``reason``."""
+    the fraction of eligible samples tilted beyond the noise, the median tilt, its spread
+    (5-95 % range) and the threshold there (rad), the mounting source and a one-line
+    ``reason``."""
     if option not in GROUND_OPTIONS:
         raise ValueError(f"ground {option!r}: choose one of {', '.join(GROUND_OPTIONS)}")
     n = int(eligible.sum())
@@ -81,7 +85,11 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
     frac = float(beyond.sum() / n) if n else 0.0
     med = float(np.nanmedian(tilt_rad[eligible])) if n else math.nan
     thr = float(np.median(own_rad[eligible])) if n else math.nan
-    shown = frac >= AUTO_WHOLE_WALK
+    p05, p95 = (np.nanpercentile(tilt_rad[eligible], [5.0, 95.0]) if n
+                else (math.nan, math.nan))
+    spread = float(p95 - p05)
+    alike = spread < med
+    shown = frac >= AUTO_WHOLE_WALK and alike
     known = mounting_source == "given"
     if option == "flat":
         use, why = False, "flat ground assumed (--ground flat)"
@@ -93,6 +101,12 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
         use, why = False, (f"the IMU's mounting was measured from this log ({mounting_source}),"
                            " which absorbs a constant slope: flat ground assumed (give the "
                            "mounting, e.g. a springs file's [imu], to detect a slope)")
+    elif frac >= AUTO_WHOLE_WALK and not alike:
+        use, why = False, (f"the IMU sees the coplanar support tilted beyond its noise at "
+                           f"{100 * frac:.0f} % of the coplanar samples but not alike (spread "
+                           f"{math.degrees(spread):.2f} deg over a median of "
+                           f"{math.degrees(med):.2f} deg): flat ground, tilted stance by stance "
+                           "(uneven or soft ground, wrong springs)")
     elif shown:
         use, why = True, (f"the IMU sees the coplanar support tilted by {math.degrees(med):.2f}"
                           f" deg, beyond its noise at {100 * frac:.0f} % of the walk's coplanar "
@@ -104,6 +118,7 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
                            f"{100 * frac:.0f} % of the coplanar samples (a slope tilts at "
                            f"least {100 * AUTO_WHOLE_WALK:.0f} %): flat ground")
     return use, {"ground_option": option, "tilted_fraction": frac, "imu_tilt_rad": med,
+                 "imu_tilt_spread_rad": spread,
                  "imu_threshold_rad": thr, "mounting_source": mounting_source,
                  "reason": why}
 
