@@ -94,7 +94,9 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
     if option == "flat":
         use, why = False, "flat ground assumed (--ground flat)"
     elif option == "slope":
-        use, why = True, "the ground may be inclined (--ground slope)"
+        use, why = True, "the ground may be inclined (--ground slope)" + (
+            "" if known else f"; but the IMU's mounting was measured from this log "
+            f"({mounting_source}), which absorbs a constant slope: give the mounting")
     elif n == 0:
         use, why = False, "no coplanar stance with an IMU reading: flat ground assumed"
     elif not known:
