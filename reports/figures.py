@@ -190,8 +190,9 @@ def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
         f"terrain_{role}", f"{role} walk: ground height under every footfall",
         f"Plan view of the {role} walk's footfalls (label: leg/step, step 0 the first stance; "
         "height in mm), each coloured by the height of the ground under the tire, measured when "
-        "the foot took load; z = 0 is the level plane through the first stance (of each walk, "
-        "in its own frame, when the log holds several). Thesis §5.3.5 tolerates bumps of "
+        "the foot took load; z = 0 is the plane through the first stance (of each walk, "
+        "in its own frame, when the log holds several; level, or the slope the walk's ground "
+        "row gives). Thesis §5.3.5 tolerates bumps of "
         "10-15 mm at the sway gait's critical step.", fig, rows)
 
 
