@@ -257,7 +257,7 @@ def slips_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     feet = [f for f in walk["footfalls"] if f["x_m"] is not None and f["y_m"] is not None]
     fig, ax = _axes(7, 4.2)
     ax.scatter([f["x_m"] for f in feet], [f["y_m"] for f in feet], s=40, color="0.8",
-               edgecolors="0.5", linewidths=0.5, label="footfall")
+               edgecolors="0.5", linewidths=0.5)
     slips = [(s, _slip_origin(walk, s)) for s in walk["slips"]]
     longest = max([float(s["distance_m"] or 0.0) for s, _ in slips] + [1e-3])
     scale = 0.3 / longest
@@ -266,9 +266,11 @@ def slips_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
             continue
         ax.annotate("", xy=(xy[0] + scale * s["dx_m"], xy[1] + scale * s["dy_m"]), xytext=xy,
                     arrowprops={"arrowstyle": "-|>", "color": COLOURS["measured"], "lw": 1.5})
+        ax.scatter([xy[0]], [xy[1]], s=90, facecolors="none", edgecolors=COLOURS["measured"],
+                   linewidths=1.2)
         ax.annotate(f"leg {s['leg']}: {1000 * float(s['distance_m'] or 0.0):.0f} mm\n"
-                    f"t = {s['t_start']:.1f} s", xy, fontsize=7, xytext=(6, -12),
-                    textcoords="offset points", color=COLOURS["measured"])
+                    f"t = {s['t_start']:.1f} s", xy, fontsize=7, xytext=(0, -10), ha="center",
+                    va="top", textcoords="offset points", color=COLOURS["measured"])
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x, m ({W})")
     ax.set_ylabel("y, m ({W})")
@@ -278,7 +280,8 @@ def slips_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     return ReportFigure(
         f"slips_{role}", f"{role} walk: where loaded feet slid",
         f"Plan view of the {role} walk's footfalls (grey) and every slip found (thesis §7.5.4): "
-        "an arrow from the footfall the foot slid from, along the direction it slid in {W}, "
+        "an arrow from the footfall the foot slid from (ringed), along the direction it slid "
+        "in {W}, "
         f"drawn {scale:.0f} times its length (the longest at 0.3 m), labelled with the leg, "
         "the distance and the time the slide began.", fig, rows)
 
