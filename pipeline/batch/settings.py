@@ -59,8 +59,11 @@ class BatchSettings:
     robot: dict[str, Any] = field(default_factory=dict)
     ground: str = "auto"
     """The estimate's ground model (:mod:`pipeline.estimate.terrain`); hashed when not
-    ``auto`` (a batch estimates without a given IMU mounting, where ``auto`` is the flat
-    ground earlier batches assumed, so their results are still resumed)."""
+    ``auto`` (without a given IMU mounting ``auto`` is the flat ground earlier batches
+    assumed, so their results are still resumed)."""
+    imu_mounting_rotvec_rad: tuple[float, float, float] | None = None
+    """The IMU's mounting in {R}, rad (the springs file's ``[imu]`` table; None: measured
+    from each log); hashed when given."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
@@ -86,7 +89,10 @@ class BatchSettings:
                               in self.mapping.msg_files],
                 "robot": dict(self.robot) or None,
                 "swaylab_version": __version__,
-                **({} if self.ground == "auto" else {"ground": self.ground})}
+                **({} if self.ground == "auto" else {"ground": self.ground}),
+                **({} if self.imu_mounting_rotvec_rad is None else
+                   {"imu_mounting_rotvec_rad": [float(v) for v in
+                                                self.imu_mounting_rotvec_rad]})}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the values, their source and the fingerprint."""
@@ -105,7 +111,7 @@ class BatchSettings:
                            ("springs", "springs"),
                            ("topics", "topics"), ("joint_names", "joint names"),
                            ("msg_files", ".msg files"), ("robot", "robot"),
-                           ("ground", "ground"),
+                           ("ground", "ground"), ("imu_mounting_rotvec_rad", "IMU mounting"),
                            ("swaylab_version", "swaylab version")):
             if other.get(key) != mine.get(key):
                 if key == "springs":

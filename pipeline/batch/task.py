@@ -23,6 +23,8 @@ from functools import cache
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from pipeline.batch.figure import tau_ratio_svg
 from pipeline.batch.folder import ESTIMATE_DIR, identity, work_dir, write_folder
 from pipeline.batch.pages import render_log_page
@@ -108,7 +110,9 @@ def process_log(job: LogJob) -> dict[str, Any]:
         est = estimate_log(job.log, robot, out_dir=work / ESTIMATE_DIR,
                            mapping=s.mapping, springs=s.springs, payload_kg=s.payload_kg,
                            springs_source=None if s.springs is None else s.springs_source,
-                           window_s=s.window_s, ground=s.ground)
+                           window_s=s.window_s, ground=s.ground,
+                           imu_mounting_rotvec_rad=None if s.imu_mounting_rotvec_rad is None
+                           else np.asarray(s.imu_mounting_rotvec_rad, dtype=float))
         kind, note = run_kind(_has_calibration_ranges(est.ingest), est.base_pose, est.valid,
                               robot.wheel_radius_m)
         settings = s.to_dict()

@@ -99,8 +99,10 @@ def _settings(args: argparse.Namespace) -> Any:
         springs_file = read_springs_file(args.springs, robot.n_legs, robot=robot)
         for note in springs_file.warnings:
             sys.stderr.write(f"swaylab batch: warning: {note}\n")
+        mount = springs_file.imu_mounting_rotvec_rad
         return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping,
-                             args.window_s, **which)
+                             args.window_s, **which, imu_mounting_rotvec_rad=None if mount is None
+                             else (float(mount[0]), float(mount[1]), float(mount[2])))
     if args.calibration is not None:
         from calibration.errors import UnidentifiedError
         from pipeline.batch.calibration import springs_from_calibration

@@ -72,6 +72,19 @@ def test_settings_fingerprint_follows_values_not_names() -> None:
     assert "payload" in BatchSettings(k, "x", 10.0).describe_difference(a.to_dict())
 
 
+def test_ground_and_mounting_in_the_fingerprint_only_when_they_change_the_numbers() -> None:
+    """``--ground auto`` without a given mounting is the flat ground earlier batches assumed:
+    their fingerprint (and so their resume) is kept; slope, or a mounting, changes it."""
+    k = Springs.create(6, 30000.0, 30000.0, 40000.0)
+    auto = BatchSettings(k, "file a.toml", 0.0)
+    assert "ground" not in auto.values() and "imu_mounting_rotvec_rad" not in auto.values()
+    slope = BatchSettings(k, "file a.toml", 0.0, ground="slope")
+    mounted = BatchSettings(k, "file a.toml", 0.0, imu_mounting_rotvec_rad=(0.01, 0.0, 0.0))
+    assert len({auto.fingerprint(), slope.fingerprint(), mounted.fingerprint()}) == 3
+    assert "ground None -> 'slope'" in slope.describe_difference(auto.to_dict())
+    assert "IMU mounting" in mounted.describe_difference(auto.to_dict())
+
+
 def test_quality_counts_sum_per_topic_counters() -> None:
     meta = {"dropped": {"/imu": 2, "/js": 1}, "duplicates": {"/js": 4}, "gaps": [{}, {}],
             "lost": [{}], "salvaged": [], "imu_samples_outside": 3, "warnings": ["a", "b"],
