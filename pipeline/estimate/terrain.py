@@ -93,6 +93,9 @@ def slope_choice(option: str, tilt_rad: np.ndarray, own_rad: np.ndarray,
     known = mounting_source == "given"
     if option == "flat":
         use, why = False, "flat ground assumed (--ground flat)"
+    elif option == "slope" and n == 0:
+        use, why = True, ("the ground may be inclined (--ground slope), but no coplanar stance "
+                          "has an IMU reading: the support plane is taken as level")
     elif option == "slope":
         use, why = True, "the ground may be inclined (--ground slope)" + (
             "" if known else f"; but the IMU's mounting was measured from this log "
