@@ -54,6 +54,14 @@ from pipeline.job.segments import joined_prediction, walk_parts
 from pipeline.robot.identity import robot_identity
 
 
+def _ground_words(est: Any) -> str:
+    """``, ground slope 7.2 deg`` (the steepest walk's) or ``, ground flat``."""
+    slopes = [g.terrain["slope_rad"] for g in est.segments
+              if g.terrain and g.terrain.get("ground") == "slope"]
+    return (f", ground slope {np.degrees(max(slopes)):.1f} deg" if slopes
+            else ", ground flat" if any(g.terrain for g in est.segments) else "")
+
+
 class MainJob:
     """Run the stages for ``inputs`` on ``robot`` (module docstring).
 
@@ -242,7 +250,7 @@ class MainJob:
                      f"{len(est.steps)} steps, {len(est.moves)} moves, peak "
                      f"{100 * np.nanmax(est.max_tau_ratio):.1f} % estimated, "
                      + (f"{len(est.flagged_sensors)} flagged sensor(s)" if est.sensors_judged
-                        else "sensors not judged (default springs)"))
+                        else "sensors not judged (default springs)") + _ground_words(est))
         return est, None
 
     def _predict_part(self, name: str, part: Any, springs: Any, n_steps: int,
