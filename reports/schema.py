@@ -298,7 +298,7 @@ SLIP = Obj({"leg": LEG, "t_start": NUMBER, "t_end": NUMBER, "distance_m": Opt(Nu
 WALK_MODES = ("brakes", "sag_compensating", "unknown")
 """The walking mode of a walk (:mod:`pipeline.estimate.sagmode`)."""
 WALK_MODE = Obj({"mode": Opt(Choice(WALK_MODES)), "lifts": Opt(COUNT), "max_dz_m": NUMBER,
-                 "max_tilt_rad": NUMBER})
+                 "max_tilt_rad": NUMBER}, {"max_dip_m": NUMBER})
 TERRAIN = Obj({"ground": Choice(("flat", "slope")), "ground_option": TEXT,
                "slope_rad": NUMBER, "uphill_heading_rad": NUMBER, "reason": TEXT,
                "uneven_samples": COUNT, "max_residual_m": NUMBER, "plane_tol_m": NUMBER},

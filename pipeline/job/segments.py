@@ -97,7 +97,8 @@ def segment_rows(est: Any, t0_s: float, status: Mapping[int, tuple[str, str | No
     walk's t0), reason, first_step, n_steps, the jumps across its start, its
     prediction's status (``status[index]`` = (ok / failed / no step, error)), its ``mode``
     (``mode`` brakes / sag_compensating / unknown, ``lifts``, ``max_dz_m`` and
-    ``max_tilt_rad``: the largest chassis height range and tilt over a lift, which decided it)
+    ``max_tilt_rad``: the largest change of the chassis height and tilt from a lift's start to
+    its end, which decided it, and ``max_dip_m``: the largest height range during a lift)
     and its ``terrain`` (the estimate's, :func:`pipeline.estimate.terrain.terrain_record`;
     null when not known)."""
     rows = []
@@ -112,6 +113,6 @@ def segment_rows(est: Any, t0_s: float, status: Mapping[int, tuple[str, str | No
                      "joint_jump_deg": g.joint_jump_deg, "heading_jump_deg": g.heading_jump_deg,
                      "gap_s": g.gap_s, "prediction": {"status": st, "error": err},
                      "mode": {k: mode.get(k) for k in ("mode", "lifts", "max_dz_m",
-                                                        "max_tilt_rad")},
+                                                        "max_tilt_rad", "max_dip_m")},
                      "terrain": getattr(g, "terrain", None)})
     return rows
