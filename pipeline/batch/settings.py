@@ -57,6 +57,13 @@ class BatchSettings:
     """The estimate's window, s (:func:`pipeline.estimate.estimate_log`)."""
     robot_file: str | None = None
     robot: dict[str, Any] = field(default_factory=dict)
+    ground: str = "auto"
+    """The estimate's ground model (:mod:`pipeline.estimate.terrain`); hashed when not
+    ``auto`` (without a given IMU mounting ``auto`` is the flat ground earlier batches
+    assumed, so their results are still resumed)."""
+    imu_mounting_rotvec_rad: tuple[float, float, float] | None = None
+    """The IMU's mounting in {R}, rad (the springs file's ``[imu]`` table; None: measured
+    from each log); hashed when given."""
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.payload_kg) and self.payload_kg >= 0):
@@ -81,7 +88,11 @@ class BatchSettings:
                 "msg_files": [[name, _file_digest(path)] for name, path
                               in self.mapping.msg_files],
                 "robot": dict(self.robot) or None,
-                "swaylab_version": __version__}
+                "swaylab_version": __version__,
+                **({} if self.ground == "auto" else {"ground": self.ground}),
+                **({} if self.imu_mounting_rotvec_rad is None else
+                   {"imu_mounting_rotvec_rad": [float(v) for v in
+                                                self.imu_mounting_rotvec_rad]})}
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready: the values, their source and the fingerprint."""
@@ -100,8 +111,9 @@ class BatchSettings:
                            ("springs", "springs"),
                            ("topics", "topics"), ("joint_names", "joint names"),
                            ("msg_files", ".msg files"), ("robot", "robot"),
+                           ("ground", "ground"), ("imu_mounting_rotvec_rad", "IMU mounting"),
                            ("swaylab_version", "swaylab version")):
-            if other.get(key) != mine[key]:
+            if other.get(key) != mine.get(key):
                 if key == "springs":
                     parts.append(f"springs {other.get('springs_source', '?')} -> "
                                  f"{self.springs_source}")
@@ -109,7 +121,7 @@ class BatchSettings:
                     parts.append(f"robot {(other.get('robot') or {}).get('name', 'ATHLETE')} -> "
                                  f"{self.robot.get('name', 'ATHLETE')}")
                 else:
-                    parts.append(f"{label} {other.get(key)!r} -> {mine[key]!r}")
+                    parts.append(f"{label} {other.get(key)!r} -> {mine.get(key)!r}")
         return ", ".join(parts) or "settings differ"
 
 

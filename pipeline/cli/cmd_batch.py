@@ -16,6 +16,7 @@ from typing import Any
 
 from pipeline.cli.options import (
     MAPPING_EPILOG,
+    add_ground_argument,
     add_mapping_arguments,
     add_payload_argument,
     add_robot_argument,
@@ -67,6 +68,7 @@ def register(subparsers: Any) -> None:
                          help="fit the springs from this calibration log first")
     add_payload_argument(p, "payload on the chassis, kg (default 0)")
     add_window_argument(p)
+    add_ground_argument(p)
     p.add_argument("--scheduler", metavar="ADDR",
                    help="run on this Dask scheduler (tcp://HOST:PORT) instead of a local cluster")
     p.add_argument("--workers", type=int, metavar="N",
@@ -90,15 +92,17 @@ def _settings(args: argparse.Namespace) -> Any:
     mapping = mapping_from_args(args, robot)
     which: dict[str, Any] = {  # the shipped ATHLETE: recorded as no robot file (the default)
         "robot_file": None if robot.is_default else str(Path(args.robot).resolve()),
-        "robot": {} if robot.is_default else robot_identity(robot)}
+        "robot": {} if robot.is_default else robot_identity(robot), "ground": args.ground}
     if args.springs is not None:
         from pipeline.fileio.springs_file import read_springs_file
 
         springs_file = read_springs_file(args.springs, robot.n_legs, robot=robot)
         for note in springs_file.warnings:
             sys.stderr.write(f"swaylab batch: warning: {note}\n")
+        mount = springs_file.imu_mounting_rotvec_rad
         return BatchSettings(springs_file.springs, f"file {args.springs}", args.payload, mapping,
-                             args.window_s, **which)
+                             args.window_s, **which, imu_mounting_rotvec_rad=None if mount is None
+                             else (float(mount[0]), float(mount[1]), float(mount[2])))
     if args.calibration is not None:
         from calibration.errors import UnidentifiedError
         from pipeline.batch.calibration import springs_from_calibration

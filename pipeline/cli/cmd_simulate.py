@@ -122,7 +122,7 @@ def register(subparsers: Any) -> None:
                         "ATHLETE's hexagon corners; else one under each hip)")
     p.add_argument("--slope-deg", type=float, default=None, metavar="A",
                    help="walk on a plane inclined A deg (0..45), uphill --slope-heading-deg "
-                        "(README \"Slopes\"; estimate it with estimate(slope_ground=True))")
+                        "(README \"Slopes\"; estimate it with swaylab estimate --ground slope)")
     p.add_argument("--slope-heading-deg", type=float, default=0.0, metavar="H",
                    help="uphill direction in {W}, deg from +x (default 0)")
     p.add_argument("--chassis", choices=("level", "parallel"), default="level",
