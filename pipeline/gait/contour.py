@@ -87,7 +87,7 @@ def contour_figure_inputs(robot: Robot, pred: Prediction, step: int | None = Non
         pm = ref.cost.peak_move if ref is not None else None
         step = (max(optima.values(), key=lambda o: o.cost_opt).step if optima
                 else pm.step if pm is not None else 1)
-    heavy = robot.with_payload(sc.payload_kg)
+    heavy = robot.with_payload(sc.payload)
     prob = step_problems(heavy, pred.reference, step, sc.dofs, "lift", sc.ssm_m)[0]
     opt = optima.get(step)
     theta = np.zeros(prob.n_dof) if opt is None else opt.offset[list(prob.dof_idx)]

@@ -52,7 +52,7 @@ def fig_ratio_per_move(pred: Prediction) -> Figure:
     ax.set_xticklabels([f"↑{leg}" for leg in seq], fontsize=7)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8, ncol=3)
-    pay = pred.scenario.payload_kg
+    pay = pred.scenario.payload
     ax.set_title(f"{pred.robot_name}: predicted torque ratio per move (payload {pay:g} kg"
                  + (", the calibrated default" if pay == DEMO_PAYLOAD_KG else "") + ")")
     fig.tight_layout()

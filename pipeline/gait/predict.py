@@ -55,7 +55,7 @@ from pipeline.gait.sway import (
 )
 from pipeline.gait.swaylp import lp_at, optimise_step_lp
 from pipeline.robot.model import Robot
-from pipeline.statics.springs import Springs
+from pipeline.statics.springs import Springs, default_k_n_per_m
 
 APPROACHES = ("reference", "sway", "tangential_lp", "full_lp", "sway_tangential_lp",
               "sway_full_lp")
@@ -87,7 +87,8 @@ class Scenario:
     face: int = 1
     heading_rad: float | None = None
     step_length_m: float | None = None
-    payload_kg: float = DEMO_PAYLOAD_KG
+    payload_kg: float | None = None
+    """Payload at the chassis, kg; None: the robot's (:meth:`for_robot`)."""
     mu_s: float = 1.0
     springs: Springs | None = None
     dofs: tuple[str, ...] = DEFAULT_DOFS
@@ -108,22 +109,36 @@ class Scenario:
     @property
     def cost_springs(self) -> Springs | None:
         """The springs of the costs: the given ones, or with sag compensation and none given
-        the default 4 kgf/mm."""
+        isotropic ones of the robot file's ``[defaults] k_zz`` (4 kgf/mm if it has none,
+        :func:`~pipeline.statics.springs.default_k_n_per_m`)."""
         if self.springs is None and self.sag_compensation:
-            return Springs.uniform(6 if self.n_legs is None else self.n_legs)
+            return Springs.uniform(6 if self.n_legs is None else self.n_legs,
+                                   default_k_n_per_m(self.default_k_zz_n_m))
         return self.springs
 
     n_legs: int | None = None
     """Leg count for :attr:`cost_springs`' defaults (set by :meth:`for_robot`)."""
+    default_k_zz_n_m: float | None = None
+    """The robot file's ``[defaults] k_zz``, N/m, for :attr:`cost_springs` (set by
+    :meth:`for_robot`)."""
 
     def for_robot(self, robot: Robot) -> Scenario:
-        """This scenario with the robot's defaults where it leaves them None: the sway
-        optimiser's minimum SSM (:func:`~pipeline.gait.gaitdefaults.sway_min_ssm_m`)."""
-        out = self if self.n_legs == robot.n_legs else dataclasses.replace(
-            self, n_legs=robot.n_legs)
-        if out.min_ssm_m is not None:
-            return out
-        return dataclasses.replace(out, min_ssm_m=sway_min_ssm_m(robot))
+        """This scenario with the robot's defaults where it leaves them None: the payload
+        (:func:`default_payload_kg`), the sway optimiser's minimum SSM
+        (:func:`~pipeline.gait.gaitdefaults.sway_min_ssm_m`); and the robot's leg count and
+        ``[defaults] k_zz`` for :attr:`cost_springs`."""
+        return dataclasses.replace(
+            self, n_legs=robot.n_legs, default_k_zz_n_m=robot.default_k_zz_n_m,
+            payload_kg=default_payload_kg(robot) if self.payload_kg is None else self.payload_kg,
+            min_ssm_m=sway_min_ssm_m(robot) if self.min_ssm_m is None else self.min_ssm_m)
+
+    @property
+    def payload(self) -> float:
+        """The payload, kg (resolved by :meth:`for_robot`)."""
+        if self.payload_kg is None:
+            raise OptimisationError("the scenario's payload_kg is not resolved: call "
+                                    "for_robot(robot) first")
+        return self.payload_kg
 
     @property
     def ssm_m(self) -> float:
@@ -144,7 +159,8 @@ class Scenario:
             raise OptimisationError("force_model must be 'zero_interaction' or 'springs'")
         if not np.isfinite(self.mu_s) or self.mu_s < 0:
             raise OptimisationError(f"mu_s must be >= 0, got {self.mu_s}")
-        if not np.isfinite(self.payload_kg) or self.payload_kg < 0:
+        if self.payload_kg is not None and not (np.isfinite(self.payload_kg)
+                                                and self.payload_kg >= 0):
             raise OptimisationError(f"payload must be >= 0 kg, got {self.payload_kg}")
 
     @property
@@ -156,11 +172,17 @@ class Scenario:
 
     @property
     def is_thesis_scenario(self) -> bool:
-        """True for the thesis' walk (5 m out face 1, default stride, default payload): the
-        only scenario its Fig. 6.18 peaks apply to."""
+        """True for the thesis' walk (5 m out face 1, default stride, default payload, None
+        being the shipped ATHLETE's): the only scenario its Fig. 6.18 peaks apply to."""
         return (self.distance_m in (None, 5.0) and self.face == 1 and self.heading_rad is None
-                and self.step_length_m is None and self.payload_kg == DEMO_PAYLOAD_KG
+                and self.step_length_m is None and self.payload_kg in (None, DEMO_PAYLOAD_KG)
                 and self.slope is None and not self.sag_compensation)
+
+
+def default_payload_kg(robot: Robot) -> float:
+    """A scenario's payload when it gives none, kg: :data:`DEMO_PAYLOAD_KG` (calibrated) for
+    the shipped ATHLETE, else the robot's own (its robot file's ``payload_kg``, 0 if none)."""
+    return DEMO_PAYLOAD_KG if robot.is_default else float(robot.payload_kg)
 
 
 @dataclass(frozen=True)
@@ -308,7 +330,7 @@ def predict(robot: Robot, scenario: Scenario,
     scenario.check()
     scenario = scenario.for_robot(robot)
     t0 = time.perf_counter()
-    heavy = robot.with_payload(scenario.payload_kg)
+    heavy = robot.with_payload(scenario.payload)
     ref = plan_reference_gait(heavy, distance_m=scenario.distance_m, face=scenario.face,
                               heading_rad=scenario.heading_rad,
                               step_length_m=scenario.step_length_m)

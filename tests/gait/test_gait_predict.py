@@ -63,7 +63,7 @@ def _check_forces(robot: Robot, a: ApproachResult, mu_s: float | None) -> None:
 
 def test_all_approaches_and_their_guarantees(athlete: Robot, pred: Prediction) -> None:
     assert tuple(pred.approaches) == APPROACHES
-    heavy = athlete.with_payload(SHORT.payload_kg)
+    heavy = athlete.with_payload(pred.scenario.payload)
     ref = pred.approaches["reference"]
     n = pred.reference.n_steps
     assert len(ref.cost.moves) == 4 * n
@@ -127,7 +127,7 @@ def test_every_approach_with_a_springs_file(athlete: Robot, tmp_path: Path, kind
                              approaches=("reference", "tangential_lp", "full_lp",
                                          "sway_tangential_lp"))
     got = predict(athlete, sc)
-    heavy = athlete.with_payload(sc.payload_kg)
+    heavy = athlete.with_payload(got.scenario.payload)
     assert not got.warnings
     for name, a in got.approaches.items():
         _check_forces(heavy, a, sc.mu_s if name.endswith("lp") else None)
