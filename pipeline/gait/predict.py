@@ -275,7 +275,8 @@ def _finish_job(name: str) -> ApproachResult:
         variant = SWAY_APPROACHES[name]
         recost = None if variant is None else _lp_recost(variant, sc.mu_s)
         plan, opt_list = repair_sway_plan(robot, ref, list(opt), sc.granularity, sc.dofs,
-                                          sc.ssm_m, kind=name, recost=recost)
+                                          sc.ssm_m, kind=name, recost=recost,
+                                          allow_unreachable=sc.slope is not None)
         opt = tuple(opt_list)
     model = FORCE_MODEL[name]
     if model == "zero_interaction":

@@ -36,6 +36,12 @@ from pipeline.gait.errors import GaitPlanningError
 from pipeline.gait.reference import CHECK_FRACTIONS
 from pipeline.gait.skeleton import GaitPlan, Move, MoveKind, Waypoint, sample_move
 from pipeline.gait.stepproblem import StepEval, StepProblem, check_dofs, offset_pose
+from pipeline.gait.swayreach import (
+    backed_off,
+    moves_at_unreachable,
+    reach_waypoints,
+    steps_to_back_off,
+)
 from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
 
@@ -271,13 +277,22 @@ def optimise_sway(robot: Robot, ref: GaitPlan, *, dofs: tuple[str, ...] = DEFAUL
 
 def assemble_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
                        granularity: Granularity, kind: str = "sway") -> GaitPlan:
+    """The sway plan of :func:`assemble_with_reach` (without its mask)."""
+    return assemble_with_reach(robot, ref, optima, granularity, kind)[0]
+
+
+def assemble_with_reach(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
+                        granularity: Granularity, kind: str = "sway"
+                        ) -> tuple[GaitPlan, np.ndarray]:
     """Join the optimal poses by straight body shifts (§4.2, Fig. 4.2); footfalls from ``ref``.
 
     Moves: for each step a shift to its (lift) pose, lift, swing (to the drop pose: the
     reference's drop pose plus the drop offset with ``lift_drop``, else plus the lift offset;
     where the reference body moves during the swing, as on a logged walk, the reference's
     drop pose unless a drop offset was optimised), plant; then a final shift to the
-    reference's final pose. Steps without an optimum keep their reference pose.
+    reference's final pose. Steps without an optimum keep their reference pose. Also the
+    mask (len(moves), L) of the legs that cannot reach their targets at each move's goal
+    (:func:`~pipeline.gait.swayreach.reach_waypoints`; they keep the reference's angles).
     """
     per_step: dict[tuple[int, str], np.ndarray] = {(o.step, o.waypoint): o.offset for o in optima}
     poses, likes, labels = [], [], []
@@ -295,7 +310,7 @@ def assemble_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
     final = ref.moves[-1].goal
     poses.append(final.base_pose)
     likes.append(final)
-    wps = _waypoints(robot, np.array(poses), likes)
+    wps, unreach = _waypoints(robot, np.array(poses), likes)
     moves: list[Move] = []
     prev = ref.moves[0].start
     kinds: tuple[MoveKind, ...] = ("lift", "swing", "plant")
@@ -312,7 +327,7 @@ def assemble_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
     return GaitPlan(kind=kind, robot_name=ref.robot_name, payload_kg=robot.payload_kg,
                     sequence=ref.sequence, step_length_m=ref.step_length_m,
                     lift_height_m=ref.lift_height_m, moves=tuple(moves),
-                    distance_m=ref.distance_m, heading_rad=ref.heading_rad)
+                    distance_m=ref.distance_m, heading_rad=ref.heading_rad), unreach
 
 
 Recost = Callable[[StepProblem, np.ndarray], float]
@@ -351,7 +366,8 @@ def unexecutable_moves(robot: Robot, plan: GaitPlan, steps: set[int] | None = No
 def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
                      granularity: Granularity, dofs: tuple[str, ...], min_ssm_m: float,
                      kind: str = "sway", recost: Recost | None = None,
-                     max_rounds: int = 60) -> tuple[GaitPlan, list[StepOptimum]]:
+                     max_rounds: int = 60, allow_unreachable: bool = False
+                     ) -> tuple[GaitPlan, list[StepOptimum]]:
     """Assemble the sway plan and make every move executable.
 
     Each optimum is feasible at its waypoints, but the straight body shift between two optima
@@ -361,11 +377,27 @@ def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
     more than the reference pose: the reference pose; if that still
     fails, the previous step's offset is backed off), its cost re-evaluated with ``recost``
     and its status set to ``"backed_off"``, until every move passes.
+
+    First, a step whose optimal pose leaves a leg unable to reach a target its reference pose
+    reaches keeps the reference pose (:mod:`pipeline.gait.swayreach`). With
+    ``allow_unreachable`` (a slope, where the reference plan flags such waypoints) a target
+    the reference pose cannot reach either is left to the caller (those moves are skipped
+    here); without, it raises GaitPlanningError.
     """
     fix = recost or _zi_recost
     opt = {(o.step, o.waypoint): o for o in optima}
-    plan = assemble_sway_plan(robot, ref, list(opt.values()), granularity, kind=kind)
-    bad = unexecutable_moves(robot, plan)
+    plan, unreach = assemble_with_reach(robot, ref, list(opt.values()), granularity, kind)
+    if unreach.any():
+        at_ref = assemble_with_reach(robot, ref, [], granularity, kind)[1]
+        for step, legs in steps_to_back_off(unreach, at_ref).items():
+            opt.update({k: backed_off(o, legs) for k, o in opt.items() if k[0] == step})
+        plan, unreach = assemble_with_reach(robot, ref, list(opt.values()), granularity, kind)
+        if unreach.any() and not allow_unreachable:
+            i, li = (int(v[0]) for v in np.nonzero(unreach))
+            raise GaitPlanningError(f"sway plan: leg {li + 1} cannot reach its target at move "
+                                    f"{i} ({plan.moves[i].label}) even at the reference pose")
+    skip = moves_at_unreachable(unreach)
+    bad = [i for i in unexecutable_moves(robot, plan) if i not in skip]
     for _ in range(max_rounds):
         if not bad:
             return plan, sorted(opt.values(), key=lambda o: (o.step, o.waypoint != "lift"))
@@ -391,25 +423,27 @@ def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
             o, offset=new, cost_opt=float(cost), status="backed_off",
             reason=(o.reason + "; " if o.reason else "") + "offset halved: the straight path "
             f"through move {mv.index} ({mv.label}) crossed an unreachable pose")
-        plan = assemble_sway_plan(robot, ref, list(opt.values()), granularity, kind=kind)
+        plan, unreach = assemble_with_reach(robot, ref, list(opt.values()), granularity, kind)
         touched = {o.step, o.step + 1}
         still = [i for i in bad if plan.moves[i].step not in touched]
-        bad = sorted(still + unexecutable_moves(robot, plan, touched))
+        skip = moves_at_unreachable(unreach)
+        bad = sorted(i for i in still + unexecutable_moves(robot, plan, touched) if i not in skip)
     raise GaitPlanningError("sway plan: could not make every move executable")
 
 
-def _waypoints(robot: Robot, poses: np.ndarray, likes: list[Waypoint]) -> list[Waypoint]:
+def _waypoints(robot: Robot, poses: np.ndarray, likes: list[Waypoint]
+               ) -> tuple[list[Waypoint], np.ndarray]:
     """Waypoints at ``poses`` (N, 7) with the footfalls and lift heights of ``likes``; joint
-    angles from one batched IK call (reference branches from ``likes``)."""
+    angles from one batched IK call (reference branches from ``likes``), and the mask (N, L)
+    of the legs that cannot reach (:func:`~pipeline.gait.swayreach.reach_waypoints`)."""
     contacts = np.array([w.contacts_world_m for w in likes])
     q_ref = np.array([w.q_rad for w in likes])
     try:
-        q = solve_ik(robot, poses, contacts, q_ref)
-    except UnreachableError as err:
-        raise GaitPlanningError(f"sway plan: an optimal pose cannot reach its footfalls: {err}"
-                                ) from err
+        q, bad = solve_ik(robot, poses, contacts, q_ref), np.zeros((len(poses), robot.n_legs), bool)
+    except UnreachableError:
+        q, bad = reach_waypoints(robot, poses, contacts, q_ref)
     return [Waypoint(base_pose=np.array(p), q_rad=qi, contacts_world_m=w.contacts_world_m,
-                     lift_m=w.lift_m) for p, qi, w in zip(poses, q, likes, strict=True)]
+                     lift_m=w.lift_m) for p, qi, w in zip(poses, q, likes, strict=True)], bad
 
 
 def plan_sway_gait(robot: Robot, reference_plan: GaitPlan, springs: object = None,
