@@ -36,7 +36,7 @@ from pipeline.gait.errors import GaitPlanningError
 from pipeline.gait.reference import CHECK_FRACTIONS
 from pipeline.gait.skeleton import GaitPlan, Move, MoveKind, Waypoint, sample_move
 from pipeline.gait.stepproblem import StepEval, StepProblem, check_dofs, offset_pose
-from pipeline.robot.ik import solve_ik
+from pipeline.robot.ik import solve_ik, solve_ik_reachable
 from pipeline.robot.model import Robot
 
 Granularity = Literal["lift", "lift_drop"]
@@ -334,18 +334,9 @@ def unexecutable_moves(robot: Robot, plan: GaitPlan, steps: set[int] | None = No
     base = np.concatenate([s[0] for s in samples])
     contacts = np.concatenate([s[1] for s in samples])
     q_ref = np.repeat(np.array([m.start.q_rad for m in moves]), len(fractions), axis=0)
-    try:
-        solve_ik(robot, base, contacts, q_ref)
-        return []
-    except UnreachableError:
-        pass
-    bad = []
-    for mv, (b, c, _) in zip(moves, samples, strict=True):
-        try:
-            solve_ik(robot, b, c, mv.start.q_rad)
-        except UnreachableError:
-            bad.append(mv.index)
-    return bad
+    _q, ok = solve_ik_reachable(robot, base, contacts, q_ref)  # one batch over every sample
+    per_move = np.asarray(ok.reshape(len(moves), len(fractions)).all(axis=1), bool)
+    return [mv.index for mv, good in zip(moves, per_move, strict=True) if not good]
 
 
 def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],

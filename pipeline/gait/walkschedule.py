@@ -38,7 +38,7 @@ from pipeline.gait.reference import CHECK_FRACTIONS, MIN_SSM_M, plan_from_footfa
 from pipeline.gait.skeleton import GaitPlan, Move, Waypoint
 from pipeline.gait.stability import static_stability_margin
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls
-from pipeline.robot.ik import solve_ik
+from pipeline.robot.ik import solve_ik, solve_ik_reachable
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
@@ -138,15 +138,23 @@ def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarra
         return "without a footfall: the log never shows the foot planted"
     if not np.isfinite(feet).all():
         return "without a supporting foot's footfall (an earlier step was never planted)"
-    for kind, base, cont, loaded in step_samples(prev_pose, pose, feet, leg, target,
-                                                 lift_height_m, plant_pose):
-        try:
-            q = solve_ik(robot, base, cont, q_hint)
-        except UnreachableError as err:
-            why = re.sub(r" \(sample \d+\)", "", str(err)).removesuffix(
-                "; move the footfall or the body")
-            return f"unreachable at the {kind}: {why}"
-        com = leg_kinematics(robot, base, q, jacobians=False, gravity=False).com_world_m
+    samples = step_samples(prev_pose, pose, feet, leg, target, lift_height_m, plant_pose)
+    q_all, ok_all = solve_ik_reachable(robot, np.concatenate([s[1] for s in samples]),
+                                       np.concatenate([s[2] for s in samples]), q_hint)
+    n_f = len(CHECK_FRACTIONS)
+    n_ok = len(samples) if ok_all.all() else int(np.flatnonzero(~ok_all)[0]) // n_f
+    com_all = leg_kinematics(robot, np.concatenate([s[1] for s in samples[:n_ok]]),
+                             q_all[:n_ok * n_f], jacobians=False, gravity=False
+                             ).com_world_m if n_ok else np.empty((0, 3))
+    for k, (kind, base, cont, loaded) in enumerate(samples):  # the first failure, in order
+        if k == n_ok:
+            try:
+                solve_ik(robot, base, cont, q_hint)  # the reason, as the IK words it
+            except UnreachableError as err:
+                why = re.sub(r" \(sample \d+\)", "", str(err)).removesuffix(
+                    "; move the footfall or the body")
+                return f"unreachable at the {kind}: {why}"
+        com = com_all[k * n_f:(k + 1) * n_f]
         ssm = min(static_stability_margin(c, ld, g) for c, ld, g in zip(cont, loaded, com,
                                                                          strict=True))
         if not ssm > MIN_SSM_M:

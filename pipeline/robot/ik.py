@@ -41,133 +41,19 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from pipeline.errors import RobotModelError, UnreachableError
+from pipeline.robot.ik_closed import (
+    ankle_in_hip_frame,
+    ankle_targets,
+    closed_form_ik,
+    knee_angles,
+    leg_geometry,
+    leg_geometry_table,
+    wrist_angles,
+)
 from pipeline.robot.ik_numeric import numeric_leg_ik
 from pipeline.robot.ik_numeric_rates import NumericBranch, numeric_branch_ik, numeric_find_branch
 from pipeline.robot.model import Robot
-from pipeline.robot.rotations import base_rotation, check_base_pose
-
-_EXPECTED_AXES = np.array(
-    [[0, 0, 1], [0, 1, 0], [0, 1, 0], [1, 0, 0], [0, 1, 0], [1, 0, 0]], dtype=float
-)
-_LIMIT_TOL = 1e-9
-_DOWN_W = np.array([0.0, 0.0, -1.0])
-
-
-def leg_geometry(robot: Robot, leg_index: int) -> dict[str, float]:
-    """Link lengths (m) of 0-based leg ``leg_index`` of an ATHLETE-type leg, checked against
-    the expected topology: hp_x, hp_z (hip-yaw to hip-pitch offsets), thigh, shank, foot.
-    Raises RobotModelError for another topology."""
-    if robot.joints_per_leg != 6 or not np.allclose(robot.axis[leg_index], _EXPECTED_AXES):
-        raise RobotModelError(
-            f"{robot.name} leg {robot.leg_names[leg_index]} is not an ATHLETE-type leg "
-            "(HY z, HP y, KP y, KR x, AP y, AR x); closed-form IK does not apply"
-        )
-    pos = robot.placement_pos_m[leg_index]
-    rot = robot.placement_rot[leg_index]
-    if not np.allclose(rot[1:], np.eye(3)):
-        raise RobotModelError(f"{robot.name}: joints after hip yaw must be unrotated for IK")
-    if not (np.allclose(pos[2, 1:], 0) and np.allclose(pos[3], 0) and np.allclose(pos[4, 1:], 0)
-            and np.allclose(pos[5], 0) and np.allclose(pos[1, 1], 0)
-            and np.allclose(robot.foot_pos_m[leg_index, 1:], 0)):
-        raise RobotModelError(
-            f"{robot.name} leg {robot.leg_names[leg_index]}: link offsets must lie along the "
-            "link x axes (roll joints coincident with the pitch joint before them)"
-        )
-    return {"hp_x": float(pos[1, 0]), "hp_z": float(pos[1, 2]), "thigh": float(pos[2, 0]),
-            "shank": float(pos[4, 0]), "foot": float(robot.foot_pos_m[leg_index, 0])}
-
-
-def rot_y(theta: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations about y by ``theta`` (...) rad."""
-    c, s = np.cos(theta), np.sin(theta)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([c, z, s], -1), np.stack([z, o, z], -1),
-                     np.stack([-s, z, c], -1)], -2)
-
-
-def rot_z(theta: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotations about z by ``theta`` (...) rad."""
-    c, s = np.cos(theta), np.sin(theta)
-    z, o = np.zeros_like(c), np.ones_like(c)
-    return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1),
-                     np.stack([z, z, o], -1)], -2)
-
-
-_GEOMETRY_CACHE: weakref.WeakKeyDictionary[Robot, np.ndarray] = weakref.WeakKeyDictionary()
-
-
-def leg_geometry_table(robot: Robot) -> np.ndarray:
-    """(L, 5) hp_x, hp_z, thigh, shank, foot lengths (m) of every leg, validated once per robot
-    by :func:`leg_geometry` and cached for as long as the (immutable) robot lives (a weak
-    reference, so a new robot at a reused address never sees a stale entry)."""
-    table = _GEOMETRY_CACHE.get(robot)
-    if table is None:
-        rows = []
-        for li in range(robot.n_legs):
-            g = leg_geometry(robot, li)
-            rows.append([g["hp_x"], g["hp_z"], g["thigh"], g["shank"], g["foot"]])
-        table = np.array(rows)
-        _GEOMETRY_CACHE[robot] = table
-    return table
-
-
-def ankle_targets(robot: Robot, targets: np.ndarray, leg_index: np.ndarray) -> np.ndarray:
-    """(K, 3) ankle positions in {W} the foot-link policy puts above contact targets (K, 3)
-    of the 0-based legs ``leg_index`` (K,): raised by the wheel radius and the foot link."""
-    up = robot.wheel_radius_m + robot.foot_pos_m[leg_index, 0]
-    out = np.array(targets, dtype=float)
-    out[:, 2] += up
-    return out
-
-
-def ankle_in_hip_frame(robot: Robot, leg_index: np.ndarray, ankle_base_m: np.ndarray
-                       ) -> np.ndarray:
-    """(K, 3) ankle targets in each leg's hip-yaw frame {L}: R_hip^T (b - p_hip), for the
-    ankles b = R_b^T (a - p) (K, 3) m in {R}."""
-    return np.einsum("kji,kj->ki", robot.placement_rot[leg_index, 0],
-                     ankle_base_m - robot.placement_pos_m[leg_index, 0])
-
-
-def knee_angles(ankle_l: np.ndarray, psi: np.ndarray, geo: np.ndarray, knee_sign: np.ndarray
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Hip pitch, knee pitch (K,) rad and the reach measure c2 (K,) for hip yaws ``psi`` (K,),
-    ankles in {L} (K, 3), leg geometry rows (K, 5) of :func:`leg_geometry_table` and knee
-    signs (K,) +-1 (module docstring)."""
-    hp_x, hp_z, l1, l2 = geo[:, 0], geo[:, 1], geo[:, 2], geo[:, 3]
-    radial = np.cos(psi) * ankle_l[:, 0] + np.sin(psi) * ankle_l[:, 1]
-    u = radial - hp_x
-    w = ankle_l[:, 2] - hp_z
-    c2 = (u * u + w * w - l1 * l1 - l2 * l2) / (2 * l1 * l2)
-    phi2 = knee_sign * np.arccos(np.clip(c2, -1.0, 1.0))
-    phi1 = np.arctan2(w, u) - np.arctan2(l2 * np.sin(phi2), l1 + l2 * np.cos(phi2))
-    return -phi1, -phi2, c2
-
-
-def wrist_angles(r_base_hip: np.ndarray, psi: np.ndarray, pitch_sum: np.ndarray,
-                 flip: np.ndarray | float, kr_ref: np.ndarray
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Knee roll and ankle pitch (K,) rad that point the foot link down: ``r_base_hip``
-    (K, 3, 3) = R_b R_hip, hip yaw ``psi`` and hip + knee pitch ``pitch_sum`` (K,) rad, the
-    ankle flip +-1; where the shank is vertical (the wrist singularity) the knee roll is
-    ``kr_ref`` (K,)."""
-    r_k = r_base_hip @ rot_z(psi) @ rot_y(pitch_sum)
-    d = np.einsum("kji,j->ki", r_k, _DOWN_W)  # R_k^T (0, 0, -1): world down in the shank frame
-    s_ap = np.hypot(d[:, 1], d[:, 2])
-    kr = np.where(s_ap < 1e-9, kr_ref, np.arctan2(flip * d[:, 1], -flip * d[:, 2]))
-    return kr, np.arctan2(flip * s_ap, d[:, 0])
-
-
-def _within_limits(q: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """``q`` (N, 6) with the pitch and roll angles moved by 2 pi where that brings them inside
-    [lo, hi] (6,) (in place); returns the (N,) rows then entirely within limits."""
-    for j in (1, 2, 3, 4):
-        for shift in (-2 * np.pi, 2 * np.pi):
-            alt = q[:, j] + shift
-            move = ((q[:, j] < lo[j] - _LIMIT_TOL) | (q[:, j] > hi[j] + _LIMIT_TOL)
-                    ) & (alt >= lo[j] - _LIMIT_TOL) & (alt <= hi[j] + _LIMIT_TOL)
-            q[:, j] = np.where(move, alt, q[:, j])
-    return np.all((q >= lo - _LIMIT_TOL) & (q <= hi + _LIMIT_TOL), axis=1)
-
+from pipeline.robot.rotations import check_base_pose
 
 _CLOSED_FORM: weakref.WeakKeyDictionary[Robot, bool] = weakref.WeakKeyDictionary()
 
@@ -233,41 +119,18 @@ def leg_ik(robot: Robot, leg: int, base_pose: np.ndarray, contact_world_m: np.nd
     target = np.atleast_2d(np.asarray(contact_world_m, dtype=float))
     pose = check_base_pose(base_pose)
     n_s = max(len(target), len(pose))
-    target = np.broadcast_to(target, (n_s, 3))
+    target = np.ascontiguousarray(np.broadcast_to(target, (n_s, 3)))
     pose = np.ascontiguousarray(np.broadcast_to(pose, (n_s, 7)))
     q_ref = np.zeros(6) if q_ref_rad is None else np.asarray(q_ref_rad, dtype=float)
     q_ref = np.broadcast_to(np.atleast_2d(q_ref), (n_s, 6))
     if not np.all(np.isfinite(target)):
         raise UnreachableError(f"leg {leg}: contact target contains NaN or inf")
-    legs = np.full(n_s, li)
-    geo = leg_geometry_table(robot)[legs]
-    r_b = base_rotation(pose)
-    ankle_b = np.einsum("nji,nj->ni", r_b, ankle_targets(robot, target, legs) - pose[:, :3])
-    ankle_l = ankle_in_hip_frame(robot, legs, ankle_b)
-    r_bh = r_b @ robot.placement_rot[li, 0]
-    lo, hi = robot.q_min_rad[sl], robot.q_max_rad[sl]
-    psi0 = np.arctan2(ankle_l[:, 1], ankle_l[:, 0])
-    cands, ok = [], []
-    for psi_base in (psi0, psi0 + np.pi):
-        for wrap in (-2 * np.pi, 0.0, 2 * np.pi):
-            psi = np.arctan2(np.sin(psi_base), np.cos(psi_base)) + wrap
-            for sign in (1.0, -1.0):
-                th1, th2, c2 = knee_angles(ankle_l, psi, geo, np.full(n_s, sign))
-                reach = np.abs(c2) <= 1.0 + 1e-12
-                for flip in (1.0, -1.0):
-                    kr, ap = wrist_angles(r_bh, psi, th1 + th2, flip, q_ref[:, 3])
-                    q = np.stack([psi, th1, th2, kr, ap, q_ref[:, 5]], axis=1)
-                    within = _within_limits(q, lo, hi)
-                    cands.append(q)
-                    ok.append(reach & within)
-    cand = np.stack(cands, axis=1)  # (N, B, 6)
-    valid = np.stack(ok, axis=1)  # (N, B)
-    dist = np.where(valid, np.linalg.norm(cand - q_ref[:, None, :], axis=2), np.inf)
-    bad = ~valid.any(axis=1)
-    if bad.any():
-        i = int(np.flatnonzero(bad)[0])
-        raise UnreachableError(_unreachable(leg, target[i], i, ankle_l[i], geo[i]))
-    return np.clip(cand[np.arange(n_s), np.argmin(dist, axis=1)], lo, hi)
+    q, ok, ankle_l = closed_form_ik(robot, np.full(n_s, li), pose, target, q_ref)
+    if not ok.all():
+        i = int(np.flatnonzero(~ok)[0])
+        raise UnreachableError(_unreachable(leg, target[i], i, ankle_l[i],
+                                            leg_geometry_table(robot)[li]))
+    return q
 
 
 def _unreachable(leg: int, target: np.ndarray, i: int, ankle_l: np.ndarray, geo: np.ndarray
@@ -306,10 +169,65 @@ def solve_ik(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
                                for leg in chosen])
         q[:, cols] = _numeric_ik(robot, base_pose, contacts[:, np.array(chosen) - 1], chosen, q)
         return q
-    for leg in legs or tuple(range(1, robot.n_legs + 1)):
-        sl = robot.leg_slice(leg)
-        q[:, sl] = leg_ik(robot, leg, base_pose, contacts[:, leg - 1], q[:, sl])
+    chosen = legs or tuple(range(1, robot.n_legs + 1))
+    ok, ankle_l = _closed_form_legs(robot, base_pose, contacts, q, chosen)
+    for k, leg in enumerate(chosen):  # the first leg (in order) that fails, as leg by leg
+        if not np.all(np.isfinite(contacts[:, leg - 1])):
+            raise UnreachableError(f"leg {leg}: contact target contains NaN or inf")
+        if not ok[k].all():
+            i = int(np.flatnonzero(~ok[k])[0])
+            raise UnreachableError(_unreachable(leg, contacts[i, leg - 1], i, ankle_l[k, i],
+                                                leg_geometry_table(robot)[leg - 1]))
     return q
+
+
+def _closed_form_legs(robot: Robot, base_pose: np.ndarray, contacts: np.ndarray,
+                      q: np.ndarray, legs: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
+    """The closed form of the 1-based ``legs`` for every sample in one batch: ``q`` (N, J)
+    (reference angles in, solutions out, in place) for contacts (N, L, 3) {W} m at base poses
+    (N, 7) or (7,). Returns ok (len(legs), N) (False also for a non-finite target) and the
+    ankles in {L} (len(legs), N, 3)."""
+    leg_geometry_table(robot)  # RobotModelError for another topology
+    n_s = contacts.shape[0]
+    pose = np.broadcast_to(check_base_pose(base_pose), (n_s, 7))
+    li = np.array(legs, dtype=int) - 1
+    n = robot.joints_per_leg
+    cols = (li[:, None] * n + np.arange(n)[None]).ravel()
+    target = contacts[:, li].transpose(1, 0, 2).reshape(-1, 3)  # leg-major rows
+    finite = np.isfinite(target).all(axis=1)
+    q_ref = q[:, cols].reshape(n_s, len(li), n).transpose(1, 0, 2).reshape(-1, n)
+    rows = np.flatnonzero(finite)
+    q_leg, ok_f, ankle_f = closed_form_ik(robot, np.repeat(li, n_s)[rows],
+                                          np.tile(pose, (len(li), 1))[rows], target[rows],
+                                          q_ref[rows])
+    out, ok, ankle_l = q_ref.copy(), np.zeros(len(target), bool), np.zeros((len(target), 3))
+    out[rows], ok[rows], ankle_l[rows] = q_leg, ok_f, ankle_f
+    q[:, cols] = out.reshape(len(li), n_s, n).transpose(1, 0, 2).reshape(n_s, -1)
+    return ok.reshape(len(li), n_s), ankle_l.reshape(len(li), n_s, 3)
+
+
+def solve_ik_reachable(robot: Robot, base_pose: np.ndarray, contacts_world_m: np.ndarray,
+                       q_ref_rad: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`solve_ik` of every leg without raising: joint angles (N, J) rad and ok (N,),
+    True where every leg of the sample is reached within limits (where :func:`solve_ik` of
+    that sample alone would not raise; the angles of the other samples are meaningless).
+    Closed form: one batch; other legs: the numerical IK sample by sample."""
+    contacts = np.asarray(contacts_world_m, dtype=float)
+    n_s = contacts.shape[0]
+    q = np.array(np.broadcast_to(np.atleast_2d(np.asarray(q_ref_rad, float)),
+                                 (n_s, robot.n_joints)))
+    if has_closed_form(robot):
+        ok, _ = _closed_form_legs(robot, base_pose, contacts, q,
+                                  tuple(range(1, robot.n_legs + 1)))
+        return q, np.asarray(ok.all(axis=0), bool)
+    pose = np.broadcast_to(check_base_pose(base_pose), (n_s, 7))
+    ok_s = np.ones(n_s, bool)
+    for i in range(n_s):
+        try:
+            q[i] = solve_ik(robot, pose[i], contacts[i:i + 1], q[i])[0]
+        except UnreachableError:
+            ok_s[i] = False
+    return q, ok_s
 
 
 # -- a fixed branch, for K leg instances at one body pose (the sway optimiser) ----------------

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pipeline.errors import RobotModelError, UnreachableError
-from pipeline.robot.ik import leg_geometry, leg_ik, solve_ik
+from pipeline.robot.ik import leg_geometry, leg_ik, solve_ik, solve_ik_reachable
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.robot.poses import driving_pose, symmetric_footprint
@@ -85,3 +85,26 @@ def test_closed_form_refuses_other_leg_types(quadruped: Robot) -> None:
     (tests/robot/test_ik_numeric.py)."""
     with pytest.raises(RobotModelError, match="not an ATHLETE-type leg"):
         leg_geometry(quadruped, 0)
+
+
+def test_reachable_mask_matches_sample_by_sample_ik(athlete: Robot) -> None:
+    """The batched closed form (every leg and branch of 3000 samples at once, over several
+    chunks) says a sample is reached exactly where solve_ik of that sample alone does not
+    raise, with the same angles; the reached ones round-trip through the forward kinematics."""
+    pose, feet = _perturbed_targets(athlete, 3000, seed=11)
+    feet[::7, 2, :2] *= 1.6  # some targets out of reach
+    _, q0 = driving_pose(athlete)
+    q, ok = solve_ik_reachable(athlete, pose, feet, q0)
+    assert 0 < ok.sum() < len(ok)
+    for i in range(0, 3000, 37):
+        try:
+            qi = solve_ik(athlete, pose[i], feet[i:i + 1], q0)
+        except UnreachableError:
+            assert not ok[i]
+            continue
+        assert ok[i]
+        np.testing.assert_allclose(q[i], qi[0], atol=1e-12)
+    kin = leg_kinematics(athlete, pose[ok], q[ok])
+    np.testing.assert_allclose(kin.contact_world_m, feet[ok], atol=1e-9)
+    with pytest.raises(UnreachableError, match=r"leg 3: .*\(sample 0\)"):
+        solve_ik(athlete, pose[::7], feet[::7], q0)
