@@ -360,8 +360,10 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
     timings: dict[str, float] = {}
     sway_names = [a for a in scenario.approaches if a in SWAY_APPROACHES]
     plain = [a for a in scenario.approaches if a not in SWAY_APPROACHES]
-    jobs = [("opt", a, s) for a in sway_names for s in range(1, ref.n_steps + 1)]
-    jobs += [("finish", a, 0) for a in plain]
+    # the approaches costed whole (one long job each) first, so the short per-step jobs
+    # fill the workers around them instead of leaving one worker idle at the end
+    jobs = [("finish", a, 0) for a in plain]
+    jobs += [("opt", a, s) for a in sway_names for s in range(1, ref.n_steps + 1)]
     optima: dict[str, list[StepOptimum]] = {a: [] for a in sway_names}
     done: dict[str, ApproachResult] = {}
     t0 = time.perf_counter()

@@ -20,6 +20,7 @@ leg. Everything is differentiated along the body twists of the DOFs: d q from th
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -90,41 +91,70 @@ def twist_basis(theta_full: np.ndarray, dof_idx: tuple[int, ...]) -> tuple[np.nd
 
 
 @dataclass(frozen=True)
-class StepEval:
-    """Values at one offset and their derivatives d/dtheta (trailing axis D).
+class StepRates:
+    """The derivatives d/dtheta (D directions) of a :class:`StepEval`'s values: d_ratio
+    (R, D), d_limits (Q, D), d_reach (K, D), d_ssm (E, D), d_com (D, 3); d_tau_grav (D, C, n),
+    d_jac (D, C, 3, n), d_contact (D, C, 3), d_forces (D, C, 3) of the loaded legs."""
 
-    ratio (R,), d_ratio (R, D): signed tau/tau_max of the loaded legs' joints;
-    limits (Q,), d_limits (Q, D): q - q_min and q_max - q of every instance (>= 0 feasible);
-    reach (K,), d_reach (K, D): 1 - margin - c2 (>= 0 feasible);
-    ssm (E,), d_ssm (E, D): CoM distance to each support edge minus the required margin;
+    d_ratio: np.ndarray
+    d_limits: np.ndarray
+    d_reach: np.ndarray
+    d_ssm: np.ndarray
+    d_com: np.ndarray
+    d_tau_grav: np.ndarray
+    d_jac: np.ndarray
+    d_contact: np.ndarray
+    d_forces: np.ndarray
+
+
+@dataclass(frozen=True)
+class StepEval:
+    """Values at one offset; their derivatives d/dtheta (trailing axis D) are computed on
+    first use (:attr:`rates`: an SQP's line search asks for values only).
+
+    ratio (R,): signed tau/tau_max of the loaded legs' joints;
+    limits (Q,): q - q_min and q_max - q of every instance (>= 0 feasible);
+    reach (K,): 1 - margin - c2 (>= 0 feasible);
+    ssm (E,): CoM distance to each support edge minus the required margin;
     forces (C, 3) N; tau (C, n) N m of the loaded legs; q (K, n); pose (7,);
-    frames: the chain frames (for the LP); com (3,), d_com (D, 3).
+    frames: the chain frames (for the LP); com (3,); tau_grav (C, n) N m and jac (C, 3, n)
+    of the loaded legs. ``d_ratio``, ``d_limits``, ... read the :class:`StepRates`.
     """
 
     ratio: np.ndarray
-    d_ratio: np.ndarray
     limits: np.ndarray
-    d_limits: np.ndarray
     reach: np.ndarray
-    d_reach: np.ndarray
     ssm: np.ndarray
-    d_ssm: np.ndarray
     forces: np.ndarray
     tau: np.ndarray
     q: np.ndarray
     pose: np.ndarray
     frames: LegFrames
     com: np.ndarray
-    d_com: np.ndarray
-    d_tau_grav: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-    d_jac: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-    tau_grav: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-    jac: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-    d_contact: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
-    d_forces: np.ndarray = field(repr=False, default_factory=lambda: np.zeros(0))
+    tau_grav: np.ndarray
+    jac: np.ndarray
+    rates_fn: Callable[[], StepRates] = field(repr=False, compare=False)
     foot_residual_m: float = 0.0
     """Largest distance (m) of a leg instance's contact point from its target: a numerical
     branch IK that ends short of a target it cannot reach is not a feasible pose."""
+    _memo: dict[str, StepRates] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def rates(self) -> StepRates:
+        """The derivatives, computed once."""
+        if "rates" not in self._memo:
+            self._memo["rates"] = self.rates_fn()
+        return self._memo["rates"]
+
+    d_ratio = property(lambda self: self.rates.d_ratio)
+    d_limits = property(lambda self: self.rates.d_limits)
+    d_reach = property(lambda self: self.rates.d_reach)
+    d_ssm = property(lambda self: self.rates.d_ssm)
+    d_com = property(lambda self: self.rates.d_com)
+    d_tau_grav = property(lambda self: self.rates.d_tau_grav)
+    d_jac = property(lambda self: self.rates.d_jac)
+    d_contact = property(lambda self: self.rates.d_contact)
+    d_forces = property(lambda self: self.rates.d_forces)
 
 
 class StepProblem:
@@ -185,60 +215,67 @@ class StepProblem:
         full[list(self.dof_idx)] = theta
         return full
 
-    def _ssm(self, fr: LegFrames, rt: FrameRates, com: np.ndarray, d_com: np.ndarray
-             ) -> tuple[np.ndarray, np.ndarray]:
-        """SSM constraint values (E S,) and rates (E S, D) at the CoM of the configuration and
-        of each ``ssm_extra`` waypoint (the stepping leg's links moved there)."""
-        coms, d_coms = [com], [d_com]
+    def _ssm_values(self, fr: LegFrames, com: np.ndarray) -> np.ndarray:
+        """SSM constraint values (E S,) at the CoM of the configuration and of each
+        ``ssm_extra`` waypoint (the stepping leg's links moved there)."""
+        coms = [com]
+        li = self.leg - 1
+        m = self.robot.link_mass_kg[li] / self.robot.total_mass_kg
+        for e in self.ssm_extra:
+            coms.append(com + m @ (fr.link_com[self.robot.n_legs + e] - fr.link_com[li]))
+        return np.concatenate([np.einsum("ei,ei->e", c[None, :2] - self.edge_a, self.edge_n)
+                               for c in coms]) - self.min_ssm_m
+
+    def _ssm_rates(self, rt: FrameRates, d_com: np.ndarray) -> np.ndarray:
+        """SSM constraint rates (E S, D), in the order of :meth:`_ssm_values`."""
+        d_coms = [d_com]
         li = self.leg - 1
         m = self.robot.link_mass_kg[li] / self.robot.total_mass_kg
         for e in self.ssm_extra:
             k = self.robot.n_legs + e
-            coms.append(com + m @ (fr.link_com[k] - fr.link_com[li]))
             d_coms.append(d_com + np.einsum("n,dni->di", m, rt.d_link_com[:, k]
                                             - rt.d_link_com[:, li]))
-        ssm = np.concatenate([np.einsum("ei,ei->e", c[None, :2] - self.edge_a, self.edge_n)
-                              for c in coms]) - self.min_ssm_m
-        return ssm, np.vstack([self.edge_n @ d[:, :2].T for d in d_coms])
+        return np.vstack([self.edge_n @ d[:, :2].T for d in d_coms])
 
     def evaluate(self, theta: np.ndarray) -> StepEval:
-        """Values and derivatives at offset ``theta`` (D,)."""
+        """Values at offset ``theta`` (D,); their derivatives on first use."""
         robot = self.robot
         full = self.full_offset(np.asarray(theta, float))
         pose = offset_pose(self.ref_pose, full)
         q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref, self.branch)
         fr = leg_frames(robot, pose, q, self.leg_index)
-        v, w = twist_basis(full, self.dof_idx)
-        qdot = (ik_rates(fr, v, w, c2) if self.closed_form
-                else numeric_ik_rates(fr, v, w, self.ankles, q, self.q_ref))
-        rt = frame_rates(fr, v, w, qdot)
-        legs = np.arange(robot.n_legs)
+        ld = np.arange(robot.n_legs)[self.loaded]
         com = fr.com
-        d_com = robot_com_rate(robot, fr, rt, v, w)
-        ld = legs[self.loaded]
-        f, df = zero_interaction(fr.contact[ld], com, robot.weight_n,
-                                 rt.d_contact[:, ld], d_com)
-        assert df is not None
+        f, _ = zero_interaction(fr.contact[ld], com, robot.weight_n)
         tg = fr.gravity_torque[ld]
-        d_tg = gravity_torque_rates(robot, fr, rt)[:, ld]
         jac = fr.jacobian[ld]
-        d_jac = contact_jacobian_rates(fr, rt)[:, ld]
         tau = tg - np.einsum("cij,ci->cj", jac, f)
-        d_tau = (d_tg - np.einsum("dcij,ci->dcj", d_jac, f)
-                 - np.einsum("cij,dci->dcj", jac, df))
-        ratio = (tau / self.tau_max).ravel()
-        d_ratio = (d_tau / self.tau_max[None]).reshape(len(v), -1).T
-        dq = qdot.reshape(len(v), -1).T
         limits = np.concatenate([(q - self.q_lo).ravel(),
                                  (self.q_hi - q).ravel()]) - LIMIT_MARGIN_RAD
-        d_limits = np.concatenate([dq, -dq])
-        reach = 1.0 - REACH_MARGIN - c2
-        d_reach = -(reach_rates(robot, fr, rt.d_origins, self.ankles) if self.closed_form
-                    else reach_measure_rates(fr, rt)).T
-        ssm, d_ssm = self._ssm(fr, rt, com, d_com)
-        return StepEval(ratio=ratio, d_ratio=d_ratio, limits=limits, d_limits=d_limits,
-                        reach=reach, d_reach=d_reach, ssm=ssm, d_ssm=d_ssm, forces=f,
-                        tau=tau, q=q, pose=pose, frames=fr, com=com, d_com=d_com,
-                        d_tau_grav=d_tg, d_jac=d_jac, tau_grav=tg, jac=jac,
-                        d_contact=rt.d_contact[:, ld], d_forces=df,
+
+        def rates() -> StepRates:
+            v, w = twist_basis(full, self.dof_idx)
+            qdot = (ik_rates(fr, v, w, c2) if self.closed_form
+                    else numeric_ik_rates(fr, v, w, self.ankles, q, self.q_ref))
+            rt = frame_rates(fr, v, w, qdot)
+            d_com = robot_com_rate(robot, fr, rt, v, w)
+            _, df = zero_interaction(fr.contact[ld], com, robot.weight_n,
+                                     rt.d_contact[:, ld], d_com)
+            assert df is not None
+            d_tg = gravity_torque_rates(robot, fr, rt)[:, ld]
+            d_jac = contact_jacobian_rates(fr, rt)[:, ld]
+            d_tau = (d_tg - np.einsum("dcij,ci->dcj", d_jac, f)
+                     - np.einsum("cij,dci->dcj", jac, df))
+            dq = qdot.reshape(len(v), -1).T
+            d_reach = -(reach_rates(robot, fr, rt.d_origins, self.ankles) if self.closed_form
+                        else reach_measure_rates(fr, rt)).T
+            return StepRates(d_ratio=(d_tau / self.tau_max[None]).reshape(len(v), -1).T,
+                             d_limits=np.concatenate([dq, -dq]), d_reach=d_reach,
+                             d_ssm=self._ssm_rates(rt, d_com), d_com=d_com, d_tau_grav=d_tg,
+                             d_jac=d_jac, d_contact=rt.d_contact[:, ld], d_forces=df)
+
+        return StepEval(ratio=(tau / self.tau_max).ravel(), limits=limits,
+                        reach=1.0 - REACH_MARGIN - c2, ssm=self._ssm_values(fr, com), forces=f,
+                        tau=tau, q=q, pose=pose, frames=fr, com=com, tau_grav=tg, jac=jac,
+                        rates_fn=rates,
                         foot_residual_m=float(np.abs(fr.contact - self.targets).max()))
