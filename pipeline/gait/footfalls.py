@@ -249,7 +249,7 @@ def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
 
 
 def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | None,
-                  lift_height_m: float
+                  lift_height_m: float, batched: bool = True
                   ) -> tuple[BodySchedule, tuple[StepSchedule, ...], list[WalkSegment]]:
     """The rule's fitted schedule, each step's body schedule and the reference plans of the
     runs of predictable steps (:mod:`pipeline.gait.walkschedule`). ``robot`` with payload.
@@ -257,7 +257,8 @@ def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | Non
     no predictable step."""
     hint = driving_pose(robot)[1]
     rule, sched = rule_body_poses(robot, footfalls, lift_height_m=lift_height_m, q_hint=hint)
-    schedules = choose_schedules(robot, footfalls, rule, lift_height_m, hint, springs)
+    schedules = choose_schedules(robot, footfalls, rule, lift_height_m, hint, springs,
+                                 batched)
     heading = float(np.arctan2(sched.direction[1], sched.direction[0]))
     segments = segment_plans(robot, footfalls, schedules, rule, lift_height_m, hint,
                              step_length_m=robot.n_legs * sched.sigma_m, heading_rad=heading)
@@ -291,7 +292,8 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
                  progress: Callable[[str, int, int], None] | None = None,
                  dofs: tuple[str, ...] = DEFAULT_DOFS,
                  lift_height_m: float | None = None, workers: int = 2,
-                 with_tolerances: bool = True, with_capacity: bool = False) -> WalkPrediction:
+                 with_tolerances: bool = True, with_capacity: bool = False,
+                 fast: bool = True) -> WalkPrediction:
     """Every approach over the footfalls of a walk (module docstring).
 
     ``robot`` without payload; ``payload_kg`` at the chassis (the sample logs carry none).
@@ -301,15 +303,17 @@ def predict_walk(robot: Robot, footfalls: WalkFootfalls, *,
     :class:`~pipeline.gait.errors.FootfallsError` for a malformed walk,
     :class:`~pipeline.gait.errors.NoPredictableStepError` for one of which no step can be
     predicted (a step alone is only marked, ``step_schedules``), and
-    :class:`~pipeline.gait.errors.OptimisationError` for bad options.
+    :class:`~pipeline.gait.errors.OptimisationError` for bad options. ``fast`` False: the
+    plain path the batched one replaced (:attr:`~pipeline.gait.predict.Scenario.fast`; the
+    same results, tested, about twice the time).
     """
     heavy = robot.with_payload(payload_kg)
     dflt = gait_defaults(robot)
     lift = dflt.lift_height_m if lift_height_m is None else lift_height_m
-    sched, schedules, segments = walk_segments(heavy, footfalls, springs, lift)
+    sched, schedules, segments = walk_segments(heavy, footfalls, springs, lift, fast)
     scenario = Scenario(payload_kg=payload_kg, mu_s=mu_s, springs=springs, dofs=tuple(dofs),
                         approaches=tuple(approaches), workers=workers,
-                        with_tolerances=with_tolerances).for_robot(robot)
+                        with_tolerances=with_tolerances, fast=fast).for_robot(robot)
     pred = merge_predictions([predict_segment(heavy, seg.plan, scenario, progress)
                               for seg in segments], [seg.first_step for seg in segments])
     ref = pred.reference

@@ -25,6 +25,7 @@ allows) returns ``status="infeasible"`` with HiGHS' reason; nothing is raised.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -100,27 +101,17 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
     # torque rows: +-(tau_g - J^T f)/tau_max - t <= 0
     jt = jac.transpose(0, 2, 1) / tau_max[..., None]  # (C, n, 3)
     rows = c_count * n
-    a_tau = np.zeros((rows, nv))
-    for i in range(c_count):
-        a_tau[i * n:(i + 1) * n, fo + 3 * i:fo + 3 * i + 3] = jt[i]
+    blocks = np.zeros((c_count, n, c_count, 3))
+    blocks[np.arange(c_count), :, np.arange(c_count), :] = jt  # block diagonal
+    a_tau = blocks.reshape(rows, 3 * c_count)
     g = (tau_grav / tau_max).ravel()
-    a_ub = [np.hstack([-np.ones((rows, 1)), -a_tau[:, 1:]]), np.hstack([-np.ones((rows, 1)),
-                                                                       a_tau[:, 1:]])]
-    b_ub = [-g, g]
-    mu_c = mu_s / np.sqrt(2.0)
-    fr = np.zeros((4 * c_count, nv))
-    ef = np.zeros((6 * c_count, nv))
-    for i in range(c_count):
-        x, y, z = fo + 3 * i, fo + 3 * i + 1, fo + 3 * i + 2
-        for r, (col, sign) in enumerate(((x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0))):
-            fr[4 * i + r, col] = sign
-            fr[4 * i + r, z] = -mu_c
-        for k in range(3):
-            for r, sgn in enumerate((1.0, -1.0)):
-                ef[6 * i + 2 * k + r, fo + 3 * i + k] = sgn
-                ef[6 * i + 2 * k + r, so + 3 * i + k] = -1.0
-    a_ub += [fr, ef]
-    b_ub += [np.zeros(4 * c_count), np.zeros(6 * c_count)]
+    fixed = _constant_rows(c_count, float(mu_s))
+    a_ub = np.zeros((2 * rows + len(fixed), nv))
+    a_ub[:2 * rows, 0] = -1.0
+    a_ub[:rows, fo:so] = -a_tau
+    a_ub[rows:2 * rows, fo:so] = a_tau
+    a_ub[2 * rows:] = fixed
+    b_ub = np.concatenate([-g, g, np.zeros(len(fixed))])
     a_eq = np.zeros((6, nv))
     a_eq[:, fo:so] = grasp(contacts, com)
     b_eq = np.array([0.0, 0.0, weight_n, 0.0, 0.0, 0.0])
@@ -138,8 +129,31 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
     c = np.zeros(nv)
     c[0] = 1.0
     c[so:] = eps
-    return LPModel(c=c, a_ub=np.vstack(a_ub), b_ub=np.concatenate(b_ub), a_eq=a_eq, b_eq=b_eq,
-                   bounds=bounds, n_torque_rows=2 * rows)
+    return LPModel(c=c, a_ub=a_ub, b_ub=b_ub, a_eq=a_eq, b_eq=b_eq, bounds=bounds,
+                   n_torque_rows=2 * rows)
+
+
+@functools.lru_cache(maxsize=32)
+def _constant_rows(c_count: int, mu_s: float) -> np.ndarray:
+    """The rows of the LP that do not depend on the pose (read-only, (10 C, 1 + 6 C)): per
+    foot the friction pyramid +-f_x, +-f_y <= mu_c f_z (4 rows), then +-f_k <= s_k (6)."""
+    nv = 1 + 6 * c_count
+    fo, so = 1, 1 + 3 * c_count
+    mu_c = mu_s / np.sqrt(2.0)
+    fr = np.zeros((4 * c_count, nv))
+    ef = np.zeros((6 * c_count, nv))
+    for i in range(c_count):
+        x, y, z = fo + 3 * i, fo + 3 * i + 1, fo + 3 * i + 2
+        for r, (col, sign) in enumerate(((x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0))):
+            fr[4 * i + r, col] = sign
+            fr[4 * i + r, z] = -mu_c
+        for k in range(3):
+            for r, sgn in enumerate((1.0, -1.0)):
+                ef[6 * i + 2 * k + r, fo + 3 * i + k] = sgn
+                ef[6 * i + 2 * k + r, so + 3 * i + k] = -1.0
+    out = np.vstack([fr, ef])
+    out.flags.writeable = False
+    return out
 
 
 def solve_lp(model: LPModel, tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
@@ -242,9 +256,9 @@ class LPWorkspace:
             self._h, self._key, self._a = h, key, a
         else:
             h = self._h
-            diff = np.argwhere(a != self._a)
-            for r, c in diff:
-                h.changeCoeff(int(r), int(c), float(a[r, c]))  # type: ignore[attr-defined]
+            rr, cc = np.nonzero(a != self._a)
+            for r, c, v in zip(rr.tolist(), cc.tolist(), a[rr, cc].tolist(), strict=True):
+                h.changeCoeff(r, c, v)  # type: ignore[attr-defined]
             idx = np.arange(len(lo), dtype=np.int32)
             h.changeRowsBounds(len(lo), idx, lo, hi)  # type: ignore[attr-defined]
             cidx = np.arange(len(cl), dtype=np.int32)

@@ -99,6 +99,11 @@ class Scenario:
     with_tolerances: bool = True
     slope: Slope | None = None
     """The inclined ground (:mod:`pipeline.gait.slope`); None: flat ground."""
+    fast: bool = True
+    """The batched paths (one IK batch per check, a step's problems and zero-interaction
+    optimum shared by the sway approaches, whole-plan costings scheduled first); False: the
+    plain path they replaced (a job and a zero-interaction optimum per approach and step, an
+    IK call per move), kept as the reference they are tested against: same results."""
     sag_compensation: bool = False
     """The sag-compensating gait (:mod:`pipeline.gait.sagcomp`, §7.3-7.4): every approach's
     plan is compensated with the springs (default ones if none are given) before its costing,
@@ -209,25 +214,26 @@ class Prediction:
 _WORK: dict[str, object] = {}
 
 
-def _solve_job(job: tuple[str, int]) -> list[StepOptimum]:
-    """Worker: optimise one step of one sway approach (data inherited through fork)."""
-    name, step = job
+def _solve_job(step: int, only: str = "") -> dict[str, list[StepOptimum]]:
+    """Worker: optimise one step for every sway approach of the scenario (or ``only`` that
+    one) (data inherited through fork). The step's problems and the zero-interaction optimum
+    are made once: the sway gait's optimum is the one that seeds the LP approaches'
+    piecewise-smooth LP cost."""
     robot = _WORK["robot"]
     ref = _WORK["ref"]
     sc = _WORK["scenario"]
     assert isinstance(robot, Robot) and isinstance(ref, GaitPlan) and isinstance(sc, Scenario)
     probs = step_problems(robot, ref, step, sc.dofs, sc.granularity, sc.ssm_m)
     names = ["lift"] if sc.granularity == "lift" else ["lift", "drop"]
-    variant = SWAY_APPROACHES[name]
-    out = []
+    out: dict[str, list[StepOptimum]] = {
+        a: [] for a in sc.approaches if a in SWAY_APPROACHES and only in ("", a)}
     for prob, wp in zip(probs, names, strict=True):
-        if variant is None:
-            out.append(optimise_step(prob, step, wp))
-        else:
-            # the zero-interaction optimum (cheap, smooth) seeds the piecewise-smooth LP cost
-            zi = optimise_step(prob, step, wp)
-            out.append(optimise_step_lp(prob, step, wp, variant=variant, mu_s=sc.mu_s,
-                                        x0=zi.offset[list(prob.dof_idx)]))
+        zi = optimise_step(prob, step, wp)
+        for name, got in out.items():
+            variant = SWAY_APPROACHES[name]
+            got.append(zi if variant is None else optimise_step_lp(
+                prob, step, wp, variant=variant, mu_s=sc.mu_s,
+                x0=zi.offset[list(prob.dof_idx)]))
     return out
 
 
@@ -252,7 +258,7 @@ def _finish_job(name: str) -> ApproachResult:
         variant = SWAY_APPROACHES[name]
         recost = None if variant is None else _lp_recost(variant, sc.mu_s)
         plan, opt_list = repair_sway_plan(robot, ref, list(opt), sc.granularity, sc.dofs,
-                                          sc.ssm_m, kind=name, recost=recost)
+                                          sc.ssm_m, kind=name, recost=recost, batched=sc.fast)
         opt = tuple(opt_list)
     model = FORCE_MODEL[name]
     if model == "zero_interaction":
@@ -273,10 +279,11 @@ def _finish_job(name: str) -> ApproachResult:
                           step_times_s=tuple(o.wall_s for o in opt))
 
 
-def _job(job: tuple[str, str, int]) -> list[StepOptimum] | ApproachResult:
-    """Worker dispatch: ("opt", approach, step) or ("finish", approach, 0)."""
+def _job(job: tuple[str, str, int]) -> dict[str, list[StepOptimum]] | ApproachResult:
+    """Worker dispatch: ("opt", "" (every sway approach) or one, step) or ("finish",
+    approach, 0)."""
     kind, name, step = job
-    return _solve_job((name, step)) if kind == "opt" else _finish_job(name)
+    return _solve_job(step, name) if kind == "opt" else _finish_job(name)
 
 
 def _run(jobs: list[tuple[str, str, int]], workers: int, stage: str,
@@ -363,7 +370,10 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
     # the approaches costed whole (one long job each) first, so the short per-step jobs
     # fill the workers around them instead of leaving one worker idle at the end
     jobs = [("finish", a, 0) for a in plain]
-    jobs += [("opt", a, s) for a in sway_names for s in range(1, ref.n_steps + 1)]
+    if scenario.fast and sway_names:
+        jobs += [("opt", "", s) for s in range(1, ref.n_steps + 1)]
+    elif not scenario.fast:  # the plain path: a job per approach and step, costings last
+        jobs = [("opt", a, s) for a in sway_names for s in range(1, ref.n_steps + 1)] + jobs
     optima: dict[str, list[StepOptimum]] = {a: [] for a in sway_names}
     done: dict[str, ApproachResult] = {}
     t0 = time.perf_counter()
@@ -374,8 +384,9 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
             if isinstance(res, ApproachResult):
                 done[job[1]] = res
             else:
-                assert isinstance(res, list)
-                optima[job[1]].extend(res)
+                assert isinstance(res, dict)
+                for name, got in res.items():
+                    optima[name].extend(got)
         timings["optimise_s"] = time.perf_counter() - t0
         t0 = time.perf_counter()
         _WORK["optima"] = optima

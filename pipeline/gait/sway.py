@@ -323,10 +323,12 @@ def _zi_recost(prob: StepProblem, theta: np.ndarray) -> float:
 
 
 def unexecutable_moves(robot: Robot, plan: GaitPlan, steps: set[int] | None = None,
-                       fractions: np.ndarray = CHECK_FRACTIONS) -> list[int]:
+                       fractions: np.ndarray = CHECK_FRACTIONS, batched: bool = True
+                       ) -> list[int]:
     """Indices of moves (of ``steps``, default all) whose interpolation
     (:func:`~pipeline.gait.skeleton.sample_move`) reaches a pose the leg IK cannot solve
-    within the joint limits."""
+    within the joint limits: one IK batch over every sample (``batched``), or, the plain
+    path, :func:`~pipeline.robot.ik.solve_ik` of each move."""
     moves = [m for m in plan.moves if steps is None or m.step in steps]
     if not moves:
         return []
@@ -334,6 +336,14 @@ def unexecutable_moves(robot: Robot, plan: GaitPlan, steps: set[int] | None = No
     base = np.concatenate([s[0] for s in samples])
     contacts = np.concatenate([s[1] for s in samples])
     q_ref = np.repeat(np.array([m.start.q_rad for m in moves]), len(fractions), axis=0)
+    if not batched:
+        bad = []
+        for mv, (b, c, _) in zip(moves, samples, strict=True):
+            try:
+                solve_ik(robot, b, c, mv.start.q_rad)
+            except UnreachableError:
+                bad.append(mv.index)
+        return bad
     _q, ok = solve_ik_reachable(robot, base, contacts, q_ref)  # one batch over every sample
     per_move = np.asarray(ok.reshape(len(moves), len(fractions)).all(axis=1), bool)
     return [mv.index for mv, good in zip(moves, per_move, strict=True) if not good]
@@ -342,7 +352,8 @@ def unexecutable_moves(robot: Robot, plan: GaitPlan, steps: set[int] | None = No
 def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
                      granularity: Granularity, dofs: tuple[str, ...], min_ssm_m: float,
                      kind: str = "sway", recost: Recost | None = None,
-                     max_rounds: int = 60) -> tuple[GaitPlan, list[StepOptimum]]:
+                     max_rounds: int = 60, batched: bool = True
+                     ) -> tuple[GaitPlan, list[StepOptimum]]:
     """Assemble the sway plan and make every move executable.
 
     Each optimum is feasible at its waypoints, but the straight body shift between two optima
@@ -351,12 +362,13 @@ def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
     the first such move is then halved (after three halvings, or if the halved offset costs
     more than the reference pose: the reference pose; if that still
     fails, the previous step's offset is backed off), its cost re-evaluated with ``recost``
-    and its status set to ``"backed_off"``, until every move passes.
+    and its status set to ``"backed_off"``, until every move passes. ``batched``: see
+    :func:`unexecutable_moves`.
     """
     fix = recost or _zi_recost
     opt = {(o.step, o.waypoint): o for o in optima}
     plan = assemble_sway_plan(robot, ref, list(opt.values()), granularity, kind=kind)
-    bad = unexecutable_moves(robot, plan)
+    bad = unexecutable_moves(robot, plan, batched=batched)
     for _ in range(max_rounds):
         if not bad:
             return plan, sorted(opt.values(), key=lambda o: (o.step, o.waypoint != "lift"))
@@ -385,7 +397,7 @@ def repair_sway_plan(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
         plan = assemble_sway_plan(robot, ref, list(opt.values()), granularity, kind=kind)
         touched = {o.step, o.step + 1}
         still = [i for i in bad if plan.moves[i].step not in touched]
-        bad = sorted(still + unexecutable_moves(robot, plan, touched))
+        bad = sorted(still + unexecutable_moves(robot, plan, touched, batched=batched))
     raise GaitPlanningError("sway plan: could not make every move executable")
 
 

@@ -128,9 +128,12 @@ def step_samples(prev_pose: np.ndarray | None, pose: np.ndarray, feet: np.ndarra
 
 def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarray,
                      feet: np.ndarray, leg: int, target: np.ndarray, lift_height_m: float,
-                     q_hint: np.ndarray, plant_pose: np.ndarray | None = None) -> str:
+                     q_hint: np.ndarray, plant_pose: np.ndarray | None = None,
+                     batched: bool = True) -> str:
     """Why the step cannot be walked at body pose ``pose`` (7,) (and ``plant_pose`` at the
-    plant, if given) (module docstring), or "" if it can."""
+    plant, if given) (module docstring), or "" if it can. ``batched``: the IK and CoM of
+    every move's samples in one batch (the IK again only to word the first failure); False:
+    the plain path, move by move."""
     if not np.isfinite(pose).all() or (plant_pose is not None
                                        and not np.isfinite(plant_pose).all()):
         return "without a body pose"
@@ -139,22 +142,26 @@ def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarra
     if not np.isfinite(feet).all():
         return "without a supporting foot's footfall (an earlier step was never planted)"
     samples = step_samples(prev_pose, pose, feet, leg, target, lift_height_m, plant_pose)
-    q_all, ok_all = solve_ik_reachable(robot, np.concatenate([s[1] for s in samples]),
-                                       np.concatenate([s[2] for s in samples]), q_hint)
-    n_f = len(CHECK_FRACTIONS)
-    n_ok = len(samples) if ok_all.all() else int(np.flatnonzero(~ok_all)[0]) // n_f
-    com_all = leg_kinematics(robot, np.concatenate([s[1] for s in samples[:n_ok]]),
-                             q_all[:n_ok * n_f], jacobians=False, gravity=False
-                             ).com_world_m if n_ok else np.empty((0, 3))
+    n_f, n_ok, com_all = len(CHECK_FRACTIONS), -1, np.empty((0, 3))
+    if batched:
+        q_all, ok_all = solve_ik_reachable(robot, np.concatenate([s[1] for s in samples]),
+                                           np.concatenate([s[2] for s in samples]), q_hint)
+        n_ok = len(samples) if ok_all.all() else int(np.flatnonzero(~ok_all)[0]) // n_f
+        if n_ok:
+            com_all = leg_kinematics(robot, np.concatenate([s[1] for s in samples[:n_ok]]),
+                                     q_all[:n_ok * n_f], jacobians=False, gravity=False
+                                     ).com_world_m
     for k, (kind, base, cont, loaded) in enumerate(samples):  # the first failure, in order
-        if k == n_ok:
+        if not batched or k == n_ok:
             try:
-                solve_ik(robot, base, cont, q_hint)  # the reason, as the IK words it
+                q = solve_ik(robot, base, cont, q_hint)
             except UnreachableError as err:
                 why = re.sub(r" \(sample \d+\)", "", str(err)).removesuffix(
                     "; move the footfall or the body")
                 return f"unreachable at the {kind}: {why}"
-        com = com_all[k * n_f:(k + 1) * n_f]
+            com_all = leg_kinematics(robot, base, q, jacobians=False, gravity=False
+                                     ).com_world_m
+        com = com_all[k * n_f:(k + 1) * n_f] if batched and k < n_ok else com_all
         ssm = min(static_stability_margin(c, ld, g) for c, ld, g in zip(cont, loaded, com,
                                                                          strict=True))
         if not ssm > MIN_SSM_M:
@@ -192,9 +199,11 @@ def logged_commanded_pose(robot: Robot, st: StepFootfall, feet: np.ndarray,
 
 def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
                      lift_height_m: float, q_hint: np.ndarray,
-                     springs: Springs | None = None) -> tuple[StepSchedule, ...]:
+                     springs: Springs | None = None, batched: bool = True
+                     ) -> tuple[StepSchedule, ...]:
     """One :class:`StepSchedule` per step of ``walk`` (module docstring). ``rule_poses``
-    (n+1, 7): the rule's body pose during each step and after the last shift."""
+    (n+1, 7): the rule's body pose during each step and after the last shift; ``batched``
+    as :func:`step_unreachable`."""
     feet = np.asarray(walk.initial_contacts_world_m, float).copy()
     start = np.asarray(walk.initial_base_pose, float)
     start = np.concatenate([start[:3], start[3:] / np.linalg.norm(start[3:])])
@@ -208,7 +217,7 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
         target = np.asarray(st.contact_world_m, float)
         rule = np.asarray(rule_poses[k - 1], float)
         why_rule = step_unreachable(robot, prev, rule, feet, st.leg, target, lift_height_m,
-                                    q_hint)
+                                    q_hint, batched=batched)
         choice: StepSchedule
         if not why_rule:
             choice = StepSchedule(k, st.leg, "rule", "", rule)
@@ -219,7 +228,7 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
             h = lift_height_m if st.lift_height_m is None else float(st.lift_height_m)
             why_log = ("not in the log" if logged is None else
                        step_unreachable(robot, prev, logged, feet, st.leg, target, h, q_hint,
-                                        at_plant))
+                                        at_plant, batched))
             if logged is not None and not why_log:
                 choice = StepSchedule(k, st.leg, "logged", f"rule {why_rule}", logged,
                                       at_plant, st.lift_height_m)
