@@ -14,8 +14,8 @@ it). Forking the command straight from this process would count this process's p
 child's peak before its exec.
 
 The previous revision (``--previous REV``: the commit before the windowed estimate reached
-every command; none by default) is checked out with
-``git archive`` into a temporary directory and run there with ``PYTHONPATH`` pointing at it.
+every command; none by default) is checked out as a temporary ``git worktree``
+(``previous.py``, shared with ``bench_run.py``) and run there with ``PYTHONPATH`` pointing at it.
 It estimated the whole log at once in ``run``, ``batch`` and ``export``: measure it on a
 shorter log (``--previous-minutes``, default 10) on a shared machine; it needs a few GB an hour.
 
@@ -33,6 +33,7 @@ Run: ``python benchmarks/bench_memory.py [--minutes 60] [--previous REV]
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import shutil
 import subprocess
@@ -43,6 +44,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from previous import previous_tree, tree_env  # noqa: E402
 
 MEASURE = ("import resource, subprocess, sys, time; t = time.perf_counter(); "
            "p = subprocess.run(sys.argv[1:], stdout=subprocess.DEVNULL, "
@@ -70,7 +72,7 @@ def command(name: str, log: Path, out: Path) -> list[str]:
 def measure(tree: Path, name: str, log: Path) -> tuple[float, float, int, str]:
     """(wall s, peak RSS MB, exit code, stderr tail) of ``swaylab NAME`` run from ``tree``."""
     out = Path(tempfile.mkdtemp(prefix="bench-mem-"))
-    env = {**os.environ, "PYTHONPATH": str(tree)}
+    env = tree_env(tree)
     try:
         done = subprocess.run([sys.executable, "-c", MEASURE, sys.executable, "-m",
                                "pipeline.cli.main", *command(name, log, out)],
@@ -79,15 +81,6 @@ def measure(tree: Path, name: str, log: Path) -> tuple[float, float, int, str]:
         shutil.rmtree(out, ignore_errors=True)
     wall, rss, code = done.stdout.split()
     return float(wall), float(rss), int(code), done.stderr.strip()
-
-
-def previous_tree(rev: str) -> Path:
-    """A temporary copy of revision ``rev`` of this tree (``git archive``)."""
-    dest = Path(tempfile.mkdtemp(prefix="bench-mem-prev-"))
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev], capture_output=True,
-                             check=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(dest)], input=archive, check=True)
-    return dest
 
 
 def main() -> None:
@@ -99,11 +92,17 @@ def main() -> None:
                     help="log length for the previous revision, min (default 10)")
     ap.add_argument("--commands", default="run,batch,export")
     args = ap.parse_args()
+    names = [c for c in args.commands.split(",") if c]
+    with contextlib.ExitStack() as stack:
+        prev = stack.enter_context(previous_tree(args.previous)) if args.previous else None
+        run_cases(args, names, prev)
+
+
+def run_cases(args: argparse.Namespace, names: list[str], prev: Path | None) -> None:
+    """Measure every command on each (tree, log length) case and print the table."""
     from bench_run import make_long_walk
 
-    names = [c for c in args.commands.split(",") if c]
     cases: list[tuple[str, Path, float]] = []
-    prev = previous_tree(args.previous) if args.previous else None
     if prev is not None:
         cases.append((f"previous ({args.previous})", prev, args.previous_minutes))
         cases.append(("this tree", ROOT, args.previous_minutes))
@@ -111,24 +110,20 @@ def main() -> None:
         cases.append(("this tree", ROOT, args.minutes))
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} CPUs")
     print(f"{'command':8s} {'tree':22s} {'log':>8s} {'wall s':>8s} {'peak RSS MB':>12s}  note")
-    try:
-        for label, tree, minutes in cases:
-            t0 = time.perf_counter()
-            log = make_long_walk(minutes)
-            made = time.perf_counter() - t0
-            if made > 1.0:
-                print(f"  (made {log.name}, {log.stat().st_size / 1e6:.0f} MB, in {made:.0f} s)")
-            for name in names:
-                wall, rss, code, err = measure(tree, name, log)
-                note = "" if code == 0 else f"exit {code}: {err.splitlines()[-1] if err else ''}"
-                if not note and name in ("run", "batch") and minutes >= 60:
-                    met = "met" if rss <= TARGET_MB else "NOT met"
-                    note = f"target <= {TARGET_MB:.0f} MB: {met}"
-                print(f"{name:8s} {label:22s} {minutes:6g} m {wall:8.1f} {rss:12.0f}  {note}",
-                      flush=True)
-    finally:
-        if prev is not None:
-            shutil.rmtree(prev, ignore_errors=True)
+    for label, tree, minutes in cases:
+        t0 = time.perf_counter()
+        log = make_long_walk(minutes)
+        made = time.perf_counter() - t0
+        if made > 1.0:
+            print(f"  (made {log.name}, {log.stat().st_size / 1e6:.0f} MB, in {made:.0f} s)")
+        for name in names:
+            wall, rss, code, err = measure(tree, name, log)
+            note = "" if code == 0 else f"exit {code}: {err.splitlines()[-1] if err else ''}"
+            if not note and name in ("run", "batch") and minutes >= 60:
+                met = "met" if rss <= TARGET_MB else "NOT met"
+                note = f"target <= {TARGET_MB:.0f} MB: {met}"
+            print(f"{name:8s} {label:22s} {minutes:6g} m {wall:8.1f} {rss:12.0f}  {note}",
+                  flush=True)
 
 
 if __name__ == "__main__":
