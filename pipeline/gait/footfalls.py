@@ -176,10 +176,13 @@ def summarise(a: ApproachResult) -> WalkApproach:
     moves = tuple({"index": m.index, "kind": m.kind, "leg": m.leg, "step": m.step,
                    "max_tau_ratio": m.max_ratio, "critical_joint": m.critical_joint,
                    "infeasible": m.infeasible, "reason": m.reason} for m in a.cost.moves)
+    by_step: dict[int, list[MoveCost]] = {}
+    for m in a.cost.moves:  # one pass (a walk of hundreds of steps has thousands of moves)
+        by_step.setdefault(m.step, []).append(m)
     steps = []
-    for step in sorted({m.step for m in a.cost.moves}):
-        ok = [m for m in a.cost.moves if m.step == step and not m.infeasible]
-        leg = next(m.leg for m in a.cost.moves if m.step == step and m.leg is not None)
+    for step in sorted(by_step):
+        ok = [m for m in by_step[step] if not m.infeasible]
+        leg = next(m.leg for m in by_step[step] if m.leg is not None)
         top = max(ok, key=lambda m: m.max_ratio) if ok else None
         steps.append({"step": step, "leg": leg,
                       "peak_tau_ratio": top.max_ratio if top else float("nan"),

@@ -36,7 +36,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from pipeline.errors import SwaylabError, UnreachableError
 from pipeline.gait.reference import CHECK_FRACTIONS, MIN_SSM_M, plan_from_footfalls
 from pipeline.gait.skeleton import GaitPlan, Move, Waypoint
-from pipeline.gait.stability import static_stability_margin
+from pipeline.gait.stability import convex_hull_ccw, static_stability_margin
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls
 from pipeline.robot.ik import solve_ik, solve_ik_reachable
 from pipeline.robot.kinematics import leg_kinematics
@@ -126,6 +126,29 @@ def step_samples(prev_pose: np.ndarray | None, pose: np.ndarray, feet: np.ndarra
     return out
 
 
+def min_ssm(contacts: np.ndarray, loaded: np.ndarray, com: np.ndarray) -> float:
+    """The least SSM (m, §3.3.1) over K samples: contacts (K, L, 3) {W}, loaded (K, L), CoM
+    (K, 3); the value of :func:`~pipeline.gait.stability.static_stability_margin` per sample,
+    its support polygon made once for the samples that share their loaded feet's points (the
+    feet that stay down during a move); -inf where fewer than three span a polygon."""
+    groups: dict[bytes, list[int]] = {}
+    for k in range(len(com)):
+        pts = contacts[k][loaded[k]]
+        groups.setdefault(loaded[k].tobytes() + pts.tobytes(), []).append(k)
+    out = float("inf")
+    for idx in groups.values():
+        pts = contacts[idx[0]][loaded[idx[0]], :2]
+        hull = convex_hull_ccw(pts) if len(pts) >= 3 else np.zeros(0, int)
+        if len(hull) < 3:
+            return float("-inf")
+        a = pts[hull]
+        e = np.roll(a, -1, axis=0) - a
+        inward = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+        d = np.einsum("khi,hi->kh", com[idx, None, :2] - a[None], inward)
+        out = min(out, float(d.min()))
+    return out
+
+
 def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarray,
                      feet: np.ndarray, leg: int, target: np.ndarray, lift_height_m: float,
                      q_hint: np.ndarray, plant_pose: np.ndarray | None = None,
@@ -162,8 +185,9 @@ def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarra
             com_all = leg_kinematics(robot, base, q, jacobians=False, gravity=False
                                      ).com_world_m
         com = com_all[k * n_f:(k + 1) * n_f] if batched and k < n_ok else com_all
-        ssm = min(static_stability_margin(c, ld, g) for c, ld, g in zip(cont, loaded, com,
-                                                                         strict=True))
+        ssm = (min_ssm(cont, loaded, com) if batched else
+               min(static_stability_margin(c, ld, g) for c, ld, g in zip(cont, loaded, com,
+                                                                          strict=True)))
         if not ssm > MIN_SSM_M:
             return f"not statically stable at the {kind} (SSM {ssm:.3f} m)"
     return ""
