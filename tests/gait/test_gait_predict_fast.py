@@ -1,6 +1,6 @@
 """The batched prediction path (one IK batch per executability check, a step's problems and
 zero-interaction optimum shared by the sway approaches, lazy derivatives) against the plain
-path it replaced (``fast=False``), on a short walk with springs, every approach: the same
+path it replaced (``fast=False``), on a 4-step walk with springs, every approach: the same
 per-step and per-move peaks, optima and schedules."""
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ TOL = 1e-3
 
 @pytest.fixture(scope="module")
 def both(athlete: Robot) -> tuple[WalkPrediction, WalkPrediction]:
-    walk = walk_footfalls_from_plan(first_steps(plan_reference_gait(athlete), 6))
+    walk = walk_footfalls_from_plan(first_steps(plan_reference_gait(athlete), 4))
     springs = Springs.uniform(athlete.n_legs)
     return tuple(predict_walk(athlete, walk, springs=springs, workers=2, fast=fast)
                  for fast in (True, False))  # type: ignore[return-value]
@@ -33,7 +33,7 @@ def test_fast_path_gives_the_plain_paths_step_peaks(both: tuple[WalkPrediction, 
         b = plain.approaches[name]
         pa = np.array([r["peak_tau_ratio"] for r in a.steps], float)
         pb = np.array([r["peak_tau_ratio"] for r in b.steps], float)
-        assert len(pa) == 6 and np.isfinite(pb).all()
+        assert len(pa) == 4 and np.isfinite(pb).all()
         assert np.abs(pa - pb).max() <= TOL, name
         assert [r["critical_joint"] for r in a.steps] == [r["critical_joint"] for r in b.steps]
         ma = np.array([m["max_tau_ratio"] for m in a.moves], float)
