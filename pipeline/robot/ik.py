@@ -211,7 +211,8 @@ def solve_ik_reachable(robot: Robot, base_pose: np.ndarray, contacts_world_m: np
     """:func:`solve_ik` of every leg without raising: joint angles (N, J) rad and ok (N,),
     True where every leg of the sample is reached within limits (where :func:`solve_ik` of
     that sample alone would not raise; the angles of the other samples are meaningless).
-    Closed form: one batch; other legs: the numerical IK sample by sample."""
+    Closed form: one batch; other legs: the numerical IK in one batch, sample by sample
+    only when some sample is not reached."""
     contacts = np.asarray(contacts_world_m, dtype=float)
     n_s = contacts.shape[0]
     q = np.array(np.broadcast_to(np.atleast_2d(np.asarray(q_ref_rad, float)),
@@ -220,6 +221,10 @@ def solve_ik_reachable(robot: Robot, base_pose: np.ndarray, contacts_world_m: np
         ok, _ = _closed_form_legs(robot, base_pose, contacts, q,
                                   tuple(range(1, robot.n_legs + 1)))
         return q, np.asarray(ok.all(axis=0), bool)
+    try:  # the numerical IK: one batch when every sample is reached (the usual case)
+        return solve_ik(robot, base_pose, contacts, q), np.ones(n_s, bool)
+    except UnreachableError:
+        pass
     pose = np.broadcast_to(check_base_pose(base_pose), (n_s, 7))
     ok_s = np.ones(n_s, bool)
     for i in range(n_s):
