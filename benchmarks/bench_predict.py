@@ -51,7 +51,7 @@ def main() -> None:
     pred = predict(robot, sc)
     wall = time.perf_counter() - t0
     print(f"{'default' if sc.is_thesis_scenario else 'quick'} scenario "
-          f"({sc.distance_m:g} m, payload {sc.payload_kg:g} kg), all six approaches, "
+          f"({sc.distance_m:g} m, payload {sc.payload:g} kg), all six approaches, "
           f"{args.workers} workers: {wall:.1f} s wall (target < 20 s); optimisation "
           f"{pred.timings['optimise_s']:.1f} s")
     print(f"{'approach':20s} {'peak %':>7s} {'thesis %':>8s} {'CPU s':>7s}  per-step SQP")
@@ -59,7 +59,7 @@ def main() -> None:
         thesis = f"{100 * THESIS_PEAKS[name]:8.0f}" if sc.is_thesis_scenario else f"{'-':>8s}"
         print(f"{name:20s} {100 * a.peak:7.1f} {thesis} {a.wall_s:7.2f}  "
               f"{_stats(a.step_times_s)}")
-    heavy = robot.with_payload(sc.payload_kg)
+    heavy = robot.with_payload(sc.payload)
     ref = pred.reference
     st = plan_geometry(heavy, ref, None)
     planned = [m.goal.lift_m <= 0 for m in ref.moves]

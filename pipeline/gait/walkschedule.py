@@ -36,9 +36,9 @@ from scipy.spatial.transform import Rotation, Slerp
 from pipeline.errors import SwaylabError, UnreachableError
 from pipeline.gait.reference import CHECK_FRACTIONS, MIN_SSM_M, plan_from_footfalls
 from pipeline.gait.skeleton import GaitPlan, Move, Waypoint
-from pipeline.gait.stability import static_stability_margin
+from pipeline.gait.stability import convex_hull_ccw, static_stability_margin
 from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls
-from pipeline.robot.ik import solve_ik
+from pipeline.robot.ik import solve_ik, solve_ik_reachable
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
@@ -126,11 +126,37 @@ def step_samples(prev_pose: np.ndarray | None, pose: np.ndarray, feet: np.ndarra
     return out
 
 
+def min_ssm(contacts: np.ndarray, loaded: np.ndarray, com: np.ndarray) -> float:
+    """The least SSM (m, §3.3.1) over K samples: contacts (K, L, 3) {W}, loaded (K, L), CoM
+    (K, 3); the value of :func:`~pipeline.gait.stability.static_stability_margin` per sample,
+    its support polygon made once for the samples that share their loaded feet's points (the
+    feet that stay down during a move); -inf where fewer than three span a polygon."""
+    groups: dict[bytes, list[int]] = {}
+    for k in range(len(com)):
+        pts = contacts[k][loaded[k]]
+        groups.setdefault(loaded[k].tobytes() + pts.tobytes(), []).append(k)
+    out = float("inf")
+    for idx in groups.values():
+        pts = contacts[idx[0]][loaded[idx[0]], :2]
+        hull = convex_hull_ccw(pts) if len(pts) >= 3 else np.zeros(0, int)
+        if len(hull) < 3:
+            return float("-inf")
+        a = pts[hull]
+        e = np.roll(a, -1, axis=0) - a
+        inward = np.stack([-e[:, 1], e[:, 0]], axis=1) / np.linalg.norm(e, axis=1)[:, None]
+        d = np.einsum("khi,hi->kh", com[idx, None, :2] - a[None], inward)
+        out = min(out, float(d.min()))
+    return out
+
+
 def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarray,
                      feet: np.ndarray, leg: int, target: np.ndarray, lift_height_m: float,
-                     q_hint: np.ndarray, plant_pose: np.ndarray | None = None) -> str:
+                     q_hint: np.ndarray, plant_pose: np.ndarray | None = None,
+                     batched: bool = True) -> str:
     """Why the step cannot be walked at body pose ``pose`` (7,) (and ``plant_pose`` at the
-    plant, if given) (module docstring), or "" if it can."""
+    plant, if given) (module docstring), or "" if it can. ``batched``: the IK and CoM of
+    every move's samples in one batch (the IK again only to word the first failure); False:
+    the plain path, move by move."""
     if not np.isfinite(pose).all() or (plant_pose is not None
                                        and not np.isfinite(plant_pose).all()):
         return "without a body pose"
@@ -138,17 +164,30 @@ def step_unreachable(robot: Robot, prev_pose: np.ndarray | None, pose: np.ndarra
         return "without a footfall: the log never shows the foot planted"
     if not np.isfinite(feet).all():
         return "without a supporting foot's footfall (an earlier step was never planted)"
-    for kind, base, cont, loaded in step_samples(prev_pose, pose, feet, leg, target,
-                                                 lift_height_m, plant_pose):
-        try:
-            q = solve_ik(robot, base, cont, q_hint)
-        except UnreachableError as err:
-            why = re.sub(r" \(sample \d+\)", "", str(err)).removesuffix(
-                "; move the footfall or the body")
-            return f"unreachable at the {kind}: {why}"
-        com = leg_kinematics(robot, base, q, jacobians=False, gravity=False).com_world_m
-        ssm = min(static_stability_margin(c, ld, g) for c, ld, g in zip(cont, loaded, com,
-                                                                         strict=True))
+    samples = step_samples(prev_pose, pose, feet, leg, target, lift_height_m, plant_pose)
+    n_f, n_ok, com_all = len(CHECK_FRACTIONS), -1, np.empty((0, 3))
+    if batched:
+        q_all, ok_all = solve_ik_reachable(robot, np.concatenate([s[1] for s in samples]),
+                                           np.concatenate([s[2] for s in samples]), q_hint)
+        n_ok = len(samples) if ok_all.all() else int(np.flatnonzero(~ok_all)[0]) // n_f
+        if n_ok:
+            com_all = leg_kinematics(robot, np.concatenate([s[1] for s in samples[:n_ok]]),
+                                     q_all[:n_ok * n_f], jacobians=False, gravity=False
+                                     ).com_world_m
+    for k, (kind, base, cont, loaded) in enumerate(samples):  # the first failure, in order
+        if not batched or k == n_ok:
+            try:
+                q = solve_ik(robot, base, cont, q_hint)
+            except UnreachableError as err:
+                why = re.sub(r" \(sample \d+\)", "", str(err)).removesuffix(
+                    "; move the footfall or the body")
+                return f"unreachable at the {kind}: {why}"
+            com_all = leg_kinematics(robot, base, q, jacobians=False, gravity=False
+                                     ).com_world_m
+        com = com_all[k * n_f:(k + 1) * n_f] if batched and k < n_ok else com_all
+        ssm = (min_ssm(cont, loaded, com) if batched else
+               min(static_stability_margin(c, ld, g) for c, ld, g in zip(cont, loaded, com,
+                                                                          strict=True)))
         if not ssm > MIN_SSM_M:
             return f"not statically stable at the {kind} (SSM {ssm:.3f} m)"
     return ""
@@ -184,9 +223,11 @@ def logged_commanded_pose(robot: Robot, st: StepFootfall, feet: np.ndarray,
 
 def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
                      lift_height_m: float, q_hint: np.ndarray,
-                     springs: Springs | None = None) -> tuple[StepSchedule, ...]:
+                     springs: Springs | None = None, batched: bool = True
+                     ) -> tuple[StepSchedule, ...]:
     """One :class:`StepSchedule` per step of ``walk`` (module docstring). ``rule_poses``
-    (n+1, 7): the rule's body pose during each step and after the last shift."""
+    (n+1, 7): the rule's body pose during each step and after the last shift; ``batched``
+    as :func:`step_unreachable`."""
     feet = np.asarray(walk.initial_contacts_world_m, float).copy()
     start = np.asarray(walk.initial_base_pose, float)
     start = np.concatenate([start[:3], start[3:] / np.linalg.norm(start[3:])])
@@ -200,7 +241,7 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
         target = np.asarray(st.contact_world_m, float)
         rule = np.asarray(rule_poses[k - 1], float)
         why_rule = step_unreachable(robot, prev, rule, feet, st.leg, target, lift_height_m,
-                                    q_hint)
+                                    q_hint, batched=batched)
         choice: StepSchedule
         if not why_rule:
             choice = StepSchedule(k, st.leg, "rule", "", rule)
@@ -211,7 +252,7 @@ def choose_schedules(robot: Robot, walk: WalkFootfalls, rule_poses: np.ndarray,
             h = lift_height_m if st.lift_height_m is None else float(st.lift_height_m)
             why_log = ("not in the log" if logged is None else
                        step_unreachable(robot, prev, logged, feet, st.leg, target, h, q_hint,
-                                        at_plant))
+                                        at_plant, batched))
             if logged is not None and not why_log:
                 choice = StepSchedule(k, st.leg, "logged", f"rule {why_rule}", logged,
                                       at_plant, st.lift_height_m)
