@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from pipeline.gait.slope import ik_with_reach
-from pipeline.robot.ik import solve_ik
+from pipeline.robot.ik import solve_ik_reachable
 from pipeline.robot.model import Robot
 
 if TYPE_CHECKING:
@@ -41,11 +41,15 @@ def reach_waypoints(robot: Robot, poses: np.ndarray, contacts_world_m: np.ndarra
     """Joint angles (W, J) rad at body poses (W, 7) for targets (W, L, 3) and the mask (W, L)
     of legs that cannot reach theirs (:func:`~pipeline.gait.slope.ik_with_reach`); those keep
     their ``q_ref_rad`` (W, J) angles, the waypoints where every leg reaches are solved again
-    from their own reference angles (the branch :func:`solve_ik` picks on the fast path)."""
+    from their own reference angles (the branch :func:`~pipeline.robot.ik.solve_ik` picks on
+    the fast path; :func:`solve_ik_reachable`, so a waypoint it does not reach keeps the
+    angles found here)."""
     q, bad = ik_with_reach(robot, poses, contacts_world_m, q_ref_rad[0])
-    ok = ~bad.any(axis=1)
-    if ok.any():
-        q[ok] = solve_ik(robot, poses[ok], contacts_world_m[ok], q_ref_rad[ok])
+    rows = np.flatnonzero(~bad.any(axis=1))
+    if len(rows):
+        q_own, ok = solve_ik_reachable(robot, poses[rows], contacts_world_m[rows],
+                                       q_ref_rad[rows])
+        q[rows[ok]] = q_own[ok]
     for i, li in zip(*np.nonzero(bad), strict=True):
         sl = robot.leg_slice(int(li) + 1)
         q[i, sl] = q_ref_rad[i, sl]
