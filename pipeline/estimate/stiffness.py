@@ -40,8 +40,9 @@ rotation depends on every k_f (scale all k by s and the sag tilt from the weight
 changing during the stance. The residuals are taken on bins of ``BIN_S`` (samples closer
 than the encoder smoothing are not independent; a bin is split where a foot lands or
 lifts), the model evaluated on each bin's mean geometry, and minimised over (log k_f, G_f) by
-``scipy.optimize.least_squares`` (k_f = k_ref exp(lambda_f) stays positive), starting at
-the reference springs and the tracker's heights; the mean of the G_f is held at the
+``scipy.optimize.least_squares`` with the exact sparse Jacobian of
+:class:`pipeline.estimate.tilt_model.TiltFit` (k_f = k_ref exp(lambda_f) stays positive),
+starting at the reference springs and the tracker's heights; the mean of the G_f is held at the
 tracker's (a common height offset is the body height p', not seen). The IMU's tilt mounting
 error e (2 angles in {R}) is fitted with them: the estimate measures the mounting against
 the sag its assumed springs predict, so on soft ground it is off by mrad, and a tilt error
@@ -59,10 +60,10 @@ flexing structure lumps into k); quasi-static walking; the IMU's tilt error is w
 bin's residual is weighted by the IMU's own tilt noise (:func:`imu_tilt_noise`, from its
 second differences) over the root of its sample count, and the 1-sigma is the fit's
 covariance scaled up by chi^2 / dof when the residuals scatter more (the log's own noise,
-nothing from a simulator); weak priors (``PRIOR_LOG_SIGMA``, ``PRIOR_MOUNT_RAD``) keep the
-unobservable directions from running off. Samples used: an IMU attitude, at least three
-feet in a stance, every other foot in its swing (lifts and plants carry partial loads,
-eq. 2.10, and are left out), every angle known.
+nothing from a simulator); weak priors (``tilt_model.PRIOR_LOG_SIGMA``,
+``PRIOR_MOUNT_RAD``) keep the unobservable directions from running off. Samples used: an
+IMU attitude, at least three feet in a stance, every other foot in its swing (lifts and
+plants carry partial loads, eq. 2.10, and are left out), every angle known.
 
 Verdict: ``soft`` / ``hard`` when |k_f - k_ref| > ``K_SIGMA`` sigma_f (below / above); else
 ``normal``. ``unknown`` (k_f NaN) when the footfall has no usable sample or its load never
@@ -77,12 +78,12 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.sparse import lil_matrix
 from scipy.spatial.transform import Rotation
 
 from pipeline.estimate.container import EstimatedFootfall
 from pipeline.estimate.ground import Ground, flattened
 from pipeline.estimate.support import fit_plane
+from pipeline.estimate.tilt_model import TiltFit
 from pipeline.statics.sag import compression_m
 from pipeline.statics.springs import Springs
 
@@ -94,17 +95,8 @@ MAX_REL_SIGMA = 0.5
 """k is reported only when K_SIGMA sigma <= this fraction of the reference (else unknown)."""
 MIN_BINS = 8
 """Fewer usable bins than this: nothing is fitted (the walk is too short)."""
-SPARSE_PARAMS = 200
-"""Above this many parameters the Jacobian's sparsity is handed to the solver."""
 GROUND_KINDS = ("normal", "soft", "hard", "unknown")
-PRIOR_LOG_SIGMA = 1.0
-"""A weak prior on log(k_f / k_ref) (a factor e either way) keeps a footfall whose load never
-changes from running off; its sigma then stays near the prior and it is ``unknown``."""
-GAUGE_M = 1e-4
-"""The mean of the fitted ground heights is held at the tracker's mean within this, m."""
 MAX_NFEV = 200
-PRIOR_MOUNT_RAD = 0.05
-"""A weak prior (about 3 deg) on the IMU's tilt mounting error fitted with the springs."""
 
 
 @dataclass(frozen=True)
@@ -139,62 +131,6 @@ def stance_index(ground: Ground, n: int) -> np.ndarray:
     for i, f in enumerate(ground.footfalls):
         out[f.start:f.end + 1, f.leg - 1] = i
     return out
-
-
-def contact_geometry(quat_xyzw: np.ndarray, centres_body_m: np.ndarray, com_body_m: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Levers x, y (M, L) m from the centre of mass and the wheel-centre heights v_z (M, L)
-    m relative to the body origin, world axes, under the IMU attitudes (M, 4)."""
-    return levers(Rotation.from_quat(quat_xyzw).as_matrix(), centres_body_m, com_body_m)
-
-
-def levers(rot: np.ndarray, centres_body_m: np.ndarray, com_body_m: np.ndarray
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """:func:`contact_geometry` under attitudes given as rotation matrices (M, 3, 3)."""
-    v = np.einsum("mij,mlj->mli", rot, centres_body_m)
-    com = np.einsum("mij,mj->mi", rot, com_body_m)
-    return v[..., 0] - com[:, None, 0], v[..., 1] - com[:, None, 1], v[..., 2]
-
-
-def tilt_residual(k_n_m: np.ndarray, g_m: np.ndarray, idx: np.ndarray, x: np.ndarray,
-                  y: np.ndarray, vz: np.ndarray, weight_n: float) -> np.ndarray:
-    """(M, 2) rad: the rotation (b, g) (module docstring) the springs ``k_n_m`` (F,) on the
-    grounds ``g_m`` (F,) need away from the IMU attitude at each of M samples; ``idx``
-    (M, L) footfall of each foot (-1 in the air), levers x, y and contact-point heights vz
-    (M, L) m."""
-    on = idx >= 0
-    safe = np.where(on, idx, 0)
-    k = np.where(on, k_n_m[safe], 0.0)
-    a = np.where(on, g_m[safe] - vz, 0.0)
-    one = np.ones_like(x)
-    basis = (one, x, y)
-    mat = np.empty((len(x), 3, 3))
-    rhs = np.empty((len(x), 3))
-    for i, bi in enumerate(basis):
-        rhs[:, i] = -(k * a * bi).sum(axis=1)
-        for j, bj in enumerate(basis):
-            mat[:, i, j] = (k * bi * bj).sum(axis=1)
-    rhs[:, 0] += weight_n
-    u = np.linalg.solve(mat, rhs[..., None])[..., 0]
-    return u[:, 1:]
-
-
-def _sparsity(bins: np.ndarray, idx: np.ndarray, n_bins: int, n_p: int) -> lil_matrix:
-    """Which parameters (log k_f, G_f of n_p footfalls, the two mounting angles) each
-    residual (two per bin, the priors, the gauge) depends on."""
-    sp = lil_matrix((2 * n_bins + n_p + 3, 2 * n_p + 2), dtype=int)
-    for b, row in zip(bins, idx, strict=True):
-        for f in row[row >= 0]:
-            for c in (0, 1):
-                sp[2 * b + c, f] = 1
-                sp[2 * b + c, n_p + f] = 1
-    sp[:2 * n_bins, 2 * n_p:] = 1
-    for f in range(n_p):
-        sp[2 * n_bins + f, f] = 1
-    sp[2 * n_bins + n_p, n_p:2 * n_p] = 1
-    sp[2 * n_bins + n_p + 1, 2 * n_p] = 1
-    sp[2 * n_bins + n_p + 2, 2 * n_p + 1] = 1
-    return sp
 
 
 def presag_up(centres_body_m: np.ndarray, idx: np.ndarray, g_m: np.ndarray,
@@ -324,27 +260,15 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
     k_ref = ref[present]
     g0 = np.array([ground.footfalls[i].ground_z_m for i in present])
     sigma_s = imu_tilt_noise(quat_xyzw[rows]) / np.sqrt(cnt)
-    gauge = float(g0.mean())
-
-    def residuals(theta: np.ndarray) -> np.ndarray:
-        k = k_ref * np.exp(theta[:n_p])
-        g = theta[n_p:2 * n_p]
-        eps = np.array([theta[-2], theta[-1], 0.0])  # the IMU's tilt mounting error, {R}
-        geo = levers(rot, contact_b + np.cross(eps, contact_b), com_b + np.cross(eps, com_b))
-        res = tilt_residual(k, g, idx_s, *geo, weight_n) / sigma_s[:, None]
-        return np.concatenate([res.ravel(), theta[:n_p] / PRIOR_LOG_SIGMA,
-                               [(g.mean() - gauge) / GAUGE_M], theta[-2:] / PRIOR_MOUNT_RAD])
-
+    fit = TiltFit(rot, contact_b, com_b, idx_s, k_ref, sigma_s, weight_n, float(g0.mean()))
     theta0 = np.concatenate([np.zeros(n_p), g0, np.zeros(2)])
-    sparsity = (_sparsity(np.arange(n_s), idx_s, n_s, n_p) if 2 * n_p > SPARSE_PARAMS
-                else None)
-    sol = least_squares(residuals, theta0, jac_sparsity=sparsity, x_scale="jac",
+    sol = least_squares(fit.residuals, theta0, jac=fit.jacobian, x_scale="jac",
                         method="trf", tr_solver="lsmr", max_nfev=MAX_NFEV)
     # second pass: the pre-sag vertical from the fitted grounds (the tracker's heights carry
     # the sag of the feet they were measured against), the fit started where the first ended
     up = presag_up(centres_body_m[rows], idx_l, sol.x[n_p:2 * n_p], up)
-    contact_b = mean(centres_body_m[rows] - radius_m * up[:, None, :])
-    sol = least_squares(residuals, sol.x, jac_sparsity=sparsity, x_scale="jac",
+    fit = replace(fit, contact_body_m=mean(centres_body_m[rows] - radius_m * up[:, None, :]))
+    sol = least_squares(fit.residuals, sol.x, jac=fit.jacobian, x_scale="jac",
                         method="trf", tr_solver="lsmr", max_nfev=MAX_NFEV)
     jac = sol.jac.toarray() if hasattr(sol.jac, "toarray") else np.asarray(sol.jac)
     dof = max(2 * n_s - 2 * n_p - 1, 1)

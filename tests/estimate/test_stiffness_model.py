@@ -7,13 +7,15 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from scipy.sparse import issparse
 from scipy.spatial.transform import Rotation
 
-from pipeline.estimate.stiffness import contact_geometry, tilt_residual
+from pipeline.estimate.tilt_model import SPARSE_PARAMS, TiltFit, contact_geometry, tilt_residual
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
 from pipeline.statics.compliant import apply_sag, solve_compliant
 from pipeline.statics.springs import Springs
+from tests._support import central_difference
 
 
 def _poses(robot: Robot, n: int, rng: np.random.Generator) -> tuple[np.ndarray, ...]:
@@ -54,3 +56,32 @@ def test_model_tilt_vanishes_on_the_spring_mass_truth(name: str,
     wrong[0] *= 0.6
     res_w = tilt_residual(wrong, np.zeros(robot.n_legs), idx, x, y, vz, robot.weight_n)
     assert np.abs(res_w).max() > 0.05 * tilt
+
+
+@pytest.mark.parametrize("n_bins", [40, 150])  # a dense and a sparse Jacobian
+def test_fit_jacobian_is_the_derivative_of_its_residuals(athlete: Robot, n_bins: int) -> None:
+    """:meth:`TiltFit.jacobian` in closed form against central differences of
+    :meth:`TiltFit.residuals`, at a point away from the start (springs, grounds and the
+    mounting error all off their references), with feet in the air and footfalls that
+    change between bins."""
+    robot = athlete
+    rng = np.random.default_rng(11)
+    _, _, _, centres, com_b = _poses(robot, n_bins, rng)
+    n_l = robot.n_legs
+    idx = np.tile(np.arange(n_l), (n_bins, 1)) + n_l * (np.arange(n_bins) // 5)[:, None]
+    idx[np.arange(n_bins), rng.integers(0, n_l, n_bins)] = -1  # one foot in the air
+    n_p = int(idx.max()) + 1
+    rot = Rotation.from_rotvec(rng.normal(0.0, 0.02, (n_bins, 3))).as_matrix()
+    k0 = float(robot.default_k_zz_n_m or 4e4)
+    fit = TiltFit(rot, centres - robot.wheel_radius_m, com_b, idx,
+                  k0 * rng.uniform(0.7, 1.3, n_p), rng.uniform(1e-4, 3e-4, n_bins),
+                  robot.weight_n, 0.0)
+    theta = np.concatenate([rng.normal(0.0, 0.3, n_p), rng.normal(0.0, 0.01, n_p),
+                            [0.004, -0.006]])
+    jac = fit.jacobian(theta)
+    assert issparse(jac) == (fit.n_params > SPARSE_PARAMS)
+    dense = jac.toarray() if issparse(jac) else jac
+    fd = central_difference(fit.residuals, theta, h=1e-7)
+    assert dense.shape == fd.shape
+    assert np.abs(dense - fd).max() < 1e-5 * np.abs(fd).max()
+    assert np.abs(fd[:, -2:]).max() > 1.0  # the mounting columns are not trivially zero
