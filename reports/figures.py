@@ -42,6 +42,25 @@ __all__ = ["ReportFigure", "build_figures", "close_all", "png_bytes", "svg_text"
 BAR_STEPS = 40
 """Walks with more steps plot their per-step peaks as lines, not bars."""
 SPAN_COLOURS = {"lift": "#fde0c5", "swing": "#fcd0a1", "plant": "#fde0c5"}
+LABEL_FOOTFALLS = 60
+"""Plan views of walks with more footfalls label only the notable ones (the highest and
+lowest ground, soft and hard ground): hundreds of labels are a blur, and each costs the
+SVG, PNG and PDF renderers a text block (seconds on a 1-hour walk). Their markers are not
+clipped (the axes hold every footfall): a clip group per marker doubled the SVG's nodes."""
+LABEL_EXTREMES = 5
+"""On a long walk the terrain map labels this many of the highest and of the lowest
+footfalls."""
+
+
+def _labelled(values: list[float], notable: list[bool]) -> list[bool]:
+    """Which of the footfalls (values: their ground heights or NaN) a plan view labels:
+    every one on a walk of at most ``LABEL_FOOTFALLS``, else the ``notable`` ones and the
+    ``LABEL_EXTREMES`` highest and lowest finite ``values``."""
+    if len(values) <= LABEL_FOOTFALLS:
+        return [True] * len(values)
+    finite = sorted((v, i) for i, v in enumerate(values) if math.isfinite(v))
+    ends = {i for _, i in finite[:LABEL_EXTREMES] + finite[-LABEL_EXTREMES:]}
+    return [bool(n) or i in ends for i, n in enumerate(notable)]
 
 
 @dataclass
@@ -173,10 +192,11 @@ def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     mm = [1000.0 * f["ground_z_m"] if f["ground_z_m"] is not None else math.nan for f in feet]
     lim = max([abs(v) for v in mm if math.isfinite(v)] + [1.0])
     sc = ax.scatter([f["x_m"] for f in feet], [f["y_m"] for f in feet], c=mm, cmap="coolwarm",
-                    vmin=-lim, vmax=lim, s=60, edgecolors="k", linewidths=0.5)
-    for f, v in zip(feet, mm, strict=True):
-        ax.annotate(f"{f['leg']}/{f['step']}\n{v:+.1f}", (f["x_m"], f["y_m"]), fontsize=6,
-                    xytext=(5, 3), textcoords="offset points")
+                    vmin=-lim, vmax=lim, s=60, edgecolors="k", linewidths=0.5, clip_on=False)
+    for f, v, show in zip(feet, mm, _labelled(mm, [False] * len(feet)), strict=True):
+        if show:
+            ax.annotate(f"{f['leg']}/{f['step']}\n{v:+.1f}", (f["x_m"], f["y_m"]), fontsize=6,
+                        xytext=(5, 3), textcoords="offset points")
     fig.colorbar(sc, ax=ax, label="ground height, mm")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x, m ({W})")
@@ -190,7 +210,10 @@ def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
         "height in mm), each coloured by the height of the ground under the tire, measured when "
         "the foot took load; z = 0 is the level plane through the first stance (of each walk, "
         "in its own frame, when the log holds several). Thesis §5.3.5 tolerates bumps of "
-        "10-15 mm at the sway gait's critical step.", fig, rows)
+        "10-15 mm at the sway gait's critical step."
+        + (f" With {len(feet)} footfalls only the {LABEL_EXTREMES} highest and lowest are "
+           "labelled (every one is in the CSV)." if len(feet) > LABEL_FOOTFALLS else ""),
+        fig, rows)
 
 
 def stiffness_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
@@ -209,12 +232,17 @@ def stiffness_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
             sc = ax.scatter([f["x_m"] for f, _ in sel], [f["y_m"] for f, _ in sel],
                             c=[v for _, v in sel], cmap="viridis", vmin=lo, vmax=hi + 1e-9,
                             marker=m, s=90 if kind != "normal" else 60, edgecolors="k",
-                            linewidths=0.8 if kind != "normal" else 0.4, label=kind)
+                            linewidths=0.8 if kind != "normal" else 0.4, label=kind,
+                            clip_on=False)
     unknown = [f for f in feet if f.get("k_zz") is None]
     if unknown:
         ax.scatter([f["x_m"] for f in unknown], [f["y_m"] for f in unknown], s=60,
-                   facecolors="none", edgecolors="0.5", label="unknown")
-    for f in feet:
+                   facecolors="none", edgecolors="0.5", label="unknown", clip_on=False)
+    for f, show in zip(feet, _labelled([math.nan] * len(feet),
+                                       [f.get("ground") in ("soft", "hard") for f in feet]),
+                       strict=True):
+        if not show:
+            continue
         text = f"{f['leg']}/{f['step']}"
         if f.get("k_zz") is not None:
             text += f"\n{f['k_zz'] / KGF_MM_N_PER_M:.2f}"
@@ -235,7 +263,9 @@ def stiffness_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
         "coloured by its effective vertical stiffness (tire and ground in series) learned from "
         "how the body settled as the load moved between the feet (thesis §7.5.2); a down "
         "triangle is soft ground, an up triangle hard (more than 3 sigma from the springs "
-        "used), hollow circles footfalls whose load never changed enough to learn it from.",
+        "used), hollow circles footfalls whose load never changed enough to learn it from."
+        + (f" With {len(feet)} footfalls only the soft and hard ones are labelled (every one "
+           "is in the CSV)." if len(feet) > LABEL_FOOTFALLS else ""),
         fig, rows)
 
 
