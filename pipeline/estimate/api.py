@@ -43,6 +43,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedSegment
 from pipeline.estimate.errors import JointMismatchError, TelemetryValueError
@@ -191,6 +192,14 @@ def _ground_stiffness(pp: PosePass, spans: list[MoveSpan], t: np.ndarray, robot:
                               robot.wheel_radius_m, springs, forces[..., 2], source)
 
 
+BLAS_THREADS = 1
+"""BLAS threads while estimating: its matrices are small (3 x 3 per sample, the stiffness
+fit's ~2000 x 100 Jacobian), where more threads only wait for each other; on 2 shared cores a
+window took 2-6 x longer with two OpenBLAS threads than with one. Parallel work is over
+windows or logs (``swaylab batch``), not inside a BLAS call."""
+
+
+@threadpool_limits.wrap(limits=BLAS_THREADS, user_api="blas")
 def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = None,
              payload_kg: float = 0.0, payload_xyz_m: np.ndarray | None = None,
              progress: ProgressFn | None = None, springs_source: str | None = None,

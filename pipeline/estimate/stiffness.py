@@ -37,21 +37,23 @@ residual of the walk is (b, g): the rotation the springs would need away from wh
 saw. Where the body's load moves (a foot lifts, one is set down, the body shifts) that
 rotation depends on every k_f (scale all k by s and the sag tilt from the weight scales by
 1/s), while the G_f only set each footfall's preload; so k and G are told apart by the load
-changing during the stance. The residuals are taken on bins of ``BIN_S`` (samples closer
-than the encoder smoothing are not independent; a bin is split where a foot lands or
-lifts), the model evaluated on each bin's mean geometry, and minimised over (log k_f, G_f) by
+changing during the stance. The residuals are taken on bins of ``BIN_S`` (samples closer than
+the encoder smoothing are not independent; a bin is split where a foot lands or lifts), the
+model evaluated on each bin's mean geometry, and minimised over (log k_f, G_f) by
 ``scipy.optimize.least_squares`` with the exact sparse Jacobian of
-:class:`pipeline.estimate.tilt_model.TiltFit` (k_f = k_ref exp(lambda_f) stays positive),
-starting at the reference springs and the tracker's heights; the mean of the G_f is held at the
-tracker's (a common height offset is the body height p', not seen). The IMU's tilt mounting
-error e (2 angles in {R}) is fitted with them: the estimate measures the mounting against
-the sag its assumed springs predict, so on soft ground it is off by mrad, and a tilt error
-shifts every lever by e H (H the centre of mass height: 9 mm at 6 mrad on ATHLETE), which
-the grounds cannot absorb (a constant tilt offset they can: it is a ground slope). The
-contact points hang below the wheel centres along the pre-sag vertical: first the support
-plane's, then (a second pass started from the first) the normal of the planted wheel
-centres lowered by the fitted G_f (the tracker's heights carry the sag of the feet they were
-measured against; a tilt error e of that vertical moves every lever by r e).
+:class:`pipeline.estimate.tilt_model.TiltFit` (k_f = k_ref exp(lambda_f) stays positive;
+trust-region steps solved exactly on the dense Jacobian of a window's ~100 parameters, by LSMR
+on the sparse one of a longer walk), starting at the reference springs and the tracker's
+heights; the mean of the G_f is held at the tracker's (a common height offset is the body
+height p', not seen). The IMU's tilt mounting error e (2 angles in {R}) is fitted with them:
+the estimate measures the mounting against the sag its assumed springs predict, so on soft
+ground it is off by mrad, and a tilt error shifts every lever by e H (H the centre of mass
+height: 9 mm at 6 mrad on ATHLETE), which the grounds cannot absorb (a constant tilt offset
+they can: it is a ground slope). The contact points hang below the wheel centres along the
+pre-sag vertical: first the support plane's, then (a second pass started from the first) the
+normal of the planted wheel centres lowered by the fitted G_f (the tracker's heights carry the
+sag of the feet they were measured against; a tilt error e of that vertical moves every lever
+by r e).
 
 Assumptions: linear springs per footfall around its load (G_f absorbs the preload: for a
 two-stage tire k_f is the tangent stiffness at the footfall's load, and the reference is
@@ -83,7 +85,7 @@ from scipy.spatial.transform import Rotation
 from pipeline.estimate.container import EstimatedFootfall
 from pipeline.estimate.ground import Ground, flattened
 from pipeline.estimate.support import fit_plane
-from pipeline.estimate.tilt_model import TiltFit
+from pipeline.estimate.tilt_model import SPARSE_PARAMS, TiltFit
 from pipeline.statics.sag import compression_m
 from pipeline.statics.springs import Springs
 
@@ -262,14 +264,15 @@ def footfall_stiffness(t_s: np.ndarray, quat_xyzw: np.ndarray, centres_body_m: n
     sigma_s = imu_tilt_noise(quat_xyzw[rows]) / np.sqrt(cnt)
     fit = TiltFit(rot, contact_b, com_b, idx_s, k_ref, sigma_s, weight_n, float(g0.mean()))
     theta0 = np.concatenate([np.zeros(n_p), g0, np.zeros(2)])
+    solver = "lsmr" if fit.n_params > SPARSE_PARAMS else "exact"
     sol = least_squares(fit.residuals, theta0, jac=fit.jacobian, x_scale="jac",
-                        method="trf", tr_solver="lsmr", max_nfev=MAX_NFEV)
+                        method="trf", tr_solver=solver, max_nfev=MAX_NFEV)
     # second pass: the pre-sag vertical from the fitted grounds (the tracker's heights carry
     # the sag of the feet they were measured against), the fit started where the first ended
     up = presag_up(centres_body_m[rows], idx_l, sol.x[n_p:2 * n_p], up)
     fit = replace(fit, contact_body_m=mean(centres_body_m[rows] - radius_m * up[:, None, :]))
     sol = least_squares(fit.residuals, sol.x, jac=fit.jacobian, x_scale="jac",
-                        method="trf", tr_solver="lsmr", max_nfev=MAX_NFEV)
+                        method="trf", tr_solver=solver, max_nfev=MAX_NFEV)
     jac = sol.jac.toarray() if hasattr(sol.jac, "toarray") else np.asarray(sol.jac)
     dof = max(2 * n_s - 2 * n_p - 1, 1)
     s2 = max(1.0, float(np.sum(sol.fun[:2 * n_s] ** 2)) / dof)
