@@ -126,19 +126,20 @@ class TiltFit:
     def n_params(self) -> int:
         return 2 * len(self.k_ref_n_m) + 2
 
-    def _solved(self, theta: np.ndarray) -> tuple[_Balance, np.ndarray, np.ndarray]:
+    def _solved(self, theta: np.ndarray) -> tuple[_Balance, np.ndarray]:
+        """The balance at ``theta`` and the ground heights G_f (P,) m."""
         n_p = len(self.k_ref_n_m)
         eps = np.array([theta[-2], theta[-1], 0.0])
         c = self.contact_body_m + _cross(eps, self.contact_body_m)
         m = self.com_body_m + _cross(eps, self.com_body_m)
         bal = _balance(self.k_ref_n_m * np.exp(theta[:n_p]), theta[n_p:2 * n_p], self.idx,
                        *levers(self.rot, c, m), self.weight_n)
-        return bal, eps, theta[n_p:2 * n_p]
+        return bal, theta[n_p:2 * n_p]
 
     def residuals(self, theta: np.ndarray) -> np.ndarray:
         """(2 S + P + 3,) the weighted residual vector at ``theta`` (2 P + 2,)."""
         n_p = len(self.k_ref_n_m)
-        bal, _, g = self._solved(theta)
+        bal, g = self._solved(theta)
         res = bal.u[:, 1:] / self.sigma_rad[:, None]
         return np.concatenate([res.ravel(), theta[:n_p] / PRIOR_LOG_SIGMA,
                                [(g.mean() - self.gauge_m) / GAUGE_M],
@@ -149,7 +150,7 @@ class TiltFit:
         problem has more than ``SPARSE_PARAMS`` parameters, else a dense array."""
         n_p = len(self.k_ref_n_m)
         n_s, n_l = self.idx.shape
-        bal, _, _ = self._solved(theta)
+        bal, _ = self._solved(theta)
         psi = (bal.inv[:, None] @ bal.phi[..., None])[..., 0]  # (S, L, 3)
         pu = np.einsum("sli,si->sl", bal.phi, bal.u)
         scale = 1.0 / self.sigma_rad[:, None, None]
@@ -172,9 +173,8 @@ class TiltFit:
         on = self.idx >= 0
         s_i, l_i = np.nonzero(on)
         f_i = self.idx[s_i, l_i]
-        rows_b = (2 * s_i[:, None] + np.arange(2)).ravel()
-        rows = [np.repeat(2 * s_i, 2) + np.tile([0, 1], s_i.size),
-                rows_b, np.repeat(np.arange(2 * n_s), 2),
+        rows_b = (2 * s_i[:, None] + np.arange(2)).ravel()  # (b, g) of each planted foot
+        rows = [rows_b, rows_b, np.repeat(np.arange(2 * n_s), 2),
                 2 * n_s + np.arange(n_p), np.full(n_p, 2 * n_s + n_p),
                 2 * n_s + n_p + 1 + np.arange(2)]
         cols = [np.repeat(f_i, 2), np.repeat(n_p + f_i, 2),
