@@ -122,14 +122,15 @@ def register(subparsers: Any) -> None:
                         "ATHLETE's hexagon corners; else one under each hip)")
     p.add_argument("--slope-deg", type=float, default=None, metavar="A",
                    help="walk on a plane inclined A deg (0..45), uphill --slope-heading-deg "
-                        "(README \"Slopes\"; estimate it with estimate(slope_ground=True))")
+                        "(README \"Slopes\"; estimate it with swaylab estimate --ground slope)")
     p.add_argument("--slope-heading-deg", type=float, default=0.0, metavar="H",
                    help="uphill direction in {W}, deg from +x (default 0)")
     p.add_argument("--chassis", choices=("level", "parallel"), default="level",
                    help="on a slope keep the chassis level (default) or parallel to it")
     p.add_argument("--sag-compensation", action="store_true",
                    help="execute the sag-compensating gait: the planted legs hold the chassis "
-                        "where the standing robot sagged to while a foot lifts (thesis §7.4)")
+                        "where the standing robot sagged to, levelling it once a lifted foot "
+                        "has unloaded (thesis §7.3-7.4)")
     p.add_argument("--strict-continuity", action="store_true",
                    help="refuse a plan whose joint path jumps (an IK branch switch) instead of "
                         "recording the jumps in the truth sidecar")
