@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -96,3 +97,45 @@ def two_walks_streams(a: SensorStreams, b: SensorStreams, pause_s: float,
                     cat(ia.angular_velocity, ib.angular_velocity),
                     cat(ia.linear_acceleration, ib.linear_acceleration))
     return SensorStreams(joints, imu)
+
+
+def brakes_and_compensating_logs(robot: Robot, plan: object, springs: object,
+                                 folder: Path) -> dict[bool, tuple[object, object]]:
+    """The same plan simulated with the brakes (False) and sag-compensating (True) at 20 Hz,
+    each written to an MCAP in ``folder`` and estimated with the true springs:
+    {mode: (simulation, estimate)}."""
+    from pipeline.estimate import estimate
+    from pipeline.ingest import ingest
+    from pipeline.logio import write_log
+    from pipeline.simulate import SimulationConfig, simulate
+
+    out: dict[bool, tuple[object, object]] = {}
+    for comp in (False, True):
+        cfg = SimulationConfig(seed=3, joint_rate_hz=20.0, imu_rate_hz=20.0,
+                               sag_compensation=comp)
+        sim = simulate(robot, plan, springs, cfg)  # type: ignore[arg-type]
+        path = write_log(sim.streams, folder / f"w{int(comp)}.mcap", "mcap")
+        out[comp] = (sim, estimate(ingest(path, joint_names=robot.joint_names), robot,
+                                   springs=springs))  # type: ignore[arg-type]
+    return out
+
+
+def assert_levelled_after_each_lift(sim: object, min_dip_m: float) -> int:
+    """The simulated truth of a sag-compensating walk: the chassis dips by more than
+    ``min_dip_m`` while each lift's foot unloads, and is back at its height before the lift
+    (1e-6 m) and level (1e-6 rad) through the swing. Returns the number of lifts."""
+    from scipy.spatial.transform import Rotation
+
+    ph = sim.physics  # type: ignore[attr-defined]  # the truth at the joint-state samples
+    moves = sim.schedule.moves  # type: ignore[attr-defined]
+    lifts = [k for k, tm in enumerate(moves) if tm.move.kind == "lift"]
+    for k in lifts:
+        during = np.flatnonzero(ph.move_index == k)
+        held = ph.base_pose[during[0] - 1]  # still, all feet down, before the lift
+        assert np.ptp(ph.base_pose[during, 2]) > min_dip_m
+        swing = ph.move_index == k + 1
+        assert swing.any()
+        np.testing.assert_allclose(ph.base_pose[swing, 2], held[2], atol=1e-6)
+        up = Rotation.from_quat(ph.base_pose[swing, 3:]).apply([0, 0, 1.0])
+        assert np.arccos(np.clip(up[:, 2], -1, 1)).max() < 1e-6
+    return len(lifts)

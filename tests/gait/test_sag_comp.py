@@ -16,22 +16,20 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from pipeline.estimate import estimate
 from pipeline.estimate.sagmode import walk_modes
 from pipeline.gait import plan_reference_gait
 from pipeline.gait.evaluate import evaluate_plan, plan_geometry
 from pipeline.gait.output import write_prediction
 from pipeline.gait.predict import Prediction, Scenario, predict
 from pipeline.gait.sagcomp import before_levelling_plan, compensate_plan, worst_state_cost
-from pipeline.ingest import ingest
-from pipeline.logio import write_log
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import default_robot
-from pipeline.simulate import SimulationConfig, first_steps, simulate, true_springs
+from pipeline.simulate import SimulationConfig, first_steps, true_springs
 from pipeline.simulate.run import physics
 from pipeline.simulate.trajectory import schedule_plan
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
+from tests._support import assert_levelled_after_each_lift, brakes_and_compensating_logs
 
 
 def test_compensated_plan_holds_the_standing_pose() -> None:
@@ -176,31 +174,12 @@ def logs(tmp_path_factory: pytest.TempPathFactory) -> dict:
     robot = default_robot()
     plan = first_steps(plan_reference_gait(robot, distance_m=1.0), 2)
     springs = true_springs(robot.n_legs, np.random.default_rng(2))
-    tmp = Path(tmp_path_factory.mktemp("sagcomp"))
-    out = {}
-    for comp in (False, True):
-        cfg = SimulationConfig(seed=3, joint_rate_hz=20.0, imu_rate_hz=20.0,
-                               sag_compensation=comp)
-        sim = simulate(robot, plan, springs, cfg)
-        path = write_log(sim.streams, tmp / f"w{int(comp)}.mcap", "mcap")
-        out[comp] = (sim, estimate(ingest(path), robot, springs=springs))
-    return out
+    return brakes_and_compensating_logs(robot, plan, springs,
+                                        Path(tmp_path_factory.mktemp("sagcomp")))
 
 
 def test_simulator_executes_the_compensation(logs: dict) -> None:
-    ph = logs[True][0].physics  # the truth at the joint-state samples
-    moves = logs[True][0].schedule.moves
-    lifts = [k for k, tm in enumerate(moves) if tm.move.kind == "lift"]
-    assert lifts
-    for k in lifts:
-        during = np.flatnonzero(ph.move_index == k)
-        held = ph.base_pose[during[0] - 1]  # still, all feet down, before the lift
-        assert np.ptp(ph.base_pose[during, 2]) > 5e-3  # it dips while the foot unloads
-        swing = ph.move_index == k + 1
-        assert swing.any()
-        np.testing.assert_allclose(ph.base_pose[swing, 2], held[2], atol=1e-6)
-        up = Rotation.from_quat(ph.base_pose[swing, 3:]).apply([0, 0, 1.0])
-        assert np.arccos(np.clip(up[:, 2], -1, 1)).max() < 1e-6
+    assert assert_levelled_after_each_lift(logs[True][0], min_dip_m=5e-3) > 0
 
 
 def test_estimator_recognises_the_mode(logs: dict) -> None:

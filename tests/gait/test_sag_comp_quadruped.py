@@ -12,20 +12,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
-from pipeline.estimate import estimate
 from pipeline.estimate.sagmode import walk_modes
 from pipeline.gait.evaluate import plan_geometry
 from pipeline.gait.predict import Scenario, predict
 from pipeline.gait.sagcomp import compensate_plan
-from pipeline.ingest import ingest
-from pipeline.logio import write_log
 from pipeline.robot.model import Robot, load_robot_file
 from pipeline.robot.quadruped import quadruped_robot_file
-from pipeline.simulate import SimulationConfig, build_plan, simulate, true_springs
+from pipeline.simulate import build_plan, true_springs
 from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
+from tests._support import assert_levelled_after_each_lift, brakes_and_compensating_logs
 
 
 @pytest.fixture(scope="module")
@@ -72,37 +69,12 @@ def logs(robot: Robot, tmp_path_factory: pytest.TempPathFactory) -> dict:
     assert robot.default_k_zz_n_m is not None
     springs = true_springs(robot.n_legs, np.random.default_rng(2),
                            nominal_k_n_per_m=robot.default_k_zz_n_m)
-    tmp = Path(tmp_path_factory.mktemp("sagq"))
-    out = {}
-    for comp in (False, True):
-        cfg = SimulationConfig(seed=3, joint_rate_hz=20.0, imu_rate_hz=20.0,
-                               sag_compensation=comp)
-        sim = simulate(robot, plan, springs, cfg)
-        path = write_log(sim.streams, tmp / f"w{int(comp)}.mcap", "mcap")
-        out[comp] = (sim, estimate(ingest(path, joint_names=robot.joint_names), robot,
-                                   springs=springs))
-    return out
+    return brakes_and_compensating_logs(robot, plan, springs,
+                                        Path(tmp_path_factory.mktemp("sagq")))
 
 
 def test_simulator_levels_the_chassis_once_the_foot_is_off(logs: dict) -> None:
-    ph = logs[True][0].physics  # the truth at the joint-state samples
-    moves = logs[True][0].schedule.moves
-    lifts = [k for k, tm in enumerate(moves) if tm.move.kind == "lift"]
-    assert len(lifts) == 2
-    for k in lifts:
-        during = np.flatnonzero(ph.move_index == k)
-        held = ph.base_pose[during[0] - 1]  # still, all feet down, before the lift
-        assert np.ptp(ph.base_pose[during, 2]) > 5e-4  # it dips while the foot unloads
-        swing = ph.move_index == k + 1
-        assert swing.any()
-        np.testing.assert_allclose(ph.base_pose[swing, 2], held[2], atol=1e-6)
-        up = Rotation.from_quat(ph.base_pose[swing, 3:]).apply([0, 0, 1.0])
-        assert np.arccos(np.clip(up[:, 2], -1, 1)).max() < 1e-6
-    # with the brakes the chassis sags as the foot lifts and stays sagged through the swing
-    brakes = logs[False][0].physics
-    k = lifts[0]
-    before = brakes.base_pose[np.flatnonzero(brakes.move_index == k)[0] - 1, 2]
-    assert np.abs(brakes.base_pose[brakes.move_index == k + 1, 2] - before).min() > 5e-4
+    assert assert_levelled_after_each_lift(logs[True][0], min_dip_m=5e-4) == 2
 
 
 def test_estimator_calls_the_brakes_walk_brakes(logs: dict) -> None:
