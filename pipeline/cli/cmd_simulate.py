@@ -291,6 +291,11 @@ def run(args: argparse.Namespace) -> int:
     inputs = [p for p in (args.springs, args.robot, args.rig) if p is not None]
     check_outputs(out, fmt, overwrite=args.overwrite, inputs=inputs)  # before the simulation
     cfg = _config(args)
+    slope = None
+    if args.slope_deg is not None:  # its numbers checked before any work or status line
+        from pipeline.gait.slope import Slope
+
+        slope = Slope.from_degrees(args.slope_deg, args.slope_heading_deg, args.chassis)
     robot = robot_from_args(args, payload_kg=args.payload)
     rig_file = args.rig if args.rig is not None else robot.default_rig_path
     corners = None if rig_file is None else load_rig(rig_file, robot).corners_base_m
@@ -310,11 +315,10 @@ def run(args: argparse.Namespace) -> int:
     _say(f"planning the {args.gait} gait")
     plan = build_plan(robot, args.gait,
                       n_steps=DEFAULT_STEPS if args.steps is None else args.steps)
-    if args.slope_deg is not None:
-        from pipeline.gait.slope import Slope, place_on_slope
+    if slope is not None:
+        from pipeline.gait.slope import place_on_slope
 
-        placed = place_on_slope(robot, plan, Slope.from_degrees(
-            args.slope_deg, args.slope_heading_deg, args.chassis))
+        placed = place_on_slope(robot, plan, slope)
         if placed.unreachable.any():
             raise UsageError(f"on this {args.slope_deg:g} deg slope a leg cannot reach its "
                              "target at some waypoint (swaylab predict --slope-deg names "

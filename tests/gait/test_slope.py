@@ -188,3 +188,14 @@ def test_slope_errors_typed() -> None:
         Slope.from_degrees(float("nan"))
     with pytest.raises(SlopeError, match="chassis"):
         Slope.from_degrees(5.0, 0.0, "tilted")
+
+
+@pytest.mark.parametrize("slope", ["-5", "60", "inf"])
+def test_simulate_bad_slope_one_line_before_any_work(tmp_path: Path,
+                                                     capsys: pytest.CaptureFixture,
+                                                     slope: str) -> None:
+    out = tmp_path / "walk.mcap"
+    code = main(["simulate", "-o", str(out), "--steps", "1", "--slope-deg", slope])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code != 0 and not out.exists() and not list(tmp_path.iterdir())
+    assert len(err) == 1 and "slope" in err[0] and "Traceback" not in err[0]
