@@ -25,16 +25,18 @@ allows) returns ``status="infeasible"`` with HiGHS' reason; nothing is raised.
 
 from __future__ import annotations
 
-import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
 
 from pipeline.gait.errors import OptimisationError
+from pipeline.gait.lplayout import EPSILON_PER_N, LPLayout, constant_rows, lp_layout
 from pipeline.gait.zistatics import grasp
 
-EPSILON_PER_N = 1e-7
+__all__ = ["EPSILON_PER_N", "LPModel", "LPSolution", "LPWorkspace", "balanced_normal_forces",
+           "build_lp", "force_lp", "solve_lp"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +73,18 @@ class LPModel:
     n_torque_rows: int
 
 
+def check_lp_options(variant: str, mu_s: float, fz_fixed: np.ndarray | None, c_count: int
+                     ) -> None:
+    """Raise OptimisationError for an unknown variant, a negative or non-finite mu_s, or a
+    tangential LP without its C pinned normal forces."""
+    if variant not in ("full", "tangential"):
+        raise OptimisationError(f"LP variant must be 'full' or 'tangential', got {variant!r}")
+    if not math.isfinite(mu_s) or mu_s < 0:
+        raise OptimisationError(f"friction coefficient mu_s must be >= 0, got {mu_s!r}")
+    if variant == "tangential" and (fz_fixed is None or np.shape(fz_fixed) != (c_count,)):
+        raise OptimisationError("the tangential LP needs the normal forces fz_fixed (C,)")
+
+
 def balanced_normal_forces(contacts: np.ndarray, com: np.ndarray, weight_n: float,
                            forces: np.ndarray) -> np.ndarray:
     """Normal forces (C,) N to pin in the tangential LP: those of ``forces`` (C, 3) N (e.g. a
@@ -90,12 +104,9 @@ def balanced_normal_forces(contacts: np.ndarray, com: np.ndarray, weight_n: floa
 def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contacts: np.ndarray,
              com: np.ndarray, weight_n: float, mu_s: float, variant: str = "full",
              fz_fixed: np.ndarray | None = None, eps: float = EPSILON_PER_N) -> LPModel:
-    """Assemble the LP of the module docstring."""
-    if variant not in ("full", "tangential"):
-        raise OptimisationError(f"LP variant must be 'full' or 'tangential', got {variant!r}")
-    if not np.isfinite(mu_s) or mu_s < 0:
-        raise OptimisationError(f"friction coefficient mu_s must be >= 0, got {mu_s!r}")
+    """Assemble the LP of the module docstring (dense matrices)."""
     c_count, n = tau_grav.shape
+    check_lp_options(variant, mu_s, fz_fixed, c_count)
     nv = 1 + 6 * c_count
     fo, so = 1, 1 + 3 * c_count
     # torque rows: +-(tau_g - J^T f)/tau_max - t <= 0
@@ -105,7 +116,7 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
     blocks[np.arange(c_count), :, np.arange(c_count), :] = jt  # block diagonal
     a_tau = blocks.reshape(rows, 3 * c_count)
     g = (tau_grav / tau_max).ravel()
-    fixed = _constant_rows(c_count, float(mu_s))
+    fixed = constant_rows(c_count, float(mu_s))
     a_ub = np.zeros((2 * rows + len(fixed), nv))
     a_ub[:2 * rows, 0] = -1.0
     a_ub[:rows, fo:so] = -a_tau
@@ -122,8 +133,7 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
     zc = fo + 3 * np.arange(c_count) + 2
     bounds[zc, 0] = 0.0
     if variant == "tangential":
-        if fz_fixed is None or fz_fixed.shape != (c_count,):
-            raise OptimisationError("the tangential LP needs the normal forces fz_fixed (C,)")
+        assert fz_fixed is not None
         bounds[zc, 0] = fz_fixed
         bounds[zc, 1] = fz_fixed
     c = np.zeros(nv)
@@ -133,63 +143,55 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
                    n_torque_rows=2 * rows)
 
 
-@functools.lru_cache(maxsize=32)
-def _constant_rows(c_count: int, mu_s: float) -> np.ndarray:
-    """The rows of the LP that do not depend on the pose (read-only, (10 C, 1 + 6 C)): per
-    foot the friction pyramid +-f_x, +-f_y <= mu_c f_z (4 rows), then +-f_k <= s_k (6)."""
-    nv = 1 + 6 * c_count
-    fo, so = 1, 1 + 3 * c_count
-    mu_c = mu_s / np.sqrt(2.0)
-    fr = np.zeros((4 * c_count, nv))
-    ef = np.zeros((6 * c_count, nv))
-    for i in range(c_count):
-        x, y, z = fo + 3 * i, fo + 3 * i + 1, fo + 3 * i + 2
-        for r, (col, sign) in enumerate(((x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0))):
-            fr[4 * i + r, col] = sign
-            fr[4 * i + r, z] = -mu_c
-        for k in range(3):
-            for r, sgn in enumerate((1.0, -1.0)):
-                ef[6 * i + 2 * k + r, fo + 3 * i + k] = sgn
-                ef[6 * i + 2 * k + r, so + 3 * i + k] = -1.0
-    out = np.vstack([fr, ef])
-    out.flags.writeable = False
-    return out
-
-
 def solve_lp(model: LPModel, tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
              method: str = "highs") -> LPSolution:
     """Solve ``model`` with HiGHS (``method`` any of SciPy's HiGHS methods)."""
-    c_count, n = tau_grav.shape
     res = linprog(model.c, A_ub=model.a_ub, b_ub=model.b_ub, A_eq=model.a_eq, b_eq=model.b_eq,
                   bounds=[(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None)
                           for lo, hi in model.bounds], method=method)
-    nan = np.full((c_count, 3), np.nan)
     if res.status != 0 or res.x is None:
         why = {2: "infeasible (friction or no-pull constraints cannot balance the weight)",
                3: "unbounded", 4: "numerical difficulties"}.get(res.status, str(res.message))
-        return LPSolution(status="infeasible", reason=f"HiGHS: {why}", t=float("nan"),
-                          objective=float("nan"), forces=nan, tau=np.full((c_count, n), np.nan),
-                          mu_needed=np.full(c_count, np.nan), x=np.zeros(0), y_ub=np.zeros(0),
-                          y_eq=np.zeros(0), y_lo=np.zeros(0), y_hi=np.zeros(0))
-    f = res.x[1:1 + 3 * c_count].reshape(c_count, 3)
-    tau = tau_grav - np.einsum("cij,ci->cj", jac, f)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mu = np.where(f[:, 2] > 1e-9, np.hypot(f[:, 0], f[:, 1]) / f[:, 2], np.nan)
+        return _infeasible(tau_grav.shape, f"HiGHS: {why}")
+    return _optimal(tau_grav, jac, tau_max, res.x, float(res.fun),
+                    np.asarray(res.ineqlin.marginals), np.asarray(res.eqlin.marginals),
+                    np.asarray(res.lower.marginals), np.asarray(res.upper.marginals))
+
+
+def _infeasible(shape: tuple[int, int], reason: str) -> LPSolution:
+    c_count, n = shape
+    return LPSolution(status="infeasible", reason=reason, t=float("nan"),
+                      objective=float("nan"), forces=np.full((c_count, 3), np.nan),
+                      tau=np.full((c_count, n), np.nan), mu_needed=np.full(c_count, np.nan),
+                      x=np.zeros(0), y_ub=np.zeros(0), y_eq=np.zeros(0), y_lo=np.zeros(0),
+                      y_hi=np.zeros(0))
+
+
+def _optimal(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, x: np.ndarray,
+             objective: float, y_ub: np.ndarray, y_eq: np.ndarray, y_lo: np.ndarray,
+             y_hi: np.ndarray) -> LPSolution:
+    """The solution of primal ``x`` (1 + 6C,): forces, torques, t, mu_needed."""
+    c_count = len(tau_grav)
+    f = x[1:1 + 3 * c_count].reshape(c_count, 3)
+    tau = tau_grav - (f[:, None, :] @ jac)[:, 0]  # tau_g - J^T f per foot
+    mu = np.full(c_count, np.nan)
+    np.divide(np.hypot(f[:, 0], f[:, 1]), f[:, 2], out=mu, where=f[:, 2] > 1e-9)
     return LPSolution(status="optimal", reason="", t=float(np.abs(tau / tau_max).max()),
-                      objective=float(res.fun), forces=f, tau=tau, mu_needed=mu, x=res.x,
-                      y_ub=np.asarray(res.ineqlin.marginals), y_eq=np.asarray(res.eqlin.marginals),
-                      y_lo=np.asarray(res.lower.marginals), y_hi=np.asarray(res.upper.marginals))
+                      objective=objective, forces=f, tau=tau, mu_needed=mu, x=x, y_ub=y_ub,
+                      y_eq=y_eq, y_lo=y_lo, y_hi=y_hi)
 
 
 def force_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contacts: np.ndarray,
              com: np.ndarray, weight_n: float, mu_s: float = 1.0, variant: str = "full",
              fz_fixed: np.ndarray | None = None, method: str = "highs",
              workspace: LPWorkspace | None = None) -> LPSolution:
-    """Build and solve the LP of one pose (see the module docstring); with a ``workspace``
-    the persistent HiGHS model is used instead of :func:`scipy.optimize.linprog`."""
-    model = build_lp(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s, variant, fz_fixed)
+    """Build and solve the LP of one pose (see the module docstring) with
+    :func:`scipy.optimize.linprog`, or with a ``workspace`` in its persistent HiGHS model
+    (:meth:`LPWorkspace.solve_pose`, no dense matrices built; ``method`` is then unused)."""
     if workspace is not None:
-        return workspace.solve(model, tau_grav, jac, tau_max)
+        return workspace.solve_pose(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s,
+                                    variant, fz_fixed)
+    model = build_lp(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s, variant, fz_fixed)
     return solve_lp(model, tau_grav, jac, tau_max, method)
 
 
@@ -213,80 +215,87 @@ def _quiet_highs(hs: object) -> object:
 
 
 class LPWorkspace:
-    """One HiGHS model kept across poses of the same shape (C loaded feet, variant): each
-    solve changes only the coefficients and bounds that differ from the previous pose and
-    restarts the dual simplex from the previous basis, about twice as fast as building the LP
-    anew with :func:`scipy.optimize.linprog` (same optimum; ``tests/gait`` checks both)."""
+    """One HiGHS model reused across poses. Each solve passes the pose's whole LP in one call
+    (``passModel`` with the column-wise arrays of :mod:`pipeline.gait.lplayout`: a template
+    with the pose-dependent entries scattered in) and, when the shape (rows, columns, pinned
+    columns) repeats, restarts the dual simplex from the previous optimal basis
+    (``setBasis``; a few iterations between the nearby poses of an SQP). Same LP, same
+    optimum as :func:`solve_lp` on :func:`build_lp` (``tests/gait/test_gait_lp.py``); about
+    3x faster per solve than updating a persistent model coefficient by coefficient
+    (``benchmarks/bench_lp.py``). After an infeasible pose the next one starts cold.
+
+    Duals: y_ub, y_eq are HiGHS' row duals (d objective / d b_ub, b_eq, as in
+    :func:`solve_lp`); the column duals are split by sign into y_lo >= 0 (d objective / d
+    lower bound, a column at its lower bound) and y_hi <= 0 (upper bound), so for a pinned
+    column (the tangential f_z) y_lo + y_hi is d objective / d pinned value."""
 
     def __init__(self) -> None:
         import highspy
 
         self._hs = highspy
         self._h: object | None = None
+        self._basis: object | None = None
         self._key: tuple[int, int, int] | None = None
-        self._a: np.ndarray | None = None
-        self._rows: np.ndarray | None = None
-        self._cols: np.ndarray | None = None
 
     def solve(self, model: LPModel, tau_grav: np.ndarray, jac: np.ndarray,
               tau_max: np.ndarray) -> LPSolution:
         """Solve ``model`` (built by :func:`build_lp`), warm-started when the shape repeats."""
-        hs = self._hs
-        inf = hs.kHighsInf
-        a = np.vstack([model.a_ub, model.a_eq])
-        lo = np.concatenate([np.full(len(model.b_ub), -inf), model.b_eq])
-        hi = np.concatenate([model.b_ub, model.b_eq])
-        cl = np.where(np.isfinite(model.bounds[:, 0]), model.bounds[:, 0], -inf)
-        cu = np.where(np.isfinite(model.bounds[:, 1]), model.bounds[:, 1], inf)
-        key = (a.shape[0], a.shape[1], int(np.count_nonzero(model.bounds[:, 0] ==
-                                                             model.bounds[:, 1])))
-        if self._h is None or key != self._key or self._a is None:
-            from scipy.sparse import csc_matrix
+        from scipy.sparse import csc_matrix
 
-            h = _quiet_highs(hs)
-            lp = hs.HighsLp()
-            lp.num_col_, lp.num_row_ = a.shape[1], a.shape[0]
-            lp.col_cost_, lp.col_lower_, lp.col_upper_ = model.c, cl, cu
-            lp.row_lower_, lp.row_upper_ = lo, hi
-            sp = csc_matrix(a)
-            lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
-            lp.a_matrix_.start_, lp.a_matrix_.index_ = sp.indptr, sp.indices
-            lp.a_matrix_.value_ = sp.data
-            h.passModel(lp)  # type: ignore[attr-defined]
-            self._h, self._key, self._a = h, key, a
-        else:
-            h = self._h
-            rr, cc = np.nonzero(a != self._a)
-            for r, c, v in zip(rr.tolist(), cc.tolist(), a[rr, cc].tolist(), strict=True):
-                h.changeCoeff(r, c, v)  # type: ignore[attr-defined]
-            idx = np.arange(len(lo), dtype=np.int32)
-            h.changeRowsBounds(len(lo), idx, lo, hi)  # type: ignore[attr-defined]
-            cidx = np.arange(len(cl), dtype=np.int32)
-            h.changeColsBounds(len(cl), cidx, cl, cu)  # type: ignore[attr-defined]
-            self._a = a
+        a = csc_matrix(np.vstack([model.a_ub, model.a_eq]))
+        n_ub = len(model.b_ub)
+        lo = np.concatenate([np.full(n_ub, -np.inf), model.b_eq])
+        hi = np.concatenate([model.b_ub, model.b_eq])
+        pinned = int(np.count_nonzero(model.bounds[:, 0] == model.bounds[:, 1]))
+        return self._run(a.indptr.astype(np.int32), a.indices.astype(np.int32), a.data,
+                         model.c, np.ascontiguousarray(model.bounds[:, 0]),
+                         np.ascontiguousarray(model.bounds[:, 1]), lo, hi, n_ub, pinned,
+                         tau_grav, jac, tau_max)
+
+    def solve_pose(self, tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
+                   contacts: np.ndarray, com: np.ndarray, weight_n: float, mu_s: float = 1.0,
+                   variant: str = "full", fz_fixed: np.ndarray | None = None) -> LPSolution:
+        """The LP of one pose (arguments of :func:`force_lp`), warm-started when the shape
+        repeats; raises OptimisationError for the bad options :func:`build_lp` rejects."""
+        c_count, n = tau_grav.shape
+        check_lp_options(variant, mu_s, fz_fixed, c_count)
+        lay: LPLayout = lp_layout(c_count, n, float(mu_s))
+        tangential = variant == "tangential"
+        cl, cu = lay.col_bounds(fz_fixed if tangential else None)
+        lo, hi = lay.row_bounds(tau_grav, tau_max, weight_n)
+        return self._run(lay.start, lay.index, lay.values(jac, tau_max, contacts, com),
+                         lay.cost, cl, cu, lo, hi, lay.n_ub, c_count if tangential else 0,
+                         tau_grav, jac, tau_max)
+
+    def _run(self, start: np.ndarray, index: np.ndarray, value: np.ndarray, cost: np.ndarray,
+             col_lower: np.ndarray, col_upper: np.ndarray, row_lower: np.ndarray,
+             row_upper: np.ndarray, n_ub: int, pinned: int, tau_grav: np.ndarray,
+             jac: np.ndarray, tau_max: np.ndarray) -> LPSolution:
+        """Pass the LP (column-wise arrays), warm-start, run, unpack."""
+        hs = self._hs
+        if self._h is None:
+            self._h = _quiet_highs(hs)
+        h = self._h
+        n_col, n_row = len(cost), len(row_lower)
+        key = (n_row, n_col, pinned)
+        passed = h.passModel(  # type: ignore[attr-defined]
+            n_col, n_row, len(value), 1, 1, 0.0, cost, col_lower, col_upper, row_lower,
+            row_upper, start, index, value, np.zeros(n_col, np.int32))  # colwise, minimise
+        if passed == hs.HighsStatus.kError:
+            self._basis = None
+            return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
+        if self._basis is not None and key == self._key:
+            h.setBasis(self._basis)  # type: ignore[attr-defined]
         h.run()  # type: ignore[attr-defined]
         status = h.getModelStatus()  # type: ignore[attr-defined]
-        c_count, n = tau_grav.shape
         if status != hs.HighsModelStatus.kOptimal:
-            self._h = None
+            self._basis = None
             why = h.modelStatusToString(status)  # type: ignore[attr-defined]
-            return LPSolution(status="infeasible", reason=f"HiGHS: {why}",
-                              t=float("nan"), objective=float("nan"),
-                              forces=np.full((c_count, 3), np.nan),
-                              tau=np.full((c_count, n), np.nan),
-                              mu_needed=np.full(c_count, np.nan), x=np.zeros(0),
-                              y_ub=np.zeros(0), y_eq=np.zeros(0), y_lo=np.zeros(0),
-                              y_hi=np.zeros(0))
+            return _infeasible(tau_grav.shape, f"HiGHS: {why}")
+        self._basis, self._key = h.getBasis(), key  # type: ignore[attr-defined]
         sol = h.getSolution()  # type: ignore[attr-defined]
         x = np.asarray(sol.col_value)
         row_dual = np.asarray(sol.row_dual)
         col_dual = np.asarray(sol.col_dual)
-        n_ub = len(model.b_ub)
-        f = x[1:1 + 3 * c_count].reshape(c_count, 3)
-        tau = tau_grav - np.einsum("cij,ci->cj", jac, f)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mu = np.where(f[:, 2] > 1e-9, np.hypot(f[:, 0], f[:, 1]) / f[:, 2], np.nan)
-        return LPSolution(status="optimal", reason="", t=float(np.abs(tau / tau_max).max()),
-                          objective=float(model.c @ x), forces=f, tau=tau, mu_needed=mu, x=x,
-                          y_ub=row_dual[:n_ub], y_eq=row_dual[n_ub:], y_lo=col_dual,
-                          y_hi=np.zeros_like(col_dual))
+        return _optimal(tau_grav, jac, tau_max, x, float(cost @ x), row_dual[:n_ub],
+                        row_dual[n_ub:], np.maximum(col_dual, 0.0), np.minimum(col_dual, 0.0))
