@@ -25,18 +25,23 @@ allows) returns ``status="infeasible"`` with HiGHS' reason; nothing is raised.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import linprog
 
-from pipeline.gait.errors import OptimisationError
-from pipeline.gait.lplayout import EPSILON_PER_N, LPLayout, constant_rows, lp_layout
+from pipeline.gait.lplayout import (
+    EPSILON_PER_N,
+    LPArrays,
+    check_lp_options,
+    constant_rows,
+    pose_arrays,
+    row_major_rank,
+)
 from pipeline.gait.zistatics import grasp
 
-__all__ = ["EPSILON_PER_N", "LPModel", "LPSolution", "LPWorkspace", "balanced_normal_forces",
-           "build_lp", "force_lp", "solve_lp"]
+__all__ = ["EPSILON_PER_N", "IncrementalLPWorkspace", "LPModel", "LPSolution", "LPWorkspace",
+           "balanced_normal_forces", "build_lp", "force_lp", "solve_lp"]
 
 
 @dataclass(frozen=True)
@@ -71,18 +76,6 @@ class LPModel:
     b_eq: np.ndarray
     bounds: np.ndarray
     n_torque_rows: int
-
-
-def check_lp_options(variant: str, mu_s: float, fz_fixed: np.ndarray | None, c_count: int
-                     ) -> None:
-    """Raise OptimisationError for an unknown variant, a negative or non-finite mu_s, or a
-    tangential LP without its C pinned normal forces."""
-    if variant not in ("full", "tangential"):
-        raise OptimisationError(f"LP variant must be 'full' or 'tangential', got {variant!r}")
-    if not math.isfinite(mu_s) or mu_s < 0:
-        raise OptimisationError(f"friction coefficient mu_s must be >= 0, got {mu_s!r}")
-    if variant == "tangential" and (fz_fixed is None or np.shape(fz_fixed) != (c_count,)):
-        raise OptimisationError("the tangential LP needs the normal forces fz_fixed (C,)")
 
 
 def balanced_normal_forces(contacts: np.ndarray, com: np.ndarray, weight_n: float,
@@ -214,6 +207,21 @@ def _quiet_highs(hs: object) -> object:
     return h
 
 
+def _model_arrays(model: LPModel) -> LPArrays:
+    from scipy.sparse import csc_matrix
+
+    a = csc_matrix(np.vstack([model.a_ub, model.a_eq]))
+    n_ub = len(model.b_ub)
+    rows, cols = a.indices.astype(np.int32), np.repeat(np.arange(a.shape[1]), np.diff(a.indptr))
+    return LPArrays(start=a.indptr.astype(np.int32), index=rows, value=a.data, col_of=cols,
+                   row_major=row_major_rank(rows, cols), cost=model.c,
+                   col_lower=np.ascontiguousarray(model.bounds[:, 0]),
+                   col_upper=np.ascontiguousarray(model.bounds[:, 1]),
+                   row_lower=np.concatenate([np.full(n_ub, -np.inf), model.b_eq]),
+                   row_upper=np.concatenate([model.b_ub, model.b_eq]), n_ub=n_ub,
+                   pinned=int(np.count_nonzero(model.bounds[:, 0] == model.bounds[:, 1])))
+
+
 class LPWorkspace:
     """One HiGHS model reused across poses. Each solve passes the pose's whole LP in one call
     (``passModel`` with the column-wise arrays of :mod:`pipeline.gait.lplayout`: a template
@@ -221,8 +229,13 @@ class LPWorkspace:
     columns) repeats, restarts the dual simplex from the previous optimal basis
     (``setBasis``; a few iterations between the nearby poses of an SQP). Same LP, same
     optimum as :func:`solve_lp` on :func:`build_lp` (``tests/gait/test_gait_lp.py``); about
-    3x faster per solve than updating a persistent model coefficient by coefficient
-    (``benchmarks/bench_lp.py``). After an infeasible pose the next one starts cold.
+    twice as fast per solve as :class:`IncrementalLPWorkspace` (``benchmarks/bench_lp.py``).
+    After an infeasible pose the next one starts cold.
+
+    Where the optimum is degenerate (several optimal vertices or duals, e.g. the tangential
+    LP's pinned f_z and its x, y moment rows) the vertex and duals it ends at may differ from
+    :class:`IncrementalLPWorkspace`'s (the simplex starts from the same basis, with other
+    pricing weights), and an SQP on the LP optimum may then take another path.
 
     Duals: y_ub, y_eq are HiGHS' row duals (d objective / d b_ub, b_eq, as in
     :func:`solve_lp`); the column duals are split by sign into y_lo >= 0 (d objective / d
@@ -240,62 +253,99 @@ class LPWorkspace:
     def solve(self, model: LPModel, tau_grav: np.ndarray, jac: np.ndarray,
               tau_max: np.ndarray) -> LPSolution:
         """Solve ``model`` (built by :func:`build_lp`), warm-started when the shape repeats."""
-        from scipy.sparse import csc_matrix
-
-        a = csc_matrix(np.vstack([model.a_ub, model.a_eq]))
-        n_ub = len(model.b_ub)
-        lo = np.concatenate([np.full(n_ub, -np.inf), model.b_eq])
-        hi = np.concatenate([model.b_ub, model.b_eq])
-        pinned = int(np.count_nonzero(model.bounds[:, 0] == model.bounds[:, 1]))
-        return self._run(a.indptr.astype(np.int32), a.indices.astype(np.int32), a.data,
-                         model.c, np.ascontiguousarray(model.bounds[:, 0]),
-                         np.ascontiguousarray(model.bounds[:, 1]), lo, hi, n_ub, pinned,
-                         tau_grav, jac, tau_max)
+        return self._solve(_model_arrays(model), tau_grav, jac, tau_max)
 
     def solve_pose(self, tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
                    contacts: np.ndarray, com: np.ndarray, weight_n: float, mu_s: float = 1.0,
                    variant: str = "full", fz_fixed: np.ndarray | None = None) -> LPSolution:
         """The LP of one pose (arguments of :func:`force_lp`), warm-started when the shape
         repeats; raises OptimisationError for the bad options :func:`build_lp` rejects."""
-        c_count, n = tau_grav.shape
-        check_lp_options(variant, mu_s, fz_fixed, c_count)
-        lay: LPLayout = lp_layout(c_count, n, float(mu_s))
-        tangential = variant == "tangential"
-        cl, cu = lay.col_bounds(fz_fixed if tangential else None)
-        lo, hi = lay.row_bounds(tau_grav, tau_max, weight_n)
-        return self._run(lay.start, lay.index, lay.values(jac, tau_max, contacts, com),
-                         lay.cost, cl, cu, lo, hi, lay.n_ub, c_count if tangential else 0,
-                         tau_grav, jac, tau_max)
+        return self._solve(pose_arrays(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s,
+                                        variant, fz_fixed), tau_grav, jac, tau_max)
 
-    def _run(self, start: np.ndarray, index: np.ndarray, value: np.ndarray, cost: np.ndarray,
-             col_lower: np.ndarray, col_upper: np.ndarray, row_lower: np.ndarray,
-             row_upper: np.ndarray, n_ub: int, pinned: int, tau_grav: np.ndarray,
-             jac: np.ndarray, tau_max: np.ndarray) -> LPSolution:
-        """Pass the LP (column-wise arrays), warm-start, run, unpack."""
-        hs = self._hs
-        if self._h is None:
-            self._h = _quiet_highs(hs)
-        h = self._h
-        n_col, n_row = len(cost), len(row_lower)
-        key = (n_row, n_col, pinned)
+    def _pass(self, h: object, lp: LPArrays, keep: np.ndarray | None = None) -> bool:
+        """Load ``lp`` into ``h`` (only the entries ``keep`` if given); False if HiGHS
+        rejects its data."""
+        start, index, value = lp.start, lp.index, lp.value
+        if keep is not None:
+            start = np.searchsorted(np.flatnonzero(keep), start).astype(np.int32)
+            index, value = index[keep], value[keep]
         passed = h.passModel(  # type: ignore[attr-defined]
-            n_col, n_row, len(value), 1, 1, 0.0, cost, col_lower, col_upper, row_lower,
-            row_upper, start, index, value, np.zeros(n_col, np.int32))  # colwise, minimise
-        if passed == hs.HighsStatus.kError:
+            len(lp.cost), len(lp.row_lower), len(value), 1, 1, 0.0, lp.cost, lp.col_lower,
+            lp.col_upper, lp.row_lower, lp.row_upper, start, index, value,
+            np.zeros(len(lp.cost), np.int32))  # column-wise, minimise, continuous
+        return bool(passed != self._hs.HighsStatus.kError)
+
+    def _solve(self, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
+               tau_max: np.ndarray) -> LPSolution:
+        """Pass the LP, warm-start, run, unpack."""
+        if self._h is None:
+            self._h = _quiet_highs(self._hs)
+        h = self._h
+        if not self._pass(h, lp):
             self._basis = None
             return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
-        if self._basis is not None and key == self._key:
+        if self._basis is not None and lp.key == self._key:
             h.setBasis(self._basis)  # type: ignore[attr-defined]
+        sol = self._run(h, lp, tau_grav, jac, tau_max)
+        self._basis = h.getBasis() if sol.status == "optimal" else None  # type: ignore[attr-defined]
+        self._key = lp.key
+        return sol
+
+    def _run(self, h: object, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
+             tau_max: np.ndarray) -> LPSolution:
         h.run()  # type: ignore[attr-defined]
         status = h.getModelStatus()  # type: ignore[attr-defined]
-        if status != hs.HighsModelStatus.kOptimal:
-            self._basis = None
+        if status != self._hs.HighsModelStatus.kOptimal:
             why = h.modelStatusToString(status)  # type: ignore[attr-defined]
             return _infeasible(tau_grav.shape, f"HiGHS: {why}")
-        self._basis, self._key = h.getBasis(), key  # type: ignore[attr-defined]
         sol = h.getSolution()  # type: ignore[attr-defined]
         x = np.asarray(sol.col_value)
         row_dual = np.asarray(sol.row_dual)
         col_dual = np.asarray(sol.col_dual)
-        return _optimal(tau_grav, jac, tau_max, x, float(cost @ x), row_dual[:n_ub],
-                        row_dual[n_ub:], np.maximum(col_dual, 0.0), np.minimum(col_dual, 0.0))
+        return _optimal(tau_grav, jac, tau_max, x, float(lp.cost @ x), row_dual[:lp.n_ub],
+                        row_dual[lp.n_ub:], np.maximum(col_dual, 0.0),
+                        np.minimum(col_dual, 0.0))
+
+
+class IncrementalLPWorkspace(LPWorkspace):
+    """The persistent HiGHS model updated in place: the first pose of a shape is passed
+    whole (its exact zeros left out), then each pose changes the matrix entries that differ
+    from the previous pose's, one ``changeCoeff`` call each in row-major order, and every
+    row and column bound; the dual simplex goes on from HiGHS' state of the previous solve.
+    The same HiGHS calls as the workspace this package had before :class:`LPWorkspace`
+    (which built dense matrices and compared them whole), so the same vertices and duals
+    bit for bit; about 1.3x faster than that one, half as fast as :class:`LPWorkspace`
+    (``benchmarks/bench_lp.py``). After an infeasible pose the model is built anew."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._last: LPArrays | None = None
+
+    def _solve(self, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
+               tau_max: np.ndarray) -> LPSolution:
+        last, h = self._last, self._h
+        same = (h is not None and last is not None and lp.key == self._key
+                and np.array_equal(lp.start, last.start) and np.array_equal(lp.index, last.index))
+        if not same or h is None or last is None:
+            h = _quiet_highs(self._hs)
+            if not self._pass(h, lp, lp.value != 0):
+                self._h = self._last = None
+                return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
+            self._h, self._key = h, lp.key
+        else:
+            changed = np.flatnonzero(lp.value != last.value)
+            changed = changed[np.argsort(lp.row_major[changed])]
+            for r, c, v in zip(lp.index[changed].tolist(), lp.col_of[changed].tolist(),
+                               lp.value[changed].tolist(), strict=True):
+                h.changeCoeff(r, c, v)  # type: ignore[attr-defined]
+            n_row, n_col = len(lp.row_lower), len(lp.cost)
+            h.changeRowsBounds(n_row, np.arange(n_row, dtype=np.int32),  # type: ignore[attr-defined]
+                               lp.row_lower, lp.row_upper)
+            h.changeColsBounds(n_col, np.arange(n_col, dtype=np.int32),  # type: ignore[attr-defined]
+                               lp.col_lower, lp.col_upper)
+        self._last = lp
+        sol = self._run(h, lp, tau_grav, jac, tau_max)
+        if sol.status != "optimal":
+            self._h = self._last = None
+        return sol

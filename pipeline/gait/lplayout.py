@@ -1,5 +1,6 @@
 """The sparse, column-wise layout of the contact-force LP of :mod:`pipeline.gait.lp` for one
-shape, and the arrays of one pose written into it (thesis ch. 6, eqs. 6.3-6.22).
+shape, and the arrays of one pose written into it (:func:`pose_arrays`; thesis ch. 6, eqs.
+6.3-6.22).
 
 In: the shape once -- C loaded feet, n joints per leg, mu_s (:func:`lp_layout`, cached); then
 per pose tau_g (C, n) N m, J (C, 3, n) m/rad, tau_max (C, n) N m, contact points (C, 3) m and
@@ -26,9 +27,12 @@ once, so a pose costs two scatters into a copy of the constant template.
 from __future__ import annotations
 
 import functools
+import math
 from dataclasses import dataclass
 
 import numpy as np
+
+from pipeline.gait.errors import OptimisationError
 
 EPSILON_PER_N = 1e-7
 
@@ -92,6 +96,10 @@ class LPLayout:
     """... (6 C,) times this sign."""
     fz_cols: np.ndarray
     """(C,) the columns of the normal forces f_z,i."""
+    col_of: np.ndarray
+    """(nnz,) the column of each entry (``index`` holds the rows) ..."""
+    row_major: np.ndarray
+    """... and (nnz,) each entry's rank in row-major order."""
 
     def values(self, jac: np.ndarray, tau_max: np.ndarray, contacts: np.ndarray,
                com: np.ndarray) -> np.ndarray:
@@ -174,9 +182,73 @@ def lp_layout(c_count: int, n: int, mu_s: float, eps: float = EPSILON_PER_N) -> 
                    row_lower=row_lower, row_upper=np.zeros(n_row),
                    torque_pos=np.stack([where[tag == 0], where[tag == 1]]),
                    moment_pos=where[tag == 2], moment_src=m_src, moment_sign=m_sign,
-                   fz_cols=zc)
+                   fz_cols=zc, col_of=cols[order], row_major=row_major_rank(rows[order],
+                                                                        cols[order]))
     for a in (out.start, out.index, out.value, out.cost, out.col_lower, out.col_upper,
               out.row_lower, out.row_upper, out.torque_pos, out.moment_pos,
-              out.moment_src, out.moment_sign, out.fz_cols):
+              out.moment_src, out.moment_sign, out.fz_cols, out.col_of, out.row_major):
         a.flags.writeable = False
     return out
+
+
+def row_major_rank(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """(nnz,) the rank of each entry (row, column) in row-major order."""
+    rank = np.empty(len(rows), np.int64)
+    rank[np.lexsort((cols, rows))] = np.arange(len(rows))
+    return rank
+
+
+def check_lp_options(variant: str, mu_s: float, fz_fixed: np.ndarray | None, c_count: int
+                     ) -> None:
+    """Raise OptimisationError for an unknown variant, a negative or non-finite mu_s, or a
+    tangential LP without its C pinned normal forces."""
+    if variant not in ("full", "tangential"):
+        raise OptimisationError(f"LP variant must be 'full' or 'tangential', got {variant!r}")
+    if not math.isfinite(mu_s) or mu_s < 0:
+        raise OptimisationError(f"friction coefficient mu_s must be >= 0, got {mu_s!r}")
+    if variant == "tangential" and (fz_fixed is None or np.shape(fz_fixed) != (c_count,)):
+        raise OptimisationError("the tangential LP needs the normal forces fz_fixed (C,)")
+
+
+@dataclass(frozen=True)
+class LPArrays:
+    """One LP in HiGHS' column-wise form: start (n_col + 1,), index (nnz,) rows, value
+    (nnz,), col_of (nnz,) columns, row_major (nnz,) row-major ranks; cost and column bounds
+    (n_col,), row bounds (n_row,); the first n_ub rows are the inequalities; ``pinned``
+    columns have equal bounds."""
+
+    start: np.ndarray
+    index: np.ndarray
+    value: np.ndarray
+    col_of: np.ndarray
+    row_major: np.ndarray
+    cost: np.ndarray
+    col_lower: np.ndarray
+    col_upper: np.ndarray
+    row_lower: np.ndarray
+    row_upper: np.ndarray
+    n_ub: int
+    pinned: int
+
+    @property
+    def key(self) -> tuple[int, int, int]:
+        """The shape a basis carries over between: (rows, columns, pinned columns)."""
+        return len(self.row_lower), len(self.cost), self.pinned
+
+
+def pose_arrays(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
+                contacts: np.ndarray, com: np.ndarray, weight_n: float, mu_s: float,
+                variant: str, fz_fixed: np.ndarray | None) -> LPArrays:
+    """The LP of one pose (the arguments of :func:`pipeline.gait.lp.force_lp`) in its
+    shape's layout; raises OptimisationError for bad options (:func:`check_lp_options`)."""
+    c_count, n = tau_grav.shape
+    check_lp_options(variant, mu_s, fz_fixed, c_count)
+    lay = lp_layout(c_count, n, float(mu_s))
+    tangential = variant == "tangential"
+    cl, cu = lay.col_bounds(fz_fixed if tangential else None)
+    lo, hi = lay.row_bounds(tau_grav, tau_max, weight_n)
+    return LPArrays(start=lay.start, index=lay.index,
+                    value=lay.values(jac, tau_max, contacts, com),
+                    col_of=lay.col_of, row_major=lay.row_major, cost=lay.cost, col_lower=cl,
+                    col_upper=cu, row_lower=lo, row_upper=hi, n_ub=lay.n_ub,
+                    pinned=c_count if tangential else 0)

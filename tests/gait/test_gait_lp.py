@@ -1,5 +1,7 @@
 """The null-space LP (thesis ch. 6): physics residuals, an independent formulation, the
-single-leg V shape, infeasibility."""
+single-leg V shape, infeasibility; the persistent workspace against linprog along an SQP
+path, across shape changes and an infeasible pose, and its duals against finite differences
+of the optimum."""
 
 from __future__ import annotations
 
@@ -8,8 +10,17 @@ import pytest
 from scipy.linalg import null_space
 from scipy.optimize import linprog
 
-from pipeline.gait.lp import LPWorkspace, build_lp, force_lp, solve_lp
+from pipeline.gait.lp import (
+    IncrementalLPWorkspace,
+    LPSolution,
+    LPWorkspace,
+    build_lp,
+    force_lp,
+    solve_lp,
+)
 from pipeline.gait.reference import plan_reference_gait
+from pipeline.gait.stepproblem import DOF_NAMES, StepProblem
+from pipeline.gait.sway import step_problems
 from pipeline.gait.zistatics import grasp
 from pipeline.robot.kinematics import leg_kinematics
 from pipeline.robot.model import Robot
@@ -152,3 +163,176 @@ def test_single_leg_torque_ratio_is_v_shaped_in_fx(athlete: Robot) -> None:
     assert vmax.min() < vmax[len(fx) // 2]  # f_x = 0 is not optimal
     # pitch joints (HP, KP, AP) have axes along the leg's lateral direction (world x here)
     assert np.allclose(jac[0, [1, 2, 4]], 0.0, atol=1e-12)
+
+
+# --- the persistent workspace (the SQP's path) against linprog on a fresh model -------------
+
+def _stance_pose(robot: Robot, offset_m: np.ndarray, step: int = 4) -> dict:
+    """All six feet loaded: the start of a lift, the body shifted by ``offset_m`` (3,) with the
+    joint angles kept (the feet move with it; still a valid statics problem)."""
+    plan = plan_reference_gait(robot, distance_m=1.5)
+    w = next(m for m in plan.moves if m.step == step and m.kind == "lift").start
+    base = w.base_pose.copy()
+    base[:3] += offset_m
+    kin = leg_kinematics(robot, base, w.q_rad[None])
+    ld = np.ones(robot.n_legs, bool)
+    return {"tg": kin.gravity_torque_nm[0], "jac": kin.jacobian[0],
+            "tm": robot.tau_max_nm.reshape(6, 6), "p": kin.contact_world_m[0],
+            "c": kin.com_world_m[0], "w": robot.weight_n,
+            "fzi": zero_interaction_forces(kin.contact_world_m, kin.com_world_m,
+                                           robot.weight_n, ld[None])[0]}
+
+
+def _step_pose(prob: StepProblem, theta: np.ndarray) -> dict:
+    """The five loaded feet of a step problem at body offset ``theta`` (as swaylp's LP)."""
+    e = prob.evaluate(theta)
+    return {"tg": e.tau_grav, "jac": e.jac, "tm": prob.tau_max,
+            "p": e.frames.contact[:prob.robot.n_legs][prob.loaded], "c": e.com,
+            "w": prob.robot.weight_n, "fzi": e.forces}
+
+
+@pytest.fixture(scope="module")
+def sqp_poses(athlete: Robot) -> list[dict]:
+    """A random walk of body offsets of one step (1 cm, 0.5 deg a move, as an SQP's line
+    searches visit them), then two far random offsets, then the walk again."""
+    prob = step_problems(athlete, plan_reference_gait(athlete, distance_m=1.5), 3,
+                         DOF_NAMES, "lift", 0.05)[0]
+    rng = np.random.default_rng(7)
+    scale = np.array([0.01, 0.01, 0.01, 0.009, 0.009, 0.009])
+    walk = np.cumsum(rng.normal(size=(12, 6)) * scale, axis=0)
+    far = rng.uniform(-1, 1, size=(2, 6)) * np.array([0.1, 0.1, 0.05, 0.05, 0.05, 0.05])
+    return [_step_pose(prob, t) for t in np.concatenate([walk, far, walk[::-1]])]
+
+
+def _lp(p: dict, variant: str, workspace: LPWorkspace | None = None, mu_s: float = 1.0,
+        fz: np.ndarray | None = None) -> LPSolution:
+    fz = p["fzi"][:, 2] if fz is None else fz
+    return force_lp(p["tg"], p["jac"], p["tm"], p["p"], p["c"], p["w"], mu_s, variant,
+                    fz if variant == "tangential" else None, workspace=workspace)
+
+
+def _assert_same_optimum(ws: LPSolution, ref: LPSolution, p: dict, variant: str,
+                         mu_s: float = 1.0) -> None:
+    """``ws`` is an optimum of the same LP as ``ref`` (linprog): same objective, and its
+    forces satisfy every constraint of the LP (balance, friction, no pull, pins, t). The
+    forces themselves need not be equal: where the optimum is not unique (another force
+    split with the same effort) each solver may end at a different vertex."""
+    assert ws.status == ref.status == "optimal"
+    assert ws.objective == pytest.approx(ref.objective, abs=1e-7)
+    assert ws.t == pytest.approx(ref.t, abs=1e-6)
+    f = ws.forces
+    wrench = grasp(p["p"], p["c"]) @ f.ravel() - np.array([0, 0, p["w"], 0, 0, 0])
+    assert np.abs(wrench).max() < 1e-6 * p["w"]
+    assert np.all(f[:, 2] >= -1e-7)
+    assert np.all(np.abs(f[:, :2]) <= mu_s / np.sqrt(2) * f[:, 2][:, None] + 1e-6)
+    ratio = np.abs(p["tg"] - np.einsum("cij,ci->cj", p["jac"], f)) / p["tm"]
+    assert ratio.max() == pytest.approx(ws.t, abs=1e-12)
+    if variant == "tangential":
+        assert np.allclose(f[:, 2], p["fzi"][:, 2], atol=1e-7)
+
+
+WORKSPACES = [LPWorkspace, IncrementalLPWorkspace]
+
+
+@pytest.mark.parametrize("workspace", WORKSPACES)
+@pytest.mark.parametrize("variant", ["full", "tangential"])
+def test_workspace_follows_linprog_along_an_sqp_path(sqp_poses: list[dict], variant: str,
+                                                      workspace: type[LPWorkspace]) -> None:
+    ws = workspace()
+    for p in sqp_poses:
+        _assert_same_optimum(_lp(p, variant, ws), _lp(p, variant), p, variant)
+
+
+@pytest.mark.parametrize("workspace", WORKSPACES)
+@pytest.mark.parametrize("variant", ["full", "tangential"])
+def test_workspace_across_shape_changes_and_an_infeasible_pose(
+        athlete: Robot, sqp_poses: list[dict], variant: str, workspace: type[LPWorkspace]
+) -> None:
+    """C = 5 -> 6 -> 5 loaded feet, then an infeasible LP (tangential: normal forces that do
+    not carry the weight; full: the CoM moved 5 m out of the support), then feasible poses
+    again: each answer is linprog's."""
+    six = [_stance_pose(athlete, np.array([dx, -dx, 0.0])) for dx in (0.0, 0.02, -0.03)]
+    ws = workspace()
+    for p in sqp_poses[:3] + six + sqp_poses[3:6]:
+        _assert_same_optimum(_lp(p, variant, ws), _lp(p, variant), p, variant)
+    bad = dict(sqp_poses[6])
+    if variant == "tangential":
+        bad["fzi"] = bad["fzi"] * 1.5
+    else:
+        bad["c"] = bad["c"] + np.array([5.0, 0.0, 0.0])
+    got = _lp(bad, variant, ws)
+    assert got.status == _lp(bad, variant).status == "infeasible"
+    assert np.isnan(got.t) and got.y_ub.size == 0
+    for p in sqp_poses[7:10] + six[:1] + sqp_poses[10:12]:
+        _assert_same_optimum(_lp(p, variant, ws), _lp(p, variant), p, variant)
+
+
+@pytest.mark.parametrize("workspace", WORKSPACES)
+def test_workspace_friction_change_keeps_the_shape(sqp_poses: list[dict],
+                                                   workspace: type[LPWorkspace]) -> None:
+    """mu_s changes the friction rows' coefficients but not the shape: the warm start from
+    the previous basis still ends at linprog's optimum."""
+    ws = workspace()
+    for p, mu_s in zip(sqp_poses[:6], (1.0, 0.4, 0.4, 1.0, 0.7, 0.0), strict=True):
+        sol = _lp(p, "full", ws, mu_s=mu_s)
+        ref = _lp(p, "full", mu_s=mu_s)
+        _assert_same_optimum(sol, ref, p, "full", mu_s)
+
+
+def _null_fz(p: dict) -> np.ndarray:
+    """(C,) a unit change of the normal forces that keeps sum f_z and the x, y moments of
+    the normal forces about the CoM (the balance rows f_z enters) unchanged."""
+    r = p["p"] - p["c"]
+    return null_space(np.stack([np.ones(len(r)), r[:, 1], r[:, 0]]))[:, 0]
+
+
+@pytest.mark.parametrize("workspace", WORKSPACES)
+@pytest.mark.parametrize("variant", ["full", "tangential"])
+def test_workspace_duals_are_the_optimum_s_derivatives(sqp_poses: list[dict], variant: str,
+                                                       workspace: type[LPWorkspace]) -> None:
+    """Envelope theorem, as swaylp's gradient uses the duals: along a random change of
+    tau_g, J, the contacts, the CoM (and, tangential, of the pinned f_z within the balance
+    rows), d objective = (y2 - y1) . (d tau_g - dJ^T f) / tau_max
+    - y_eq[3:] . sum_i (dp_i - dc) x f_i + (y_lo + y_hi)[f_z] . d f_z; full variant: and
+    d objective / d W = y_eq[2]. Checked against central differences of linprog's optimum
+    on a fresh model at each side. J changes only where it is not a structural zero (HiGHS
+    drops matrix entries below 1e-9, swaylp's dJ is zero there too). With f_z pinned the
+    contacts and the CoM stay: moving them horizontally changes the x, y moments of the
+    pinned normal forces, which the tangential ones cannot balance on flat ground
+    (infeasible), and vertically the optimum has a kink (those moment rows' duals are not
+    unique; the pins carry them)."""
+    rng = np.random.default_rng(3)
+    ws = workspace()
+    tangential = variant == "tangential"
+    for p in sqp_poses[:4]:
+        sol = _lp(p, variant, ws)
+        c_count, n = p["tg"].shape
+        rows = c_count * n
+        moved = 0.0 if tangential else 1.0
+        d = {"tg": rng.normal(size=p["tg"].shape) * 0.01 * p["tm"],
+             "jac": rng.normal(size=p["jac"].shape) * 1e-3 * (np.abs(p["jac"]) > 1e-6),
+             "p": rng.normal(size=(c_count, 3)) * 1e-3 * moved,
+             "c": rng.normal(size=3) * 1e-3 * moved, "fz": _null_fz(p) * 10.0 * tangential}
+        f = sol.forces
+        d_tau = d["tg"] - np.einsum("cij,ci->cj", d["jac"], f)
+        y1, y2 = sol.y_ub[:rows], sol.y_ub[rows:2 * rows]
+        zc = 1 + 3 * np.arange(c_count) + 2
+        predicted = ((y2 - y1) @ (d_tau / p["tm"]).ravel()
+                     - sol.y_eq[3:] @ np.cross(d["p"] - d["c"], f).sum(axis=0)
+                     + (sol.y_lo + sol.y_hi)[zc] @ d["fz"])
+
+        def at(h: float, p: dict = p, d: dict = d) -> float:
+            q = {k: p[k] + h * d[k] for k in ("tg", "jac", "p", "c")}
+            q.update(tm=p["tm"], w=p["w"], fzi=p["fzi"])
+            return _lp(q, variant, fz=p["fzi"][:, 2] + h * d["fz"]).objective
+
+        h = 1e-4
+        numeric = (at(h) - at(-h)) / (2 * h)
+        assert predicted == pytest.approx(numeric, rel=1e-4, abs=1e-7)
+        if variant == "full":
+            dw = 10.0
+            q = dict(p, w=p["w"] + dw)
+            qm = dict(p, w=p["w"] - dw)
+            assert sol.y_eq[2] == pytest.approx(
+                (_lp(q, variant).objective - _lp(qm, variant).objective) / (2 * dw),
+                rel=1e-4, abs=1e-10)
