@@ -26,6 +26,7 @@ allows) returns ``status="infeasible"`` with HiGHS' reason; nothing is raised.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from scipy.optimize import linprog
@@ -242,6 +243,12 @@ class LPWorkspace:
     lower bound, a column at its lower bound) and y_hi <= 0 (upper bound), so for a pinned
     column (the tangential f_z) y_lo + y_hi is d objective / d pinned value."""
 
+    options: ClassVar[tuple[tuple[str, int], ...]] = (("simplex_dual_edge_weight_strategy", 1),)
+    """HiGHS options: Devex pricing -- from a warm-start basis HiGHS' default (dual steepest
+    edge) first computes the exact edge weights, one solve per row, which is a fifth of a
+    solve of these small LPs; the optima agree to 1e-11 on the SQP poses of
+    ``benchmarks/bench_lp.py``."""
+
     def __init__(self) -> None:
         import highspy
 
@@ -249,6 +256,12 @@ class LPWorkspace:
         self._h: object | None = None
         self._basis: object | None = None
         self._key: tuple[int, int, int] | None = None
+
+    def _new_highs(self) -> object:
+        h = _quiet_highs(self._hs)
+        for name, value in self.options:
+            h.setOptionValue(name, value)  # type: ignore[attr-defined]
+        return h
 
     def solve(self, model: LPModel, tau_grav: np.ndarray, jac: np.ndarray,
               tau_max: np.ndarray) -> LPSolution:
@@ -280,7 +293,7 @@ class LPWorkspace:
                tau_max: np.ndarray) -> LPSolution:
         """Pass the LP, warm-start, run, unpack."""
         if self._h is None:
-            self._h = _quiet_highs(self._hs)
+            self._h = self._new_highs()
         h = self._h
         if not self._pass(h, lp):
             self._basis = None
@@ -318,6 +331,9 @@ class IncrementalLPWorkspace(LPWorkspace):
     bit for bit; about 1.3x faster than that one, half as fast as :class:`LPWorkspace`
     (``benchmarks/bench_lp.py``). After an infeasible pose the model is built anew."""
 
+    options: ClassVar[tuple[tuple[str, int], ...]] = ()
+    """HiGHS' defaults, as main's workspace."""
+
     def __init__(self) -> None:
         super().__init__()
         self._last: LPArrays | None = None
@@ -328,7 +344,7 @@ class IncrementalLPWorkspace(LPWorkspace):
         same = (h is not None and last is not None and lp.key == self._key
                 and np.array_equal(lp.start, last.start) and np.array_equal(lp.index, last.index))
         if not same or h is None or last is None:
-            h = _quiet_highs(self._hs)
+            h = self._new_highs()
             if not self._pass(h, lp, lp.value != 0):
                 self._h = self._last = None
                 return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
