@@ -7,14 +7,15 @@ alternating, through:
 
 * ``linprog``: :func:`scipy.optimize.linprog` on a model built anew (:func:`build_lp` +
   :func:`solve_lp`, the path without a workspace);
-* ``main``: the workspace this branch replaced (dense model, compared whole, one
-  ``changeCoeff`` per changed entry; kept below as :class:`MainLPWorkspace`);
-* ``incremental``: :class:`~pipeline.gait.lp.IncrementalLPWorkspace` (main's HiGHS calls);
+* ``previous``: the workspace of revision 99476f5 (dense model, compared whole, one
+  ``changeCoeff`` per changed entry; kept below as :class:`PreviousLPWorkspace`);
+* ``incremental``: :class:`~pipeline.gait.lp.IncrementalLPWorkspace` (the previous one's
+  HiGHS calls without the dense matrices);
 * ``workspace``: :class:`~pipeline.gait.lp.LPWorkspace` (``passModel`` + ``setBasis``).
 
 Printed per variant: the per-solve time of each (best of ``--repeats`` replays, wall and
-CPU), the ratios to ``main``, and each workspace's largest |objective - linprog's| (HiGHS'
-tolerances: ~1e-7) and how many of its answers equal main's workspace bit for bit.
+CPU), the ratios to ``previous``, and each workspace's largest |objective - linprog's|
+(HiGHS' tolerances: ~1e-7) and how many of its answers equal the previous one's bit for bit.
 
 Run: ``python benchmarks/bench_lp.py [--steps 20] [--repeats 5]``. Not a test.
 """
@@ -47,8 +48,8 @@ LPArgs = tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray, float
                np.ndarray | None]
 
 
-class MainLPWorkspace:
-    """The workspace of main before this benchmark's branch (for the comparison only)."""
+class PreviousLPWorkspace:
+    """The workspace of revision 99476f5, kept for the comparison only."""
 
     def __init__(self) -> None:
         import highspy
@@ -145,8 +146,8 @@ def _replay(poses: list[LPArgs], solve: Callable[[LPArgs], LPSolution]
 
 def _solver(name: str) -> Callable[[LPArgs], LPSolution]:
     """The solve of one pose through a new workspace of kind ``name``."""
-    if name == "main":
-        old = MainLPWorkspace()
+    if name == "previous":
+        old = PreviousLPWorkspace()
         return lambda a: old.solve(build_lp(*a), a[0], a[1], a[2])
     ws = IncrementalLPWorkspace() if name == "incremental" else LPWorkspace()
     return lambda a: force_lp(*a[:9], workspace=ws)
@@ -183,7 +184,7 @@ def main() -> None:
           + ", ".join(f"{v} {len(p)}" for v, p in poses.items()))
     for variant, seq in poses.items():
         ref_wall, ref_cpu, ref_sols = _replay(seq, lambda a: force_lp(*a))
-        wall: dict[str, list[float]] = {"main": [], "incremental": [], "workspace": []}
+        wall: dict[str, list[float]] = {"previous": [], "incremental": [], "workspace": []}
         cpu: dict[str, list[float]] = {k: [] for k in wall}
         sols: dict[str, list[LPSolution]] = {}
         for _ in range(args.repeats):
@@ -194,16 +195,16 @@ def main() -> None:
         print(f"\n{variant} LP, {len(seq)} poses, C = {len(seq[0][0])} loaded feet: "
               f"per solve, best of {args.repeats} (wall / CPU ms)")
         print(f"  {'linprog (fresh model)':24s} {1e3 * ref_wall:7.3f} / {1e3 * ref_cpu:7.3f}")
-        base = min(wall["main"])
+        base = min(wall["previous"])
         for name in wall:
             gap = max((abs(s.objective - r.objective) for s, r in zip(sols[name], ref_sols,
                                                                       strict=True)
                        if s.status == r.status == "optimal"), default=0.0)
-            same = sum(_same(s, m) for s, m in zip(sols[name], sols["main"], strict=True))
+            same = sum(_same(s, m) for s, m in zip(sols[name], sols["previous"], strict=True))
             print(f"  {name:24s} {1e3 * min(wall[name]):7.3f} / {1e3 * min(cpu[name]):7.3f}   "
-                  f"main / this {base / min(wall[name]):4.2f}x   linprog / this "
+                  f"previous / this {base / min(wall[name]):4.2f}x   linprog / this "
                   f"{ref_wall / min(wall[name]):5.1f}x   max |obj - linprog| {gap:.1e}   "
-                  f"= main bit for bit {same}/{len(seq)}")
+                  f"= previous bit for bit {same}/{len(seq)}")
 
 
 if __name__ == "__main__":

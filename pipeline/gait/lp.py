@@ -226,12 +226,12 @@ def _model_arrays(model: LPModel) -> LPArrays:
 class LPWorkspace:
     """One HiGHS model reused across poses. Each solve passes the pose's whole LP in one call
     (``passModel`` with the column-wise arrays of :mod:`pipeline.gait.lplayout`: a template
-    with the pose-dependent entries scattered in) and, when the shape (rows, columns, pinned
-    columns) repeats, restarts the dual simplex from the previous optimal basis
-    (``setBasis``; a few iterations between the nearby poses of an SQP). Same LP, same
+    with the pose-dependent entries scattered in) and restarts the dual simplex from the
+    last optimal basis of the same shape (rows, columns, pinned columns) (``setBasis``; a few
+    iterations between the nearby poses of an SQP). Same LP, same
     optimum as :func:`solve_lp` on :func:`build_lp` (``tests/gait/test_gait_lp.py``); about
     twice as fast per solve as :class:`IncrementalLPWorkspace` (``benchmarks/bench_lp.py``).
-    After an infeasible pose the next one starts cold.
+    After an infeasible pose the next one of its shape starts cold.
 
     Where the optimum is degenerate (several optimal vertices or duals, e.g. the tangential
     LP's pinned f_z and its x, y moment rows) the vertex and duals it ends at may differ from
@@ -254,8 +254,8 @@ class LPWorkspace:
 
         self._hs = highspy
         self._h: object | None = None
-        self._basis: object | None = None
-        self._key: tuple[int, int, int] | None = None
+        self._bases: dict[tuple[int, int, int], object] = {}
+        """The last optimal basis of each shape (a plan's moves alternate 5 and 6 feet)."""
 
     def _new_highs(self) -> object:
         h = _quiet_highs(self._hs)
@@ -296,13 +296,15 @@ class LPWorkspace:
             self._h = self._new_highs()
         h = self._h
         if not self._pass(h, lp):
-            self._basis = None
+            self._bases.pop(lp.key, None)
             return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
-        if self._basis is not None and lp.key == self._key:
-            h.setBasis(self._basis)  # type: ignore[attr-defined]
+        if lp.key in self._bases:
+            h.setBasis(self._bases[lp.key])  # type: ignore[attr-defined]
         sol = self._run(h, lp, tau_grav, jac, tau_max)
-        self._basis = h.getBasis() if sol.status == "optimal" else None  # type: ignore[attr-defined]
-        self._key = lp.key
+        if sol.status == "optimal":
+            self._bases[lp.key] = h.getBasis()  # type: ignore[attr-defined]
+        else:
+            self._bases.pop(lp.key, None)
         return sol
 
     def _run(self, h: object, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
@@ -322,8 +324,9 @@ class LPWorkspace:
 
 
 class IncrementalLPWorkspace(LPWorkspace):
-    """The persistent HiGHS model updated in place: the first pose of a shape is passed
-    whole (its exact zeros left out), then each pose changes the matrix entries that differ
+    """The persistent HiGHS model updated in place: the first pose of a shape (or of a new
+    sparsity, e.g. mu_s changed to 0) is passed whole, its exact zeros left out, then each pose
+    changes the matrix entries that differ
     from the previous pose's, one ``changeCoeff`` call each in row-major order, and every
     row and column bound; the dual simplex goes on from HiGHS' state of the previous solve.
     The same HiGHS calls as the workspace this package had before :class:`LPWorkspace`
@@ -332,11 +335,12 @@ class IncrementalLPWorkspace(LPWorkspace):
     (``benchmarks/bench_lp.py``). After an infeasible pose the model is built anew."""
 
     options: ClassVar[tuple[tuple[str, int], ...]] = ()
-    """HiGHS' defaults, as main's workspace."""
+    """HiGHS' defaults, as the previous workspace."""
 
     def __init__(self) -> None:
         super().__init__()
         self._last: LPArrays | None = None
+        self._key: tuple[int, int, int] | None = None
 
     def _solve(self, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
                tau_max: np.ndarray) -> LPSolution:
