@@ -229,8 +229,9 @@ class LPWorkspace:
     with the pose-dependent entries scattered in) and restarts the dual simplex from the
     last optimal basis of the same shape (rows, columns, pinned columns) (``setBasis``; a few
     iterations between the nearby poses of an SQP). Same LP, same
-    optimum as :func:`solve_lp` on :func:`build_lp` (``tests/gait/test_gait_lp.py``); about
-    twice as fast per solve as :class:`IncrementalLPWorkspace` (``benchmarks/bench_lp.py``).
+    optimum as :func:`solve_lp` on :func:`build_lp` (``tests/gait/test_gait_lp.py``); 2.4x
+    faster per solve than the previous workspace, 1.4-1.9x than
+    :class:`IncrementalLPWorkspace` (``benchmarks/bench_lp.py``).
     After an infeasible pose the next one of its shape starts cold.
 
     Where the optimum is degenerate (several optimal vertices or duals, e.g. the tangential
@@ -331,8 +332,8 @@ class IncrementalLPWorkspace(LPWorkspace):
     row and column bound; the dual simplex goes on from HiGHS' state of the previous solve.
     The same HiGHS calls as the workspace this package had before :class:`LPWorkspace`
     (which built dense matrices and compared them whole), so the same vertices and duals
-    bit for bit; about 1.3x faster than that one, half as fast as :class:`LPWorkspace`
-    (``benchmarks/bench_lp.py``). After an infeasible pose the model is built anew."""
+    bit for bit; 1.25-1.75x faster than that one (``benchmarks/bench_lp.py``). After an
+    infeasible pose the model is built anew."""
 
     options: ClassVar[tuple[tuple[str, int], ...]] = ()
     """HiGHS' defaults, as the previous workspace."""
