@@ -57,7 +57,10 @@ def _check_forces(robot: Robot, a: ApproachResult, mu_s: float | None) -> None:
         if mu_s is not None:
             cap = mu_s / np.sqrt(2.0) * f[c.loaded, 2] + 1e-6
             assert np.all(np.abs(f[c.loaded, :2]) <= cap[:, None]), (a.name, c.index)
-            mu = np.hypot(f[c.loaded, 0], f[c.loaded, 1]) / np.maximum(f[c.loaded, 2], 1e-9)
+            # over the feet that press (evaluate.py: f_z > 1e-6 N); a foot the LP leaves at
+            # 0 N within HiGHS' tolerance (e.g. 4e-10 N) has no friction ratio to speak of
+            pressed = f[c.loaded, 2] > 1e-6
+            mu = np.hypot(f[c.loaded, 0], f[c.loaded, 1])[pressed] / f[c.loaded, 2][pressed]
             assert c.mu_needed == pytest.approx(float(mu.max()), abs=1e-9)
 
 
