@@ -25,16 +25,24 @@ allows) returns ``status="infeasible"`` with HiGHS' reason; nothing is raised.
 
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 from scipy.optimize import linprog
 
-from pipeline.gait.errors import OptimisationError
+from pipeline.gait.lplayout import (
+    EPSILON_PER_N,
+    LPArrays,
+    check_lp_options,
+    constant_rows,
+    pose_arrays,
+    row_major_rank,
+)
 from pipeline.gait.zistatics import grasp
 
-EPSILON_PER_N = 1e-7
+__all__ = ["EPSILON_PER_N", "IncrementalLPWorkspace", "LPModel", "LPSolution", "LPWorkspace",
+           "balanced_normal_forces", "build_lp", "force_lp", "solve_lp"]
 
 
 @dataclass(frozen=True)
@@ -90,12 +98,9 @@ def balanced_normal_forces(contacts: np.ndarray, com: np.ndarray, weight_n: floa
 def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contacts: np.ndarray,
              com: np.ndarray, weight_n: float, mu_s: float, variant: str = "full",
              fz_fixed: np.ndarray | None = None, eps: float = EPSILON_PER_N) -> LPModel:
-    """Assemble the LP of the module docstring."""
-    if variant not in ("full", "tangential"):
-        raise OptimisationError(f"LP variant must be 'full' or 'tangential', got {variant!r}")
-    if not np.isfinite(mu_s) or mu_s < 0:
-        raise OptimisationError(f"friction coefficient mu_s must be >= 0, got {mu_s!r}")
+    """Assemble the LP of the module docstring (dense matrices)."""
     c_count, n = tau_grav.shape
+    check_lp_options(variant, mu_s, fz_fixed, c_count)
     nv = 1 + 6 * c_count
     fo, so = 1, 1 + 3 * c_count
     # torque rows: +-(tau_g - J^T f)/tau_max - t <= 0
@@ -105,7 +110,7 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
     blocks[np.arange(c_count), :, np.arange(c_count), :] = jt  # block diagonal
     a_tau = blocks.reshape(rows, 3 * c_count)
     g = (tau_grav / tau_max).ravel()
-    fixed = _constant_rows(c_count, float(mu_s))
+    fixed = constant_rows(c_count, float(mu_s))
     a_ub = np.zeros((2 * rows + len(fixed), nv))
     a_ub[:2 * rows, 0] = -1.0
     a_ub[:rows, fo:so] = -a_tau
@@ -122,8 +127,7 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
     zc = fo + 3 * np.arange(c_count) + 2
     bounds[zc, 0] = 0.0
     if variant == "tangential":
-        if fz_fixed is None or fz_fixed.shape != (c_count,):
-            raise OptimisationError("the tangential LP needs the normal forces fz_fixed (C,)")
+        assert fz_fixed is not None
         bounds[zc, 0] = fz_fixed
         bounds[zc, 1] = fz_fixed
     c = np.zeros(nv)
@@ -133,63 +137,55 @@ def build_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contact
                    n_torque_rows=2 * rows)
 
 
-@functools.lru_cache(maxsize=32)
-def _constant_rows(c_count: int, mu_s: float) -> np.ndarray:
-    """The rows of the LP that do not depend on the pose (read-only, (10 C, 1 + 6 C)): per
-    foot the friction pyramid +-f_x, +-f_y <= mu_c f_z (4 rows), then +-f_k <= s_k (6)."""
-    nv = 1 + 6 * c_count
-    fo, so = 1, 1 + 3 * c_count
-    mu_c = mu_s / np.sqrt(2.0)
-    fr = np.zeros((4 * c_count, nv))
-    ef = np.zeros((6 * c_count, nv))
-    for i in range(c_count):
-        x, y, z = fo + 3 * i, fo + 3 * i + 1, fo + 3 * i + 2
-        for r, (col, sign) in enumerate(((x, 1.0), (x, -1.0), (y, 1.0), (y, -1.0))):
-            fr[4 * i + r, col] = sign
-            fr[4 * i + r, z] = -mu_c
-        for k in range(3):
-            for r, sgn in enumerate((1.0, -1.0)):
-                ef[6 * i + 2 * k + r, fo + 3 * i + k] = sgn
-                ef[6 * i + 2 * k + r, so + 3 * i + k] = -1.0
-    out = np.vstack([fr, ef])
-    out.flags.writeable = False
-    return out
-
-
 def solve_lp(model: LPModel, tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
              method: str = "highs") -> LPSolution:
     """Solve ``model`` with HiGHS (``method`` any of SciPy's HiGHS methods)."""
-    c_count, n = tau_grav.shape
     res = linprog(model.c, A_ub=model.a_ub, b_ub=model.b_ub, A_eq=model.a_eq, b_eq=model.b_eq,
                   bounds=[(lo if np.isfinite(lo) else None, hi if np.isfinite(hi) else None)
                           for lo, hi in model.bounds], method=method)
-    nan = np.full((c_count, 3), np.nan)
     if res.status != 0 or res.x is None:
         why = {2: "infeasible (friction or no-pull constraints cannot balance the weight)",
                3: "unbounded", 4: "numerical difficulties"}.get(res.status, str(res.message))
-        return LPSolution(status="infeasible", reason=f"HiGHS: {why}", t=float("nan"),
-                          objective=float("nan"), forces=nan, tau=np.full((c_count, n), np.nan),
-                          mu_needed=np.full(c_count, np.nan), x=np.zeros(0), y_ub=np.zeros(0),
-                          y_eq=np.zeros(0), y_lo=np.zeros(0), y_hi=np.zeros(0))
-    f = res.x[1:1 + 3 * c_count].reshape(c_count, 3)
-    tau = tau_grav - np.einsum("cij,ci->cj", jac, f)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        mu = np.where(f[:, 2] > 1e-9, np.hypot(f[:, 0], f[:, 1]) / f[:, 2], np.nan)
+        return _infeasible(tau_grav.shape, f"HiGHS: {why}")
+    return _optimal(tau_grav, jac, tau_max, res.x, float(res.fun),
+                    np.asarray(res.ineqlin.marginals), np.asarray(res.eqlin.marginals),
+                    np.asarray(res.lower.marginals), np.asarray(res.upper.marginals))
+
+
+def _infeasible(shape: tuple[int, int], reason: str) -> LPSolution:
+    c_count, n = shape
+    return LPSolution(status="infeasible", reason=reason, t=float("nan"),
+                      objective=float("nan"), forces=np.full((c_count, 3), np.nan),
+                      tau=np.full((c_count, n), np.nan), mu_needed=np.full(c_count, np.nan),
+                      x=np.zeros(0), y_ub=np.zeros(0), y_eq=np.zeros(0), y_lo=np.zeros(0),
+                      y_hi=np.zeros(0))
+
+
+def _optimal(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, x: np.ndarray,
+             objective: float, y_ub: np.ndarray, y_eq: np.ndarray, y_lo: np.ndarray,
+             y_hi: np.ndarray) -> LPSolution:
+    """The solution of primal ``x`` (1 + 6C,): forces, torques, t, mu_needed."""
+    c_count = len(tau_grav)
+    f = x[1:1 + 3 * c_count].reshape(c_count, 3)
+    tau = tau_grav - (f[:, None, :] @ jac)[:, 0]  # tau_g - J^T f per foot
+    mu = np.full(c_count, np.nan)
+    np.divide(np.hypot(f[:, 0], f[:, 1]), f[:, 2], out=mu, where=f[:, 2] > 1e-9)
     return LPSolution(status="optimal", reason="", t=float(np.abs(tau / tau_max).max()),
-                      objective=float(res.fun), forces=f, tau=tau, mu_needed=mu, x=res.x,
-                      y_ub=np.asarray(res.ineqlin.marginals), y_eq=np.asarray(res.eqlin.marginals),
-                      y_lo=np.asarray(res.lower.marginals), y_hi=np.asarray(res.upper.marginals))
+                      objective=objective, forces=f, tau=tau, mu_needed=mu, x=x, y_ub=y_ub,
+                      y_eq=y_eq, y_lo=y_lo, y_hi=y_hi)
 
 
 def force_lp(tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray, contacts: np.ndarray,
              com: np.ndarray, weight_n: float, mu_s: float = 1.0, variant: str = "full",
              fz_fixed: np.ndarray | None = None, method: str = "highs",
              workspace: LPWorkspace | None = None) -> LPSolution:
-    """Build and solve the LP of one pose (see the module docstring); with a ``workspace``
-    the persistent HiGHS model is used instead of :func:`scipy.optimize.linprog`."""
-    model = build_lp(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s, variant, fz_fixed)
+    """Build and solve the LP of one pose (see the module docstring) with
+    :func:`scipy.optimize.linprog`, or with a ``workspace`` in its persistent HiGHS model
+    (:meth:`LPWorkspace.solve_pose`, no dense matrices built; ``method`` is then unused)."""
     if workspace is not None:
-        return workspace.solve(model, tau_grav, jac, tau_max)
+        return workspace.solve_pose(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s,
+                                    variant, fz_fixed)
+    model = build_lp(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s, variant, fz_fixed)
     return solve_lp(model, tau_grav, jac, tau_max, method)
 
 
@@ -212,81 +208,165 @@ def _quiet_highs(hs: object) -> object:
     return h
 
 
+def _model_arrays(model: LPModel) -> LPArrays:
+    from scipy.sparse import csc_matrix
+
+    a = csc_matrix(np.vstack([model.a_ub, model.a_eq]))
+    n_ub = len(model.b_ub)
+    rows, cols = a.indices.astype(np.int32), np.repeat(np.arange(a.shape[1]), np.diff(a.indptr))
+    return LPArrays(start=a.indptr.astype(np.int32), index=rows, value=a.data, col_of=cols,
+                   row_major=row_major_rank(rows, cols), cost=model.c,
+                   col_lower=np.ascontiguousarray(model.bounds[:, 0]),
+                   col_upper=np.ascontiguousarray(model.bounds[:, 1]),
+                   row_lower=np.concatenate([np.full(n_ub, -np.inf), model.b_eq]),
+                   row_upper=np.concatenate([model.b_ub, model.b_eq]), n_ub=n_ub,
+                   pinned=int(np.count_nonzero(model.bounds[:, 0] == model.bounds[:, 1])))
+
+
 class LPWorkspace:
-    """One HiGHS model kept across poses of the same shape (C loaded feet, variant): each
-    solve changes only the coefficients and bounds that differ from the previous pose and
-    restarts the dual simplex from the previous basis, about twice as fast as building the LP
-    anew with :func:`scipy.optimize.linprog` (same optimum; ``tests/gait`` checks both)."""
+    """One HiGHS model reused across poses. Each solve passes the pose's whole LP in one call
+    (``passModel`` with the column-wise arrays of :mod:`pipeline.gait.lplayout`: a template
+    with the pose-dependent entries scattered in) and restarts the dual simplex from the
+    last optimal basis of the same shape (rows, columns, pinned columns) (``setBasis``; a few
+    iterations between the nearby poses of an SQP). Same LP, same
+    optimum as :func:`solve_lp` on :func:`build_lp` (``tests/gait/test_gait_lp.py``); 2.4x
+    faster per solve than the previous workspace, 1.4-1.9x than
+    :class:`IncrementalLPWorkspace` (``benchmarks/bench_lp.py``).
+    After an infeasible pose the next one of its shape starts cold.
+
+    Where the optimum is degenerate (several optimal vertices or duals, e.g. the tangential
+    LP's pinned f_z and its x, y moment rows) the vertex and duals it ends at may differ from
+    :class:`IncrementalLPWorkspace`'s (the simplex starts from the same basis, with other
+    pricing weights), and an SQP on the LP optimum may then take another path.
+
+    Duals: y_ub, y_eq are HiGHS' row duals (d objective / d b_ub, b_eq, as in
+    :func:`solve_lp`); the column duals are split by sign into y_lo >= 0 (d objective / d
+    lower bound, a column at its lower bound) and y_hi <= 0 (upper bound), so for a pinned
+    column (the tangential f_z) y_lo + y_hi is d objective / d pinned value."""
+
+    options: ClassVar[tuple[tuple[str, int], ...]] = (("simplex_dual_edge_weight_strategy", 1),)
+    """HiGHS options: Devex pricing -- from a warm-start basis HiGHS' default (dual steepest
+    edge) first computes the exact edge weights, one solve per row, which is a fifth of a
+    solve of these small LPs; the optima agree to 1e-11 on the SQP poses of
+    ``benchmarks/bench_lp.py``."""
 
     def __init__(self) -> None:
         import highspy
 
         self._hs = highspy
         self._h: object | None = None
-        self._key: tuple[int, int, int] | None = None
-        self._a: np.ndarray | None = None
-        self._rows: np.ndarray | None = None
-        self._cols: np.ndarray | None = None
+        self._bases: dict[tuple[int, int, int], object] = {}
+        """The last optimal basis of each shape (a plan's moves alternate 5 and 6 feet)."""
+
+    def _new_highs(self) -> object:
+        h = _quiet_highs(self._hs)
+        for name, value in self.options:
+            h.setOptionValue(name, value)  # type: ignore[attr-defined]
+        return h
 
     def solve(self, model: LPModel, tau_grav: np.ndarray, jac: np.ndarray,
               tau_max: np.ndarray) -> LPSolution:
         """Solve ``model`` (built by :func:`build_lp`), warm-started when the shape repeats."""
-        hs = self._hs
-        inf = hs.kHighsInf
-        a = np.vstack([model.a_ub, model.a_eq])
-        lo = np.concatenate([np.full(len(model.b_ub), -inf), model.b_eq])
-        hi = np.concatenate([model.b_ub, model.b_eq])
-        cl = np.where(np.isfinite(model.bounds[:, 0]), model.bounds[:, 0], -inf)
-        cu = np.where(np.isfinite(model.bounds[:, 1]), model.bounds[:, 1], inf)
-        key = (a.shape[0], a.shape[1], int(np.count_nonzero(model.bounds[:, 0] ==
-                                                             model.bounds[:, 1])))
-        if self._h is None or key != self._key or self._a is None:
-            from scipy.sparse import csc_matrix
+        return self._solve(_model_arrays(model), tau_grav, jac, tau_max)
 
-            h = _quiet_highs(hs)
-            lp = hs.HighsLp()
-            lp.num_col_, lp.num_row_ = a.shape[1], a.shape[0]
-            lp.col_cost_, lp.col_lower_, lp.col_upper_ = model.c, cl, cu
-            lp.row_lower_, lp.row_upper_ = lo, hi
-            sp = csc_matrix(a)
-            lp.a_matrix_.format_ = hs.MatrixFormat.kColwise
-            lp.a_matrix_.start_, lp.a_matrix_.index_ = sp.indptr, sp.indices
-            lp.a_matrix_.value_ = sp.data
-            h.passModel(lp)  # type: ignore[attr-defined]
-            self._h, self._key, self._a = h, key, a
+    def solve_pose(self, tau_grav: np.ndarray, jac: np.ndarray, tau_max: np.ndarray,
+                   contacts: np.ndarray, com: np.ndarray, weight_n: float, mu_s: float = 1.0,
+                   variant: str = "full", fz_fixed: np.ndarray | None = None) -> LPSolution:
+        """The LP of one pose (arguments of :func:`force_lp`), warm-started when the shape
+        repeats; raises OptimisationError for the bad options :func:`build_lp` rejects."""
+        return self._solve(pose_arrays(tau_grav, jac, tau_max, contacts, com, weight_n, mu_s,
+                                        variant, fz_fixed), tau_grav, jac, tau_max)
+
+    def _pass(self, h: object, lp: LPArrays, keep: np.ndarray | None = None) -> bool:
+        """Load ``lp`` into ``h`` (only the entries ``keep`` if given); False if HiGHS
+        rejects its data."""
+        start, index, value = lp.start, lp.index, lp.value
+        if keep is not None:
+            start = np.searchsorted(np.flatnonzero(keep), start).astype(np.int32)
+            index, value = index[keep], value[keep]
+        passed = h.passModel(  # type: ignore[attr-defined]
+            len(lp.cost), len(lp.row_lower), len(value), 1, 1, 0.0, lp.cost, lp.col_lower,
+            lp.col_upper, lp.row_lower, lp.row_upper, start, index, value,
+            np.zeros(len(lp.cost), np.int32))  # column-wise, minimise, continuous
+        return bool(passed != self._hs.HighsStatus.kError)
+
+    def _solve(self, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
+               tau_max: np.ndarray) -> LPSolution:
+        """Pass the LP, warm-start, run, unpack."""
+        if self._h is None:
+            self._h = self._new_highs()
+        h = self._h
+        if not self._pass(h, lp):
+            self._bases.pop(lp.key, None)
+            return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
+        if lp.key in self._bases:
+            h.setBasis(self._bases[lp.key])  # type: ignore[attr-defined]
+        sol = self._run(h, lp, tau_grav, jac, tau_max)
+        if sol.status == "optimal":
+            self._bases[lp.key] = h.getBasis()  # type: ignore[attr-defined]
         else:
-            h = self._h
-            rr, cc = np.nonzero(a != self._a)
-            for r, c, v in zip(rr.tolist(), cc.tolist(), a[rr, cc].tolist(), strict=True):
-                h.changeCoeff(r, c, v)  # type: ignore[attr-defined]
-            idx = np.arange(len(lo), dtype=np.int32)
-            h.changeRowsBounds(len(lo), idx, lo, hi)  # type: ignore[attr-defined]
-            cidx = np.arange(len(cl), dtype=np.int32)
-            h.changeColsBounds(len(cl), cidx, cl, cu)  # type: ignore[attr-defined]
-            self._a = a
+            self._bases.pop(lp.key, None)
+        return sol
+
+    def _run(self, h: object, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
+             tau_max: np.ndarray) -> LPSolution:
         h.run()  # type: ignore[attr-defined]
         status = h.getModelStatus()  # type: ignore[attr-defined]
-        c_count, n = tau_grav.shape
-        if status != hs.HighsModelStatus.kOptimal:
-            self._h = None
+        if status != self._hs.HighsModelStatus.kOptimal:
             why = h.modelStatusToString(status)  # type: ignore[attr-defined]
-            return LPSolution(status="infeasible", reason=f"HiGHS: {why}",
-                              t=float("nan"), objective=float("nan"),
-                              forces=np.full((c_count, 3), np.nan),
-                              tau=np.full((c_count, n), np.nan),
-                              mu_needed=np.full(c_count, np.nan), x=np.zeros(0),
-                              y_ub=np.zeros(0), y_eq=np.zeros(0), y_lo=np.zeros(0),
-                              y_hi=np.zeros(0))
+            return _infeasible(tau_grav.shape, f"HiGHS: {why}")
         sol = h.getSolution()  # type: ignore[attr-defined]
         x = np.asarray(sol.col_value)
         row_dual = np.asarray(sol.row_dual)
         col_dual = np.asarray(sol.col_dual)
-        n_ub = len(model.b_ub)
-        f = x[1:1 + 3 * c_count].reshape(c_count, 3)
-        tau = tau_grav - np.einsum("cij,ci->cj", jac, f)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            mu = np.where(f[:, 2] > 1e-9, np.hypot(f[:, 0], f[:, 1]) / f[:, 2], np.nan)
-        return LPSolution(status="optimal", reason="", t=float(np.abs(tau / tau_max).max()),
-                          objective=float(model.c @ x), forces=f, tau=tau, mu_needed=mu, x=x,
-                          y_ub=row_dual[:n_ub], y_eq=row_dual[n_ub:], y_lo=col_dual,
-                          y_hi=np.zeros_like(col_dual))
+        return _optimal(tau_grav, jac, tau_max, x, float(lp.cost @ x), row_dual[:lp.n_ub],
+                        row_dual[lp.n_ub:], np.maximum(col_dual, 0.0),
+                        np.minimum(col_dual, 0.0))
+
+
+class IncrementalLPWorkspace(LPWorkspace):
+    """The persistent HiGHS model updated in place: the first pose of a shape (or of a new
+    sparsity, e.g. mu_s changed to 0) is passed whole, its exact zeros left out, then each pose
+    changes the matrix entries that differ
+    from the previous pose's, one ``changeCoeff`` call each in row-major order, and every
+    row and column bound; the dual simplex goes on from HiGHS' state of the previous solve.
+    The same HiGHS calls as the workspace this package had before :class:`LPWorkspace`
+    (which built dense matrices and compared them whole), so the same vertices and duals
+    bit for bit; 1.25-1.75x faster than that one (``benchmarks/bench_lp.py``). After an
+    infeasible pose the model is built anew."""
+
+    options: ClassVar[tuple[tuple[str, int], ...]] = ()
+    """HiGHS' defaults, as the previous workspace."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self._last: LPArrays | None = None
+        self._key: tuple[int, int, int] | None = None
+
+    def _solve(self, lp: LPArrays, tau_grav: np.ndarray, jac: np.ndarray,
+               tau_max: np.ndarray) -> LPSolution:
+        last, h = self._last, self._h
+        same = (h is not None and last is not None and lp.key == self._key
+                and np.array_equal(lp.start, last.start) and np.array_equal(lp.index, last.index))
+        if not same or h is None or last is None:
+            h = self._new_highs()
+            if not self._pass(h, lp, lp.value != 0):
+                self._h = self._last = None
+                return _infeasible(tau_grav.shape, "HiGHS: the LP's data are not finite")
+            self._h, self._key = h, lp.key
+        else:
+            changed = np.flatnonzero(lp.value != last.value)
+            changed = changed[np.argsort(lp.row_major[changed])]
+            for r, c, v in zip(lp.index[changed].tolist(), lp.col_of[changed].tolist(),
+                               lp.value[changed].tolist(), strict=True):
+                h.changeCoeff(r, c, v)  # type: ignore[attr-defined]
+            n_row, n_col = len(lp.row_lower), len(lp.cost)
+            h.changeRowsBounds(n_row, np.arange(n_row, dtype=np.int32),  # type: ignore[attr-defined]
+                               lp.row_lower, lp.row_upper)
+            h.changeColsBounds(n_col, np.arange(n_col, dtype=np.int32),  # type: ignore[attr-defined]
+                               lp.col_lower, lp.col_upper)
+        self._last = lp
+        sol = self._run(h, lp, tau_grav, jac, tau_max)
+        if sol.status != "optimal":
+            self._h = self._last = None
+        return sol
