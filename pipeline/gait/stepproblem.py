@@ -24,22 +24,23 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.spatial.transform import Rotation
 
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.stability import convex_hull_ccw
 from pipeline.gait.zistatics import zero_interaction
 from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch, has_closed_form
+from pipeline.robot.ik_branch import BranchIK
 from pipeline.robot.ik_numeric import foot_targets
 from pipeline.robot.ik_numeric_rates import NumericBranch, numeric_ik_rates, reach_measure_rates
 from pipeline.robot.ik_rates import ik_rates, reach_rates
+from pipeline.robot.kinematics_one import quat_matrix
 from pipeline.robot.kinematics_rates import (
     FrameRates,
     LegFrames,
     contact_jacobian_rates,
     frame_rates,
+    frames_at,
     gravity_torque_rates,
-    leg_frames,
     robot_com_rate,
 )
 from pipeline.robot.model import Robot
@@ -67,19 +68,38 @@ def check_dofs(dofs: tuple[str, ...] | list[str]) -> tuple[int, ...]:
     return tuple(DOF_NAMES.index(d) for d in names)
 
 
+def _quat_mul(a: tuple[float, ...], b: tuple[float, ...]) -> tuple[float, ...]:
+    """Hamilton product a b of quaternions x y z w (the rotation a after b)."""
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return (aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz)
+
+
 def offset_pose(ref_pose: np.ndarray, theta_full: np.ndarray) -> np.ndarray:
-    """Body pose (7,) at the full offset (6,) = dx dy dz droll dpitch dyaw about ``ref_pose``."""
-    rot = Rotation.from_euler("ZYX", [theta_full[5], theta_full[4], theta_full[3]])
-    quat = (rot * Rotation.from_quat(ref_pose[3:])).as_quat()
-    return np.concatenate([ref_pose[:3] + theta_full[:3], quat])
+    """Body pose (7,) at the full offset (6,) = dx dy dz droll dpitch dyaw about ``ref_pose``:
+    R = Rz(dyaw) Ry(dpitch) Rx(droll) R_ref as the quaternion product of the three elementary
+    rotations and the reference (written out: the same product scipy's ``Rotation`` forms)."""
+    half = 0.5 * np.asarray(theta_full[3:6], float)
+    cr, cp, cy = np.cos(half)
+    sr, sp, sy = np.sin(half)
+    euler = _quat_mul(_quat_mul((0.0, 0.0, float(sy), float(cy)), (0.0, float(sp), 0.0, float(cp))),
+                      (float(sr), 0.0, 0.0, float(cr)))
+    ref_q = np.asarray(ref_pose[3:], float)
+    ref_q = ref_q / np.sqrt(ref_q @ ref_q)
+    quat = np.array(_quat_mul(euler, tuple(float(v) for v in ref_q)))
+    out = np.empty(7)
+    out[:3] = ref_pose[:3] + theta_full[:3]
+    out[3:] = quat / np.sqrt(quat @ quat)
+    return out
 
 
 def twist_basis(theta_full: np.ndarray, dof_idx: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray]:
-    """(v (D, 3), omega (D, 3)) of the body per unit rate of each chosen offset component."""
-    rz = Rotation.from_euler("Z", theta_full[5]).as_matrix()
-    ry = Rotation.from_euler("Y", theta_full[4]).as_matrix()
-    axes = {3: rz @ ry @ np.array([1.0, 0, 0]), 4: rz @ np.array([0, 1.0, 0]),
-            5: np.array([0, 0, 1.0])}
+    """(v (D, 3), omega (D, 3)) of the body per unit rate of each chosen offset component:
+    the roll axis Rz(dyaw) Ry(dpitch) e_x, the pitch axis Rz(dyaw) e_y and the yaw axis e_z."""
+    cp, sp = np.cos(theta_full[4]), np.sin(theta_full[4])
+    cy, sy = np.cos(theta_full[5]), np.sin(theta_full[5])
+    axes = {3: (cy * cp, sy * cp, -sp), 4: (-sy, cy, 0.0), 5: (0.0, 0.0, 1.0)}
     v = np.zeros((len(dof_idx), 3))
     w = np.zeros((len(dof_idx), 3))
     for d, i in enumerate(dof_idx):
@@ -203,6 +223,9 @@ class StepProblem:
         self.tau_max = robot.tau_max_nm[self.loaded_joints].reshape(-1, n)
         self.q_lo = robot.q_min_rad.reshape(n_legs, -1)[self.leg_index]
         self.q_hi = robot.q_max_rad.reshape(n_legs, -1)[self.leg_index]
+        self._loaded_legs = np.flatnonzero(self.loaded)
+        self._branch_ik = (BranchIK(robot, self.targets, self.leg_index, self.q_ref, self.branch)
+                           if isinstance(self.branch, Branch) else None)
 
     @property
     def n_dof(self) -> int:
@@ -242,9 +265,13 @@ class StepProblem:
         robot = self.robot
         full = self.full_offset(np.asarray(theta, float))
         pose = offset_pose(self.ref_pose, full)
-        q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref, self.branch)
-        fr = leg_frames(robot, pose, q, self.leg_index)
-        ld = np.arange(robot.n_legs)[self.loaded]
+        if self._branch_ik is not None:
+            q, c2 = self._branch_ik.solve(quat_matrix(pose[3:]), pose[:3])
+        else:
+            q, c2 = branch_ik(robot, pose, self.targets, self.leg_index, self.q_ref,
+                              self.branch)
+        fr = frames_at(robot, pose, q, self.leg_index)
+        ld = self._loaded_legs
         com = fr.com
         f, _ = zero_interaction(fr.contact[ld], com, robot.weight_n)
         tg = fr.gravity_torque[ld]

@@ -9,6 +9,15 @@ r_i = p_i - c (eqs. 2.28-2.29). Differentiating, with A = G G^T:
     df = dG^T lambda + G^T dlambda,   dlambda = -A^-1 (dG f + G dG^T lambda).
 The least-norm solution does not depend on the moment reference point (a row operation), so the
 CoM-referenced G is used as in :func:`pipeline.statics.pseudoinverse.zero_interaction_forces`.
+
+G's structure is used instead of the (6, 3C) matrix itself (same maths, no 6 x 3C products):
+with R = sum_i r_i,
+    A = [[C I, -[R]x], [[R]x, sum_i (|r_i|^2 I - r_i r_i^T)]],
+    (G^T lambda)_i = lambda_f + lambda_m x r_i,
+    dG f = [0; sum_i dr_i x f_i],   (dG^T lambda)_i = u_i = lambda_m x dr_i,
+    G dG^T lambda = [sum_i u_i; sum_i r_i x u_i]
+(lambda = [lambda_f; lambda_m]); tested against the explicit grasp matrix's least-norm solution
+and finite differences (``tests/gait/test_gait_gradients.py``).
 """
 
 from __future__ import annotations
@@ -16,7 +25,11 @@ from __future__ import annotations
 import numpy as np
 
 from pipeline.errors import StaticsError
-from pipeline.statics.pseudoinverse import grasp_matrix, skew
+from pipeline.robot.kinematics import cross3
+from pipeline.statics.pseudoinverse import grasp_matrix
+
+MAX_CONDITION = 1e12
+"""Largest condition number of A = G G^T: beyond it the loaded feet do not span a support."""
 
 
 def grasp(points: np.ndarray, com: np.ndarray) -> np.ndarray:
@@ -25,26 +38,43 @@ def grasp(points: np.ndarray, com: np.ndarray) -> np.ndarray:
     return grasp_matrix(points[None], com[None])[0]
 
 
+def _cross_matrix(v: np.ndarray) -> np.ndarray:
+    """[v]x (3, 3) of one vector (3,)."""
+    return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+
+
+def grasp_gram(r: np.ndarray) -> np.ndarray:
+    """A = G G^T (6, 6) for the lever arms r_i = p_i - c (C, 3) m (module docstring)."""
+    a = np.empty((6, 6))
+    a[:3, :3] = len(r) * np.eye(3)
+    rx = _cross_matrix(r.sum(axis=0))
+    a[:3, 3:] = -rx
+    a[3:, :3] = rx
+    a[3:, 3:] = np.einsum("ci,ci->", r, r) * np.eye(3) - r.T @ r
+    return a
+
+
 def zero_interaction(points: np.ndarray, com: np.ndarray, weight_n: float,
                      d_points: np.ndarray | None = None, d_com: np.ndarray | None = None
                      ) -> tuple[np.ndarray, np.ndarray | None]:
     """(f (C, 3), df (D, C, 3) or None); see the module docstring."""
-    g = grasp(points, com)
-    a = g @ g.T
-    if np.linalg.cond(a) > 1e12:
+    r = points - com
+    a = grasp_gram(r)
+    eig = np.linalg.eigvalsh(a)  # A is symmetric positive semi-definite: cond = max / min
+    if not eig[0] > 0.0 or eig[-1] > MAX_CONDITION * eig[0]:
         raise StaticsError("loaded feet do not span a support (collinear contact points)")
     w = np.array([0.0, 0.0, weight_n, 0.0, 0.0, 0.0])
     lam = np.linalg.solve(a, w)
-    f = g.T @ lam
+    lam_m = lam[3:]
+    f = lam[:3] + cross3(lam_m, r)
     if d_com is None:
-        return f.reshape(-1, 3), None
-    d_count = len(d_com)
-    dp = np.zeros((d_count, len(points), 3)) if d_points is None else d_points
-    dr = dp - d_com[:, None, :]
-    dg = np.zeros((d_count, 6, g.shape[1]))
-    for i in range(len(points)):
-        dg[:, 3:, 3 * i:3 * i + 3] = skew(dr[:, i])
-    dlam = -np.linalg.solve(a[None], (np.einsum("dij,j->di", dg, f)
-                                      + np.einsum("ij,dkj,k->di", g, dg, lam))[..., None])[..., 0]
-    df = np.einsum("dji,j->di", dg, lam) + np.einsum("ji,dj->di", g, dlam)
-    return f.reshape(-1, 3), df.reshape(d_count, -1, 3)
+        return f, None
+    dp = np.zeros((len(d_com), len(r), 3)) if d_points is None else d_points
+    dr = dp - d_com[:, None, :]  # (D, C, 3)
+    u = cross3(lam_m, dr)
+    rhs = np.empty((len(d_com), 6))
+    rhs[:, :3] = u.sum(axis=1)
+    rhs[:, 3:] = (cross3(dr, f) + cross3(r, u)).sum(axis=1)
+    dlam = -np.linalg.solve(a, rhs.T).T  # (D, 6)
+    df = u + dlam[:, None, :3] + cross3(dlam[:, None, 3:], r)
+    return f, df

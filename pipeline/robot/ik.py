@@ -240,7 +240,8 @@ def solve_ik_reachable(robot: Robot, base_pose: np.ndarray, contacts_world_m: np
 TWO_PI = 2.0 * np.pi
 
 
-def _wrap_near(angle: np.ndarray, ref: np.ndarray) -> np.ndarray:
+def wrap_near(angle: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``angle`` moved by a multiple of 2 pi to within pi of ``ref`` (broadcast), rad."""
     return angle + TWO_PI * np.round((ref - angle) / TWO_PI)
 
 
@@ -264,14 +265,14 @@ def _on_branch(robot: Robot, base_pose: np.ndarray, targets: np.ndarray, leg_ind
     ankle_b = (ankle_targets(robot, targets, leg_index) - base_pose[:3]) @ r_b  # R_b^T (a - p)
     ankle_l = ankle_in_hip_frame(robot, leg_index, ankle_b)
     psi = np.arctan2(ankle_l[:, 1], ankle_l[:, 0]) + np.where(psi_flip, np.pi, 0.0)
-    psi = _wrap_near(psi, q_ref[:, 0])
+    psi = wrap_near(psi, q_ref[:, 0])
     th1, th2, c2 = knee_angles(ankle_l, psi, leg_geometry_table(robot)[leg_index], knee_sign)
     r_bh = r_b[None] @ robot.placement_rot[leg_index, 0]
     best, best_d = None, None
     for fl in (ankle_flip, -ankle_flip):
         kr, ap = wrist_angles(r_bh, psi, th1 + th2, fl, q_ref[:, 3])
         cand = np.stack([psi, th1, th2, kr, ap, q_ref[:, 5]], axis=1)
-        cand[:, 1:5] = _wrap_near(cand[:, 1:5], q_ref[:, 1:5])
+        cand[:, 1:5] = wrap_near(cand[:, 1:5], q_ref[:, 1:5])
         dist = np.linalg.norm(cand[:, 3:5] - q_ref[:, 3:5], axis=1)
         if best is None or best_d is None:
             best, best_d = cand, dist

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.robot.kinematics_one import chain_plan, quat_matrix, walk_one
 from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
 from pipeline.robot.rotations import (
     base_rotation,
@@ -183,9 +184,14 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
     m = len(pose)
     li = np.arange(robot.n_legs) if leg_index is None else np.asarray(leg_index, dtype=int)
     q_leg = q.reshape(m, len(li), robot.joints_per_leg)
-    r_base = base_rotation(pose)  # (M, 3, 3)
     p_base = pose[:, :3]
-    origins, axes, coms, foot = _walk_chains(robot, r_base, p_base, q_leg, li)
+    if m == 1:  # one pose (the sway optimiser, the numerical IK): the walk of kinematics_one
+        r_base = quat_matrix(pose[0, 3:])[None]
+        origins, axes, coms, foot = (
+            a[None] for a in walk_one(chain_plan(robot, li), r_base[0], p_base[0], q_leg[0]))
+    else:
+        r_base = base_rotation(pose)  # (M, 3, 3)
+        origins, axes, coms, foot = _walk_chains(robot, r_base, p_base, q_leg, li)
     contact = foot.copy()
     contact[..., 2] -= robot.wheel_radius_m
 

@@ -28,8 +28,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.robot.kinematics import chunk_kernel, cross3
+from pipeline.robot.kinematics_one import quat_matrix
 from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
-from pipeline.robot.rotations import base_rotation, check_base_pose
+from pipeline.robot.rotations import check_base_pose
 
 
 @dataclass(frozen=True)
@@ -69,13 +70,19 @@ class FrameRates:
 def leg_frames(robot: Robot, base_pose: np.ndarray, q_legs: np.ndarray,
                leg_index: np.ndarray) -> LegFrames:
     """Kinematics of K leg instances at one base pose (module docstring)."""
-    li = np.asarray(leg_index, dtype=int)
     pose = check_base_pose(base_pose)
-    q = np.asarray(q_legs, dtype=float).reshape(1, -1)
-    o = chunk_kernel(robot, pose, q, True, True, True, leg_index=li)
-    return LegFrames(base_pos=pose[0, :3], base_rot=base_rotation(pose)[0],
+    return frames_at(robot, pose[0], q_legs, np.asarray(leg_index, dtype=int))
+
+
+def frames_at(robot: Robot, pose: np.ndarray, q_legs: np.ndarray, leg_index: np.ndarray
+              ) -> LegFrames:
+    """:func:`leg_frames` of an already-checked pose (7,) (unit quaternion), angles (K, n) rad
+    and 0-based ``leg_index`` (K,) int: the one-pose kernel, no input checks."""
+    o = chunk_kernel(robot, pose[None], q_legs.reshape(1, -1), True, True, True,
+                     leg_index=leg_index)
+    return LegFrames(base_pos=pose[:3], base_rot=quat_matrix(pose[3:]),
                      origins=o["origins"][0], axes=o["axes"][0], link_com=o["link_com"][0],
-                     foot=o["foot"][0], contact=o["contact"][0], leg_index=li,
+                     foot=o["foot"][0], contact=o["contact"][0], leg_index=leg_index,
                      jacobian=o["jac"][0], gravity_torque=o["grav"][0], com=o["com"][0])
 
 
