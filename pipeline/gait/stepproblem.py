@@ -27,7 +27,7 @@ import numpy as np
 
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.stability import convex_hull_ccw
-from pipeline.gait.zistatics import zero_interaction
+from pipeline.gait.zistatics import zero_interaction_at
 from pipeline.robot.ik import Branch, ankle_targets, branch_ik, find_branch, has_closed_form
 from pipeline.robot.ik_branch import BranchIK
 from pipeline.robot.ik_numeric import foot_targets
@@ -273,7 +273,8 @@ class StepProblem:
         fr = frames_at(robot, pose, q, self.leg_index)
         ld = self._loaded_legs
         com = fr.com
-        f, _ = zero_interaction(fr.contact[ld], com, robot.weight_n)
+        zi = zero_interaction_at(fr.contact[ld], com, robot.weight_n)
+        f = zi.forces
         tg = fr.gravity_torque[ld]
         jac = fr.jacobian[ld]
         tau = tg - np.einsum("cij,ci->cj", jac, f)
@@ -286,9 +287,7 @@ class StepProblem:
                     else numeric_ik_rates(fr, v, w, self.ankles, q, self.q_ref))
             rt = frame_rates(fr, v, w, qdot)
             d_com = robot_com_rate(robot, fr, rt, v, w)
-            _, df = zero_interaction(fr.contact[ld], com, robot.weight_n,
-                                     rt.d_contact[:, ld], d_com)
-            assert df is not None
+            df = zi.rates(rt.d_contact[:, ld], d_com)
             d_tg = gravity_torque_rates(robot, fr, rt)[:, ld]
             d_jac = contact_jacobian_rates(fr, rt)[:, ld]
             d_tau = (d_tg - np.einsum("dcij,ci->dcj", d_jac, f)

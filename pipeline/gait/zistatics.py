@@ -22,6 +22,8 @@ and finite differences (``tests/gait/test_gait_gradients.py``).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from pipeline.errors import StaticsError
@@ -54,27 +56,46 @@ def grasp_gram(r: np.ndarray) -> np.ndarray:
     return a
 
 
-def zero_interaction(points: np.ndarray, com: np.ndarray, weight_n: float,
-                     d_points: np.ndarray | None = None, d_com: np.ndarray | None = None
-                     ) -> tuple[np.ndarray, np.ndarray | None]:
-    """(f (C, 3), df (D, C, 3) or None); see the module docstring."""
+@dataclass(frozen=True)
+class ZeroInteraction:
+    """The least-norm solution at one pose, kept for its rates: lever arms r (C, 3) m,
+    A^-1 (6, 6), lambda (6,) and the forces f (C, 3) N (module docstring)."""
+
+    lever: np.ndarray
+    gram_inv: np.ndarray
+    lam: np.ndarray
+    forces: np.ndarray
+
+    def rates(self, d_points: np.ndarray | None, d_com: np.ndarray) -> np.ndarray:
+        """df (D, C, 3) for the rates dP (D, C, 3) (None: fixed points) and dc (D, 3)."""
+        r, f, lam_m = self.lever, self.forces, self.lam[3:]
+        dp = np.zeros((len(d_com), len(r), 3)) if d_points is None else d_points
+        dr = dp - d_com[:, None, :]  # (D, C, 3)
+        u = cross3(lam_m, dr)
+        rhs = np.empty((len(d_com), 6))
+        rhs[:, :3] = u.sum(axis=1)
+        rhs[:, 3:] = (cross3(dr, f) + cross3(r, u)).sum(axis=1)
+        dlam = -rhs @ self.gram_inv.T  # (D, 6)
+        return np.asarray(u + dlam[:, None, :3] + cross3(dlam[:, None, 3:], r))
+
+
+def zero_interaction_at(points: np.ndarray, com: np.ndarray, weight_n: float
+                        ) -> ZeroInteraction:
+    """The :class:`ZeroInteraction` of loaded points (C, 3) and CoM (3,) {W} m, weight N.
+    Raises StaticsError for collinear points (cond A > :data:`MAX_CONDITION`)."""
     r = points - com
     a = grasp_gram(r)
     eig = np.linalg.eigvalsh(a)  # A is symmetric positive semi-definite: cond = max / min
     if not eig[0] > 0.0 or eig[-1] > MAX_CONDITION * eig[0]:
         raise StaticsError("loaded feet do not span a support (collinear contact points)")
-    w = np.array([0.0, 0.0, weight_n, 0.0, 0.0, 0.0])
-    lam = np.linalg.solve(a, w)
-    lam_m = lam[3:]
-    f = lam[:3] + cross3(lam_m, r)
-    if d_com is None:
-        return f, None
-    dp = np.zeros((len(d_com), len(r), 3)) if d_points is None else d_points
-    dr = dp - d_com[:, None, :]  # (D, C, 3)
-    u = cross3(lam_m, dr)
-    rhs = np.empty((len(d_com), 6))
-    rhs[:, :3] = u.sum(axis=1)
-    rhs[:, 3:] = (cross3(dr, f) + cross3(r, u)).sum(axis=1)
-    dlam = -np.linalg.solve(a, rhs.T).T  # (D, 6)
-    df = u + dlam[:, None, :3] + cross3(dlam[:, None, 3:], r)
-    return f, df
+    a_inv = np.linalg.inv(a)
+    lam = a_inv[:, 2] * weight_n  # A^-1 w, w = W e_z (force rows)
+    return ZeroInteraction(lever=r, gram_inv=a_inv, lam=lam, forces=lam[:3] + cross3(lam[3:], r))
+
+
+def zero_interaction(points: np.ndarray, com: np.ndarray, weight_n: float,
+                     d_points: np.ndarray | None = None, d_com: np.ndarray | None = None
+                     ) -> tuple[np.ndarray, np.ndarray | None]:
+    """(f (C, 3), df (D, C, 3) or None); see the module docstring."""
+    zi = zero_interaction_at(points, com, weight_n)
+    return zi.forces, (None if d_com is None else zi.rates(d_points, d_com))

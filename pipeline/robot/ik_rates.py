@@ -57,7 +57,8 @@ def _ik_rates(fr: LegFrames, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     rhs[:, :, 0:3] = v[:, None, :] + cross3(omega[:, None, :], ankle[None] - fr.base_pos)
     rhs[:, :, 3:5] = cross3(omega[:, None, :], u_f[None])[..., :2]
     try:
-        return np.linalg.solve(mat[None], -rhs[..., None])[..., 0]
+        # K systems, each with its D right-hand sides
+        return np.linalg.solve(mat, -rhs.transpose(1, 2, 0)).transpose(2, 0, 1)
     except np.linalg.LinAlgError:
         # a stretched knee (an unreachable trial target, clipped): least-squares rates; the
         # reach constraint, not these rates, then steers the optimiser back

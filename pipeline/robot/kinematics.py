@@ -217,10 +217,12 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (3,), broadcast, elementwise (faster than ``np.cross`` for
     both large stacks and the small arrays of the sway optimiser)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    out = np.empty(np.broadcast(a, b).shape)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
     return out
 
 

@@ -95,25 +95,26 @@ def frame_rates(fr: LegFrames, v: np.ndarray, omega: np.ndarray, qdot: np.ndarra
     """
     w_j = qdot[..., None] * fr.axes[None]  # (D, K, n, 3)
     m_j = qdot[..., None] * cross3(fr.axes, fr.origins)[None]
-    zeros = np.zeros_like(w_j[:, :, :1])
     w_incl = np.cumsum(w_j, axis=2)
     m_incl = np.cumsum(m_j, axis=2)
-    w_excl = np.concatenate([zeros, w_incl[:, :, :-1]], axis=2)
-    m_excl = np.concatenate([zeros, m_incl[:, :, :-1]], axis=2)
+    d_count, k_count, n = qdot.shape
+    # every moving point at once: the joint origins (exclusive sums), the link CoMs and the
+    # wheel centre (inclusive sums), (K, 2n + 1, 3)
+    pts = np.concatenate([fr.origins, fr.link_com, fr.foot[:, None, :]], axis=1)
+    w_pts = np.empty((d_count, k_count, 2 * n + 1, 3))
+    m_pts = np.empty_like(w_pts)
+    for sums, out in ((w_incl, w_pts), (m_incl, m_pts)):
+        out[:, :, 0] = 0.0
+        out[:, :, 1:n] = sums[:, :, :-1]
+        out[:, :, n:2 * n] = sums
+        out[:, :, 2 * n] = sums[:, :, -1]
     vb = v[:, None, None, :]
     wb = omega[:, None, None, :]
-
-    def body_point(x: np.ndarray) -> np.ndarray:
-        return vb + cross3(wb, x[None] - fr.base_pos)
-
-    d_orig = body_point(fr.origins) + cross3(w_excl, fr.origins[None]) - m_excl
-    d_axes = cross3(wb + w_excl, fr.axes[None])
-    d_com = body_point(fr.link_com) + cross3(w_incl, fr.link_com[None]) - m_incl
-    foot = fr.foot[:, None, :]
-    d_foot = (body_point(foot) + cross3(w_incl[:, :, -1:], foot[None]) - m_incl[:, :, -1:]
-              )[:, :, 0]
-    return FrameRates(d_origins=d_orig, d_axes=d_axes, d_link_com=d_com, d_foot=d_foot,
-                      d_contact=d_foot.copy())
+    d_pts = vb + cross3(wb, pts[None] - fr.base_pos) + cross3(w_pts, pts[None]) - m_pts
+    d_axes = cross3(wb + w_pts[:, :, :n], fr.axes[None])
+    d_foot = d_pts[:, :, 2 * n]
+    return FrameRates(d_origins=d_pts[:, :, :n], d_axes=d_axes, d_link_com=d_pts[:, :, n:2 * n],
+                      d_foot=d_foot, d_contact=d_foot.copy())
 
 
 def body_point_rate(fr: LegFrames, v: np.ndarray, omega: np.ndarray, x: np.ndarray
@@ -131,8 +132,14 @@ def gravity_torque_rates(robot: Robot, fr: LegFrames, rt: FrameRates) -> np.ndar
     s = mx - mu[..., None] * fr.origins
     d_mx = np.cumsum((m[None, ..., None] * rt.d_link_com)[:, :, ::-1], axis=2)[:, :, ::-1]
     d_s = d_mx - mu[None, ..., None] * rt.d_origins
-    return -(np.einsum("dkni,kni->dkn", rt.d_axes, cross3(s, g))
-             + np.einsum("kni,dkni->dkn", fr.axes, cross3(d_s, g)))
+    g_cross = _right_cross(g)  # x @ g_cross = x x g
+    return -(np.einsum("dkni,kni->dkn", rt.d_axes, s @ g_cross)
+             + np.einsum("kni,dkni->dkn", fr.axes, d_s @ g_cross))
+
+
+def _right_cross(g: np.ndarray) -> np.ndarray:
+    """(3, 3) X with x @ X = x x g for any x (3,): X = [g]x, the cross-product matrix."""
+    return np.array([[0.0, -g[2], g[1]], [g[2], 0.0, -g[0]], [-g[1], g[0], 0.0]])
 
 
 def contact_jacobian_rates(fr: LegFrames, rt: FrameRates) -> np.ndarray:
@@ -149,6 +156,9 @@ def robot_com_rate(robot: Robot, fr: LegFrames, rt: FrameRates, v: np.ndarray,
     legs = np.arange(robot.n_legs)
     m = robot.link_mass_kg
     leg = np.einsum("kn,dkni->di", m, rt.d_link_com[:, legs])
-    base = body_point_rate(fr, v, omega, fr.base_pos + fr.base_rot @ robot.base_com_m)
-    pay = body_point_rate(fr, v, omega, fr.base_pos + fr.base_rot @ robot.payload_com_base_m)
-    return (robot.base_mass_kg * base + robot.payload_kg * pay + leg) / robot.total_mass_kg
+    # chassis and payload: one rigid body of their combined mass and first moment
+    body_mass = robot.base_mass_kg + robot.payload_kg
+    body_moment = fr.base_rot @ (robot.base_mass_kg * robot.base_com_m
+                                 + robot.payload_kg * robot.payload_com_base_m)
+    body = body_mass * v + cross3(omega, body_moment)
+    return (body + leg) / robot.total_mass_kg
