@@ -6,10 +6,13 @@ Out: a :class:`LegKinematics` of (N, L, ...) arrays in {W}. Samples are processe
 of ``chunk`` (2048: cache-sized, measured fastest) so intermediate memory stays bounded
 for N = 1,000,000 (:func:`iter_leg_kinematics` streams the chunks).
 
-The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs
-(the Pinocchio model is the reference; ``tests/robot/test_kinematics_vs_pinocchio.py`` checks
-every output against Pinocchio's per-configuration frame placements, frame Jacobians and
-generalized gravity). Conventions (docs/conventions.md):
+The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs;
+a chunk of one sample (the sway optimiser, the numerical IK: one pose at a time) takes the
+one-pose walk of :mod:`pipeline.robot.kinematics_one` instead, the same maths in fewer numpy
+calls (the Pinocchio model is the reference;
+``tests/robot/test_kinematics_vs_pinocchio.py`` checks every output against Pinocchio's
+per-configuration frame placements, frame Jacobians and generalized gravity).
+Conventions (docs/conventions.md):
 
 * contact point = foot (wheel-centre) frame origin minus the wheel radius along world z;
 * Jacobian column k of leg l = a_k x (p_contact - p_k): the world-frame velocity, per unit

@@ -76,12 +76,17 @@ def test_payload_moves_com_but_not_gravity_torques(athlete: Robot) -> None:
 
 
 def test_chunking_does_not_change_results(athlete: Robot) -> None:
+    """Chunks of several samples give the very same numbers; the last chunk of one sample
+    goes through the one-pose kernel (:mod:`pipeline.robot.kinematics_one`): the same maths,
+    equal to rounding."""
     pose, q = random_configurations(athlete, 101, seed=3)
     whole = leg_kinematics(athlete, pose, q, chunk=1000, frames=True)
     parts = leg_kinematics(athlete, pose, q, chunk=10, frames=True)
     for name in ("contact_world_m", "jacobian", "gravity_torque_nm", "com_world_m",
                  "joint_origin_world_m", "joint_axis_world"):
-        np.testing.assert_array_equal(getattr(whole, name), getattr(parts, name))
+        a, b = getattr(whole, name), getattr(parts, name)
+        np.testing.assert_array_equal(a[:100], b[:100])
+        np.testing.assert_allclose(a[100:], b[100:], rtol=0, atol=1e-12 * np.abs(a).max())
 
 
 def test_jacobian_is_derivative_of_material_contact_point(athlete: Robot) -> None:
