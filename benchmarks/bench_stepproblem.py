@@ -3,7 +3,8 @@
 :meth:`pipeline.gait.stepproblem.StepProblem.evaluate` (torque ratios, joint limits, reach,
 SSM at one body offset) and its exact derivatives (``StepEval.rates``) are what the sway and
 sway + LP SQPs call about 55 and 20 times per step. Times both per call, in CPU seconds
-(``time.process_time``, the least of ``--repeat`` alternating runs), on the lift problem of
+(``time.process_time``; the least over 10 batches of the offsets and ``--repeat`` alternating
+runs: the machine is shared), on the lift problem of
 step 3 of a 1.5 m reference walk of ATHLETE (closed-form IK) and of the shipped quadruped
 (numerical IK), at ``--calls`` random offsets (+-2 cm, +-0.02 rad), in this tree and in
 revision ``--previous`` (default ``main``: the batched kernels' path), each in a child process
@@ -27,12 +28,14 @@ import numpy as np
 from previous import ROOT, previous_tree, tree_env
 
 ROBOTS = ("athlete", "quadruped")
+BATCHES = 10
+"""The offsets are timed in this many batches; the least time per call of a batch is kept."""
 
 
 def _child(out: Path, calls: int) -> None:
     """Time this process's tree and write the times (JSON) and values (npz) beside ``out``."""
     from pipeline.gait import plan_reference_gait
-    from pipeline.gait.stepproblem import DOF_NAMES
+    from pipeline.gait.stepproblem import DOF_NAMES, StepEval, StepRates
     from pipeline.gait.sway import step_problems
     from pipeline.robot.model import default_robot, load_robot_file
     from pipeline.robot.quadruped import quadruped_robot_file
@@ -46,13 +49,20 @@ def _child(out: Path, calls: int) -> None:
         rng = np.random.default_rng(0)
         thetas = rng.uniform(-0.02, 0.02, (calls, 6))
         problem.evaluate(thetas[0]).rates_fn()  # warm the per-robot caches
-        t0 = time.process_time()
-        evals = [problem.evaluate(t) for t in thetas]
-        t1 = time.process_time()
-        rates = [e.rates_fn() for e in evals]
-        t2 = time.process_time()
-        times[f"{name}_evaluate_us"] = (t1 - t0) / calls * 1e6
-        times[f"{name}_rates_us"] = (t2 - t1) / calls * 1e6
+        evals: list[StepEval] = []
+        rates: list[StepRates] = []
+        t_eval, t_rates = np.inf, np.inf
+        for batch in np.array_split(thetas, BATCHES):  # the least batch: robust to load spikes
+            t0 = time.process_time()
+            got = [problem.evaluate(t) for t in batch]
+            t1 = time.process_time()
+            rates += [e.rates_fn() for e in got]
+            t2 = time.process_time()
+            evals += got
+            t_eval = min(t_eval, (t1 - t0) / len(batch))
+            t_rates = min(t_rates, (t2 - t1) / len(batch))
+        times[f"{name}_evaluate_us"] = t_eval * 1e6
+        times[f"{name}_rates_us"] = t_rates * 1e6
         values[f"{name}_ratio"] = np.array([e.ratio for e in evals])
         values[f"{name}_d_ratio"] = np.array([r.d_ratio for r in rates])
     out.write_text(json.dumps(times))

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pipeline.errors import StaticsError
-from pipeline.robot.kinematics import cross3
+from pipeline.robot.kinematics import cross3, cross_matrices
 from pipeline.statics.pseudoinverse import grasp_matrix
 
 MAX_CONDITION = 1e12
@@ -68,15 +68,21 @@ class ZeroInteraction:
 
     def rates(self, d_points: np.ndarray | None, d_com: np.ndarray) -> np.ndarray:
         """df (D, C, 3) for the rates dP (D, C, 3) (None: fixed points) and dc (D, 3)."""
-        r, f, lam_m = self.lever, self.forces, self.lam[3:]
-        dp = np.zeros((len(d_com), len(r), 3)) if d_points is None else d_points
-        dr = dp - d_com[:, None, :]  # (D, C, 3)
-        u = cross3(lam_m, dr)
+        r, lam_m = self.lever, self.lam[3:]
+        c = len(r)
+        dr = (-d_com[:, None, :] if d_points is None else d_points - d_com[:, None, :])
+        dr = np.broadcast_to(dr, (len(d_com), c, 3))  # (D, C, 3)
+        # [lam_m]x, [r_i]x and [f_i]x: the cross products as matrix products
+        mats = cross_matrices(np.concatenate([lam_m[None], r, self.forces]))
+        r_x, f_x = mats[1:c + 1], mats[c + 1:]
+        u = dr @ mats[0].T  # lam_m x dr_i
         rhs = np.empty((len(d_com), 6))
         rhs[:, :3] = u.sum(axis=1)
-        rhs[:, 3:] = (cross3(dr, f) + cross3(r, u)).sum(axis=1)
+        # sum_i dr_i x f_i = -sum_i [f_i]x dr_i;  sum_i r_i x u_i = sum_i [r_i]x u_i
+        rhs[:, 3:] = np.einsum("cij,dcj->di", r_x, u) - np.einsum("cij,dcj->di", f_x, dr)
         dlam = -rhs @ self.gram_inv.T  # (D, 6)
-        return np.asarray(u + dlam[:, None, :3] + cross3(dlam[:, None, 3:], r))
+        # dlam_m x r_i = -[r_i]x dlam_m
+        return np.asarray(u + dlam[:, None, :3] - np.einsum("cij,dj->dci", r_x, dlam[:, 3:]))
 
 
 def zero_interaction_at(points: np.ndarray, com: np.ndarray, weight_n: float

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pipeline.robot.kinematics import cross3
+from pipeline.robot.kinematics import cross3, cross_matrices
 from pipeline.robot.kinematics_rates import LegFrames
 from pipeline.robot.model import Robot
 
@@ -54,8 +54,9 @@ def _ik_rates(fr: LegFrames, v: np.ndarray, omega: np.ndarray) -> np.ndarray:
     mat[:, 3:5, :] = cross3(a, u_f[:, None, :]).transpose(0, 2, 1)[:, :2, :]
     mat[:, 5, 5] = 1.0
     rhs = np.zeros((len(v), k_count, 6))
-    rhs[:, :, 0:3] = v[:, None, :] + cross3(omega[:, None, :], ankle[None] - fr.base_pos)
-    rhs[:, :, 3:5] = cross3(omega[:, None, :], u_f[None])[..., :2]
+    omega_t = cross_matrices(omega).transpose(0, 2, 1)  # x @ omega_t[d] = omega_d x x
+    rhs[:, :, 0:3] = v[:, None, :] + (ankle - fr.base_pos) @ omega_t
+    rhs[:, :, 3:5] = (u_f @ omega_t)[..., :2]
     try:
         # K systems, each with its D right-hand sides
         return np.linalg.solve(mat, -rhs.transpose(1, 2, 0)).transpose(2, 0, 1)

@@ -229,6 +229,19 @@ def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def cross_matrices(v: np.ndarray) -> np.ndarray:
+    """[v]x (..., 3, 3) of vectors v (..., 3): [v]x @ b == v x b (for one vector crossed
+    with many, a matrix product beats :func:`cross3`'s nine elementwise operations)."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
+    return out
+
+
 def iter_leg_kinematics(robot: Robot, base_pose: np.ndarray, q_rad: np.ndarray, *,
                         chunk: int = DEFAULT_CHUNK, jacobians: bool = True,
                         gravity: bool = True, frames: bool = False
