@@ -6,10 +6,13 @@ Out: a :class:`LegKinematics` of (N, L, ...) arrays in {W}. Samples are processe
 of ``chunk`` (2048: cache-sized, measured fastest) so intermediate memory stays bounded
 for N = 1,000,000 (:func:`iter_leg_kinematics` streams the chunks).
 
-The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs
-(the Pinocchio model is the reference; ``tests/robot/test_kinematics_vs_pinocchio.py`` checks
-every output against Pinocchio's per-configuration frame placements, frame Jacobians and
-generalized gravity). Conventions (docs/conventions.md):
+The kernel walks each leg's chain once per joint index, vectorised over samples *and* legs;
+a chunk of one sample (the sway optimiser, the numerical IK: one pose at a time) takes the
+one-pose walk of :mod:`pipeline.robot.kinematics_one` instead, the same maths in fewer numpy
+calls (the Pinocchio model is the reference;
+``tests/robot/test_kinematics_vs_pinocchio.py`` checks every output against Pinocchio's
+per-configuration frame placements, frame Jacobians and generalized gravity).
+Conventions (docs/conventions.md):
 
 * contact point = foot (wheel-centre) frame origin minus the wheel radius along world z;
 * Jacobian column k of leg l = a_k x (p_contact - p_k): the world-frame velocity, per unit
@@ -31,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pipeline.robot.kinematics_one import chain_plan, quat_matrix, walk_one
 from pipeline.robot.model import GRAVITY_WORLD_M_S2, Robot
 from pipeline.robot.rotations import (
     base_rotation,
@@ -183,9 +187,14 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
     m = len(pose)
     li = np.arange(robot.n_legs) if leg_index is None else np.asarray(leg_index, dtype=int)
     q_leg = q.reshape(m, len(li), robot.joints_per_leg)
-    r_base = base_rotation(pose)  # (M, 3, 3)
     p_base = pose[:, :3]
-    origins, axes, coms, foot = _walk_chains(robot, r_base, p_base, q_leg, li)
+    if m == 1:  # one pose (the sway optimiser, the numerical IK): the walk of kinematics_one
+        r_base = quat_matrix(pose[0, 3:])[None]
+        origins, axes, coms, foot = (
+            a[None] for a in walk_one(chain_plan(robot, li), r_base[0], p_base[0], q_leg[0]))
+    else:
+        r_base = base_rotation(pose)  # (M, 3, 3)
+        origins, axes, coms, foot = _walk_chains(robot, r_base, p_base, q_leg, li)
     contact = foot.copy()
     contact[..., 2] -= robot.wheel_radius_m
 
@@ -211,10 +220,25 @@ def chunk_kernel(robot: Robot, pose: np.ndarray, q: np.ndarray, want_jac: bool,
 def cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """a x b over the last axis (3,), broadcast, elementwise (faster than ``np.cross`` for
     both large stacks and the small arrays of the sway optimiser)."""
-    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
-    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
-    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
-    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    out = np.empty(np.broadcast(a, b).shape)
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    np.subtract(a1 * b2, a2 * b1, out=out[..., 0])
+    np.subtract(a2 * b0, a0 * b2, out=out[..., 1])
+    np.subtract(a0 * b1, a1 * b0, out=out[..., 2])
+    return out
+
+
+def cross_matrices(v: np.ndarray) -> np.ndarray:
+    """[v]x (..., 3, 3) of vectors v (..., 3): [v]x @ b == v x b (for one vector crossed
+    with many, a matrix product beats :func:`cross3`'s nine elementwise operations)."""
+    out = np.zeros((*v.shape[:-1], 3, 3))
+    out[..., 0, 1] = -v[..., 2]
+    out[..., 0, 2] = v[..., 1]
+    out[..., 1, 0] = v[..., 2]
+    out[..., 1, 2] = -v[..., 0]
+    out[..., 2, 0] = -v[..., 1]
+    out[..., 2, 1] = v[..., 0]
     return out
 
 
