@@ -154,6 +154,11 @@ class EvalCache:
         assert self.val is not None
         return self.val
 
+    def keep(self, theta: np.ndarray, e: StepEval) -> None:
+        """Make ``e``, evaluated earlier at ``theta``, the last evaluation again (an SQP's
+        final iterate, not its last rejected trial point), without evaluating anew."""
+        self.x, self.val = np.array(theta), e
+
 
 def offset_bounds(prob: StepProblem, scale: float = 1.0) -> list[tuple[float, float]]:
     """SLSQP bounds of the offset (m, rad), the box scaled by ``scale`` (restarts halve it)."""
@@ -224,9 +229,9 @@ def optimise_step(prob: StepProblem, step: int, waypoint: str, *, gradient: str 
 
 
 def finish_step(prob: StepProblem, step: int, waypoint: str, cache: EvalCache,
-                cost_ref: float, success: bool, message: str, nit: int, t0: float
-                ) -> StepOptimum:
-    """Pick the final offset: the SLSQP optimum if it converged feasibly, else the best
+                cost_ref: float, success: bool, message: str, nit: int, t0: float,
+                solver: str = "SLSQP") -> StepOptimum:
+    """Pick the final offset: the ``solver``'s optimum if it converged feasibly, else the best
     feasible point evaluated (status ``"improved"``), else the reference pose. Never a pose
     that costs more than the reference (the initial guess, §4.4); a reference pose outside
     the SQP's constraints with no feasible point found keeps the reference pose too."""
@@ -238,7 +243,7 @@ def finish_step(prob: StepProblem, step: int, waypoint: str, cache: EvalCache,
     if not success or cost > best[0] + 1e-9:
         cost, theta = best
         status = "improved" if cost < cost_ref - 1e-9 else "reference"
-        reason = f"SLSQP: {message}; best feasible point evaluated kept"
+        reason = f"{solver}: {message}; best feasible point evaluated kept"
     if not cost <= cost_ref:
         theta, cost, status = np.zeros(prob.n_dof), cost_ref, "reference"
     return StepOptimum(step=step, leg=prob.leg, waypoint=waypoint,

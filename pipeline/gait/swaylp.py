@@ -12,11 +12,20 @@ A_ub x <= b_ub, A_eq x = b_eq and the bounds), for every offset component
                - y_eq,moment . sum_i (dr_i/dtheta x f_i)                  (moment balance)
                + (y_lo + y_hi)_{f_z,i} df_z,i/dtheta                      (pinned f_z)
 where y1, y2 are the duals of the "+" and "-" torque rows and dtau|_f = dtau_g - dJ^T f at fixed
-forces, all from :meth:`StepProblem.evaluate`. The LP optimum is piecewise smooth in the offset,
-so SLSQP is run on it directly (not in epigraph form) from the better of the reference pose and
-the zero-interaction sway optimum, with the best-feasible-point rule of
-:func:`pipeline.gait.sway.optimise_step` (restarts optional, default none: each LP-cost
-evaluation costs an LP solve).
+forces, all from :meth:`StepProblem.evaluate`.
+
+Optimiser (``method``): the LP optimum is only piecewise smooth in the offset (a max of torque
+ratios whose active rows change), so by default the thesis' epigraph in (t, f, offset) (§6.3.3)
+is solved by the trust-region sequential LP of :mod:`pipeline.gait.swayslp`, exact on the kinks:
+on LONG10 (84 steps) about 12 cost evaluations per step instead of SLSQP's 50, ending within
+0.03 point of (often below) a tightly converged SLSQP where today's maxiter-20 SLSQP stops up to
+3 points short. ``method="slsqp"``: SLSQP on t*(offset) directly (not in epigraph form, the
+gradient above), stopped after ``maxiter`` iterations or at ``ftol``; it zigzags on the kinks.
+Either starts from the better of the reference pose and the zero-interaction sway optimum and
+ends with the best-feasible-point rule of :func:`pipeline.gait.sway.finish_step` (never worse
+than the reference, feasible); an SLP that cannot solve its subproblem and has not improved on
+the reference falls back to SLSQP (restarts optional, default none: each LP-cost evaluation
+costs an LP solve).
 """
 
 from __future__ import annotations
@@ -36,9 +45,12 @@ from pipeline.gait.sway import (
     offset_bounds,
     stalled,
 )
+from pipeline.gait.swayslp import slp_minimax
 from pipeline.robot.kinematics import cross3
 
 FEAS_TOL = 1e-6
+SLP_MAXITER = 30
+SLP_TOL = 1e-6
 
 
 def lp_at(prob: StepProblem, e: StepEval, variant: str, mu_s: float,
@@ -92,11 +104,14 @@ class _LPCost:
 def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: str = "full",
                      mu_s: float = 1.0, gradient: str = "analytic", maxiter: int = 20,
                      ftol: float = 1e-6, restarts: int = 0,
-                     x0: np.ndarray | None = None) -> StepOptimum:
+                     x0: np.ndarray | None = None, method: str = "slp") -> StepOptimum:
     """Minimise the LP optimum over the body offset of one step (module docstring).
 
-    ``x0`` (D,) is an extra starting point (e.g. the zero-interaction sway optimum): SLSQP
-    starts from it if its LP optimum beats the reference pose's, else from the reference."""
+    ``x0`` (D,) is an extra starting point (e.g. the zero-interaction sway optimum): the
+    optimiser starts from it if its LP optimum beats the reference pose's, else from the
+    reference. Stopping rule of ``method="slp"`` (:mod:`pipeline.gait.swayslp`): the model LP
+    predicts a decrease below SLP_TOL = 1e-6 (0.0001 point) or the trust region falls below
+    1e-4 of the box, else SLP_MAXITER subproblems; ``maxiter`` and ``ftol`` are SLSQP's."""
     t0 = time.perf_counter()
     lp_cost = _LPCost(prob, variant, mu_s)
     cache = EvalCache(prob, lp_cost)
@@ -130,6 +145,16 @@ def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: st
         if feasibility(e0) >= -FEAS_TOL and lp_cost(e0) < cost_ref:
             start = np.asarray(x0, float)
     nit, success, message, scale = 0, False, "", 1.0
+    if method == "slp":
+        box = np.array([hi for _, hi in offset_bounds(prob)])
+        res_slp, theta, e = slp_minimax(
+            prob, cache.get, lp_cost.solution, lambda ev: feasibility(ev) >= -FEAS_TOL,
+            variant, mu_s, start, box, maxiter=SLP_MAXITER, tol=SLP_TOL)
+        cache.keep(theta, e)
+        nit, success, message = res_slp.nit, res_slp.converged, res_slp.message
+        if success or not stalled(cache, cost_ref):
+            return finish_step(prob, step, waypoint, cache, cost_ref, success, message, nit, t0,
+                               solver="SLP")
     for _ in range(restarts + 1):
         res = minimize(fun, start, jac=jac if gradient == "analytic" else None,
                        method="SLSQP", bounds=offset_bounds(prob, scale), constraints=[constraint],
