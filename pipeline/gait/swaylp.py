@@ -51,6 +51,9 @@ from pipeline.robot.kinematics import cross3
 FEAS_TOL = 1e-6
 SLP_MAXITER = 30
 SLP_TOL = 1e-6
+DEFAULT_METHOD = "slp"
+"""The optimiser of :func:`optimise_step_lp` when none is named: ``"slp"`` (module docstring)
+or ``"slsqp"`` (the maxiter-20 SLSQP whose per-step results it replaced)."""
 
 
 def lp_at(prob: StepProblem, e: StepEval, variant: str, mu_s: float,
@@ -104,7 +107,7 @@ class _LPCost:
 def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: str = "full",
                      mu_s: float = 1.0, gradient: str = "analytic", maxiter: int = 20,
                      ftol: float = 1e-6, restarts: int = 0,
-                     x0: np.ndarray | None = None, method: str = "slp") -> StepOptimum:
+                     x0: np.ndarray | None = None, method: str | None = None) -> StepOptimum:
     """Minimise the LP optimum over the body offset of one step (module docstring).
 
     ``x0`` (D,) is an extra starting point (e.g. the zero-interaction sway optimum): the
@@ -145,7 +148,7 @@ def optimise_step_lp(prob: StepProblem, step: int, waypoint: str, *, variant: st
         if feasibility(e0) >= -FEAS_TOL and lp_cost(e0) < cost_ref:
             start = np.asarray(x0, float)
     nit, success, message, scale = 0, False, "", 1.0
-    if method == "slp":
+    if (method or DEFAULT_METHOD) == "slp":
         box = np.array([hi for _, hi in offset_bounds(prob)])
         res_slp, theta, e = slp_minimax(
             prob, cache.get, lp_cost.solution, lambda ev: feasibility(ev) >= -FEAS_TOL,

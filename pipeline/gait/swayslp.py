@@ -16,19 +16,24 @@ iterate theta_k, keeping f exact: with the LP's forces f_k at theta_k,
     G(theta_k) f + M dtheta = [0, 0, W, 0, 0, 0],  M = sum_i (dr_i - dc) x f_k,i   (balance)
     f_z,i = f_z,i(theta_k) + df_z,i . dtheta                     (``tangential``: pinned f_z)
     friction pyramid and effort rows unchanged (6.8-6.14, 6.17-6.22)
-    g(theta_k) + dg . dtheta >= 0      (joint limits, knee reach, SSM of the step problem)
-    |dtheta_i| <= rho_i (trust region), theta_k + dtheta inside the offset box,
+    g(theta_k) + dg . dtheta >= kappa r^2   (joint limits, knee reach, SSM of the problem)
+    |dtheta_i| <= r box_i (trust region), theta_k + dtheta inside the offset box,
 which is one LP in (t, f, s, dtheta) (the same objective t + eps * effort, eq. 6.15). Its
 optimum is the first-order model of the true minimax, exact on every kink, so the iteration
 converges in a few steps where the max is piecewise linear. The step is accepted if the
-evaluated pose is feasible and achieves at least ACCEPT of the predicted decrease (then rho
-doubles when the step reached it and the model was good); else rho shrinks by SHRINK.
+evaluated pose is feasible and achieves at least ACCEPT of the predicted decrease (then r
+doubles when the step reached it and the model was good). A trial pose that breaks a
+constraint its linearisation kept (the knee reach is strongly curved) records that constraint's
+curvature kappa (its linearisation error per unit r^2) and the subproblem is solved again with
+the margin kappa r^2, which vanishes as r does; otherwise a rejected step shrinks r to SHRINK
+times its length. A model decrease below ``tol`` while margins may block the step shrinks r.
 
 Stopping rule: converged when the model predicts a decrease below ``tol`` (default 1e-6,
 0.0001 point of the cost: a first-order stationary point of the minimax to that tolerance) or
 the trust region is below RHO_MIN of the box; else stopped after ``maxiter`` subproblems (the
-best feasible point evaluated is kept either way). A subproblem LP that HiGHS cannot solve
-ends the iteration unconverged (the caller falls back to SLSQP).
+best feasible point evaluated is kept either way, so the result is never worse than the
+start). A subproblem LP that HiGHS cannot solve ends the iteration unconverged (the caller
+falls back to SLSQP if nothing was gained).
 """
 
 from __future__ import annotations
@@ -46,8 +51,9 @@ ACCEPT = 0.1
 """A step is accepted when the true decrease is at least this share of the model's."""
 SHRINK = 0.25
 """The trust region's factor after a rejected step."""
-RHO_START = 0.1
-"""The initial trust region, a share of the offset box (0.04 m, 0.035 rad on ATHLETE's)."""
+RHO_START = 0.25
+"""The initial trust region, a share of the offset box (0.1 m, 0.0875 rad); on a LONG10 sample
+of 21 steps 0.1 took 11 % more evaluations, 0.5 ended up to 0.036 point short."""
 RHO_MIN = 1e-4
 """Converged when the trust region is below this share of the box (40 um, 35 urad)."""
 

@@ -145,9 +145,10 @@ def test_sway_lp_optimum_is_its_lp_and_locally_best(athlete: Robot, ref: GaitPla
     grid = [t for t in _near_grid(prob, theta, np.array([0.02, 0.02, np.radians(1.0)]), 3)
             if feasibility(prob.evaluate(t)) >= -FEAS_TOL]
     costs = [lp_at(prob, prob.evaluate(t), "full", 1.0).t for t in grid]
-    # the LP optimum is only piecewise smooth in the offset: SLSQP stalls within ~1e-3 of the
-    # best grid point (without the seed it stalls 2.5e-3 short; this test found that)
-    assert min(costs) >= o.cost_opt - 1e-3
+    # the LP optimum is only piecewise smooth in the offset: SLSQP on it stalled within ~1e-3
+    # of the best grid point (2.5e-3 without the seed); the sequential LP, exact on the kinks,
+    # leaves no grid point better
+    assert min(costs) >= o.cost_opt - 1e-6
 
 
 @pytest.mark.parametrize(("dofs", "match"), [((), "empty"), (("x", "q"), "unknown"),
