@@ -17,10 +17,11 @@ forces, all from :meth:`StepProblem.evaluate`.
 Optimiser (``method``): the LP optimum is only piecewise smooth in the offset (a max of torque
 ratios whose active rows change), so by default the thesis' epigraph in (t, f, offset) (§6.3.3)
 is solved by the trust-region sequential LP of :mod:`pipeline.gait.swayslp`, exact on the kinks:
-on LONG10 (84 steps) about 12 cost evaluations per step instead of SLSQP's 50, ending within
-0.03 point of (often below) a tightly converged SLSQP where today's maxiter-20 SLSQP stops up to
-3 points short. ``method="slsqp"``: SLSQP on t*(offset) directly (not in epigraph form, the
-gradient above), stopped after ``maxiter`` iterations or at ``ftol``; it zigzags on the kinks.
+on the 10-minute walk of ``benchmarks/bench_run.py`` (84 steps) 11 cost evaluations per step
+instead of SLSQP's 53, ending (on 21 of its steps) within 0.001 point of, often below, a
+tightly converged SLSQP, where the maxiter-20 SLSQP stopped up to 3 points short.
+``method="slsqp"``: SLSQP on t*(offset) directly (not in epigraph form, the gradient above),
+stopped after ``maxiter`` iterations or at ``ftol``; it zigzags on the kinks.
 Either starts from the better of the reference pose and the zero-interaction sway optimum and
 ends with the best-feasible-point rule of :func:`pipeline.gait.sway.finish_step` (never worse
 than the reference, feasible); an SLP that cannot solve its subproblem and has not improved on
