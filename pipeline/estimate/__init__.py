@@ -14,7 +14,9 @@ Modules: ``api`` (:func:`estimate`), ``container``, ``smoothing``, ``motion``, `
 ``odometry``, ``kinematic_pose``, ``statics_pass``, ``pose_pass`` (steps 1-6 of one walk),
 ``attitude``, ``imu_mounting``, ``imu_check`` (the IMU in {R} and its cross-check),
 ``torque_sensors``, ``moves``, ``still``, ``files``, ``sources`` (rows of a log in memory or
-streamed to Parquet), ``windowed`` (:func:`estimate_log`), ``errors``.
+streamed to Parquet), ``windowed`` (:func:`estimate_log`), ``prepare`` (steps 1-4, what
+chains a window to the next), ``checks`` (the input checks), ``forked`` (windows in forked
+worker processes), ``errors``.
 """
 
 from pipeline.estimate.api import estimate

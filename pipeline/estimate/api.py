@@ -30,14 +30,15 @@ Pipeline (one module each):
 7. ``still`` + ``torque_sensors``: bias from the still periods (joints and body at rest
    for at least 1 s), flagged sensors, measured torque;
 8. ``moves``: lift / swing / plant / shift and steps with their peak torque ratios.
-Steps 1-6 are :func:`pipeline.estimate.pose_pass.pose_pass`; this module adds 7-8. A log
+Steps 1-4 are :func:`pipeline.estimate.prepare.prepare_estimate` (with
+:func:`pipeline.estimate.pose_pass.pose_prefix`), 5-6 :func:`pipeline.estimate.pose_pass.pose_pass`;
+this module adds 7-8 (:func:`estimate_prepared`; :func:`estimate` is the two halves in turn). A log
 holding several walks (``segments``) is estimated walk by walk and joined.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import itertools
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -45,12 +46,14 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from pipeline.estimate.checks import BLAS_THREADS
+from pipeline.estimate.checks import MIN_SAMPLES as MIN_SAMPLES
 from pipeline.estimate.container import Estimate, EstimatedMove, EstimatedSegment
-from pipeline.estimate.errors import EstimateOptionError, JointMismatchError, TelemetryValueError
 from pipeline.estimate.ground import footfall_records
 from pipeline.estimate.moves import MoveSpan, find_moves, renumbered, summarise, with_measured_peaks
 from pipeline.estimate.pose_pass import PosePass, pose_pass
-from pipeline.estimate.segments import Boundary, describe, find_boundaries, telemetry_rows
+from pipeline.estimate.prepare import Options, Prepared, prepare_estimate
+from pipeline.estimate.segments import describe
 from pipeline.estimate.slip import find_slips, level_positions
 from pipeline.estimate.stiffness import (
     Stiffness,
@@ -59,39 +62,21 @@ from pipeline.estimate.stiffness import (
     with_stiffness,
 )
 from pipeline.estimate.still import still_periods
-from pipeline.estimate.terrain import GROUND_OPTIONS, terrain_record
+from pipeline.estimate.terrain import terrain_record
 from pipeline.estimate.torque_sensors import (
     SensorCheck,
     check_sensors,
-    default_springs_warning,
 )
 from pipeline.ingest.telemetry import Telemetry
 from pipeline.robot.identity import robot_identity
 from pipeline.robot.model import Robot
-from pipeline.statics.springs import Springs, default_k_n_per_m, kgf_per_mm_text
+from pipeline.statics.springs import Springs
 from pipeline.statics.torques import critical_joint, torque_ratios
 
 DEFAULT_SPRINGS_SOURCE = "default 4 kgf/mm"
 """The springs source of ATHLETE's default springs (another robot's names its ``k_zz``)."""
-MIN_SAMPLES = 8
 
 ProgressFn = Callable[[int, int], None]
-
-
-def robot_joint_columns(telemetry: Telemetry, robot: Robot) -> np.ndarray:
-    """(J,) column of each robot joint in the telemetry; JointMismatchError naming the
-    missing joints (a log of another robot)."""
-    where = {name: i for i, name in enumerate(telemetry.joint_names)}
-    missing = [n for n in robot.joint_names if n not in where]
-    if missing:
-        shown = ", ".join(missing[:8]) + (f" and {len(missing) - 8} more" if len(missing) > 8
-                                          else "")
-        raise JointMismatchError(
-            f"the telemetry from {telemetry.metadata.source} lacks {len(missing)} of the "
-            f"{robot.name} joints: {shown}; it has {list(telemetry.joint_names)[:6]}...; "
-            "pass the matching robot model or remap the joint names"
-        )
-    return np.array([where[n] for n in robot.joint_names])
 
 
 def _measured_ratios(tau_measured: np.ndarray, robot: Robot, loaded: np.ndarray,
@@ -132,22 +117,6 @@ def _judged_sensors(telemetry: Telemetry, cols: np.ndarray, robot: Robot, tau_nm
         "follow the model's torque within its noise; check the sensor" for f in sensors.flagged))
 
 
-def _check_telemetry(telemetry: Telemetry, robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """(robot joint columns (J,), sample times (N,) s); TelemetryValueError when too short or
-    not strictly increasing."""
-    cols = robot_joint_columns(telemetry, robot)
-    n = len(telemetry)
-    if n < MIN_SAMPLES:
-        raise TelemetryValueError(
-            f"the telemetry from {telemetry.metadata.source} has {n} joint-state samples; "
-            f"estimation needs at least {MIN_SAMPLES}")
-    t = np.asarray(telemetry.t, dtype=float)
-    if not np.all(np.diff(t) > 0):
-        raise TelemetryValueError(f"joint-state times of {telemetry.metadata.source} are not "
-                                  "strictly increasing; ingest the log with swaylab ingest")
-    return cols, t
-
-
 def _still_mask(t_rel: np.ndarray, q_logged: np.ndarray, gyro: np.ndarray | None,
                 q_span_rad: np.ndarray, valid: np.ndarray) -> np.ndarray:
     """(N,) bool: valid samples inside a still period (step 7; ``q_logged`` (N, J) rad as
@@ -157,16 +126,6 @@ def _still_mask(t_rel: np.ndarray, q_logged: np.ndarray, gyro: np.ndarray | None
     for p in still_periods(t_rel, q_logged, gyro, q_span_rad=q_span_rad):
         still[p.start_index:p.end_index] = True
     return still & valid
-
-
-def _springs_and_source(springs: Springs | None, springs_source: str | None, robot: Robot
-                        ) -> tuple[Springs, str]:
-    """The springs to use and where they came from (when none are given, the robot's default:
-    its file's ``[defaults] k_zz``, else 4 kgf/mm, on every axis)."""
-    if springs is None:
-        k = default_k_n_per_m(robot.default_k_zz_n_m)
-        return Springs.uniform(robot.n_legs, k), f"default {kgf_per_mm_text(k)}"
-    return springs, springs_source or "given"
 
 
 def _plant_ends(moves: tuple[EstimatedMove, ...] | list[EstimatedMove]
@@ -191,13 +150,6 @@ def _ground_stiffness(pp: PosePass, spans: list[MoveSpan], t: np.ndarray, robot:
                               pp.support.normal_body, pp.geometry.com_body,
                               pp.ground, transitions, pp.geometry.resolvable, robot.weight_n,
                               robot.wheel_radius_m, springs, forces[..., 2], source)
-
-
-BLAS_THREADS = 1
-"""BLAS threads while estimating: its matrices are small (3 x 3 per sample, the stiffness
-fit's ~2000 x 100 Jacobian), where more threads only wait for each other; on 2 shared cores a
-window took 2-6 x longer with two OpenBLAS threads than with one. Parallel work is over
-windows or logs (``swaylab batch``), not inside a BLAS call."""
 
 
 @threadpool_limits.wrap(limits=BLAS_THREADS, user_api="blas")
@@ -238,32 +190,28 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     Raises JointMismatchError (another robot's joints), TelemetryValueError (too short),
     EstimateOptionError (a ``ground`` outside :data:`~pipeline.estimate.terrain.GROUND_OPTIONS`).
     """
-    ground = "slope" if slope_ground else ground
-    if ground not in GROUND_OPTIONS:
-        raise EstimateOptionError(f"ground {ground!r}: choose one of "
-                                  f"{', '.join(GROUND_OPTIONS)}")
-    cols, t = _check_telemetry(telemetry, robot)
-    bounds = find_boundaries(t, np.asarray(telemetry.q, dtype=float)[:, cols],
-                             telemetry.imu_quat_xyzw) if split else []
-    if bounds:
-        return _by_segments(telemetry, robot, bounds, progress, springs=springs,
-                            payload_kg=payload_kg, payload_xyz_m=payload_xyz_m,
-                            springs_source=springs_source,
-                            imu_mounting_rotvec_rad=imu_mounting_rotvec_rad,
-                            judge_sensors=judge_sensors, learn_ground=learn_ground,
-                            ground=ground)
-    if payload_kg or payload_xyz_m is not None:
-        robot = robot.with_payload(payload_kg or robot.payload_kg,
-                                   None if payload_xyz_m is None else np.asarray(payload_xyz_m))
-    judge = (springs is not None) if judge_sensors is None else judge_sensors
-    springs, source = _springs_and_source(springs, springs_source, robot)
-    warnings = list(telemetry.metadata.warnings)
-    if not judge:
-        warnings.append(default_springs_warning(
-            kgf_per_mm_text(float(np.max(springs.k_zz_n_per_m)))))
+    options = Options(springs=springs, springs_source=springs_source, payload_kg=payload_kg,
+                      payload_xyz_m=payload_xyz_m, judge_sensors=judge_sensors,
+                      imu_mounting_rotvec_rad=imu_mounting_rotvec_rad,
+                      learn_ground=learn_ground, ground="slope" if slope_ground else ground)
+    return estimate_prepared(prepare_estimate(telemetry, robot, options,
+                                              start_xy_yaw=start_xy_yaw, split=split), progress)
+
+
+@threadpool_limits.wrap(limits=BLAS_THREADS, user_api="blas")
+def estimate_prepared(prep: Prepared, progress: ProgressFn | None = None) -> Estimate:
+    """Steps 5-8 (module docstring) on :func:`~pipeline.estimate.prepare.prepare_estimate`'s
+    steps 1-4: the Estimate :func:`estimate` returns for the same inputs."""
+    if prep.parts:
+        return _by_segments(prep, progress)
+    assert prep.prefix is not None and prep.springs is not None
+    telemetry, robot, cols, t, springs = (prep.telemetry, prep.robot, prep.cols, prep.t,
+                                          prep.springs)
+    source, judge, warnings = prep.source, prep.judge, list(prep.warnings)
+    ground, learn_ground = prep.options.ground, prep.options.learn_ground
+    payload_xyz_m = prep.options.payload_xyz_m
     t_rel = t - t[0]
-    pp = pose_pass(telemetry, robot, cols, t, springs, imu_mounting_rotvec_rad, start_xy_yaw,
-                   progress, ground=ground)
+    pp = pose_pass(prep.prefix, t, robot, springs, progress, ground=ground)
     geo, grd, sup, kp, st, chk = (pp.geometry, pp.ground, pp.support, pp.pose, pp.statics,
                                   pp.imu_check)
     q, lim = geo.q, geo.noise.thresholds
@@ -321,19 +269,19 @@ def estimate(telemetry: Telemetry, robot: Robot, *, springs: Springs | None = No
     )
 
 
-def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
-                 progress: ProgressFn | None, **kw: Any) -> Estimate:
+def _by_segments(prep: Prepared, progress: ProgressFn | None) -> Estimate:
     """Each walk of the log estimated on its own, joined: per-sample arrays end to end,
     moves and steps renumbered, one torque-sensor bias over all (the sensors are the same),
     footfalls' steps offset, every walk's warnings prefixed with its number."""
-    n = len(telemetry)
-    edges = [0, *(b.index for b in bounds), n]
+    telemetry, robot, bounds = prep.telemetry, prep.robot, prep.bounds
+    edges = prep.edges()
+    n = edges[-1]
     parts: list[Estimate] = []
     segs: list[EstimatedSegment] = []
     warnings = list(telemetry.metadata.warnings)
     offset = 0
-    for k, (a, b) in enumerate(itertools.pairwise(edges)):
-        est = estimate(telemetry_rows(telemetry, a, b), robot, split=False, **kw)
+    for k, (part, b) in enumerate(zip(prep.parts, edges[1:], strict=True)):
+        est = estimate_prepared(part)
         parts.append(est)
         bd = bounds[k - 1] if k else None
         segs.append(EstimatedSegment(
@@ -354,7 +302,7 @@ def _by_segments(telemetry: Telemetry, robot: Robot, bounds: list[Boundary],
                         "in_contact", "lift_m", "tau", "tau_ratio", "max_tau_ratio",
                         "critical_joint", "valid", "tilt_disagreement_rad", "tilt_flagged",
                         "still", "attitude_from_imu")}
-    sen = _judged_sensors(telemetry, robot_joint_columns(telemetry, robot), robot, cat["tau"],
+    sen = _judged_sensors(telemetry, prep.cols, robot, cat["tau"],
                           cat["still"], cat["valid"], cat["in_contact"], parts[0].sensors_judged)
     moves, steps = renumbered([m for e in parts for m in e.moves],
                               [s for e in parts for s in e.steps])

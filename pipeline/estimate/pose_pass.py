@@ -11,6 +11,11 @@ foot motion, the log's noise), the IMU in {R}
 (:class:`~pipeline.estimate.kinematic_pose.KinematicPose`), the spring-mass statics
 (:class:`~pipeline.estimate.statics_pass.StaticsPass`, eqs. 2.5-2.19), the IMU's
 cross-check (:class:`~pipeline.estimate.imu_check.ImuCheck`) and the warnings, in order.
+
+In two halves: :func:`pose_prefix` (steps 1-4, up to the pre-sag pose, which is all the next
+window of a windowed estimate needs to start) and :func:`pose_pass` (steps 5-6 on it), so a
+windowed estimate can chain its windows' start poses in one process and run the rest of
+each window in another (:mod:`pipeline.estimate.windowed`).
 """
 
 from __future__ import annotations
@@ -145,28 +150,52 @@ def _invalid_warning(valid: np.ndarray, sup: Support, resolvable: np.ndarray,
         "there and `valid` is False"]
 
 
-def pose_pass(telemetry: Telemetry, robot: Robot, cols: np.ndarray, t: np.ndarray,
-              springs: Springs, imu_mounting_rotvec_rad: np.ndarray | None,
-              start_xy_yaw: tuple[float, float, float] | None,
-              progress: ProgressFn | None = None, ground: str = "flat") -> PosePass:
-    """Steps 1-6 (module docstring): the geometry, the IMU in {R}, the ground and support, the
-    pre-sag pose, the statics, the mounting refined on them and the IMU's cross-check (which
-    re-solves the statics where the planted feet are not coplanar)."""
+@dataclass(frozen=True)
+class PosePrefix:
+    """Steps 1-4 of one walk: what fixes every sample's pre-sag pose (and so the start of the
+    next window of a windowed estimate, :mod:`pipeline.estimate.windowed`): the geometry,
+    the IMU in {R} before its mounting is refined, the ground, the support plane and the
+    pre-sag pose (``pose.pose_presag`` (N, 7) in {W})."""
+
+    geometry: Geometry
+    imu: MountedImu
+    ground: Ground
+    support: Support
+    pose: KinematicPose
+
+
+def pose_prefix(telemetry: Telemetry, robot: Robot, cols: np.ndarray, t: np.ndarray,
+                springs: Springs, imu_mounting_rotvec_rad: np.ndarray | None,
+                start_xy_yaw: tuple[float, float, float] | None) -> PosePrefix:
+    """Steps 1-4 (module docstring): the geometry, the IMU in {R}, the ground and support and
+    the pre-sag pose (x, y, heading from ``start_xy_yaw`` at the first sample, if given; else
+    0, 0 and the IMU's heading)."""
     t_rel = t - t[0]
     geo = geometry(telemetry, robot, cols, t)
-    q, centres, com_body, lim = geo.q, geo.centres, geo.com_body, geo.noise.thresholds
+    centres, lim = geo.centres, geo.noise.thresholds
     imu = mounted_imu(geo.imu_quat, geo.gyro, imu_mounting_rotvec_rad, centres,
                       geo.motion.moving, lim.plane_tol_m, nominal_mounting_rotvec(robot))
     yaw0 = _yaw0(imu.quat_xyzw, t_rel) if start_xy_yaw is None else float(start_xy_yaw[2])
-    grd, sup = ground_and_support(t, centres, com_body, geo.motion, geo.resolvable,
-                                  imu.quat_xyzw, robot, q, springs, yaw0)
+    grd, sup = ground_and_support(t, centres, geo.com_body, geo.motion, geo.resolvable,
+                                  imu.quat_xyzw, robot, geo.q, springs, yaw0)
     flat = flattened(centres, grd.ground_m, sup.normal_body)
     kp = kinematic_pose(flat, sup, robot.wheel_radius_m, yaw0,
                         None if start_xy_yaw is None else np.array(start_xy_yaw[:2], dtype=float))
+    return PosePrefix(geo, imu, grd, sup, kp)
+
+
+def pose_pass(prefix: PosePrefix, t: np.ndarray, robot: Robot, springs: Springs,
+              progress: ProgressFn | None = None, ground: str = "flat") -> PosePass:
+    """Steps 5-6 on :func:`pose_prefix`'s result (module docstring): the statics, the
+    mounting refined on them and the IMU's cross-check (which re-solves the statics where
+    the planted feet are not coplanar)."""
+    t_rel = t - t[0]
+    geo, grd, sup, kp = prefix.geometry, prefix.ground, prefix.support, prefix.pose
+    q, centres, com_body, lim = geo.q, geo.centres, geo.com_body, geo.noise.thresholds
     st = solve_statics(robot, kp.pose_presag, q, kp.lift_m, springs,
                        sup.ok & geo.resolvable.all(axis=1), sup.support, centres, com_body,
                        progress)
-    imu = refined_mounting(imu, st.base_pose, st.converged, sup.residual_m, sup.support,
+    imu = refined_mounting(prefix.imu, st.base_pose, st.converged, sup.residual_m, sup.support,
                            geo.motion.moving, lim.plane_tol_m)
 
     def retilt(rows: np.ndarray, imu_q: np.ndarray) -> StaticsPass:

@@ -18,6 +18,16 @@ the core rows, appends them to ``.npy`` files and feeds the torque-sensor statis
 window in whose core it starts (the margin holds all of it). Pass 2, once the whole log's
 bias is known, adds the measured torques (and writes ``estimate.parquet`` row group by row
 group). Memory: about one window's arrays (300 s at 100 Hz: 30k samples + margins).
+Parallel: steps 1-4 of each window (:func:`~pipeline.estimate.prepare.prepare_estimate`,
+up to the pre-sag pose, about a third of the work) are chained here, window after window, as
+the odometry needs; steps 5-8 (:func:`~pipeline.estimate.api.estimate_prepared`: statics, IMU
+check, sensors, moves, ground stiffness, slips) run for up to ``workers`` windows at once in
+forked processes (:mod:`pipeline.estimate.forked`), which write their core rows to
+``work/window<k>/`` and hand back the rest; pass 1 takes them in window order. Each window is
+computed from exactly the inputs it has when the windows run one after the other (its rows
+and its start pose, the predecessor's pre-sag pose at its first row, which steps 5-8 never
+change), and the sensor statistics are fed in window order, so the result is the same bit for
+bit for any ``workers`` (tested). Memory: one window here, one per worker.
 Differences to one whole-log :func:`estimate` (the same on a log shorter than one window):
 the IMU smoother and the still-period test run per window (with margins), and the odometry
 is re-anchored at every window start.
@@ -25,11 +35,12 @@ is re-anchored at every window start.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import shutil
 import tempfile
 import zipfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -37,7 +48,8 @@ from typing import Any
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from pipeline.estimate.api import estimate
+from pipeline.estimate import forked
+from pipeline.estimate.api import estimate_prepared
 from pipeline.estimate.container import (
     Estimate,
     EstimatedFootfall,
@@ -56,6 +68,7 @@ from pipeline.estimate.files import (
     write_summary_files,
 )
 from pipeline.estimate.moves import renumbered, with_measured_peaks
+from pipeline.estimate.prepare import Options, Prepared, prepare_estimate
 from pipeline.estimate.segments import renumber
 from pipeline.estimate.sources import (
     NpyAppender,
@@ -78,13 +91,15 @@ MARGIN_S = 30.0
 plant with holds)."""
 MEASURED = ("tau_measured", "tau_ratio_measured", "max_tau_ratio_measured")
 GLOBAL = ("effort_bias", "effort_bias_sigma", "initial_contacts_world_m")
+_PASS1 = tuple(name for name in ARRAYS if name not in MEASURED and name not in GLOBAL)
+"""The per-sample arrays pass 1 writes (pass 2 adds the measured ones)."""
 TELEMETRY = "telemetry.parquet"
 """The streamed ingest's file in the work directory (removed when the estimate is done)."""
 
 ProgressFn = Callable[[int, int], None]
 
 
-def _windows(t: np.ndarray, window_s: float) -> list[tuple[int, int, int, int]]:
+def window_rows(t: np.ndarray, window_s: float) -> list[tuple[int, int, int, int]]:
     """(read_a, core_a, core_b, read_b) row ranges covering all of ``t``."""
     n = len(t)
     edges = [0]
@@ -129,7 +144,7 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
                  ingest_progress: ProgressFn | None = None,
                  judge_sensors: bool | None = None,
                  imu_mounting_rotvec_rad: np.ndarray | None = None,
-                 ground: str = "auto") -> Estimate:
+                 ground: str = "auto", workers: int | None = None) -> Estimate:
     """The estimate of a log of any length, window by window (module docstring): what every
     command runs (``estimate``, ``run``, ``batch``, ``export``), so that they agree.
 
@@ -151,6 +166,9 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
         ground: ``flat``, ``slope`` or ``auto`` (default): the ground model, as
             :func:`pipeline.estimate.estimate` (each window decides ``auto`` on its own).
         ingest_progress: the ingest's progress when ``source`` is a path.
+        workers: processes that estimate windows at once (module docstring; None: the usable
+            cores, at most :data:`~pipeline.estimate.forked.MAX_WORKERS`; 1: one after the
+            other in this process). The result is the same for any number.
 
     Returns the summary Estimate: its (N, ...) arrays are memory-mapped from the work files
     (valid after those are removed, on POSIX systems, until the Estimate is dropped); touch
@@ -179,10 +197,13 @@ def estimate_log(source: str | Path | Telemetry | TelemetryRows, robot: Robot, *
         else:
             src = source
         judge = (springs is not None) if judge_sensors is None else judge_sensors
-        settings = _Settings(robot, springs, springs_source, payload_kg, payload_xyz_m, judge,
-                             imu_mounting_rotvec_rad, ground)
-        wins = _windows(src.t, window_s)
-        first = _first_pass(src, wins, work, settings, progress)
+        settings = _Settings(robot, Options(
+            springs=springs, springs_source=springs_source, payload_kg=payload_kg,
+            payload_xyz_m=payload_xyz_m, judge_sensors=judge,
+            imu_mounting_rotvec_rad=imu_mounting_rotvec_rad, ground=ground))
+        wins = window_rows(src.t, window_s)
+        first = _first_pass(src, wins, work, settings, progress,
+                            forked.default_workers() if workers is None else workers)
         measured = _measured_pass(src, wins, work, out_dir, robot, first.stats, judge,
                                   progress)
         return _summary(src, work, out_dir, robot, first, measured)
@@ -197,13 +218,7 @@ class _Settings:
     """What every window is estimated with."""
 
     robot: Robot
-    springs: Springs | None
-    springs_source: str | None
-    payload_kg: float
-    payload_xyz_m: np.ndarray | None
-    judge_sensors: bool
-    imu_mounting_rotvec_rad: np.ndarray | None = None
-    ground: str = "auto"
+    options: Options
 
 
 @dataclass
@@ -233,50 +248,96 @@ class _Measured:
     crit_m: np.ndarray
 
 
+@dataclass(frozen=True)
+class _Window:
+    """What a window's estimate hands pass 1 besides its core rows (written to
+    ``work/window<k>/NAME.npy``, with the robot-ordered ``effort``): what starts in its core,
+    its warnings (prefixed), its yaw drift and core size, and for the first window the
+    Estimate without its per-sample arrays (the summary's scalars)."""
+
+    rows: Path
+    moves: list[EstimatedMove]
+    steps: list[EstimatedStep]
+    feet: list[EstimatedFootfall]
+    segs: list[EstimatedSegment]
+    slips: list[EstimatedSlip]
+    warnings: list[str]
+    drift: tuple[float, int] | None
+    first: Estimate | None
+
+
+def _finish_window(prep: Prepared, k: int, win: tuple[int, int, int, int], n_windows: int,
+                   t0: float, work: Path, robot: Robot, known: tuple[str, ...]) -> _Window:
+    """Steps 5-8 of window ``k`` on its prepared steps 1-4 (in a worker process or here):
+    its core rows written to ``work/window<k>/``, the rest returned."""
+    ra, ca, cb, _ = win
+    est = estimate_prepared(prep)
+    core = slice(ca - ra, cb - ra)
+    rows = work / f"window{k}"
+    rows.mkdir(exist_ok=True)
+    for name in _PASS1:
+        np.save(rows / f"{name}.npy", np.asarray(getattr(est, name))[core])
+    np.save(rows / "effort.npy", np.asarray(prep.telemetry.effort, dtype=float)[core][:, prep.cols])
+    t_a, t_b = float(est.t[ca - ra]), float(est.t[cb - 1 - ra])
+    span = f"window {k + 1}/{n_windows} ({t_a - t0:.0f}-{t_b - t0:.0f} s): "
+    first = None if k else replace(est, **{name: np.asarray(getattr(est, name))[:0]
+                                           for name in ARRAYS if name not in GLOBAL})
+    return _Window(
+        rows, [m for m in est.moves if t_a <= m.t_start <= t_b],
+        [st for st in est.steps if t_a <= _lift_start(st, est.moves) <= t_b],
+        [f for f in est.footfalls if t_a <= f.t_down <= t_b],
+        [g for g in est.segments if t_a <= g.t_start <= t_b],
+        [sl for sl in est.slips if t_a <= sl.t_start <= t_b],
+        [span + w for w in est.warnings if w not in known],
+        None if est.yaw_drift_rad_s is None else (est.yaw_drift_rad_s, cb - ca), first)
+
+
 def _first_pass(src: TelemetryRows, wins: list[tuple[int, int, int, int]], work: Path,
-                s: _Settings, progress: ProgressFn | None) -> _FirstPass:
-    """Estimate every window; append its core rows to ``work/NAME.npy``; keep its moves and
-    steps (those starting in its core), warnings and sensor statistics."""
+                s: _Settings, progress: ProgressFn | None, workers: int) -> _FirstPass:
+    """Estimate every window (steps 1-4 chained here, window after window, each starting at
+    the pre-sag pose its predecessor found; steps 5-8 in up to ``workers`` forked processes,
+    :mod:`pipeline.estimate.forked`); append the core rows to ``work/NAME.npy`` in window
+    order; keep the moves and steps (those starting in its core), warnings and sensor
+    statistics."""
     t, n, robot = src.t, len(src.t), s.robot
+    known = tuple(src.metadata.warnings)
+
+    def jobs() -> Iterator[Callable[[], _Window]]:
+        start: tuple[float, float, float] | None = None
+        for k, (ra, ca, cb, rb) in enumerate(wins):
+            prep = prepare_estimate(src.telemetry(ra, rb), robot, s.options,
+                                    start_xy_yaw=start)
+            if k + 1 < len(wins):
+                pose = prep.presag_pose(wins[k + 1][0] - ra)
+                yaw = float(Rotation.from_quat(pose[3:]).as_euler("ZYX")[0])
+                start = (float(pose[0]), float(pose[1]), yaw)
+            yield functools.partial(_finish_window, prep, k, (ra, ca, cb, rb), len(wins),
+                                    float(t[0]), work, robot, known)
+            del prep
+
     writers: dict[str, NpyAppender] = {}
     out = _FirstPass(first=None, moves=[], steps=[],  # type: ignore[arg-type]
-                     warnings=list(src.metadata.warnings), drift=[],
-                     stats=SensorStats(robot.n_joints))
-    start: tuple[float, float, float] | None = None
-    for k, (ra, ca, cb, rb) in enumerate(wins):
-        tel = src.telemetry(ra, rb)
-        est = estimate(tel, robot, springs=s.springs, payload_kg=s.payload_kg,
-                       payload_xyz_m=s.payload_xyz_m, springs_source=s.springs_source,
-                       start_xy_yaw=start, judge_sensors=s.judge_sensors,
-                       imu_mounting_rotvec_rad=s.imu_mounting_rotvec_rad, ground=s.ground)
-        out.first = out.first or est
-        core = slice(ca - ra, cb - ra)
-        for name in ARRAYS:
-            if name in MEASURED or name in GLOBAL:
-                continue
-            arr = np.asarray(getattr(est, name))[core]
+                     warnings=list(known), drift=[], stats=SensorStats(robot.n_joints))
+    for k, win in enumerate(forked.in_order(jobs(), workers)):
+        block = {name: np.load(win.rows / f"{name}.npy") for name in (*_PASS1, "effort")}
+        for name in _PASS1:
+            arr = block[name]
             if name not in writers:
                 writers[name] = NpyAppender(work / f"{name}.npy", (n, *arr.shape[1:]), arr.dtype)
             writers[name].append(arr)
-        out.stats.add(src.effort(ca, cb, robot.joint_names), est.tau[core], est.still[core],
-                      est.valid[core])
-        t_a, t_b = t[ca], t[cb - 1]
-        out.moves += [m for m in est.moves if t_a <= m.t_start <= t_b]
-        out.steps += [st for st in est.steps if t_a <= _lift_start(st, est.moves) <= t_b]
-        out.feet += [f for f in est.footfalls if t_a <= f.t_down <= t_b]
-        out.segs += [g for g in est.segments if t_a <= g.t_start <= t_b]
-        out.slips += [sl for sl in est.slips if t_a <= sl.t_start <= t_b]
-        span = f"window {k + 1}/{len(wins)} ({t_a - t[0]:.0f}-{t_b - t[0]:.0f} s): "
-        out.warnings += [span + w for w in est.warnings if w not in src.metadata.warnings]
-        if est.yaw_drift_rad_s is not None:
-            out.drift.append((est.yaw_drift_rad_s, cb - ca))
-        if k + 1 < len(wins):
-            pose = est.base_pose_presag[wins[k + 1][0] - ra]
-            yaw = float(Rotation.from_quat(pose[3:]).as_euler("ZYX")[0])
-            start = (float(pose[0]), float(pose[1]), yaw)
+        out.stats.add(block["effort"], block["tau"], block["still"], block["valid"])
+        shutil.rmtree(win.rows, ignore_errors=True)
+        out.first = win.first if win.first is not None else out.first
+        out.moves += win.moves
+        out.steps += win.steps
+        out.feet += win.feet
+        out.segs += win.segs
+        out.slips += win.slips
+        out.warnings += win.warnings
+        if win.drift is not None:
+            out.drift.append(win.drift)
         if progress is not None:
-            progress(cb // 2, n)  # pass 1: the first half of the work
-        del tel, est
+            progress(wins[k][2] // 2, n)  # pass 1: the first half of the work
     for w in writers.values():
         w.close()
     return out

@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pipeline.estimate import read_estimate
-from pipeline.estimate.windowed import discard_work, estimate_log
+from pipeline.estimate import forked, read_estimate
+from pipeline.estimate.windowed import discard_work, estimate_log, window_rows
 from tests.estimate.conftest import SAMPLES, Case
 
 
@@ -50,3 +51,32 @@ def test_windowed_accuracy_against_truth(windowed: Path, sample_reference: Case)
     assert rms <= 0.01 * sample_reference.robot.weight_n / 6
     assert np.abs(win.tau_ratio - sample_reference.truth["tau_ratio"]).max() <= 0.02
     assert not (windowed / ".work").exists()
+
+
+@pytest.mark.skipif(not forked.can_fork(), reason="windows run in forked processes on Linux")
+def test_parallel_windows_equal_sequential(sample_reference: Case) -> None:
+    """Steps 5-8 of the windows in two forked processes (steps 1-4 chained in this one) give
+    the sequential estimate bit for bit: the same computations on the same inputs (the start
+    pose of each window is its predecessor's pre-sag pose in both), only elsewhere; five
+    windows, so that the workers overlap and hand their results back out of step."""
+    robot, springs = sample_reference.robot, sample_reference.springs
+    runs = [estimate_log(sample_reference.tel, robot, springs=springs, window_s=12.0,
+                         workers=w) for w in (1, 2)]
+    seq, par = runs
+    assert len(seq.t) == len(sample_reference.tel.t)
+    for name in ("base_pose", "base_pose_presag", "forces", "forces_pinv", "in_contact",
+                 "lift_m", "tau", "tau_ratio", "max_tau_ratio", "critical_joint", "valid",
+                 "still", "tau_measured", "max_tau_ratio_measured", "effort_bias"):
+        np.testing.assert_array_equal(np.asarray(getattr(par, name)),
+                                      np.asarray(getattr(seq, name)), err_msg=name)
+    for name in ("moves", "steps", "footfalls", "slips", "segments"):
+        a, b = getattr(par, name), getattr(seq, name)
+        assert len(a) == len(b), name
+        for x, y in zip(a, b, strict=True):
+            for f in dataclasses.fields(x):
+                u, v = getattr(x, f.name), getattr(y, f.name)
+                assert np.array_equal(u, v, equal_nan=True) if isinstance(u, np.ndarray) \
+                    else (u == v or (u != u and v != v)), f"{name}.{f.name}"
+    assert par.warnings == seq.warnings
+    assert len(seq.steps) == 8
+    assert len(window_rows(np.asarray(seq.t), 12.0)) == 5
