@@ -86,9 +86,19 @@ def _plane_terms(centres_m: np.ndarray) -> tuple[np.ndarray, ...]:
 
 def fit_plane(centres_m: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Weighted least-squares plane z = a x + b y + c through (N, L, 3) points with (N, L)
-    weights (0/1). Returns (N, 3) coefficients and (N,) ok (>= 3 points, not collinear)."""
-    w = weights.astype(float)
-    return _plane_from_sums(tuple((w * term).sum(axis=1) for term in _plane_terms(centres_m)))
+    weights (0/1; a bool (L,) row is taken for every sample). Returns (N, 3) coefficients and
+    (N,) ok (>= 3 points, not collinear)."""
+    if weights.dtype != bool:
+        w = np.broadcast_to(weights, centres_m.shape[:2]).astype(float)
+        return _plane_from_sums(tuple((w * term).sum(axis=1)
+                                      for term in _plane_terms(centres_m)))
+    # 0/1 weights: w (x x) == (w x) x exactly, so the products are shared (fewer passes)
+    w = np.broadcast_to(weights, centres_m.shape[:2]).astype(float)
+    x, y, z = centres_m[..., 0], centres_m[..., 1], centres_m[..., 2]
+    wx, wy = w * x, w * y
+    return _plane_from_sums((w.sum(axis=1), wx.sum(axis=1), wy.sum(axis=1),
+                             (wx * x).sum(axis=1), (wx * y).sum(axis=1), (wy * y).sum(axis=1),
+                             (w * z).sum(axis=1), (wx * z).sum(axis=1), (wy * z).sum(axis=1)))
 
 
 def clearance(centres_m: np.ndarray, plane: np.ndarray) -> np.ndarray:

@@ -121,7 +121,8 @@ def open_log(log: str | Path, work_dir: Path, robot: Robot, mapping: TopicMappin
              progress: ProgressFn | None = None) -> TelemetryFile:
     """Ingest ``log`` in bounded memory into ``work_dir/telemetry.parquet``
     (:func:`pipeline.ingest.stream.stream_to_file`, every log streamed, whatever its size, so
-    that every command sees the same rows) and open it for :func:`estimate_log`.
+    that every command sees the same rows; uncompressed, as a work file) and open it for
+    :func:`estimate_log`.
 
     The log's joint names are read through the robot file's ``[log_names]`` under
     ``mapping``'s renames. Raises the IngestError subclasses of
@@ -131,7 +132,7 @@ def open_log(log: str | Path, work_dir: Path, robot: Robot, mapping: TopicMappin
 
     path = work_dir / TELEMETRY
     res = stream_to_file(log, path, with_robot_log_names(mapping, robot),
-                         joint_names=robot.joint_names, progress=progress)
+                         joint_names=robot.joint_names, progress=progress, work_file=True)
     return TelemetryFile(path, robot.joint_names, res.metadata)
 
 

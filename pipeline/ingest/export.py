@@ -49,6 +49,10 @@ PARQUET_OPTIONS: dict[str, Any] = {"compression": "zstd", "use_dictionary": Fals
 """Parquet writer options: zstd over byte-stream-split columns (the float64 bytes regrouped by
 significance, which zstd compresses ~20 % smaller), no dictionary pages (sensor readings
 rarely repeat: dictionaries made the files larger and the writes 4x slower)."""
+WORK_PARQUET_OPTIONS: dict[str, Any] = {"compression": "none", "use_dictionary": False}
+"""Options of a work file read back once and removed (a windowed estimate's ingest): plain
+pages, nothing to compress or decode (zstd took half of a 1-hour walk's ingest), about
+8 bytes per value on disk (about 0.35 GB per hour at 100 Hz for 36 joints)."""
 
 
 def telemetry_frame(tel: Telemetry) -> pd.DataFrame:
@@ -175,10 +179,13 @@ class ChunkWriter:
     ``close(meta_json, ranges_json)`` finishes the file: Parquet gets the two footer keys of
     :func:`write_telemetry`; for CSV they go to the sidecar (see :func:`write_csv_sidecar`).
     ``abort()`` closes the handles without finishing (the caller removes the file).
+    ``options``: the Parquet writer's (default :data:`PARQUET_OPTIONS`).
     """
 
-    def __init__(self, path: Path, ext: str, min_rows: int = 0) -> None:
+    def __init__(self, path: Path, ext: str, min_rows: int = 0,
+                 options: dict[str, Any] | None = None) -> None:
         self.path, self.ext, self.min_rows = path, ext, min_rows
+        self.options = PARQUET_OPTIONS if options is None else options
         self.parquet: pq.ParquetWriter | None = None  # created with the first chunk
         self.schema: pa.Schema | None = None
         self.csv = path.open("w", encoding="utf-8", newline="") if ext == ".csv" else None
@@ -197,7 +204,7 @@ class ChunkWriter:
                 self.schema = table.schema
                 # without the Arrow schema blob the footer keys (added at close) are the
                 # schema metadata readers see, as in write_telemetry
-                self.parquet = pq.ParquetWriter(self.path, self.schema, **PARQUET_OPTIONS,
+                self.parquet = pq.ParquetWriter(self.path, self.schema, **self.options,
                                                 store_schema=False)
             self.pending.append(table)
             if sum(t.num_rows for t in self.pending) >= self.min_rows:

@@ -62,7 +62,13 @@ from pipeline.ingest.errors import (
     WindowError,
     read_errors,
 )
-from pipeline.ingest.export import ChunkWriter, series_dict, sidecar_text, write_telemetry
+from pipeline.ingest.export import (
+    WORK_PARQUET_OPTIONS,
+    ChunkWriter,
+    series_dict,
+    sidecar_text,
+    write_telemetry,
+)
 from pipeline.ingest.fastpath import JointBatch
 from pipeline.ingest.formats import detect
 from pipeline.ingest.mapping import TopicMapping
@@ -266,8 +272,12 @@ def storage_bytes(path: str | Path) -> int:
 def stream_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping | None = None,
                    *, joint_names: Sequence[str] | None = None, window_s: float = 30.0,
                    progress: ProgressFn | None = None, overwrite: bool = False,
-                   fast: bool = True, in_memory_max_bytes: int = 0) -> StreamResult:
+                   fast: bool = True, in_memory_max_bytes: int = 0,
+                   work_file: bool = False) -> StreamResult:
     """:func:`ingest_to_file`, returning also the row count and the files written.
+
+    ``work_file``: the Parquet file is a work file, read back once and removed (a windowed
+    estimate's): written uncompressed (:data:`~pipeline.ingest.export.WORK_PARQUET_OPTIONS`).
 
     ``in_memory_max_bytes``: a log whose storage is at most this many bytes is aligned in
     memory (:func:`pipeline.ingest.ingest`) and written whole, as NPZ always is (0: always
@@ -288,7 +298,7 @@ def stream_to_file(path: str | Path, out_path: str | Path, mapping: TopicMapping
     with contextlib.ExitStack() as stack:  # the CSV sidecar is renamed after the table
         side = stack.enter_context(atomic_file(files[1])) if ext == ".csv" else None
         tmp = stack.enter_context(atomic_file(out))
-        sink = ChunkWriter(tmp, ext)
+        sink = ChunkWriter(tmp, ext, options=WORK_PARQUET_OPTIONS if work_file else None)
         try:
             meta, ranges_json, rows = _stream(Path(path), mapping or TopicMapping(), names,
                                               window_s, progress, fast, sink)

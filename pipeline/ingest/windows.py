@@ -64,12 +64,18 @@ class TopicWindows:
         self.last_log: int | None = None
         self.jumps = self.ooo = self.dups = self.partial = self.late = 0
         self._med = (-1, 0)
+        self._lags = np.zeros(0, np.int64)  # log - stamp of the messages read, sorted
 
     def _median(self) -> int:
-        """Median lag of every message read so far, ns (cached per count)."""
-        if self._med[0] != self.raw_stamp.n:
-            self._med = (self.raw_stamp.n,
-                         align.median_lag(self.raw_stamp.view(), self.raw_log.view()))
+        """Median lag of every message read so far, ns (cached per count): the upper median
+        of :func:`align.median_lag`, read off the lags kept sorted (each new batch sorted and
+        merged in, not the whole log partitioned again at every window)."""
+        n = self.raw_stamp.n
+        if self._med[0] != n:
+            done = self._lags.size
+            new = np.sort(self.raw_log.view()[done:n] - self.raw_stamp.view()[done:n])
+            self._lags = np.insert(self._lags, np.searchsorted(self._lags, new), new)
+            self._med = (n, int(self._lags[n // 2]))
         return self._med[1]
 
     def add(self, stamp: I64, log: I64, values: F64) -> None:

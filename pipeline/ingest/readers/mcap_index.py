@@ -13,7 +13,8 @@ it) and name only known channels.
 
 Payloads of one channel that share a length come out as one :class:`PayloadBlock`: a strided
 view of ``buf`` when the records repeat at a constant stride (interleaved fixed-size topics),
-else a gather; other channels as a list of ``bytes``.
+else a gather (rows of the byte-wise sliding window view, copied once); other channels as a
+list of ``bytes``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ import struct
 from collections.abc import Container, Sequence
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
+from numpy.lib.stride_tricks import as_strided, sliding_window_view
 from numpy.typing import NDArray
 
 from pipeline.ingest.readers.base import PayloadBlock
@@ -52,7 +53,8 @@ def _payloads(buf: bytes, arr: NDArray[np.uint8], start: NDArray[np.int64],
             rows = as_strided(arr[int(start[0]):], shape=(start.size, w), strides=(step, 1),
                               writeable=False)
             return PayloadBlock(rows)
-        return PayloadBlock(arr[start[:, None] + np.arange(w)])
+        # rows of the byte-wise sliding view: one copy of the payloads, no (K, w) index
+        return PayloadBlock(sliding_window_view(arr, w)[start])
     return [buf[a:b] for a, b in zip(start.tolist(), end.tolist(), strict=True)]
 
 
