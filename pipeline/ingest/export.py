@@ -49,9 +49,11 @@ PARQUET_OPTIONS: dict[str, Any] = {"compression": "zstd", "use_dictionary": Fals
 """Parquet writer options: zstd over byte-stream-split columns (the float64 bytes regrouped by
 significance, which zstd compresses ~20 % smaller), no dictionary pages (sensor readings
 rarely repeat: dictionaries made the files larger and the writes 4x slower)."""
-WORK_PARQUET_OPTIONS: dict[str, Any] = {"compression": "none", "use_dictionary": False}
+WORK_PARQUET_OPTIONS: dict[str, Any] = {"compression": "none", "use_dictionary": False,
+                                        "write_statistics": False}
 """Options of a work file read back once and removed (a windowed estimate's ingest): plain
-pages, nothing to compress or decode (zstd took half of a 1-hour walk's ingest), about
+pages without statistics (it is read by row group), nothing to compress or decode (zstd
+took half of a 1-hour walk's ingest), about
 8 bytes per value on disk (about 0.35 GB per hour at 100 Hz for 36 joints)."""
 
 

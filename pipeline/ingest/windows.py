@@ -282,9 +282,9 @@ class RowStreamer:
                 self.filled[c // nj] = True
         done = fin[:n]
         self.seen |= done.any(axis=0)
-        for c in np.flatnonzero(done.any(axis=0)).tolist():
-            k = int(np.flatnonzero(done[:, c])[-1])
-            self.prev_t[c], self.prev_v[c] = t_all[k], self.q_val[k, c]
+        cols = np.flatnonzero(done.any(axis=0))  # each one's last finite row, all at once
+        last = n - 1 - np.argmax(done[::-1, cols], axis=0)
+        self.prev_t[cols], self.prev_v[cols] = t_all[last], self.q_val[last, cols]
         q = vals[:, :nj]
         self.peak = np.maximum(self.peak, np.where(np.isfinite(q), np.abs(q), 0.0).max(axis=0))
         deg = [(nm, float(self.peak[j])) for j, nm in enumerate(self.names)
