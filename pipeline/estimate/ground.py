@@ -97,10 +97,10 @@ def _heights(centres_m: np.ndarray, planted: np.ndarray, ground: np.ndarray, k: 
     """(M,) height of foot k's wheel centre over the plane of the other planted feet (each
     lowered by its ground height), in {R} (M, L, 3), and (M,) whether the others define that
     plane; where they do not, over the ``fallback`` plane (3,) (the last one known: the body
-    is taken as still), else NaN."""
+    is taken as still), else NaN. ``planted`` (L,): the same feet planted at every sample."""
     others = planted.copy()
-    others[:, k] = False
-    flat = flattened(centres_m, np.broadcast_to(ground, planted.shape))
+    others[k] = False
+    flat = flattened(centres_m, np.broadcast_to(ground, centres_m.shape[:2]))
     coef, ok = fit_plane(flat, others)
     if fallback is not None:
         coef = np.where(ok[:, None], coef, fallback)
@@ -147,7 +147,7 @@ def _touchdown(centres_m: np.ndarray, b: int, stop: int, k: int, planted: np.nda
     ``SMOOTH_S``) and from the ``others``' ground sigmas ``sigma_m`` (L,) weighted as they
     predict foot k's height."""
     n_legs = len(ground_m)
-    h_after, _ = _heights(centres_m[b:stop], np.tile(planted, (stop - b, 1)),
+    h_after, _ = _heights(centres_m[b:stop], planted,
                           ground_m, k, last_plane)
     fin = h_after[np.isfinite(h_after)]
     g_new = float(np.mean(fin)) if fin.size else z_last_m
@@ -195,11 +195,11 @@ def track_footfalls(t_s: np.ndarray, centres_m: np.ndarray, motion: FootMotion,
     starts = np.array([e[0] for e in events if not motion.shift[e[0]]], dtype=int)
     last_plane: np.ndarray | None = None
     for a, b, k in events:
-        h, ok = _heights(centres_m[a:b + 1], np.tile(planted_now, (b - a + 1, 1)),
+        h, ok = _heights(centres_m[a:b + 1], planted_now,
                          ground_now, k, last_plane)
         if ok[0]:
             flat0 = flattened(centres_m[a:a + 1], ground_now[None])
-            last_plane = fit_plane(flat0, (planted_now & (np.arange(n_legs) != k))[None])[0][0]
+            last_plane = fit_plane(flat0, planted_now & (np.arange(n_legs) != k))[0][0]
         if not np.isfinite(h).any():
             continue
         z = np.where(np.isfinite(h), h, np.nanmax(h))

@@ -92,6 +92,13 @@ def fit_plane(centres_m: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, n
         w = np.broadcast_to(weights, centres_m.shape[:2]).astype(float)
         return _plane_from_sums(tuple((w * term).sum(axis=1)
                                       for term in _plane_terms(centres_m)))
+    if weights.ndim == 1:  # one set of feet for every sample: sum over those feet only
+        pts = centres_m[:, np.flatnonzero(weights)]  # (the same sums: the others add 0)
+        x, y, z = pts[..., 0], pts[..., 1], pts[..., 2]
+        return _plane_from_sums((np.full(len(pts), float(weights.sum())), x.sum(axis=1),
+                                 y.sum(axis=1), (x * x).sum(axis=1), (x * y).sum(axis=1),
+                                 (y * y).sum(axis=1), z.sum(axis=1), (x * z).sum(axis=1),
+                                 (y * z).sum(axis=1)))
     # 0/1 weights: w (x x) == (w x) x exactly, so the products are shared (fewer passes)
     w = np.broadcast_to(weights, centres_m.shape[:2]).astype(float)
     x, y, z = centres_m[..., 0], centres_m[..., 1], centres_m[..., 2]
