@@ -107,7 +107,8 @@ class TelemetryFile:
         c = self.read(a, b)
 
         def block(prefix: str, keys: tuple[str, ...]) -> np.ndarray:
-            return np.stack([c[f"{prefix}.{k}"] for k in keys], axis=1).astype(float)
+            cols = [c[f"{prefix}.{k}"] for k in keys]  # float64 columns: stacked, one copy
+            return np.stack(cols, axis=1).astype(float, copy=False)
 
         return Telemetry(t=c["t"], stamp_ns=c["stamp_ns"], joint_names=self.names,
                          q=block("q", self.names), qd=block("qd", self.names),
@@ -121,7 +122,7 @@ class TelemetryFile:
         """(b - a, J) effort in ``joint_names`` order."""
         cols = [f"effort.{name}" for name in joint_names]
         eff = self.read(a, b, cols)
-        return np.stack([eff[c] for c in cols], axis=1).astype(float)
+        return np.stack([eff[c] for c in cols], axis=1).astype(float, copy=False)
 
 
 class NpyAppender:
