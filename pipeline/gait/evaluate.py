@@ -49,6 +49,8 @@ from pipeline.statics.pose import PoseStatics, pose_statics
 from pipeline.statics.springs import Springs
 
 FORCE_MODELS = ("zero_interaction", "springs", "lp_tangential", "lp_full")
+SPRINGS_FAILED = "the spring-mass solution tips or loads a foot the plan lifts"
+"""The reason of a move whose geometry has no force solution (``ok`` False)."""
 
 
 @dataclass(frozen=True)
@@ -124,15 +126,15 @@ def plan_geometry(robot: Robot, plan: GaitPlan, springs: Springs | None) -> Pose
 
 def evaluate_plan(robot: Robot, plan: GaitPlan, model: str = "zero_interaction", *,
                   mu_s: float = 1.0, springs: Springs | None = None,
-                  with_tolerances: bool = True) -> PlanCost:
-    """Cost of every move of ``plan`` (module docstring)."""
+                  with_tolerances: bool = True, batched: bool = True) -> PlanCost:
+    """Cost of every move of ``plan`` (module docstring); ``batched`` see :func:`cost_moves`."""
     if model not in FORCE_MODELS:
         raise ValueError(f"force model must be one of {FORCE_MODELS}, got {model!r}")
     if model == "springs" and springs is None:
         springs = Springs.uniform(robot.n_legs)
     st = plan_geometry(robot, plan, None if model == "zero_interaction" else springs)
     return cost_moves(robot, plan, st, model, mu_s=mu_s, springs=springs,
-                      with_tolerances=with_tolerances)
+                      with_tolerances=with_tolerances, batched=batched)
 
 
 def tolerance_springs(robot: Robot) -> Springs:
@@ -145,12 +147,50 @@ def tolerance_springs(robot: Robot) -> Springs:
 
 
 def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_s: float,
-               springs: Springs | None, with_tolerances: bool) -> PlanCost:
+               springs: Springs | None, with_tolerances: bool, batched: bool = True
+               ) -> PlanCost:
     """Costs of the moves of ``plan`` on the geometry ``st`` of :func:`plan_geometry`: the
-    forces of ``st`` (``"zero_interaction"``, ``"springs"``) or the LP's on its geometry."""
+    forces of ``st`` (``"zero_interaction"``, ``"springs"``) or the LP's on its geometry.
+
+    ``batched`` (default): the torques, friction, tolerances and stability margins of every
+    move at once (:mod:`pipeline.gait.evaluatebatch`; only the LPs are solved one move at a
+    time); False: one move at a time (:func:`cost_moves_per_move`, the reference the batched
+    path is tested against: the same numbers)."""
+    if batched:
+        from pipeline.gait.evaluatebatch import cost_moves_batched
+
+        return cost_moves_batched(robot, plan, st, model, mu_s=mu_s, springs=springs,
+                                  with_tolerances=with_tolerances)
+    return cost_moves_per_move(robot, plan, st, model, mu_s=mu_s, springs=springs,
+                               with_tolerances=with_tolerances)
+
+
+def move_lp(robot: Robot, st: PoseStatics, i: int, loaded: np.ndarray, forces: np.ndarray,
+            model: str, mu_s: float, workspace: LPWorkspace) -> tuple[np.ndarray | None, str]:
+    """The LP forces (L, 3) N of move ``i`` of ``st`` (zero on the unloaded feet; the
+    tangential LP's f_z balanced from ``forces``, §6.4.1), or None and the LP's reason."""
     n_legs, n = robot.n_legs, robot.joints_per_leg
     tau_max = robot.tau_max_nm.reshape(n_legs, n)
-    why0 = "the spring-mass solution tips or loads a foot the plan lifts"
+    ld = loaded
+    c, com = st.contact_world_m[i], st.com_world_m[i]
+    variant = "full" if model == "lp_full" else "tangential"
+    fz = (balanced_normal_forces(c[ld], com, robot.weight_n, forces[ld])
+          if variant == "tangential" else None)
+    sol = force_lp(st.gravity_torque_nm[i][ld], st.jacobian[i][ld], tau_max[ld], c[ld], com,
+                   robot.weight_n, mu_s, variant, fz, workspace=workspace)
+    if sol.status != "optimal":
+        return None, f"{model}: {sol.reason}"
+    out = np.zeros((n_legs, 3))
+    out[ld] = sol.forces
+    return out, ""
+
+
+def cost_moves_per_move(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *,
+                        mu_s: float, springs: Springs | None, with_tolerances: bool
+                        ) -> PlanCost:
+    """:func:`cost_moves` one move at a time (the reference of the batched path)."""
+    n_legs, n = robot.n_legs, robot.joints_per_leg
+    tau_max = robot.tau_max_nm.reshape(n_legs, n)
     k_springs = springs or tolerance_springs(robot)
     az = hip_azimuths_rad(robot)
     out, lp_times = [], []
@@ -160,23 +200,18 @@ def cost_moves(robot: Robot, plan: GaitPlan, st: PoseStatics, model: str, *, mu_
         ld = planned[i]
         ok = bool(st.ok[i])
         forces = np.nan_to_num(st.forces_world_n[i])
-        reason = "" if ok else why0
+        reason = "" if ok else SPRINGS_FAILED
         infeasible = not ok
         jac, tg = st.jacobian[i], st.gravity_torque_nm[i]
         c, com = st.contact_world_m[i], st.com_world_m[i]
         if model.startswith("lp") and not infeasible:
-            variant = "full" if model == "lp_full" else "tangential"
             t0 = time.perf_counter()
-            fz = (balanced_normal_forces(c[ld], com, robot.weight_n, forces[ld])
-                  if variant == "tangential" else None)
-            sol = force_lp(tg[ld], jac[ld], tau_max[ld], c[ld], com, robot.weight_n, mu_s,
-                           variant, fz, workspace=workspace)
+            lp_forces, why = move_lp(robot, st, i, ld, forces, model, mu_s, workspace)
             lp_times.append(time.perf_counter() - t0)
-            if sol.status == "optimal":
-                forces = np.zeros((n_legs, 3))
-                forces[ld] = sol.forces
+            if lp_forces is not None:
+                forces = lp_forces
             else:
-                infeasible, reason = True, f"{model}: {sol.reason}"
+                infeasible, reason = True, why
         tau = tg - np.einsum("lkj,lk->lj", jac, forces)
         ratio = np.abs(tau) / tau_max
         masked = np.where(ld[:, None], ratio, -np.inf)
