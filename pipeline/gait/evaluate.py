@@ -101,13 +101,16 @@ class PlanCost:
         return max(ok, key=lambda m: m.max_ratio) if ok else None
 
 
-def plan_geometry(robot: Robot, plan: GaitPlan, springs: Springs | None) -> PoseStatics:
+def plan_geometry(robot: Robot, plan: GaitPlan, springs: Springs | None, *,
+                  strict: bool = False) -> PoseStatics:
     """Forces and the geometry they balance at for the goal waypoint of every move (M moves).
 
     ``springs`` None: the commanded poses, zero-interaction forces of the planned contact set.
     Otherwise the spring-mass solution at the pose after sag (:func:`pose_statics`), flagged
-    (``ok`` False) where it tips or loads a foot the plan says is lifted. Every approach of a
-    plan is costed on this one geometry (module docstring)."""
+    (``ok`` False) where it tips or loads a foot the plan says is lifted; where a move has
+    no spring solution at all (fewer than three feet that can touch) every move is flagged
+    (``strict``: the StaticsError is raised instead). Every approach of a plan is costed on
+    this one geometry (module docstring)."""
     wps = [m.goal for m in plan.moves]
     base = np.array([w.base_pose for w in wps])
     q = np.array([w.q_rad for w in wps])
@@ -119,6 +122,8 @@ def plan_geometry(robot: Robot, plan: GaitPlan, springs: Springs | None) -> Pose
                             lift_m=np.where(loaded, 0.0, np.inf), loaded=loaded,
                             on_failure="flag")
     except StaticsError:
+        if strict:
+            raise
         st = pose_statics(robot, base, q, loaded=loaded)
         return dataclasses.replace(st, ok=np.zeros(len(wps), bool),
                                    forces_world_n=np.full_like(st.forces_world_n, np.nan))

@@ -40,7 +40,9 @@ import numpy as np
 
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.evaluate import PlanCost, evaluate_plan
+from pipeline.gait.finishjobs import Costed, Finishing, cost_chunk
 from pipeline.gait.gaitdefaults import sway_min_ssm_m
+from pipeline.gait.jobpool import Job, run_jobs
 from pipeline.gait.reference import plan_reference_gait
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.slope import Slope, place_on_slope
@@ -268,6 +270,28 @@ def _lp_recost(variant: str, mu_s: float) -> Callable[[StepProblem, np.ndarray],
     return recost
 
 
+def _repair(robot: Robot, ref: GaitPlan, sc: Scenario, name: str,
+            optima: list[StepOptimum]) -> tuple[GaitPlan, list[StepOptimum]]:
+    """The plan of sway approach ``name`` from its optima, made executable
+    (:func:`~pipeline.gait.sway.repair_sway_plan`)."""
+    variant = SWAY_APPROACHES[name]
+    recost = None if variant is None else _lp_recost(variant, sc.mu_s)
+    return repair_sway_plan(robot, ref, optima, sc.granularity, sc.dofs, sc.ssm_m, kind=name,
+                            recost=recost, batched=sc.fast,
+                            allow_unreachable=sc.slope is not None)
+
+
+def costed(robot: Robot, sc: Scenario, name: str) -> Costed:
+    """The force model and springs approach ``name`` is costed with (module docstring)."""
+    model = FORCE_MODEL[name]
+    if model == "zero_interaction":
+        model = sc.cost_force_model
+    springs = sc.cost_springs
+    if model == "springs" and springs is None:
+        springs = Springs.uniform(robot.n_legs)
+    return Costed(model=model, springs=springs, sway=name in SWAY_APPROACHES)
+
+
 def _finish_job(name: str) -> ApproachResult:
     """Worker: assemble (sway approaches: repair) and evaluate one approach."""
     robot, ref, sc = _WORK["robot"], _WORK["ref"], _WORK["scenario"]
@@ -278,11 +302,7 @@ def _finish_job(name: str) -> ApproachResult:
     opt: tuple[StepOptimum, ...] = tuple(optima.get(name, ()))
     plan = ref
     if name in SWAY_APPROACHES:
-        variant = SWAY_APPROACHES[name]
-        recost = None if variant is None else _lp_recost(variant, sc.mu_s)
-        plan, opt_list = repair_sway_plan(robot, ref, list(opt), sc.granularity, sc.dofs,
-                                          sc.ssm_m, kind=name, recost=recost, batched=sc.fast,
-                                          allow_unreachable=sc.slope is not None)
+        plan, opt_list = _repair(robot, ref, sc, name, list(opt))
         opt = tuple(opt_list)
     model = FORCE_MODEL[name]
     if model == "zero_interaction":
@@ -293,16 +313,83 @@ def _finish_job(name: str) -> ApproachResult:
 
         plan, mismatch = compensate_plan(robot, plan, springs)
     cost = evaluate_plan(robot, plan, model, mu_s=sc.mu_s, springs=springs,
-                         with_tolerances=sc.with_tolerances)
+                         with_tolerances=sc.with_tolerances, batched=sc.fast)
     if sc.sag_compensation and springs is not None:
         from pipeline.gait.sagcomp import before_levelling_plan, mark_unheld, worst_state_cost
 
         before = evaluate_plan(robot, before_levelling_plan(robot, plan), model, mu_s=sc.mu_s,
-                               springs=springs, with_tolerances=sc.with_tolerances)
+                               springs=springs, with_tolerances=sc.with_tolerances,
+                               batched=sc.fast)
         cost = mark_unheld(worst_state_cost(cost, before), mismatch)
     return ApproachResult(name=name, plan=plan, cost=cost, optima=opt,
                           wall_s=time.perf_counter() - t0 + sum(o.wall_s for o in opt),
                           step_times_s=tuple(o.wall_s for o in opt))
+
+
+def _pool_job(job: Job) -> Any:
+    """Worker of the chunked costing (:mod:`pipeline.gait.finishjobs`): an optimisation
+    ("opt", args (step,)), a sway plan's repair, the costing of a chunk of moves or of a
+    whole plan; the last three with their wall time."""
+    robot, ref, sc, how = _WORK["robot"], _WORK["ref"], _WORK["scenario"], _WORK["costed"]
+    assert isinstance(robot, Robot) and isinstance(ref, GaitPlan) and isinstance(sc, Scenario)
+    assert isinstance(how, dict)
+    if job.kind == "opt":
+        return _solve_job(job.args[0])
+    t0 = time.perf_counter()
+    c = how[job.name]
+    if job.kind == "repair":
+        plan, opt = _repair(robot, ref, sc, job.name, list(job.args[0]))
+        return plan, opt, time.perf_counter() - t0
+    if job.kind == "whole":
+        cost = evaluate_plan(robot, job.args[0], c.model, mu_s=sc.mu_s, springs=c.springs,
+                             with_tolerances=sc.with_tolerances)
+        return cost, time.perf_counter() - t0
+    _, n_warm, plan = job.args
+    return (cost_chunk(robot, plan, n_warm, c, mu_s=sc.mu_s,
+                       with_tolerances=sc.with_tolerances), time.perf_counter() - t0)
+
+
+def _predict_pooled(robot: Robot, ref: GaitPlan, scenario: Scenario,
+                    progress: Callable[[str, int, int], None] | None
+                    ) -> tuple[dict[str, ApproachResult], dict[str, float]]:
+    """Every approach through one pool (:mod:`pipeline.gait.finishjobs`): the optimisations
+    of the steps first, the costings in chunks around them. ``progress`` reports the stage
+    "optimise" (steps) then "evaluate" (approaches costed)."""
+    how = {a: costed(robot, scenario, a) for a in scenario.approaches}
+    sway = [a for a in scenario.approaches if a in SWAY_APPROACHES]
+    n_opt = ref.n_steps if sway else 0
+    fin = Finishing(ref=ref, costed=how, n_opt_jobs=n_opt)
+    t0 = time.perf_counter()
+    timings: dict[str, float] = {}
+    done: list[str] = []
+
+    def then(job: Job, res: Any) -> list[Job]:
+        new = fin.then(job, res)
+        if job.kind == "opt":
+            if progress:
+                progress("optimise", fin.opt_done, n_opt)
+            if fin.opt_done == n_opt:
+                timings["optimise_s"] = time.perf_counter() - t0
+                if progress and done:
+                    progress("evaluate", len(done), len(how))
+        elif job.name in how and job.name not in done and fin.complete(job.name):
+            done.append(job.name)
+            if progress and fin.opt_done == n_opt:
+                progress("evaluate", len(done), len(how))
+        return new
+
+    _WORK["costed"] = how
+    first = fin.start() + [Job("opt", "", 0, (s,)) for s in range(1, n_opt + 1)]
+    run_jobs(first, _pool_job, then, scenario.workers)
+    timings.setdefault("optimise_s", 0.0)
+    timings["evaluate_s"] = time.perf_counter() - t0 - timings["optimise_s"]
+    out = {}
+    for a in scenario.approaches:
+        opt = tuple(fin.optima.get(a, ())) if a in SWAY_APPROACHES else ()
+        out[a] = ApproachResult(name=a, plan=fin.plans[a], cost=fin.cost(a), optima=opt,
+                                wall_s=fin.wall_s.get(a, 0.0) + sum(o.wall_s for o in opt),
+                                step_times_s=tuple(o.wall_s for o in opt))
+    return out, timings
 
 
 def _job(job: tuple[str, str, int]) -> dict[str, list[StepOptimum]] | ApproachResult:
@@ -390,6 +477,17 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
     scenario.check()
     scenario = scenario.for_robot(robot)
     t_all = time.perf_counter()
+    if scenario.fast and not scenario.sag_compensation:
+        _WORK.update(robot=robot, ref=ref, scenario=scenario)
+        try:
+            results, times = _predict_pooled(robot, ref, scenario, progress)
+        finally:
+            _WORK.clear()
+        times["total_s"] = time.perf_counter() - t_all
+        return Prediction(scenario=scenario, robot_name=robot.name, reference=ref,
+                          approaches=results, timings=times,
+                          warnings=approach_warnings(results),
+                          robot_is_default=robot.is_default)
     timings: dict[str, float] = {}
     sway_names = [a for a in scenario.approaches if a in SWAY_APPROACHES]
     plain = [a for a in scenario.approaches if a not in SWAY_APPROACHES]

@@ -1,0 +1,176 @@
+"""The costing of a prediction's approaches split into jobs of a few moves each.
+
+In: the reference plan, per approach its force model and springs (``Costed``), whether it is a
+sway approach; then, as the jobs end, their results. Out: the jobs to run
+(:class:`~pipeline.gait.jobpool.Job`) and, once all ended, per approach its plan, optima and
+:class:`~pipeline.gait.evaluate.PlanCost`: the very costs of one
+:func:`~pipeline.gait.evaluate.evaluate_plan` over the whole plan (tested), the moves in order.
+
+Jobs and what they wait for (a lower rank runs first; the costings of the approaches that
+need no optimisation fill the workers around the rest):
+
+* ``repair`` (rank 1, a sway approach, once every step's optimum is in): the plan assembled
+  and repaired (:func:`~pipeline.gait.sway.repair_sway_plan`: backing a step off can reach
+  back to the step before, so it takes the whole plan);
+* ``cost`` (rank 2 for a sway approach, 3 otherwise): the moves ``lo:hi`` of a plan, their
+  geometry (:func:`~pipeline.gait.evaluate.plan_geometry`, per move) and costs
+  (:func:`~pipeline.gait.evaluate.cost_moves`). Computed in the worker from the plan's
+  waypoints, not sent: the arrays keep the memory layout of the whole plan's costing, so its
+  sums round alike;
+* ``whole`` (rank 2): the rare plan with a move no spring solution exists for (fewer than
+  three feet that can touch): the whole plan's costing flags every move, so it is costed
+  whole, as before.
+
+The LP approaches' LPs are warm-started from the previous move of the same shape
+(:class:`~pipeline.gait.lp.LPWorkspace`); a chunk first solves the run of moves of its first
+move's shape before it (at most :data:`WARM_MOVES`, their costs dropped) so that its first LP
+starts from the basis it starts from in the whole plan's costing.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from pipeline.errors import StaticsError
+from pipeline.gait.evaluate import MoveCost, PlanCost, cost_moves, plan_geometry
+from pipeline.gait.jobpool import Job
+from pipeline.gait.skeleton import GaitPlan
+from pipeline.robot.model import Robot
+from pipeline.statics.springs import Springs
+
+CHUNK_MOVES = 48
+"""Moves per costing job (about 12 steps: a fraction of a second)."""
+WARM_MOVES = 4
+"""Moves before a chunk solved only to warm its first LP (module docstring)."""
+
+
+@dataclass(frozen=True)
+class Costed:
+    """How one approach is costed: force model, springs (None: rigid), sway or not."""
+
+    model: str
+    springs: Springs | None
+    sway: bool
+
+
+def geometry_key(c: Costed) -> str:
+    """Which geometry of a plan an approach is costed on (:func:`plan_geometry`)."""
+    return "rigid" if c.model == "zero_interaction" or c.springs is None else "springs"
+
+
+def cost_chunk(robot: Robot, plan: GaitPlan, n_warm: int, c: Costed, *, mu_s: float,
+               with_tolerances: bool) -> PlanCost | None:
+    """The costs of the moves of ``plan`` (moves of a plan) but its first ``n_warm`` (the
+    LP warm-up, module docstring); None if a move has no spring solution at all (the plan is
+    then costed whole)."""
+    try:
+        st = plan_geometry(robot, plan, None if geometry_key(c) == "rigid" else c.springs,
+                           strict=True)
+    except StaticsError:
+        return None
+    got = cost_moves(robot, plan, st, c.model, mu_s=mu_s, springs=c.springs,
+                     with_tolerances=with_tolerances)
+    n_lp_warm = int(np.count_nonzero(st.ok[:n_warm])) if c.model.startswith("lp") else 0
+    return PlanCost(moves=got.moves[n_warm:], lp_times_s=got.lp_times_s[n_lp_warm:])
+
+
+def warm_start(plan: GaitPlan, lo: int) -> int:
+    """The first move a chunk starting at ``lo`` solves: back over the moves with as many
+    loaded feet as move ``lo`` (the LP's shape), at most :data:`WARM_MOVES`."""
+    def n_loaded(i: int) -> int:
+        return int(np.count_nonzero(plan.moves[i].goal.lift_m <= 0))
+
+    w = lo
+    while w > 0 and lo - w < WARM_MOVES and n_loaded(w - 1) == n_loaded(lo):
+        w -= 1
+    return w
+
+
+@dataclass
+class Finishing:
+    """The parent's record of the costing (module docstring); :meth:`start` gives the first
+    jobs, :meth:`then` takes each result and gives the jobs it makes ready."""
+
+    ref: GaitPlan
+    costed: dict[str, Costed]
+    n_opt_jobs: int
+    plans: dict[str, GaitPlan] = field(default_factory=dict)
+    optima: dict[str, list[Any]] = field(default_factory=dict)
+    parts: dict[str, dict[int, PlanCost]] = field(default_factory=dict)
+    wall_s: dict[str, float] = field(default_factory=dict)
+    whole: set[str] = field(default_factory=set)
+    opt_done: int = 0
+
+    def start(self) -> list[Job]:
+        """The costing jobs of the approaches without optimisation (and, without steps to
+        optimise, the repairs; the optimisations are the caller's)."""
+        out = []
+        for name, c in self.costed.items():
+            if not c.sway:
+                self.plans[name] = self.ref
+                out += self.chunks(name)
+        if self.n_opt_jobs == 0:
+            out += self.repairs()
+        return out
+
+    def repairs(self) -> list[Job]:
+        """The repair jobs of the sway approaches (every optimum in)."""
+        return [Job("repair", n, 1, (self.optima.get(n, []),))
+                for n, c in self.costed.items() if c.sway]
+
+    def chunks(self, name: str) -> list[Job]:
+        """The costing jobs of approach ``name`` (its plan and geometry known)."""
+        plan = self.plans[name]
+        c = self.costed[name]
+        out = []
+        for lo in range(0, len(plan.moves), CHUNK_MOVES):
+            hi = min(lo + CHUNK_MOVES, len(plan.moves))
+            w = warm_start(plan, lo) if c.model.startswith("lp") else lo
+            sub = dataclasses.replace(plan, moves=plan.moves[w:hi])
+            out.append(Job("cost", name, 2 if c.sway else 3, (lo, lo - w, sub)))
+        self.parts[name] = {}
+        return out
+
+    def then(self, job: Job, res: Any) -> list[Job]:
+        """Record one job's result (module docstring); the jobs it makes ready."""
+        if job.kind == "opt":
+            for name, got in res.items():
+                self.optima.setdefault(name, []).extend(got)
+            self.opt_done += 1
+            return self.repairs() if self.opt_done == self.n_opt_jobs else []
+        if job.kind == "repair":
+            plan, opt, wall = res
+            self.plans[job.name], self.optima[job.name] = plan, opt
+            self.wall_s[job.name] = self.wall_s.get(job.name, 0.0) + wall
+            return self.chunks(job.name)
+        cost, wall = res
+        self.wall_s[job.name] = self.wall_s.get(job.name, 0.0) + wall
+        if job.kind == "whole":
+            self.parts[job.name] = {-1: cost}
+            return []
+        if job.name in self.whole:
+            return []
+        if cost is None:
+            self.whole.add(job.name)
+            return [Job("whole", job.name, 2, (self.plans[job.name],))]
+        self.parts[job.name][job.args[0]] = cost
+        return []
+
+    def complete(self, name: str) -> bool:
+        """Every chunk of approach ``name`` is costed."""
+        parts = self.parts.get(name)
+        if parts is None or name not in self.plans:
+            return False
+        if name in self.whole:
+            return -1 in parts
+        return len(parts) == -(-len(self.plans[name].moves) // CHUNK_MOVES)
+
+    def cost(self, name: str) -> PlanCost:
+        """The approach's :class:`PlanCost`, its chunks joined in order."""
+        parts = [self.parts[name][lo] for lo in sorted(self.parts[name])]
+        moves: tuple[MoveCost, ...] = tuple(m for p in parts for m in p.moves)
+        return PlanCost(moves=moves, lp_times_s=tuple(t for p in parts for t in p.lp_times_s))
