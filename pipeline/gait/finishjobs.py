@@ -24,7 +24,8 @@ need no optimisation fill the workers around the rest):
 The LP approaches' LPs are warm-started from the previous move of the same shape
 (:class:`~pipeline.gait.lp.LPWorkspace`); a chunk first solves the run of moves of its first
 move's shape before it (at most :data:`WARM_MOVES`, their costs dropped) so that its first LP
-starts from the basis it starts from in the whole plan's costing.
+starts from the basis it starts from in the whole plan's costing; its geometry starts at a
+multiple of :data:`ALIGN_MOVES`.
 """
 
 from __future__ import annotations
@@ -46,6 +47,11 @@ CHUNK_MOVES = 48
 """Moves per costing job (about 12 steps: a fraction of a second)."""
 WARM_MOVES = 4
 """Moves before a chunk solved only to warm its first LP (module docstring)."""
+ALIGN_MOVES = 8
+"""A chunk's geometry starts at a multiple of this many moves (its warm-up extended back):
+numpy's vector loops then meet every move at the place they meet it in the whole plan's
+batch, so the batched spring solution rounds alike (a batch of one or three poses does not
+round as the whole plan's)."""
 
 
 @dataclass(frozen=True)
@@ -130,6 +136,7 @@ class Finishing:
         for lo in range(0, len(plan.moves), CHUNK_MOVES):
             hi = min(lo + CHUNK_MOVES, len(plan.moves))
             w = warm_start(plan, lo) if c.model.startswith("lp") else lo
+            w -= w % ALIGN_MOVES
             sub = dataclasses.replace(plan, moves=plan.moves[w:hi])
             out.append(Job("cost", name, 2 if c.sway else 3, (lo, lo - w, sub)))
         self.parts[name] = {}

@@ -40,11 +40,11 @@ from typing import Any
 
 import numpy as np
 
-from pipeline.errors import SwaylabError
 from pipeline.fileio.jsonsafe import json_safe
 from pipeline.gait.errors import NoPredictableStepError
 from pipeline.gait.evaluate import MoveCost, evaluate_plan
 from pipeline.gait.gaitdefaults import gait_defaults
+from pipeline.gait.loggedlifts import logged_lift_costs
 from pipeline.gait.payload import Capacity, capacity_search
 from pipeline.gait.predict import (
     APPROACHES,
@@ -61,12 +61,9 @@ from pipeline.gait.walkfootfalls import StepFootfall, WalkFootfalls, walk_footfa
 from pipeline.gait.walkmerge import merge_predictions
 from pipeline.gait.walkref import BodySchedule, rule_body_poses
 from pipeline.gait.walkschedule import StepSchedule, WalkSegment, choose_schedules, segment_plans
-from pipeline.robot.ik import solve_ik
 from pipeline.robot.model import Robot
 from pipeline.robot.poses import driving_pose
-from pipeline.statics.pose import pose_statics
 from pipeline.statics.springs import Springs
-from pipeline.statics.unsag import unsagged_pose
 
 __all__ = ["StepFootfall", "WalkApproach", "WalkFootfalls", "WalkPrediction", "predict_walk",
            "walk_footfalls_from_plan"]
@@ -190,65 +187,6 @@ def summarise(a: ApproachResult) -> WalkApproach:
     return WalkApproach(name=a.name, peak=a.peak, steps=tuple(steps), moves=moves,
                         friction_needed=a.mu_needed,
                         infeasible=tuple(m.infeasible for m in a.cost.moves))
-
-
-def logged_lift_costs(robot: Robot, ref: GaitPlan, walk: WalkFootfalls,
-                      springs: Springs | None) -> tuple[dict[str, Any], ...] | None:
-    """The cost of every step at its body pose from the log with the stepping foot at the
-    reference plan's lift waypoint (``lift_height_m`` above its old footfall): per step
-    {step, leg, max_tau_ratio, critical_joint, infeasible, reason}. The pose: the step's
-    ``base_pose_commanded`` if given, else the commanded pose whose pose after sag is its
-    ``base_pose_logged`` (:func:`~pipeline.statics.unsag.unsagged_pose`; row key
-    ``unsag_mismatch``). Without springs: zero-interaction forces at that pose, joint angles
-    by IK to the footfalls; with springs, costed like the reference approach (spring-mass
-    forces and torques after sag; the model's pose after sag as ``base_pose_sagged``). A step
-    the reference plan does not hold (not predicted) is infeasible with that reason. None
-    unless every step has a pose from the log. ``robot`` with payload."""
-    if not walk.steps or any(st.base_pose_commanded is None and st.base_pose_logged is None
-                             for st in walk.steps):
-        return None
-    lifts = {m.step: m for m in ref.moves if m.kind == "lift"}
-    out: list[dict[str, Any]] = []
-    for k, st in enumerate(walk.steps, start=1):
-        row: dict[str, Any] = {"step": k, "leg": st.leg, "max_tau_ratio": float("nan"),
-                               "critical_joint": None, "infeasible": True, "reason": ""}
-        lift = lifts.get(k)
-        if lift is None:
-            row["reason"] = "step not predicted"
-            out.append(row)
-            continue
-        loaded = lift.goal.lift_m <= 0
-        lift_m = np.where(loaded, 0.0, np.inf)
-        contacts = lift.goal.contacts_world_m
-        try:
-            if st.base_pose_commanded is not None:
-                pose = np.asarray(st.base_pose_commanded, dtype=float)
-                q = solve_ik(robot, pose, contacts[None], lift.goal.q_rad)
-            elif springs is not None:
-                pose, q1, err = unsagged_pose(robot, np.asarray(st.base_pose_logged, float),
-                                              contacts, lift_m, lift.goal.q_rad, springs)
-                q = q1[None]
-                row["unsag_mismatch"] = err
-            else:
-                pose = np.asarray(st.base_pose_logged, dtype=float)
-                q = solve_ik(robot, pose, contacts[None], lift.goal.q_rad)
-            if springs is None:
-                ps = pose_statics(robot, pose, q, loaded=loaded[None])
-            else:
-                ps = pose_statics(robot, pose, q, springs=springs, loaded=loaded[None],
-                                  lift_m=lift_m[None], on_failure="flag")
-                row["base_pose_sagged"] = ps.base_pose_used[0]
-        except SwaylabError as err:
-            row["reason"] = str(err)
-            out.append(row)
-            continue
-        if bool(ps.ok[0]):
-            row.update(max_tau_ratio=float(ps.max_ratio[0]), infeasible=False,
-                       critical_joint=robot.joint_names[int(ps.critical_joint[0])])
-        else:
-            row["reason"] = "the spring-mass solution tips or loads the lifted foot"
-        out.append(row)
-    return tuple(out)
 
 
 def walk_segments(robot: Robot, footfalls: WalkFootfalls, springs: Springs | None,

@@ -296,8 +296,12 @@ def assemble_with_reach(robot: Robot, ref: GaitPlan, optima: list[StepOptimum],
     """
     per_step: dict[tuple[int, str], np.ndarray] = {(o.step, o.waypoint): o.offset for o in optima}
     poses, likes, labels = [], [], []
+    by_step: dict[int, list[Move]] = {}
+    for m in ref.moves:  # one pass (a long walk has thousands of moves)
+        if m.kind != "shift":
+            by_step.setdefault(m.step, []).append(m)
     for step in range(1, ref.n_steps + 1):
-        lift, swing, plant = (m for m in ref.moves if m.step == step and m.kind != "shift")
+        lift, swing, plant = by_step.get(step, [])
         off_l = per_step.get((step, "lift"), np.zeros(6))
         moving = not np.allclose(swing.goal.base_pose, lift.start.base_pose, atol=1e-12)
         carry = np.zeros(6) if moving else off_l  # a logged body move: the reference's drop
