@@ -31,6 +31,8 @@ multiple of :data:`ALIGN_MOVES`.
 from __future__ import annotations
 
 import dataclasses
+import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -38,7 +40,7 @@ import numpy as np
 
 from pipeline.errors import StaticsError
 from pipeline.gait.evaluate import MoveCost, PlanCost, cost_moves, plan_geometry
-from pipeline.gait.jobpool import Job
+from pipeline.gait.jobpool import Job, run_jobs
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
@@ -181,3 +183,39 @@ class Finishing:
         parts = [self.parts[name][lo] for lo in sorted(self.parts[name])]
         moves: tuple[MoveCost, ...] = tuple(m for p in parts for m in p.moves)
         return PlanCost(moves=moves, lp_times_s=tuple(t for p in parts for t in p.lp_times_s))
+
+
+def run_finishing(ref: GaitPlan, how: dict[str, Costed], n_opt: int,
+                  work: Callable[[Job], Any], workers: int,
+                  progress: Callable[[str, int, int], None] | None
+                  ) -> tuple[Finishing, dict[str, float]]:
+    """Run the ``n_opt`` step optimisations (jobs "opt", args (step,)) and every approach's
+    costing through ``work`` on ``workers`` processes (:func:`~pipeline.gait.jobpool.
+    run_jobs`); the :class:`Finishing` holding the results and the timings ``optimise_s``
+    (until the last optimisation) and ``evaluate_s`` (the rest). ``progress`` reports the
+    stage "optimise" (steps done) and, once it is over, "evaluate" (approaches costed)."""
+    fin = Finishing(ref=ref, costed=how, n_opt_jobs=n_opt)
+    t0 = time.perf_counter()
+    timings: dict[str, float] = {}
+    done: list[str] = []
+
+    def then(job: Job, res: Any) -> list[Job]:
+        new = fin.then(job, res)
+        if job.kind == "opt":
+            if progress:
+                progress("optimise", fin.opt_done, n_opt)
+            if fin.opt_done == n_opt:
+                timings["optimise_s"] = time.perf_counter() - t0
+                if progress and done:
+                    progress("evaluate", len(done), len(how))
+        elif job.name not in done and fin.complete(job.name):
+            done.append(job.name)
+            if progress and fin.opt_done == n_opt:
+                progress("evaluate", len(done), len(how))
+        return new
+
+    first = fin.start() + [Job("opt", "", 0, (s,)) for s in range(1, n_opt + 1)]
+    run_jobs(first, work, then, workers)
+    timings.setdefault("optimise_s", 0.0)
+    timings["evaluate_s"] = time.perf_counter() - t0 - timings["optimise_s"]
+    return fin, timings

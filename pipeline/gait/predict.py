@@ -24,7 +24,8 @@ approach is costed at the pose after sag, the reference and sway costs with the 
 forces (unless ``force_model`` says otherwise) and the tangential LP with the springs' normal
 forces (:mod:`pipeline.gait.evaluate`). The SQPs optimise the thesis' rigid costs (§4.3,
 §6.3.3) at the commanded pose either way; only the costing of their plans uses the springs.
-Steps are independent optimisations, so they run in ``workers`` forked processes.
+Steps are independent optimisations, so they run in ``workers`` forked processes, with the
+costings, split into chunks of moves, around them (:func:`predict_plan`).
 """
 
 from __future__ import annotations
@@ -40,9 +41,9 @@ import numpy as np
 
 from pipeline.gait.errors import OptimisationError
 from pipeline.gait.evaluate import PlanCost, evaluate_plan
-from pipeline.gait.finishjobs import Costed, Finishing, cost_chunk
+from pipeline.gait.finishjobs import Costed, cost_chunk, run_finishing
 from pipeline.gait.gaitdefaults import sway_min_ssm_m
-from pipeline.gait.jobpool import Job, run_jobs
+from pipeline.gait.jobpool import Job
 from pipeline.gait.reference import plan_reference_gait
 from pipeline.gait.skeleton import GaitPlan
 from pipeline.gait.slope import Slope, place_on_slope
@@ -352,37 +353,11 @@ def _pool_job(job: Job) -> Any:
 def _predict_pooled(robot: Robot, ref: GaitPlan, scenario: Scenario,
                     progress: Callable[[str, int, int], None] | None
                     ) -> tuple[dict[str, ApproachResult], dict[str, float]]:
-    """Every approach through one pool (:mod:`pipeline.gait.finishjobs`): the optimisations
-    of the steps first, the costings in chunks around them. ``progress`` reports the stage
-    "optimise" (steps) then "evaluate" (approaches costed)."""
+    """Every approach through one pool (:func:`~pipeline.gait.finishjobs.run_finishing`)."""
     how = {a: costed(robot, scenario, a) for a in scenario.approaches}
-    sway = [a for a in scenario.approaches if a in SWAY_APPROACHES]
-    n_opt = ref.n_steps if sway else 0
-    fin = Finishing(ref=ref, costed=how, n_opt_jobs=n_opt)
-    t0 = time.perf_counter()
-    timings: dict[str, float] = {}
-    done: list[str] = []
-
-    def then(job: Job, res: Any) -> list[Job]:
-        new = fin.then(job, res)
-        if job.kind == "opt":
-            if progress:
-                progress("optimise", fin.opt_done, n_opt)
-            if fin.opt_done == n_opt:
-                timings["optimise_s"] = time.perf_counter() - t0
-                if progress and done:
-                    progress("evaluate", len(done), len(how))
-        elif job.name in how and job.name not in done and fin.complete(job.name):
-            done.append(job.name)
-            if progress and fin.opt_done == n_opt:
-                progress("evaluate", len(done), len(how))
-        return new
-
+    n_opt = ref.n_steps if any(c.sway for c in how.values()) else 0
     _WORK["costed"] = how
-    first = fin.start() + [Job("opt", "", 0, (s,)) for s in range(1, n_opt + 1)]
-    run_jobs(first, _pool_job, then, scenario.workers)
-    timings.setdefault("optimise_s", 0.0)
-    timings["evaluate_s"] = time.perf_counter() - t0 - timings["optimise_s"]
+    fin, timings = run_finishing(ref, how, n_opt, _pool_job, scenario.workers, progress)
     out = {}
     for a in scenario.approaches:
         opt = tuple(fin.optima.get(a, ())) if a in SWAY_APPROACHES else ()
@@ -470,9 +445,12 @@ def predict_plan(robot: Robot, ref: GaitPlan, scenario: Scenario,
 
     ``robot`` already carries the payload ``ref`` was planned with (``scenario.payload_kg``
     is not added again); the scenario's distance, face, heading and stride are not used.
-    Stage "optimise": every step of every sway approach, plus the evaluation of the approaches
-    without optimisation, spread over the workers; stage "evaluate": the sway plans are
-    assembled (and repaired, :func:`~pipeline.gait.sway.repair_sway_plan`) and evaluated.
+    One pool of ``workers`` processes runs every step's optimisation (stage "optimise") and
+    the costings in chunks of moves around them (:mod:`pipeline.gait.finishjobs`; stage
+    "evaluate", reported in approaches once the optimisations are done): the reference-plan
+    approaches' from the start, each sway approach's once its plan is assembled and repaired
+    (:func:`~pipeline.gait.sway.repair_sway_plan`). With ``fast`` False or sag compensation,
+    the plain path: the optimisations, then each approach costed whole in one job.
     """
     scenario.check()
     scenario = scenario.for_robot(robot)
