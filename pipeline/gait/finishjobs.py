@@ -12,11 +12,12 @@ need no optimisation fill the workers around the rest):
 * ``repair`` (rank 1, a sway approach, once every step's optimum is in): the plan assembled
   and repaired (:func:`~pipeline.gait.sway.repair_sway_plan`: backing a step off can reach
   back to the step before, so it takes the whole plan);
-* ``cost`` (rank 2 for a sway approach, 3 otherwise): the moves ``lo:hi`` of a plan, their
-  geometry (:func:`~pipeline.gait.evaluate.plan_geometry`, per move) and costs
-  (:func:`~pipeline.gait.evaluate.cost_moves`). Computed in the worker from the plan's
-  waypoints, not sent: the arrays keep the memory layout of the whole plan's costing, so its
-  sums round alike;
+* ``cost`` (rank 2 for a sway approach, 3 otherwise): the moves ``lo:hi`` of a plan
+  (:func:`chunk_moves` of them), their geometry (:func:`~pipeline.gait.evaluate.
+  plan_geometry`, per move) and their costs (:func:`~pipeline.gait.evaluate.cost_moves`) for
+  every approach costed on that plan and geometry (the reference plan's approaches share
+  one). The geometry is computed in the worker from the plan's waypoints, not sent: its
+  arrays keep the memory layout of the whole plan's costing, so its sums round alike;
 * ``whole`` (rank 2): the rare plan with a move no spring solution exists for (fewer than
   three feet that can touch): the whole plan's costing flags every move, so it is costed
   whole, as before.
@@ -46,14 +47,16 @@ from pipeline.robot.model import Robot
 from pipeline.statics.springs import Springs
 
 CHUNK_MOVES = 48
-"""Moves per costing job (about 12 steps: a fraction of a second)."""
+"""Least moves per costing job (about 12 steps: a fraction of a second)."""
+CHUNKS_PER_PLAN = 16
+"""Costing jobs of a long plan (:func:`chunk_moves`)."""
 WARM_MOVES = 4
 """Moves before a chunk solved only to warm its first LP (module docstring)."""
 ALIGN_MOVES = 8
-"""A chunk's geometry starts at a multiple of this many moves (its warm-up extended back):
-numpy's vector loops then meet every move at the place they meet it in the whole plan's
-batch, so the batched spring solution rounds alike (a batch of one or three poses does not
-round as the whole plan's)."""
+"""A chunk's geometry starts at a multiple of this many moves and holds at least as many (its
+warm-up extended back): numpy's vector loops then meet every move at the place they meet it
+in the whole plan's batch, so the batched spring solution rounds alike (a batch of one or
+three poses does not round as the whole plan's)."""
 
 
 @dataclass(frozen=True)
@@ -70,20 +73,33 @@ def geometry_key(c: Costed) -> str:
     return "rigid" if c.model == "zero_interaction" or c.springs is None else "springs"
 
 
-def cost_chunk(robot: Robot, plan: GaitPlan, n_warm: int, c: Costed, *, mu_s: float,
-               with_tolerances: bool) -> PlanCost | None:
-    """The costs of the moves of ``plan`` (moves of a plan) but its first ``n_warm`` (the
-    LP warm-up, module docstring); None if a move has no spring solution at all (the plan is
+def cost_chunk(robot: Robot, plan: GaitPlan, n_warm: int, how: dict[str, Costed], *,
+               mu_s: float, with_tolerances: bool) -> dict[str, PlanCost | None]:
+    """Per approach of ``how`` (all costed on one geometry, :func:`geometry_key`), the costs
+    of the moves of ``plan`` (moves of a plan) but its first ``n_warm`` (the LP warm-up and
+    alignment, module docstring); None if a move has no spring solution at all (the plan is
     then costed whole)."""
+    c0 = next(iter(how.values()))
     try:
-        st = plan_geometry(robot, plan, None if geometry_key(c) == "rigid" else c.springs,
+        st = plan_geometry(robot, plan, None if geometry_key(c0) == "rigid" else c0.springs,
                            strict=True)
     except StaticsError:
-        return None
-    got = cost_moves(robot, plan, st, c.model, mu_s=mu_s, springs=c.springs,
-                     with_tolerances=with_tolerances)
-    n_lp_warm = int(np.count_nonzero(st.ok[:n_warm])) if c.model.startswith("lp") else 0
-    return PlanCost(moves=got.moves[n_warm:], lp_times_s=got.lp_times_s[n_lp_warm:])
+        return dict.fromkeys(how)
+    out: dict[str, PlanCost | None] = {}
+    for name, c in how.items():
+        got = cost_moves(robot, plan, st, c.model, mu_s=mu_s, springs=c.springs,
+                         with_tolerances=with_tolerances)
+        n_lp = int(np.count_nonzero(st.ok[:n_warm])) if c.model.startswith("lp") else 0
+        out[name] = PlanCost(moves=got.moves[n_warm:], lp_times_s=got.lp_times_s[n_lp:])
+    return out
+
+
+def chunk_moves(n_moves: int) -> int:
+    """Moves per costing job of a plan of ``n_moves``: :data:`CHUNK_MOVES`, or on a long plan
+    a :data:`CHUNKS_PER_PLAN`-th of it (each job computes its geometry: fewer, longer jobs
+    spend less on the spring solution's fixed cost), a multiple of :data:`ALIGN_MOVES`."""
+    n = max(CHUNK_MOVES, -(-n_moves // CHUNKS_PER_PLAN))
+    return n + (-n) % ALIGN_MOVES
 
 
 def warm_start(plan: GaitPlan, lo: int) -> int:
@@ -111,16 +127,18 @@ class Finishing:
     parts: dict[str, dict[int, PlanCost]] = field(default_factory=dict)
     wall_s: dict[str, float] = field(default_factory=dict)
     whole: set[str] = field(default_factory=set)
+    n_parts: dict[str, int] = field(default_factory=dict)
     opt_done: int = 0
 
     def start(self) -> list[Job]:
         """The costing jobs of the approaches without optimisation (and, without steps to
         optimise, the repairs; the optimisations are the caller's)."""
-        out = []
+        groups: dict[str, list[str]] = {}
         for name, c in self.costed.items():
             if not c.sway:
                 self.plans[name] = self.ref
-                out += self.chunks(name)
+                groups.setdefault(geometry_key(c), []).append(name)
+        out = [j for names in groups.values() for j in self.chunks(names)]
         if self.n_opt_jobs == 0:
             out += self.repairs()
         return out
@@ -130,18 +148,26 @@ class Finishing:
         return [Job("repair", n, 1, (self.optima.get(n, []),))
                 for n, c in self.costed.items() if c.sway]
 
-    def chunks(self, name: str) -> list[Job]:
-        """The costing jobs of approach ``name`` (its plan and geometry known)."""
-        plan = self.plans[name]
-        c = self.costed[name]
+    def chunks(self, names: list[str]) -> list[Job]:
+        """The costing jobs of the approaches ``names``, of one plan and geometry (its plan
+        known); the job's name is the first of them."""
+        plan = self.plans[names[0]]
+        how = {n: self.costed[n] for n in names}
+        lp = any(c.model.startswith("lp") for c in how.values())
+        size = chunk_moves(len(plan.moves))
         out = []
-        for lo in range(0, len(plan.moves), CHUNK_MOVES):
-            hi = min(lo + CHUNK_MOVES, len(plan.moves))
-            w = warm_start(plan, lo) if c.model.startswith("lp") else lo
+        for lo in range(0, len(plan.moves), size):
+            hi = min(lo + size, len(plan.moves))
+            w = warm_start(plan, lo) if lp else lo
             w -= w % ALIGN_MOVES
+            if hi - w < ALIGN_MOVES:  # no batch of a few poses (they round otherwise)
+                w = max(0, w - ALIGN_MOVES)
             sub = dataclasses.replace(plan, moves=plan.moves[w:hi])
-            out.append(Job("cost", name, 2 if c.sway else 3, (lo, lo - w, sub)))
-        self.parts[name] = {}
+            rank = 2 if how[names[0]].sway else 3
+            out.append(Job("cost", names[0], rank, (lo, lo - w, sub, how)))
+        for n in names:
+            self.parts[n] = {}
+            self.n_parts[n] = len(out)
         return out
 
     def then(self, job: Job, res: Any) -> list[Job]:
@@ -155,19 +181,23 @@ class Finishing:
             plan, opt, wall = res
             self.plans[job.name], self.optima[job.name] = plan, opt
             self.wall_s[job.name] = self.wall_s.get(job.name, 0.0) + wall
-            return self.chunks(job.name)
-        cost, wall = res
-        self.wall_s[job.name] = self.wall_s.get(job.name, 0.0) + wall
+            return self.chunks([job.name])
+        got, wall = res
         if job.kind == "whole":
-            self.parts[job.name] = {-1: cost}
+            self.wall_s[job.name] = self.wall_s.get(job.name, 0.0) + wall
+            self.parts[job.name] = {-1: got}
             return []
-        if job.name in self.whole:
-            return []
-        if cost is None:
-            self.whole.add(job.name)
-            return [Job("whole", job.name, 2, (self.plans[job.name],))]
-        self.parts[job.name][job.args[0]] = cost
-        return []
+        out = []
+        for name, cost in got.items():
+            self.wall_s[name] = self.wall_s.get(name, 0.0) + wall / len(got)
+            if name in self.whole:
+                continue
+            if cost is None:
+                self.whole.add(name)
+                out.append(Job("whole", name, 2, (self.plans[name],)))
+            else:
+                self.parts[name][job.args[0]] = cost
+        return out
 
     def complete(self, name: str) -> bool:
         """Every chunk of approach ``name`` is costed."""
@@ -176,7 +206,7 @@ class Finishing:
             return False
         if name in self.whole:
             return -1 in parts
-        return len(parts) == -(-len(self.plans[name].moves) // CHUNK_MOVES)
+        return len(parts) == self.n_parts[name]
 
     def cost(self, name: str) -> PlanCost:
         """The approach's :class:`PlanCost`, its chunks joined in order."""
@@ -208,9 +238,10 @@ def run_finishing(ref: GaitPlan, how: dict[str, Costed], n_opt: int,
                 timings["optimise_s"] = time.perf_counter() - t0
                 if progress and done:
                     progress("evaluate", len(done), len(how))
-        elif job.name not in done and fin.complete(job.name):
-            done.append(job.name)
-            if progress and fin.opt_done == n_opt:
+        else:
+            now = [n for n in how if n not in done and fin.complete(n)]
+            done.extend(now)
+            if progress and now and fin.opt_done == n_opt:
                 progress("evaluate", len(done), len(how))
         return new
 

@@ -345,8 +345,8 @@ def _pool_job(job: Job) -> Any:
         cost = evaluate_plan(robot, job.args[0], c.model, mu_s=sc.mu_s, springs=c.springs,
                              with_tolerances=sc.with_tolerances)
         return cost, time.perf_counter() - t0
-    _, n_warm, plan = job.args
-    return (cost_chunk(robot, plan, n_warm, c, mu_s=sc.mu_s,
+    _, n_warm, plan, group = job.args
+    return (cost_chunk(robot, plan, n_warm, group, mu_s=sc.mu_s,
                        with_tolerances=sc.with_tolerances), time.perf_counter() - t0)
 
 

@@ -7,7 +7,7 @@
   time) on a flat walk, on a 10 deg slope and with infeasible moves (no spring solution;
   a CoM 2 m outside the support, which no LP can balance): every field of every move equal.
 * The prediction through the pool (:mod:`pipeline.gait.finishjobs`: chunks of a few moves,
-  warm-started LPs) against each approach's plan costed whole, one move at a time: every
+  warm-started LPs, a chunk of one move) against each approach's plan costed whole, one move at a time: every
   approach on a 4-step walk with springs, and the plain approaches on a 10 deg slope.
 * :func:`pipeline.gait.loggedlifts.logged_lift_costs` batched against step by step.
 """
@@ -135,8 +135,9 @@ def test_batched_costs_are_the_per_move_costs(heavy: Robot, flat: GaitPlan,
 
 @pytest.fixture()
 def small_chunks(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Chunks of 5 moves (a 4-step walk has 17): warm-ups and joins at every step."""
-    monkeypatch.setattr(finishjobs, "CHUNK_MOVES", 5)
+    """Chunks of 8 moves (a 4-step walk has 17; the last chunk holds one): warm-ups and
+    joins every other step."""
+    monkeypatch.setattr(finishjobs, "CHUNK_MOVES", 8)
 
 
 def _whole(robot: Robot, plan: GaitPlan, sc: Scenario, name: str) -> tuple[MoveCost, ...]:
@@ -154,7 +155,7 @@ def test_pooled_prediction_is_the_whole_plan_costing(athlete: Robot, small_chunk
     assert len(pred.approaches) == 6
     heavy = athlete.with_payload(0.0)
     for name, a in pred.approaches.items():
-        assert len(a.cost.moves) > 2 * 5
+        assert len(a.cost.moves) >= 2 * 8
         assert [m.index for m in a.cost.moves] == list(range(len(a.plan.moves)))
         _assert_same_moves(a.cost.moves, _whole(heavy, a.plan, pred.scenario, name), name)
     # the walk's rows are those of the moves, in order
