@@ -5,10 +5,11 @@ processes, which inherit the parent's memory at the fork), and ``then(job, resul
 the parent on each result, returning the jobs that result makes ready. Out: nothing; ``then``
 collects the results.
 
-The parent keeps exactly ``workers`` jobs in flight and, whenever one ends, submits the ready
-job of the lowest ``rank`` (first come, first served among equal ranks), so a job that others
-wait for goes first and the jobs nothing waits for fill the workers around them: no worker
-idles while a job is ready. With one worker the jobs run in the parent in the same order.
+The parent keeps ``workers`` + :data:`QUEUED` jobs in flight and, whenever one ends, submits
+the ready job of the lowest ``rank`` (first come, first served among equal ranks), so a job
+that others wait for goes first and the jobs nothing waits for fill the workers around them:
+no worker idles while a job is ready. With one worker the jobs run in the parent in the same
+order.
 An exception in a job is raised in the parent (the pool is then terminated).
 """
 
@@ -21,6 +22,10 @@ import queue
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
+
+QUEUED = 2
+"""Jobs submitted beyond one per worker, so a worker that ends a job starts the next without
+waiting for the parent's round trip (tens of ms on a loaded machine, on every job)."""
 
 
 @dataclass(frozen=True)
@@ -55,7 +60,7 @@ def run_jobs(ready: Iterable[Job], work: Callable[[Job], Any],
     with ctx.Pool(workers) as pool:
         running = 0
         while heap or running:
-            while heap and running < workers:
+            while heap and running < workers + QUEUED:
                 job = heapq.heappop(heap)[2]
                 pool.apply_async(work, (job,), callback=_report(done, job, True),
                                  error_callback=_report(done, job, False))
