@@ -7,8 +7,8 @@
   time) on a flat walk, on a 10 deg slope and with infeasible moves (no spring solution;
   a CoM 2 m outside the support, which no LP can balance): every field of every move equal.
 * The prediction through the pool (:mod:`pipeline.gait.finishjobs`: chunks of a few moves,
-  warm-started LPs, a chunk of one move) against each approach's plan costed whole, one move at a time: every
-  approach on a 4-step walk with springs, and the plain approaches on a 10 deg slope.
+  warm-started LPs, a chunk of one move) against each approach's plan costed whole, one move
+  at a time: every approach on a 4-step walk with springs, the plain ones on a 10 deg slope.
 * :func:`pipeline.gait.loggedlifts.logged_lift_costs` batched against step by step.
 """
 
