@@ -8,7 +8,8 @@
   a CoM 2 m outside the support, which no LP can balance): every field of every move equal.
 * The prediction through the pool (:mod:`pipeline.gait.finishjobs`: chunks of a few moves,
   warm-started LPs, a chunk of one move) against each approach's plan costed whole, one move
-  at a time: every approach on a 4-step walk with springs, the plain ones on a 10 deg slope.
+  at a time: every approach on a 4-step walk with springs, the plain ones on a 10 deg slope;
+  an LP approach's moves to their optimum (a degenerate LP's vertex depends on the warm start).
 * :func:`pipeline.gait.loggedlifts.logged_lift_costs` batched against step by step.
 """
 
@@ -47,13 +48,29 @@ def _same(a: Any, b: Any) -> bool:
     return bool(a == b)
 
 
-def _assert_same_moves(got: tuple[MoveCost, ...], want: tuple[MoveCost, ...], what: str
-                       ) -> None:
+VERTEX_FIELDS = ("forces_world_n", "tau_ratio", "critical_joint", "mu_needed", "tolerances")
+"""What an LP's optimal vertex decides: a degenerate LP (several force sets reach the same
+optimum t, e.g. several joints at t) has several, and a warm start from another basis (a
+chunk's moves solved after other moves than in the whole plan) may end at another one."""
+
+
+def _assert_same_moves(got: tuple[MoveCost, ...], want: tuple[MoveCost, ...], what: str,
+                       lp: bool = False) -> None:
+    """Every field equal; for an LP's costs (``lp``) the optimum t (``max_ratio``) to 1e-9,
+    the vertex's forces an optimum of the same LP (their max ratio is t, the balance holds)
+    and every field the vertex does not decide equal."""
     assert len(got) == len(want), what
     for x, y in zip(got, want, strict=True):
+        skip = ("extra", "max_ratio", *VERTEX_FIELDS) if lp else ("extra",)
         bad = [f.name for f in dataclasses.fields(x)
-               if f.name != "extra" and not _same(getattr(x, f.name), getattr(y, f.name))]
+               if f.name not in skip and not _same(getattr(x, f.name), getattr(y, f.name))]
         assert not bad, f"{what}: move {x.index} ({x.label}) differs in {bad}"
+        if lp and not x.infeasible:
+            assert abs(x.max_ratio - y.max_ratio) <= 1e-9, (what, x.index)
+            loaded = np.repeat(x.loaded, len(x.tau_ratio) // len(x.loaded))
+            assert np.max(x.tau_ratio[loaded]) == pytest.approx(x.max_ratio, abs=1e-12)
+            np.testing.assert_allclose(x.forces_world_n.sum(axis=0),
+                                       y.forces_world_n.sum(axis=0), atol=1e-6)
 
 
 @pytest.fixture(scope="module")
@@ -157,7 +174,8 @@ def test_pooled_prediction_is_the_whole_plan_costing(athlete: Robot, small_chunk
     for name, a in pred.approaches.items():
         assert len(a.cost.moves) >= 2 * 8
         assert [m.index for m in a.cost.moves] == list(range(len(a.plan.moves)))
-        _assert_same_moves(a.cost.moves, _whole(heavy, a.plan, pred.scenario, name), name)
+        _assert_same_moves(a.cost.moves, _whole(heavy, a.plan, pred.scenario, name), name,
+                           lp=name.endswith("lp"))
     # the walk's rows are those of the moves, in order
     ref = wp.approaches["reference"]
     assert [m["max_tau_ratio"] for m in ref.moves] == [
@@ -171,10 +189,12 @@ def test_pooled_prediction_on_a_slope(heavy: Robot, slope10: GaitPlan, small_chu
                   slope=Slope.from_degrees(10.0))
     pred = predict_plan(heavy, slope10, sc)
     for name, a in pred.approaches.items():
-        _assert_same_moves(a.cost.moves, _whole(heavy, slope10, pred.scenario, name), name)
+        _assert_same_moves(a.cost.moves, _whole(heavy, slope10, pred.scenario, name), name,
+                           lp=name.endswith("lp"))
     inline = predict_plan(heavy, slope10, dataclasses.replace(sc, workers=1))
     for name, a in inline.approaches.items():
-        _assert_same_moves(a.cost.moves, pred.approaches[name].cost.moves, f"inline {name}")
+        _assert_same_moves(a.cost.moves, pred.approaches[name].cost.moves, f"inline {name}",
+                           lp=name.endswith("lp"))
 
 
 def test_logged_lifts_batched_as_step_by_step(athlete: Robot, flat: GaitPlan) -> None:
