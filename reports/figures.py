@@ -49,6 +49,20 @@ LABEL_FOOTFALLS = 60
 lowest ground, soft and hard ground): hundreds of labels are a blur, and each costs the
 SVG, PNG and PDF renderers a text block (seconds on a 1-hour walk). Their markers are not
 clipped (the axes hold every footfall): a clip group per marker doubled the SVG's nodes."""
+RASTER_MARKERS = 100
+"""A marker layer of more than this many markers (the footfalls of a long walk, the
+calibration's residuals) is drawn as one image in the SVG (:data:`reports.render.style.
+SVG_RASTER_DPI`; axes, labels and text stay vector): each vector marker is an SVG element
+the PDF renderer draws on its own, about 1.5 ms each (a one-hour walk's two plan views and
+the residuals held 1,400 of them, 2 s of the PDF). The PNG is unchanged; the data is in the
+CSV beside the figure."""
+
+
+def _dense(n: int) -> bool:
+    """Whether a layer of ``n`` markers is drawn rasterized (:data:`RASTER_MARKERS`)."""
+    return n > RASTER_MARKERS
+
+
 LABEL_EXTREMES = 5
 """On a long walk the terrain map labels this many of the highest and of the lowest
 footfalls."""
@@ -194,7 +208,8 @@ def terrain(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     mm = [1000.0 * f["ground_z_m"] if f["ground_z_m"] is not None else math.nan for f in feet]
     lim = max([abs(v) for v in mm if math.isfinite(v)] + [1.0])
     sc = ax.scatter([f["x_m"] for f in feet], [f["y_m"] for f in feet], c=mm, cmap="coolwarm",
-                    vmin=-lim, vmax=lim, s=60, edgecolors="k", linewidths=0.5, clip_on=False)
+                    vmin=-lim, vmax=lim, s=60, edgecolors="k", linewidths=0.5, clip_on=False,
+                    rasterized=_dense(len(feet)))
     for f, v, show in zip(feet, mm, _labelled(mm, [False] * len(feet)), strict=True):
         if show:
             ax.annotate(f"{f['leg']}/{f['step']}\n{v:+.1f}", (f["x_m"], f["y_m"]), fontsize=6,
@@ -236,11 +251,12 @@ def stiffness_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
                             c=[v for _, v in sel], cmap="viridis", vmin=lo, vmax=hi + 1e-9,
                             marker=m, s=90 if kind != "normal" else 60, edgecolors="k",
                             linewidths=0.8 if kind != "normal" else 0.4, label=kind,
-                            clip_on=False)
+                            clip_on=False, rasterized=_dense(len(sel)))
     unknown = [f for f in feet if f.get("k_zz") is None]
     if unknown:
         ax.scatter([f["x_m"] for f in unknown], [f["y_m"] for f in unknown], s=60,
-                   facecolors="none", edgecolors="0.5", label="unknown", clip_on=False)
+                   facecolors="none", edgecolors="0.5", label="unknown", clip_on=False,
+                   rasterized=_dense(len(unknown)))
     for f, show in zip(feet, _labelled([math.nan] * len(feet),
                                        [f.get("ground") in ("soft", "hard") for f in feet]),
                        strict=True):
@@ -287,7 +303,7 @@ def slips_map(role: str, walk: Mapping[str, Any]) -> ReportFigure:
     feet = [f for f in walk["footfalls"] if f["x_m"] is not None and f["y_m"] is not None]
     fig, ax = _axes(7, 4.2)
     ax.scatter([f["x_m"] for f in feet], [f["y_m"] for f in feet], s=40, color="0.8",
-               edgecolors="0.5", linewidths=0.5, clip_on=False)
+               edgecolors="0.5", linewidths=0.5, clip_on=False, rasterized=_dense(len(feet)))
     slips = [(s, _slip_origin(walk, s)) for s in walk["slips"]]
     longest = max([float(s["distance_m"] or 0.0) for s, _ in slips] + [1e-3])
     scale = 0.3 / longest
@@ -345,7 +361,7 @@ def residuals_figure(doc: Mapping[str, Any]) -> ReportFigure:
     pos = {h: i for i, h in enumerate(holds)}
     fig, ax = _axes(8, 3)
     ax.plot([pos[r["hold"]] for r in res], [r["normalised"] for r in res], "o", ms=3,
-            color="k")
+            color="k", rasterized=_dense(len(res)))
     for y in (-3, 3):
         ax.axhline(y, color=COLOURS["limit"], lw=0.8, ls="--")
     ax.set_xticks(range(len(holds)), [str(h) for h in holds], fontsize=7)

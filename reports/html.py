@@ -67,6 +67,10 @@ def calibration_view(cal: Mapping[str, Any] | None) -> dict[str, Any] | None:
 MAX_ROWS = 60
 """Tables longer than this show their MAX_ROWS most loaded rows (in order) and say where the
 rest is: a one-hour walk has hundreds of steps, and every row is in the CSV tables."""
+PDF_ROWS = 15
+"""The PDF (the print stylesheet of the same HTML) lists a long table's PDF_ROWS most loaded
+rows of those the HTML shows, and says so: WeasyPrint's cost grows with the cells it lays
+out (the four 60-row tables of a one-hour walk took 2-3 s of its render)."""
 
 
 def _load(row: Mapping[str, Any], keys: tuple[str, ...]) -> float:
@@ -74,14 +78,24 @@ def _load(row: Mapping[str, Any], keys: tuple[str, ...]) -> float:
     return max(vals) if vals else -1.0
 
 
-def shown(rows: list[Any], *keys: str, limit: int = MAX_ROWS) -> dict[str, Any]:
-    """``{"rows": at most limit rows (the largest by max |row[k]| over keys, kept in order),
-    "omitted": how many were left out}``."""
-    if len(rows) <= limit:
-        return {"rows": list(rows), "omitted": 0}
+def _top(rows: list[Any], keys: tuple[str, ...], limit: int) -> list[int]:
+    """Indices of the ``limit`` rows with the largest max |row[k]| over keys, in order (ties:
+    the earlier row)."""
     order = sorted(range(len(rows)), key=lambda i: _load(rows[i], keys), reverse=True)
-    keep = sorted(order[:limit])
-    return {"rows": [rows[i] for i in keep], "omitted": len(rows) - limit}
+    return sorted(order[:limit])
+
+
+def shown(rows: list[Any], *keys: str, limit: int = MAX_ROWS,
+          pdf_limit: int = PDF_ROWS) -> dict[str, Any]:
+    """``{"rows": at most limit rows (the largest by max |row[k]| over keys, kept in order),
+    "omitted": how many were left out, "total": how many there are, "pdf": per shown row
+    whether the PDF lists it too (the pdf_limit largest of them), "pdf_rows": how many it
+    lists}``."""
+    keep = list(range(len(rows))) if len(rows) <= limit else _top(rows, keys, limit)
+    out = [rows[i] for i in keep]
+    in_pdf = set(_top(out, keys, pdf_limit))
+    return {"rows": out, "omitted": len(rows) - len(out), "total": len(rows),
+            "pdf": [i in in_pdf for i in range(len(out))], "pdf_rows": len(in_pdf)}
 
 
 def context(doc: Mapping[str, Any], figures: list[ReportFigure]) -> dict[str, Any]:

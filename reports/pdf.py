@@ -2,8 +2,15 @@
 
 In: the report's HTML text. Out: PDF bytes. Same HTML, same bytes: no creation date, a fixed
 document identifier derived from the HTML itself, fixed font timestamps, and nothing fetched (a
-URL fetcher that refuses every request, so a stray link in a log string cannot reach the network
-or disk).
+URL fetcher that serves only the ``data:`` URLs below and refuses every other request, so a
+stray link in a log string cannot reach the network or disk).
+
+The figures: the HTML inlines each figure's SVG (text a browser can search). WeasyPrint would
+then run its HTML cascade (selector matching, ``style`` attributes) over every one of the SVG's
+thousands of elements before its SVG renderer draws them again; the PDF is therefore rendered
+with each inline ``<svg>`` handed over as an image of the same SVG text (a ``data:`` URL, drawn
+by the same renderer, at the same size): 1.5 s less on a one-hour walk's report. The print
+stylesheet shows the long tables' summaries (:mod:`reports.html`).
 
 The font timestamps: WeasyPrint embeds a subset of every font it uses. Without HarfBuzz-Subset
 (WeasyPrint falls back to fontTools, as on Debian's older libharfbuzz) fontTools writes the
@@ -14,17 +21,42 @@ reproducible-builds convention); the render sets it to a fixed instant unless th
 
 from __future__ import annotations
 
+import base64
 import contextlib
 import hashlib
 import os
+import re
 from collections.abc import Iterator
 from typing import Any
 
 from reports.errors import RenderError
 
+_INLINE_SVG = re.compile(r"<svg\b.*?</svg>", re.S)
+"""An inline figure of the report: matplotlib's SVG (log strings in the HTML are escaped, so
+no ``<svg`` comes from a log)."""
 
-def _refuse(url: str, *args: Any, **kwargs: Any) -> dict[str, Any]:
-    raise ValueError(f"the report fetches nothing (asked for {url[:80]!r})")
+
+def figures_as_images(html: str) -> str:
+    """``html`` with every inline ``<svg>...</svg>`` replaced by an ``<img>`` of the same SVG
+    text (a base64 ``data:`` URL; module docstring)."""
+    def image(m: re.Match[str]) -> str:
+        data = base64.b64encode(m.group(0).encode("utf-8")).decode("ascii")
+        return f'<img class="figure" alt="" src="data:image/svg+xml;base64,{data}">'
+    return _INLINE_SVG.sub(image, html)
+
+
+def _fetcher() -> Any:
+    """A WeasyPrint URL fetcher that serves ``data:`` URLs (the figures) and refuses every
+    other URL (WeasyPrint then leaves that resource out and goes on)."""
+    import weasyprint.urls as wurls
+
+    class DataOnly(wurls.URLFetcher):
+        def fetch(self, url: str, headers: Any = None) -> Any:
+            if not url.startswith("data:"):
+                raise ValueError(f"the report fetches nothing (asked for {url[:80]!r})")
+            return super().fetch(url, headers)
+
+    return DataOnly(allowed_protocols=("data",))
 
 
 FONT_EPOCH_S = "0"
@@ -51,7 +83,8 @@ def render_pdf(html: str) -> bytes:
     ident = hashlib.sha256(html.encode("utf-8")).hexdigest()[:32].encode("ascii")
     try:
         with _fixed_source_date():
-            doc = weasyprint.HTML(string=html, base_url=None, url_fetcher=_refuse)
+            doc = weasyprint.HTML(string=figures_as_images(html), base_url=None,
+                                  url_fetcher=_fetcher())
             out = doc.write_pdf(pdf_identifier=ident, uncompressed_pdf=False)
     except Exception as err:  # WeasyPrint has no error hierarchy of its own
         raise RenderError(f"PDF rendering failed: {type(err).__name__}: {err}") from err

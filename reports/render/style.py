@@ -5,7 +5,8 @@ The four torque-ratio sources -- ``measured`` (the torque sensors, bias-correcte
 (the planner over the walk's footfalls) -- have one colour and one label each, in the report
 and on the batch pages. Figures are made without pyplot (safe in worker threads, nothing to
 close); SVG output is deterministic (fixed hash salt, no date) and keeps its text as text
-(escaped by matplotlib), in DejaVu Sans.
+(escaped by matplotlib), in DejaVu Sans. An artist marked ``rasterized`` (a layer of hundreds
+of markers) is one image in the SVG, at :data:`SVG_RASTER_DPI`.
 """
 
 from __future__ import annotations
@@ -49,6 +50,10 @@ def legend_above(fig: Figure, ax: object, ncol: int = 4) -> None:
                    frameon=False)
 
 
+SVG_RASTER_DPI = 200
+"""Resolution of the layers a figure draws rasterized in its SVG (dense marker layers,
+:data:`reports.figures.RASTER_MARKERS`); the rest of the SVG is vector."""
+
 _ID_REF = re.compile(r'(\sid="|url\(#|xlink:href="#)([^")]+)')
 
 
@@ -57,7 +62,7 @@ def svg_text(fig: Figure, prefix: str = "") -> str:
     every element id and reference to one is prefixed, so several figures inlined in one
     HTML page cannot resolve each other's clip paths or glyphs."""
     buf = io.StringIO()
-    fig.savefig(buf, format="svg", metadata={"Date": None})
+    fig.savefig(buf, format="svg", dpi=SVG_RASTER_DPI, metadata={"Date": None})
     text = buf.getvalue()
     text = text[text.index("<svg"):]
     if prefix:

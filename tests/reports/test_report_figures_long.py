@@ -7,7 +7,13 @@ from typing import Any
 
 import numpy as np
 
-from reports.figures import LABEL_EXTREMES, LABEL_FOOTFALLS, stiffness_map, terrain
+from reports.figures import (
+    LABEL_EXTREMES,
+    LABEL_FOOTFALLS,
+    RASTER_MARKERS,
+    stiffness_map,
+    terrain,
+)
 
 
 def _walk(n: int, soft: tuple[int, ...] = ()) -> dict[str, Any]:
@@ -46,3 +52,35 @@ def test_a_long_walk_labels_its_extremes_and_its_soft_ground() -> None:
     assert sorted(lab.split("\n")[0] for lab in labels) == sorted(
         f"{walk['footfalls'][i]['leg']}/{i}" for i in (17, 123, 250))
     assert all(lab.endswith("2.04") for lab in labels)  # 2e4 N/m in kgf/mm
+
+
+def _embedded_images(svg: str) -> list[Any]:
+    """The PNG images an SVG embeds (base64 data URLs), as RGBA arrays."""
+    import base64
+    import io
+    import re
+
+    from matplotlib.image import imread
+
+    return [imread(io.BytesIO(base64.b64decode(b64)), format="png") for b64 in
+            re.findall(r'xlink:href="data:image/png;base64,\s*([A-Za-z0-9+/=\s]+)"', svg)]
+
+
+def test_a_long_walk_draws_its_footfalls_as_one_image_layer_of_the_svg() -> None:
+    """Hundreds of footfall markers: one raster layer in the SVG (the PDF renderer draws each
+    vector marker on its own), holding every marker's colour; a short walk's stay vector."""
+    short = terrain("reference", _walk(RASTER_MARKERS)).svg()
+    assert short.count("<use") >= RASTER_MARKERS  # every marker an element
+    assert not _embedded_images(short)[1:]  # at most the colour bar
+    n = 5 * LABEL_FOOTFALLS
+    walk = _walk(n)
+    fig = terrain("reference", walk)
+    svg = fig.svg()
+    assert svg.count("<use") < 50  # axes ticks only
+    assert len(fig.rows) == n  # the data: every footfall, in the CSV
+    layers = [im for im in _embedded_images(svg) if im.shape[2] == 4 and im[..., 3].max() > 0]
+    markers = max(layers, key=lambda im: float((im[..., 3] > 0).mean()))
+    rgb = markers[..., :3][markers[..., 3] > 0.9]
+    # the coolwarm ground colours: both blue-ish (low) and red-ish (high) footfalls are drawn
+    assert ((rgb[:, 2] - rgb[:, 0]) > 0.3).any() and ((rgb[:, 0] - rgb[:, 2]) > 0.3).any()
+    assert "<text" in svg  # labels and axes stay vector text

@@ -14,12 +14,13 @@ import shutil
 import subprocess
 from html.parser import HTMLParser
 from pathlib import Path
+from typing import Any
 
 import markupsafe
 import numpy as np
 import pytest
 
-from reports.html import render_html
+from reports.html import PDF_ROWS, render_html
 from reports.pdf import render_pdf
 from reports.schema import validate
 from reports.write import write_report_dir
@@ -184,18 +185,78 @@ def test_chromium_renders_the_report(report_dir: Path, tmp_path: Path) -> None:
 
 
 def test_a_long_walk_shows_its_most_loaded_rows_and_says_where_the_rest_is() -> None:
-    doc = make_doc()
-    walk = doc["reference"]
-    base = walk["steps"]
-    walk["steps"] = [{**s, "step": 5 * k + s["step"], "t_start": 30.0 * k + s["t_start"],
-                      "t_end": 30.0 * k + s["t_end"]} for k in range(40) for s in base]
-    walk["steps"][137]["estimated_peak"] = 1.234  # the one a reader must not miss
-    text = render_html(validate(doc))
+    text = render_html(validate(_long_doc()))  # step 138: the one a reader must not miss
     assert "140 more are in <code>steps.csv</code>" in text
     assert "123.4 %" in text
     body = text[text.index('id="walk-reference"'):text.index('id="walk-sway"')]
     per_step = body[body.index("<h3>Per step</h3>"):body.index("<h3>Per move</h3>")]
-    assert per_step.count("<tr><td>") == 60
+    # the HTML shows 60 rows; the PDF (print stylesheet) the 15 most loaded of them
+    assert per_step.count("<tr><td>") + per_step.count('<tr class="screen-only"><td>') == 60
+    assert per_step.count("<tr><td>") == PDF_ROWS
+    assert (f"The PDF lists the {PDF_ROWS} rows with the highest peaks of the 60 the HTML "
+            "report shows; all 200 are in <code>steps.csv</code>") in per_step
+
+
+def _long_doc() -> dict[str, Any]:
+    """make_doc's reference walk repeated to 200 steps, step 138 the most loaded of all."""
+    doc = make_doc()
+    base = doc["reference"]["steps"]
+    doc["reference"]["steps"] = [
+        {**s, "step": 5 * k + s["step"], "t_start": 30.0 * k + s["t_start"],
+         "t_end": 30.0 * k + s["t_end"]} for k in range(40) for s in base]
+    doc["reference"]["steps"][137]["estimated_peak"] = 1.234
+    return doc
+
+
+@pytest.mark.skipif(PDFTOTEXT is None, reason="pdftotext not installed (Debian poppler-utils; "
+                    ".ci/run installs it)")
+def test_the_pdf_summarises_a_long_table_with_its_worst_steps(tmp_path: Path) -> None:
+    """The PDF's per-step table: the PDF_ROWS steps of highest peak (the HTML's top rows),
+    the most loaded first among them; a step below them only in the HTML and the CSV."""
+    assert PDFTOTEXT is not None
+    doc = validate(_long_doc())
+    steps = doc["reference"]["steps"]
+    html = render_html(doc)
+    (tmp_path / "r.pdf").write_bytes(render_pdf(html))
+    out = subprocess.run([PDFTOTEXT, "-layout", str(tmp_path / "r.pdf"), "-"],
+                         capture_output=True, text=True, check=True, timeout=60).stdout
+    part = out[out.index("Per step"):out.index("Per move")]
+    listed = [int(m) for m in re.findall(r"^\s*(\d+)\s+\d\s+[\d.]+–[\d.]+", part, re.M)]
+
+    def load(s: dict[str, Any]) -> float:
+        return max(abs(s[k]) for k in ("measured_peak", "estimated_peak",
+                                       "predicted_reference_peak", "predicted_sway_peak"))
+    worst = sorted(steps, key=load, reverse=True)[:PDF_ROWS]
+    assert listed == sorted(s["step"] for s in worst)  # in step order
+    assert 138 in listed and "123.4 %" in part
+    least = min(steps, key=load)["step"]
+    body = html[html.index('id="walk-reference"'):html.index('id="walk-sway"')]
+    per_step = body[body.index("<h3>Per step</h3>"):body.index("<h3>Per move</h3>")]
+    assert least not in listed and f"<tr><td>{least}</td>" not in per_step
+    assert per_step.count('<tr class="screen-only">') == 60 - PDF_ROWS  # in the HTML only
+    assert f"The PDF lists the {PDF_ROWS} rows" in " ".join(part.split())
+
+
+def test_the_pdf_draws_the_figures_and_fetches_nothing(tmp_path: Path,
+                                                       caplog: pytest.LogCaptureFixture) -> None:
+    """An inline SVG figure is drawn in the PDF (a red square on the page); a URL other than
+    the figures' own data is refused, not fetched."""
+    if PDFTOPPM is None:
+        pytest.skip("pdftoppm not installed (Debian poppler-utils; .ci/run installs it)")
+    secret = tmp_path / "secret.png"
+    secret.write_bytes(b"not an image")
+    svg = ('<svg xmlns="http://www.w3.org/2000/svg" width="200pt" height="200pt" '
+           'viewBox="0 0 200 200"><rect x="0" y="0" width="200" height="200" '
+           'style="fill: #ff0000"/></svg>')
+    html = (f"<html><body><figure>{svg}<figcaption>red</figcaption></figure>"
+            f'<img src="{secret.as_uri()}"></body></html>')
+    (tmp_path / "f.pdf").write_bytes(render_pdf(html))
+    subprocess.run([PDFTOPPM, "-r", "40", "-png", "-f", "1", "-l", "1", str(tmp_path / "f.pdf"),
+                    str(tmp_path / "page")], check=True, timeout=60)
+    page = _png_rgb(next(tmp_path.glob("page*.png")))
+    # 200 pt square on an A4 page (595 x 842 pt): about 8 % of it red
+    assert 0.05 < _red_fraction(page) < 0.12
+    assert f"the report fetches nothing (asked for '{secret.as_uri()}" in caplog.text
 
 
 def test_summary_shades_what_a_walk_did_and_says_each_cut_once() -> None:
