@@ -96,6 +96,10 @@ class ReportFigure:
             self._svg = svg_text(self.figure, self.name)
         return self._svg
 
+    def keep_svg(self, text: str) -> None:
+        """Keep ``text`` as the SVG (this figure's, rendered by another process)."""
+        self._svg = text
+
 
 def _pct(v: Any) -> float:
     return 100.0 * float(v) if isinstance(v, int | float) and not isinstance(v, bool) \

@@ -10,7 +10,9 @@ then run its HTML cascade (selector matching, ``style`` attributes) over every o
 thousands of elements before its SVG renderer draws them again; the PDF is therefore rendered
 with each inline ``<svg>`` handed over as an image of the same SVG text (a ``data:`` URL, drawn
 by the same renderer, at the same size): 1.5 s less on a one-hour walk's report. The print
-stylesheet shows the long tables' summaries (:mod:`reports.html`).
+stylesheet shows the long tables' summaries (:mod:`reports.html`); the rows it hides
+(``<tr class="screen-only">``) are left out before the render, which lays out the same pages
+without computing their styles.
 
 The font timestamps: WeasyPrint embeds a subset of every font it uses. Without HarfBuzz-Subset
 (WeasyPrint falls back to fontTools, as on Debian's older libharfbuzz) fontTools writes the
@@ -34,6 +36,16 @@ from reports.errors import RenderError
 _INLINE_SVG = re.compile(r"<svg\b.*?</svg>", re.S)
 """An inline figure of the report: matplotlib's SVG (log strings in the HTML are escaped, so
 no ``<svg`` comes from a log)."""
+
+
+_SCREEN_ROW = re.compile(r'<tr class="screen-only">.*?</tr>\n?', re.S)
+"""A table row the print stylesheet hides (:data:`reports.html.PDF_ROWS`)."""
+
+
+def print_html(html: str) -> str:
+    """The HTML WeasyPrint renders: :func:`figures_as_images` without the rows the print
+    stylesheet hides (module docstring)."""
+    return figures_as_images(_SCREEN_ROW.sub("", html))
 
 
 def figures_as_images(html: str) -> str:
@@ -76,14 +88,21 @@ def _fixed_source_date() -> Iterator[None]:
             os.environ.pop("SOURCE_DATE_EPOCH", None)
 
 
+def renderer() -> Any:
+    """The WeasyPrint module (imported on first use: about half a second)."""
+    import weasyprint
+
+    return weasyprint
+
+
 def render_pdf(html: str) -> bytes:
     """PDF bytes of ``html`` (module docstring). Raises RenderError if WeasyPrint fails."""
-    import weasyprint
+    weasyprint = renderer()
 
     ident = hashlib.sha256(html.encode("utf-8")).hexdigest()[:32].encode("ascii")
     try:
         with _fixed_source_date():
-            doc = weasyprint.HTML(string=figures_as_images(html), base_url=None,
+            doc = weasyprint.HTML(string=print_html(html), base_url=None,
                                   url_fetcher=_fetcher())
             out = doc.write_pdf(pdf_identifier=ident, uncompressed_pdf=False)
     except Exception as err:  # WeasyPrint has no error hierarchy of its own

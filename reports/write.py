@@ -29,7 +29,7 @@ from typing import Any
 from pipeline.fileio.markers import listed
 from pipeline.fileio.outputs import atomic_file, read_marker, write_text_atomic
 from reports import compare
-from reports.errors import ResultsFileError
+from reports.errors import RenderError, ResultsFileError
 from reports.schema import load_results, results_json_text, validate
 
 
@@ -119,43 +119,141 @@ def tables(doc: Mapping[str, Any]) -> dict[str, list[dict[str, Any]]]:
     return out
 
 
+def _put(out_dir: Path, rel: str, data: str | bytes, paths: list[Path]) -> None:
+    """Write ``data`` (text as UTF-8) to ``out_dir/rel`` and list the path."""
+    p = out_dir / rel
+    p.parent.mkdir(parents=True, exist_ok=True)
+    if isinstance(data, str):
+        p.write_text(data, encoding="utf-8")
+    else:
+        p.write_bytes(data)
+    paths.append(p)
+
+
+def _write_svgs(figs: list[Any], out_dir: Path) -> list[Path]:
+    """``figures/NAME.svg`` of every figure (each rendered once and kept by the figure)."""
+    paths: list[Path] = []
+    for f in figs:
+        _put(out_dir, f"figures/{f.name}.svg", f.svg(), paths)
+    return paths
+
+
+def _write_data(doc: Mapping[str, Any], out_dir: Path, springs_text: str | None,
+                figs: list[Any]) -> list[Path]:
+    """Every file but the SVGs, the HTML and the PDF: results.json, springs.toml, the CSV
+    tables, and each figure's PNG and CSV."""
+    from reports.figures import png_bytes
+
+    paths: list[Path] = []
+    _put(out_dir, "results.json", results_json_text(doc), paths)
+    if springs_text is not None:
+        _put(out_dir, "springs.toml", springs_text, paths)
+    for name, rows in tables(doc).items():
+        _put(out_dir, name, csv_text(rows), paths)
+    for f in figs:
+        _put(out_dir, f"figures/{f.name}.csv", csv_text(f.rows), paths)
+        _put(out_dir, f"figures/{f.name}.png", png_bytes(f.figure), paths)
+    return paths
+
+
+def _files_process(conn: Any, doc: Mapping[str, Any], out_dir: Path,
+                   springs_text: str | None, figs: list[Any]) -> None:
+    """The forked process of :func:`write_report_dir`: the SVGs first (then ``("svg",
+    paths)`` on ``conn``), then every other file but the HTML and PDF (``("done", paths)``);
+    an error is sent as ``("error", the exception)``."""
+    try:
+        conn.send(("svg", [str(p) for p in _write_svgs(figs, out_dir)]))
+        conn.send(("done", [str(p) for p in _write_data(doc, out_dir, springs_text, figs)]))
+    except BaseException as err:  # every failure goes back to the parent
+        try:
+            conn.send(("error", err))
+        except Exception:  # an exception that does not pickle: its text
+            conn.send(("error", RenderError(f"{type(err).__name__}: {err}")))
+    finally:
+        conn.close()
+
+
+def _receive(conn: Any, want: str, proc: Any) -> list[Path]:
+    """The paths of the forked process's ``want`` message (its error raised here)."""
+    try:
+        kind, value = conn.recv()
+    except EOFError:
+        proc.join()
+        raise RenderError(f"the report's figure process ended without writing its files "
+                          f"(exit code {proc.exitcode})") from None
+    if kind == "error":
+        raise value
+    if kind != want:
+        raise RenderError(f"the report's figure process sent {kind!r}, not {want!r}")
+    return [Path(p) for p in value]
+
+
+REPORT_PROCESSES = 2
+"""Processes :func:`write_report_dir` writes with (1: all in this one)."""
+
+
 def write_report_dir(doc: Mapping[str, Any], out_dir: Path,
-                     springs_text: str | None = None) -> list[Path]:
-    """Fill ``out_dir`` (existing, empty) with every file of the report; return the paths."""
-    from reports.figures import build_figures, close_all, png_bytes
-    from reports.html import render_html
-    from reports.pdf import render_pdf
+                     springs_text: str | None = None, *,
+                     processes: int = REPORT_PROCESSES) -> list[Path]:
+    """Fill ``out_dir`` (existing, empty) with every file of the report; return the paths.
+
+    With two ``processes`` (default) the figures are built here and a forked process
+    (inheriting them) writes their SVGs, then the PNGs, the CSV tables and results.json,
+    while this one imports the PDF renderer and, once the SVGs are written, renders the HTML
+    (with those SVGs) and the PDF: the same files as one process writes (``processes=1``),
+    in about the time of the HTML and PDF alone.
+    """
+    from reports.figures import build_figures, close_all
 
     doc = validate(dict(doc))
-    paths: list[Path] = []
-
-    def put_text(rel: str, text: str) -> None:
-        p = out_dir / rel
-        p.parent.mkdir(parents=True, exist_ok=True)
-        p.write_text(text, encoding="utf-8")
-        paths.append(p)
-
-    put_text("results.json", results_json_text(doc))
-    if springs_text is not None:
-        put_text("springs.toml", springs_text)
-    for name, rows in tables(doc).items():
-        put_text(name, csv_text(rows))
     figs = build_figures(doc)
+    paths: list[Path] = []
     try:
-        for f in figs:
-            put_text(f"figures/{f.name}.svg", f.svg())
-            put_text(f"figures/{f.name}.csv", csv_text(f.rows))
-            png = out_dir / "figures" / f"{f.name}.png"
-            png.write_bytes(png_bytes(f.figure))
-            paths.append(png)
-        html = render_html(doc, figs)
+        if processes > 1:
+            proc, conn = _start_files_process(doc, out_dir, springs_text, figs)
+            try:
+                from reports.html import render_html
+                from reports.pdf import render_pdf, renderer
+
+                renderer()  # imported while the other process writes the SVGs
+                svgs = _receive(conn, "svg", proc)
+                for f, p in zip(figs, svgs, strict=True):
+                    f.keep_svg(p.read_text(encoding="utf-8"))
+                html = render_html(doc, figs)
+                _put(out_dir, "report.html", html, paths)
+                _put(out_dir, "report.pdf", render_pdf(html), paths)
+                paths = [*svgs, *_receive(conn, "done", proc), *paths]
+            finally:
+                conn.close()
+                if proc.is_alive():
+                    proc.terminate()
+                proc.join()
+        else:
+            from reports.html import render_html
+            from reports.pdf import render_pdf
+
+            paths += _write_svgs(figs, out_dir) + _write_data(doc, out_dir, springs_text, figs)
+            html = render_html(doc, figs)
+            _put(out_dir, "report.html", html, paths)
+            _put(out_dir, "report.pdf", render_pdf(html), paths)
     finally:
         close_all(figs)
-    put_text("report.html", html)
-    pdf = out_dir / "report.pdf"
-    pdf.write_bytes(render_pdf(html))
-    paths.append(pdf)
     return paths
+
+
+def _start_files_process(doc: Mapping[str, Any], out_dir: Path, springs_text: str | None,
+                         figs: list[Any]) -> tuple[Any, Any]:
+    """Fork :func:`_files_process` (it inherits the document and the built figures); return
+    the process and the receiving end of its pipe."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_files_process, args=(send, doc, out_dir, springs_text, figs),
+                       name="swaylab-report-files", daemon=True)
+    proc.start()
+    send.close()
+    return proc, recv
 
 
 RUN_COMMAND = "run"
