@@ -37,10 +37,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.errors import SwaylabError
-from pipeline.estimate.segments import describe
-from pipeline.job import results as build
 from pipeline.job.errors import RunInputError
-from pipeline.job.footfalls import footfalls_from_estimate
 from pipeline.job.inputs import (
     AUTO_CAPACITY_STEPS,
     ProgressFn,
@@ -50,8 +47,6 @@ from pipeline.job.inputs import (
     schedule_summary,
     unidentified_message,
 )
-from pipeline.job.segments import joined_prediction, walk_parts
-from pipeline.robot.identity import robot_identity
 
 
 def _ground_words(est: Any) -> str:
@@ -124,8 +119,6 @@ class MainJob:
         """Ingest every log (the calibration run in memory, the walks streamed to Parquet in
         the work directory, in bounded memory, as ``swaylab estimate`` does); raise
         RunInputError when the logs are of different robots."""
-        from pipeline.estimate import open_log
-        from pipeline.ingest import ingest
         from pipeline.ingest.errors import MissingJointError
 
         tele: dict[str, Any] = {}
@@ -134,6 +127,9 @@ class MainJob:
             t0 = time.perf_counter()
             bar = self._bar(f"ingest {path.name}")
             try:
+                from pipeline.estimate import open_log  # the stage's own imports, timed in it
+                from pipeline.ingest import ingest
+
                 if role == "calibration" or self.work is None:
                     tele[role] = ingest(path, self.mapping,
                                         joint_names=self.robot.joint_names, progress=bar)
@@ -168,10 +164,11 @@ class MainJob:
     def springs(self, tele: dict[str, Any]) -> tuple[Any, dict[str, Any], Any, str | None]:
         """Calibrate or read the springs: (Springs, springs section, calibration section or
         None, springs file text)."""
+        t0 = time.perf_counter()
         from pipeline.fileio.springs_file import read_springs_file, springs_file_text
+        from pipeline.job import results as build
         from pipeline.statics.springs import Springs, default_k_n_per_m, kgf_per_mm_text
 
-        t0 = time.perf_counter()
         n = self.robot.n_legs
         if self.inputs.springs is not None:  # bad file, another leg count: the run cannot start
             sf = read_springs_file(self.inputs.springs, n, robot=self.robot)
@@ -259,6 +256,7 @@ class MainJob:
         gaits' capacity when asked (``auto``: for a log of at most ``AUTO_CAPACITY_STEPS``
         steps, ``n_steps``); its step schedules are appended to ``schedules``."""
         from pipeline.gait.footfalls import predict_walk
+        from pipeline.job.footfalls import footfalls_from_estimate
 
         feet = footfalls_from_estimate(part, walk=name)
         wp = predict_walk(self.robot, feet, approaches=self.inputs.approaches,
@@ -284,6 +282,9 @@ class MainJob:
     def _record_prediction(self, path: Path, est: Any, pred: dict[str, Any] | None,
                            schedules: list[Any], n_walks: int, t0: float) -> None:
         """The prediction stage's record: approaches, footfalls, schedules, the best peak."""
+        from pipeline.estimate.segments import describe
+        from pipeline.job import results as build
+
         if pred is None or not pred.get("approaches"):
             return
         apps = build.approach_rows(pred)
@@ -300,12 +301,15 @@ class MainJob:
              springs_source: str, judge_sensors: bool = True) -> dict[str, Any]:
         """Estimate one walk and predict the planner's gaits over its footfalls
         (``judge_sensors`` False on the default springs: the sensors are not judged)."""
-        from pipeline.gait.errors import NoPredictableStepError
+        from pipeline.job import results as build
 
         est, est_error = self._estimate(path, tele, springs, springs_source, judge_sensors)
         if est is None:
             return build.failed_walk(path.name, f"estimate failed: {est_error}")
         t0 = time.perf_counter()
+        from pipeline.gait.errors import NoPredictableStepError
+        from pipeline.job.segments import joined_prediction, walk_parts
+
         error = None
         parts: list[tuple[int, dict[str, Any]]] = []
         status: dict[int, tuple[str, str | None]] = {}
@@ -352,6 +356,9 @@ class MainJob:
             self.work = None
 
     def _stages(self) -> RunOutcome:
+        from pipeline.job import results as build
+        from pipeline.robot.identity import robot_identity
+
         tele = self.ingest_all()
         springs, springs_doc, cal_doc, springs_text = self.springs(tele)
         walks: dict[str, dict[str, Any] | None] = {}
