@@ -48,11 +48,45 @@ def print_html(html: str) -> str:
     return figures_as_images(_SCREEN_ROW.sub("", html))
 
 
+_GROUP = re.compile(r"<g(\s[^>]*)?>|</g>")
+_ID_ONLY = re.compile(r'\s+id="[^"]*"\s*/?')
+_METADATA = re.compile(r"<metadata>.*?</metadata>", re.S)
+
+
+def plain_groups(svg: str) -> str:
+    """``svg`` (matplotlib's) without its ``<metadata>`` and without the groups that carry
+    nothing but an id (matplotlib's one per artist, ~1,000 in a report): they change
+    nothing drawn, and each is an element WeasyPrint cascades and draws on its own. Groups
+    with any other attribute (a clip path, a transform, a style) are kept with their
+    contents."""
+    out: list[str] = []
+    kept: list[bool] = []  # per open group: written out (its </g> too)
+    pos = 0
+    for m in _GROUP.finditer(svg):
+        out.append(svg[pos:m.start()])
+        pos = m.end()
+        tag, attrs = m.group(0), m.group(1)
+        plain = attrs is None or _ID_ONLY.fullmatch(attrs) is not None
+        if tag == "</g>":
+            if kept.pop():
+                out.append(tag)
+        elif tag.endswith("/>"):  # an empty group
+            if not plain:
+                out.append(tag)
+        else:
+            kept.append(not plain)
+            if not plain:
+                out.append(tag)
+    out.append(svg[pos:])
+    return _METADATA.sub("", "".join(out))
+
+
 def figures_as_images(html: str) -> str:
     """``html`` with every inline ``<svg>...</svg>`` replaced by an ``<img>`` of the same SVG
-    text (a base64 ``data:`` URL; module docstring)."""
+    (a base64 ``data:`` URL; its plain groups left out, :func:`plain_groups`; module
+    docstring)."""
     def image(m: re.Match[str]) -> str:
-        data = base64.b64encode(m.group(0).encode("utf-8")).decode("ascii")
+        data = base64.b64encode(plain_groups(m.group(0)).encode("utf-8")).decode("ascii")
         return f'<img class="figure" alt="" src="data:image/svg+xml;base64,{data}">'
     return _INLINE_SVG.sub(image, html)
 

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 
 from reports.html import PDF_ROWS, render_html
-from reports.pdf import render_pdf
+from reports.pdf import plain_groups, render_pdf
 from reports.schema import validate
 from reports.write import write_report_dir
 from tests.reports._docs import EVIL, REFERENCE_STEPS, SWAY_STEPS, make_doc
@@ -284,3 +284,13 @@ def test_summary_shades_what_a_walk_did_and_says_each_cut_once() -> None:
         predicted[0]
     assert "-&gt;" not in summary and "->" not in summary
     assert len(lines) == 3  # the predicted cut, then the logged walks' estimated and measured
+
+
+def test_the_pdf_leaves_out_only_the_groups_that_carry_nothing_but_an_id() -> None:
+    svg = ('<svg><metadata><rdf:RDF>x</rdf:RDF></metadata><g id="figure_1"><g id="patch_1">'
+           '<path d="M 0 0 L 1 1"/></g><g id="axis_3"/><g clip-path="url(#p1)">'
+           '<g><use x="1"/></g></g><g id="t" transform="scale(2)"><text>a</text></g>'
+           '<g style="fill: red"/></g></svg>')
+    assert plain_groups(svg) == ('<svg><path d="M 0 0 L 1 1"/><g clip-path="url(#p1)">'
+                                 '<use x="1"/></g><g id="t" transform="scale(2)">'
+                                 '<text>a</text></g><g style="fill: red"/></svg>')
