@@ -256,7 +256,9 @@ def test_the_pdf_draws_the_figures_and_fetches_nothing(tmp_path: Path,
     page = _png_rgb(next(tmp_path.glob("page*.png")))
     # 200 pt square on an A4 page (595 x 842 pt): about 8 % of it red
     assert 0.05 < _red_fraction(page) < 0.12
-    assert f"the report fetches nothing (asked for '{secret.as_uri()}" in caplog.text
+    refused = [r.getMessage() for r in caplog.records
+               if "the report fetches nothing (asked for 'file://" in r.getMessage()]
+    assert len(refused) == 1 and secret.as_uri() in refused[0]  # the one URL, not fetched
 
 
 def test_summary_shades_what_a_walk_did_and_says_each_cut_once() -> None:
