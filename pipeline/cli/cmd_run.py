@@ -94,10 +94,12 @@ def register(subparsers: Any) -> None:
 
 
 def _approaches(text: str | None) -> tuple[str, ...]:
+    if text is None:  # every approach, without importing the planner (0.4 s) before a stage
+        from pipeline.job.inputs import RunInputs
+
+        return RunInputs.approaches
     from pipeline.gait.predict import APPROACHES
 
-    if text is None:
-        return APPROACHES
     names = [a.strip() for a in text.split(",") if a.strip()]
     bad = [a for a in names if a not in APPROACHES]
     if bad:

@@ -41,6 +41,8 @@ class RunInputs:
     steps, ``"none"`` on longer ones (the search re-plans the whole walk 4-8 times)."""
     approaches: tuple[str, ...] = ("reference", "sway", "tangential_lp", "full_lp",
                                    "sway_tangential_lp", "sway_full_lp")
+    """Every approach by default (``pipeline.gait.predict.APPROACHES``, in its order; a test
+    holds the two equal: the command line does not import the planner to say "all")."""
     window_s: float = 300.0
     """The walks are estimated in windows of this many seconds
     (:func:`pipeline.estimate.estimate_log`, as every command)."""

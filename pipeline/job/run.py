@@ -356,11 +356,10 @@ class MainJob:
             self.work = None
 
     def _stages(self) -> RunOutcome:
-        from pipeline.job import results as build
-        from pipeline.robot.identity import robot_identity
-
         tele = self.ingest_all()
         springs, springs_doc, cal_doc, springs_text = self.springs(tele)
+        from pipeline.job import results as build  # imported by the springs stage
+        from pipeline.robot.identity import robot_identity
         walks: dict[str, dict[str, Any] | None] = {}
         for role, path in ((r, p) for r, p in self.inputs.logs() if r != "calibration"):
             if role not in tele:
