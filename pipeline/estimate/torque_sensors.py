@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.stats import t as student_t
+from scipy.special import stdtrit
 
 from pipeline.estimate.motion import runs
 
@@ -148,7 +148,7 @@ class SensorStats:
             scatter = np.sqrt((w[:, None] * (means - bias) ** 2).sum(axis=0)
                               / (len(counts) - 1))
             # few periods: the scatter itself is uncertain; widen to the 68 % t interval
-            sigma = scatter * float(student_t.ppf(0.8413, len(counts) - 1))
+            sigma = scatter * float(stdtrit(len(counts) - 1, 0.8413))
         else:
             sigma = floor
         return bias, np.maximum(sigma, floor)
