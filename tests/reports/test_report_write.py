@@ -13,6 +13,12 @@ from reports.write import write_report_dir
 from tests.reports._docs import make_doc
 
 
+def _report_children() -> list[multiprocessing.process.BaseProcess]:
+    """The report's forked processes still alive (other tests of the same worker may have
+    left processes of their own, e.g. a Dask cluster's workers)."""
+    return [p for p in multiprocessing.active_children() if p.name == "swaylab-report-files"]
+
+
 def test_two_processes_write_the_files_one_writes(tmp_path: Path) -> None:
     one, two = tmp_path / "one", tmp_path / "two"
     one.mkdir()
@@ -28,12 +34,12 @@ def test_two_processes_write_the_files_one_writes(tmp_path: Path) -> None:
             "figures/steps_reference.svg", "figures/steps_reference.png"} <= set(rel_two)
     for rel in rel_one:
         assert (one / rel).read_bytes() == (two / rel).read_bytes(), rel
-    assert not multiprocessing.active_children()  # the forked process was reaped
+    assert not _report_children()  # the forked process was reaped
 
 
 def test_a_failure_of_the_forked_process_is_the_callers_error(tmp_path: Path) -> None:
     (tmp_path / "figures").write_text("a file where the figures' folder goes")
     with pytest.raises(FileExistsError, match="figures"):
         write_report_dir(make_doc(), tmp_path, processes=2)
-    assert not multiprocessing.active_children()
+    assert not _report_children()
     assert not (tmp_path / "report.pdf").exists()
