@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 from collections.abc import Callable
@@ -32,8 +33,16 @@ def replay(src: Path, dst: Path, times: Path, *extra: str) -> subprocess.Popen[b
                             stderr=subprocess.PIPE)
 
 
+def _sigint_default() -> None:
+    """In the child before it runs: Ctrl-C (SIGINT) at its default, as in a terminal. A test
+    run started in the background by a non-interactive shell ignores SIGINT, every child
+    inherits that, and Python then installs no KeyboardInterrupt handler."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def watcher(*argv: object) -> subprocess.Popen[bytes]:
-    """Start ``swaylab watch ARGS`` as a process (stdout and stderr piped)."""
+    """Start ``swaylab watch ARGS`` as a process (stdout and stderr piped; SIGINT at its
+    default, :func:`_sigint_default`)."""
     return subprocess.Popen([sys.executable, "-m", "pipeline.cli.main", "watch",
                              *[str(a) for a in argv]], env=env(), stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE)
+                            stderr=subprocess.PIPE, preexec_fn=_sigint_default)
