@@ -2,7 +2,8 @@
 
 * :func:`pipeline.gait.margins.support_margins` against the per-pose SSM, conservative SSM
   and NESM of :mod:`pipeline.gait.stability` (hexagon, five, four and three feet, collinear
-  sides, a CoM outside): the same numbers, and the hand value of a square.
+  sides, a CoM outside): the same numbers (to 1e-12 relative, :data:`RTOL`), and the hand
+  value of a square.
 * :func:`pipeline.gait.evaluate.cost_moves` batched against ``batched=False`` (one move at a
   time) on a flat walk, on a 10 deg slope and with infeasible moves (no spring solution;
   a CoM 2 m outside the support, which no LP can balance): every field of every move equal.
@@ -35,6 +36,11 @@ from pipeline.robot.model import Robot, default_robot
 from pipeline.simulate.plans import first_steps
 from pipeline.statics.springs import Springs
 
+RTOL = 1e-12
+"""The batched and per-move paths do the same arithmetic in other array layouts and batch
+sizes: equal on this machine, but a BLAS or SIMD build may round a batched product in
+another order, so floats are compared to 1e-12 of their scale, not bit for bit."""
+
 
 def _same(a: Any, b: Any) -> bool:
     if a is None or b is None:
@@ -42,9 +48,17 @@ def _same(a: Any, b: Any) -> bool:
     if dataclasses.is_dataclass(a):
         return all(_same(getattr(a, f.name), getattr(b, f.name))
                    for f in dataclasses.fields(a))
+    if isinstance(a, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, (np.ndarray, float)):
         x, y = np.asarray(a), np.asarray(b)
-        return x.shape == y.shape and np.array_equal(x, y, equal_nan=True)
+        if x.shape != y.shape:
+            return False
+        if x.dtype.kind != "f":
+            return bool(np.array_equal(x, y))
+        scale = max(1.0, float(np.nanmax(np.abs(np.where(np.isfinite(y), y, 0.0)), initial=0)))
+        return bool(np.allclose(x, y, rtol=RTOL, atol=RTOL * scale, equal_nan=True)
+                    and np.array_equal(np.isinf(x), np.isinf(y)))
     return bool(a == b)
 
 
